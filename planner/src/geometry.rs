@@ -205,8 +205,9 @@ impl Obstacle {
         let point = ParryVector::new(point.x, point.y);
         match self.shape {
             Shape::Circle { radius } => Ball::new(radius).distance_to_point(&pose, point, true),
-            Shape::Rect { length, width } => Cuboid::new(ParryVector::new(0.5 * length, 0.5 * width))
-                .distance_to_point(&pose, point, true),
+            Shape::Rect { length, width } => {
+                Cuboid::new(ParryVector::new(0.5 * length, 0.5 * width)).distance_to_point(&pose, point, true)
+            }
         }
     }
 

@@ -126,7 +126,9 @@ impl Robot {
 
     /// True when the robot is configured to use the action with this label.
     pub fn may_use(&self, action_label: &str) -> bool {
-        self.actions.as_ref().is_none_or(|allowed| allowed.contains(action_label))
+        self.actions
+            .as_ref()
+            .is_none_or(|allowed| allowed.contains(action_label))
     }
 }
 
@@ -233,7 +235,8 @@ impl World {
         });
         let objects = self.objects.iter().enumerate().filter_map(|(i, object)| {
             let shape = object.shape?;
-            (state.present(i) && !passable(i)).then(|| Obstacle::new(ObstacleKey::Object(i), shape, object.pose))
+            (state.present(i) && !passable(i))
+                .then(|| Obstacle::new(ObstacleKey::Object(i), shape, object.pose))
         });
         walls.chain(objects).collect()
     }
