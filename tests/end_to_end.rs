@@ -1,1 +1,289 @@
-//! e2e
+//! Workspace-level end-to-end tests: the bundled fixtures planned through the public planner
+//! API, checked against the outcomes of the dissertation's experiments.
+//!
+//! Module map:
+//! - `astron_exp2`: Table 2.8's comparison on `fixtures/scenarios/astron-exp2.json`.
+//! - `astron_exp3`: one café, four robots (Tables 2.10, 2.11), `astron-exp3-robot{1..4}.json`.
+//! - `invariance`: the plan does not depend on the order of objects in the file.
+//!
+//! The tests match the dissertation's *pattern* (which strategies exist, which reach the goal,
+//! which is cheapest, which plans are executable), not its digits: the fixtures' coordinates are
+//! our own.
+
+use std::path::{Path, PathBuf};
+
+use planner::action_graph::{ActionGraphParams, PlanStep, PlanningResult};
+use planner::executability::check_plan;
+use planner::knowledge::Knowledge;
+use planner::methods::{self, Method};
+use planner::scenario::load_scenario;
+use planner::world::World;
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/scenarios")
+        .join(format!("{name}.json"))
+}
+
+struct Planned {
+    world: World,
+    knowledge: Knowledge,
+    result: PlanningResult,
+}
+
+impl Planned {
+    fn new(name: &str, method: Method) -> Self {
+        let world = load_scenario(&fixture(name)).unwrap();
+        let knowledge = Knowledge::astron();
+        let graph = methods::build(&world, &knowledge, method, &ActionGraphParams::default()).unwrap();
+        let result = graph.plan(&knowledge);
+        Self {
+            world,
+            knowledge,
+            result,
+        }
+    }
+
+    /// `(changes, cost)` per strategy, changes as `"<id> <effect>"` joined by `, `.
+    fn strategies(&self) -> Vec<(String, Option<f64>)> {
+        self.result
+            .strategies
+            .iter()
+            .map(|s| {
+                let changes: Vec<String> = s.changes.iter().map(|c| c.describe(&self.world)).collect();
+                (changes.join(", "), s.cost)
+            })
+            .collect()
+    }
+
+    fn cost_of(&self, changes: &str) -> Option<f64> {
+        let strategies = self.strategies();
+        let found = strategies.iter().find(|(c, _)| c == changes);
+        found
+            .unwrap_or_else(|| panic!("no strategy `{changes}` in {strategies:?}"))
+            .1
+    }
+
+    fn best_changes(&self) -> String {
+        let best = self.result.best.expect("a strategy reaches the goal");
+        self.strategies()[best].0.clone()
+    }
+
+    fn best_actions(&self) -> Vec<String> {
+        self.result
+            .best_plan()
+            .unwrap()
+            .steps
+            .iter()
+            .map(|step| match step {
+                PlanStep::Movement { .. } => "movement".to_owned(),
+                PlanStep::Action { instance, .. } => format!(
+                    "{} {}",
+                    self.knowledge.actions[instance.action].label, self.world.objects[instance.target].id
+                ),
+            })
+            .collect()
+    }
+
+    fn best_is_executable(&self) -> bool {
+        check_plan(&self.world, &self.knowledge, self.result.best_plan().unwrap()).is_ok()
+    }
+}
+
+mod astron_exp2 {
+    use super::*;
+
+    #[test]
+    fn speech2_detour_is_cheapest_executable_plan() {
+        let planned = Planned::new("astron-exp2", Method::ActionGraph);
+        let strategies = planned.strategies();
+        assert_eq!(strategies.len(), 4, "{strategies:?}");
+        assert_eq!(planned.cost_of(""), None, "movement only must not reach the goal");
+        assert_eq!(
+            planned.cost_of("person2 removed"),
+            None,
+            "asking the bystander to step aside opens nothing"
+        );
+        let let_through = planned
+            .cost_of("person1 removed")
+            .expect("letting through reaches the goal");
+        let remove_chair = planned
+            .cost_of("chair1 removed")
+            .expect("removing the chair reaches the goal");
+        assert!(
+            remove_chair < 0.8 * let_through,
+            "the chair detour ({remove_chair:.2}) must be clearly cheaper than letting through ({let_through:.2})"
+        );
+        assert_eq!(planned.best_changes(), "chair1 removed");
+        // Approach the person first, ask, then pass where the chair stood.
+        assert_eq!(
+            planned.best_actions(),
+            ["movement", "speech2 person2", "movement"]
+        );
+        assert!(planned.best_is_executable());
+    }
+
+    #[test]
+    fn prior_only_finds_let_through_plan() {
+        let planned = Planned::new("astron-exp2", Method::PriorOnly);
+        assert_eq!(planned.best_changes(), "person1 removed");
+        assert!(planned.best_actions().contains(&"speech1 person1".to_owned()));
+        assert!(planned.best_is_executable());
+    }
+
+    #[test]
+    fn posterior_only_plan_is_cheaper_but_not_executable() {
+        let action_graph = Planned::new("astron-exp2", Method::ActionGraph);
+        let posterior = Planned::new("astron-exp2", Method::PosteriorOnly);
+        let best = action_graph.result.best_plan().unwrap().cost;
+        let cheap = posterior.result.best_plan().unwrap().cost;
+        assert!(
+            cheap < best,
+            "posterior-only {cheap:.2} vs action graph {best:.2}"
+        );
+        assert_eq!(posterior.best_actions(), ["movement"]);
+        assert!(!posterior.best_is_executable());
+    }
+}
+
+mod astron_exp3 {
+    use super::*;
+
+    #[test]
+    fn mobile_base_only_has_one_strategy() {
+        let planned = Planned::new("astron-exp3-robot1", Method::ActionGraph);
+        let strategies = planned.strategies();
+        assert_eq!(strategies.len(), 1, "{strategies:?}");
+        assert!(planned.cost_of("").is_some());
+        assert!(planned.best_is_executable());
+    }
+
+    #[test]
+    fn speaker_adds_let_through_which_is_cheapest() {
+        let planned = Planned::new("astron-exp3-robot2", Method::ActionGraph);
+        assert_eq!(planned.strategies().len(), 2);
+        let movement = planned.cost_of("").unwrap();
+        let speech1 = planned.cost_of("person1 removed").unwrap();
+        assert!(speech1 < movement);
+        assert_eq!(planned.best_changes(), "person1 removed");
+        assert_eq!(
+            planned.best_actions(),
+            ["movement", "speech1 person1", "movement"]
+        );
+        assert!(planned.best_is_executable());
+    }
+
+    #[test]
+    fn manipulator_adds_four_chair_strategies_and_moving_one_is_cheapest() {
+        let planned = Planned::new("astron-exp3-robot3", Method::ActionGraph);
+        let strategies = planned.strategies();
+        assert_eq!(strategies.len(), 6, "{strategies:?}");
+        assert!(
+            strategies.iter().all(|(_, cost)| cost.is_some()),
+            "all six reach the goal: {strategies:?}"
+        );
+        for chair in ["chair1", "chair2", "chair3", "chair4"] {
+            planned.cost_of(&format!("{chair} removed"));
+        }
+        assert_eq!(planned.best_changes(), "chair1 removed");
+        assert_eq!(
+            planned.best_actions(),
+            ["movement", "manipulation chair1", "movement"]
+        );
+        assert!(planned.best_is_executable());
+    }
+
+    #[test]
+    fn busy_manipulator_with_speech2_has_two_unreachable_and_speech2_cheapest() {
+        let planned = Planned::new("astron-exp3-robot4", Method::ActionGraph);
+        let strategies = planned.strategies();
+        assert_eq!(strategies.len(), 4, "{strategies:?}");
+        assert_eq!(
+            strategies.iter().filter(|(_, cost)| cost.is_none()).count(),
+            2,
+            "{strategies:?}"
+        );
+        assert_eq!(planned.cost_of(""), None);
+        let speech1 = planned.cost_of("person1 removed").unwrap();
+        let speech2 = planned.cost_of("chair1 removed").unwrap();
+        assert!(speech2 < speech1);
+        assert_eq!(
+            planned.best_actions(),
+            ["movement", "speech2 person1", "movement"]
+        );
+        assert!(planned.best_is_executable());
+    }
+
+    #[test]
+    fn every_best_plan_of_the_fixtures_is_executable_and_costs_add_up() {
+        for name in [
+            "astron-exp2",
+            "astron-exp3-robot1",
+            "astron-exp3-robot2",
+            "astron-exp3-robot3",
+            "astron-exp3-robot4",
+        ] {
+            let planned = Planned::new(name, Method::ActionGraph);
+            for strategy in &planned.result.strategies {
+                let Some(plan) = &strategy.plan else { continue };
+                assert!(
+                    check_plan(&planned.world, &planned.knowledge, plan).is_ok(),
+                    "{name}: {strategy:?}"
+                );
+                let sum: f64 = plan.steps.iter().map(PlanStep::cost).sum();
+                assert!((sum - strategy.cost.unwrap()).abs() < 1e-9);
+            }
+        }
+    }
+}
+
+mod invariance {
+    use super::*;
+    use planner::scenario::parse_scenario;
+    use proptest::prelude::*;
+
+    fn best_and_costs(world: &World) -> (f64, Vec<Option<f64>>) {
+        let knowledge = Knowledge::astron();
+        let graph = methods::build(
+            world,
+            &knowledge,
+            Method::ActionGraph,
+            &ActionGraphParams::default(),
+        )
+        .unwrap();
+        let result = graph.plan(&knowledge);
+        let mut costs: Vec<Option<f64>> = result.strategies.iter().map(|s| s.cost).collect();
+        costs.sort_by(|a, b| a.unwrap_or(f64::INFINITY).total_cmp(&b.unwrap_or(f64::INFINITY)));
+        (result.best_plan().unwrap().cost, costs)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+
+        #[test]
+        fn shuffling_objects_does_not_change_plan_cost(seed in any::<u64>()) {
+            let path = fixture("astron-exp3-robot3");
+            let text = std::fs::read_to_string(&path).unwrap();
+            let original = parse_scenario(&text, &path).unwrap();
+            let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let objects = json["objects"].as_array_mut().unwrap();
+            // Fisher–Yates with a small deterministic generator seeded by proptest.
+            let mut state = seed | 1;
+            for i in (1..objects.len()).rev() {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                objects.swap(i, (state % (i as u64 + 1)) as usize);
+            }
+            let shuffled = parse_scenario(&json.to_string(), &path).unwrap();
+            let (best, costs) = best_and_costs(&original);
+            let (shuffled_best, shuffled_costs) = best_and_costs(&shuffled);
+            prop_assert!((best - shuffled_best).abs() < 1e-9, "{best} vs {shuffled_best}");
+            prop_assert_eq!(costs.len(), shuffled_costs.len());
+            for (a, b) in costs.iter().zip(&shuffled_costs) {
+                prop_assert_eq!(a.is_some(), b.is_some());
+                prop_assert!((a.unwrap_or(0.0) - b.unwrap_or(0.0)).abs() < 1e-9, "{a:?} vs {b:?}");
+            }
+        }
+    }
+}

@@ -175,6 +175,9 @@ pub struct Obstacle {
 pub enum ObstacleKey {
     /// The map rectangle's border.
     Border,
+    /// One side of the map rectangle's border (0 bottom, 1 right, 2 top, 3 left); the sides
+    /// are separate obstacles to the generalized Voronoi diagram, so an empty room has one.
+    BorderSide(u8),
     /// A wall segment of the scenario, by index.
     Wall(usize),
     /// A scene object, by index into the world's objects.

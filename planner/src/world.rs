@@ -249,7 +249,7 @@ impl World {
     /// Name of the obstacle behind a key, for messages.
     pub fn obstacle_name(&self, key: ObstacleKey) -> String {
         match key {
-            ObstacleKey::Border => "the map border".to_owned(),
+            ObstacleKey::Border | ObstacleKey::BorderSide(_) => "the map border".to_owned(),
             ObstacleKey::Wall(i) => format!("wall {i}"),
             ObstacleKey::Object(i) => self.objects[i].id.clone(),
         }

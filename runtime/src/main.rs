@@ -1,1 +1,164 @@
-fn main() {}
+//! `astron`: the onboard runtime's command line.
+//!
+//! Exit codes: 0 success; 1 bad input (the message names the file, the position and the field);
+//! 2 the planner found no strategy that reaches the goal.
+
+mod report;
+mod svg;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{anyhow, Context as _};
+use clap::{Parser, Subcommand, ValueEnum};
+use planner::action_graph::ActionGraphParams;
+use planner::knowledge::{load_knowledge, Knowledge};
+use planner::methods::{self, Method};
+use planner::world::{KnowledgeChoice, World};
+
+/// astron: action-graph planning and the onboard runtime for service robots.
+#[derive(Debug, Parser)]
+#[command(name = "astron", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Build the action graph of a scenario and print every strategy and the best plan.
+    Plan(PlanArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct PlanArgs {
+    /// Scenario file (JSON, DESIGN.md §4).
+    scenario: PathBuf,
+    /// Knowledge: `astron`, `wdag`, or a knowledge file; overrides the scenario's choice.
+    #[arg(long)]
+    knowledge: Option<String>,
+    /// Planning method.
+    #[arg(long, value_enum, default_value_t = MethodArg::ActionGraph)]
+    method: MethodArg,
+    /// Print the JSON report instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Also draw the map, the layers, every strategy and the plan to this SVG file.
+    #[arg(long, value_name = "OUT")]
+    svg: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum MethodArg {
+    /// The multi-layer action graph.
+    ActionGraph,
+    /// One layer; interactable objects passable at their action's cost.
+    PriorOnly,
+    /// One layer; objects actions would clear already gone, no actions.
+    PosteriorOnly,
+}
+
+impl From<MethodArg> for Method {
+    fn from(method: MethodArg) -> Self {
+        match method {
+            MethodArg::ActionGraph => Method::ActionGraph,
+            MethodArg::PriorOnly => Method::PriorOnly,
+            MethodArg::PosteriorOnly => Method::PosteriorOnly,
+        }
+    }
+}
+
+/// What `plan` ended with.
+enum Outcome {
+    Reached,
+    Unreachable,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Plan(args) => plan(&args),
+    };
+    match result {
+        Ok(Outcome::Reached) => ExitCode::SUCCESS,
+        Ok(Outcome::Unreachable) => ExitCode::from(2),
+        Err(error) => {
+            eprintln!("astron: {error:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn resolve_knowledge(world: &World, argument: Option<&str>) -> anyhow::Result<Knowledge> {
+    let choice = match argument {
+        None => world.knowledge.clone(),
+        Some("astron") => KnowledgeChoice::Astron,
+        Some("wdag") => KnowledgeChoice::Wdag,
+        Some(path) => KnowledgeChoice::File(PathBuf::from(path)),
+    };
+    match choice {
+        KnowledgeChoice::Astron => Ok(Knowledge::astron()),
+        KnowledgeChoice::Wdag => Err(anyhow!(
+            "the `wdag` knowledge (Table 3.1) needs the world-state-dependent action graph, which this build does not have yet"
+        )),
+        KnowledgeChoice::File(path) => Ok(load_knowledge(&path)?),
+    }
+}
+
+fn plan(args: &PlanArgs) -> anyhow::Result<Outcome> {
+    let world = planner::scenario::load_scenario(&args.scenario)?;
+    let knowledge = resolve_knowledge(&world, args.knowledge.as_deref())?;
+    let method = Method::from(args.method);
+
+    let started = Instant::now();
+    let graph = methods::build(&world, &knowledge, method, &ActionGraphParams::default())
+        .with_context(|| format!("{}: building the action graph", args.scenario.display()))?;
+    let built = Instant::now();
+    let result = graph.plan(&knowledge);
+    let planned = Instant::now();
+    let execution = result
+        .best_plan()
+        .map(|plan| planner::executability::check_plan(&world, &knowledge, plan).map(|_| ()));
+
+    let report = report::PlanReport::new(
+        &world,
+        &knowledge,
+        method.name(),
+        (
+            graph.graph.layers.len(),
+            graph.graph.node_count(),
+            graph.graph.edge_count(),
+        ),
+        (
+            (built - started).as_secs_f64() * 1e3,
+            (planned - built).as_secs_f64() * 1e3,
+        ),
+        &result,
+        execution.as_ref(),
+    );
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", report.to_text(&knowledge));
+    }
+    if let Some(out) = &args.svg {
+        let title = format!("{} · {}", world.name, method.name());
+        write_file(
+            out,
+            &svg::render(&world, &graph.graph, &result, &knowledge, &title),
+        )?;
+    }
+    Ok(if report.best.is_some() {
+        Outcome::Reached
+    } else {
+        Outcome::Unreachable
+    })
+}
+
+fn write_file(path: &Path, contents: &str) -> anyhow::Result<()> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    std::fs::write(path, contents).with_context(|| format!("writing {}", path.display()))
+}

@@ -1,0 +1,176 @@
+//! The executability check (Table 2.8): replays a plan against the world, state by state, and
+//! says whether every step can really be done.
+//!
+//! A movement step is executable when the robot disc sweeps every segment of its path without
+//! touching an obstacle of the current state. An action step is executable when the robot may
+//! use the action, the instance's conditions hold in the current state, the robot stands within
+//! the action distance (plus [`POSITION_TOLERANCE`]) of the target, and nothing but the target
+//! is on the line from the robot to it. The action's effect then changes the state. The plan
+//! must end at the goal.
+
+use crate::action_graph::{collision_world, Plan, PlanStep};
+use crate::geometry::{ObstacleKey, Point};
+use crate::knowledge::{Effect, Knowledge};
+use crate::world::{ObjectIndex, World, WorldState};
+
+/// Slack on the action distance and the goal position, metres.
+pub const POSITION_TOLERANCE: f64 = 0.05;
+/// Slack on clearance: a sweep that comes this close to touching still passes, metres.
+const CLEARANCE_TOLERANCE: f64 = 1e-6;
+
+/// Why a plan cannot be executed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ExecutionFailure {
+    /// A movement segment runs into an obstacle of the current state.
+    Collision {
+        /// Step index.
+        step: usize,
+        /// Segment start.
+        from: Point,
+        /// Segment end.
+        to: Point,
+        /// The obstacle hit.
+        obstacle: ObstacleKey,
+    },
+    /// The robot may not, or cannot, execute the action.
+    ActionUnavailable {
+        /// Step index.
+        step: usize,
+    },
+    /// The target or affected object does not meet the action's condition now.
+    ConditionFails {
+        /// Step index.
+        step: usize,
+    },
+    /// The robot is too far from the target.
+    TooFar {
+        /// Step index.
+        step: usize,
+        /// Distance from the robot to the target centre, metres.
+        distance: f64,
+    },
+    /// Something stands between the robot and the target.
+    NoLineOfSight {
+        /// Step index.
+        step: usize,
+    },
+    /// A step starts somewhere else than where the previous one ended.
+    Discontinuous {
+        /// Step index.
+        step: usize,
+    },
+    /// The plan does not end at the goal.
+    GoalMissed,
+}
+
+impl ExecutionFailure {
+    /// One line for people.
+    pub fn describe(&self, world: &World) -> String {
+        match self {
+            ExecutionFailure::Collision {
+                step,
+                from,
+                to,
+                obstacle,
+            } => format!(
+                "step {step}: moving from ({:.2}, {:.2}) to ({:.2}, {:.2}) hits {}",
+                from.x,
+                from.y,
+                to.x,
+                to.y,
+                world.obstacle_name(*obstacle)
+            ),
+            ExecutionFailure::ActionUnavailable { step } => {
+                format!("step {step}: the robot cannot execute this action")
+            }
+            ExecutionFailure::ConditionFails { step } => {
+                format!("step {step}: the action's condition does not hold in the world at that time")
+            }
+            ExecutionFailure::TooFar { step, distance } => {
+                format!("step {step}: the robot is {distance:.2} m from the target, too far to act")
+            }
+            ExecutionFailure::NoLineOfSight { step } => {
+                format!("step {step}: the target is not in line of sight")
+            }
+            ExecutionFailure::Discontinuous { step } => {
+                format!("step {step}: starts away from where the previous step ended")
+            }
+            ExecutionFailure::GoalMissed => "the plan does not end at the goal".to_owned(),
+        }
+    }
+}
+
+/// Replays `plan` from the world's initial state; `Ok` with the final state when executable.
+pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<WorldState, ExecutionFailure> {
+    let radius = world.robot.radius();
+    let mut state = WorldState::default();
+    let mut position = world.robot.pose.position;
+    for (step, plan_step) in plan.steps.iter().enumerate() {
+        match plan_step {
+            PlanStep::Movement { path, .. } => {
+                let collision = collision_world(world, &state);
+                if path
+                    .first()
+                    .is_some_and(|p| (p - position).norm() > POSITION_TOLERANCE)
+                {
+                    return Err(ExecutionFailure::Discontinuous { step });
+                }
+                for segment in path.windows(2) {
+                    if let Some(obstacle) = collision.first_segment_blocker(
+                        &segment[0],
+                        &segment[1],
+                        radius - CLEARANCE_TOLERANCE,
+                        |_| false,
+                    ) {
+                        return Err(ExecutionFailure::Collision {
+                            step,
+                            from: segment[0],
+                            to: segment[1],
+                            obstacle,
+                        });
+                    }
+                }
+                if let Some(last) = path.last() {
+                    position = *last;
+                }
+            }
+            PlanStep::Action { instance, at, .. } => {
+                if (at - position).norm() > POSITION_TOLERANCE {
+                    return Err(ExecutionFailure::Discontinuous { step });
+                }
+                if !knowledge.robot_can(world, instance.action) {
+                    return Err(ExecutionFailure::ActionUnavailable { step });
+                }
+                if !knowledge.applicable(world, &state, instance) {
+                    return Err(ExecutionFailure::ConditionFails { step });
+                }
+                let action = &knowledge.actions[instance.action];
+                let target = world.objects[instance.target].pose.position;
+                let distance = (target - at).norm();
+                if distance > action.distance + POSITION_TOLERANCE {
+                    return Err(ExecutionFailure::TooFar { step, distance });
+                }
+                let collision = collision_world(world, &state);
+                let target_key = ObstacleKey::Object(instance.target);
+                if !collision.line_of_sight(at, &target, |k| k == target_key) {
+                    return Err(ExecutionFailure::NoLineOfSight { step });
+                }
+                apply_effect(&mut state, instance.affected, action.effect);
+            }
+        }
+    }
+    if let Some(goal) = world.task.goal {
+        if (goal - position).norm() > POSITION_TOLERANCE {
+            return Err(ExecutionFailure::GoalMissed);
+        }
+    }
+    Ok(state)
+}
+
+fn apply_effect(state: &mut WorldState, object: ObjectIndex, effect: Effect) {
+    match effect {
+        Effect::Removed => {
+            state.removed.insert(object);
+        }
+    }
+}

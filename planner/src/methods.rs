@@ -1,0 +1,309 @@
+//! Planning methods behind `astron plan --method`: the action graph and the comparison methods
+//! of Table 2.8.
+//!
+//! - `action-graph`: [`ActionGraph`] over all layers.
+//! - `prior-only`: one layer in which every object that is both the target and the affected
+//!   object of an applicable action (a standing person asked to let the robot through, a chair
+//!   the robot moves) is passable, at that action's cost. A plan crossing such an object asks or
+//!   acts where its path first touches the object. Actions on one object that change another
+//!   (speech2) cannot be expressed in one layer and are missing.
+//! - `posterior-only`: one layer in which every object some applicable action would change is
+//!   already gone; the actions that would remove them are missing, so its plans are cheap and,
+//!   where they pass a removed object, not executable.
+
+use crate::action_graph::{
+    best_strategy, shorten_plan, ActionGraph, ActionGraphBuildError, ActionGraphParams, Plan, PlanStep,
+    PlanningResult,
+};
+use crate::geometry::{Obstacle, ObstacleKey, Point};
+use crate::knowledge::{ActionInstance, Knowledge};
+use crate::world::{ObjectIndex, World, WorldState};
+
+/// A planning method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Method {
+    /// The multi-layer action graph (the default).
+    ActionGraph,
+    /// One layer, interactable objects passable at their action's cost.
+    PriorOnly,
+    /// One layer, objects actions would clear already gone, no actions.
+    PosteriorOnly,
+}
+
+impl Method {
+    /// Every method, in CLI order.
+    pub const ALL: [Method; 3] = [Method::ActionGraph, Method::PriorOnly, Method::PosteriorOnly];
+
+    /// The CLI and JSON name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::ActionGraph => "action-graph",
+            Method::PriorOnly => "prior-only",
+            Method::PosteriorOnly => "posterior-only",
+        }
+    }
+
+    /// The method with this CLI name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// A graph built by one method, ready to plan on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodGraph {
+    /// The method.
+    pub method: Method,
+    /// The graph; one layer for the comparison methods.
+    pub graph: ActionGraph,
+    /// The world the method plans in: the scenario's, or for posterior-only the one with the
+    /// clearable objects gone. Plans are shortened against it.
+    pub model: World,
+    /// Prior-only: the actions that make each edge of the single layer passable, with the
+    /// parameter along the edge (from its lower-index node) where the robot first touches the
+    /// object. Empty for the other methods.
+    crossings: Vec<Vec<Crossing>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Crossing {
+    instance: ActionInstance,
+    object: ObjectIndex,
+    cost: f64,
+}
+
+/// Builds the graph of `method`.
+pub fn build(
+    world: &World,
+    knowledge: &Knowledge,
+    method: Method,
+    params: &ActionGraphParams,
+) -> Result<MethodGraph, ActionGraphBuildError> {
+    match method {
+        Method::ActionGraph => Ok(MethodGraph {
+            method,
+            graph: ActionGraph::build(world, knowledge, params)?,
+            model: world.clone(),
+            crossings: Vec::new(),
+        }),
+        Method::PosteriorOnly => {
+            let initial = WorldState::default();
+            let cleared: Vec<ObjectIndex> = knowledge
+                .instances(world, &initial)
+                .iter()
+                .map(|i| i.affected)
+                .collect();
+            let relaxed = without_objects(world, &cleared);
+            Ok(MethodGraph {
+                method,
+                graph: ActionGraph::build(&relaxed, &no_actions(knowledge), params)?,
+                model: relaxed,
+                crossings: Vec::new(),
+            })
+        }
+        Method::PriorOnly => {
+            let initial = WorldState::default();
+            // The cheapest self-affecting action per object; knowledge order breaks ties.
+            let mut interactable: Vec<(ObjectIndex, ActionInstance)> = Vec::new();
+            for instance in knowledge.instances(world, &initial) {
+                if instance.affected != instance.target {
+                    continue;
+                }
+                let cost = knowledge.actions[instance.action].cost;
+                match interactable.iter_mut().find(|(o, _)| *o == instance.target) {
+                    Some((_, known)) if knowledge.actions[known.action].cost > cost => *known = instance,
+                    Some(_) => {}
+                    None => interactable.push((instance.target, instance)),
+                }
+            }
+            let objects: Vec<ObjectIndex> = interactable.iter().map(|(o, _)| *o).collect();
+            let relaxed = without_objects(world, &objects);
+            let mut graph = ActionGraph::build(&relaxed, &no_actions(knowledge), params)?;
+            let radius = graph.radius;
+            let obstacles: Vec<(Obstacle, ActionInstance)> = interactable
+                .iter()
+                .filter_map(|&(object, instance)| {
+                    let o = &world.objects[object];
+                    Some((
+                        Obstacle::new(ObstacleKey::Object(object), o.shape?, o.pose),
+                        instance,
+                    ))
+                })
+                .collect();
+            let layer = &mut graph.layers[0];
+            let mut crossings = Vec::with_capacity(layer.edges.len());
+            for edge in &mut layer.edges {
+                let (from, to) = (layer.nodes[edge.from], layer.nodes[edge.to]);
+                let mut crossed = Vec::new();
+                for (obstacle, instance) in &obstacles {
+                    if obstacle.distance_to_segment(&from, &to) < radius {
+                        let cost = knowledge.actions[instance.action].cost;
+                        edge.cost += cost;
+                        crossed.push(Crossing {
+                            instance: *instance,
+                            object: instance.target,
+                            cost,
+                        });
+                    }
+                }
+                crossings.push(crossed);
+            }
+            Ok(MethodGraph {
+                method,
+                graph,
+                model: world.clone(),
+                crossings,
+            })
+        }
+    }
+}
+
+impl MethodGraph {
+    /// Plans on the graph: one result per strategy, each plan shortened
+    /// ([`shorten_plan`]) and costed as driven.
+    pub fn plan(&self, knowledge: &Knowledge) -> PlanningResult {
+        let mut result = self.graph.plan();
+        for strategy in &mut result.strategies {
+            if let Some(mut plan) = strategy.plan.take() {
+                if self.method == Method::PriorOnly {
+                    plan = self.insert_crossing_actions(&self.model, plan);
+                    strategy.changes = plan_changes(&plan);
+                }
+                let plan = shorten_plan(&self.model, knowledge, &plan);
+                strategy.cost = Some(plan.cost);
+                strategy.plan = Some(plan);
+            }
+        }
+        result.best = best_strategy(&result.strategies);
+        result
+    }
+
+    /// Prior-only: splits each movement where it first touches a passable object and inserts
+    /// that object's action there.
+    fn insert_crossing_actions(&self, world: &World, plan: Plan) -> Plan {
+        let radius = self.graph.radius;
+        let layer = &self.graph.layers[0];
+        let mut done: Vec<ObjectIndex> = Vec::new();
+        let mut steps = Vec::new();
+        for step in plan.steps {
+            let PlanStep::Movement { path, .. } = step else {
+                steps.push(step);
+                continue;
+            };
+            let mut current = vec![path[0]];
+            for segment in path.windows(2) {
+                let (from, to) = (segment[0], segment[1]);
+                let edge = layer.edges.iter().position(|e| {
+                    let (a, b) = (layer.nodes[e.from], layer.nodes[e.to]);
+                    (a == from && b == to) || (a == to && b == from)
+                });
+                let mut hits: Vec<(f64, Crossing)> = edge
+                    .map(|e| self.crossings[e].as_slice())
+                    .unwrap_or(&[])
+                    .iter()
+                    .filter(|c| !done.contains(&c.object))
+                    .map(|c| {
+                        let object = &world.objects[c.object];
+                        let obstacle = object
+                            .shape
+                            .map(|shape| Obstacle::new(ObstacleKey::Object(c.object), shape, object.pose));
+                        let t = obstacle.map_or(0.0, |o| entry_parameter(&o, &from, &to, radius));
+                        (t, *c)
+                    })
+                    .collect();
+                hits.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.object.cmp(&b.1.object)));
+                for (t, crossing) in hits {
+                    let at = from + (to - from) * t;
+                    if (at - *current.last().unwrap_or(&at)).norm() > 1e-12 {
+                        current.push(at);
+                    }
+                    if current.len() > 1 {
+                        steps.push(movement(std::mem::take(&mut current)));
+                    }
+                    current = vec![at];
+                    done.push(crossing.object);
+                    steps.push(PlanStep::Action {
+                        instance: crossing.instance,
+                        at,
+                        cost: crossing.cost,
+                    });
+                }
+                current.push(to);
+            }
+            if current.len() > 1 {
+                steps.push(movement(current));
+            }
+        }
+        let cost = steps.iter().map(PlanStep::cost).sum();
+        Plan { steps, cost }
+    }
+}
+
+/// The changes a plan's actions make, in order.
+pub fn plan_changes(plan: &Plan) -> Vec<crate::action_graph::Change> {
+    plan.steps
+        .iter()
+        .filter_map(|step| match step {
+            PlanStep::Action { instance, .. } => Some(crate::action_graph::Change {
+                object: instance.affected,
+                effect: crate::knowledge::Effect::Removed,
+            }),
+            PlanStep::Movement { .. } => None,
+        })
+        .collect()
+}
+
+fn movement(path: Vec<Point>) -> PlanStep {
+    let cost = path.windows(2).map(|s| (s[1] - s[0]).norm()).sum();
+    PlanStep::Movement { path, cost }
+}
+
+/// The first parameter t in [0, 1] where a disc of `radius` at `from + t (to − from)` touches
+/// the (convex) obstacle, or the parameter of closest approach if it never does. The distance
+/// along a line to a convex set is convex, so a ternary search finds the closest approach and a
+/// bisection before it the entry.
+fn entry_parameter(obstacle: &Obstacle, from: &Point, to: &Point, radius: f64) -> f64 {
+    let at = |t: f64| obstacle.distance_to_point(&(from + (to - from) * t));
+    if at(0.0) < radius {
+        return 0.0;
+    }
+    let (mut low, mut high) = (0.0, 1.0);
+    for _ in 0..60 {
+        let a = low + (high - low) / 3.0;
+        let b = high - (high - low) / 3.0;
+        if at(a) <= at(b) {
+            high = b;
+        } else {
+            low = a;
+        }
+    }
+    let closest = 0.5 * (low + high);
+    if at(closest) >= radius {
+        return closest;
+    }
+    let (mut outside, mut inside) = (0.0, closest);
+    for _ in 0..60 {
+        let middle = 0.5 * (outside + inside);
+        if at(middle) < radius {
+            inside = middle;
+        } else {
+            outside = middle;
+        }
+    }
+    outside
+}
+
+fn without_objects(world: &World, objects: &[ObjectIndex]) -> World {
+    let mut relaxed = world.clone();
+    for &object in objects {
+        relaxed.objects[object].shape = None;
+    }
+    relaxed
+}
+
+fn no_actions(knowledge: &Knowledge) -> Knowledge {
+    Knowledge {
+        actions: knowledge.actions.clone(),
+        max_changes: 0,
+    }
+}

@@ -1,0 +1,578 @@
+//! The movement graph (§2.3.2): places the robot can be and straight moves between them, taken
+//! from a generalized Voronoi diagram of the obstacles.
+//!
+//! Construction:
+//! 1. every obstacle outline (and the map border) is sampled as points no further apart than
+//!    [`MovementParams::sample_spacing`], each point tagged with its obstacle;
+//! 2. the Delaunay triangulation of the samples (spade) gives the Voronoi diagram as its dual; a
+//!    Voronoi edge is kept when its dual Delaunay edge joins samples of two *different* obstacles,
+//!    which leaves the generalized Voronoi diagram: the curves equidistant from two obstacles;
+//! 3. Voronoi vertices (circumcentres) where the robot disc does not fit, and edges it cannot
+//!    sweep, are removed (exact parry2d-f64 clearance against the obstacle shapes, not the
+//!    samples);
+//! 4. chains of degree-2 nodes are merged greedily while the merged straight edge stays
+//!    collision-free;
+//! 5. Delaunay edges between the remaining nodes are added as shortcuts where collision-free.
+//!
+//! Edge cost is Euclidean length. The result depends only on the input order of obstacles and
+//! spade's deterministic triangulation: same input, same graph.
+
+use std::collections::{BTreeSet, HashMap};
+
+use spade::{DelaunayTriangulation, HasPosition, Triangulation};
+
+use crate::geometry::{sample_segment, CollisionWorld, ObstacleKey, Point};
+
+/// Parameters of the movement graph construction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MovementParams {
+    /// Largest distance between two outline samples, metres. Smaller is closer to the exact
+    /// generalized Voronoi diagram and slower.
+    pub sample_spacing: f64,
+    /// Voronoi vertices closer than this are one node, metres (regular sampling produces many
+    /// co-circular samples and so zero-length Voronoi edges).
+    pub merge_distance: f64,
+}
+
+impl Default for MovementParams {
+    fn default() -> Self {
+        Self {
+            sample_spacing: 0.05,
+            merge_distance: 0.005,
+        }
+    }
+}
+
+/// An undirected edge between two nodes, with its cost (length, metres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Edge {
+    /// Lower node index.
+    pub from: usize,
+    /// Higher node index.
+    pub to: usize,
+    /// Length, metres.
+    pub cost: f64,
+}
+
+/// Places and collision-free straight moves between them for a disc robot.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MovementGraph {
+    /// Node positions in the map frame.
+    pub nodes: Vec<Point>,
+    /// Undirected edges, each once, sorted by `(from, to)`.
+    pub edges: Vec<Edge>,
+}
+
+/// Errors of [`MovementGraph::build`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum MovementBuildError {
+    /// A sample was not a finite point (the world has a non-finite number).
+    #[error("an obstacle outline has a non-finite coordinate")]
+    NonFiniteSample,
+    /// The sample spacing is not a positive number.
+    #[error("the sample spacing must be positive")]
+    InvalidSpacing,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    position: spade::Point2<f64>,
+    owner: ObstacleKey,
+}
+
+impl HasPosition for Sample {
+    type Scalar = f64;
+    fn position(&self) -> spade::Point2<f64> {
+        self.position
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct NodeSite {
+    position: spade::Point2<f64>,
+}
+
+impl HasPosition for NodeSite {
+    type Scalar = f64;
+    fn position(&self) -> spade::Point2<f64> {
+        self.position
+    }
+}
+
+/// Converts to spade's point type (the crate's one other boundary besides parry).
+pub(crate) fn to_spade(point: &Point) -> spade::Point2<f64> {
+    spade::Point2::new(point.x, point.y)
+}
+
+/// Delaunay neighbour pairs `(i, j)`, `i < j`, of the given points (indices into `points`).
+/// Points closer than a micrometre to an earlier one are merged into it by spade, so their
+/// index never appears.
+pub(crate) fn delaunay_pairs(points: &[Point]) -> Vec<(usize, usize)> {
+    let mut triangulation: DelaunayTriangulation<NodeSite> = DelaunayTriangulation::new();
+    let mut vertex_to_point = Vec::with_capacity(points.len());
+    for (index, point) in points.iter().enumerate() {
+        if !(point.x.is_finite() && point.y.is_finite()) {
+            continue;
+        }
+        if let Ok(handle) = triangulation.insert(NodeSite {
+            position: to_spade(point),
+        }) {
+            if handle.index() == vertex_to_point.len() {
+                vertex_to_point.push(index);
+            }
+        }
+    }
+    let mut pairs: Vec<(usize, usize)> = triangulation
+        .undirected_edges()
+        .map(|edge| {
+            let [a, b] = edge.vertices();
+            let (a, b) = (vertex_to_point[a.fix().index()], vertex_to_point[b.fix().index()]);
+            (a.min(b), a.max(b))
+        })
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs
+}
+
+impl MovementGraph {
+    /// Builds the movement graph of `world` for a disc robot of `radius`.
+    ///
+    /// ```
+    /// use planner::geometry::{Aabb, CollisionWorld, Point};
+    /// use planner::movement::{MovementGraph, MovementParams};
+    /// let room = CollisionWorld::new(
+    ///     Aabb { min: Point::new(0.0, 0.0), max: Point::new(3.0, 2.0) },
+    ///     Vec::new(),
+    /// );
+    /// let graph = MovementGraph::build(&room, 0.2, &MovementParams::default()).unwrap();
+    /// assert!(!graph.nodes.is_empty());
+    /// ```
+    pub fn build(
+        world: &CollisionWorld,
+        radius: f64,
+        params: &MovementParams,
+    ) -> Result<Self, MovementBuildError> {
+        if params.sample_spacing.is_nan() || params.sample_spacing <= 0.0 {
+            return Err(MovementBuildError::InvalidSpacing);
+        }
+        let samples = sample_world(world, params.sample_spacing);
+        if samples
+            .iter()
+            .any(|s| !(s.position.x.is_finite() && s.position.y.is_finite()))
+        {
+            return Err(MovementBuildError::NonFiniteSample);
+        }
+        let (nodes, edges) = voronoi_skeleton(world, radius, params, samples);
+        let (nodes, mut edges) = merge_chains(world, radius, &nodes, &edges);
+        add_shortcuts(world, radius, &nodes, &mut edges);
+        let mut graph = MovementGraph {
+            edges: edges
+                .into_iter()
+                .map(|(from, to)| Edge {
+                    from,
+                    to,
+                    cost: (nodes[to] - nodes[from]).norm(),
+                })
+                .collect(),
+            nodes,
+        };
+        graph.edges.sort_by_key(|e| (e.from, e.to));
+        Ok(graph)
+    }
+
+    /// Neighbour lists, `(neighbour, cost)` per node, in edge order.
+    pub fn adjacency(&self) -> Vec<Vec<(usize, f64)>> {
+        let mut adjacency = vec![Vec::new(); self.nodes.len()];
+        for edge in &self.edges {
+            adjacency[edge.from].push((edge.to, edge.cost));
+            adjacency[edge.to].push((edge.from, edge.cost));
+        }
+        adjacency
+    }
+}
+
+fn sample_world(world: &CollisionWorld, spacing: f64) -> Vec<Sample> {
+    let mut points = Vec::new();
+    let mut samples = Vec::new();
+    let (min, max) = (world.map.min, world.map.max);
+    let corners = [min, Point::new(max.x, min.y), max, Point::new(min.x, max.y)];
+    for (side, from) in corners.iter().enumerate() {
+        sample_segment(*from, corners[(side + 1) % 4], spacing, false, &mut points);
+        samples.extend(points.drain(..).map(|p| Sample {
+            position: to_spade(&p),
+            owner: ObstacleKey::BorderSide(side as u8),
+        }));
+    }
+    for obstacle in &world.obstacles {
+        obstacle
+            .shape
+            .sample_outline(&obstacle.pose, spacing, &mut points);
+        samples.extend(points.drain(..).map(|p| Sample {
+            position: to_spade(&p),
+            owner: obstacle.key,
+        }));
+    }
+    samples
+}
+
+/// Steps 2–3: the generalized Voronoi diagram, restricted to where the robot fits.
+fn voronoi_skeleton(
+    world: &CollisionWorld,
+    radius: f64,
+    params: &MovementParams,
+    samples: Vec<Sample>,
+) -> (Vec<Point>, BTreeSet<(usize, usize)>) {
+    // Canonical input order: the diagram, and so the plan, must not depend on the order of the
+    // objects in the scenario (ties among co-circular samples are otherwise broken by it).
+    let mut samples = samples;
+    samples.sort_by(|a, b| {
+        a.position
+            .x
+            .total_cmp(&b.position.x)
+            .then(a.position.y.total_cmp(&b.position.y))
+            .then(a.owner.cmp(&b.owner))
+    });
+    // Bulk loading only fails on non-finite input, which `build` has ruled out.
+    let triangulation: DelaunayTriangulation<Sample> =
+        DelaunayTriangulation::bulk_load(samples).unwrap_or_default();
+    let face_count = triangulation.num_all_faces();
+    // Per face: the node it became, `None` if the robot does not fit there; filled lazily.
+    let mut face_node: Vec<Option<Option<usize>>> = vec![None; face_count];
+    let mut nodes: Vec<Point> = Vec::new();
+    let mut node_by_cell: HashMap<(i64, i64), usize> = HashMap::new();
+    let mut edges = BTreeSet::new();
+
+    let mut node_of_face =
+        |face: spade::handles::FaceHandle<'_, spade::handles::InnerTag, Sample, (), (), ()>,
+         nodes: &mut Vec<Point>| {
+            let index = face.fix().index();
+            if let Some(known) = face_node[index] {
+                return known;
+            }
+            let (centre, circumradius_squared) = face.circumcircle();
+            let centre = Point::new(centre.x, centre.y);
+            // The circumradius is the distance to the nearest samples: a cheap lower bound test
+            // before the exact query against the shapes.
+            let fits = circumradius_squared.sqrt() + params.sample_spacing >= radius
+                && world.border_clearance(&centre) >= radius
+                && world.point_free(&centre, radius);
+            let result = fits.then(|| {
+                let cell = (
+                    (centre.x / params.merge_distance).round() as i64,
+                    (centre.y / params.merge_distance).round() as i64,
+                );
+                *node_by_cell.entry(cell).or_insert_with(|| {
+                    nodes.push(centre);
+                    nodes.len() - 1
+                })
+            });
+            face_node[index] = Some(result);
+            result
+        };
+
+    for edge in triangulation.undirected_edges() {
+        let [a, b] = edge.vertices();
+        if a.data().owner == b.data().owner {
+            continue;
+        }
+        let directed = edge.as_directed();
+        let (Some(left), Some(right)) = (directed.face().as_inner(), directed.rev().face().as_inner()) else {
+            continue;
+        };
+        let (Some(from), Some(to)) = (node_of_face(left, &mut nodes), node_of_face(right, &mut nodes)) else {
+            continue;
+        };
+        if from == to {
+            continue;
+        }
+        let key = (from.min(to), from.max(to));
+        if edges.contains(&key) {
+            continue;
+        }
+        if world.segment_free(&nodes[from], &nodes[to], radius) {
+            edges.insert(key);
+        }
+    }
+    (nodes, edges)
+}
+
+/// Step 4: replaces chains of degree-2 nodes by as few straight collision-free edges as the
+/// greedy walk along the chain finds. Returns the kept nodes (re-indexed) and edges.
+fn merge_chains(
+    world: &CollisionWorld,
+    radius: f64,
+    nodes: &[Point],
+    edges: &BTreeSet<(usize, usize)>,
+) -> (Vec<Point>, BTreeSet<(usize, usize)>) {
+    let mut adjacency = vec![Vec::new(); nodes.len()];
+    for &(a, b) in edges {
+        adjacency[a].push(b);
+        adjacency[b].push(a);
+    }
+    let is_junction = |n: usize| adjacency[n].len() != 2;
+    let mut visited_edges: BTreeSet<(usize, usize)> = BTreeSet::new();
+    let mut merged: BTreeSet<(usize, usize)> = BTreeSet::new();
+
+    let walk = |start: usize,
+                first: usize,
+                merged: &mut BTreeSet<(usize, usize)>,
+                visited: &mut BTreeSet<(usize, usize)>| {
+        let mut chain = vec![start];
+        let (mut previous, mut current) = (start, first);
+        loop {
+            visited.insert((previous.min(current), previous.max(current)));
+            chain.push(current);
+            if is_junction(current) || current == start {
+                break;
+            }
+            let next = if adjacency[current][0] == previous {
+                adjacency[current][1]
+            } else {
+                adjacency[current][0]
+            };
+            previous = current;
+            current = next;
+        }
+        let mut anchor = 0;
+        while anchor + 1 < chain.len() {
+            let mut reach = anchor + 1;
+            while reach + 1 < chain.len()
+                && world.segment_free(&nodes[chain[anchor]], &nodes[chain[reach + 1]], radius)
+            {
+                reach += 1;
+            }
+            let (a, b) = (chain[anchor], chain[reach]);
+            if a != b {
+                merged.insert((a.min(b), a.max(b)));
+            }
+            anchor = reach;
+        }
+    };
+
+    for node in 0..nodes.len() {
+        if !is_junction(node) {
+            continue;
+        }
+        for &neighbour in &adjacency[node] {
+            if !visited_edges.contains(&(node.min(neighbour), node.max(neighbour))) {
+                walk(node, neighbour, &mut merged, &mut visited_edges);
+            }
+        }
+    }
+    // What is left are cycles made only of degree-2 nodes: start each at its lowest node.
+    for node in 0..nodes.len() {
+        for &neighbour in &adjacency[node] {
+            if !visited_edges.contains(&(node.min(neighbour), node.max(neighbour))) {
+                walk(node, neighbour, &mut merged, &mut visited_edges);
+            }
+        }
+    }
+
+    let mut new_index = vec![usize::MAX; nodes.len()];
+    let mut kept = Vec::new();
+    for &(a, b) in &merged {
+        for n in [a, b] {
+            if new_index[n] == usize::MAX {
+                new_index[n] = usize::MAX - 1;
+            }
+        }
+    }
+    for (n, slot) in new_index.iter_mut().enumerate() {
+        if *slot == usize::MAX - 1 {
+            *slot = kept.len();
+            kept.push(nodes[n]);
+        }
+    }
+    let edges = merged
+        .into_iter()
+        .map(|(a, b)| {
+            let (a, b) = (new_index[a], new_index[b]);
+            (a.min(b), a.max(b))
+        })
+        .collect();
+    (kept, edges)
+}
+
+/// Step 5: Delaunay edges between nodes as shortcuts where the robot can sweep them.
+fn add_shortcuts(world: &CollisionWorld, radius: f64, nodes: &[Point], edges: &mut BTreeSet<(usize, usize)>) {
+    for (a, b) in delaunay_pairs(nodes) {
+        if !edges.contains(&(a, b)) && world.segment_free(&nodes[a], &nodes[b], radius) {
+            edges.insert((a, b));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Aabb, Obstacle, Pose, Shape};
+
+    fn room_with_table() -> CollisionWorld {
+        CollisionWorld::new(
+            Aabb {
+                min: Point::new(0.0, 0.0),
+                max: Point::new(4.0, 3.0),
+            },
+            vec![Obstacle::new(
+                ObstacleKey::Object(0),
+                Shape::Rect {
+                    length: 1.2,
+                    width: 0.8,
+                },
+                Pose::new(2.0, 1.5, 0.3),
+            )],
+        )
+    }
+
+    fn components(graph: &MovementGraph) -> usize {
+        let adjacency = graph.adjacency();
+        let mut seen = vec![false; graph.nodes.len()];
+        let mut count = 0;
+        for start in 0..graph.nodes.len() {
+            if seen[start] {
+                continue;
+            }
+            count += 1;
+            let mut stack = vec![start];
+            seen[start] = true;
+            while let Some(n) = stack.pop() {
+                for &(m, _) in &adjacency[n] {
+                    if !seen[m] {
+                        seen[m] = true;
+                        stack.push(m);
+                    }
+                }
+            }
+        }
+        count
+    }
+
+    #[test]
+    fn graph_around_table_is_connected_and_collision_free() {
+        let world = room_with_table();
+        let graph = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
+        assert!(graph.nodes.len() >= 4, "{} nodes", graph.nodes.len());
+        assert_eq!(components(&graph), 1);
+        for node in &graph.nodes {
+            assert!(world.point_free(node, 0.22));
+        }
+        for edge in &graph.edges {
+            assert!(world.segment_free(&graph.nodes[edge.from], &graph.nodes[edge.to], 0.22));
+        }
+        // The table is surrounded: some node on each side of it.
+        assert!(graph.nodes.iter().any(|p| p.x < 1.3));
+        assert!(graph.nodes.iter().any(|p| p.x > 2.7));
+        assert!(graph.nodes.iter().any(|p| p.y < 0.9));
+        assert!(graph.nodes.iter().any(|p| p.y > 2.1));
+    }
+
+    #[test]
+    fn gap_narrower_than_robot_has_no_edge_through_it() {
+        // Two tables leave a 0.3 m gap; a 0.22 m robot (0.44 m wide) cannot pass it.
+        let world = CollisionWorld::new(
+            Aabb {
+                min: Point::new(0.0, 0.0),
+                max: Point::new(4.0, 2.0),
+            },
+            vec![
+                Obstacle::new(
+                    ObstacleKey::Object(0),
+                    Shape::Rect {
+                        length: 0.1,
+                        width: 0.85,
+                    },
+                    Pose::new(2.0, 0.425, 0.0),
+                ),
+                Obstacle::new(
+                    ObstacleKey::Object(1),
+                    Shape::Rect {
+                        length: 0.1,
+                        width: 0.85,
+                    },
+                    Pose::new(2.0, 1.575, 0.0),
+                ),
+            ],
+        );
+        let graph = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
+        assert_eq!(components(&graph), 2);
+        let wide = MovementGraph::build(&world, 0.1, &MovementParams::default()).unwrap();
+        assert_eq!(components(&wide), 1);
+    }
+
+    #[test]
+    fn building_twice_gives_the_same_graph() {
+        let world = room_with_table();
+        let first = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
+        let second = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
+        assert_eq!(first, second);
+    }
+
+    fn obstacle_strategy() -> impl proptest::strategy::Strategy<Value = Obstacle> {
+        use proptest::prelude::*;
+        (
+            0.3f64..5.7,
+            0.3f64..3.7,
+            0.05f64..0.6,
+            0.05f64..0.6,
+            -3.2f64..3.2,
+            any::<bool>(),
+        )
+            .prop_map(|(x, y, a, b, yaw, round)| {
+                let shape = if round {
+                    Shape::Circle { radius: 0.5 * a }
+                } else {
+                    Shape::Rect {
+                        length: 2.0 * a,
+                        width: 2.0 * b,
+                    }
+                };
+                Obstacle::new(ObstacleKey::Object(0), shape, Pose::new(x, y, yaw))
+            })
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+
+        #[test]
+        fn movement_edges_and_nodes_are_collision_free(
+            obstacles in proptest::collection::vec(obstacle_strategy(), 0..12),
+            radius in 0.1f64..0.3,
+        ) {
+            let obstacles: Vec<Obstacle> = obstacles
+                .into_iter()
+                .enumerate()
+                .map(|(i, o)| Obstacle::new(ObstacleKey::Object(i), o.shape, o.pose))
+                .collect();
+            let world = CollisionWorld::new(
+                Aabb { min: Point::new(0.0, 0.0), max: Point::new(6.0, 4.0) },
+                obstacles,
+            );
+            let graph = MovementGraph::build(&world, radius, &MovementParams::default()).unwrap();
+            for node in &graph.nodes {
+                proptest::prop_assert!(world.point_free(node, radius), "node {node:?} collides");
+            }
+            for edge in &graph.edges {
+                let (a, b) = (graph.nodes[edge.from], graph.nodes[edge.to]);
+                proptest::prop_assert!(world.segment_free(&a, &b, radius), "edge {a:?}-{b:?} collides");
+                proptest::prop_assert!(edge.from < edge.to);
+                proptest::prop_assert!((edge.cost - (b - a).norm()).abs() < 1e-12);
+            }
+        }
+
+        #[test]
+        fn empty_room_graph_is_connected(
+            width in 1.0f64..12.0,
+            height in 1.0f64..12.0,
+            radius in 0.1f64..0.4,
+        ) {
+            let world = CollisionWorld::new(
+                Aabb { min: Point::new(-1.0, 2.0), max: Point::new(-1.0 + width, 2.0 + height) },
+                Vec::new(),
+            );
+            let graph = MovementGraph::build(&world, radius, &MovementParams::default()).unwrap();
+            proptest::prop_assert!(!graph.nodes.is_empty());
+            proptest::prop_assert_eq!(components(&graph), 1);
+        }
+    }
+}
