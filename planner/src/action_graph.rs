@@ -20,7 +20,7 @@ use std::collections::{BTreeMap, BinaryHeap};
 
 use crate::geometry::{CollisionWorld, ObstacleKey, Point};
 use crate::knowledge::{ActionInstance, Effect, Knowledge};
-use crate::movement::{delaunay_pairs, Edge, MovementBuildError, MovementGraph, MovementParams};
+use crate::movement::{Edge, MovementBuildError, MovementGraph, MovementParams, NodeTriangulation};
 use crate::world::{ObjectIndex, World, WorldState};
 
 /// Cost differences below this are ties, metres.
@@ -237,11 +237,13 @@ impl ActionGraph {
         } else {
             Vec::new()
         };
-        connect_new_nodes(&prior_world, &mut prior, movement_count, radius);
+        connect_new_nodes(&prior_world, &mut prior, movement_count, radius, None);
         graph.layers.push(prior);
 
         // Breadth-first over world states; `layer_of_state` merges duplicates.
         let mut layer_of_state: BTreeMap<WorldState, usize> = BTreeMap::from([(prior_state, 0)]);
+        // Triangulations of parent layers, shared by their children.
+        let mut parent_triangulations: BTreeMap<usize, NodeTriangulation> = BTreeMap::new();
         let mut frontier = std::collections::VecDeque::from([(0usize, pending)]);
         while let Some((parent_index, positions)) = frontier.pop_front() {
             for (node, instance) in positions {
@@ -286,7 +288,10 @@ impl ActionGraph {
                                 &state,
                             );
                         }
-                        connect_new_nodes(&layer_world, &mut layer, first_new, radius);
+                        let base = parent_triangulations
+                            .entry(parent_index)
+                            .or_insert_with(|| NodeTriangulation::new(&graph.layers[parent_index].nodes));
+                        connect_new_nodes(&layer_world, &mut layer, first_new, radius, Some(base));
                         let index = graph.layers.len();
                         graph.layers.push(layer);
                         layer_of_state.insert(state, index);
@@ -543,26 +548,18 @@ fn add_action_positions_in(
         .filter(|(_, kind)| matches!(kind, NodeKind::Movement | NodeKind::Vacated(_)))
         .map(|(p, _)| *p)
         .collect();
+    let mut triangulation = NodeTriangulation::new(&movement_nodes);
     let mut result = Vec::new();
     // Reachable nodes depend on the target only; several instances share a target.
     let mut reachable_by_target: BTreeMap<ObjectIndex, Vec<Point>> = BTreeMap::new();
     for instance in knowledge.instances(world, state) {
         let target = world.objects[instance.target].pose.position;
         let reachable = reachable_by_target.entry(instance.target).or_insert_with(|| {
-            let mut points = movement_nodes.clone();
-            points.push(target);
-            let target_index = points.len() - 1;
-            delaunay_pairs(&points)
+            triangulation
+                .neighbours_if_inserted(&target)
                 .into_iter()
-                .filter_map(|(a, b)| {
-                    if b == target_index {
-                        Some(points[a])
-                    } else if a == target_index {
-                        Some(points[b])
-                    } else {
-                        None
-                    }
-                })
+                .filter(|&n| n < movement_nodes.len())
+                .map(|n| movement_nodes[n])
                 .collect()
         });
         let distance = knowledge.actions[instance.action].distance;
@@ -591,13 +588,37 @@ fn add_action_positions_in(
 }
 
 /// Joins every node from `first_new` on to the layer: its visible Delaunay neighbours, or else
-/// the nearest visible node.
-fn connect_new_nodes(collision: &CollisionWorld, layer: &mut Layer, first_new: usize, radius: f64) {
+/// the nearest visible node. `base`, when given, is the triangulation of the nodes before
+/// `first_new` (shared by sibling layers, so it is not rebuilt for each).
+fn connect_new_nodes(
+    collision: &CollisionWorld,
+    layer: &mut Layer,
+    first_new: usize,
+    radius: f64,
+    base: Option<&NodeTriangulation>,
+) {
     let mut existing: std::collections::BTreeSet<(usize, usize)> =
         layer.edges.iter().map(|e| (e.from, e.to)).collect();
     let mut connected = vec![false; layer.nodes.len()];
-    for (a, b) in delaunay_pairs(&layer.nodes) {
-        if b < first_new || existing.contains(&(a, b)) {
+    let mut triangulation = match base {
+        Some(base) => base.clone(),
+        None => NodeTriangulation::new(&layer.nodes[..first_new]),
+    };
+    for index in first_new..layer.nodes.len() {
+        triangulation.insert(&layer.nodes[index], index);
+    }
+    let mut pairs = Vec::new();
+    for new in first_new..layer.nodes.len() {
+        for neighbour in triangulation.neighbours_at(&layer.nodes[new]) {
+            if neighbour != new && neighbour < layer.nodes.len() {
+                pairs.push((new.min(neighbour), new.max(neighbour)));
+            }
+        }
+    }
+    pairs.sort_unstable();
+    pairs.dedup();
+    for (a, b) in pairs {
+        if existing.contains(&(a, b)) {
             continue;
         }
         if collision.segment_free(&layer.nodes[a], &layer.nodes[b], radius) {
@@ -686,4 +707,148 @@ pub fn shorten_plan(model: &World, knowledge: &Knowledge, plan: &Plan) -> Plan {
     }
     let cost = steps.iter().map(PlanStep::cost).sum();
     Plan { steps, cost }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::executability::check_plan;
+    use crate::scenario::parse_scenario;
+
+    /// A 6 × 3 m room split at x = 2 (and, with `second`, at x = 4) by walls with a 0.8 m gap
+    /// at y = 1.5, each gap blocked by a chair; the robot starts left, the goal is right.
+    fn corridor(subsystems: &str, extra_robot: &str, second: bool, seated: bool) -> World {
+        let second_wall = if second {
+            r#", { "from": [4.0, 0.0], "to": [4.0, 1.1] }, { "from": [4.0, 1.9], "to": [4.0, 3.0] }"#
+        } else {
+            ""
+        };
+        let second_chair = if second {
+            r#", { "id": "chair2", "label": "chair", "pose": [4.0, 1.5, 0.0], "shape": { "rect": [0.45, 0.45] } }"#
+        } else {
+            ""
+        };
+        let person = if seated {
+            r#", { "id": "person1", "label": "person", "pose": [2.0, 1.5, 0.0], "shape": { "circle": 0.2 }, "seated_on": "chair1" }"#
+        } else {
+            ""
+        };
+        let text = format!(
+            r#"{{ "name": "corridor", "map": {{ "min": [0.0, 0.0], "max": [6.0, 3.0] }},
+  "walls": [ {{ "from": [2.0, 0.0], "to": [2.0, 1.1] }}, {{ "from": [2.0, 1.9], "to": [2.0, 3.0] }}{second_wall} ],
+  "objects": [ {{ "id": "chair1", "label": "chair", "pose": [2.0, 1.5, 0.0], "shape": {{ "rect": [0.45, 0.45] }} }}{second_chair}{person} ],
+  "robot": {{ "footprint": {{ "circle": 0.2 }}, "subsystems": [{subsystems}], "pose": [0.6, 1.5, 0.0]{extra_robot} }},
+  "task": {{ "goal": [5.4, 1.5] }} }}"#
+        );
+        parse_scenario(&text, Path::new("corridor.json")).unwrap()
+    }
+
+    fn plan(world: &World, knowledge: &Knowledge) -> (ActionGraph, PlanningResult) {
+        let graph = ActionGraph::build(world, knowledge, &ActionGraphParams::default()).unwrap();
+        let result = graph.plan();
+        (graph, result)
+    }
+
+    #[test]
+    fn chair_in_the_only_gap_needs_manipulation() {
+        let world = corridor(r#""mobile_base", "manipulator""#, "", false, false);
+        let knowledge = Knowledge::astron();
+        let (graph, result) = plan(&world, &knowledge);
+        assert_eq!(graph.layers.len(), 2);
+        assert_eq!(result.strategies[0].cost, None, "the chair blocks the gap");
+        let cost = result.strategies[1].cost.expect("moving the chair opens the gap");
+        assert_eq!(result.best, Some(1));
+        let plan = result.best_plan().unwrap();
+        let labels: Vec<&str> = plan
+            .steps
+            .iter()
+            .map(|s| match s {
+                PlanStep::Movement { .. } => "movement",
+                PlanStep::Action { instance, .. } => knowledge.actions[instance.action].label.as_str(),
+            })
+            .collect();
+        assert_eq!(labels, ["movement", "manipulation", "movement"]);
+        let PlanStep::Action {
+            at,
+            cost: action_cost,
+            ..
+        } = plan.steps[1]
+        else {
+            unreachable!()
+        };
+        assert!(
+            ((at - Point::new(2.0, 1.5)).norm() - 1.0).abs() < 1e-9,
+            "eq. 2.3: d_m = 1.0 m from the chair"
+        );
+        assert_eq!(action_cost, 0.3);
+        assert!((plan.cost - cost).abs() < 1e-9);
+        assert!(
+            cost >= (5.4 - 0.6) + 0.3 - 1e-9,
+            "no plan is shorter than the straight line plus the action"
+        );
+        assert!(check_plan(&world, &knowledge, plan).is_ok());
+    }
+
+    #[test]
+    fn seated_person_makes_chair_afford_nothing() {
+        let world = corridor(r#""mobile_base", "speaker", "manipulator""#, "", false, true);
+        let (graph, result) = plan(&world, &Knowledge::astron());
+        assert_eq!(
+            graph.layers.len(),
+            1,
+            "neither the seated person nor the occupied chair affords an action"
+        );
+        assert_eq!(result.best, None);
+    }
+
+    #[test]
+    fn robot_actions_list_disables_afforded_action() {
+        let world = corridor(
+            r#""mobile_base", "manipulator""#,
+            r#", "actions": ["movement"]"#,
+            false,
+            false,
+        );
+        let (graph, _) = plan(&world, &Knowledge::astron());
+        assert_eq!(graph.layers.len(), 1);
+    }
+
+    #[test]
+    fn holding_something_disables_manipulation() {
+        let mut world = corridor(r#""mobile_base", "manipulator""#, "", false, false);
+        world.robot.holding = Some(0);
+        let (graph, _) = plan(&world, &Knowledge::astron());
+        assert_eq!(graph.layers.len(), 1);
+    }
+
+    #[test]
+    fn two_changes_in_series_merge_equal_states() {
+        let world = corridor(r#""mobile_base", "manipulator""#, "", true, false);
+        let mut knowledge = Knowledge::astron();
+        let (graph, result) = plan(&world, &knowledge);
+        assert_eq!(graph.layers.len(), 3, "one change at most: prior, chair1, chair2");
+        assert_eq!(result.best, None);
+
+        knowledge.max_changes = 2;
+        let (graph, result) = plan(&world, &knowledge);
+        // {}, {chair1}, {chair2}, {chair1, chair2}: the last reached in both orders, one layer.
+        assert_eq!(graph.layers.len(), 4);
+        let both: Vec<&Strategy> = result
+            .strategies
+            .iter()
+            .filter(|s| s.changes.len() == 2)
+            .collect();
+        assert_eq!(both.len(), 1);
+        assert!(both[0].cost.is_some());
+        assert_eq!(result.strategies.iter().filter(|s| s.cost.is_some()).count(), 1);
+        let best = &result.strategies[result.best.unwrap()];
+        assert_eq!(
+            best.changes.iter().map(|c| c.object).collect::<Vec<_>>(),
+            [0, 1],
+            "chair1 first, then chair2"
+        );
+        assert!(check_plan(&world, &knowledge, best.plan.as_ref().unwrap()).is_ok());
+    }
 }

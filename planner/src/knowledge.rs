@@ -244,8 +244,7 @@ impl Knowledge {
 }
 
 /// Errors of [`load_knowledge`], naming the file, the position and the field.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}:{line}:{column}: {field}: {kind}", file.display())]
+#[derive(Debug, Clone, PartialEq)]
 pub struct KnowledgeError {
     /// The knowledge file.
     pub file: PathBuf,
@@ -258,6 +257,23 @@ pub struct KnowledgeError {
     /// What is wrong.
     pub kind: KnowledgeErrorKind,
 }
+
+impl std::fmt::Display for KnowledgeError {
+    /// `FILE:LINE:COLUMN: FIELD: message`; the position is left out when the file could not be
+    /// read, the field when the error concerns the whole document.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:", self.file.display())?;
+        if self.line > 0 {
+            write!(f, "{}:{}:", self.line, self.column)?;
+        }
+        if !self.field.is_empty() {
+            write!(f, " {}:", self.field)?;
+        }
+        write!(f, " {}", self.kind)
+    }
+}
+
+impl std::error::Error for KnowledgeError {}
 
 /// What is wrong with a knowledge file.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -366,7 +382,7 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
     };
     let mut deserializer = serde_json::Deserializer::from_str(text);
     let file: KnowledgeFile = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
-        let field = e.path().to_string();
+        let field = crate::scenario::serde_field(e.path());
         let inner = e.into_inner();
         let kind = if inner.is_syntax() || inner.is_eof() {
             KnowledgeErrorKind::Syntax(strip_position(&inner.to_string()))
@@ -374,16 +390,20 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
             KnowledgeErrorKind::Schema(strip_position(&inner.to_string()))
         };
         error(
-            if field == "." { String::new() } else { field },
+            field,
             kind,
-            Some((inner.line(), inner.column())),
+            Some(crate::scenario::serde_position(
+                text,
+                inner.line(),
+                inner.column(),
+            )),
         )
     })?;
     deserializer.end().map_err(|e| {
         error(
             String::new(),
             KnowledgeErrorKind::Syntax(strip_position(&e.to_string())),
-            Some((e.line(), e.column())),
+            Some(crate::scenario::serde_position(text, e.line(), e.column())),
         )
     })?;
 

@@ -15,4 +15,6 @@ pub mod methods;
 pub mod movement;
 /// Scenario files: strict parsing and validation into a [`world::World`].
 pub mod scenario;
+/// Generated cafés for scaling benchmarks and property tests.
+pub mod synthetic;
 pub mod world;

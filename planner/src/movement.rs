@@ -21,7 +21,7 @@ use std::collections::{BTreeSet, HashMap};
 
 use spade::{DelaunayTriangulation, HasPosition, Triangulation};
 
-use crate::geometry::{sample_segment, CollisionWorld, ObstacleKey, Point};
+use crate::geometry::{sample_segment, CollisionWorld, ObstacleKey, Point, Shape, Vector};
 
 /// Parameters of the movement graph construction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,6 +32,14 @@ pub struct MovementParams {
     /// Voronoi vertices closer than this are one node, metres (regular sampling produces many
     /// co-circular samples and so zero-length Voronoi edges).
     pub merge_distance: f64,
+    /// Extra clearance of tangent nodes beyond the robot radius, metres; `None` leaves them out.
+    ///
+    /// The generalized Voronoi diagram keeps the largest clearance, so its paths bend far from
+    /// the obstacles they pass. Tangent nodes stand just outside each obstacle inflated by the
+    /// robot radius (rectangle corners offset diagonally; eight around a circle, on the octagon
+    /// that contains the inflated circle), where a shortest path bends; the Delaunay shortcuts
+    /// of step 5 join them to the diagram.
+    pub tangent_margin: Option<f64>,
 }
 
 impl Default for MovementParams {
@@ -39,6 +47,7 @@ impl Default for MovementParams {
         Self {
             sample_spacing: 0.05,
             merge_distance: 0.005,
+            tangent_margin: Some(0.02),
         }
     }
 }
@@ -135,6 +144,84 @@ pub(crate) fn delaunay_pairs(points: &[Point]) -> Vec<(usize, usize)> {
     pairs
 }
 
+#[derive(Debug, Clone, Copy)]
+struct IndexedSite {
+    position: spade::Point2<f64>,
+    index: usize,
+}
+
+impl HasPosition for IndexedSite {
+    type Scalar = f64;
+    fn position(&self) -> spade::Point2<f64> {
+        self.position
+    }
+}
+
+/// A Delaunay triangulation of a layer's nodes that answers "which nodes neighbour this point",
+/// built once and extended or cloned rather than rebuilt for every new node.
+#[derive(Debug, Clone)]
+pub(crate) struct NodeTriangulation {
+    triangulation: DelaunayTriangulation<IndexedSite>,
+}
+
+impl NodeTriangulation {
+    /// The triangulation of `points`, vertex data = index into `points`. A point equal to an
+    /// earlier one is left out (the earlier one answers for both).
+    pub(crate) fn new(points: &[Point]) -> Self {
+        let mut triangulation = Self {
+            triangulation: DelaunayTriangulation::new(),
+        };
+        for (index, point) in points.iter().enumerate() {
+            triangulation.insert(point, index);
+        }
+        triangulation
+    }
+
+    /// Adds a point with its index unless a vertex already stands there or it is not finite.
+    pub(crate) fn insert(&mut self, point: &Point, index: usize) {
+        if !(point.x.is_finite() && point.y.is_finite()) {
+            return;
+        }
+        let position = to_spade(point);
+        if self.triangulation.locate_vertex(position).is_none() {
+            let _ = self.triangulation.insert(IndexedSite { position, index });
+        }
+    }
+
+    /// Indices of the Delaunay neighbours of the vertex at `point`, ascending.
+    pub(crate) fn neighbours_at(&self, point: &Point) -> Vec<usize> {
+        if !(point.x.is_finite() && point.y.is_finite()) {
+            return Vec::new();
+        }
+        let Some(vertex) = self.triangulation.locate_vertex(to_spade(point)) else {
+            return Vec::new();
+        };
+        let mut neighbours: Vec<usize> = vertex.out_edges().map(|edge| edge.to().data().index).collect();
+        neighbours.sort_unstable();
+        neighbours.dedup();
+        neighbours
+    }
+
+    /// The Delaunay neighbours `point` would have if it were inserted; the triangulation is left
+    /// as it was.
+    pub(crate) fn neighbours_if_inserted(&mut self, point: &Point) -> Vec<usize> {
+        if !(point.x.is_finite() && point.y.is_finite()) {
+            return Vec::new();
+        }
+        let position = to_spade(point);
+        if self.triangulation.locate_vertex(position).is_some() {
+            return self.neighbours_at(point);
+        }
+        let _ = self.triangulation.insert(IndexedSite {
+            position,
+            index: usize::MAX,
+        });
+        let neighbours = self.neighbours_at(point);
+        let _ = self.triangulation.locate_and_remove(position);
+        neighbours
+    }
+}
+
 impl MovementGraph {
     /// Builds the movement graph of `world` for a disc robot of `radius`.
     ///
@@ -164,7 +251,10 @@ impl MovementGraph {
             return Err(MovementBuildError::NonFiniteSample);
         }
         let (nodes, edges) = voronoi_skeleton(world, radius, params, samples);
-        let (nodes, mut edges) = merge_chains(world, radius, &nodes, &edges);
+        let (mut nodes, mut edges) = merge_chains(world, radius, &nodes, &edges);
+        if let Some(margin) = params.tangent_margin {
+            add_tangent_nodes(world, radius, margin.max(0.0), &mut nodes);
+        }
         add_shortcuts(world, radius, &nodes, &mut edges);
         let mut graph = MovementGraph {
             edges: edges
@@ -392,6 +482,35 @@ fn merge_chains(
         })
         .collect();
     (kept, edges)
+}
+
+/// Step 4b: tangent nodes `radius + margin` outside every obstacle (see
+/// [`MovementParams::tangent_margin`]) where the robot disc fits.
+fn add_tangent_nodes(world: &CollisionWorld, radius: f64, margin: f64, nodes: &mut Vec<Point>) {
+    let offset = radius + margin;
+    let mut candidates = Vec::new();
+    for obstacle in &world.obstacles {
+        let centre = obstacle.pose.position;
+        let (sin, cos) = obstacle.pose.yaw.sin_cos();
+        let rotate = |x: f64, y: f64| centre + Vector::new(cos * x - sin * y, sin * x + cos * y);
+        match obstacle.shape {
+            Shape::Rect { length, width } => {
+                let (half_length, half_width) = (0.5 * length + offset, 0.5 * width + offset);
+                for (sx, sy) in [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)] {
+                    candidates.push(rotate(sx * half_length, sy * half_width));
+                }
+            }
+            Shape::Circle { radius: circle } => {
+                // The octagon around the inflated circle: its edges stay outside the circle.
+                let reach = (circle + offset) / (std::f64::consts::PI / 8.0).cos();
+                for k in 0..8 {
+                    let angle = std::f64::consts::FRAC_PI_4 * k as f64;
+                    candidates.push(centre + Vector::new(angle.cos(), angle.sin()) * reach);
+                }
+            }
+        }
+    }
+    nodes.extend(candidates.into_iter().filter(|c| world.point_free(c, radius)));
 }
 
 /// Step 5: Delaunay edges between nodes as shortcuts where the robot can sweep them.

@@ -415,6 +415,18 @@ impl fmt::Display for FieldPath {
     }
 }
 
+/// The printed form (`actions[0].label`) of a path serde_path_to_error tracked; shared with the
+/// knowledge loader so both formats name fields alike.
+pub(crate) fn serde_field(path: &serde_path_to_error::Path) -> String {
+    FieldPath::from_serde(path).to_string()
+}
+
+/// serde_json's (line, byte column) as a 1-based (line, character column), as every error of
+/// the crate's file formats reports it.
+pub(crate) fn serde_position(text: &str, line: usize, column: usize) -> (usize, usize) {
+    position_of_offset(text, offset_of_serde_position(text, line, column))
+}
+
 /// 1-based line and column (in characters) of the byte `offset` of `text`.
 fn position_of_offset(text: &str, offset: usize) -> (usize, usize) {
     let before = &text.as_bytes()[..offset.min(text.len())];

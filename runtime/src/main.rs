@@ -19,7 +19,7 @@ use planner::world::{KnowledgeChoice, World};
 
 /// astron: action-graph planning and the onboard runtime for service robots.
 #[derive(Debug, Parser)]
-#[command(name = "astron", version, about)]
+#[command(name = "astron", version)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -76,7 +76,14 @@ enum Outcome {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // Usage errors exit 1 like every other bad input; 2 means "no strategy reaches the goal".
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(error) => {
+            let _ = error.print();
+            return ExitCode::from(if error.use_stderr() { 1 } else { 0 });
+        }
+    };
     let result = match cli.command {
         Command::Plan(args) => plan(&args),
     };

@@ -132,11 +132,25 @@ pub fn render(
                 shape_element(&canvas, &shape, object.pose.position, object.pose.yaw, &style)
             );
         }
+        // Objects without a footprint (a bottle on a table) get a dot and a label below their
+        // support's, so the two labels do not overlap.
+        let label_offset = if object.shape.is_none() {
+            let _ = writeln!(
+                svg,
+                r##"<circle cx="{:.1}" cy="{:.1}" r="4" fill="{}" stroke="#000"/>"##,
+                canvas.x(object.pose.position.x),
+                canvas.y(object.pose.position.y),
+                object_fill(world, index)
+            );
+            16.0
+        } else {
+            4.0
+        };
         let _ = writeln!(
             svg,
             r##"<text x="{:.1}" y="{:.1}" text-anchor="middle" fill="#111">{}</text>"##,
             canvas.x(object.pose.position.x),
-            canvas.y(object.pose.position.y) + 4.0,
+            canvas.y(object.pose.position.y) + label_offset,
             escape(&object.id)
         );
     }

@@ -1,0 +1,840 @@
+//! Integration tests of the `astron` command line (DESIGN.md §5), run as a child process from the
+//! workspace root so that messages name the fixture paths as given.
+//!
+//! Module map:
+//! - `plan_json`: the `plan --json` contract on every bundled fixture, and the comparison methods.
+//! - `plan_text_and_svg`: the human-readable report and the `--svg` drawing.
+//! - `invalid_input`: every fixture under `fixtures/scenarios/invalid/` and a missing file: exit 1,
+//!   nothing on stdout, the message names the file, the position and the field.
+//! - `unreachable`: `fixtures/scenarios/astron-unreachable.json`: exit 2 and `best: null`.
+//! - `knowledge`: `--knowledge` with the documented file, a bad file, `wdag`, and a scenario that
+//!   names its knowledge file relative to itself.
+//! - `help`: `--help` on the binary and on `plan`.
+//!
+//! Exit codes (runtime/src/main.rs): 0 success, 1 bad input, 2 no strategy reaches the goal.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
+
+/// Bundled scenarios whose goal some strategy reaches.
+const REACHABLE_FIXTURES: [&str; 5] = [
+    "astron-exp2",
+    "astron-exp3-robot1",
+    "astron-exp3-robot2",
+    "astron-exp3-robot3",
+    "astron-exp3-robot4",
+];
+
+/// Report values are rounded to 1e-4; a sum of a few of them may be off by that much each.
+const SUM_TOLERANCE: f64 = 1e-3;
+
+/// What one run of the binary left behind.
+#[derive(Debug)]
+struct Run {
+    /// Exit code; `None` when killed by a signal.
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+fn workspace_root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("the runtime crate lives in the workspace")
+}
+
+fn scenario_path(name: &str) -> String {
+    format!("fixtures/scenarios/{name}.json")
+}
+
+/// Runs `astron ARGS` in the workspace root.
+fn astron(args: &[&str]) -> Run {
+    let output = Command::new(env!("CARGO_BIN_EXE_astron"))
+        .args(args)
+        .current_dir(workspace_root())
+        .output()
+        .expect("the astron binary runs");
+    Run {
+        code: output.status.code(),
+        stdout: String::from_utf8(output.stdout).expect("stdout is UTF-8"),
+        stderr: String::from_utf8(output.stderr).expect("stderr is UTF-8"),
+    }
+}
+
+/// The single JSON value on stdout; fails when there is none, more than one, or trailing text.
+fn single_json_object(run: &Run) -> Value {
+    let values: Vec<Value> = serde_json::Deserializer::from_str(&run.stdout)
+        .into_iter::<Value>()
+        .collect::<Result<_, _>>()
+        .unwrap_or_else(|error| panic!("stdout is not JSON ({error}):\n{}", run.stdout));
+    assert_eq!(
+        values.len(),
+        1,
+        "expected one JSON value on stdout:\n{}",
+        run.stdout
+    );
+    let value = values.into_iter().next().unwrap();
+    assert!(value.is_object(), "the report is not an object: {value}");
+    value
+}
+
+/// `astron plan SCENARIO --json EXTRA…`, expecting `code`.
+fn plan_json(scenario: &str, extra: &[&str], code: i32) -> Value {
+    let mut args = vec!["plan", scenario, "--json"];
+    args.extend_from_slice(extra);
+    let run = astron(&args);
+    assert_eq!(run.code, Some(code), "astron {args:?}\nstderr: {}", run.stderr);
+    single_json_object(&run)
+}
+
+fn scenario_json(name: &str) -> Value {
+    let text = std::fs::read_to_string(workspace_root().join(scenario_path(name))).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn field<'a>(object: &'a Value, name: &str) -> &'a Value {
+    object
+        .get(name)
+        .unwrap_or_else(|| panic!("field `{name}` missing in {object}"))
+}
+
+fn number(object: &Value, name: &str) -> f64 {
+    field(object, name)
+        .as_f64()
+        .unwrap_or_else(|| panic!("field `{name}` is not a number in {object}"))
+}
+
+fn string<'a>(object: &'a Value, name: &str) -> &'a str {
+    field(object, name)
+        .as_str()
+        .unwrap_or_else(|| panic!("field `{name}` is not a string in {object}"))
+}
+
+fn array<'a>(object: &'a Value, name: &str) -> &'a [Value] {
+    field(object, name)
+        .as_array()
+        .unwrap_or_else(|| panic!("field `{name}` is not an array in {object}"))
+}
+
+/// A `[x, y]` field.
+fn point(object: &Value, name: &str) -> [f64; 2] {
+    let items = array(object, name);
+    assert_eq!(items.len(), 2, "`{name}` is not [x, y] in {object}");
+    let coordinate = |value: &Value| {
+        value
+            .as_f64()
+            .unwrap_or_else(|| panic!("`{name}` holds a non-number in {object}"))
+    };
+    [coordinate(&items[0]), coordinate(&items[1])]
+}
+
+fn assert_near(actual: [f64; 2], expected: [f64; 2], what: &str) {
+    let distance = (actual[0] - expected[0]).hypot(actual[1] - expected[1]);
+    assert!(distance < SUM_TOLERANCE, "{what}: {actual:?} is not {expected:?}");
+}
+
+/// The object ids of a scenario file.
+fn object_ids(scenario: &Value) -> Vec<String> {
+    array(scenario, "objects")
+        .iter()
+        .map(|object| string(object, "id").to_owned())
+        .collect()
+}
+
+/// Checks a `plan --json` report against DESIGN.md §5 and the scenario it came from, and that the
+/// best plan is the cheapest strategy's, drives from the robot's start to the goal, and adds up.
+fn assert_report_follows_contract(report: &Value, scenario: &Value) {
+    assert_eq!(string(report, "scenario"), string(scenario, "name"));
+    string(report, "method");
+    for name in ["layers", "nodes", "edges"] {
+        assert!(
+            field(report, name).is_u64(),
+            "`{name}` is not an integer in {report}"
+        );
+    }
+    for name in ["build_ms", "plan_ms"] {
+        assert!(number(report, name) >= 0.0, "`{name}` is negative in {report}");
+    }
+
+    let ids = object_ids(scenario);
+    let strategies = array(report, "strategies");
+    assert!(!strategies.is_empty(), "no strategies in {report}");
+    for strategy in strategies {
+        for change in array(strategy, "changes") {
+            let change = change
+                .as_str()
+                .unwrap_or_else(|| panic!("a change is not a string: {change}"));
+            let (id, effect) = change
+                .split_once(' ')
+                .unwrap_or_else(|| panic!("change `{change}` is not `<id> <effect>`"));
+            assert!(
+                ids.iter().any(|known| known == id),
+                "change `{change}` names no object"
+            );
+            assert_eq!(effect, "removed", "change `{change}`");
+        }
+        let reachable = field(strategy, "reachable")
+            .as_bool()
+            .unwrap_or_else(|| panic!("`reachable` is not a bool in {strategy}"));
+        let cost = field(strategy, "cost");
+        if reachable {
+            assert!(
+                cost.as_f64().is_some_and(|c| c >= 0.0),
+                "reachable without a cost: {strategy}"
+            );
+        } else {
+            assert!(cost.is_null(), "unreachable with a cost: {strategy}");
+        }
+    }
+
+    let cheapest = strategies
+        .iter()
+        .filter_map(|strategy| field(strategy, "cost").as_f64())
+        .fold(f64::INFINITY, f64::min);
+    let best = field(report, "best");
+    assert!(
+        best.is_object(),
+        "a reachable scenario has no best plan: {report}"
+    );
+    let best_cost = number(best, "cost");
+    assert!(
+        (best_cost - cheapest).abs() < 1e-9,
+        "best cost {best_cost} is not the cheapest strategy's {cheapest}"
+    );
+    assert!(
+        field(best, "executable").is_boolean(),
+        "`executable` is not a bool in {best}"
+    );
+
+    let robot_pose = array(field(scenario, "robot"), "pose");
+    let mut position = [robot_pose[0].as_f64().unwrap(), robot_pose[1].as_f64().unwrap()];
+    let mut total = 0.0;
+    let actions = array(best, "actions");
+    assert!(!actions.is_empty(), "the best plan has no actions: {best}");
+    for (i, action) in actions.iter().enumerate() {
+        let cost = number(action, "cost");
+        assert!(cost >= 0.0, "negative cost in {action}");
+        total += cost;
+        if string(action, "label") == "movement" {
+            assert_near(point(action, "from"), position, &format!("actions[{i}].from"));
+            position = point(action, "to");
+        } else {
+            for name in ["target", "affected"] {
+                let id = string(action, name);
+                assert!(
+                    ids.iter().any(|known| known == id),
+                    "actions[{i}].{name} `{id}` names no object"
+                );
+            }
+            assert_near(point(action, "at"), position, &format!("actions[{i}].at"));
+        }
+    }
+    assert!(
+        (total - best_cost).abs() < SUM_TOLERANCE,
+        "action costs add up to {total}, not {best_cost}"
+    );
+    assert_near(position, point(field(scenario, "task"), "goal"), "the plan's end");
+}
+
+/// The report without its timings, which differ from run to run.
+fn without_timings(mut report: Value) -> Value {
+    let object = report.as_object_mut().unwrap();
+    object.remove("build_ms");
+    object.remove("plan_ms");
+    report
+}
+
+/// A fresh, empty folder under the system's temporary folder, removed on drop.
+struct TempFolder(PathBuf);
+
+impl TempFolder {
+    fn new(name: &str) -> Self {
+        let path = std::env::temp_dir().join(format!("astron-cli-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::create_dir_all(&path).unwrap();
+        Self(path)
+    }
+}
+
+impl Drop for TempFolder {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Checks that `text` is one SVG element with properly nested tags: every start tag is closed by
+/// an end tag of the same name or closes itself.
+fn assert_well_formed_svg(text: &str) {
+    assert!(
+        text.starts_with("<svg"),
+        "does not start with <svg: {:?}",
+        &text[..text.len().min(80)]
+    );
+    assert!(text.trim_end().ends_with("</svg>"), "does not end with </svg>");
+    let mut open: Vec<&str> = Vec::new();
+    let mut rest = text;
+    while let Some(start) = rest.find('<') {
+        let end = rest[start..].find('>').expect("a tag is not closed") + start;
+        let tag = &rest[start + 1..end];
+        rest = &rest[end + 1..];
+        if tag.starts_with('?') || tag.starts_with('!') {
+            continue;
+        }
+        let name_of = |tag: &str| -> String {
+            tag.split(|c: char| c.is_whitespace() || c == '/')
+                .next()
+                .unwrap_or("")
+                .to_owned()
+        };
+        if let Some(closing) = tag.strip_prefix('/') {
+            let name = name_of(closing);
+            assert_eq!(
+                open.pop().map(name_of),
+                Some(name.clone()),
+                "unbalanced </{name}>"
+            );
+        } else if !tag.ends_with('/') {
+            open.push(tag);
+        }
+        if open.is_empty() {
+            assert!(
+                rest.trim().is_empty(),
+                "text after the root element: {:?}",
+                rest.trim()
+            );
+        }
+    }
+    assert!(open.is_empty(), "unclosed elements: {open:?}");
+}
+
+mod plan_json {
+    use super::*;
+
+    #[test]
+    fn every_fixture_prints_contract_report_works() {
+        for name in REACHABLE_FIXTURES {
+            let report = plan_json(&scenario_path(name), &[], 0);
+            assert_eq!(string(&report, "method"), "action-graph", "{name}");
+            assert_report_follows_contract(&report, &scenario_json(name));
+        }
+    }
+
+    #[test]
+    fn comparison_methods_print_contract_report_works() {
+        for name in REACHABLE_FIXTURES {
+            for method in ["prior-only", "posterior-only"] {
+                let report = plan_json(&scenario_path(name), &["--method", method], 0);
+                assert_eq!(string(&report, "method"), method, "{name}");
+                assert_report_follows_contract(&report, &scenario_json(name));
+            }
+        }
+    }
+
+    #[test]
+    fn prior_only_plan_is_executable_works() {
+        let report = plan_json(&scenario_path("astron-exp2"), &["--method", "prior-only"], 0);
+        assert_eq!(string(&report, "method"), "prior-only");
+        assert_eq!(field(field(&report, "best"), "executable"), &Value::Bool(true));
+    }
+
+    #[test]
+    fn posterior_only_plan_is_not_executable_works() {
+        let report = plan_json(&scenario_path("astron-exp2"), &["--method", "posterior-only"], 0);
+        assert_eq!(string(&report, "method"), "posterior-only");
+        let best = field(&report, "best");
+        assert_eq!(field(best, "executable"), &Value::Bool(false));
+        // Optional field: why the replay failed.
+        if let Some(failure) = best.get("failure") {
+            assert!(failure.as_str().is_some_and(|f| !f.is_empty()), "{best}");
+        }
+    }
+
+    #[test]
+    fn action_graph_is_the_default_method_works() {
+        let default = plan_json(&scenario_path("astron-exp2"), &[], 0);
+        let explicit = plan_json(&scenario_path("astron-exp2"), &["--method", "action-graph"], 0);
+        assert_eq!(without_timings(default), without_timings(explicit));
+    }
+
+    #[test]
+    fn exp2_best_plan_asks_person_to_remove_chair_works() {
+        let report = plan_json(&scenario_path("astron-exp2"), &[], 0);
+        let best = field(&report, "best");
+        assert_eq!(field(best, "executable"), &Value::Bool(true));
+        let speech: Vec<&Value> = array(best, "actions")
+            .iter()
+            .filter(|action| string(action, "label") != "movement")
+            .collect();
+        assert_eq!(speech.len(), 1, "{best}");
+        assert_eq!(string(speech[0], "label"), "speech2");
+        assert_eq!(string(speech[0], "affected"), "chair1");
+    }
+
+    #[test]
+    fn report_is_deterministic_apart_from_timings_works() {
+        let first = plan_json(&scenario_path("astron-exp3-robot3"), &[], 0);
+        let second = plan_json(&scenario_path("astron-exp3-robot3"), &[], 0);
+        assert_eq!(without_timings(first), without_timings(second));
+    }
+}
+
+mod plan_text_and_svg {
+    use super::*;
+
+    #[test]
+    fn text_report_lists_strategies_and_best_actions_works() {
+        for name in REACHABLE_FIXTURES {
+            let report = plan_json(&scenario_path(name), &[], 0);
+            let run = astron(&["plan", &scenario_path(name)]);
+            assert_eq!(run.code, Some(0), "{name}: {}", run.stderr);
+            assert!(run.stderr.is_empty(), "{name}: {}", run.stderr);
+            let text = &run.stdout;
+            assert!(text.contains("strategies"), "{name}:\n{text}");
+            assert!(text.contains("best plan"), "{name}:\n{text}");
+            for strategy in array(&report, "strategies") {
+                let changes: Vec<&str> = array(strategy, "changes")
+                    .iter()
+                    .map(|c| c.as_str().unwrap())
+                    .collect();
+                let shown = if changes.is_empty() {
+                    "movement only".to_owned()
+                } else {
+                    changes.join(", ")
+                };
+                assert!(
+                    text.contains(&shown),
+                    "{name}: strategy `{shown}` missing:\n{text}"
+                );
+            }
+            for action in array(field(&report, "best"), "actions") {
+                let label = string(action, "label");
+                assert!(text.contains(label), "{name}: action `{label}` missing:\n{text}");
+            }
+        }
+    }
+
+    #[test]
+    fn svg_option_writes_well_formed_svg_works() {
+        let folder = TempFolder::new("svg");
+        // A folder that does not exist yet: the CLI creates it.
+        let out = folder.0.join("drawings/astron-exp2.svg");
+        let run = astron(&[
+            "plan",
+            &scenario_path("astron-exp2"),
+            "--svg",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(run.code, Some(0), "{}", run.stderr);
+        assert!(
+            run.stdout.contains("strategies"),
+            "the text report is still printed"
+        );
+        let svg = std::fs::read_to_string(&out).unwrap();
+        assert_well_formed_svg(&svg);
+        assert!(svg.contains("<polyline"), "no polyline in the drawing");
+    }
+
+    #[test]
+    fn svg_option_with_json_keeps_stdout_one_object_works() {
+        let folder = TempFolder::new("svg-json");
+        let out = folder.0.join("plan.svg");
+        let run = astron(&[
+            "plan",
+            &scenario_path("astron-exp3-robot3"),
+            "--json",
+            "--svg",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(run.code, Some(0), "{}", run.stderr);
+        single_json_object(&run);
+        assert_well_formed_svg(&std::fs::read_to_string(&out).unwrap());
+    }
+
+    #[test]
+    fn svg_checker_rejects_unbalanced_tags_fails() {
+        let result = std::panic::catch_unwind(|| assert_well_formed_svg("<svg><g></svg>"));
+        assert!(result.is_err());
+        let result = std::panic::catch_unwind(|| assert_well_formed_svg("<svg></svg><svg></svg>"));
+        assert!(result.is_err());
+        assert_well_formed_svg("<svg a=\"1\"><g><polyline points=\"0,0 1,1\"/></g><text>x</text></svg>\n");
+    }
+}
+
+mod invalid_input {
+    use super::*;
+
+    /// One malformed scenario: the fixture, and what its message must say.
+    struct InvalidCase {
+        file: &'static str,
+        line: usize,
+        column: usize,
+        /// The field path; `None` for errors about the document as a whole.
+        field: Option<&'static str>,
+        /// A fragment of the reason.
+        reason: &'static str,
+    }
+
+    const CASES: [InvalidCase; 8] = [
+        InvalidCase {
+            file: "unknown-field",
+            // The closing quote of the unknown key.
+            line: 6,
+            column: 48,
+            field: Some("objects[1].colour"),
+            reason: "unknown field `colour`",
+        },
+        InvalidCase {
+            file: "malformed",
+            // The key after the missing comma.
+            line: 9,
+            column: 3,
+            field: None,
+            reason: "malformed JSON",
+        },
+        InvalidCase {
+            file: "missing-field",
+            // The closing brace of the object that lacks the field.
+            line: 9,
+            column: 1,
+            field: None,
+            reason: "missing field `task`",
+        },
+        InvalidCase {
+            file: "goal-inside-obstacle",
+            line: 9,
+            column: 21,
+            field: Some("task.goal"),
+            reason: "lies inside table1",
+        },
+        InvalidCase {
+            file: "goal-outside-map",
+            line: 9,
+            column: 21,
+            field: Some("task.goal"),
+            reason: "lies outside the map",
+        },
+        InvalidCase {
+            file: "unknown-subsystem",
+            line: 8,
+            column: 77,
+            field: Some("robot.subsystems[1]"),
+            reason: "unknown subsystem `jetpack`",
+        },
+        InvalidCase {
+            file: "duplicate-id",
+            line: 6,
+            column: 13,
+            field: Some("objects[1].id"),
+            reason: "`table1` is already used by objects[0]",
+        },
+        InvalidCase {
+            file: "unknown-reference",
+            line: 8,
+            column: 125,
+            field: Some("robot.holding"),
+            reason: "no object has id `bottle9`",
+        },
+    ];
+
+    #[test]
+    fn every_invalid_fixture_is_covered_works() {
+        let folder = workspace_root().join("fixtures/scenarios/invalid");
+        let mut files: Vec<String> = std::fs::read_dir(folder)
+            .unwrap()
+            .map(|entry| entry.unwrap().file_name().into_string().unwrap())
+            .collect();
+        files.sort();
+        let mut covered: Vec<String> = CASES.iter().map(|case| format!("{}.json", case.file)).collect();
+        covered.sort();
+        assert_eq!(files, covered);
+    }
+
+    #[test]
+    fn malformed_scenario_names_file_position_and_field_fails() {
+        for case in &CASES {
+            let path = scenario_path(&format!("invalid/{}", case.file));
+            for json in [false, true] {
+                let mut args = vec!["plan", path.as_str()];
+                if json {
+                    args.push("--json");
+                }
+                let run = astron(&args);
+                assert_eq!(run.code, Some(1), "{path}: {run:?}");
+                assert!(
+                    run.stdout.is_empty(),
+                    "{path}: stdout is not empty:\n{}",
+                    run.stdout
+                );
+                let message = run.stderr.trim_end();
+                let mut expected = format!("astron: {path}:{}:{}:", case.line, case.column);
+                if let Some(field) = case.field {
+                    expected = format!("{expected} {field}:");
+                }
+                assert!(
+                    message.starts_with(&expected),
+                    "{path}: `{message}` does not start `{expected}`"
+                );
+                assert!(
+                    message.contains(case.reason),
+                    "{path}: `{message}` lacks `{}`",
+                    case.reason
+                );
+                assert_eq!(
+                    message.lines().count(),
+                    1,
+                    "{path}: one line expected:\n{message}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn goal_outside_map_message_is_exact_fails() {
+        let path = scenario_path("invalid/goal-outside-map");
+        let run = astron(&["plan", &path]);
+        assert_eq!(run.code, Some(1));
+        assert_eq!(
+            run.stderr,
+            format!("astron: {path}:9:21: task.goal: goal (5.00, 1.50) lies outside the map\n")
+        );
+    }
+
+    #[test]
+    fn missing_scenario_file_names_file_fails() {
+        let path = "fixtures/scenarios/does-not-exist.json";
+        let run = astron(&["plan", path, "--json"]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        assert!(run.stdout.is_empty(), "{}", run.stdout);
+        assert!(
+            run.stderr
+                .starts_with(&format!("astron: {path}: cannot read the file")),
+            "{}",
+            run.stderr
+        );
+    }
+
+    #[test]
+    fn unknown_method_is_rejected_fails() {
+        let run = astron(&["plan", &scenario_path("astron-exp2"), "--method", "teleport"]);
+        assert_eq!(
+            run.code,
+            Some(1),
+            "usage errors are bad input, not \"unreachable\""
+        );
+        assert!(run.stdout.is_empty(), "{}", run.stdout);
+        assert!(run.stderr.contains("teleport"), "{}", run.stderr);
+        assert!(
+            run.stderr.contains("prior-only"),
+            "the message lists the methods: {}",
+            run.stderr
+        );
+    }
+}
+
+mod unreachable {
+    use super::*;
+
+    const UNREACHABLE: &str = "fixtures/scenarios/astron-unreachable.json";
+
+    fn assert_nothing_reaches_goal(report: &Value) {
+        assert!(field(report, "best").is_null(), "{report}");
+        let strategies = array(report, "strategies");
+        assert!(!strategies.is_empty(), "{report}");
+        for strategy in strategies {
+            assert_eq!(field(strategy, "reachable"), &Value::Bool(false), "{strategy}");
+            assert!(field(strategy, "cost").is_null(), "{strategy}");
+            assert!(field(strategy, "changes").is_array(), "{strategy}");
+        }
+    }
+
+    #[test]
+    fn split_room_has_no_best_plan_exits_2_works() {
+        let report = plan_json(UNREACHABLE, &[], 2);
+        assert_eq!(string(&report, "scenario"), "astron-unreachable");
+        assert_nothing_reaches_goal(&report);
+    }
+
+    #[test]
+    fn split_room_is_unreachable_by_every_method_works() {
+        for method in ["action-graph", "prior-only", "posterior-only"] {
+            let report = plan_json(UNREACHABLE, &["--method", method], 2);
+            assert_eq!(string(&report, "method"), method);
+            assert_nothing_reaches_goal(&report);
+        }
+    }
+
+    #[test]
+    fn split_room_text_report_says_unreachable_works() {
+        let run = astron(&["plan", UNREACHABLE]);
+        assert_eq!(run.code, Some(2), "{}", run.stderr);
+        assert!(run.stdout.contains("unreachable"), "{}", run.stdout);
+        assert!(
+            run.stdout.contains("no strategy reaches the goal"),
+            "{}",
+            run.stdout
+        );
+    }
+
+    #[test]
+    fn split_room_still_draws_svg_works() {
+        let folder = TempFolder::new("unreachable-svg");
+        let out = folder.0.join("unreachable.svg");
+        let run = astron(&["plan", UNREACHABLE, "--svg", out.to_str().unwrap()]);
+        assert_eq!(run.code, Some(2), "{}", run.stderr);
+        assert_well_formed_svg(&std::fs::read_to_string(&out).unwrap());
+    }
+}
+
+mod knowledge {
+    use super::*;
+
+    const ASTRON_FILE: &str = "fixtures/knowledge/astron.json";
+    const BAD_FILE: &str = "fixtures/knowledge/invalid/unknown-subsystem.json";
+
+    #[test]
+    fn documented_file_plans_like_builtin_works() {
+        for name in REACHABLE_FIXTURES {
+            let builtin = plan_json(&scenario_path(name), &[], 0);
+            let named = plan_json(&scenario_path(name), &["--knowledge", "astron"], 0);
+            let file = plan_json(&scenario_path(name), &["--knowledge", ASTRON_FILE], 0);
+            assert_eq!(
+                field(&file, "strategies"),
+                field(&builtin, "strategies"),
+                "{name}"
+            );
+            assert_eq!(without_timings(file), without_timings(builtin.clone()), "{name}");
+            assert_eq!(without_timings(named), without_timings(builtin), "{name}");
+        }
+    }
+
+    #[test]
+    fn bad_knowledge_file_names_file_position_and_field_fails() {
+        let run = astron(&[
+            "plan",
+            &scenario_path("astron-exp2"),
+            "--json",
+            "--knowledge",
+            BAD_FILE,
+        ]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        assert!(run.stdout.is_empty(), "{}", run.stdout);
+        assert_eq!(
+            run.stderr,
+            format!("astron: {BAD_FILE}:15:33: actions[1].subsystems[1]: unknown subsystem `flipper`\n")
+        );
+    }
+
+    #[test]
+    fn missing_knowledge_file_names_file_fails() {
+        let path = "fixtures/knowledge/does-not-exist.json";
+        let run = astron(&["plan", &scenario_path("astron-exp2"), "--knowledge", path]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        assert!(run.stdout.is_empty(), "{}", run.stdout);
+        assert!(run.stderr.contains(path), "{}", run.stderr);
+        assert!(run.stderr.contains("cannot read the file"), "{}", run.stderr);
+    }
+
+    #[test]
+    fn wdag_knowledge_is_not_in_this_build_fails() {
+        let run = astron(&[
+            "plan",
+            &scenario_path("astron-exp2"),
+            "--json",
+            "--knowledge",
+            "wdag",
+        ]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        assert!(run.stdout.is_empty(), "{}", run.stdout);
+        assert!(run.stderr.contains("`wdag`"), "{}", run.stderr);
+        assert!(run.stderr.contains("this build does not have"), "{}", run.stderr);
+    }
+
+    /// Writes a copy of astron-exp2 into `folder` that names `knowledge` (relative to itself).
+    fn scenario_naming_knowledge(folder: &Path, knowledge: &str) -> PathBuf {
+        let mut scenario = scenario_json("astron-exp2");
+        scenario
+            .as_object_mut()
+            .unwrap()
+            .insert("knowledge".to_owned(), Value::String(knowledge.to_owned()));
+        let path = folder.join("scenario.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&scenario).unwrap()).unwrap();
+        path
+    }
+
+    #[test]
+    fn scenario_knowledge_path_is_relative_to_scenario_works() {
+        let folder = TempFolder::new("relative-knowledge");
+        std::fs::create_dir_all(folder.0.join("knowledge")).unwrap();
+        std::fs::copy(
+            workspace_root().join(ASTRON_FILE),
+            folder.0.join("knowledge/astron.json"),
+        )
+        .unwrap();
+        let scenario = scenario_naming_knowledge(&folder.0, "knowledge/astron.json");
+        let from_file = plan_json(scenario.to_str().unwrap(), &[], 0);
+        let builtin = plan_json(&scenario_path("astron-exp2"), &[], 0);
+        assert_eq!(field(&from_file, "strategies"), field(&builtin, "strategies"));
+        assert_eq!(field(&from_file, "best"), field(&builtin, "best"));
+    }
+
+    #[test]
+    fn command_line_knowledge_overrides_scenario_choice_works() {
+        let folder = TempFolder::new("override-knowledge");
+        let scenario = scenario_naming_knowledge(&folder.0, "wdag");
+        let run = astron(&["plan", scenario.to_str().unwrap(), "--json"]);
+        assert_eq!(
+            run.code,
+            Some(1),
+            "the scenario's `wdag` is used without --knowledge: {run:?}"
+        );
+        let report = plan_json(scenario.to_str().unwrap(), &["--knowledge", "astron"], 0);
+        assert!(field(&report, "best").is_object());
+    }
+
+    #[test]
+    fn scenario_naming_bad_knowledge_file_names_resolved_file_fails() {
+        let folder = TempFolder::new("bad-relative-knowledge");
+        std::fs::copy(workspace_root().join(BAD_FILE), folder.0.join("bad.json")).unwrap();
+        let scenario = scenario_naming_knowledge(&folder.0, "bad.json");
+        let run = astron(&["plan", scenario.to_str().unwrap()]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        let expected = format!(
+            "{}:15:33: actions[1].subsystems[1]",
+            folder.0.join("bad.json").display()
+        );
+        assert!(
+            run.stderr.contains(&expected),
+            "`{}` lacks `{expected}`",
+            run.stderr
+        );
+    }
+}
+
+mod help {
+    use super::*;
+
+    #[test]
+    fn help_lists_plan_works() {
+        let run = astron(&["--help"]);
+        assert_eq!(run.code, Some(0), "{run:?}");
+        assert!(run.stdout.contains("plan"), "{}", run.stdout);
+    }
+
+    #[test]
+    fn plan_help_lists_options_and_methods_works() {
+        let run = astron(&["plan", "--help"]);
+        assert_eq!(run.code, Some(0), "{run:?}");
+        for option in [
+            "--knowledge",
+            "--method",
+            "--json",
+            "--svg",
+            "prior-only",
+            "posterior-only",
+        ] {
+            assert!(run.stdout.contains(option), "`{option}` missing:\n{}", run.stdout);
+        }
+    }
+}
