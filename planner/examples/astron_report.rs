@@ -1,0 +1,166 @@
+#![allow(missing_docs)]
+//! Prints the ASTRON figures of BENCHMARKS.md that criterion does not: graph sizes per fixture,
+//! scaling over generated cafés, and path quality against the visibility-graph reference.
+//!
+//! Run: `cargo run --release -p planner --example astron_report`.
+//!
+//! Times here are medians of repeated single runs (`Instant`), for the scaling table only; the
+//! fixture timings in BENCHMARKS.md come from criterion (`cargo bench -p planner`).
+
+use std::path::Path;
+use std::time::Instant;
+
+use planner::action_graph::{collision_world, ActionGraphParams, PlanStep};
+use planner::geometry::Point;
+use planner::knowledge::Knowledge;
+use planner::methods::{self, Method};
+use planner::reference::shortest_path;
+use planner::scenario::load_scenario;
+use planner::synthetic::{cafe, CafeSpec};
+use planner::world::{World, WorldState};
+
+const FIXTURES: [&str; 5] = [
+    "astron-exp2",
+    "astron-exp3-robot1",
+    "astron-exp3-robot2",
+    "astron-exp3-robot3",
+    "astron-exp3-robot4",
+];
+
+fn median_ms(mut samples: Vec<f64>) -> f64 {
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+fn fixture(name: &str) -> World {
+    load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../fixtures/scenarios/{name}.json")))
+        .unwrap()
+}
+
+fn sizes_and_times(world: &World, runs: usize) -> (usize, usize, usize, usize, f64, f64) {
+    let knowledge = Knowledge::astron();
+    let params = ActionGraphParams::default();
+    let (mut build, mut plan) = (Vec::new(), Vec::new());
+    let mut last = None;
+    for _ in 0..runs {
+        let started = Instant::now();
+        let graph = methods::build(world, &knowledge, Method::ActionGraph, &params).unwrap();
+        let built = Instant::now();
+        let result = graph.plan(&knowledge);
+        plan.push(built.elapsed().as_secs_f64() * 1e3);
+        build.push((built - started).as_secs_f64() * 1e3);
+        last = Some((graph, result));
+    }
+    let (graph, result) = last.unwrap();
+    (
+        graph.graph.layers.len(),
+        graph.graph.node_count(),
+        graph.graph.edge_count(),
+        result.strategies.iter().filter(|s| s.cost.is_some()).count(),
+        median_ms(build),
+        median_ms(plan),
+    )
+}
+
+/// Plan length over reference length for `pairs` random free start/goal pairs of a
+/// navigation-only world; pairs the reference cannot connect are skipped.
+fn path_quality(world: &World, pairs: usize, seed: u64) -> Vec<f64> {
+    let knowledge = Knowledge::astron();
+    let params = ActionGraphParams::default();
+    let collision = collision_world(world, &WorldState::default());
+    let radius = world.robot.radius();
+    let mut state = seed | 1;
+    let mut random = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (min, max) = (world.map.min, world.map.max);
+    let mut free_point = || loop {
+        let point = Point::new(
+            min.x + random() * (max.x - min.x),
+            min.y + random() * (max.y - min.y),
+        );
+        if collision.point_free(&point, radius + 0.02) {
+            return point;
+        }
+    };
+    let mut ratios = Vec::new();
+    while ratios.len() < pairs {
+        let (start, goal) = (free_point(), free_point());
+        if (goal - start).norm() < 1.0 {
+            continue;
+        }
+        let Some(reference) = shortest_path(&collision, start, goal, radius) else {
+            continue;
+        };
+        let mut scene = world.clone();
+        scene.robot.pose.position = start;
+        scene.task.goal = Some(goal);
+        let graph = methods::build(&scene, &knowledge, Method::ActionGraph, &params).unwrap();
+        let result = graph.plan(&knowledge);
+        let Some(plan) = result.best_plan() else {
+            println!("  planner found no path where the reference did: {start:?} → {goal:?}");
+            continue;
+        };
+        assert!(plan.steps.iter().all(|s| matches!(s, PlanStep::Movement { .. })));
+        ratios.push(plan.cost / reference.length);
+    }
+    ratios
+}
+
+fn main() {
+    println!("## Fixtures (layers, nodes, edges, reachable strategies)\n");
+    println!(
+        "| fixture | layers | nodes | edges | reachable strategies | build ms (median of 20) | plan ms |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for name in FIXTURES {
+        let (layers, nodes, edges, reachable, build, plan) = sizes_and_times(&fixture(name), 20);
+        println!("| {name} | {layers} | {nodes} | {edges} | {reachable} | {build:.2} | {plan:.3} |");
+    }
+
+    println!("\n## Scaling over generated cafés (robot with speaker and manipulator)\n");
+    println!("| tables | objects | layers | nodes | edges | build ms (median of 5) | plan ms |");
+    println!("|---|---|---|---|---|---|---|");
+    for tables in [5usize, 20, 80] {
+        let world = cafe(&CafeSpec {
+            tables,
+            seed: 1,
+            interactive: true,
+        });
+        let (layers, nodes, edges, _, build, plan) = sizes_and_times(&world, 5);
+        println!(
+            "| {tables} | {} | {layers} | {nodes} | {edges} | {build:.1} | {plan:.1} |",
+            world.objects.len()
+        );
+    }
+
+    println!("\n## Path quality: plan length / reference shortest length (navigation only)\n");
+    println!("| scene | pairs | mean | max |");
+    println!("|---|---|---|---|");
+    let mut scenes: Vec<(String, World)> =
+        vec![("astron-exp3-robot1".to_owned(), fixture("astron-exp3-robot1"))];
+    for tables in [5usize, 20] {
+        scenes.push((
+            format!("generated café, {tables} tables"),
+            cafe(&CafeSpec {
+                tables,
+                seed: 2,
+                interactive: false,
+            }),
+        ));
+    }
+    let mut all = Vec::new();
+    for (name, world) in &scenes {
+        let ratios = path_quality(world, 20, 11);
+        let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        let max = ratios.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        println!("| {name} | {} | {mean:.3} | {max:.3} |", ratios.len());
+        all.extend(ratios);
+    }
+    let mean = all.iter().sum::<f64>() / all.len() as f64;
+    let max = all.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    println!("| all | {} | {mean:.3} | {max:.3} |", all.len());
+}
