@@ -17,7 +17,7 @@ use planner::methods::{self, Method};
 use planner::reference::shortest_path;
 use planner::scenario::load_scenario;
 use planner::synthetic::{cafe, CafeSpec};
-use planner::world::{World, WorldState};
+use planner::world::World;
 
 const FIXTURES: [&str; 5] = [
     "astron-exp2",
@@ -67,7 +67,7 @@ fn sizes_and_times(world: &World, runs: usize) -> (usize, usize, usize, usize, f
 fn path_quality(world: &World, pairs: usize, seed: u64) -> Vec<f64> {
     let knowledge = Knowledge::astron();
     let params = ActionGraphParams::default();
-    let collision = collision_world(world, &WorldState::default());
+    let collision = collision_world(world, &world.initial_state());
     let radius = world.robot.radius();
     let mut state = seed | 1;
     let mut random = move || {

@@ -18,10 +18,13 @@
 use std::cmp::Ordering;
 use std::collections::{BTreeMap, BinaryHeap};
 
-use crate::geometry::{CollisionWorld, ObstacleKey, Point};
-use crate::knowledge::{ActionInstance, Effect, Knowledge};
+use crate::geometry::Vector;
+use crate::geometry::{CollisionWorld, Obstacle, ObstacleKey, Point};
+pub use crate::knowledge::Change;
+use crate::knowledge::{ActionInstance, Knowledge, Positions};
 use crate::movement::{Edge, MovementBuildError, MovementGraph, MovementParams, NodeTriangulation};
-use crate::world::{ObjectIndex, World, WorldState};
+use crate::scene::{NodeSelector, Relation, SceneGraph, SceneNode};
+use crate::world::{ObjectIndex, Placement, World, WorldState};
 
 /// Cost differences below this are ties, metres.
 const COST_EPSILON: f64 = 1e-9;
@@ -37,26 +40,16 @@ pub enum NodeKind {
     Start,
     /// The goal position.
     Goal,
-    /// A place from which the action instance can be executed (eq. 2.3).
-    ActionPosition(ActionInstance),
+    /// A place from which an action instance (index into [`ActionGraph::instances`]) can be
+    /// executed (eq. 2.3, §3.3.5). In a posterior layer made from this layer, the copy of this
+    /// node is where that action's result begins.
+    ActionPosition(usize),
+    /// Where an action (index into [`ActionGraph::instances`]) from another layer than the one
+    /// this layer was made from ends: an action-result node added when a second way into the
+    /// same world state is found.
+    ActionResult(usize),
     /// The place where a removed object stood.
     Vacated(ObjectIndex),
-}
-
-/// One environment change made by an action.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct Change {
-    /// The changed object.
-    pub object: ObjectIndex,
-    /// What happened to it.
-    pub effect: Effect,
-}
-
-impl Change {
-    /// `"<id> <effect>"`, as in DESIGN.md §5.
-    pub fn describe(&self, world: &World) -> String {
-        format!("{} {}", world.objects[self.object].id, self.effect.name())
-    }
 }
 
 /// One layer: the places and moves of one world state.
@@ -72,10 +65,15 @@ pub struct Layer {
     pub kinds: Vec<NodeKind>,
     /// Undirected movement edges (cost = length).
     pub edges: Vec<Edge>,
-    /// The goal node, when the task has a goal position.
+    /// The goal position's node, when the task has a goal position.
     pub goal: Option<usize>,
+    /// The nodes where the task is done in this layer (empty when the layer's world state
+    /// does not contain the goal scene).
+    pub goals: Vec<usize>,
     /// The layer this one was made from (`None` for the prior layer).
     pub parent: Option<usize>,
+    /// Whether the layer's scene graph contains the task's goal scene (true without one).
+    pub satisfies_goal: bool,
 }
 
 /// A node of the action graph: a layer and a node in it.
@@ -94,25 +92,60 @@ pub struct ActionEdge {
     pub from: NodeRef,
     /// The same place in the posterior layer.
     pub to: NodeRef,
-    /// The action executed.
-    pub instance: ActionInstance,
+    /// The action executed (index into [`ActionGraph::instances`]).
+    pub instance: usize,
     /// The action's cost (eq. 2.4).
     pub cost: f64,
 }
 
 /// Errors of [`ActionGraph::build`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ActionGraphBuildError {
     /// The movement graph could not be built.
     #[error("movement graph: {0}")]
     Movement(#[from] MovementBuildError),
+    /// More world states are reachable than the configured cap.
+    #[error("more than {cap} world states are reachable; raise the cap (--max-states) or limit the actions")]
+    TooManyStates {
+        /// The cap.
+        cap: usize,
+    },
+    /// A goal-scene fact names a relation that does not exist.
+    #[error("goal_scene[{index}]: unknown relation `{relation}` (known: beside, around, in, on, held, free, holds)")]
+    UnknownGoalRelation {
+        /// Index of the fact.
+        index: usize,
+        /// The relation named.
+        relation: String,
+    },
+    /// A goal-scene fact names something that is neither an object id, a label, the robot nor a
+    /// subsystem.
+    #[error("goal_scene[{index}]: `{name}` names no object id, label, robot or subsystem of the scenario")]
+    UnknownGoalName {
+        /// Index of the fact.
+        index: usize,
+        /// The name.
+        name: String,
+    },
 }
 
 /// Parameters of the action graph.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActionGraphParams {
     /// Movement graph parameters.
     pub movement: MovementParams,
+    /// Most world states (layers) to build before giving up with
+    /// [`ActionGraphBuildError::TooManyStates`]: never a hang or an out-of-memory.
+    pub max_states: usize,
+}
+
+impl Default for ActionGraphParams {
+    fn default() -> Self {
+        Self {
+            movement: MovementParams::default(),
+            max_states: 4096,
+        }
+    }
 }
 
 /// The multi-layer action graph of one world, robot and knowledge.
@@ -122,6 +155,8 @@ pub struct ActionGraph {
     pub layers: Vec<Layer>,
     /// Action edges, in creation order.
     pub action_edges: Vec<ActionEdge>,
+    /// Every action instance that has action positions, in creation order.
+    pub instances: Vec<ActionInstance>,
     /// The start node (in the prior layer).
     pub start: NodeRef,
     /// Robot disc radius used for every clearance check.
@@ -198,14 +233,17 @@ impl PlanningResult {
 }
 
 impl ActionGraph {
-    /// Builds the action graph for the world's robot and task with `knowledge`.
+    /// Builds the action graph for the world's robot and task with `knowledge`: breadth-first
+    /// over the world states the robot's actions reach (Algorithm 4; with the ASTRON knowledge
+    /// at most one change, Algorithm 3), equal states merged into one layer.
     pub fn build(
         world: &World,
         knowledge: &Knowledge,
         params: &ActionGraphParams,
     ) -> Result<Self, ActionGraphBuildError> {
         let radius = world.robot.radius();
-        let prior_state = WorldState::default();
+        let goal_facts = resolve_goal_facts(world)?;
+        let prior_state = world.initial_state();
         let prior_world = collision_world(world, &prior_state);
         let movement = MovementGraph::build(&prior_world, radius, &params.movement)?;
 
@@ -216,7 +254,9 @@ impl ActionGraph {
             nodes: movement.nodes.clone(),
             edges: movement.edges.clone(),
             goal: None,
+            goals: Vec::new(),
             parent: None,
+            satisfies_goal: goal_facts.is_empty() || goal_facts.iter().all(|f| f.holds(world, &prior_state)),
         };
         let movement_count = prior.nodes.len();
         let start = push_node(&mut prior, world.robot.pose.position, NodeKind::Start);
@@ -226,14 +266,23 @@ impl ActionGraph {
         let mut graph = ActionGraph {
             layers: Vec::new(),
             action_edges: Vec::new(),
+            instances: Vec::new(),
             start: NodeRef {
                 layer: 0,
                 node: start,
             },
             radius,
         };
-        let pending = if knowledge.max_changes > 0 {
-            add_action_positions_in(world, knowledge, &prior_world, &mut prior, radius, &prior_state)
+        let allows_more = |changes: usize| knowledge.max_changes.is_none_or(|max| changes < max);
+        let pending = if allows_more(0) {
+            add_action_positions(
+                world,
+                knowledge,
+                &prior_world,
+                &mut prior,
+                radius,
+                &mut graph.instances,
+            )
         } else {
             Vec::new()
         };
@@ -242,63 +291,88 @@ impl ActionGraph {
 
         // Breadth-first over world states; `layer_of_state` merges duplicates.
         let mut layer_of_state: BTreeMap<WorldState, usize> = BTreeMap::from([(prior_state, 0)]);
+        // Node count of each layer when it was complete; nodes after it are late arrivals.
+        let mut complete_len: Vec<usize> = vec![graph.layers[0].nodes.len()];
         // Triangulations of parent layers, shared by their children.
         let mut parent_triangulations: BTreeMap<usize, NodeTriangulation> = BTreeMap::new();
         let mut frontier = std::collections::VecDeque::from([(0usize, pending)]);
         while let Some((parent_index, positions)) = frontier.pop_front() {
-            for (node, instance) in positions {
-                let mut state = graph.layers[parent_index].state.clone();
-                state.removed.insert(instance.affected);
-                let layer_index = match layer_of_state.get(&state) {
-                    Some(&index) => index,
+            for (node, instance_id) in positions {
+                // An action position the layer could not connect is dropped (§3.3.5).
+                if !graph.layers[parent_index]
+                    .edges
+                    .iter()
+                    .any(|e| e.from == node || e.to == node)
+                {
+                    continue;
+                }
+                let instance = &graph.instances[instance_id];
+                let parent_state = &graph.layers[parent_index].state;
+                let (state, changes) = knowledge.apply(instance, parent_state);
+                let target_node = match layer_of_state.get(&state) {
+                    Some(&index) => {
+                        // Reached before: an action-result node at this place, joined later.
+                        let position = graph.layers[parent_index].nodes[node];
+                        let layer = &mut graph.layers[index];
+                        NodeRef {
+                            layer: index,
+                            node: push_node(layer, position, NodeKind::ActionResult(instance_id)),
+                        }
+                    }
                     None => {
+                        if graph.layers.len() >= params.max_states {
+                            return Err(ActionGraphBuildError::TooManyStates {
+                                cap: params.max_states,
+                            });
+                        }
                         let parent = &graph.layers[parent_index];
                         let mut layer = Layer {
                             state: state.clone(),
-                            changes: parent.changes.clone(),
+                            changes: parent.changes.iter().copied().chain(changes).collect(),
                             nodes: parent.nodes.clone(),
                             kinds: parent.kinds.clone(),
                             edges: parent.edges.clone(),
                             goal: parent.goal,
+                            goals: Vec::new(),
                             parent: Some(parent_index),
+                            satisfies_goal: goal_facts.is_empty()
+                                || goal_facts.iter().all(|f| f.holds(world, &state)),
                         };
-                        layer.changes.push(Change {
-                            object: instance.affected,
-                            effect: knowledge.actions[instance.action].effect,
-                        });
                         let layer_world = collision_world(world, &state);
+                        let parent_state = parent.state.clone();
                         let first_new = layer.nodes.len();
-                        let affected = &world.objects[instance.affected];
-                        if affected.shape.is_some() && layer_world.point_free(&affected.pose.position, radius)
-                        {
-                            push_node(
-                                &mut layer,
-                                affected.pose.position,
-                                NodeKind::Vacated(instance.affected),
-                            );
-                        }
-                        let mut layer_positions = Vec::new();
-                        if layer.changes.len() < knowledge.max_changes {
-                            layer_positions = add_action_positions_in(
+                        update_for_changed_objects(
+                            world,
+                            &parent_state,
+                            &state,
+                            &layer_world,
+                            &mut layer,
+                            radius,
+                        );
+                        let layer_positions = if allows_more(layer.changes.len()) {
+                            add_action_positions(
                                 world,
                                 knowledge,
                                 &layer_world,
                                 &mut layer,
                                 radius,
-                                &state,
-                            );
-                        }
+                                &mut graph.instances,
+                            )
+                        } else {
+                            Vec::new()
+                        };
                         let base = parent_triangulations
                             .entry(parent_index)
                             .or_insert_with(|| NodeTriangulation::new(&graph.layers[parent_index].nodes));
                         connect_new_nodes(&layer_world, &mut layer, first_new, radius, Some(base));
                         let index = graph.layers.len();
+                        complete_len.push(layer.nodes.len());
                         graph.layers.push(layer);
                         layer_of_state.insert(state, index);
                         if !layer_positions.is_empty() {
                             frontier.push_back((index, layer_positions));
                         }
-                        index
+                        NodeRef { layer: index, node }
                     }
                 };
                 graph.action_edges.push(ActionEdge {
@@ -306,14 +380,40 @@ impl ActionGraph {
                         layer: parent_index,
                         node,
                     },
-                    to: NodeRef {
-                        layer: layer_index,
-                        node,
-                    },
-                    instance,
-                    cost: knowledge.actions[instance.action].cost,
+                    to: target_node,
+                    instance: instance_id,
+                    cost: knowledge.actions[graph.instances[instance_id].action].cost,
                 });
             }
+        }
+        // Join the late action-result nodes to their layers.
+        for (index, layer) in graph.layers.iter_mut().enumerate() {
+            if layer.nodes.len() > complete_len[index] {
+                let layer_world = collision_world(world, &layer.state);
+                connect_new_nodes(&layer_world, layer, complete_len[index], radius, None);
+            }
+        }
+        // Goal nodes: the goal position where the task has one, else the places where the
+        // actions that made the goal scene true ended (§3.4.1), or the start if it is true already.
+        for (index, layer) in graph.layers.iter_mut().enumerate() {
+            if !layer.satisfies_goal {
+                continue;
+            }
+            layer.goals = match layer.goal {
+                Some(goal) => vec![goal],
+                None if index == 0 => vec![start],
+                None => {
+                    let mut arrivals: Vec<usize> = graph
+                        .action_edges
+                        .iter()
+                        .filter(|e| e.to.layer == index)
+                        .map(|e| e.to.node)
+                        .collect();
+                    arrivals.sort_unstable();
+                    arrivals.dedup();
+                    arrivals
+                }
+            };
         }
         Ok(graph)
     }
@@ -361,17 +461,22 @@ impl ActionGraph {
                 node: global - offsets[layer],
             }
         };
+        // One strategy per layer whose world state contains the goal scene; its goal is the
+        // cheapest of the layer's goal nodes (lowest index on ties).
         let strategies: Vec<Strategy> = self
             .layers
             .iter()
             .enumerate()
+            .filter(|(_, layer)| layer.satisfies_goal)
             .map(|(layer_index, layer)| {
-                let goal = layer.goal.map(|g| offsets[layer_index] + g);
-                let cost = goal.map(|g| distance[g]).filter(|d| d.is_finite());
-                let plan = match (goal, cost) {
-                    (Some(goal), Some(_)) => Some(self.extract_plan(goal, &predecessor, &locate)),
-                    _ => None,
-                };
+                let goal = layer
+                    .goals
+                    .iter()
+                    .map(|&g| offsets[layer_index] + g)
+                    .filter(|&g| distance[g].is_finite())
+                    .min_by(|&a, &b| distance[a].total_cmp(&distance[b]).then(a.cmp(&b)));
+                let cost = goal.map(|g| distance[g]);
+                let plan = goal.map(|goal| self.extract_plan(goal, &predecessor, &locate));
                 Strategy {
                     layer: layer_index,
                     changes: layer.changes.clone(),
@@ -423,7 +528,7 @@ impl ActionGraph {
                     path = vec![at];
                     length = 0.0;
                     steps.push(PlanStep::Action {
-                        instance: edge.instance,
+                        instance: self.instances[edge.instance].clone(),
                         at,
                         cost: edge.cost,
                     });
@@ -526,21 +631,28 @@ fn push_node(layer: &mut Layer, position: Point, kind: NodeKind) -> usize {
     layer.nodes.len() - 1
 }
 
-/// Adds the action positions (eq. 2.3) of every instance applicable in `state` to `layer`;
-/// returns each new node with its instance.
+/// Adds the action positions of every instance applicable in the layer's state (instances
+/// appended to `instances`); returns each new node with its instance's index.
 ///
-/// For a target at p_o, its reachable nodes are its Delaunay neighbours among the layer's
-/// movement nodes; towards each reachable node p_n the action position is
-/// p_a = p_o + d_a · (p_n − p_o) / |p_n − p_o|, kept when the robot fits at p_a and nothing but
-/// the target lies on the line from p_a to the target.
-fn add_action_positions_in(
+/// - [`Positions::TowardsNodes`] (ASTRON, eq. 2.3): the target's reachable nodes are its
+///   Delaunay neighbours among the layer's movement nodes; towards each reachable node p_n the
+///   action position is p_a = p_o + d_a · (p_n − p_o) / |p_n − p_o|.
+/// - [`Positions::Circle`] (WDAG, §3.3.5): N_pa points on the circle of the action's reach
+///   around the target, the first pointing away from the target's support (a bottle on a table:
+///   away from the table's centre) or along the target's heading.
+///
+/// A position is kept when the robot fits there and nothing but the target (and what it stands
+/// on or in) lies on the line to the target. Positions closer than 1 cm to one already made for
+/// the same instance are dropped.
+fn add_action_positions(
     world: &World,
     knowledge: &Knowledge,
     collision: &CollisionWorld,
     layer: &mut Layer,
     radius: f64,
-    state: &WorldState,
-) -> Vec<(usize, ActionInstance)> {
+    instances: &mut Vec<ActionInstance>,
+) -> Vec<(usize, usize)> {
+    let state = layer.state.clone();
     let movement_nodes: Vec<Point> = layer
         .nodes
         .iter()
@@ -548,43 +660,201 @@ fn add_action_positions_in(
         .filter(|(_, kind)| matches!(kind, NodeKind::Movement | NodeKind::Vacated(_)))
         .map(|(p, _)| *p)
         .collect();
-    let mut triangulation = NodeTriangulation::new(&movement_nodes);
+    let mut triangulation: Option<NodeTriangulation> = None;
     let mut result = Vec::new();
     // Reachable nodes depend on the target only; several instances share a target.
     let mut reachable_by_target: BTreeMap<ObjectIndex, Vec<Point>> = BTreeMap::new();
-    for instance in knowledge.instances(world, state) {
-        let target = world.objects[instance.target].pose.position;
-        let reachable = reachable_by_target.entry(instance.target).or_insert_with(|| {
-            triangulation
-                .neighbours_if_inserted(&target)
-                .into_iter()
-                .filter(|&n| n < movement_nodes.len())
-                .map(|n| movement_nodes[n])
-                .collect()
-        });
-        let distance = knowledge.actions[instance.action].distance;
-        let mut made: Vec<Point> = Vec::new();
-        for node in reachable.iter() {
-            let direction = node - target;
-            let length = direction.norm();
-            if length < 1e-9 {
-                continue;
+    for instance in knowledge.instances(world, &state) {
+        let action = &knowledge.actions[instance.action];
+        let Some(target_pose) = world.placed_pose(instance.target, &state) else {
+            continue;
+        };
+        let target = target_pose.position;
+        let reach = action.reach(world, instance.target);
+        let candidates: Vec<Point> = match action.positions {
+            Positions::TowardsNodes => {
+                let reachable = reachable_by_target.entry(instance.target).or_insert_with(|| {
+                    triangulation
+                        .get_or_insert_with(|| NodeTriangulation::new(&movement_nodes))
+                        .neighbours_if_inserted(&target)
+                        .into_iter()
+                        .filter(|&n| n < movement_nodes.len())
+                        .map(|n| movement_nodes[n])
+                        .collect()
+                });
+                reachable
+                    .iter()
+                    .filter_map(|node| {
+                        let direction = node - target;
+                        let length = direction.norm();
+                        (length > 1e-9).then(|| target + direction * (reach / length))
+                        // eq. 2.3
+                    })
+                    .collect()
             }
-            let position = target + direction * (distance / length); // eq. 2.3
+            Positions::Circle(count) => {
+                let support = match state.placements[instance.target] {
+                    Placement::On(support) | Placement::In(support) => world.placed_pose(support, &state),
+                    _ => None,
+                };
+                let away = support.map(|s| target - s.position).filter(|d| d.norm() > 1e-6);
+                let first = away.map_or(target_pose.yaw, |d| d.y.atan2(d.x));
+                (0..count)
+                    .map(|k| {
+                        let angle = first + std::f64::consts::TAU * k as f64 / count as f64;
+                        target + Vector::new(angle.cos(), angle.sin()) * reach
+                    })
+                    .collect()
+            }
+        };
+        let sight_ignores = line_of_sight_exceptions(&state, instance.target);
+        let mut made: Vec<Point> = Vec::new();
+        let mut instance_id = None;
+        for position in candidates {
             if made.iter().any(|p| (p - position).norm() < ACTION_POSITION_MERGE) {
                 continue;
             }
-            let target_key = ObstacleKey::Object(instance.target);
             if collision.point_free(&position, radius)
-                && collision.line_of_sight(&position, &target, |k| k == target_key)
+                && collision.line_of_sight(&position, &target, |k| sight_ignores.contains(&k))
             {
                 made.push(position);
-                let node = push_node(layer, position, NodeKind::ActionPosition(instance));
-                result.push((node, instance));
+                let id = *instance_id.get_or_insert_with(|| {
+                    instances.push(instance.clone());
+                    instances.len() - 1
+                });
+                let node = push_node(layer, position, NodeKind::ActionPosition(id));
+                result.push((node, id));
             }
         }
     }
     result
+}
+
+/// What may stand between the robot and the target it acts on: the target and what it is on or
+/// in (a bottle on a table is picked up across the table).
+pub fn line_of_sight_exceptions(state: &WorldState, target: ObjectIndex) -> Vec<ObstacleKey> {
+    let mut keys = vec![ObstacleKey::Object(target)];
+    if let Placement::On(support) | Placement::In(support) = state.placements[target] {
+        keys.push(ObstacleKey::Object(support));
+    }
+    keys
+}
+
+/// For each object whose placement differs between `parent` and `state`: a vacated node where
+/// it stood as an obstacle (when the robot fits there now), and the removal of inherited edges
+/// its new footprint blocks.
+fn update_for_changed_objects(
+    world: &World,
+    parent: &WorldState,
+    state: &WorldState,
+    collision: &CollisionWorld,
+    layer: &mut Layer,
+    radius: f64,
+) {
+    for object in state.differences(parent) {
+        let before = world
+            .placed_pose(object, parent)
+            .filter(|_| world.is_obstacle(object, parent));
+        let after = world
+            .placed_pose(object, state)
+            .filter(|_| world.is_obstacle(object, state));
+        if let Some(before) = before {
+            if collision.point_free(&before.position, radius) {
+                push_node(layer, before.position, NodeKind::Vacated(object));
+            }
+        }
+        if let (Some(after), Some(shape)) = (after, world.objects[object].shape) {
+            let obstacle = Obstacle::new(ObstacleKey::Object(object), shape, after);
+            let nodes = &layer.nodes;
+            layer.edges.retain(|edge| {
+                let (a, b) = (nodes[edge.from], nodes[edge.to]);
+                !obstacle
+                    .aabb
+                    .overlaps_within(&crate::geometry::Aabb::of_segment(a, b), radius)
+                    || obstacle.distance_to_segment(&a, &b) >= radius
+            });
+        }
+    }
+}
+
+/// A goal-scene fact with its names resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GoalCondition {
+    subject: GoalName,
+    relation: Relation,
+    object: GoalName,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum GoalName {
+    Id(ObjectIndex),
+    Selector(NodeSelector),
+}
+
+impl GoalName {
+    fn accepts(&self, world: &World, node: SceneNode) -> bool {
+        match (self, node) {
+            (GoalName::Id(i), SceneNode::Object(j)) => *i == j,
+            (GoalName::Id(_), _) => false,
+            (GoalName::Selector(NodeSelector::Label(label)), SceneNode::Object(j)) => {
+                world.objects[j].label == *label
+            }
+            (GoalName::Selector(NodeSelector::Robot), SceneNode::Robot) => true,
+            (GoalName::Selector(NodeSelector::Subsystem(s)), SceneNode::Subsystem(t)) => *s == t,
+            _ => false,
+        }
+    }
+}
+
+impl GoalCondition {
+    /// True when the scene graph of `state` has the fact.
+    pub fn holds(&self, world: &World, state: &WorldState) -> bool {
+        SceneGraph::new(world, state).edges.iter().any(|&(a, r, b)| {
+            r == self.relation && self.subject.accepts(world, a) && self.object.accepts(world, b)
+        })
+    }
+}
+
+/// The task's goal scene with names resolved: ids first, then labels, `robot` and subsystems.
+pub fn resolve_goal_facts(world: &World) -> Result<Vec<GoalCondition>, ActionGraphBuildError> {
+    let resolve = |index: usize, name: &str| -> Result<GoalName, ActionGraphBuildError> {
+        if let Some(object) = world.object_index(name) {
+            return Ok(GoalName::Id(object));
+        }
+        let selector = NodeSelector::from_word(name);
+        let known = match &selector {
+            NodeSelector::Label(label) => world.objects.iter().any(|o| o.label == *label),
+            NodeSelector::Robot => true,
+            NodeSelector::Subsystem(s) => world.robot.subsystems.contains(s),
+        };
+        if known {
+            Ok(GoalName::Selector(selector))
+        } else {
+            Err(ActionGraphBuildError::UnknownGoalName {
+                index,
+                name: name.to_owned(),
+            })
+        }
+    };
+    world
+        .task
+        .goal_scene
+        .iter()
+        .enumerate()
+        .map(|(index, fact)| {
+            let relation = Relation::from_name(&fact.relation).ok_or_else(|| {
+                ActionGraphBuildError::UnknownGoalRelation {
+                    index,
+                    relation: fact.relation.clone(),
+                }
+            })?;
+            Ok(GoalCondition {
+                subject: resolve(index, &fact.subject)?,
+                relation,
+                object: resolve(index, &fact.object)?,
+            })
+        })
+        .collect()
 }
 
 /// Joins every node from `first_new` on to the layer: its visible Delaunay neighbours, or else
@@ -662,7 +932,7 @@ fn connect_new_nodes(
 /// shortened path keeps the same homotopy and the same actions but is what a robot would drive.
 pub fn shorten_plan(model: &World, knowledge: &Knowledge, plan: &Plan) -> Plan {
     let radius = model.robot.radius();
-    let mut state = WorldState::default();
+    let mut state = model.initial_state();
     let mut steps = Vec::with_capacity(plan.steps.len());
     for step in &plan.steps {
         match step {
@@ -696,11 +966,7 @@ pub fn shorten_plan(model: &World, knowledge: &Knowledge, plan: &Plan) -> Plan {
                 });
             }
             PlanStep::Action { instance, .. } => {
-                match knowledge.actions[instance.action].effect {
-                    Effect::Removed => {
-                        state.removed.insert(instance.affected);
-                    }
-                }
+                state = knowledge.apply(instance, &state).0;
                 steps.push(step.clone());
             }
         }
@@ -831,7 +1097,7 @@ mod tests {
         assert_eq!(graph.layers.len(), 3, "one change at most: prior, chair1, chair2");
         assert_eq!(result.best, None);
 
-        knowledge.max_changes = 2;
+        knowledge.max_changes = Some(2);
         let (graph, result) = plan(&world, &knowledge);
         // {}, {chair1}, {chair2}, {chair1, chair2}: the last reached in both orders, one layer.
         assert_eq!(graph.layers.len(), 4);

@@ -8,10 +8,10 @@
 //! is on the line from the robot to it. The action's effect then changes the state. The plan
 //! must end at the goal.
 
-use crate::action_graph::{collision_world, Plan, PlanStep};
+use crate::action_graph::{collision_world, line_of_sight_exceptions, Plan, PlanStep};
 use crate::geometry::{ObstacleKey, Point};
-use crate::knowledge::{Effect, Knowledge};
-use crate::world::{ObjectIndex, World, WorldState};
+use crate::knowledge::Knowledge;
+use crate::world::{World, WorldState};
 
 /// Slack on the action distance and the goal position, metres.
 pub const POSITION_TOLERANCE: f64 = 0.05;
@@ -103,7 +103,7 @@ impl ExecutionFailure {
 /// Replays `plan` from the world's initial state; `Ok` with the final state when executable.
 pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<WorldState, ExecutionFailure> {
     let radius = world.robot.radius();
-    let mut state = WorldState::default();
+    let mut state = world.initial_state();
     let mut position = world.robot.pose.position;
     for (step, plan_step) in plan.steps.iter().enumerate() {
         match plan_step {
@@ -145,17 +145,19 @@ pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<W
                     return Err(ExecutionFailure::ConditionFails { step });
                 }
                 let action = &knowledge.actions[instance.action];
-                let target = world.objects[instance.target].pose.position;
+                let Some(target) = world.placed_pose(instance.target, &state).map(|p| p.position) else {
+                    return Err(ExecutionFailure::ConditionFails { step });
+                };
                 let distance = (target - at).norm();
-                if distance > action.distance + POSITION_TOLERANCE {
+                if distance > action.reach(world, instance.target) + POSITION_TOLERANCE {
                     return Err(ExecutionFailure::TooFar { step, distance });
                 }
                 let collision = collision_world(world, &state);
-                let target_key = ObstacleKey::Object(instance.target);
-                if !collision.line_of_sight(at, &target, |k| k == target_key) {
+                let ignored = line_of_sight_exceptions(&state, instance.target);
+                if !collision.line_of_sight(at, &target, |k| ignored.contains(&k)) {
                     return Err(ExecutionFailure::NoLineOfSight { step });
                 }
-                apply_effect(&mut state, instance.affected, action.effect);
+                state = knowledge.apply(instance, &state).0;
             }
         }
     }
@@ -165,12 +167,4 @@ pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<W
         }
     }
     Ok(state)
-}
-
-fn apply_effect(state: &mut WorldState, object: ObjectIndex, effect: Effect) {
-    match effect {
-        Effect::Removed => {
-            state.removed.insert(object);
-        }
-    }
 }

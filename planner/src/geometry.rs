@@ -214,6 +214,22 @@ impl Obstacle {
         }
     }
 
+    /// Distance between the outlines of two obstacles; 0 when they touch or overlap.
+    pub fn distance_to_obstacle(&self, other: &Obstacle) -> f64 {
+        let parry_shape = |shape: &Shape| -> Box<dyn parry2d_f64::shape::Shape> {
+            match *shape {
+                Shape::Circle { radius } => Box::new(Ball::new(radius)),
+                Shape::Rect { length, width } => {
+                    Box::new(Cuboid::new(ParryVector::new(0.5 * length, 0.5 * width)))
+                }
+            }
+        };
+        let (a, b) = (parry_shape(&self.shape), parry_shape(&other.shape));
+        query::distance(&self.parry_pose(), a.as_ref(), &other.parry_pose(), b.as_ref())
+            .map(|d| d.distance)
+            .unwrap_or(0.0)
+    }
+
     /// Distance from the segment `from`–`to` to the obstacle; 0 when they touch or overlap.
     pub fn distance_to_segment(&self, from: &Point, to: &Point) -> f64 {
         if (to - from).norm_squared() < 1e-18 {

@@ -1,5 +1,13 @@
-//! Prior knowledge of actions for ASTRON: subsystem-level affordances (Table 2.1), action
-//! properties (Table 2.2) and their distances (Table 2.5), built in or loaded from JSON.
+//! Prior knowledge of actions: subsystem-level affordances, precondition patterns over the scene
+//! graph, effects, action distances and positions, and costs.
+//!
+//! Two built-in knowledge sets, each kept as a readable JSON file beside this crate and parsed by
+//! the same loader as any user file:
+//! - [`Knowledge::astron`] (`planner/knowledge/astron.json`): ASTRON, Tables 2.1, 2.2 and 2.5 of
+//!   the dissertation: speech1, speech2 and manipulation, each removing an object, at most one
+//!   change per plan (Algorithm 3);
+//! - [`Knowledge::wdag`] (`planner/knowledge/wdag.json`): the WDAG, Table 3.1 and §3.5: pick up,
+//!   place, push, speech, don't disturb and handover, any number of changes.
 //!
 //! The file format is documented in `fixtures/knowledge/README.md`.
 
@@ -8,101 +16,105 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::world::{ObjectIndex, Subsystem, World, WorldState};
+use crate::scene::{AbsentEnd, NodeSelector, Pattern, Relation, SceneGraph, SceneNode};
+use crate::world::{ObjectIndex, Placement, Subsystem, World, WorldState};
 
-/// Which objects an action condition accepts, by their state in the world.
+/// The built-in ASTRON knowledge file.
+pub const ASTRON_KNOWLEDGE: &str = include_str!("../knowledge/astron.json");
+/// The built-in WDAG knowledge file.
+pub const WDAG_KNOWLEDGE: &str = include_str!("../knowledge/wdag.json");
+
+/// Object labels every knowledge file may use; a file adds its own with `"labels"`.
+pub const KNOWN_LABELS: [&str; 5] = ["person", "chair", "table", "bottle", "wall"];
+
+/// Where the robot stands to execute an action.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ObjectState {
-    /// Any object with the label.
-    Any,
-    /// A person not seated on a chair.
-    Standing,
-    /// A person seated on a chair.
-    Seated,
-    /// A chair no present person sits on.
-    Unoccupied,
+pub enum Positions {
+    /// ASTRON (eq. 2.3): towards each movement node that neighbours the target in a Delaunay
+    /// triangulation, at the action distance from the target's centre.
+    TowardsNodes,
+    /// WDAG (§3.3.5): this many points on a circle of the action distance around the target,
+    /// the first in the target's heading.
+    Circle(usize),
 }
 
-/// A condition on an object: its label and state.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct ObjectCondition {
-    /// Required label.
-    pub label: String,
-    /// Required state.
-    pub state: ObjectState,
+/// What the action distance is measured from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeasuredFrom {
+    /// The target's centre (ASTRON, eq. 2.3).
+    Centre,
+    /// The target's outline, taken as its circumscribed disc (WDAG, Table 3.1: a robot cannot
+    /// stand 0.5 m from the centre of a 0.8 m table it places a bottle on).
+    Outline,
 }
 
-impl ObjectCondition {
-    /// True when object `index` of `world`, present in `state`, meets the condition.
-    pub fn holds(&self, world: &World, index: ObjectIndex, state: &WorldState) -> bool {
-        let object = &world.objects[index];
-        if !state.present(index) || object.label != self.label || object.shape.is_none() {
-            return false;
-        }
-        let seated = object.seated_on.is_some_and(|chair| state.present(chair));
-        match self.state {
-            ObjectState::Any => true,
-            ObjectState::Standing => !seated,
-            ObjectState::Seated => seated,
-            ObjectState::Unoccupied => !world.chair_occupied(index, state),
-        }
-    }
-}
-
-/// Which object an action changes.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Affected {
-    /// The target itself (speech1: the person steps aside; manipulation: the chair is moved).
-    Target,
-    /// Another object near the target (speech2: the chair the asked person removes), with the
-    /// range of centre-to-centre distances from the target, metres (Table 2.5: 0.5–2.0 m).
-    Nearby {
-        /// Condition on the affected object.
-        condition: ObjectCondition,
-        /// Smallest distance from the target, metres.
-        min_distance: f64,
-        /// Largest distance from the target, metres.
-        max_distance: f64,
-    },
-}
-
-/// What an action does to the affected object.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Effect {
+/// One change an action makes, on pattern variables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EffectOp {
     /// The object is no longer in the way.
-    Removed,
+    Remove(usize),
+    /// The robot picks the object up.
+    Pick(usize),
+    /// The robot puts the object it holds on the support.
+    Place(usize, usize),
+    /// The object goes into the container (a chair pushed under its table).
+    Tuck(usize, usize),
+    /// The robot hands the object it holds to the person.
+    Give(usize, usize),
 }
 
-impl Effect {
-    /// The word used in `changes` (DESIGN.md §5).
-    pub fn name(self) -> &'static str {
-        match self {
-            Effect::Removed => "removed",
+impl EffectOp {
+    /// The variable whose object changes.
+    pub fn changed(&self) -> usize {
+        match *self {
+            EffectOp::Remove(v)
+            | EffectOp::Pick(v)
+            | EffectOp::Place(v, _)
+            | EffectOp::Tuck(v, _)
+            | EffectOp::Give(v, _) => v,
         }
     }
+}
+
+/// An action model for potential-field action positions (§4.7.3): an expression in `d` and
+/// `theta` and the threshold below which a local minimum is an action position. Kept for the
+/// potential-field planner; the action graph places such actions on a circle meanwhile.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActionModel {
+    /// The expression text.
+    pub expression: String,
+    /// Threshold on the combined field.
+    pub threshold: f64,
 }
 
 /// One action of the prior knowledge.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActionKnowledge {
-    /// Label (`speech1`, `speech2`, `manipulation`).
+    /// Label (`speech1`, `pick_up`, …).
     pub label: String,
     /// What the robot says or does, for people reading a plan.
     pub description: String,
     /// Subsystems the action needs, all of them (Table 2.1).
     pub subsystems: BTreeSet<Subsystem>,
-    /// True when the manipulator must hold nothing (a robot holding a bottle cannot move a chair).
-    pub needs_free_manipulator: bool,
-    /// The object the robot acts on.
-    pub target: ObjectCondition,
-    /// The object the action changes.
-    pub affected: Affected,
-    /// The change.
-    pub effect: Effect,
-    /// Action distance d_a from the target's centre to the robot, metres (Table 2.5).
+    /// The precondition.
+    pub pattern: Pattern,
+    /// The variable of the object the robot acts on.
+    pub target: usize,
+    /// The changes, in order.
+    pub effects: Vec<EffectOp>,
+    /// Appropriate distance d_a from the target's centre, metres (Tables 2.5, 3.1).
     pub distance: f64,
+    /// What `distance` is measured from.
+    pub measured_from: MeasuredFrom,
+    /// Where the action positions are.
+    pub positions: Positions,
     /// Cost in metres of movement (eq. 2.4: 0.3).
     pub cost: f64,
+    /// Optional potential-field action model.
+    pub action_model: Option<ActionModel>,
+    /// For a blocking action (`don't disturb`): the labels of actions it does *not* remove from
+    /// the objects it matches. `None` for ordinary actions.
+    pub blocks_except: Option<BTreeSet<String>>,
 }
 
 /// The prior knowledge of actions.
@@ -110,136 +122,164 @@ pub struct ActionKnowledge {
 pub struct Knowledge {
     /// Actions in file order; the order breaks ties.
     pub actions: Vec<ActionKnowledge>,
-    /// Most environment changes in one plan (Algorithm 3: one).
-    pub max_changes: usize,
+    /// Most actions in one plan; `None` = no limit but the world-state cap.
+    pub max_changes: Option<usize>,
 }
 
-/// One applicable action: which action, on which target, changing which object.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+/// One applicable action: which action, with which scene nodes.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct ActionInstance {
     /// Index into [`Knowledge::actions`].
     pub action: usize,
-    /// Object acted on.
+    /// One scene node per pattern variable.
+    pub binding: Vec<SceneNode>,
+    /// The object acted on.
     pub target: ObjectIndex,
-    /// Object changed.
+    /// The object the first effect changes.
     pub affected: ObjectIndex,
 }
 
-impl Knowledge {
-    /// The dissertation's ASTRON knowledge: speech1 and speech2 by the speaker, manipulation by
-    /// the manipulator (Tables 2.1, 2.2), d_s = 0.5 m, d_m = 1.0 m, speech2 range 0.5–2.0 m
-    /// (Table 2.5), cost 0.3 each (eq. 2.4), one environment change.
-    pub fn astron() -> Self {
-        let person = |state| ObjectCondition {
-            label: "person".to_owned(),
-            state,
-        };
-        let chair = ObjectCondition {
-            label: "chair".to_owned(),
-            state: ObjectState::Unoccupied,
-        };
-        Self {
-            actions: vec![
-                ActionKnowledge {
-                    label: "speech1".to_owned(),
-                    description: "let me through".to_owned(),
-                    subsystems: BTreeSet::from([Subsystem::Speaker]),
-                    needs_free_manipulator: false,
-                    target: person(ObjectState::Standing),
-                    affected: Affected::Target,
-                    effect: Effect::Removed,
-                    distance: 0.5,
-                    cost: 0.3,
-                },
-                ActionKnowledge {
-                    label: "speech2".to_owned(),
-                    description: "please remove the chair".to_owned(),
-                    subsystems: BTreeSet::from([Subsystem::Speaker]),
-                    needs_free_manipulator: false,
-                    target: person(ObjectState::Standing),
-                    affected: Affected::Nearby {
-                        condition: chair.clone(),
-                        min_distance: 0.5,
-                        max_distance: 2.0,
-                    },
-                    effect: Effect::Removed,
-                    distance: 0.5,
-                    cost: 0.3,
-                },
-                ActionKnowledge {
-                    label: "manipulation".to_owned(),
-                    description: "move the chair out of the way".to_owned(),
-                    subsystems: BTreeSet::from([Subsystem::Manipulator]),
-                    needs_free_manipulator: true,
-                    target: chair,
-                    affected: Affected::Target,
-                    effect: Effect::Removed,
-                    distance: 1.0,
-                    cost: 0.3,
-                },
-            ],
-            max_changes: 1,
+/// One environment or robot change, as reported in `changes`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Change {
+    /// The changed object.
+    pub object: ObjectIndex,
+    /// Its new placement.
+    pub placement: Placement,
+}
+
+impl Change {
+    /// `"<id> <effect>"` (DESIGN.md §5): `chair2 removed`, `bottle1 on table4`, `bottle1 held`,
+    /// `chair2 in table1`, `bottle1 held by person4`.
+    pub fn describe(&self, world: &World) -> String {
+        let id = &world.objects[self.object].id;
+        match self.placement {
+            Placement::Removed => format!("{id} removed"),
+            Placement::Free => format!("{id} free"),
+            Placement::On(support) => format!("{id} on {}", world.objects[support].id),
+            Placement::In(container) => format!("{id} in {}", world.objects[container].id),
+            Placement::HeldByRobot => format!("{id} held"),
+            Placement::HeldBy(person) => format!("{id} held by {}", world.objects[person].id),
         }
     }
+}
 
-    /// True when the robot of `world` may execute the action: it has every subsystem, its
-    /// configuration allows the label, and its manipulator is free if the action needs that.
+impl ActionKnowledge {
+    /// Distance from the target's centre at which the robot's centre stands.
+    pub fn reach(&self, world: &World, target: ObjectIndex) -> f64 {
+        match self.measured_from {
+            MeasuredFrom::Centre => self.distance,
+            MeasuredFrom::Outline => {
+                self.distance + world.objects[target].shape.map_or(0.0, |s| s.circumradius())
+            }
+        }
+    }
+}
+
+impl Knowledge {
+    /// The dissertation's ASTRON knowledge (Tables 2.1, 2.2, 2.5; one change).
+    pub fn astron() -> Self {
+        parse_knowledge(ASTRON_KNOWLEDGE, Path::new("planner/knowledge/astron.json"))
+            .unwrap_or_else(|error| panic!("the built-in ASTRON knowledge is valid: {error}"))
+    }
+
+    /// The dissertation's WDAG knowledge (Table 3.1, §3.5; any number of changes).
+    pub fn wdag() -> Self {
+        parse_knowledge(WDAG_KNOWLEDGE, Path::new("planner/knowledge/wdag.json"))
+            .unwrap_or_else(|error| panic!("the built-in WDAG knowledge is valid: {error}"))
+    }
+
+    /// True when the robot of `world` may execute the action: it has every subsystem and its
+    /// configuration allows the label.
     pub fn robot_can(&self, world: &World, action: usize) -> bool {
         let action = &self.actions[action];
-        action.subsystems.is_subset(&world.robot.subsystems)
-            && world.robot.may_use(&action.label)
-            && !(action.needs_free_manipulator && world.robot.holding.is_some())
+        action.subsystems.is_subset(&world.robot.subsystems) && world.robot.may_use(&action.label)
     }
 
-    /// True when `instance` can be executed in `state` (robot, target and affected conditions).
+    /// True when `instance` is applicable in `state`.
     pub fn applicable(&self, world: &World, state: &WorldState, instance: &ActionInstance) -> bool {
-        let action = &self.actions[instance.action];
-        if !self.robot_can(world, instance.action) || !action.target.holds(world, instance.target, state) {
-            return false;
-        }
-        match &action.affected {
-            Affected::Target => instance.affected == instance.target,
-            Affected::Nearby {
-                condition,
-                min_distance,
-                max_distance,
-            } => {
-                let distance = (world.objects[instance.affected].pose.position
-                    - world.objects[instance.target].pose.position)
-                    .norm();
-                instance.affected != instance.target
-                    && condition.holds(world, instance.affected, state)
-                    && distance >= *min_distance
-                    && distance <= *max_distance
-            }
-        }
+        self.instances(world, state).contains(instance)
     }
 
-    /// Every action instance applicable in `state`, ordered by action, target, affected.
+    /// Every action instance applicable in `state`, ordered by action, then match order.
+    ///
+    /// Blocking actions (`don't disturb`) are matched first; an ordinary action whose target or
+    /// changed object a blocking match covers is left out unless the blocking action excepts its
+    /// label.
     pub fn instances(&self, world: &World, state: &WorldState) -> Vec<ActionInstance> {
-        let mut instances = Vec::new();
-        for action in 0..self.actions.len() {
-            if !self.robot_can(world, action) {
+        let graph = SceneGraph::new(world, state);
+        let mut blocked: Vec<(ObjectIndex, &BTreeSet<String>)> = Vec::new();
+        for action in &self.actions {
+            let Some(except) = &action.blocks_except else {
                 continue;
-            }
-            for target in 0..world.objects.len() {
-                let candidates: Vec<ObjectIndex> = match self.actions[action].affected {
-                    Affected::Target => vec![target],
-                    Affected::Nearby { .. } => (0..world.objects.len()).collect(),
-                };
-                for affected in candidates {
-                    let instance = ActionInstance {
-                        action,
-                        target,
-                        affected,
-                    };
-                    if self.applicable(world, state, &instance) {
-                        instances.push(instance);
+            };
+            for binding in action.pattern.matches(world, state, &graph) {
+                for node in binding {
+                    if let SceneNode::Object(object) = node {
+                        blocked.push((object, except));
                     }
                 }
             }
         }
+        let mut instances = Vec::new();
+        for (index, action) in self.actions.iter().enumerate() {
+            if action.blocks_except.is_some() || !self.robot_can(world, index) {
+                continue;
+            }
+            for binding in action.pattern.matches(world, state, &graph) {
+                let (SceneNode::Object(target), Some(SceneNode::Object(affected))) = (
+                    binding[action.target],
+                    action.effects.first().map(|e| binding[e.changed()]),
+                ) else {
+                    continue;
+                };
+                let is_blocked = |object: ObjectIndex| {
+                    blocked
+                        .iter()
+                        .any(|(o, except)| *o == object && !except.contains(&action.label))
+                };
+                if is_blocked(target) || is_blocked(affected) {
+                    continue;
+                }
+                instances.push(ActionInstance {
+                    action: index,
+                    binding,
+                    target,
+                    affected,
+                });
+            }
+        }
         instances
+    }
+
+    /// The state after executing `instance` in `state`, and the changes it made.
+    pub fn apply(&self, instance: &ActionInstance, state: &WorldState) -> (WorldState, Vec<Change>) {
+        let mut next = state.clone();
+        let mut changes = Vec::new();
+        let object = |variable: usize| match instance.binding[variable] {
+            SceneNode::Object(i) => Some(i),
+            _ => None,
+        };
+        for effect in &self.actions[instance.action].effects {
+            let change = match *effect {
+                EffectOp::Remove(v) => object(v).map(|o| (o, Placement::Removed)),
+                EffectOp::Pick(v) => object(v).map(|o| (o, Placement::HeldByRobot)),
+                EffectOp::Place(v, support) => {
+                    object(v).zip(object(support)).map(|(o, s)| (o, Placement::On(s)))
+                }
+                EffectOp::Tuck(v, container) => object(v)
+                    .zip(object(container))
+                    .map(|(o, c)| (o, Placement::In(c))),
+                EffectOp::Give(v, person) => object(v)
+                    .zip(object(person))
+                    .map(|(o, p)| (o, Placement::HeldBy(p))),
+            };
+            if let Some((object, placement)) = change {
+                next.placements[object] = placement;
+                changes.push(Change { object, placement });
+            }
+        }
+        (next, changes)
     }
 }
 
@@ -250,7 +290,7 @@ pub struct KnowledgeError {
     pub file: PathBuf,
     /// 1-based line (0 when the file could not be read).
     pub line: usize,
-    /// 1-based column.
+    /// 1-based column, in characters.
     pub column: usize,
     /// JSON path of the offending value.
     pub field: String,
@@ -290,9 +330,18 @@ pub enum KnowledgeErrorKind {
     /// A subsystem name is not one of DESIGN.md §4.
     #[error("unknown subsystem `{0}`")]
     UnknownSubsystem(String),
-    /// An object state is not one of `any`, `standing`, `seated`, `unoccupied`.
-    #[error("unknown object state `{0}`")]
-    UnknownState(String),
+    /// A pattern node's label is neither built in nor declared in `labels`.
+    #[error("unknown label `{0}` (known: person, chair, table, bottle, wall, robot, the subsystems, and the file's `labels`)")]
+    UnknownLabel(String),
+    /// A relation name is not one of §3.3.3's.
+    #[error("unknown relation `{0}` (known: beside, around, in, on, held, free, holds)")]
+    UnknownRelation(String),
+    /// A pattern, target or effect names a variable the pattern does not declare.
+    #[error("`{0}` names no variable of the pattern")]
+    UnknownVariable(String),
+    /// An effect contradicts itself or the pattern.
+    #[error("{0}")]
+    ContradictoryEffect(String),
     /// A distance, range or cost is not a finite non-negative number, or a range is reversed.
     #[error("{0}")]
     InvalidNumber(String),
@@ -304,13 +353,11 @@ pub enum KnowledgeErrorKind {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct KnowledgeFile {
-    #[serde(default = "one")]
-    max_changes: usize,
+    #[serde(default)]
+    max_changes: Option<usize>,
+    #[serde(default)]
+    labels: Vec<String>,
     actions: Vec<ActionFile>,
-}
-
-fn one() -> usize {
-    1
 }
 
 #[derive(Deserialize)]
@@ -319,41 +366,75 @@ struct ActionFile {
     label: String,
     #[serde(default)]
     description: String,
+    #[serde(default)]
     subsystems: Vec<String>,
+    pattern: PatternFile,
     #[serde(default)]
-    needs_free_manipulator: bool,
-    target: ConditionFile,
+    target: Option<String>,
     #[serde(default)]
-    affected: Option<AffectedFile>,
-    #[serde(default = "removed")]
-    effect: String,
+    effects: Vec<EffectFile>,
+    #[serde(default)]
     distance: f64,
+    #[serde(default)]
+    measured_from: Option<String>,
+    #[serde(default)]
+    positions: Option<PositionsFile>,
+    #[serde(default)]
     cost: f64,
-}
-
-fn removed() -> String {
-    "removed".to_owned()
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ConditionFile {
-    label: String,
-    #[serde(default = "any")]
-    state: String,
-}
-
-fn any() -> String {
-    "any".to_owned()
+    #[serde(default)]
+    action_model: Option<ActionModelFile>,
+    #[serde(default)]
+    blocks: Option<BlocksFile>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct AffectedFile {
-    label: String,
-    #[serde(default = "any")]
-    state: String,
+struct PatternFile {
+    nodes: std::collections::BTreeMap<String, String>,
+    #[serde(default)]
+    edges: Vec<[String; 3]>,
+    #[serde(default)]
+    absent: Vec<[String; 3]>,
+    #[serde(default)]
+    distances: Vec<DistanceFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DistanceFile {
+    between: [String; 2],
     within: [f64; 2],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+enum EffectFile {
+    Remove(String),
+    Pick(String),
+    Place([String; 2]),
+    Tuck([String; 2]),
+    Give([String; 2]),
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum PositionsFile {
+    Named(String),
+    Circle { circle: usize },
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ActionModelFile {
+    expression: String,
+    threshold: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BlocksFile {
+    #[serde(default)]
+    except: Vec<String>,
 }
 
 /// Reads a knowledge file (format: `fixtures/knowledge/README.md`).
@@ -370,7 +451,7 @@ pub fn load_knowledge(path: &Path) -> Result<Knowledge, KnowledgeError> {
 
 /// Parses knowledge JSON; `origin` names the file in errors.
 pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, KnowledgeError> {
-    let error = |field: String, kind: KnowledgeErrorKind, position: Option<(usize, usize)>| {
+    let error_at = |field: String, kind: KnowledgeErrorKind, position: Option<(usize, usize)>| {
         let (line, column) = position.unwrap_or((1, 1));
         KnowledgeError {
             file: origin.to_owned(),
@@ -389,7 +470,7 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
         } else {
             KnowledgeErrorKind::Schema(strip_position(&inner.to_string()))
         };
-        error(
+        error_at(
             field,
             kind,
             Some(crate::scenario::serde_position(
@@ -400,122 +481,274 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
         )
     })?;
     deserializer.end().map_err(|e| {
-        error(
+        error_at(
             String::new(),
             KnowledgeErrorKind::Syntax(strip_position(&e.to_string())),
             Some(crate::scenario::serde_position(text, e.line(), e.column())),
         )
     })?;
+    let error = |field: String, kind: KnowledgeErrorKind| {
+        let position = crate::scenario::locate_field(text, &field);
+        error_at(field, kind, position)
+    };
 
-    let locate = |field: &str| crate::scenario::locate_field(text, field);
+    let labels: BTreeSet<String> = KNOWN_LABELS
+        .iter()
+        .map(|l| (*l).to_owned())
+        .chain(file.labels)
+        .collect();
     let mut actions = Vec::with_capacity(file.actions.len());
-    let mut labels = BTreeSet::new();
+    let mut action_labels = BTreeSet::new();
     for (i, action) in file.actions.into_iter().enumerate() {
         let at = |name: &str| format!("actions[{i}].{name}");
-        if !labels.insert(action.label.clone()) {
-            let field = at("label");
-            let position = locate(&field);
+        if !action_labels.insert(action.label.clone()) {
             return Err(error(
-                field,
+                at("label"),
                 KnowledgeErrorKind::DuplicateLabel(action.label),
-                position,
             ));
         }
         let mut subsystems = BTreeSet::new();
         for (j, name) in action.subsystems.iter().enumerate() {
             let subsystem = Subsystem::from_name(name).ok_or_else(|| {
-                let field = at(&format!("subsystems[{j}]"));
-                let position = locate(&field);
                 error(
-                    field,
+                    at(&format!("subsystems[{j}]")),
                     KnowledgeErrorKind::UnknownSubsystem(name.clone()),
-                    position,
                 )
             })?;
             subsystems.insert(subsystem);
         }
-        let parse_state = |name: &str, field: String| {
-            let state = match name {
-                "any" => ObjectState::Any,
-                "standing" => ObjectState::Standing,
-                "seated" => ObjectState::Seated,
-                "unoccupied" => ObjectState::Unoccupied,
-                other => {
-                    let position = locate(&field);
-                    return Err(error(
-                        field,
-                        KnowledgeErrorKind::UnknownState(other.to_owned()),
-                        position,
-                    ));
+
+        // Pattern.
+        let selector = |word: &str, field: String| {
+            let selector = NodeSelector::from_word(word);
+            match &selector {
+                NodeSelector::Label(label) if !labels.contains(label) => {
+                    Err(error(field, KnowledgeErrorKind::UnknownLabel(label.clone())))
+                }
+                _ => Ok(selector),
+            }
+        };
+        let mut pattern_nodes = Vec::new();
+        for (name, word) in &action.pattern.nodes {
+            pattern_nodes.push((
+                name.clone(),
+                selector(word, at(&format!("pattern.nodes.{name}")))?,
+            ));
+        }
+        let declared = Pattern {
+            nodes: pattern_nodes,
+            ..Pattern::default()
+        };
+        let variable = |name: &str, field: String| {
+            declared
+                .variable(name)
+                .ok_or_else(|| error(field, KnowledgeErrorKind::UnknownVariable(name.to_owned())))
+        };
+        let relation = |name: &str, field: String| {
+            Relation::from_name(name)
+                .ok_or_else(|| error(field, KnowledgeErrorKind::UnknownRelation(name.to_owned())))
+        };
+        let mut edges = Vec::new();
+        for (j, [from, rel, to]) in action.pattern.edges.iter().enumerate() {
+            let field = |k: usize| at(&format!("pattern.edges[{j}][{k}]"));
+            edges.push((
+                variable(from, field(0))?,
+                relation(rel, field(1))?,
+                variable(to, field(2))?,
+            ));
+        }
+        let mut absent = Vec::new();
+        for (j, [from, rel, to]) in action.pattern.absent.iter().enumerate() {
+            let field = |k: usize| at(&format!("pattern.absent[{j}][{k}]"));
+            let end = |word: &str, field: String| -> Result<AbsentEnd, KnowledgeError> {
+                if word == "*" {
+                    Ok(AbsentEnd::Anything)
+                } else if let Some(v) = declared.variable(word) {
+                    Ok(AbsentEnd::Variable(v))
+                } else {
+                    Ok(AbsentEnd::Any(selector(word, field)?))
                 }
             };
-            Ok(state)
+            absent.push((end(from, field(0))?, relation(rel, field(1))?, end(to, field(2))?));
+        }
+        let mut distances = Vec::new();
+        for (j, constraint) in action.pattern.distances.iter().enumerate() {
+            let field = |name: &str| at(&format!("pattern.distances[{j}].{name}"));
+            let a = variable(&constraint.between[0], field("between[0]"))?;
+            let b = variable(&constraint.between[1], field("between[1]"))?;
+            let [min, max] = constraint.within;
+            if !(min.is_finite() && max.is_finite() && min >= 0.0 && min <= max) {
+                return Err(error(
+                    field("within"),
+                    KnowledgeErrorKind::InvalidNumber(format!(
+                        "range {min}–{max} is not an ordered pair of non-negative numbers"
+                    )),
+                ));
+            }
+            distances.push((a, b, min, max));
+        }
+        let pattern = Pattern {
+            nodes: declared.nodes.clone(),
+            edges,
+            absent,
+            distances,
         };
+
+        let blocks_except = action
+            .blocks
+            .map(|b| b.except.into_iter().collect::<BTreeSet<String>>());
+        let is_object_variable = |v: usize| matches!(pattern.nodes[v].1, NodeSelector::Label(_));
+
+        // Target and effects (a blocking action has neither).
+        let target = match (&action.target, &blocks_except) {
+            (Some(name), _) => {
+                let v = variable(name, at("target"))?;
+                if !is_object_variable(v) {
+                    return Err(error(
+                        at("target"),
+                        KnowledgeErrorKind::ContradictoryEffect(format!(
+                            "the target `{name}` must be an object, not the robot or a subsystem"
+                        )),
+                    ));
+                }
+                v
+            }
+            (None, Some(_)) => 0,
+            (None, None) => {
+                return Err(error(
+                    at("target"),
+                    KnowledgeErrorKind::Schema("missing field `target`".to_owned()),
+                ));
+            }
+        };
+        let mut effects = Vec::new();
+        let mut changed = BTreeSet::new();
+        for (j, effect) in action.effects.iter().enumerate() {
+            let field = at(&format!("effects[{j}]"));
+            let pair = |names: &[String; 2]| -> Result<(usize, usize), KnowledgeError> {
+                Ok((
+                    variable(&names[0], field.clone())?,
+                    variable(&names[1], field.clone())?,
+                ))
+            };
+            let op = match effect {
+                EffectFile::Remove(v) => EffectOp::Remove(variable(v, field.clone())?),
+                EffectFile::Pick(v) => EffectOp::Pick(variable(v, field.clone())?),
+                EffectFile::Place(names) => pair(names).map(|(a, b)| EffectOp::Place(a, b))?,
+                EffectFile::Tuck(names) => pair(names).map(|(a, b)| EffectOp::Tuck(a, b))?,
+                EffectFile::Give(names) => pair(names).map(|(a, b)| EffectOp::Give(a, b))?,
+            };
+            let contradiction = |message: String| {
+                Err(error(
+                    field.clone(),
+                    KnowledgeErrorKind::ContradictoryEffect(message),
+                ))
+            };
+            let object_variables = match op {
+                EffectOp::Remove(a) | EffectOp::Pick(a) => vec![a],
+                EffectOp::Place(a, b) | EffectOp::Tuck(a, b) | EffectOp::Give(a, b) => {
+                    if a == b {
+                        return contradiction(format!(
+                            "`{}` cannot be put on, in or to itself",
+                            pattern.nodes[a].0
+                        ));
+                    }
+                    vec![a, b]
+                }
+            };
+            if let Some(&v) = object_variables.iter().find(|&&v| !is_object_variable(v)) {
+                return contradiction(format!(
+                    "`{}` is not an object, so no effect can move it",
+                    pattern.nodes[v].0
+                ));
+            }
+            if !changed.insert(op.changed()) {
+                return contradiction(format!("`{}` is changed twice", pattern.nodes[op.changed()].0));
+            }
+            if matches!(op, EffectOp::Pick(_) | EffectOp::Place(..) | EffectOp::Give(..))
+                && !subsystems.contains(&Subsystem::Manipulator)
+            {
+                return contradiction(
+                    "picking, placing and handing over need the `manipulator` subsystem".to_owned(),
+                );
+            }
+            effects.push(op);
+        }
+        if blocks_except.is_none() && effects.is_empty() {
+            return Err(error(
+                at("effects"),
+                KnowledgeErrorKind::ContradictoryEffect(
+                    "an action other than a blocking one must change something".to_owned(),
+                ),
+            ));
+        }
         let non_negative = |value: f64, field: String| {
             if value.is_finite() && value >= 0.0 {
                 Ok(value)
             } else {
-                let position = locate(&field);
                 Err(error(
                     field,
                     KnowledgeErrorKind::InvalidNumber(format!("{value} is not a finite non-negative number")),
-                    position,
                 ))
             }
         };
-        let target = ObjectCondition {
-            label: action.target.label,
-            state: parse_state(&action.target.state, at("target.state"))?,
+        let positions = match action.positions {
+            None => Positions::Circle(4),
+            Some(PositionsFile::Named(name)) if name == "towards_nodes" => Positions::TowardsNodes,
+            Some(PositionsFile::Named(name)) => {
+                return Err(error(
+                    at("positions"),
+                    KnowledgeErrorKind::Schema(format!(
+                        "unknown positions `{name}`, expected `towards_nodes` or {{\"circle\": N}}"
+                    )),
+                ));
+            }
+            Some(PositionsFile::Circle { circle: 0 }) => {
+                return Err(error(
+                    at("positions.circle"),
+                    KnowledgeErrorKind::InvalidNumber("at least one action position".to_owned()),
+                ));
+            }
+            Some(PositionsFile::Circle { circle }) => Positions::Circle(circle),
         };
-        let affected = match action.affected {
-            None => Affected::Target,
-            Some(affected) => {
-                let [min_distance, max_distance] = affected.within;
-                non_negative(min_distance, at("affected.within[0]"))?;
-                non_negative(max_distance, at("affected.within[1]"))?;
-                if min_distance > max_distance {
-                    let field = at("affected.within");
-                    let position = locate(&field);
-                    return Err(error(
-                        field,
-                        KnowledgeErrorKind::InvalidNumber(format!(
-                            "range {min_distance}–{max_distance} is reversed"
-                        )),
-                        position,
-                    ));
-                }
-                Affected::Nearby {
-                    condition: ObjectCondition {
-                        label: affected.label,
-                        state: parse_state(&affected.state, at("affected.state"))?,
-                    },
-                    min_distance,
-                    max_distance,
-                }
+        let measured_from = match action.measured_from.as_deref() {
+            None | Some("centre") => MeasuredFrom::Centre,
+            Some("outline") => MeasuredFrom::Outline,
+            Some(other) => {
+                return Err(error(
+                    at("measured_from"),
+                    KnowledgeErrorKind::Schema(format!("unknown `{other}`, expected `centre` or `outline`")),
+                ));
             }
         };
-        let effect = match action.effect.as_str() {
-            "removed" => Effect::Removed,
-            other => {
-                let field = at("effect");
-                let position = locate(&field);
-                return Err(error(
-                    field,
-                    KnowledgeErrorKind::Schema(format!("unknown effect `{other}`, expected `removed`")),
-                    position,
-                ));
+        let action_model = match action.action_model {
+            None => None,
+            Some(model) => {
+                if !model.threshold.is_finite() {
+                    return Err(error(
+                        at("action_model.threshold"),
+                        KnowledgeErrorKind::InvalidNumber("not finite".to_owned()),
+                    ));
+                }
+                Some(ActionModel {
+                    expression: model.expression,
+                    threshold: model.threshold,
+                })
             }
         };
         actions.push(ActionKnowledge {
             label: action.label,
             description: action.description,
             subsystems,
-            needs_free_manipulator: action.needs_free_manipulator,
+            pattern,
             target,
-            affected,
-            effect,
+            effects,
             distance: non_negative(action.distance, at("distance"))?,
+            measured_from,
+            positions,
             cost: non_negative(action.cost, at("cost"))?,
+            action_model,
+            blocks_except,
         });
     }
     Ok(Knowledge {
@@ -537,20 +770,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn builtin_knowledge_round_trips_through_the_documented_file() {
-        let path = Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../fixtures/knowledge/astron.json"
-        ));
-        let loaded = load_knowledge(path).unwrap();
-        assert_eq!(loaded, Knowledge::astron());
+    fn builtin_knowledge_files_parse() {
+        let astron = Knowledge::astron();
+        assert_eq!(
+            astron
+                .actions
+                .iter()
+                .map(|a| a.label.as_str())
+                .collect::<Vec<_>>(),
+            ["speech1", "speech2", "manipulation"]
+        );
+        assert_eq!(astron.max_changes, Some(1));
+        let wdag = Knowledge::wdag();
+        assert_eq!(
+            wdag.actions.iter().map(|a| a.label.as_str()).collect::<Vec<_>>(),
+            ["pick_up", "place", "push", "speech", "dont_disturb", "handover"]
+        );
+        assert_eq!(wdag.max_changes, None);
     }
 
     #[test]
     fn unknown_subsystem_names_field_and_position_fails() {
         let text = r#"{ "actions": [
-  { "label": "wave", "subsystems": ["flipper"], "target": { "label": "person" },
-    "distance": 0.5, "cost": 0.3 } ] }"#;
+  { "label": "wave", "subsystems": ["flipper"], "pattern": { "nodes": { "p": "person" } }, "target": "p",
+    "effects": [ { "remove": "p" } ], "distance": 0.5, "cost": 0.3 } ] }"#;
         let error = parse_knowledge(text, Path::new("k.json")).unwrap_err();
         assert_eq!(
             error.kind,
@@ -571,12 +814,78 @@ mod tests {
         assert_eq!(error.line, 1);
     }
 
+    fn one_action(body: &str) -> Result<Knowledge, KnowledgeError> {
+        let text = format!(
+            r#"{{ "actions": [ {{ "label": "a", "subsystems": ["manipulator"], {body}, "distance": 0.5, "cost": 0.3 }} ] }}"#
+        );
+        parse_knowledge(&text, Path::new("k.json"))
+    }
+
+    #[test]
+    fn unknown_label_in_pattern_fails() {
+        let error = one_action(
+            r#""pattern": { "nodes": { "c": "chiar" } }, "target": "c", "effects": [ { "remove": "c" } ]"#,
+        )
+        .unwrap_err();
+        assert_eq!(error.kind, KnowledgeErrorKind::UnknownLabel("chiar".to_owned()));
+        assert_eq!(error.field, "actions[0].pattern.nodes.c");
+    }
+
+    #[test]
+    fn unknown_relation_fails() {
+        let error = one_action(
+            r#""pattern": { "nodes": { "c": "chair", "t": "table" }, "edges": [["c", "under", "t"]] }, "target": "c", "effects": [ { "remove": "c" } ]"#,
+        )
+        .unwrap_err();
+        assert_eq!(
+            error.kind,
+            KnowledgeErrorKind::UnknownRelation("under".to_owned())
+        );
+        assert_eq!(error.field, "actions[0].pattern.edges[0][1]");
+    }
+
+    #[test]
+    fn pattern_naming_nothing_fails() {
+        let error = one_action(
+            r#""pattern": { "nodes": { "c": "chair" } }, "target": "x", "effects": [ { "remove": "c" } ]"#,
+        )
+        .unwrap_err();
+        assert_eq!(error.kind, KnowledgeErrorKind::UnknownVariable("x".to_owned()));
+        assert_eq!(error.field, "actions[0].target");
+    }
+
+    #[test]
+    fn self_contradicting_effect_fails() {
+        let twice = one_action(
+            r#""pattern": { "nodes": { "c": "chair", "t": "table" } }, "target": "c", "effects": [ { "remove": "c" }, { "tuck": ["c", "t"] } ]"#,
+        )
+        .unwrap_err();
+        assert!(
+            matches!(twice.kind, KnowledgeErrorKind::ContradictoryEffect(ref m) if m.contains("twice")),
+            "{twice}"
+        );
+        let itself =
+            one_action(r#""pattern": { "nodes": { "b": "bottle" } }, "target": "b", "effects": [ { "place": ["b", "b"] } ]"#)
+                .unwrap_err();
+        assert!(
+            matches!(itself.kind, KnowledgeErrorKind::ContradictoryEffect(_)),
+            "{itself}"
+        );
+        let robot = one_action(r#""pattern": { "nodes": { "m": "manipulator" } }, "target": "m", "effects": [ { "remove": "m" } ]"#)
+            .unwrap_err();
+        assert!(
+            matches!(robot.kind, KnowledgeErrorKind::ContradictoryEffect(_)),
+            "{robot}"
+        );
+    }
+
     #[test]
     fn reversed_range_is_rejected() {
-        let text = r#"{ "actions": [ { "label": "a", "subsystems": [], "target": { "label": "person" },
-  "affected": { "label": "chair", "within": [2.0, 0.5] }, "distance": 0.5, "cost": 0.3 } ] }"#;
-        let error = parse_knowledge(text, Path::new("k.json")).unwrap_err();
-        assert_eq!(error.field, "actions[0].affected.within");
+        let error = one_action(
+            r#""pattern": { "nodes": { "p": "person", "c": "chair" }, "distances": [ { "between": ["p", "c"], "within": [2.0, 0.5] } ] }, "target": "p", "effects": [ { "remove": "c" } ]"#,
+        )
+        .unwrap_err();
+        assert_eq!(error.field, "actions[0].pattern.distances[0].within");
         assert!(matches!(error.kind, KnowledgeErrorKind::InvalidNumber(_)));
     }
 }

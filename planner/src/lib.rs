@@ -58,6 +58,8 @@ pub mod movement;
 pub mod reference;
 /// Scenario files: strict parsing and validation into a [`world::World`].
 pub mod scenario;
+/// Scene graphs (§3.3.3) and precondition pattern matching (§3.3.4).
+pub mod scene;
 /// Generated cafés for scaling benchmarks and property tests.
 pub mod synthetic;
 /// The world model: map, walls, objects, robot, task, and world states.

@@ -17,7 +17,7 @@ use crate::action_graph::{
 };
 use crate::geometry::{Obstacle, ObstacleKey, Point};
 use crate::knowledge::{ActionInstance, Knowledge};
-use crate::world::{ObjectIndex, World, WorldState};
+use crate::world::{ObjectIndex, World};
 
 /// A planning method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -65,7 +65,7 @@ pub struct MethodGraph {
     crossings: Vec<Vec<Crossing>>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Crossing {
     instance: ActionInstance,
     object: ObjectIndex,
@@ -87,7 +87,7 @@ pub fn build(
             crossings: Vec::new(),
         }),
         Method::PosteriorOnly => {
-            let initial = WorldState::default();
+            let initial = world.initial_state();
             let cleared: Vec<ObjectIndex> = knowledge
                 .instances(world, &initial)
                 .iter()
@@ -102,7 +102,7 @@ pub fn build(
             })
         }
         Method::PriorOnly => {
-            let initial = WorldState::default();
+            let initial = world.initial_state();
             // The cheapest self-affecting action per object; knowledge order breaks ties.
             let mut interactable: Vec<(ObjectIndex, ActionInstance)> = Vec::new();
             for instance in knowledge.instances(world, &initial) {
@@ -122,7 +122,8 @@ pub fn build(
             let radius = graph.radius;
             let obstacles: Vec<(Obstacle, ActionInstance)> = interactable
                 .iter()
-                .filter_map(|&(object, instance)| {
+                .filter_map(|(object, instance)| {
+                    let (object, instance) = (*object, instance.clone());
                     let o = &world.objects[object];
                     Some((
                         Obstacle::new(ObstacleKey::Object(object), o.shape?, o.pose),
@@ -140,7 +141,7 @@ pub fn build(
                         let cost = knowledge.actions[instance.action].cost;
                         edge.cost += cost;
                         crossed.push(Crossing {
-                            instance: *instance,
+                            instance: instance.clone(),
                             object: instance.target,
                             cost,
                         });
@@ -167,7 +168,7 @@ impl MethodGraph {
             if let Some(mut plan) = strategy.plan.take() {
                 if self.method == Method::PriorOnly {
                     plan = self.insert_crossing_actions(&self.model, plan);
-                    strategy.changes = plan_changes(&plan);
+                    strategy.changes = plan_changes(&self.model, knowledge, &plan);
                 }
                 let plan = shorten_plan(&self.model, knowledge, &plan);
                 strategy.cost = Some(plan.cost);
@@ -208,7 +209,7 @@ impl MethodGraph {
                             .shape
                             .map(|shape| Obstacle::new(ObstacleKey::Object(c.object), shape, object.pose));
                         let t = obstacle.map_or(0.0, |o| entry_parameter(&o, &from, &to, radius));
-                        (t, *c)
+                        (t, c.clone())
                     })
                     .collect();
                 hits.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.object.cmp(&b.1.object)));
@@ -223,7 +224,7 @@ impl MethodGraph {
                     current = vec![at];
                     done.push(crossing.object);
                     steps.push(PlanStep::Action {
-                        instance: crossing.instance,
+                        instance: crossing.instance.clone(),
                         at,
                         cost: crossing.cost,
                     });
@@ -239,18 +240,18 @@ impl MethodGraph {
     }
 }
 
-/// The changes a plan's actions make, in order.
-pub fn plan_changes(plan: &Plan) -> Vec<crate::action_graph::Change> {
-    plan.steps
-        .iter()
-        .filter_map(|step| match step {
-            PlanStep::Action { instance, .. } => Some(crate::action_graph::Change {
-                object: instance.affected,
-                effect: crate::knowledge::Effect::Removed,
-            }),
-            PlanStep::Movement { .. } => None,
-        })
-        .collect()
+/// The changes a plan's actions make, in order, replayed from the world's initial state.
+pub fn plan_changes(world: &World, knowledge: &Knowledge, plan: &Plan) -> Vec<crate::action_graph::Change> {
+    let mut state = world.initial_state();
+    let mut changes = Vec::new();
+    for step in &plan.steps {
+        if let PlanStep::Action { instance, .. } = step {
+            let (next, made) = knowledge.apply(instance, &state);
+            state = next;
+            changes.extend(made);
+        }
+    }
+    changes
 }
 
 fn movement(path: Vec<Point>) -> PlanStep {
@@ -304,6 +305,6 @@ fn without_objects(world: &World, objects: &[ObjectIndex]) -> World {
 fn no_actions(knowledge: &Knowledge) -> Knowledge {
     Knowledge {
         actions: knowledge.actions.clone(),
-        max_changes: 0,
+        max_changes: Some(0),
     }
 }

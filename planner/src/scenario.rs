@@ -25,7 +25,7 @@ use serde::{Deserialize, Deserializer};
 use crate::geometry::{Aabb, ObstacleKey, Point, Pose, Shape};
 use crate::world::{
     ApproachTask, GoalFact, KnowledgeChoice, Object, ObjectIndex, Robot, Subsystem, Task, Wall, World,
-    WorldState, DEFAULT_WALL_THICKNESS,
+    DEFAULT_WALL_THICKNESS,
 };
 
 /// Recognition reliability assumed for every person when a scenario's `approach` gives none.
@@ -1144,7 +1144,7 @@ impl Checker<'_> {
             return Ok(());
         };
         let held = world.robot.holding;
-        let obstacles = world.obstacles(&WorldState::default(), |i| Some(i) == held);
+        let obstacles = world.obstacles(&world.initial_state(), |i| Some(i) == held);
         match obstacles.iter().find(|o| o.distance_to_point(&goal) <= 0.0) {
             Some(obstacle) => {
                 let kind = ScenarioErrorKind::InsideObstacle {
@@ -1166,7 +1166,7 @@ impl Checker<'_> {
         let held = world.robot.holding;
         let collision_world = crate::geometry::CollisionWorld::new(
             world.map,
-            world.obstacles(&WorldState::default(), |i| Some(i) == held),
+            world.obstacles(&world.initial_state(), |i| Some(i) == held),
         );
         let blocker = if collision_world.border_clearance(&position) < radius {
             Some(ObstacleKey::Border)

@@ -169,7 +169,6 @@ pub fn cafe(spec: &CafeSpec) -> World {
 mod tests {
     use super::*;
     use crate::action_graph::collision_world;
-    use crate::world::WorldState;
 
     #[test]
     fn generated_cafe_has_requested_tables_and_free_start_and_goal() {
@@ -183,7 +182,7 @@ mod tests {
                 world.objects.iter().filter(|o| o.label == "table").count(),
                 tables
             );
-            let collision = collision_world(&world, &WorldState::default());
+            let collision = collision_world(&world, &world.initial_state());
             let radius = world.robot.radius();
             assert!(collision.point_free(&world.robot.pose.position, radius));
             assert!(collision.point_free(&world.task.goal.unwrap(), radius));

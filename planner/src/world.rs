@@ -196,21 +196,63 @@ pub struct World {
     pub knowledge: KnowledgeChoice,
 }
 
-/// The environment part of a world state in ASTRON: which objects actions have removed.
+/// Where an object is in a world state: the relation that places it (§3.3.3).
 ///
-/// Ordered sets keep iteration, hashing and printing deterministic.
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
+/// A placement names a relation, not coordinates, so equal states reached in different orders
+/// are equal values; [`World::placed_pose`] derives a representative pose from it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Placement {
+    /// Standing where the scenario put it, on and in nothing.
+    Free,
+    /// No longer in the way (a person who stepped aside, a chair moved out of the way).
+    Removed,
+    /// On a supporting object (a bottle on a table).
+    On(ObjectIndex),
+    /// In another object (a person seated on a chair, a chair pushed under its table).
+    In(ObjectIndex),
+    /// In the robot's manipulator.
+    HeldByRobot,
+    /// Held by a person (after a handover).
+    HeldBy(ObjectIndex),
+}
+
+/// A world state: the robot's state (what its manipulator holds) and the environment (where
+/// every object is), as one placement per object in [`World::objects`] order.
+///
+/// The form is canonical: two states are equal exactly when every object has the same
+/// placement, however they were reached. Ordering and hashing are derived, so states can key
+/// ordered maps deterministically.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct WorldState {
-    /// Objects no longer in the way, in the order independent form of a set.
-    pub removed: BTreeSet<ObjectIndex>,
+    /// One placement per object.
+    pub placements: Vec<Placement>,
 }
 
 impl WorldState {
-    /// True when the object is still in the environment.
+    /// True when the object has not been removed.
     pub fn present(&self, object: ObjectIndex) -> bool {
-        !self.removed.contains(&object)
+        self.placements[object] != Placement::Removed
+    }
+
+    /// The object in the robot's manipulator, if any.
+    pub fn held(&self) -> Option<ObjectIndex> {
+        self.placements.iter().position(|p| *p == Placement::HeldByRobot)
+    }
+
+    /// Objects whose placement differs from `other`'s, ascending.
+    pub fn differences(&self, other: &WorldState) -> Vec<ObjectIndex> {
+        (0..self.placements.len())
+            .filter(|&i| self.placements[i] != other.placements[i])
+            .collect()
     }
 }
+
+/// How far inside its support's outline a placed object stands, metres.
+const PLACE_SPOT_INSET: f64 = 0.1;
+/// Spacing of further rounds of spots on a support, metres.
+const PLACE_SPOT_SPACING: f64 = 0.15;
+/// How far a pushed chair stays inside its table's outline, metres.
+const TUCK_INSET: f64 = 0.02;
 
 impl World {
     /// Index of the object with this id.
@@ -218,15 +260,124 @@ impl World {
         self.objects.iter().position(|o| o.id == id)
     }
 
-    /// True when a person sits on the chair (and both are present in `state`).
-    pub fn chair_occupied(&self, chair: ObjectIndex, state: &WorldState) -> bool {
-        self.objects
-            .iter()
-            .enumerate()
-            .any(|(i, o)| state.present(i) && o.seated_on == Some(chair))
+    /// The state described by the scenario: bottles on their tables, people on their chairs,
+    /// the held object in the robot's manipulator, everything else free.
+    pub fn initial_state(&self) -> WorldState {
+        WorldState {
+            placements: self
+                .objects
+                .iter()
+                .enumerate()
+                .map(|(i, object)| {
+                    if self.robot.holding == Some(i) {
+                        Placement::HeldByRobot
+                    } else if let Some(chair) = object.seated_on {
+                        Placement::In(chair)
+                    } else if let Some(support) = object.on {
+                        Placement::On(support)
+                    } else {
+                        Placement::Free
+                    }
+                })
+                .collect(),
+        }
     }
 
-    /// Obstacles of the world in `state`: walls and present objects with a shape, skipping any
+    /// True when a person sits on the chair in `state`.
+    pub fn chair_occupied(&self, chair: ObjectIndex, state: &WorldState) -> bool {
+        state
+            .placements
+            .iter()
+            .enumerate()
+            .any(|(i, p)| *p == Placement::In(chair) && self.objects[i].label == "person")
+    }
+
+    /// The representative pose of an object in `state`; `None` when it is removed or carried.
+    ///
+    /// - free, or in / on the object the scenario put it in or on: the scenario pose;
+    /// - on another object: the k-th spot of the support (k = rank by index among the objects
+    ///   moved onto it): 0.1 m inside the middle of its +x, −x, +y, −y sides, then further in;
+    /// - in another object (a chair pushed under its table): the point of the support's outline
+    ///   nearest to the object's scenario position, moved inwards until the object's circumscribed
+    ///   disc is [`TUCK_INSET`] inside the outline (the support's centre if it is too small).
+    pub fn placed_pose(&self, object: ObjectIndex, state: &WorldState) -> Option<Pose> {
+        let scenario = &self.objects[object];
+        match state.placements[object] {
+            Placement::Free => Some(scenario.pose),
+            Placement::Removed | Placement::HeldByRobot | Placement::HeldBy(_) => None,
+            Placement::On(support) if scenario.on == Some(support) => Some(scenario.pose),
+            Placement::In(container) if scenario.seated_on == Some(container) => Some(scenario.pose),
+            Placement::On(support) => {
+                let rank = (0..object)
+                    .filter(|&j| {
+                        state.placements[j] == Placement::On(support) && self.objects[j].on != Some(support)
+                    })
+                    .count();
+                let support_pose = self.placed_pose(support, state)?;
+                let (half_x, half_y) = match self.objects[support].shape {
+                    Some(Shape::Rect { length, width }) => (0.5 * length, 0.5 * width),
+                    Some(Shape::Circle { radius }) => (radius, radius),
+                    None => (0.0, 0.0),
+                };
+                // Spots just inside the middle of each side (+x, −x, +y, −y), then the same
+                // sides again further in; reachable from beside the support.
+                let round = (rank / 4) as f64;
+                let inset_x = (PLACE_SPOT_INSET + round * PLACE_SPOT_SPACING).min(half_x);
+                let inset_y = (PLACE_SPOT_INSET + round * PLACE_SPOT_SPACING).min(half_y);
+                let (x, y) = match rank % 4 {
+                    0 => (half_x - inset_x, 0.0),
+                    1 => (inset_x - half_x, 0.0),
+                    2 => (0.0, half_y - inset_y),
+                    _ => (0.0, inset_y - half_y),
+                };
+                let (sin, cos) = support_pose.yaw.sin_cos();
+                Some(Pose {
+                    position: support_pose.position
+                        + crate::geometry::Vector::new(cos * x - sin * y, sin * x + cos * y),
+                    yaw: support_pose.yaw,
+                })
+            }
+            Placement::In(container) => {
+                let container_pose = self.placed_pose(container, state)?;
+                let inset = scenario.shape.map_or(0.0, |s| s.circumradius()) + TUCK_INSET;
+                let (sin, cos) = container_pose.yaw.sin_cos();
+                let relative = scenario.pose.position - container_pose.position;
+                let (local_x, local_y) = (
+                    cos * relative.x + sin * relative.y,
+                    -sin * relative.x + cos * relative.y,
+                );
+                let (half_x, half_y) = match self.objects[container].shape {
+                    Some(Shape::Rect { length, width }) => (0.5 * length, 0.5 * width),
+                    Some(Shape::Circle { radius }) => (
+                        radius / std::f64::consts::SQRT_2,
+                        radius / std::f64::consts::SQRT_2,
+                    ),
+                    None => (0.0, 0.0),
+                };
+                let limit_x = (half_x - inset).max(0.0);
+                let limit_y = (half_y - inset).max(0.0);
+                // Nearest outline point, then inwards along the axis of the nearer side.
+                let (x, y) = if (half_x - local_x.abs()) <= (half_y - local_y.abs()) {
+                    (limit_x.copysign(local_x), local_y.clamp(-limit_y, limit_y))
+                } else {
+                    (local_x.clamp(-limit_x, limit_x), limit_y.copysign(local_y))
+                };
+                Some(Pose {
+                    position: container_pose.position
+                        + crate::geometry::Vector::new(cos * x - sin * y, sin * x + cos * y),
+                    yaw: scenario.pose.yaw,
+                })
+            }
+        }
+    }
+
+    /// True when the object is an obstacle in `state`: it has a shape, stands somewhere, and is
+    /// not carried.
+    pub fn is_obstacle(&self, object: ObjectIndex, state: &WorldState) -> bool {
+        self.objects[object].shape.is_some() && self.placed_pose(object, state).is_some()
+    }
+
+    /// Obstacles of the world in `state`: walls and placed objects with a shape, skipping any
     /// object for which `passable` is true.
     pub fn obstacles(&self, state: &WorldState, passable: impl Fn(ObjectIndex) -> bool) -> Vec<Obstacle> {
         let walls = self.walls.iter().enumerate().map(|(i, wall)| {
@@ -235,8 +386,8 @@ impl World {
         });
         let objects = self.objects.iter().enumerate().filter_map(|(i, object)| {
             let shape = object.shape?;
-            (state.present(i) && !passable(i))
-                .then(|| Obstacle::new(ObstacleKey::Object(i), shape, object.pose))
+            let pose = self.placed_pose(i, state)?;
+            (!passable(i)).then(|| Obstacle::new(ObstacleKey::Object(i), shape, pose))
         });
         walls.chain(objects).collect()
     }

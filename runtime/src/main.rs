@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{anyhow, Context as _};
+use anyhow::Context as _;
 use clap::{Parser, Subcommand, ValueEnum};
 use planner::action_graph::ActionGraphParams;
 use planner::knowledge::{load_knowledge, Knowledge};
@@ -106,9 +106,7 @@ fn resolve_knowledge(world: &World, argument: Option<&str>) -> anyhow::Result<Kn
     };
     match choice {
         KnowledgeChoice::Astron => Ok(Knowledge::astron()),
-        KnowledgeChoice::Wdag => Err(anyhow!(
-            "the `wdag` knowledge (Table 3.1) needs the world-state-dependent action graph, which this build does not have yet"
-        )),
+        KnowledgeChoice::Wdag => Ok(Knowledge::wdag()),
         KnowledgeChoice::File(path) => Ok(load_knowledge(&path)?),
     }
 }

@@ -690,7 +690,7 @@ mod unreachable {
 mod knowledge {
     use super::*;
 
-    const ASTRON_FILE: &str = "fixtures/knowledge/astron.json";
+    const ASTRON_FILE: &str = "planner/knowledge/astron.json";
     const BAD_FILE: &str = "fixtures/knowledge/invalid/unknown-subsystem.json";
 
     #[test]
@@ -722,7 +722,7 @@ mod knowledge {
         assert!(run.stdout.is_empty(), "{}", run.stdout);
         assert_eq!(
             run.stderr,
-            format!("astron: {BAD_FILE}:15:33: actions[1].subsystems[1]: unknown subsystem `flipper`\n")
+            format!("astron: {BAD_FILE}:17:33: actions[1].subsystems[1]: unknown subsystem `flipper`\n")
         );
     }
 
@@ -736,19 +736,32 @@ mod knowledge {
         assert!(run.stderr.contains("cannot read the file"), "{}", run.stderr);
     }
 
+    /// The most changes any strategy of a report makes.
+    fn most_changes(report: &Value) -> usize {
+        field(report, "strategies")
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["changes"].as_array().unwrap().len())
+            .max()
+            .unwrap()
+    }
+
     #[test]
-    fn wdag_knowledge_is_not_in_this_build_fails() {
-        let run = astron(&[
-            "plan",
-            &scenario_path("astron-exp2"),
-            "--json",
-            "--knowledge",
-            "wdag",
-        ]);
-        assert_eq!(run.code, Some(1), "{run:?}");
-        assert!(run.stdout.is_empty(), "{}", run.stdout);
-        assert!(run.stderr.contains("`wdag`"), "{}", run.stderr);
-        assert!(run.stderr.contains("this build does not have"), "{}", run.stderr);
+    fn wdag_knowledge_on_astron_scene_asks_to_let_through_works() {
+        let report = plan_json(&scenario_path("astron-exp2"), &["--knowledge", "wdag"], 0);
+        // The robot has a speaker only: WDAG's speech may ask both standing people, in any
+        // order, so one strategy asks both.
+        assert_eq!(most_changes(&report), 2, "{report}");
+        let best = field(&report, "best");
+        let labels: Vec<&str> = best["actions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a["label"].as_str().unwrap())
+            .collect();
+        assert!(labels.contains(&"speech"), "{labels:?}");
+        assert_eq!(best["executable"], Value::Bool(true));
     }
 
     /// Writes a copy of astron-exp2 into `folder` that names `knowledge` (relative to itself).
@@ -783,14 +796,18 @@ mod knowledge {
     fn command_line_knowledge_overrides_scenario_choice_works() {
         let folder = TempFolder::new("override-knowledge");
         let scenario = scenario_naming_knowledge(&folder.0, "wdag");
-        let run = astron(&["plan", scenario.to_str().unwrap(), "--json"]);
+        let scenario_choice = plan_json(scenario.to_str().unwrap(), &[], 0);
         assert_eq!(
-            run.code,
-            Some(1),
-            "the scenario's `wdag` is used without --knowledge: {run:?}"
+            most_changes(&scenario_choice),
+            2,
+            "the scenario's `wdag` is used without --knowledge"
         );
-        let report = plan_json(scenario.to_str().unwrap(), &["--knowledge", "astron"], 0);
-        assert!(field(&report, "best").is_object());
+        let overridden = plan_json(scenario.to_str().unwrap(), &["--knowledge", "astron"], 0);
+        assert_eq!(
+            most_changes(&overridden),
+            1,
+            "--knowledge astron allows one change"
+        );
     }
 
     #[test]
@@ -801,7 +818,7 @@ mod knowledge {
         let run = astron(&["plan", scenario.to_str().unwrap()]);
         assert_eq!(run.code, Some(1), "{run:?}");
         let expected = format!(
-            "{}:15:33: actions[1].subsystems[1]",
+            "{}:17:33: actions[1].subsystems[1]",
             folder.0.join("bad.json").display()
         );
         assert!(
