@@ -5,6 +5,7 @@
 //! - `astron_exp2`: Table 2.8's comparison on `fixtures/scenarios/astron-exp2.json`.
 //! - `astron_exp3`: one café, four robots (Tables 2.10, 2.11), `astron-exp3-robot{1..4}.json`.
 //! - `invariance`: the plan does not depend on the order of objects in the file.
+//! - `wdag_exp1`: the world-state-dependent action graph of `wdag-exp1.json` (§3.5.1).
 //!
 //! The tests match the dissertation's *pattern* (which strategies exist, which reach the goal,
 //! which is cheapest, which plans are executable), not its digits: the fixtures' coordinates are
@@ -283,6 +284,130 @@ mod invariance {
             for (a, b) in costs.iter().zip(&shuffled_costs) {
                 prop_assert_eq!(a.is_some(), b.is_some());
                 prop_assert!((a.unwrap_or(0.0) - b.unwrap_or(0.0)).abs() < 1e-9, "{a:?} vs {b:?}");
+            }
+        }
+    }
+}
+
+mod wdag_exp1 {
+    use std::collections::{BTreeSet, VecDeque};
+
+    use super::*;
+    use planner::action_graph::{collision_world, ActionGraph, NodeKind};
+    use planner::world::{Placement, WorldState};
+
+    fn world_and_knowledge() -> (World, Knowledge) {
+        (load_scenario(&fixture("wdag-exp1")).unwrap(), Knowledge::wdag())
+    }
+
+    fn labels(world: &World, knowledge: &Knowledge, state: &WorldState) -> BTreeSet<String> {
+        knowledge
+            .instances(world, state)
+            .iter()
+            .map(|i| knowledge.actions[i.action].label.clone())
+            .collect()
+    }
+
+    #[test]
+    fn world_state_count_equals_brute_force_enumeration() {
+        let (world, knowledge) = world_and_knowledge();
+        let graph = ActionGraph::build(&world, &knowledge, &ActionGraphParams::default()).unwrap();
+        // Symbolic breadth-first search: every state the applicable actions reach, no geometry.
+        let mut seen = BTreeSet::from([world.initial_state()]);
+        let mut queue = VecDeque::from([world.initial_state()]);
+        while let Some(state) = queue.pop_front() {
+            for instance in knowledge.instances(&world, &state) {
+                let (next, _) = knowledge.apply(&instance, &state);
+                if seen.insert(next.clone()) {
+                    queue.push_back(next);
+                }
+            }
+        }
+        assert_eq!(
+            seen.len(),
+            64,
+            "two bottles over two tables and the hand, two chairs, one bystander"
+        );
+        assert_eq!(graph.layers.len(), seen.len());
+        let built: BTreeSet<WorldState> = graph.layers.iter().map(|l| l.state.clone()).collect();
+        assert_eq!(built, seen);
+    }
+
+    #[test]
+    fn holding_bottle_allows_place_and_speech_but_not_push() {
+        let (world, knowledge) = world_and_knowledge();
+        let initial = world.initial_state();
+        assert_eq!(
+            labels(&world, &knowledge, &initial),
+            BTreeSet::from(["place".to_owned(), "speech".to_owned()])
+        );
+        let place = knowledge
+            .instances(&world, &initial)
+            .into_iter()
+            .find(|i| knowledge.actions[i.action].label == "place")
+            .unwrap();
+        let (placed, _) = knowledge.apply(&place, &initial);
+        let after_place = labels(&world, &knowledge, &placed);
+        assert!(after_place.contains("push"), "{after_place:?}");
+        assert!(after_place.contains("pick_up"), "{after_place:?}");
+        assert!(
+            !after_place.contains("place"),
+            "nothing left in the hand: {after_place:?}"
+        );
+        // The seated customer's chair is never pushed (don't disturb).
+        let chair3 = world.object_index("chair3").unwrap();
+        assert!(knowledge
+            .instances(&world, &placed)
+            .iter()
+            .all(|i| i.target != chair3));
+    }
+
+    #[test]
+    fn pushed_chair_place_becomes_passable() {
+        let (world, knowledge) = world_and_knowledge();
+        let graph = ActionGraph::build(&world, &knowledge, &ActionGraphParams::default()).unwrap();
+        let chair1 = world.object_index("chair1").unwrap();
+        let table1 = world.object_index("table1").unwrap();
+        let layer = graph
+            .layers
+            .iter()
+            .find(|l| l.state.placements[chair1] == Placement::In(table1))
+            .expect("a layer with chair1 pushed under table1");
+        let vacated = layer
+            .kinds
+            .iter()
+            .position(|k| *k == NodeKind::Vacated(chair1))
+            .expect("a node where chair1 stood");
+        let place = layer.nodes[vacated];
+        let chair = world.objects[chair1].pose.position;
+        assert!((place - chair).norm() <= world.objects[chair1].shape.unwrap().circumradius());
+        assert!(layer.edges.iter().any(|e| e.from == vacated || e.to == vacated));
+        // The robot now stands where the chair stood; before the push it could not.
+        let radius = world.robot.radius();
+        assert!(collision_world(&world, &layer.state).point_free(&place, radius));
+        assert!(!collision_world(&world, &world.initial_state()).point_free(&place, radius));
+    }
+
+    #[test]
+    fn every_strategy_plan_replays() {
+        let (world, knowledge) = world_and_knowledge();
+        let graph = methods::build(
+            &world,
+            &knowledge,
+            Method::ActionGraph,
+            &ActionGraphParams::default(),
+        )
+        .unwrap();
+        let result = graph.plan(&knowledge);
+        assert_eq!(result.strategies.len(), 64);
+        for strategy in &result.strategies {
+            if let Some(plan) = &strategy.plan {
+                let end =
+                    check_plan(&world, &knowledge, plan).unwrap_or_else(|e| panic!("{}", e.describe(&world)));
+                assert_eq!(
+                    end, graph.graph.layers[strategy.layer].state,
+                    "the replay ends in the strategy's state"
+                );
             }
         }
     }

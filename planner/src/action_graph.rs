@@ -759,8 +759,9 @@ fn update_for_changed_objects(
             .placed_pose(object, state)
             .filter(|_| world.is_obstacle(object, state));
         if let Some(before) = before {
-            if collision.point_free(&before.position, radius) {
-                push_node(layer, before.position, NodeKind::Vacated(object));
+            let reach = world.objects[object].shape.map_or(0.0, |s| s.circumradius());
+            if let Some(place) = nearest_free_point(collision, before.position, radius, reach) {
+                push_node(layer, place, NodeKind::Vacated(object));
             }
         }
         if let (Some(after), Some(shape)) = (after, world.objects[object].shape) {
@@ -775,6 +776,30 @@ fn update_for_changed_objects(
             });
         }
     }
+}
+
+/// The free point nearest to `centre` within `reach`, searched on rings 5 cm apart (eight
+/// points on the first ring, more further out, starting at angle 0): the place a vacated object
+/// frees, even when its centre is too close to a neighbour for the robot (a chair beside its
+/// table).
+fn nearest_free_point(collision: &CollisionWorld, centre: Point, radius: f64, reach: f64) -> Option<Point> {
+    const RING_STEP: f64 = 0.05;
+    if collision.point_free(&centre, radius) {
+        return Some(centre);
+    }
+    let rings = (reach / RING_STEP).ceil() as usize;
+    for ring in 1..=rings {
+        let distance = ring as f64 * RING_STEP;
+        let count = 8 * ring;
+        for k in 0..count {
+            let angle = std::f64::consts::TAU * k as f64 / count as f64;
+            let point = centre + Vector::new(angle.cos(), angle.sin()) * distance;
+            if collision.point_free(&point, radius) {
+                return Some(point);
+            }
+        }
+    }
+    None
 }
 
 /// A goal-scene fact with its names resolved.
