@@ -1,0 +1,1035 @@
+//! The fuzzy-potential path follower (FPM, §2.5.2, §4.6.4) for a differential-drive base.
+//!
+//! Each step, in the robot frame:
+//!
+//! 1. **Subgoal** (§4.6.4): the farthest point of the path within `subgoal_radius` (0.9 m) of
+//!    the robot, searched forward from the previous subgoal over the contiguous stretch of path
+//!    inside that circle, so the subgoal never moves backwards and a path that bends back close
+//!    to itself (around a table) is not short-cut. When the robot has left the circle around
+//!    its subgoal (an avoidance detour) the subgoal catches up with the first point ahead, within
+//!    `subgoal_search_length` of path, that is inside the circle again.
+//! 2. **Goal membership** over the [`HEADING_COUNT`] candidate headings and the exact subgoal
+//!    direction: a triangle peaked at the subgoal direction ([`goal_membership`]).
+//! 3. **Obstacle membership** per heading from its free distance for a disc of
+//!    `robot_radius + obstacle_margin`, over the scan points and any known obstacle points
+//!    ([`FreeDistances`], [`obstacle_membership`]): 0 when the heading runs into something within
+//!    `stop_distance`, 1 when it is free as far as the robot needs to go (to the subgoal, at most
+//!    `clear_distance`). The closer the obstacle, the lower the membership, and the footprint and
+//!    margin decide which headings an obstacle touches at all.
+//! 4. **Combination** by minimum; the heading with the highest membership wins. Ties go to the
+//!    exact subgoal direction, then to the candidate nearest the subgoal direction, then to the
+//!    lower index. The heading chosen in the previous step gets a `heading_hysteresis` bonus in
+//!    this choice (not in the speed), so the robot does not dither between two equal ways around
+//!    an obstacle.
+//! 5. **Command**: turn rate `turn_gain · heading error`; forward speed
+//!    `max_vx · membership · (1 − |error| / rotate_in_place_error)` (so 0, rotation in place, for a
+//!    large heading error), at most what stops the robot within the free distance straight ahead
+//!    (`sqrt(2 · braking_decel · (free − stop_distance))`) and within the remaining path length
+//!    (the same braking profile and `approach_gain · remaining`), then the hard velocity and
+//!    acceleration limits ([`VelocityLimiter`]).
+//!
+//! **Arrival**: once the subgoal is the path's end and the robot is within `position_tolerance`
+//! of it (and, with a goal heading, within `heading_tolerance` of it, turning in place), the
+//! follower reports [`FollowerStatus::Arrived`] and commands a stop. It only starts again when
+//! pushed farther than `position_tolerance_exit` (or turned farther than
+//! `heading_tolerance_exit`): the gap between the two tolerances is the hysteresis that makes
+//! the robot stop once instead of hunting around the goal.
+//!
+//! **Local minimum**: when the path progress (subgoal arc length minus the distance to it) has
+//! not grown by `progress_epsilon` for `stuck_time`, or when no heading has `min_membership` for
+//! `blocked_time`, the follower reports [`FollowerStatus::Stuck`] with the subgoal, commands a
+//! stop, and stays stuck until a new path is set (the planner adds an obstacle potential at the
+//! subgoal and re-plans, §4.6.4).
+
+use core::fmt;
+
+use crate::limits::{VelocityCommand, VelocityLimiter, VelocityLimits};
+use crate::math::{wrap_angle, Pose2, Vec2};
+use crate::membership::{
+    goal_membership, heading_angle, obstacle_membership, FreeDistances, HeadingSet, FORWARD_HEADING,
+    HEADING_COUNT,
+};
+use crate::scan::{LaserScan, ScanError};
+use crate::time::Stamp;
+
+/// Parameters of the [`FuzzyPotentialFollower`]. The defaults are for a 0.22 m service robot in
+/// a café at 0.5 m/s; each field says what it trades.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FollowerParams {
+    /// Radius of the circular footprint, metres.
+    pub robot_radius: f64,
+    /// Clearance kept on top of the footprint when choosing a heading, metres. Larger keeps
+    /// farther from obstacles but refuses gaps narrower than `2 · (radius + margin)`. The
+    /// planner's paths pass obstacles at the footprint radius plus 2 cm, so 5 cm lets the
+    /// follower widen such passes a little without refusing the gaps the planner found.
+    pub obstacle_margin: f64,
+    /// Subgoal look-ahead radius, metres (0.9 m, §4.6.4).
+    pub subgoal_radius: f64,
+    /// Path length ahead of the subgoal searched for a point to catch up with after a detour,
+    /// metres.
+    pub subgoal_search_length: f64,
+    /// Free distance at which a heading has full obstacle membership regardless of how far the
+    /// subgoal is, metres; also the horizon beyond which obstacles are ignored.
+    pub clear_distance: f64,
+    /// Free distance at and below which a heading has obstacle membership 0, metres.
+    pub stop_distance: f64,
+    /// Below this best membership no heading is acceptable.
+    pub min_membership: f64,
+    /// Selection bonus of the heading chosen in the previous step and its neighbours.
+    pub heading_hysteresis: f64,
+    /// Turn rate per radian of heading error, 1/s.
+    pub turn_gain: f64,
+    /// Heading error at which forward speed reaches 0 (rotation in place), radians.
+    pub rotate_in_place_error: f64,
+    /// Deceleration planned with for the speed bounds, m/s²; below `limits.max_ax`, so the
+    /// robot can always brake within the free distance it sees.
+    pub braking_decel: f64,
+    /// Speed per metre of remaining path near the goal, 1/s.
+    pub approach_gain: f64,
+    /// Distance to the path's end at which the robot has arrived, metres.
+    pub position_tolerance: f64,
+    /// Distance from the path's end beyond which an arrived robot starts again, metres.
+    pub position_tolerance_exit: f64,
+    /// Heading error at which an arrived robot is aligned with a goal heading, radians.
+    pub heading_tolerance: f64,
+    /// Heading error beyond which an aligned robot turns again, radians.
+    pub heading_tolerance_exit: f64,
+    /// Progress that counts as progress, metres.
+    pub progress_epsilon: f64,
+    /// Time without progress before the follower reports stuck, seconds. Longer than turning
+    /// round in place (π / `max_wz` plus ramps).
+    pub stuck_time: f64,
+    /// Time without an acceptable heading before the follower reports stuck, seconds.
+    pub blocked_time: f64,
+    /// Hard velocity and acceleration limits.
+    pub limits: VelocityLimits,
+}
+
+impl Default for FollowerParams {
+    fn default() -> Self {
+        Self {
+            robot_radius: 0.22,
+            obstacle_margin: 0.05,
+            subgoal_radius: 0.9,
+            subgoal_search_length: 2.0,
+            clear_distance: 1.5,
+            stop_distance: 0.05,
+            min_membership: 0.1,
+            heading_hysteresis: 0.03,
+            turn_gain: 2.0,
+            rotate_in_place_error: 1.0,
+            braking_decel: 0.5,
+            approach_gain: 1.0,
+            position_tolerance: 0.10,
+            position_tolerance_exit: 0.25,
+            heading_tolerance: 0.10,
+            heading_tolerance_exit: 0.30,
+            progress_epsilon: 0.10,
+            stuck_time: 5.0,
+            blocked_time: 0.5,
+            limits: VelocityLimits::default(),
+        }
+    }
+}
+
+/// Why the follower is stuck.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StuckCause {
+    /// No path progress for `stuck_time`.
+    NoProgress,
+    /// No heading with `min_membership` for `blocked_time`.
+    NoFreeHeading,
+}
+
+/// What the follower is doing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FollowerStatus {
+    /// Driving along the path (or turning to it).
+    Following,
+    /// At the path's end within tolerance; the command is a stop.
+    Arrived,
+    /// In a local minimum; the command is a stop until a new path is set.
+    Stuck {
+        /// The subgoal when the follower got stuck, map frame: where the planner puts an
+        /// obstacle potential before re-planning.
+        subgoal: Vec2,
+        /// Why.
+        cause: StuckCause,
+    },
+}
+
+/// One step's inputs. Everything is borrowed; nothing is kept after the step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FollowerInput<'a> {
+    /// Time of the step.
+    pub now: Stamp,
+    /// The robot's pose in the map frame.
+    pub pose_map_robot: Pose2,
+    /// The base's current velocity (the last command sent, or odometry): acceleration limits
+    /// apply relative to it, so a safety stop applied after the follower is respected.
+    pub velocity: VelocityCommand,
+    /// The laser scan, robot frame.
+    pub scan: LaserScan<'a>,
+    /// Further obstacle points known from elsewhere (the map behind the robot, tracked
+    /// people), map frame.
+    pub known_obstacles_map: &'a [Vec2],
+}
+
+/// One step's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FollowerOutput {
+    /// The command, within the limits.
+    pub command: VelocityCommand,
+    /// The follower's status after the step.
+    pub status: FollowerStatus,
+    /// The subgoal, map frame.
+    pub subgoal_map: Vec2,
+    /// The heading chosen, robot frame, radians.
+    pub heading: f64,
+    /// Combined membership of the chosen heading.
+    pub membership: f64,
+    /// Free distance straight ahead, metres (capped at `clear_distance`).
+    pub free_ahead: f64,
+    /// Scan beams without a valid range this step.
+    pub invalid_beams: usize,
+}
+
+/// Why a path was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SetPathError {
+    /// The path has no point.
+    Empty,
+    /// A point is not finite.
+    NonFinitePoint {
+        /// Its index.
+        index: usize,
+    },
+    /// The goal heading is not finite.
+    NonFiniteGoalHeading,
+}
+
+impl fmt::Display for SetPathError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SetPathError::Empty => f.write_str("path is empty"),
+            SetPathError::NonFinitePoint { index } => write!(f, "path point {index} is not finite"),
+            SetPathError::NonFiniteGoalHeading => f.write_str("goal heading is not finite"),
+        }
+    }
+}
+
+impl core::error::Error for SetPathError {}
+
+/// Why a step could not run; the caller stops the base (the safety layer does so too).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FollowerStepError {
+    /// No path was set.
+    NoPath,
+    /// The pose is not finite.
+    NonFinitePose,
+    /// The scan's header is unusable.
+    InvalidScan(ScanError),
+}
+
+impl fmt::Display for FollowerStepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FollowerStepError::NoPath => f.write_str("no path to follow"),
+            FollowerStepError::NonFinitePose => f.write_str("pose is not finite"),
+            FollowerStepError::InvalidScan(error) => write!(f, "invalid scan: {error}"),
+        }
+    }
+}
+
+impl core::error::Error for FollowerStepError {}
+
+/// A position along the path: segment `segment` (from point `segment` to `segment + 1`) at
+/// parameter `t` in [0, 1]; `arc` is the arc length from the path's start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PathPosition {
+    segment: usize,
+    t: f64,
+    arc: f64,
+}
+
+impl PathPosition {
+    const START: PathPosition = PathPosition {
+        segment: 0,
+        t: 0.0,
+        arc: 0.0,
+    };
+}
+
+/// The fuzzy-potential path follower. See the [module documentation](self) for the method.
+///
+/// [`set_path`](Self::set_path) copies the path (and may allocate, once per plan);
+/// [`step`](Self::step) never allocates.
+#[derive(Debug, Clone)]
+pub struct FuzzyPotentialFollower {
+    params: FollowerParams,
+    headings: HeadingSet,
+    limiter: VelocityLimiter,
+    path: Vec<Vec2>,
+    /// Arc length from the start to each point.
+    arc_lengths: Vec<f64>,
+    goal_heading: Option<f64>,
+    subgoal: PathPosition,
+    arrived: bool,
+    aligned: bool,
+    stuck: Option<FollowerStatus>,
+    best_progress: f64,
+    best_progress_stamp: Option<Stamp>,
+    blocked_since: Option<Stamp>,
+    previous_heading: Option<usize>,
+}
+
+impl FuzzyPotentialFollower {
+    /// A follower with no path.
+    pub fn new(params: FollowerParams) -> Self {
+        Self {
+            params,
+            headings: HeadingSet::new(),
+            limiter: VelocityLimiter::new(params.limits),
+            path: Vec::new(),
+            arc_lengths: Vec::new(),
+            goal_heading: None,
+            subgoal: PathPosition::START,
+            arrived: false,
+            aligned: false,
+            stuck: None,
+            best_progress: f64::NEG_INFINITY,
+            best_progress_stamp: None,
+            blocked_since: None,
+            previous_heading: None,
+        }
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &FollowerParams {
+        &self.params
+    }
+
+    /// The path being followed, map frame.
+    pub fn path(&self) -> &[Vec2] {
+        &self.path
+    }
+
+    /// Starts following `path_map` (first point where the robot is, map frame), optionally
+    /// turning to `goal_heading` at its end. Clears arrival, stuck state and progress. Reuses the
+    /// previous path's storage, so it allocates only when the new path is longer.
+    pub fn set_path(&mut self, path_map: &[Vec2], goal_heading: Option<f64>) -> Result<(), SetPathError> {
+        if path_map.is_empty() {
+            return Err(SetPathError::Empty);
+        }
+        if let Some(index) = path_map.iter().position(|p| !p.is_finite()) {
+            return Err(SetPathError::NonFinitePoint { index });
+        }
+        if goal_heading.is_some_and(|heading| !heading.is_finite()) {
+            return Err(SetPathError::NonFiniteGoalHeading);
+        }
+        self.path.clear();
+        self.path.extend_from_slice(path_map);
+        self.arc_lengths.clear();
+        let mut arc = 0.0;
+        self.arc_lengths.push(0.0);
+        for pair in path_map.windows(2) {
+            arc += pair[0].distance(pair[1]);
+            self.arc_lengths.push(arc);
+        }
+        self.goal_heading = goal_heading;
+        self.subgoal = PathPosition::START;
+        self.arrived = false;
+        self.aligned = false;
+        self.stuck = None;
+        self.best_progress = f64::NEG_INFINITY;
+        self.best_progress_stamp = None;
+        self.blocked_since = None;
+        self.previous_heading = None;
+        Ok(())
+    }
+
+    /// Total length of the path, metres.
+    pub fn path_length(&self) -> f64 {
+        self.arc_lengths.last().copied().unwrap_or(0.0)
+    }
+
+    fn point_at(&self, position: PathPosition) -> Vec2 {
+        let from = self.path[position.segment];
+        match self.path.get(position.segment + 1) {
+            Some(&to) => from + (to - from) * position.t,
+            None => from,
+        }
+    }
+
+    fn segment_count(&self) -> usize {
+        self.path.len().saturating_sub(1)
+    }
+
+    fn position(&self, segment: usize, t: f64) -> PathPosition {
+        let length = self
+            .arc_lengths
+            .get(segment + 1)
+            .map_or(0.0, |end| end - self.arc_lengths[segment]);
+        PathPosition {
+            segment,
+            t,
+            arc: self.arc_lengths[segment] + t * length,
+        }
+    }
+
+    fn at_end(&self, position: PathPosition) -> bool {
+        self.segment_count() == 0 || (position.segment + 1 == self.segment_count() && position.t >= 1.0)
+    }
+
+    /// Moves the subgoal forward (only) for a robot at `robot_map`.
+    fn advance_subgoal(&mut self, robot_map: Vec2) {
+        let radius = self.params.subgoal_radius;
+        let radius_squared = radius * radius;
+        if self.point_at(self.subgoal).distance(robot_map) > radius {
+            // Catch up after a detour: the first point ahead, within the search length, that
+            // is inside the circle again.
+            let limit = self.subgoal.arc + self.params.subgoal_search_length;
+            let mut found = None;
+            let mut t_from = self.subgoal.t;
+            for segment in self.subgoal.segment..self.segment_count() {
+                if self.arc_lengths[segment] > limit {
+                    break;
+                }
+                let (from, to) = (self.path[segment], self.path[segment + 1]);
+                if let Some((entry, _)) = circle_interval(from, to, robot_map, radius_squared) {
+                    let t = entry.max(t_from);
+                    if t <= 1.0 && (from + (to - from) * t).distance(robot_map) <= radius + 1e-9 {
+                        let candidate = self.position(segment, t);
+                        if candidate.arc <= limit {
+                            found = Some(candidate);
+                        }
+                        break;
+                    }
+                }
+                t_from = 0.0;
+            }
+            match found {
+                Some(position) => self.subgoal = position,
+                None => return,
+            }
+        }
+        // Walk forward over the contiguous stretch inside the circle.
+        loop {
+            let segment = self.subgoal.segment;
+            if segment >= self.segment_count() {
+                return;
+            }
+            let (from, to) = (self.path[segment], self.path[segment + 1]);
+            let exit = match circle_interval(from, to, robot_map, radius_squared) {
+                Some((_, exit)) => exit,
+                // A zero-length segment: pass over it.
+                None if (to - from).norm_squared() < 1e-18 => 1.0,
+                None => return,
+            };
+            if exit >= 1.0 {
+                self.subgoal = self.position(segment, 1.0);
+                if segment + 1 < self.segment_count() {
+                    self.subgoal = self.position(segment + 1, 0.0);
+                    continue;
+                }
+                return;
+            }
+            if exit > self.subgoal.t {
+                self.subgoal = self.position(segment, exit);
+            }
+            return;
+        }
+    }
+
+    /// One control step: the command for the robot at `input.pose_map_robot`.
+    pub fn step(&mut self, input: &FollowerInput<'_>) -> Result<FollowerOutput, FollowerStepError> {
+        if self.path.is_empty() {
+            return Err(FollowerStepError::NoPath);
+        }
+        if !input.pose_map_robot.is_finite() {
+            return Err(FollowerStepError::NonFinitePose);
+        }
+        input.scan.validate().map_err(FollowerStepError::InvalidScan)?;
+        let params = self.params;
+        let pose = input.pose_map_robot;
+        let robot_map = pose.position;
+
+        self.advance_subgoal(robot_map);
+        let subgoal_map = self.point_at(self.subgoal);
+        let subgoal_robot = pose.to_local(subgoal_map);
+        let subgoal_distance = subgoal_robot.norm();
+        let subgoal_angle = subgoal_robot.angle();
+        let remaining = (self.path_length() - self.subgoal.arc).max(0.0) + subgoal_distance;
+
+        // Obstacles: free distance of every heading and of the subgoal direction.
+        let mut free = FreeDistances::new(
+            params.robot_radius + params.obstacle_margin,
+            params.clear_distance,
+            Vec2::from_angle(subgoal_angle),
+        );
+        let invalid_beams = free.add_scan(&self.headings, &input.scan);
+        for &point_map in input.known_obstacles_map {
+            free.add_point_robot(&self.headings, pose.to_local(point_map));
+        }
+        let free_ahead = free.headings[FORWARD_HEADING];
+
+        // Arrival with hysteresis.
+        let at_end = self.at_end(self.subgoal);
+        let goal_distance = if at_end { subgoal_distance } else { f64::INFINITY };
+        if self.arrived {
+            if goal_distance > params.position_tolerance_exit {
+                self.arrived = false;
+                self.aligned = false;
+                self.best_progress_stamp = None;
+            }
+        } else if goal_distance <= params.position_tolerance {
+            self.arrived = true;
+            self.aligned = false;
+        }
+        let heading_error_at_goal = self.goal_heading.map(|heading| wrap_angle(heading - pose.yaw));
+        if self.arrived {
+            match heading_error_at_goal {
+                None => self.aligned = true,
+                Some(error) if self.aligned && error.abs() > params.heading_tolerance_exit => {
+                    self.aligned = false
+                }
+                Some(error) if !self.aligned && error.abs() <= params.heading_tolerance => {
+                    self.aligned = true
+                }
+                Some(_) => {}
+            }
+        }
+
+        // Fuzzy combination and the heading choice.
+        let needed = subgoal_distance.min(params.clear_distance);
+        let membership_of = |free_distance: f64, angle_error: f64| {
+            goal_membership(angle_error).min(obstacle_membership(free_distance, params.stop_distance, needed))
+        };
+        let subgoal_membership = membership_of(free.extra, 0.0);
+        let mut best_heading = subgoal_angle;
+        let mut best_membership = subgoal_membership;
+        let mut best_score =
+            subgoal_membership + self.hysteresis_bonus(crate::membership::nearest_heading(subgoal_angle));
+        let mut best_index = None;
+        let mut best_offset = 0.0;
+        for index in 0..HEADING_COUNT {
+            let angle = heading_angle(index);
+            let offset = wrap_angle(angle - subgoal_angle).abs();
+            let membership = membership_of(free.headings[index], offset);
+            let score = membership + self.hysteresis_bonus(index);
+            let better =
+                score > best_score || (score == best_score && best_index.is_some() && offset < best_offset);
+            if better {
+                best_score = score;
+                best_membership = membership;
+                best_heading = angle;
+                best_index = Some(index);
+                best_offset = offset;
+            }
+        }
+        self.previous_heading = Some(best_index.unwrap_or(crate::membership::nearest_heading(subgoal_angle)));
+
+        // Local minimum detection (not while arrived).
+        let progress = self.subgoal.arc - subgoal_distance;
+        if self.arrived {
+            self.blocked_since = None;
+        } else if self.stuck.is_none() {
+            match self.best_progress_stamp {
+                Some(stamp) if progress <= self.best_progress + params.progress_epsilon => {
+                    if input.now.seconds_since(stamp) >= params.stuck_time {
+                        self.stuck = Some(FollowerStatus::Stuck {
+                            subgoal: subgoal_map,
+                            cause: StuckCause::NoProgress,
+                        });
+                    }
+                }
+                _ => {
+                    self.best_progress = progress;
+                    self.best_progress_stamp = Some(input.now);
+                }
+            }
+            if best_membership < params.min_membership {
+                let since = *self.blocked_since.get_or_insert(input.now);
+                if self.stuck.is_none() && input.now.seconds_since(since) >= params.blocked_time {
+                    self.stuck = Some(FollowerStatus::Stuck {
+                        subgoal: subgoal_map,
+                        cause: StuckCause::NoFreeHeading,
+                    });
+                }
+            } else {
+                self.blocked_since = None;
+            }
+        }
+
+        // The wanted command.
+        let (wanted, status) = if let Some(stuck) = self.stuck {
+            (VelocityCommand::ZERO, stuck)
+        } else if self.arrived {
+            match heading_error_at_goal {
+                Some(error) if !self.aligned => (
+                    VelocityCommand::new(0.0, params.turn_gain * error),
+                    FollowerStatus::Following,
+                ),
+                _ => (VelocityCommand::ZERO, FollowerStatus::Arrived),
+            }
+        } else if best_membership < params.min_membership {
+            (VelocityCommand::ZERO, FollowerStatus::Following)
+        } else {
+            let error = best_heading;
+            let alignment = (1.0 - error.abs() / params.rotate_in_place_error.max(1e-6)).max(0.0);
+            let braking = 2.0 * params.braking_decel.max(0.0);
+            let vx = (params.limits.max_vx * best_membership * alignment)
+                .min((braking * (free_ahead - params.stop_distance).max(0.0)).sqrt())
+                .min((braking * remaining).sqrt())
+                .min(params.approach_gain * remaining);
+            (
+                VelocityCommand::new(vx, params.turn_gain * error),
+                FollowerStatus::Following,
+            )
+        };
+        let command = self.limiter.limit(wanted, input.velocity, input.now);
+        Ok(FollowerOutput {
+            command,
+            status,
+            subgoal_map,
+            heading: best_heading,
+            membership: best_membership,
+            free_ahead,
+            invalid_beams,
+        })
+    }
+
+    /// Selection bonus for candidate `index`: within one bin of the previous choice.
+    fn hysteresis_bonus(&self, index: usize) -> f64 {
+        match self.previous_heading {
+            Some(previous) => {
+                let distance = (index + HEADING_COUNT - previous) % HEADING_COUNT;
+                if distance <= 1 || distance == HEADING_COUNT - 1 {
+                    self.params.heading_hysteresis
+                } else {
+                    0.0
+                }
+            }
+            None => 0.0,
+        }
+    }
+}
+
+/// The parameter interval `[entry, exit]` along the line `from + t · (to − from)` inside the
+/// circle of squared radius `radius_squared` around `centre`; `None` for a zero-length segment
+/// or a line that misses the circle.
+fn circle_interval(from: Vec2, to: Vec2, centre: Vec2, radius_squared: f64) -> Option<(f64, f64)> {
+    let direction = to - from;
+    let a = direction.norm_squared();
+    if a < 1e-18 {
+        return None;
+    }
+    let offset = from - centre;
+    let b = 2.0 * direction.dot(offset);
+    let c = offset.norm_squared() - radius_squared;
+    let discriminant = b * b - 4.0 * a * c;
+    if discriminant < 0.0 {
+        return None;
+    }
+    let root = discriminant.sqrt();
+    Some(((-b - root) / (2.0 * a), (-b + root) / (2.0 * a)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f64::consts::PI;
+
+    /// A full-circle scan, one beam per degree, every range `far` except where `near` says.
+    struct ScanBuffer {
+        ranges: [f32; 360],
+    }
+
+    impl ScanBuffer {
+        fn open(far: f32) -> Self {
+            Self { ranges: [far; 360] }
+        }
+
+        /// Beams `degrees` (robot frame, -180..180) at `range`.
+        fn set(&mut self, degrees: core::ops::RangeInclusive<i32>, range: f32) -> &mut Self {
+            for degree in degrees {
+                self.ranges[(degree + 180).rem_euclid(360) as usize] = range;
+            }
+            self
+        }
+
+        fn scan(&self) -> LaserScan<'_> {
+            LaserScan {
+                angle_min: -PI,
+                angle_increment: PI / 180.0,
+                range_min: 0.05,
+                range_max: 30.0,
+                ranges: &self.ranges,
+            }
+        }
+    }
+
+    fn input<'a>(now: f64, pose: Pose2, velocity: VelocityCommand, scan: LaserScan<'a>) -> FollowerInput<'a> {
+        FollowerInput {
+            now: Stamp::from_secs_f64(now),
+            pose_map_robot: pose,
+            velocity,
+            scan,
+            known_obstacles_map: &[],
+        }
+    }
+
+    fn straight_path() -> [Vec2; 2] {
+        [Vec2::new(0.0, 0.0), Vec2::new(5.0, 0.0)]
+    }
+
+    #[test]
+    fn subgoal_is_farthest_path_point_within_radius() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&straight_path(), None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        let out = follower
+            .step(&input(
+                0.0,
+                Pose2::new(0.0, 0.3, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        // 0.9 m circle around (0, 0.3) meets the x axis at sqrt(0.81 − 0.09).
+        assert!((out.subgoal_map.x - 0.72f64.sqrt()).abs() < 1e-9);
+        assert!(out.subgoal_map.y.abs() < 1e-12);
+    }
+
+    #[test]
+    fn subgoal_never_moves_backwards() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&straight_path(), None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        let ahead = follower
+            .step(&input(
+                0.0,
+                Pose2::new(2.0, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert!(ahead.subgoal_map.x > 2.8);
+        // Robot pushed back to the start: the subgoal stays where it was.
+        let back = follower
+            .step(&input(
+                0.1,
+                Pose2::new(0.0, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert_eq!(back.subgoal_map, ahead.subgoal_map);
+    }
+
+    #[test]
+    fn subgoal_does_not_short_cut_a_path_that_bends_back() {
+        // Out along y = 0, round a 0.6 m wide obstacle, back along y = 0.6.
+        let path = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(2.0, 0.0),
+            Vec2::new(2.0, 0.6),
+            Vec2::new(0.0, 0.6),
+        ];
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&path, None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        let out = follower
+            .step(&input(
+                0.0,
+                Pose2::new(0.3, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        // The return leg passes within 0.9 m, but the subgoal stays on the first leg.
+        assert!((out.subgoal_map.x - 1.2).abs() < 1e-9 && out.subgoal_map.y.abs() < 1e-12);
+    }
+
+    #[test]
+    fn subgoal_catches_up_after_a_detour() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&straight_path(), None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        follower
+            .step(&input(
+                0.0,
+                Pose2::new(0.0, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        // The robot went round something and is now beside x = 2.2, 1 m off the path.
+        let out = follower
+            .step(&input(
+                0.1,
+                Pose2::new(2.2, 0.5, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert!((out.subgoal_map.x - (2.2 + 0.56f64.sqrt())).abs() < 1e-9);
+    }
+
+    #[test]
+    fn obstacle_on_the_path_turns_the_heading_away() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&straight_path(), None).unwrap();
+        let mut scan = ScanBuffer::open(20.0);
+        let free_out = follower
+            .step(&input(
+                0.0,
+                Pose2::new(0.0, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert!(free_out.heading.abs() < 1e-12);
+        assert_eq!(free_out.membership, 1.0);
+        // A post 0.6 m ahead, 10° wide.
+        scan.set(-5..=5, 0.6);
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&straight_path(), None).unwrap();
+        let out = follower
+            .step(&input(
+                0.0,
+                Pose2::new(0.0, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert!(out.heading.abs() > 0.3, "heading {}", out.heading);
+        assert!(out.membership < 1.0);
+        assert!(out.free_ahead < 0.6);
+    }
+
+    #[test]
+    fn known_obstacle_points_repel_like_scan_points() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&straight_path(), None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        let known = [Vec2::new(0.6, 0.0)];
+        let mut step_input = input(0.0, Pose2::new(0.0, 0.0, 0.0), VelocityCommand::ZERO, scan.scan());
+        step_input.known_obstacles_map = &known;
+        let out = follower.step(&step_input).unwrap();
+        assert!(out.heading.abs() > 0.3);
+        assert!(out.free_ahead < 0.4);
+    }
+
+    #[test]
+    fn large_heading_error_turns_in_place() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&straight_path(), None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        // Facing +y while the path runs along +x: turn clockwise, no forward motion.
+        let out = follower
+            .step(&input(
+                0.0,
+                Pose2::new(0.0, 0.0, PI / 2.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert_eq!(out.command.vx, 0.0);
+        assert!(out.command.wz < 0.0);
+        assert_eq!(out.status, FollowerStatus::Following);
+    }
+
+    #[test]
+    fn speed_ramps_within_acceleration_limit() {
+        let params = FollowerParams::default();
+        let mut follower = FuzzyPotentialFollower::new(params);
+        follower.set_path(&straight_path(), None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        let mut velocity = VelocityCommand::ZERO;
+        for k in 0..40 {
+            let out = follower
+                .step(&input(
+                    k as f64 * 0.05,
+                    Pose2::new(0.0, 0.0, 0.0),
+                    velocity,
+                    scan.scan(),
+                ))
+                .unwrap();
+            assert!(out.command.vx - velocity.vx <= params.limits.max_ax * params.limits.max_dt + 1e-12);
+            if k > 0 {
+                assert!(out.command.vx - velocity.vx <= params.limits.max_ax * 0.05 + 1e-12);
+            }
+            assert!(params.limits.admits(out.command));
+            velocity = out.command;
+        }
+        assert!((velocity.vx - params.limits.max_vx).abs() < 1e-9);
+    }
+
+    #[test]
+    fn arrival_latches_with_hysteresis_and_aligns_goal_heading() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower
+            .set_path(&[Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)], Some(PI / 2.0))
+            .unwrap();
+        let scan = ScanBuffer::open(20.0);
+        // 8 cm short of the end, facing +x: arrived in position, turning to +y.
+        let turning = follower
+            .step(&input(
+                0.0,
+                Pose2::new(0.92, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert_eq!(turning.status, FollowerStatus::Following);
+        assert_eq!(turning.command.vx, 0.0);
+        assert!(turning.command.wz > 0.0);
+        // Aligned: arrived.
+        let arrived = follower
+            .step(&input(
+                0.1,
+                Pose2::new(0.92, 0.0, PI / 2.0 - 0.05),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert_eq!(arrived.status, FollowerStatus::Arrived);
+        assert_eq!(arrived.command, VelocityCommand::ZERO);
+        // Pushed 0.2 m away and turned by 0.2 rad: still inside both exit tolerances.
+        let nudged = follower
+            .step(&input(
+                0.2,
+                Pose2::new(0.8, 0.0, PI / 2.0 - 0.2),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert_eq!(nudged.status, FollowerStatus::Arrived);
+        // Pushed 0.3 m: follows again.
+        let pushed = follower
+            .step(&input(
+                0.3,
+                Pose2::new(0.7, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert_eq!(pushed.status, FollowerStatus::Following);
+        assert!(pushed.command.vx > 0.0);
+    }
+
+    #[test]
+    fn enclosed_robot_reports_no_free_heading() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&straight_path(), None).unwrap();
+        let mut scan = ScanBuffer::open(20.0);
+        scan.set(-180..=179, 0.3);
+        let pose = Pose2::new(0.0, 0.0, 0.0);
+        let first = follower
+            .step(&input(0.0, pose, VelocityCommand::ZERO, scan.scan()))
+            .unwrap();
+        assert_eq!(first.status, FollowerStatus::Following);
+        assert_eq!(first.command, VelocityCommand::ZERO);
+        let later = follower
+            .step(&input(0.6, pose, VelocityCommand::ZERO, scan.scan()))
+            .unwrap();
+        assert!(matches!(
+            later.status,
+            FollowerStatus::Stuck {
+                cause: StuckCause::NoFreeHeading,
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn no_progress_reports_stuck_with_subgoal_until_new_path() {
+        let params = FollowerParams::default();
+        let mut follower = FuzzyPotentialFollower::new(params);
+        follower.set_path(&straight_path(), None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        let pose = Pose2::new(1.0, 0.0, 0.0);
+        let mut last = None;
+        // The robot does not move, whatever is commanded (a wheel is blocked).
+        for k in 0..=110 {
+            let out = follower
+                .step(&input(k as f64 * 0.05, pose, VelocityCommand::ZERO, scan.scan()))
+                .unwrap();
+            if k as f64 * 0.05 < params.stuck_time - 1e-9 {
+                assert_eq!(out.status, FollowerStatus::Following, "step {k}");
+            }
+            last = Some(out);
+        }
+        let last = last.unwrap();
+        match last.status {
+            FollowerStatus::Stuck { subgoal, cause } => {
+                assert_eq!(cause, StuckCause::NoProgress);
+                assert!((subgoal.x - 1.9).abs() < 1e-9);
+            }
+            other => panic!("expected stuck, got {other:?}"),
+        }
+        assert_eq!(last.command, VelocityCommand::ZERO);
+        // A new path clears it.
+        follower
+            .set_path(&[Vec2::new(1.0, 0.0), Vec2::new(1.0, 3.0)], None)
+            .unwrap();
+        let out = follower
+            .step(&input(6.0, pose, VelocityCommand::ZERO, scan.scan()))
+            .unwrap();
+        assert_eq!(out.status, FollowerStatus::Following);
+    }
+
+    #[test]
+    fn bad_inputs_are_typed_errors() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        let scan = ScanBuffer::open(20.0);
+        let pose = Pose2::new(0.0, 0.0, 0.0);
+        assert_eq!(
+            follower.step(&input(0.0, pose, VelocityCommand::ZERO, scan.scan())),
+            Err(FollowerStepError::NoPath)
+        );
+        assert_eq!(follower.set_path(&[], None), Err(SetPathError::Empty));
+        assert_eq!(
+            follower.set_path(&[Vec2::ZERO, Vec2::new(f64::NAN, 0.0)], None),
+            Err(SetPathError::NonFinitePoint { index: 1 })
+        );
+        assert_eq!(
+            follower.set_path(&[Vec2::ZERO], Some(f64::INFINITY)),
+            Err(SetPathError::NonFiniteGoalHeading)
+        );
+        follower.set_path(&straight_path(), None).unwrap();
+        assert_eq!(
+            follower.step(&input(
+                0.0,
+                Pose2::new(f64::NAN, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan()
+            )),
+            Err(FollowerStepError::NonFinitePose)
+        );
+        let mut bad = scan.scan();
+        bad.range_max = -1.0;
+        assert_eq!(
+            follower.step(&input(0.0, pose, VelocityCommand::ZERO, bad)),
+            Err(FollowerStepError::InvalidScan(ScanError::InvalidRangeLimits))
+        );
+    }
+
+    #[test]
+    fn single_point_path_is_a_goal() {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&[Vec2::new(0.5, 0.0)], None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        let out = follower
+            .step(&input(
+                0.0,
+                Pose2::new(0.0, 0.0, 0.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        assert_eq!(out.subgoal_map, Vec2::new(0.5, 0.0));
+        assert!(out.command.vx > 0.0);
+    }
+}
