@@ -6,6 +6,8 @@
 //! - `astron_exp3`: one café, four robots (Tables 2.10, 2.11), `astron-exp3-robot{1..4}.json`.
 //! - `invariance`: the plan does not depend on the order of objects in the file.
 //! - `wdag_exp1`: the world-state-dependent action graph of `wdag-exp1.json` (§3.5.1).
+//! - `wdag_exp2`: the WDAG against tamp and namo on `wdag-exp2-1.json` (navigation among
+//!   movable obstacles) and `wdag-exp2-2.json` (tidying) (§3.5.2).
 //!
 //! The tests match the dissertation's *pattern* (which strategies exist, which reach the goal,
 //! which is cheapest, which plans are executable), not its digits: the fixtures' coordinates are
@@ -410,5 +412,98 @@ mod wdag_exp1 {
                 );
             }
         }
+    }
+}
+
+mod wdag_exp2 {
+    use super::*;
+
+    /// The best plan of a method: cost and the actions as `"<label> <affected id>"`.
+    fn run(name: &str, method: Method) -> (f64, Vec<String>) {
+        let world = load_scenario(&fixture(name)).unwrap();
+        let knowledge = Knowledge::wdag();
+        let graph = methods::build(&world, &knowledge, method, &ActionGraphParams::default()).unwrap();
+        let result = graph.plan(&knowledge);
+        let plan = result
+            .best_plan()
+            .unwrap_or_else(|| panic!("{name}: {} finds a plan", method.name()));
+        check_plan(&world, &knowledge, plan)
+            .unwrap_or_else(|e| panic!("{name}: {} plan replays: {}", method.name(), e.describe(&world)));
+        let actions = plan
+            .steps
+            .iter()
+            .filter_map(|step| match step {
+                PlanStep::Action { instance, .. } => Some(format!(
+                    "{} {}",
+                    knowledge.actions[instance.action].label, world.objects[instance.affected].id
+                )),
+                PlanStep::Movement { .. } => None,
+            })
+            .collect();
+        (plan.cost, actions)
+    }
+
+    #[test]
+    fn navigation_among_movable_obstacles_wdag_beats_namo_beats_tamp() {
+        let (tamp, tamp_actions) = run("wdag-exp2-1", Method::Tamp);
+        let (namo, namo_actions) = run("wdag-exp2-1", Method::Namo);
+        let (wdag, wdag_actions) = run("wdag-exp2-1", Method::ActionGraph);
+        assert!(
+            tamp > namo && namo > wdag,
+            "tamp {tamp:.2} > namo {namo:.2} > wdag {wdag:.2}"
+        );
+        assert!(
+            tamp_actions.is_empty(),
+            "tamp avoids everything: {tamp_actions:?}"
+        );
+        // namo: the bottle on the nearest table, the chair on the shortest route, the bottle again.
+        assert_eq!(namo_actions, ["place bottle1", "push chair1", "pick_up bottle1"]);
+        // The WDAG: another table and another chair that make the whole sequence shorter.
+        assert_eq!(wdag_actions, ["place bottle1", "push chair2", "pick_up bottle1"]);
+        let world = load_scenario(&fixture("wdag-exp2-1")).unwrap();
+        let knowledge = Knowledge::wdag();
+        let table_of = |method: Method| {
+            let graph = methods::build(&world, &knowledge, method, &ActionGraphParams::default()).unwrap();
+            let result = graph.plan(&knowledge);
+            result
+                .best_plan()
+                .unwrap()
+                .steps
+                .iter()
+                .find_map(|step| match step {
+                    PlanStep::Action { instance, .. }
+                        if knowledge.actions[instance.action].label == "place" =>
+                    {
+                        Some(world.objects[instance.target].id.clone())
+                    }
+                    _ => None,
+                })
+                .unwrap()
+        };
+        assert_ne!(table_of(Method::Namo), table_of(Method::ActionGraph));
+    }
+
+    #[test]
+    fn tidying_wdag_is_cheapest_and_all_plans_execute() {
+        let (tamp, tamp_actions) = run("wdag-exp2-2", Method::Tamp);
+        let (namo, namo_actions) = run("wdag-exp2-2", Method::Namo);
+        let (wdag, wdag_actions) = run("wdag-exp2-2", Method::ActionGraph);
+        assert!(
+            wdag < namo && namo < tamp,
+            "wdag {wdag:.2} < namo {namo:.2} < tamp {tamp:.2}"
+        );
+        // tamp: the fewest actions, so the long way round with the bottle in hand.
+        assert_eq!(
+            tamp_actions,
+            ["place bottle1", "pick_up bottle2", "place bottle2"]
+        );
+        // namo puts the held bottle on the nearest table to clear the chair; the WDAG puts it
+        // on the table where the other bottle waits, next to the chair.
+        assert_eq!(
+            namo_actions[..3],
+            ["place bottle1", "push chair1", "pick_up bottle1"]
+        );
+        assert_eq!(wdag_actions.len(), 6, "{wdag_actions:?}");
+        assert_eq!(wdag_actions[1], "push chair1");
     }
 }

@@ -28,6 +28,8 @@ use crate::world::{ObjectIndex, Placement, World, WorldState};
 
 /// Cost differences below this are ties, metres.
 const COST_EPSILON: f64 = 1e-9;
+/// How many nearest nodes a vacated place is tried against, besides its Delaunay neighbours.
+const VACATED_NEAREST: usize = 12;
 /// Action positions closer than this to one already made for the same action are dropped, metres.
 const ACTION_POSITION_MERGE: f64 = 0.01;
 
@@ -625,7 +627,7 @@ fn dijkstra(adjacency: &[Vec<(usize, f64, Link)>], source: usize) -> (Vec<f64>, 
     (distance, predecessor)
 }
 
-fn push_node(layer: &mut Layer, position: Point, kind: NodeKind) -> usize {
+pub(crate) fn push_node(layer: &mut Layer, position: Point, kind: NodeKind) -> usize {
     layer.nodes.push(position);
     layer.kinds.push(kind);
     layer.nodes.len() - 1
@@ -660,28 +662,71 @@ fn add_action_positions(
         .filter(|(_, kind)| matches!(kind, NodeKind::Movement | NodeKind::Vacated(_)))
         .map(|(p, _)| *p)
         .collect();
-    let mut triangulation: Option<NodeTriangulation> = None;
+    let mut finder = ActionPositionFinder::new(&movement_nodes);
     let mut result = Vec::new();
-    // Reachable nodes depend on the target only; several instances share a target.
-    let mut reachable_by_target: BTreeMap<ObjectIndex, Vec<Point>> = BTreeMap::new();
     for instance in knowledge.instances(world, &state) {
-        let action = &knowledge.actions[instance.action];
-        let Some(target_pose) = world.placed_pose(instance.target, &state) else {
+        let positions = finder.positions(world, knowledge, collision, radius, &state, &instance);
+        if positions.is_empty() {
             continue;
+        }
+        instances.push(instance);
+        let id = instances.len() - 1;
+        for position in positions {
+            let node = push_node(layer, position, NodeKind::ActionPosition(id));
+            result.push((node, id));
+        }
+    }
+    result
+}
+
+/// Computes action positions of instances in one world state; caches the triangulation of the
+/// movement nodes and each target's reachable nodes.
+pub(crate) struct ActionPositionFinder<'a> {
+    movement_nodes: &'a [Point],
+    triangulation: Option<NodeTriangulation>,
+    reachable_by_target: BTreeMap<ObjectIndex, Vec<Point>>,
+}
+
+impl<'a> ActionPositionFinder<'a> {
+    pub(crate) fn new(movement_nodes: &'a [Point]) -> Self {
+        Self {
+            movement_nodes,
+            triangulation: None,
+            reachable_by_target: BTreeMap::new(),
+        }
+    }
+
+    /// The action positions of `instance` in `state` (see [`add_action_positions`]).
+    pub(crate) fn positions(
+        &mut self,
+        world: &World,
+        knowledge: &Knowledge,
+        collision: &CollisionWorld,
+        radius: f64,
+        state: &WorldState,
+        instance: &ActionInstance,
+    ) -> Vec<Point> {
+        let action = &knowledge.actions[instance.action];
+        let Some(target_pose) = world.placed_pose(instance.target, state) else {
+            return Vec::new();
         };
         let target = target_pose.position;
         let reach = action.reach(world, instance.target);
         let candidates: Vec<Point> = match action.positions {
             Positions::TowardsNodes => {
-                let reachable = reachable_by_target.entry(instance.target).or_insert_with(|| {
-                    triangulation
-                        .get_or_insert_with(|| NodeTriangulation::new(&movement_nodes))
-                        .neighbours_if_inserted(&target)
-                        .into_iter()
-                        .filter(|&n| n < movement_nodes.len())
-                        .map(|n| movement_nodes[n])
-                        .collect()
-                });
+                let (movement_nodes, triangulation) = (self.movement_nodes, &mut self.triangulation);
+                let reachable = self
+                    .reachable_by_target
+                    .entry(instance.target)
+                    .or_insert_with(|| {
+                        triangulation
+                            .get_or_insert_with(|| NodeTriangulation::new(movement_nodes))
+                            .neighbours_if_inserted(&target)
+                            .into_iter()
+                            .filter(|&n| n < movement_nodes.len())
+                            .map(|n| movement_nodes[n])
+                            .collect()
+                    });
                 reachable
                     .iter()
                     .filter_map(|node| {
@@ -694,7 +739,7 @@ fn add_action_positions(
             }
             Positions::Circle(count) => {
                 let support = match state.placements[instance.target] {
-                    Placement::On(support) | Placement::In(support) => world.placed_pose(support, &state),
+                    Placement::On(support) | Placement::In(support) => world.placed_pose(support, state),
                     _ => None,
                 };
                 let away = support.map(|s| target - s.position).filter(|d| d.norm() > 1e-6);
@@ -707,9 +752,8 @@ fn add_action_positions(
                     .collect()
             }
         };
-        let sight_ignores = line_of_sight_exceptions(&state, instance.target);
+        let sight_ignores = line_of_sight_exceptions(state, instance.target);
         let mut made: Vec<Point> = Vec::new();
-        let mut instance_id = None;
         for position in candidates {
             if made.iter().any(|p| (p - position).norm() < ACTION_POSITION_MERGE) {
                 continue;
@@ -718,16 +762,10 @@ fn add_action_positions(
                 && collision.line_of_sight(&position, &target, |k| sight_ignores.contains(&k))
             {
                 made.push(position);
-                let id = *instance_id.get_or_insert_with(|| {
-                    instances.push(instance.clone());
-                    instances.len() - 1
-                });
-                let node = push_node(layer, position, NodeKind::ActionPosition(id));
-                result.push((node, id));
             }
         }
+        made
     }
-    result
 }
 
 /// What may stand between the robot and the target it acts on: the target and what it is on or
@@ -885,7 +923,7 @@ pub fn resolve_goal_facts(world: &World) -> Result<Vec<GoalCondition>, ActionGra
 /// Joins every node from `first_new` on to the layer: its visible Delaunay neighbours, or else
 /// the nearest visible node. `base`, when given, is the triangulation of the nodes before
 /// `first_new` (shared by sibling layers, so it is not rebuilt for each).
-fn connect_new_nodes(
+pub(crate) fn connect_new_nodes(
     collision: &CollisionWorld,
     layer: &mut Layer,
     first_new: usize,
@@ -907,6 +945,22 @@ fn connect_new_nodes(
         for neighbour in triangulation.neighbours_at(&layer.nodes[new]) {
             if neighbour != new && neighbour < layer.nodes.len() {
                 pairs.push((new.min(neighbour), new.max(neighbour)));
+            }
+        }
+        // A vacated place joins what it opens: the gap a chair blocked has nodes on both sides,
+        // which need not be its Delaunay neighbours. Its nearest nodes are tried as well.
+        if matches!(layer.kinds[new], NodeKind::Vacated(_)) {
+            let mut by_distance: Vec<(f64, usize)> = (0..layer.nodes.len())
+                .filter(|&n| n != new)
+                .map(|n| ((layer.nodes[n] - layer.nodes[new]).norm_squared(), n))
+                .collect();
+            let nearest = VACATED_NEAREST.min(by_distance.len());
+            if nearest > 0 && nearest < by_distance.len() {
+                by_distance
+                    .select_nth_unstable_by(nearest - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            }
+            for &(_, n) in &by_distance[..nearest] {
+                pairs.push((new.min(n), new.max(n)));
             }
         }
     }

@@ -60,6 +60,8 @@ pub mod reference;
 pub mod scenario;
 /// Scene graphs (§3.3.3) and precondition pattern matching (§3.3.4).
 pub mod scene;
+/// The sequential comparison methods `tamp` and `namo` (§3.5.2).
+pub mod sequential;
 /// Generated cafés for scaling benchmarks and property tests.
 pub mod synthetic;
 /// The world model: map, walls, objects, robot, task, and world states.

@@ -28,11 +28,21 @@ pub enum Method {
     PriorOnly,
     /// One layer, objects actions would clear already gone, no actions.
     PosteriorOnly,
+    /// Fewest actions first, each checked on the motion of its state (§3.5.2).
+    Tamp,
+    /// Navigation among movable obstacles: clear what lies on the relaxed shortest path (§3.5.2).
+    Namo,
 }
 
 impl Method {
     /// Every method, in CLI order.
-    pub const ALL: [Method; 3] = [Method::ActionGraph, Method::PriorOnly, Method::PosteriorOnly];
+    pub const ALL: [Method; 5] = [
+        Method::ActionGraph,
+        Method::PriorOnly,
+        Method::PosteriorOnly,
+        Method::Tamp,
+        Method::Namo,
+    ];
 
     /// The CLI and JSON name.
     pub fn name(self) -> &'static str {
@@ -40,6 +50,8 @@ impl Method {
             Method::ActionGraph => "action-graph",
             Method::PriorOnly => "prior-only",
             Method::PosteriorOnly => "posterior-only",
+            Method::Tamp => "tamp",
+            Method::Namo => "namo",
         }
     }
 
@@ -63,6 +75,9 @@ pub struct MethodGraph {
     /// parameter along the edge (from its lower-index node) where the robot first touches the
     /// object. Empty for the other methods.
     crossings: Vec<Vec<Crossing>>,
+    /// Tamp and namo: the plan their search found (`None` inside when none), made while
+    /// building; `graph` is then the prior layer alone, for drawing.
+    sequential: Option<Option<Plan>>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -85,7 +100,22 @@ pub fn build(
             graph: ActionGraph::build(world, knowledge, params)?,
             model: world.clone(),
             crossings: Vec::new(),
+            sequential: None,
         }),
+        Method::Tamp | Method::Namo => {
+            let plan = if method == Method::Tamp {
+                crate::sequential::tamp(world, knowledge, &params.movement)?
+            } else {
+                crate::sequential::namo(world, knowledge, &params.movement, params.max_states)?
+            };
+            Ok(MethodGraph {
+                method,
+                graph: ActionGraph::build(world, &no_actions(knowledge), params)?,
+                model: world.clone(),
+                crossings: Vec::new(),
+                sequential: Some(plan),
+            })
+        }
         Method::PosteriorOnly => {
             let initial = world.initial_state();
             let cleared: Vec<ObjectIndex> = knowledge
@@ -99,6 +129,7 @@ pub fn build(
                 graph: ActionGraph::build(&relaxed, &no_actions(knowledge), params)?,
                 model: relaxed,
                 crossings: Vec::new(),
+                sequential: None,
             })
         }
         Method::PriorOnly => {
@@ -154,6 +185,7 @@ pub fn build(
                 graph,
                 model: world.clone(),
                 crossings,
+                sequential: None,
             })
         }
     }
@@ -163,6 +195,25 @@ impl MethodGraph {
     /// Plans on the graph: one result per strategy, each plan shortened
     /// ([`shorten_plan`]) and costed as driven.
     pub fn plan(&self, knowledge: &Knowledge) -> PlanningResult {
+        if let Some(found) = &self.sequential {
+            let plan = found
+                .as_ref()
+                .map(|plan| shorten_plan(&self.model, knowledge, plan));
+            let strategy = crate::action_graph::Strategy {
+                layer: 0,
+                changes: plan
+                    .as_ref()
+                    .map(|p| plan_changes(&self.model, knowledge, p))
+                    .unwrap_or_default(),
+                cost: plan.as_ref().map(|p| p.cost),
+                plan,
+            };
+            let best = strategy.cost.is_some().then_some(0);
+            return PlanningResult {
+                strategies: vec![strategy],
+                best,
+            };
+        }
         let mut result = self.graph.plan();
         for strategy in &mut result.strategies {
             if let Some(mut plan) = strategy.plan.take() {

@@ -57,6 +57,10 @@ enum MethodArg {
     PriorOnly,
     /// One layer; objects actions would clear already gone, no actions.
     PosteriorOnly,
+    /// Fewest actions first, each checked on the motion of its state.
+    Tamp,
+    /// Navigation among movable obstacles.
+    Namo,
 }
 
 impl From<MethodArg> for Method {
@@ -65,6 +69,8 @@ impl From<MethodArg> for Method {
             MethodArg::ActionGraph => Method::ActionGraph,
             MethodArg::PriorOnly => Method::PriorOnly,
             MethodArg::PosteriorOnly => Method::PosteriorOnly,
+            MethodArg::Tamp => Method::Tamp,
+            MethodArg::Namo => Method::Namo,
         }
     }
 }
