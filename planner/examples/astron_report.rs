@@ -16,7 +16,7 @@ use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
 use planner::reference::shortest_path;
 use planner::scenario::load_scenario;
-use planner::synthetic::{cafe, CafeSpec};
+use planner::synthetic::{cafe, wdag_cafe, CafeSpec};
 use planner::world::World;
 
 const FIXTURES: [&str; 5] = [
@@ -134,6 +134,57 @@ fn main() {
         println!(
             "| {tables} | {} | {layers} | {nodes} | {edges} | {build:.1} | {plan:.1} |",
             world.objects.len()
+        );
+    }
+
+    println!("\n## WDAG: world states and times (eager construction)\n");
+    println!("| scene | movable objects | world states (layers) | nodes | edges | build ms (median of 5) | plan ms |");
+    println!("|---|---|---|---|---|---|---|");
+    let wdag = Knowledge::wdag();
+    let wdag_row = |name: &str, movable: String, world: &World| {
+        let params = ActionGraphParams::default();
+        let (mut build, mut plan) = (Vec::new(), Vec::new());
+        let mut sizes = None;
+        for _ in 0..5 {
+            let started = Instant::now();
+            match methods::build(world, &wdag, Method::ActionGraph, &params) {
+                Ok(graph) => {
+                    let built = Instant::now();
+                    let _ = graph.plan(&wdag);
+                    plan.push(built.elapsed().as_secs_f64() * 1e3);
+                    build.push((built - started).as_secs_f64() * 1e3);
+                    sizes = Some((
+                        graph.graph.layers.len(),
+                        graph.graph.node_count(),
+                        graph.graph.edge_count(),
+                    ));
+                }
+                Err(error) => {
+                    println!(
+                        "| {name} | {movable} | {error} | — | — | {:.1} | — |",
+                        started.elapsed().as_secs_f64() * 1e3
+                    );
+                    return;
+                }
+            }
+        }
+        let (layers, nodes, edges) = sizes.unwrap();
+        println!(
+            "| {name} | {movable} | {layers} | {nodes} | {edges} | {:.1} | {:.2} |",
+            median_ms(build),
+            median_ms(plan)
+        );
+    };
+    wdag_row(
+        "wdag-exp1",
+        "2 bottles, 2 chairs, 1 person".to_owned(),
+        &fixture("wdag-exp1"),
+    );
+    for movable in [4usize, 8, 12, 16] {
+        wdag_row(
+            &format!("generated, {movable} chairs"),
+            movable.to_string(),
+            &wdag_cafe(movable, 1),
         );
     }
 

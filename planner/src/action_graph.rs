@@ -16,7 +16,7 @@
 //! shorter plans).
 
 use std::cmp::Ordering;
-use std::collections::{BTreeMap, BinaryHeap};
+use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
 
 use crate::geometry::Vector;
 use crate::geometry::{CollisionWorld, Obstacle, ObstacleKey, Point};
@@ -28,6 +28,10 @@ use crate::world::{ObjectIndex, Placement, World, WorldState};
 
 /// Cost differences below this are ties, metres.
 const COST_EPSILON: f64 = 1e-9;
+/// Points on the ring around a vacated place.
+const VACATED_RING_POINTS: usize = 8;
+/// Clearance of the ring around a vacated place beyond the robot radius, metres.
+const VACATED_RING_MARGIN: f64 = 0.02;
 /// How many nearest nodes a vacated place is tried against, besides its Delaunay neighbours.
 const VACATED_NEAREST: usize = 12;
 /// Action positions closer than this to one already made for the same action are dropped, metres.
@@ -67,6 +71,10 @@ pub struct Layer {
     pub kinds: Vec<NodeKind>,
     /// Undirected movement edges (cost = length).
     pub edges: Vec<Edge>,
+    /// Directed edges out of action-result nodes (`from` = the action-result node): the robot
+    /// leaves the place where an action put it, but no other path passes through that place,
+    /// so a layer's paths do not depend on which actions led into it.
+    pub exits: Vec<Edge>,
     /// The goal position's node, when the task has a goal position.
     pub goal: Option<usize>,
     /// The nodes where the task is done in this layer (empty when the layer's world state
@@ -243,181 +251,18 @@ impl ActionGraph {
         knowledge: &Knowledge,
         params: &ActionGraphParams,
     ) -> Result<Self, ActionGraphBuildError> {
-        let radius = world.robot.radius();
-        let goal_facts = resolve_goal_facts(world)?;
-        let prior_state = world.initial_state();
-        let prior_world = collision_world(world, &prior_state);
-        let movement = MovementGraph::build(&prior_world, radius, &params.movement)?;
-
-        let mut prior = Layer {
-            state: prior_state.clone(),
-            changes: Vec::new(),
-            kinds: vec![NodeKind::Movement; movement.nodes.len()],
-            nodes: movement.nodes.clone(),
-            edges: movement.edges.clone(),
-            goal: None,
-            goals: Vec::new(),
-            parent: None,
-            satisfies_goal: goal_facts.is_empty() || goal_facts.iter().all(|f| f.holds(world, &prior_state)),
-        };
-        let movement_count = prior.nodes.len();
-        let start = push_node(&mut prior, world.robot.pose.position, NodeKind::Start);
-        if let Some(goal) = world.task.goal {
-            prior.goal = Some(push_node(&mut prior, goal, NodeKind::Goal));
-        }
-        let mut graph = ActionGraph {
-            layers: Vec::new(),
-            action_edges: Vec::new(),
-            instances: Vec::new(),
-            start: NodeRef {
-                layer: 0,
-                node: start,
-            },
-            radius,
-        };
-        let allows_more = |changes: usize| knowledge.max_changes.is_none_or(|max| changes < max);
-        let pending = if allows_more(0) {
-            add_action_positions(
-                world,
-                knowledge,
-                &prior_world,
-                &mut prior,
-                radius,
-                &mut graph.instances,
-            )
-        } else {
-            Vec::new()
-        };
-        connect_new_nodes(&prior_world, &mut prior, movement_count, radius, None);
-        graph.layers.push(prior);
-
-        // Breadth-first over world states; `layer_of_state` merges duplicates.
-        let mut layer_of_state: BTreeMap<WorldState, usize> = BTreeMap::from([(prior_state, 0)]);
-        // Node count of each layer when it was complete; nodes after it are late arrivals.
-        let mut complete_len: Vec<usize> = vec![graph.layers[0].nodes.len()];
-        // Triangulations of parent layers, shared by their children.
-        let mut parent_triangulations: BTreeMap<usize, NodeTriangulation> = BTreeMap::new();
-        let mut frontier = std::collections::VecDeque::from([(0usize, pending)]);
-        while let Some((parent_index, positions)) = frontier.pop_front() {
-            for (node, instance_id) in positions {
-                // An action position the layer could not connect is dropped (§3.3.5).
-                if !graph.layers[parent_index]
-                    .edges
-                    .iter()
-                    .any(|e| e.from == node || e.to == node)
-                {
-                    continue;
-                }
-                let instance = &graph.instances[instance_id];
-                let parent_state = &graph.layers[parent_index].state;
-                let (state, changes) = knowledge.apply(instance, parent_state);
-                let target_node = match layer_of_state.get(&state) {
-                    Some(&index) => {
-                        // Reached before: an action-result node at this place, joined later.
-                        let position = graph.layers[parent_index].nodes[node];
-                        let layer = &mut graph.layers[index];
-                        NodeRef {
-                            layer: index,
-                            node: push_node(layer, position, NodeKind::ActionResult(instance_id)),
-                        }
-                    }
-                    None => {
-                        if graph.layers.len() >= params.max_states {
-                            return Err(ActionGraphBuildError::TooManyStates {
-                                cap: params.max_states,
-                            });
-                        }
-                        let parent = &graph.layers[parent_index];
-                        let mut layer = Layer {
-                            state: state.clone(),
-                            changes: parent.changes.iter().copied().chain(changes).collect(),
-                            nodes: parent.nodes.clone(),
-                            kinds: parent.kinds.clone(),
-                            edges: parent.edges.clone(),
-                            goal: parent.goal,
-                            goals: Vec::new(),
-                            parent: Some(parent_index),
-                            satisfies_goal: goal_facts.is_empty()
-                                || goal_facts.iter().all(|f| f.holds(world, &state)),
-                        };
-                        let layer_world = collision_world(world, &state);
-                        let parent_state = parent.state.clone();
-                        let first_new = layer.nodes.len();
-                        update_for_changed_objects(
-                            world,
-                            &parent_state,
-                            &state,
-                            &layer_world,
-                            &mut layer,
-                            radius,
-                        );
-                        let layer_positions = if allows_more(layer.changes.len()) {
-                            add_action_positions(
-                                world,
-                                knowledge,
-                                &layer_world,
-                                &mut layer,
-                                radius,
-                                &mut graph.instances,
-                            )
-                        } else {
-                            Vec::new()
-                        };
-                        let base = parent_triangulations
-                            .entry(parent_index)
-                            .or_insert_with(|| NodeTriangulation::new(&graph.layers[parent_index].nodes));
-                        connect_new_nodes(&layer_world, &mut layer, first_new, radius, Some(base));
-                        let index = graph.layers.len();
-                        complete_len.push(layer.nodes.len());
-                        graph.layers.push(layer);
-                        layer_of_state.insert(state, index);
-                        if !layer_positions.is_empty() {
-                            frontier.push_back((index, layer_positions));
-                        }
-                        NodeRef { layer: index, node }
-                    }
-                };
-                graph.action_edges.push(ActionEdge {
-                    from: NodeRef {
-                        layer: parent_index,
-                        node,
-                    },
-                    to: target_node,
-                    instance: instance_id,
-                    cost: knowledge.actions[graph.instances[instance_id].action].cost,
-                });
+        let mut builder = Builder::new(world, knowledge, params)?;
+        let mut frontier = std::collections::VecDeque::from([0usize]);
+        while let Some(layer) = frontier.pop_front() {
+            let pending = std::mem::take(&mut builder.pending[layer]);
+            for (node, instance) in pending {
+                let before = builder.graph.layers.len();
+                builder.resolve(layer, node, instance)?;
+                frontier.extend(before..builder.graph.layers.len());
             }
         }
-        // Join the late action-result nodes to their layers.
-        for (index, layer) in graph.layers.iter_mut().enumerate() {
-            if layer.nodes.len() > complete_len[index] {
-                let layer_world = collision_world(world, &layer.state);
-                connect_new_nodes(&layer_world, layer, complete_len[index], radius, None);
-            }
-        }
-        // Goal nodes: the goal position where the task has one, else the places where the
-        // actions that made the goal scene true ended (§3.4.1), or the start if it is true already.
-        for (index, layer) in graph.layers.iter_mut().enumerate() {
-            if !layer.satisfies_goal {
-                continue;
-            }
-            layer.goals = match layer.goal {
-                Some(goal) => vec![goal],
-                None if index == 0 => vec![start],
-                None => {
-                    let mut arrivals: Vec<usize> = graph
-                        .action_edges
-                        .iter()
-                        .filter(|e| e.to.layer == index)
-                        .map(|e| e.to.node)
-                        .collect();
-                    arrivals.sort_unstable();
-                    arrivals.dedup();
-                    arrivals
-                }
-            };
-        }
-        Ok(graph)
+        builder.set_goals();
+        Ok(builder.graph)
     }
 
     /// Total node count over all layers.
@@ -427,7 +272,11 @@ impl ActionGraph {
 
     /// Total edge count over all layers, action edges included.
     pub fn edge_count(&self) -> usize {
-        self.layers.iter().map(|l| l.edges.len()).sum::<usize>() + self.action_edges.len()
+        self.layers
+            .iter()
+            .map(|l| l.edges.len() + l.exits.len())
+            .sum::<usize>()
+            + self.action_edges.len()
     }
 
     /// Dijkstra from the start over all layers: one result per layer (strategy).
@@ -449,6 +298,9 @@ impl ActionGraph {
             for edge in &layer.edges {
                 adjacency[offset + edge.from].push((offset + edge.to, edge.cost, Link::Move));
                 adjacency[offset + edge.to].push((offset + edge.from, edge.cost, Link::Move));
+            }
+            for exit in &layer.exits {
+                adjacency[offset + exit.from].push((offset + exit.to, exit.cost, Link::Move));
             }
         }
         for (index, edge) in self.action_edges.iter().enumerate() {
@@ -542,6 +394,239 @@ impl ActionGraph {
         }
         let cost = steps.iter().map(PlanStep::cost).sum();
         Plan { steps, cost }
+    }
+}
+
+/// Builds layers and action edges, eagerly ([`ActionGraph::build`]) or as a search reaches them
+/// ([`ActionGraph::plan_lazy`]).
+///
+/// Every layer is made the same way from its world state alone, whichever action reached it
+/// first: the prior layer's movement graph, start and goal; minus the edges that objects moved
+/// into new places block; plus a node where each object the state has moved or removed stood
+/// (at the nearest free point); plus the layer's own action positions, joined by collision-free
+/// Delaunay edges. Action-result nodes are added as actions reach the layer; they only have
+/// edges out. So the paths within a layer, and the optimal cost, do not depend on the order of
+/// construction, and lazy construction finds the same optimum as eager construction.
+struct Builder<'a> {
+    world: &'a World,
+    knowledge: &'a Knowledge,
+    params: &'a ActionGraphParams,
+    radius: f64,
+    goal_facts: Vec<GoalCondition>,
+    initial: WorldState,
+    base: Layer,
+    base_triangulation: NodeTriangulation,
+    graph: ActionGraph,
+    layer_of_state: BTreeMap<WorldState, usize>,
+    /// Per layer: the node count when it was made (nodes after it are action-result nodes).
+    settled: Vec<usize>,
+    /// Per layer: its action positions not yet turned into action edges.
+    pending: Vec<Vec<(usize, usize)>>,
+    /// Per layer: the triangulation of its settled nodes, made when the first action arrives.
+    triangulations: BTreeMap<usize, NodeTriangulation>,
+}
+
+impl<'a> Builder<'a> {
+    fn new(
+        world: &'a World,
+        knowledge: &'a Knowledge,
+        params: &'a ActionGraphParams,
+    ) -> Result<Self, ActionGraphBuildError> {
+        let radius = world.robot.radius();
+        let goal_facts = resolve_goal_facts(world)?;
+        let initial = world.initial_state();
+        let prior_world = collision_world(world, &initial);
+        let movement = MovementGraph::build(&prior_world, radius, &params.movement)?;
+        let mut base = Layer {
+            state: initial.clone(),
+            changes: Vec::new(),
+            kinds: vec![NodeKind::Movement; movement.nodes.len()],
+            nodes: movement.nodes.clone(),
+            edges: movement.edges.clone(),
+            exits: Vec::new(),
+            goal: None,
+            goals: Vec::new(),
+            parent: None,
+            satisfies_goal: true,
+        };
+        let movement_count = base.nodes.len();
+        let start = push_node(&mut base, world.robot.pose.position, NodeKind::Start);
+        if let Some(goal) = world.task.goal {
+            base.goal = Some(push_node(&mut base, goal, NodeKind::Goal));
+        }
+        connect_new_nodes(&prior_world, &mut base, movement_count, radius, None);
+        let base_triangulation = NodeTriangulation::new(&base.nodes);
+        let mut builder = Self {
+            world,
+            knowledge,
+            params,
+            radius,
+            goal_facts,
+            initial: initial.clone(),
+            base,
+            base_triangulation,
+            graph: ActionGraph {
+                layers: Vec::new(),
+                action_edges: Vec::new(),
+                instances: Vec::new(),
+                start: NodeRef {
+                    layer: 0,
+                    node: start,
+                },
+                radius,
+            },
+            layer_of_state: BTreeMap::new(),
+            settled: Vec::new(),
+            pending: Vec::new(),
+            triangulations: BTreeMap::new(),
+        };
+        builder.layer_for(initial, Vec::new(), None)?;
+        Ok(builder)
+    }
+
+    /// The layer of `state`, made if it does not exist yet.
+    fn layer_for(
+        &mut self,
+        state: WorldState,
+        changes: Vec<Change>,
+        parent: Option<usize>,
+    ) -> Result<usize, ActionGraphBuildError> {
+        if let Some(&index) = self.layer_of_state.get(&state) {
+            return Ok(index);
+        }
+        if self.graph.layers.len() >= self.params.max_states {
+            return Err(ActionGraphBuildError::TooManyStates {
+                cap: self.params.max_states,
+            });
+        }
+        let (world, radius) = (self.world, self.radius);
+        let collision = collision_world(world, &state);
+        let mut layer = self.base.clone();
+        layer.state = state.clone();
+        layer.parent = parent;
+        layer.satisfies_goal = self.goal_facts.iter().all(|f| f.holds(world, &state));
+        let first_new = layer.nodes.len();
+        update_for_changed_objects(world, &self.initial, &state, &collision, &mut layer, radius);
+        let allows_more = self.knowledge.max_changes.is_none_or(|max| changes.len() < max);
+        layer.changes = changes;
+        let positions = if allows_more {
+            add_action_positions(
+                world,
+                self.knowledge,
+                &collision,
+                &mut layer,
+                radius,
+                &mut self.graph.instances,
+            )
+        } else {
+            Vec::new()
+        };
+        connect_new_nodes(
+            &collision,
+            &mut layer,
+            first_new,
+            radius,
+            Some(&self.base_triangulation),
+        );
+        // An action position the layer could not connect is dropped (§3.3.5).
+        let connected: BTreeSet<usize> = layer.edges.iter().flat_map(|e| [e.from, e.to]).collect();
+        let positions: Vec<(usize, usize)> = positions
+            .into_iter()
+            .filter(|(n, _)| connected.contains(n))
+            .collect();
+        let index = self.graph.layers.len();
+        self.settled.push(layer.nodes.len());
+        self.pending.push(positions);
+        self.graph.layers.push(layer);
+        self.layer_of_state.insert(state, index);
+        Ok(index)
+    }
+
+    /// Turns the action position `node` of `layer` into an action edge to an action-result node
+    /// of the layer of the state the action leads to.
+    fn resolve(
+        &mut self,
+        layer: usize,
+        node: usize,
+        instance_id: usize,
+    ) -> Result<NodeRef, ActionGraphBuildError> {
+        let instance = &self.graph.instances[instance_id];
+        let (state, made) = self.knowledge.apply(instance, &self.graph.layers[layer].state);
+        let changes: Vec<Change> = self.graph.layers[layer]
+            .changes
+            .iter()
+            .copied()
+            .chain(made)
+            .collect();
+        let target = self.layer_for(state, changes, Some(layer))?;
+        let position = self.graph.layers[layer].nodes[node];
+        let arrival = self.add_arrival(target, position, instance_id);
+        let to = NodeRef {
+            layer: target,
+            node: arrival,
+        };
+        let cost = self.knowledge.actions[self.graph.instances[instance_id].action].cost;
+        self.graph.action_edges.push(ActionEdge {
+            from: NodeRef { layer, node },
+            to,
+            instance: instance_id,
+            cost,
+        });
+        Ok(to)
+    }
+
+    /// An action-result node at `position`, with edges out to its visible Delaunay neighbours
+    /// among the layer's settled nodes (or else to the nearest visible one).
+    fn add_arrival(&mut self, layer_index: usize, position: Point, instance_id: usize) -> usize {
+        let settled = self.settled[layer_index];
+        let layer = &mut self.graph.layers[layer_index];
+        let triangulation = self
+            .triangulations
+            .entry(layer_index)
+            .or_insert_with(|| NodeTriangulation::new(&layer.nodes[..settled]));
+        let node = push_node(layer, position, NodeKind::ActionResult(instance_id));
+        let collision = collision_world(self.world, &layer.state);
+        let mut targets: Vec<usize> = triangulation
+            .neighbours_if_inserted(&position)
+            .into_iter()
+            .filter(|&n| n < settled && collision.segment_free(&position, &layer.nodes[n], self.radius))
+            .collect();
+        if targets.is_empty() {
+            let mut by_distance: Vec<(f64, usize)> = (0..settled)
+                .map(|n| ((layer.nodes[n] - position).norm(), n))
+                .collect();
+            by_distance.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            targets.extend(
+                by_distance
+                    .iter()
+                    .find(|(_, n)| collision.segment_free(&position, &layer.nodes[*n], self.radius))
+                    .map(|(_, n)| *n),
+            );
+        }
+        for to in targets {
+            let cost = (layer.nodes[to] - position).norm();
+            layer.exits.push(Edge { from: node, to, cost });
+        }
+        node
+    }
+
+    /// Goal nodes: the goal position where the task has one, else the action-result nodes where
+    /// the goal scene became true (§3.4.1), or the start when it is true already.
+    fn set_goals(&mut self) {
+        let start = self.graph.start.node;
+        for (index, layer) in self.graph.layers.iter_mut().enumerate() {
+            layer.goals = if !layer.satisfies_goal {
+                Vec::new()
+            } else if let Some(goal) = layer.goal {
+                vec![goal]
+            } else if index == 0 {
+                vec![start]
+            } else {
+                (0..layer.nodes.len())
+                    .filter(|&n| matches!(layer.kinds[n], NodeKind::ActionResult(_)))
+                    .collect()
+            };
+        }
     }
 }
 
@@ -800,6 +885,16 @@ fn update_for_changed_objects(
             let reach = world.objects[object].shape.map_or(0.0, |s| s.circumradius());
             if let Some(place) = nearest_free_point(collision, before.position, radius, reach) {
                 push_node(layer, place, NodeKind::Vacated(object));
+            }
+            // A ring just outside where the object stood: the places on either side of the gap it
+            // blocked, which the prior movement graph had no reason to have.
+            let ring = reach + radius + VACATED_RING_MARGIN;
+            for k in 0..VACATED_RING_POINTS {
+                let angle = before.yaw + std::f64::consts::TAU * k as f64 / VACATED_RING_POINTS as f64;
+                let point = before.position + Vector::new(angle.cos(), angle.sin()) * ring;
+                if collision.point_free(&point, radius) {
+                    push_node(layer, point, NodeKind::Vacated(object));
+                }
             }
         }
         if let (Some(after), Some(shape)) = (after, world.objects[object].shape) {

@@ -83,6 +83,7 @@ impl<'a> Motion<'a> {
             kinds: vec![NodeKind::Movement; graph.nodes.len()],
             nodes: graph.nodes.clone(),
             edges: graph.edges.clone(),
+            exits: Vec::new(),
             goal: None,
             goals: Vec::new(),
             parent: None,

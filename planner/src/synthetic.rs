@@ -165,6 +165,30 @@ pub fn cafe(spec: &CafeSpec) -> World {
     }
 }
 
+/// A café for the WDAG with `movable` free chairs (two per table, both pushable), a robot with a
+/// manipulator holding nothing, and a goal in the far corner: 2^movable reachable world states.
+pub fn wdag_cafe(movable: usize, seed: u64) -> World {
+    let mut world = cafe(&CafeSpec {
+        tables: movable.div_ceil(2).max(1),
+        seed,
+        interactive: false,
+    });
+    // Free every chair (no seated customers, no bottles), and keep exactly `movable` chairs.
+    world.objects.retain(|o| o.label == "table" || o.label == "chair");
+    let mut chairs = 0;
+    world.objects.retain(|o| {
+        if o.label != "chair" {
+            return true;
+        }
+        chairs += 1;
+        chairs <= movable
+    });
+    world.name = format!("synthetic-wdag-cafe-{movable}-movable");
+    world.robot.subsystems = [Subsystem::MobileBase, Subsystem::Manipulator].into();
+    world.knowledge = KnowledgeChoice::Wdag;
+    world
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,6 +210,21 @@ mod tests {
             let radius = world.robot.radius();
             assert!(collision.point_free(&world.robot.pose.position, radius));
             assert!(collision.point_free(&world.task.goal.unwrap(), radius));
+        }
+    }
+
+    #[test]
+    fn wdag_cafe_has_requested_movable_chairs() {
+        for movable in [4, 7, 16] {
+            let world = wdag_cafe(movable, 1);
+            assert_eq!(
+                world.objects.iter().filter(|o| o.label == "chair").count(),
+                movable
+            );
+            assert!(world
+                .objects
+                .iter()
+                .all(|o| o.label != "person" && o.label != "bottle"));
         }
     }
 
