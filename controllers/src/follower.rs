@@ -10,17 +10,24 @@
 //!    `subgoal_search_length` of path, that is inside the circle again.
 //! 2. **Goal membership** over the [`HEADING_COUNT`] candidate headings and the exact subgoal
 //!    direction: a triangle peaked at the subgoal direction ([`goal_membership`]).
-//! 3. **Obstacle membership** per heading from its free distance for a disc of
-//!    `robot_radius + obstacle_margin`, over the scan points and any known obstacle points
-//!    ([`FreeDistances`], [`obstacle_membership`]): 0 when the heading runs into something within
-//!    `stop_distance`, 1 when it is free as far as the robot needs to go (to the subgoal, at most
-//!    `clear_distance`). The closer the obstacle, the lower the membership, and the footprint and
-//!    margin decide which headings an obstacle touches at all.
+//! 3. **Obstacle membership** per heading from its free distances over the scan points and any
+//!    known obstacle points ([`FreeDistances`], [`obstacle_membership`]), for two discs: the
+//!    footprint (`robot_radius + hard_margin`) and the footprint plus margin
+//!    (`robot_radius + obstacle_margin`). Each free distance maps to a ramp, 0 when the heading
+//!    runs into something within `stop_distance`, 1 when it is free as far as the robot needs to
+//!    go (to the subgoal, at most `clear_distance`); the membership is
+//!    `ramp(hard) · (soft_floor + (1 − soft_floor) · ramp(soft))`. The closer the obstacle, the
+//!    lower the membership; a heading the footprint cannot take is refused, one that only
+//!    violates the margin is kept at `soft_floor` (0.3), so the robot keeps its margin where it
+//!    can and creeps through gaps the planner found only a centimetre wider than itself. Within
+//!    `margin_fade_distance` of the goal the margin shrinks to 0, so a goal closer than the margin
+//!    to an obstacle (an action position beside a table) can still be reached.
 //! 4. **Combination** by minimum; the heading with the highest membership wins. Ties go to the
 //!    exact subgoal direction, then to the candidate nearest the subgoal direction, then to the
-//!    lower index. The heading chosen in the previous step gets a `heading_hysteresis` bonus in
-//!    this choice (not in the speed), so the robot does not dither between two equal ways around
-//!    an obstacle.
+//!    lower index. Candidates within `HEADING_STEP` (5°) of the heading chosen in the previous
+//!    step, taken in the map frame so that it stays put while the robot turns towards it, get a
+//!    `heading_hysteresis` bonus in this choice (not in the speed), so the robot does not dither
+//!    between two nearly equal ways round an obstacle.
 //! 5. **Command**: turn rate `turn_gain · heading error`; forward speed
 //!    `max_vx · membership · (1 − |error| / rotate_in_place_error)` (so 0, rotation in place, for a
 //!    large heading error), at most what stops the robot within the free distance straight ahead
@@ -46,11 +53,21 @@ use core::fmt;
 use crate::limits::{VelocityCommand, VelocityLimiter, VelocityLimits};
 use crate::math::{wrap_angle, Pose2, Vec2};
 use crate::membership::{
-    goal_membership, heading_angle, obstacle_membership, FreeDistances, HeadingSet, FORWARD_HEADING,
-    HEADING_COUNT,
+    goal_membership, heading_angle, obstacle_membership, FreeDistances, HeadingSet, EXTRA_HEADINGS,
+    FORWARD_HEADING, HEADING_COUNT, HEADING_STEP,
 };
 use crate::scan::{LaserScan, ScanError};
 use crate::time::Stamp;
+
+/// Where the two nearer path points lie between the robot's projection onto the path and the
+/// subgoal, as fractions of that stretch's length.
+pub const NEAR_POINT_FRACTIONS: [f64; 2] = [0.5, 0.25];
+
+/// Goal membership of the headings to the nearer path points: well below the subgoal's 1, so
+/// they only win when every other heading is poor (a heading that avoids an obstacle keeps a
+/// goal membership above 0.6 up to 70° off the subgoal direction). They are a fallback for
+/// passages the straight line to the subgoal cannot enter, not a shorter look-ahead.
+pub const NEAR_POINT_PREFERENCE: [f64; 2] = [0.6, 0.5];
 
 /// Parameters of the [`FuzzyPotentialFollower`]. The defaults are for a 0.22 m service robot in
 /// a café at 0.5 m/s; each field says what it trades.
@@ -58,11 +75,21 @@ use crate::time::Stamp;
 pub struct FollowerParams {
     /// Radius of the circular footprint, metres.
     pub robot_radius: f64,
-    /// Clearance kept on top of the footprint when choosing a heading, metres. Larger keeps
-    /// farther from obstacles but refuses gaps narrower than `2 · (radius + margin)`. The
-    /// planner's paths pass obstacles at the footprint radius plus 2 cm, so 5 cm lets the
-    /// follower widen such passes a little without refusing the gaps the planner found.
+    /// Added to the footprint for the **hard** disc, metres: headings on which this disc runs
+    /// into something within `stop_distance` are refused. The planner's paths may pass
+    /// obstacles at exactly the footprint radius (a 0.46 m gap for a 0.44 m robot), so the
+    /// default is 0: the footprint itself.
+    pub hard_margin: f64,
+    /// Added to the footprint for the **soft** disc, metres: headings on which this disc runs
+    /// into something keep only `soft_floor` of their obstacle membership, so the robot keeps
+    /// this clearance wherever it can and still passes narrower gaps, slowly.
     pub obstacle_margin: f64,
+    /// Obstacle membership a heading keeps when only the soft disc is blocked on it.
+    pub soft_floor: f64,
+    /// Within this remaining path length of the goal the soft margin shrinks linearly to 0,
+    /// metres: the planner may put a goal (an action position) closer than the margin to an
+    /// obstacle, and a margin the goal itself violates would keep the robot circling it.
+    pub margin_fade_distance: f64,
     /// Subgoal look-ahead radius, metres (0.9 m, §4.6.4).
     pub subgoal_radius: f64,
     /// Path length ahead of the subgoal searched for a point to catch up with after a detour,
@@ -75,7 +102,7 @@ pub struct FollowerParams {
     pub stop_distance: f64,
     /// Below this best membership no heading is acceptable.
     pub min_membership: f64,
-    /// Selection bonus of the heading chosen in the previous step and its neighbours.
+    /// Selection bonus of candidates near the heading chosen in the previous step.
     pub heading_hysteresis: f64,
     /// Turn rate per radian of heading error, 1/s.
     pub turn_gain: f64,
@@ -101,6 +128,12 @@ pub struct FollowerParams {
     pub stuck_time: f64,
     /// Time without an acceptable heading before the follower reports stuck, seconds.
     pub blocked_time: f64,
+    /// Best membership below which the follower tracks the path instead (narrow passages).
+    pub tracking_membership: f64,
+    /// Pure-pursuit look-ahead along the path while tracking, metres.
+    pub tracking_lookahead: f64,
+    /// Speed while tracking, as a fraction of `limits.max_vx`.
+    pub tracking_speed_fraction: f64,
     /// Hard velocity and acceleration limits.
     pub limits: VelocityLimits,
 }
@@ -109,13 +142,16 @@ impl Default for FollowerParams {
     fn default() -> Self {
         Self {
             robot_radius: 0.22,
-            obstacle_margin: 0.05,
+            hard_margin: 0.0,
+            obstacle_margin: 0.10,
+            soft_floor: 0.3,
+            margin_fade_distance: 0.6,
             subgoal_radius: 0.9,
             subgoal_search_length: 2.0,
-            clear_distance: 1.5,
-            stop_distance: 0.05,
+            clear_distance: 1.0,
+            stop_distance: 0.12,
             min_membership: 0.1,
-            heading_hysteresis: 0.03,
+            heading_hysteresis: 0.1,
             turn_gain: 2.0,
             rotate_in_place_error: 1.0,
             braking_decel: 0.5,
@@ -127,6 +163,9 @@ impl Default for FollowerParams {
             progress_epsilon: 0.10,
             stuck_time: 5.0,
             blocked_time: 0.5,
+            tracking_membership: 0.35,
+            tracking_lookahead: 0.2,
+            tracking_speed_fraction: 0.3,
             limits: VelocityLimits::default(),
         }
     }
@@ -274,13 +313,18 @@ pub struct FuzzyPotentialFollower {
     arc_lengths: Vec<f64>,
     goal_heading: Option<f64>,
     subgoal: PathPosition,
+    /// The path point nearest the robot, searched forward only.
+    projection: PathPosition,
     arrived: bool,
     aligned: bool,
     stuck: Option<FollowerStatus>,
     best_progress: f64,
     best_progress_stamp: Option<Stamp>,
     blocked_since: Option<Stamp>,
-    previous_heading: Option<usize>,
+    /// The heading chosen in the previous step, map frame, radians.
+    previous_heading_map: Option<f64>,
+    /// Tracking the path in a narrow passage instead of choosing a fuzzy heading.
+    tracking: bool,
 }
 
 impl FuzzyPotentialFollower {
@@ -294,13 +338,15 @@ impl FuzzyPotentialFollower {
             arc_lengths: Vec::new(),
             goal_heading: None,
             subgoal: PathPosition::START,
+            projection: PathPosition::START,
             arrived: false,
             aligned: false,
             stuck: None,
             best_progress: f64::NEG_INFINITY,
             best_progress_stamp: None,
             blocked_since: None,
-            previous_heading: None,
+            previous_heading_map: None,
+            tracking: false,
         }
     }
 
@@ -338,13 +384,15 @@ impl FuzzyPotentialFollower {
         }
         self.goal_heading = goal_heading;
         self.subgoal = PathPosition::START;
+        self.projection = PathPosition::START;
         self.arrived = false;
         self.aligned = false;
         self.stuck = None;
         self.best_progress = f64::NEG_INFINITY;
         self.best_progress_stamp = None;
         self.blocked_since = None;
-        self.previous_heading = None;
+        self.previous_heading_map = None;
+        self.tracking = false;
         Ok(())
     }
 
@@ -379,6 +427,58 @@ impl FuzzyPotentialFollower {
 
     fn at_end(&self, position: PathPosition) -> bool {
         self.segment_count() == 0 || (position.segment + 1 == self.segment_count() && position.t >= 1.0)
+    }
+
+    /// Moves the projection (the nearest path point) forward, never beyond the subgoal.
+    fn advance_projection(&mut self, robot_map: Vec2) {
+        let mut best = self.projection;
+        let mut best_distance = self.point_at(best).distance(robot_map);
+        let last = self.subgoal.segment.min(self.segment_count().saturating_sub(1));
+        for segment in self.projection.segment..=last {
+            if segment >= self.segment_count() {
+                break;
+            }
+            let (from, to) = (self.path[segment], self.path[segment + 1]);
+            let direction = to - from;
+            let length_squared = direction.norm_squared();
+            let mut t = if length_squared < 1e-18 {
+                0.0
+            } else {
+                ((robot_map - from).dot(direction) / length_squared).clamp(0.0, 1.0)
+            };
+            if segment == self.projection.segment {
+                t = t.max(self.projection.t);
+            }
+            if segment == self.subgoal.segment {
+                t = t.min(self.subgoal.t);
+            }
+            let candidate = self.position(segment, t);
+            let distance = self.point_at(candidate).distance(robot_map);
+            if distance < best_distance && candidate.arc >= self.projection.arc {
+                best = candidate;
+                best_distance = distance;
+            }
+        }
+        self.projection = best;
+    }
+
+    /// The path position at arc length `arc` (clamped to the path), searching forward from
+    /// `from`.
+    fn position_at_arc(&self, from: PathPosition, arc: f64) -> PathPosition {
+        let mut segment = from.segment;
+        while segment + 1 < self.segment_count() && self.arc_lengths[segment + 1] < arc {
+            segment += 1;
+        }
+        if self.segment_count() == 0 {
+            return PathPosition::START;
+        }
+        let length = self.arc_lengths[segment + 1] - self.arc_lengths[segment];
+        let t = if length > 1e-12 {
+            ((arc - self.arc_lengths[segment]) / length).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        self.position(segment, t)
     }
 
     /// Moves the subgoal forward (only) for a robot at `robot_map`.
@@ -455,6 +555,7 @@ impl FuzzyPotentialFollower {
         let robot_map = pose.position;
 
         self.advance_subgoal(robot_map);
+        self.advance_projection(robot_map);
         let subgoal_map = self.point_at(self.subgoal);
         let subgoal_robot = pose.to_local(subgoal_map);
         let subgoal_distance = subgoal_robot.norm();
@@ -462,16 +563,34 @@ impl FuzzyPotentialFollower {
         let remaining = (self.path_length() - self.subgoal.arc).max(0.0) + subgoal_distance;
 
         // Obstacles: free distance of every heading and of the subgoal direction.
+        // The subgoal and two path points between the robot's projection and the subgoal, at
+        // NEAR_POINT_FRACTIONS of the way: when the straight line to the subgoal clips a corner
+        // (a gap barely wider than the robot, entered off-centre), a nearer point on the path
+        // still leads into it.
+        let mut targets_robot = [subgoal_robot; EXTRA_HEADINGS];
+        for (target, fraction) in targets_robot.iter_mut().skip(1).zip(NEAR_POINT_FRACTIONS) {
+            let arc = self.projection.arc + fraction * (self.subgoal.arc - self.projection.arc);
+            *target = pose.to_local(self.point_at(self.position_at_arc(self.projection, arc)));
+        }
+        let directions = targets_robot.map(|target| {
+            if target.norm_squared() > 1e-18 {
+                target * (1.0 / target.norm())
+            } else {
+                Vec2::new(1.0, 0.0)
+            }
+        });
+        let fade = (remaining / params.margin_fade_distance.max(1e-6)).min(1.0);
         let mut free = FreeDistances::new(
-            params.robot_radius + params.obstacle_margin,
+            params.robot_radius + params.hard_margin,
+            params.robot_radius + params.hard_margin.max(params.obstacle_margin * fade),
             params.clear_distance,
-            Vec2::from_angle(subgoal_angle),
+            directions,
         );
         let invalid_beams = free.add_scan(&self.headings, &input.scan);
         for &point_map in input.known_obstacles_map {
             free.add_point_robot(&self.headings, pose.to_local(point_map));
         }
-        let free_ahead = free.headings[FORWARD_HEADING];
+        let free_ahead = free.hard[FORWARD_HEADING];
 
         // Arrival with hysteresis.
         let at_end = self.at_end(self.subgoal);
@@ -501,22 +620,40 @@ impl FuzzyPotentialFollower {
         }
 
         // Fuzzy combination and the heading choice.
-        let needed = subgoal_distance.min(params.clear_distance);
-        let membership_of = |free_distance: f64, angle_error: f64| {
-            goal_membership(angle_error).min(obstacle_membership(free_distance, params.stop_distance, needed))
+        let soft_floor = params.soft_floor.clamp(0.0, 1.0);
+        let obstacle_of = |hard: f64, soft: f64, needed: f64| {
+            let needed = needed.min(params.clear_distance);
+            obstacle_membership(hard, params.stop_distance, needed)
+                * (soft_floor + (1.0 - soft_floor) * obstacle_membership(soft, params.stop_distance, needed))
         };
-        let subgoal_membership = membership_of(free.extra, 0.0);
         let mut best_heading = subgoal_angle;
-        let mut best_membership = subgoal_membership;
-        let mut best_score =
-            subgoal_membership + self.hysteresis_bonus(crate::membership::nearest_heading(subgoal_angle));
+        let mut best_membership = f64::NEG_INFINITY;
+        let mut best_score = f64::NEG_INFINITY;
+        // The exact path points first: the subgoal (goal membership 1), then the nearer points
+        // (goal membership NEAR_POINT_PREFERENCE[k]), each needing to be free as far as it is.
+        for k in 0..EXTRA_HEADINGS {
+            let preference = if k == 0 { 1.0 } else { NEAR_POINT_PREFERENCE[k - 1] };
+            let angle = targets_robot[k].angle();
+            let needed = targets_robot[k].norm();
+            let membership = preference.min(obstacle_of(free.extra_hard[k], free.extra_soft[k], needed));
+            let score = membership + self.hysteresis_bonus(angle + pose.yaw);
+            if score > best_score {
+                best_score = score;
+                best_membership = membership;
+                best_heading = angle;
+            }
+        }
         let mut best_index = None;
         let mut best_offset = 0.0;
         for index in 0..HEADING_COUNT {
             let angle = heading_angle(index);
             let offset = wrap_angle(angle - subgoal_angle).abs();
-            let membership = membership_of(free.headings[index], offset);
-            let score = membership + self.hysteresis_bonus(index);
+            let membership = goal_membership(offset).min(obstacle_of(
+                free.hard[index],
+                free.soft[index],
+                subgoal_distance,
+            ));
+            let score = membership + self.hysteresis_bonus(angle + pose.yaw);
             let better =
                 score > best_score || (score == best_score && best_index.is_some() && offset < best_offset);
             if better {
@@ -527,7 +664,28 @@ impl FuzzyPotentialFollower {
                 best_offset = offset;
             }
         }
-        self.previous_heading = Some(best_index.unwrap_or(crate::membership::nearest_heading(subgoal_angle)));
+        // Narrow passages: where no heading keeps the margin (every membership at or below
+        // `tracking_membership`), the planned path itself is the best guide, and the fuzzy choice
+        // of a straight line to a point 0.9 m ahead cuts the corners that lead into a gap barely
+        // wider than the robot. There the follower tracks the path by pure pursuit with a short
+        // look-ahead (`tracking_lookahead` of path beyond the robot's projection) at a creep, the
+        // braking bound on the free distance straight ahead still applying. It leaves the mode
+        // when the best membership is 0.1 above the threshold.
+        if best_membership < params.tracking_membership {
+            self.tracking = true;
+        } else if best_membership > params.tracking_membership + 0.1 {
+            self.tracking = false;
+        }
+        let mut speed_membership = best_membership;
+        if self.tracking && !self.arrived {
+            let arc = (self.projection.arc + params.tracking_lookahead).min(self.subgoal.arc);
+            let target_robot = pose.to_local(self.point_at(self.position_at_arc(self.projection, arc)));
+            if target_robot.norm_squared() > 1e-12 {
+                best_heading = target_robot.angle();
+                speed_membership = params.tracking_speed_fraction;
+            }
+        }
+        self.previous_heading_map = Some(best_heading + pose.yaw);
 
         // Local minimum detection (not while arrived).
         let progress = self.subgoal.arc - subgoal_distance;
@@ -572,13 +730,13 @@ impl FuzzyPotentialFollower {
                 ),
                 _ => (VelocityCommand::ZERO, FollowerStatus::Arrived),
             }
-        } else if best_membership < params.min_membership {
+        } else if best_membership < params.min_membership && !self.tracking {
             (VelocityCommand::ZERO, FollowerStatus::Following)
         } else {
             let error = best_heading;
             let alignment = (1.0 - error.abs() / params.rotate_in_place_error.max(1e-6)).max(0.0);
             let braking = 2.0 * params.braking_decel.max(0.0);
-            let vx = (params.limits.max_vx * best_membership * alignment)
+            let vx = (params.limits.max_vx * speed_membership * alignment)
                 .min((braking * (free_ahead - params.stop_distance).max(0.0)).sqrt())
                 .min((braking * remaining).sqrt())
                 .min(params.approach_gain * remaining);
@@ -599,18 +757,14 @@ impl FuzzyPotentialFollower {
         })
     }
 
-    /// Selection bonus for candidate `index`: within one bin of the previous choice.
-    fn hysteresis_bonus(&self, index: usize) -> f64 {
-        match self.previous_heading {
-            Some(previous) => {
-                let distance = (index + HEADING_COUNT - previous) % HEADING_COUNT;
-                if distance <= 1 || distance == HEADING_COUNT - 1 {
-                    self.params.heading_hysteresis
-                } else {
-                    0.0
-                }
+    /// Selection bonus for a candidate at `heading_map` (map frame): within one heading step of
+    /// the previous choice.
+    fn hysteresis_bonus(&self, heading_map: f64) -> f64 {
+        match self.previous_heading_map {
+            Some(previous) if wrap_angle(heading_map - previous).abs() <= HEADING_STEP + 1e-9 => {
+                self.params.heading_hysteresis
             }
-            None => 0.0,
+            _ => 0.0,
         }
     }
 }

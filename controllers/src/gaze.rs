@@ -73,7 +73,7 @@ impl Default for GazeParams {
             min_pan: -2.0,
             max_pan: 2.0,
             max_rate: 1.5,
-            max_dt: 0.2,
+            max_dt: 0.05,
         }
     }
 }

@@ -39,21 +39,22 @@ pub struct VelocityLimits {
     pub max_ax: f64,
     /// Largest change of turn rate per second, rad/s².
     pub max_aw: f64,
-    /// Longest time step the acceleration limit is applied over, seconds: after a longer gap
-    /// (a stale input, a paused loop) the command ramps up as if one period of this length had
-    /// passed, instead of jumping.
+    /// Longest time step the acceleration limit is applied over, seconds: the control period.
+    /// After a longer gap (a stale input, a paused loop) and on the first call the command ramps
+    /// as if one period had passed, instead of jumping; a loop running slower than this only
+    /// accelerates more gently.
     pub max_dt: f64,
 }
 
 impl Default for VelocityLimits {
-    /// A service robot in a café: 0.5 m/s, 1.2 rad/s, 1 m/s², 3 rad/s², 0.2 s.
+    /// A service robot in a café: 0.5 m/s, 1.2 rad/s, 1 m/s², 3 rad/s², a 20 Hz loop.
     fn default() -> Self {
         Self {
             max_vx: 0.5,
             max_wz: 1.2,
             max_ax: 1.0,
             max_aw: 3.0,
-            max_dt: 0.2,
+            max_dt: 0.05,
         }
     }
 }
@@ -151,14 +152,18 @@ mod tests {
     fn acceleration_is_limited_by_stamp_difference() {
         let mut limiter = VelocityLimiter::new(VelocityLimits::default());
         let t0 = Stamp::from_secs_f64(10.0);
-        // First call: ramps over max_dt (0.2 s): at most 0.2 m/s and 0.6 rad/s.
+        // First call: one period (max_dt, 50 ms): at most 0.05 m/s and 0.15 rad/s.
         let first = limiter.limit(VelocityCommand::new(5.0, -5.0), VelocityCommand::ZERO, t0);
-        assert!((first.vx - 0.2).abs() < 1e-12 && (first.wz + 0.6).abs() < 1e-12);
-        // 50 ms later: +0.05 m/s, and the turn rate is capped at the limit.
-        let t1 = Stamp::from_secs_f64(10.05);
+        assert!((first.vx - 0.05).abs() < 1e-12 && (first.wz + 0.15).abs() < 1e-12);
+        // 30 ms later: +0.03 m/s and -0.09 rad/s.
+        let t1 = Stamp::from_secs_f64(10.03);
         let second = limiter.limit(VelocityCommand::new(5.0, -5.0), first, t1);
-        assert!((second.vx - 0.25).abs() < 1e-9);
-        assert!((second.wz + 0.75).abs() < 1e-9);
+        assert!((second.vx - 0.08).abs() < 1e-9);
+        assert!((second.wz + 0.24).abs() < 1e-9);
+        // After a 2 s gap: still one period's worth.
+        let t2 = Stamp::from_secs_f64(12.03);
+        let third = limiter.limit(VelocityCommand::new(5.0, -5.0), second, t2);
+        assert!((third.vx - 0.13).abs() < 1e-9);
         // The same stamp again: no time passed, no change allowed.
         let same = limiter.limit(VelocityCommand::ZERO, second, t1);
         assert_eq!(same, second);
@@ -177,8 +182,8 @@ mod tests {
             Stamp::from_secs_f64(1.0),
         );
         assert!(out.is_finite());
-        assert!((out.vx - 0.3).abs() < 1e-12);
-        assert!((out.wz - 0.4).abs() < 1e-12);
+        assert!((out.vx - 0.45).abs() < 1e-12);
+        assert!((out.wz - 0.85).abs() < 1e-12);
         assert!(VelocityLimits::default().admits(out));
         assert!(!VelocityLimits::default().admits(VelocityCommand::new(-0.1, 0.0)));
     }

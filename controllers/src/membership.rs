@@ -77,7 +77,7 @@ impl HeadingSet {
 
 /// Largest growth of the disc radius allowed when merging neighbouring beams, metres (see
 /// [`FreeDistances::add_scan`]).
-pub const MERGE_TOLERANCE: f64 = 0.01;
+pub const MERGE_TOLERANCE: f64 = 0.004;
 
 /// A run of neighbouring beams merged into one point.
 #[derive(Debug, Clone, Copy)]
@@ -101,86 +101,148 @@ impl BeamRun {
     }
 }
 
-/// Free distances of every candidate heading and of one extra exact heading (the subgoal
-/// direction), all capped at the horizon.
+/// Number of extra exact headings evaluated besides the candidate bins (the follower's
+/// subgoal direction and the directions of two nearer path points).
+pub const EXTRA_HEADINGS: usize = 3;
+
+/// Free distances of every candidate heading and of [`EXTRA_HEADINGS`] extra exact headings
+/// (the subgoal direction and nearer path points), for two discs: the **hard** one (the footprint, plus at most a few millimetres)
+/// decides where the robot can go at all, the **soft** one (footprint plus margin) where it
+/// prefers to go. All are capped at the horizon.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FreeDistances {
-    /// Per candidate heading, metres.
-    pub headings: [f64; HEADING_COUNT],
-    /// Along the extra heading, metres.
-    pub extra: f64,
-    extra_direction: Vec2,
-    radius: f64,
+    /// Per candidate heading, hard disc, metres.
+    pub hard: [f64; HEADING_COUNT],
+    /// Per candidate heading, soft disc, metres.
+    pub soft: [f64; HEADING_COUNT],
+    /// Along the extra headings, hard disc, metres.
+    pub extra_hard: [f64; EXTRA_HEADINGS],
+    /// Along the extra headings, soft disc, metres.
+    pub extra_soft: [f64; EXTRA_HEADINGS],
+    extra_directions: [Vec2; EXTRA_HEADINGS],
+    hard_radius: f64,
+    soft_radius: f64,
     horizon: f64,
 }
 
+/// Shortens `free` to the contact distance of a disc of squared radius `radius_squared` moving
+/// along a heading with a point `forward` ahead and `lateral_squared` aside (`inside`: the
+/// point is within the disc already).
+#[inline(always)]
+fn shorten(
+    free: &mut f64,
+    forward: f64,
+    lateral_squared: f64,
+    radius: f64,
+    radius_squared: f64,
+    inside: bool,
+) {
+    if inside {
+        *free = 0.0;
+    } else if lateral_squared < radius_squared && forward - radius < *free {
+        // Contact distance ≥ forward − radius: the square root only when it can win.
+        let contact = forward - (radius_squared - lateral_squared).sqrt();
+        if contact < *free {
+            *free = contact.max(0.0);
+        }
+    }
+}
+
 impl FreeDistances {
-    /// All headings free up to `horizon` for a disc of `radius`; `extra_direction` is a unit
-    /// vector in the robot frame.
-    pub fn new(radius: f64, horizon: f64, extra_direction: Vec2) -> Self {
+    /// All headings free up to `horizon` for discs of `hard_radius` and `soft_radius` (raised
+    /// to at least `hard_radius`); `extra_directions` are unit vectors in the robot frame.
+    pub fn new(
+        hard_radius: f64,
+        soft_radius: f64,
+        horizon: f64,
+        extra_directions: [Vec2; EXTRA_HEADINGS],
+    ) -> Self {
         let horizon = horizon.max(0.0);
+        let hard_radius = hard_radius.max(0.0);
         Self {
-            headings: [horizon; HEADING_COUNT],
-            extra: horizon,
-            extra_direction,
-            radius: radius.max(0.0),
+            hard: [horizon; HEADING_COUNT],
+            soft: [horizon; HEADING_COUNT],
+            extra_hard: [horizon; EXTRA_HEADINGS],
+            extra_soft: [horizon; EXTRA_HEADINGS],
+            extra_directions,
+            hard_radius,
+            soft_radius: soft_radius.max(hard_radius),
             horizon,
         }
     }
 
     /// Range beyond which a point cannot shorten any free distance, metres.
     pub fn reach(&self) -> f64 {
-        self.horizon + self.radius
+        self.horizon + self.soft_radius
     }
 
     /// Adds one obstacle point (robot frame) whose direction is nearest to heading `nearest`.
     pub fn add_point(&mut self, headings: &HeadingSet, point: Vec2, nearest: usize) {
-        self.add_inflated_point(headings, point, nearest, self.radius);
+        self.add_inflated_point(headings, point, nearest, 0.0);
     }
 
-    /// As [`add_point`](Self::add_point) with a disc of `radius` instead of the configured one.
-    fn add_inflated_point(&mut self, headings: &HeadingSet, point: Vec2, nearest: usize, radius: f64) {
-        let radius_squared = radius * radius;
-        let inside = point.norm_squared() < radius_squared;
-        // Returns false when headings farther from the point's direction are untouched too.
-        let touch = |free: &mut f64, direction: Vec2| -> bool {
+    /// As [`add_point`](Self::add_point) with both discs grown by `growth`.
+    fn add_inflated_point(&mut self, headings: &HeadingSet, point: Vec2, nearest: usize, growth: f64) {
+        let hard = self.hard_radius + growth;
+        let soft = self.soft_radius + growth;
+        let (hard_squared, soft_squared) = (hard * hard, soft * soft);
+        let distance_squared = point.norm_squared();
+        let (inside_hard, inside_soft) = (distance_squared < hard_squared, distance_squared < soft_squared);
+        // Touches candidate `index` (`Err(k)`: extra heading k); false when headings farther
+        // from the point's direction are untouched too.
+        let touch = |this: &mut Self, index: Result<usize, usize>| -> bool {
+            let direction = match index {
+                Ok(index) => headings.direction(index),
+                Err(extra) => this.extra_directions[extra],
+            };
             let forward = point.dot(direction);
             if forward <= 0.0 {
                 return false;
             }
-            if inside {
-                *free = 0.0;
-                return true;
-            }
             let lateral = point.cross(direction);
             let lateral_squared = lateral * lateral;
-            if lateral_squared >= radius_squared {
+            if !inside_soft && lateral_squared >= soft_squared {
                 return false;
             }
-            // Contact distance ≥ forward − radius: skip the square root when it cannot win.
-            if forward - radius < *free {
-                let contact = forward - (radius_squared - lateral_squared).sqrt();
-                if contact < *free {
-                    *free = contact.max(0.0);
-                }
-            }
+            let (free_hard, free_soft) = match index {
+                Ok(index) => (&mut this.hard[index], &mut this.soft[index]),
+                Err(extra) => (&mut this.extra_hard[extra], &mut this.extra_soft[extra]),
+            };
+            shorten(
+                free_soft,
+                forward,
+                lateral_squared,
+                soft,
+                soft_squared,
+                inside_soft,
+            );
+            shorten(
+                free_hard,
+                forward,
+                lateral_squared,
+                hard,
+                hard_squared,
+                inside_hard,
+            );
             true
         };
-        touch(&mut self.extra, self.extra_direction);
-        if !touch(&mut self.headings[nearest], headings.direction(nearest)) {
+        for extra in 0..EXTRA_HEADINGS {
+            touch(self, Err(extra));
+        }
+        if !touch(self, Ok(nearest)) {
             return;
         }
         let mut index = nearest;
         for _ in 0..HEADING_COUNT / 4 {
             index = if index + 1 == HEADING_COUNT { 0 } else { index + 1 };
-            if !touch(&mut self.headings[index], headings.direction(index)) {
+            if !touch(self, Ok(index)) {
                 break;
             }
         }
         let mut index = nearest;
         for _ in 0..HEADING_COUNT / 4 {
             index = if index == 0 { HEADING_COUNT - 1 } else { index - 1 };
-            if !touch(&mut self.headings[index], headings.direction(index)) {
+            if !touch(self, Ok(index)) {
                 break;
             }
         }
@@ -190,12 +252,12 @@ impl FreeDistances {
     ///
     /// Neighbouring beams are merged, conservatively, before they touch the headings: a run of
     /// beams spanning `extent` radians whose nearest range is `r` becomes one point at range `r`
-    /// on the run's bisector, with the disc radius grown by `r · extent / 2` (every beam of the
-    /// run lies within that distance of a point at least as near on its own bearing, and a
-    /// nearer point on the same bearing blocks at least what the farther one does). Runs grow
-    /// while that growth stays within [`MERGE_TOLERANCE`], so near points, which touch many
-    /// headings each, are merged most. The free distances are never longer than those of the
-    /// unmerged beams.
+    /// on the run's bisector, with both discs grown by `r · extent / 2` (every beam of the run
+    /// lies within that distance of a point at least as near on its own bearing, and a nearer
+    /// point on the same bearing blocks at least what the farther one does). Runs grow while
+    /// that growth stays within [`MERGE_TOLERANCE`], so near points, which touch many headings
+    /// each, are merged most. The free distances are never longer than those of the unmerged
+    /// beams, and never shorter than those of discs grown by twice the tolerance.
     pub fn add_scan(&mut self, headings: &HeadingSet, scan: &LaserScan<'_>) -> usize {
         let step = scan.angle_increment.abs();
         let (step_sin, step_cos) = scan.angle_increment.sin_cos();
@@ -261,12 +323,7 @@ impl FreeDistances {
         let bin = (first_bin + middle * bins_per_beam).round() as i64;
         let nearest_bin = bin.rem_euclid(HEADING_COUNT as i64) as usize;
         let growth = run.nearest * (run.last - run.first) as f64 * step * 0.5;
-        self.add_inflated_point(
-            headings,
-            bisector * run.nearest,
-            nearest_bin,
-            self.radius + growth,
-        );
+        self.add_inflated_point(headings, bisector * run.nearest, nearest_bin, growth);
     }
 
     /// Adds a point given in the robot frame, finding its nearest heading itself.
@@ -310,33 +367,38 @@ mod tests {
     #[test]
     fn point_ahead_blocks_headings_within_its_angular_size() {
         let headings = HeadingSet::new();
-        let mut free = FreeDistances::new(0.3, 2.0, Vec2::new(1.0, 0.0));
+        let mut free = FreeDistances::new(0.3, 0.3, 2.0, [Vec2::new(1.0, 0.0); EXTRA_HEADINGS]);
         free.add_point_robot(&headings, Vec2::new(1.0, 0.0));
         // Straight ahead: touched after 1.0 − 0.3.
-        assert!((free.headings[FORWARD_HEADING] - 0.7).abs() < 1e-12);
-        assert!((free.extra - 0.7).abs() < 1e-12);
+        assert!((free.hard[FORWARD_HEADING] - 0.7).abs() < 1e-12);
+        assert!((free.extra_hard[0] - 0.7).abs() < 1e-12);
         // asin(0.3) = 17.5°: bins at ±15° are shortened, ±20° are not.
-        assert!(free.headings[FORWARD_HEADING + 3] < 2.0);
-        assert!(free.headings[FORWARD_HEADING - 3] < 2.0);
-        assert_eq!(free.headings[FORWARD_HEADING + 4], 2.0);
-        assert_eq!(free.headings[FORWARD_HEADING - 4], 2.0);
+        assert!(free.hard[FORWARD_HEADING + 3] < 2.0);
+        assert!(free.hard[FORWARD_HEADING - 3] < 2.0);
+        assert_eq!(free.hard[FORWARD_HEADING + 4], 2.0);
+        assert_eq!(free.hard[FORWARD_HEADING - 4], 2.0);
         // Behind the robot: untouched.
-        assert_eq!(free.headings[0], 2.0);
+        assert_eq!(free.hard[0], 2.0);
     }
 
     #[test]
     fn point_inside_disc_blocks_approaching_headings_only() {
         let headings = HeadingSet::new();
-        let mut free = FreeDistances::new(0.3, 2.0, Vec2::new(0.0, 1.0));
+        let mut free = FreeDistances::new(
+            0.3,
+            0.3,
+            2.0,
+            [Vec2::new(0.0, 1.0), Vec2::new(0.0, -1.0), Vec2::new(1.0, 0.0)],
+        );
         // 0.2 m to the left: inside the 0.3 m disc.
         free.add_point_robot(&headings, Vec2::new(0.0, 0.2));
-        assert_eq!(free.extra, 0.0);
+        assert_eq!(free.extra_hard, [0.0, 2.0, 2.0]);
         let left = nearest_heading(PI / 2.0);
-        assert_eq!(free.headings[left], 0.0);
-        assert_eq!(free.headings[left + 17], 0.0);
+        assert_eq!(free.hard[left], 0.0);
+        assert_eq!(free.hard[left + 17], 0.0);
         // Exactly sideways to the point and away from it: free.
-        assert_eq!(free.headings[(left + 18) % HEADING_COUNT], 2.0);
-        assert_eq!(free.headings[nearest_heading(-PI / 2.0)], 2.0);
+        assert_eq!(free.hard[(left + 18) % HEADING_COUNT], 2.0);
+        assert_eq!(free.hard[nearest_heading(-PI / 2.0)], 2.0);
     }
 
     #[test]
@@ -350,10 +412,14 @@ mod tests {
             range_max: 10.0,
             ranges: &ranges,
         };
-        let extra = Vec2::from_angle(0.3);
-        let mut by_scan = FreeDistances::new(0.27, 1.5, extra);
+        let extra = [
+            Vec2::from_angle(0.3),
+            Vec2::from_angle(-0.4),
+            Vec2::from_angle(1.0),
+        ];
+        let mut by_scan = FreeDistances::new(0.22, 0.27, 1.5, extra);
         assert_eq!(by_scan.add_scan(&headings, &scan), 1);
-        let mut by_point = FreeDistances::new(0.27, 1.5, extra);
+        let mut by_point = FreeDistances::new(0.22, 0.27, 1.5, extra);
         for (beam, &range) in ranges.iter().enumerate() {
             if range.is_finite() {
                 let angle = -1.0 + 0.25 * beam as f64;
@@ -361,9 +427,14 @@ mod tests {
             }
         }
         for index in 0..HEADING_COUNT {
-            assert!((by_scan.headings[index] - by_point.headings[index]).abs() < 1e-9);
+            assert!((by_scan.hard[index] - by_point.hard[index]).abs() < 1e-9);
+            assert!((by_scan.soft[index] - by_point.soft[index]).abs() < 1e-9);
+            assert!(by_scan.soft[index] <= by_scan.hard[index]);
         }
-        assert!((by_scan.extra - by_point.extra).abs() < 1e-9);
+        for k in 0..EXTRA_HEADINGS {
+            assert!((by_scan.extra_hard[k] - by_point.extra_hard[k]).abs() < 1e-9);
+            assert!((by_scan.extra_soft[k] - by_point.extra_soft[k]).abs() < 1e-9);
+        }
     }
 
     #[test]
@@ -382,13 +453,14 @@ mod tests {
             range_max: 10.0,
             ranges: &ranges,
         };
-        let extra = Vec2::from_angle(-0.2);
-        let mut merged = FreeDistances::new(0.27, 1.5, extra);
+        let extra = [Vec2::from_angle(-0.2); EXTRA_HEADINGS];
+        let mut merged = FreeDistances::new(0.27, 0.27, 1.5, extra);
         merged.add_scan(&headings, &scan);
         // The representative point is within `growth` of the run's nearest beam, so merging
         // is bounded by the exact answer for a disc grown by twice the tolerance.
-        let mut exact = FreeDistances::new(0.27, 1.5, extra);
-        let mut grown = FreeDistances::new(0.27 + 2.0 * MERGE_TOLERANCE, 1.5 - 2.0 * MERGE_TOLERANCE, extra);
+        let mut exact = FreeDistances::new(0.27, 0.27, 1.5, extra);
+        let grown_radius = 0.27 + 2.0 * MERGE_TOLERANCE;
+        let mut grown = FreeDistances::new(grown_radius, grown_radius, 1.5 - 2.0 * MERGE_TOLERANCE, extra);
         for (beam, &range) in ranges.iter().enumerate() {
             let angle = angle_min + angle_increment * beam as f64;
             let point = Vec2::from_angle(angle) * f64::from(range);
@@ -397,11 +469,7 @@ mod tests {
         }
         let mut shortened = 0;
         for index in 0..HEADING_COUNT {
-            let (m, e, g) = (
-                merged.headings[index],
-                exact.headings[index],
-                grown.headings[index],
-            );
+            let (m, e, g) = (merged.hard[index], exact.hard[index], grown.hard[index]);
             assert!(m <= e + 1e-9, "heading {index}: merged {m} > exact {e}");
             assert!(
                 m >= g - 1e-9,
@@ -415,7 +483,7 @@ mod tests {
             shortened > 0,
             "merging changed nothing: the test does not exercise it"
         );
-        assert!(merged.extra <= exact.extra + 1e-9);
+        assert!(merged.extra_hard[0] <= exact.extra_hard[0] + 1e-9);
     }
 
     #[test]
