@@ -1,0 +1,501 @@
+//! Closed-loop tests of the controllers in the simulator (`runtime::sim`): the fuzzy-potential
+//! follower, the freshness check and the safety stop driving a unicycle base with a ray-cast
+//! laser, on the bundled cafés and the simulation fixtures.
+//!
+//! Module map:
+//! - `cafes`: the best ASTRON plan's movement segments on `fixtures/scenarios/astron-*.json`;
+//! - `property`: random obstacle fields and random paths (proptest);
+//! - `u_trap`: `fixtures/sim/u-trap.json`, `Stuck` and the re-plan hook;
+//! - `goal_approach`: `fixtures/scenarios/controllers-open-room.json`, one stop, no oscillation;
+//! - `stale_inputs`: `fixtures/sim/stale-inputs.json`;
+//! - `person_steps_in`: `fixtures/sim/person-steps-in.json`;
+//! - `determinism`: the same seed gives the same record bit for bit;
+//! - `fixture_format`: a malformed simulation fixture names the file and the field.
+//!
+//! Every run is a few hundred to a few thousand 50 ms ticks; no assertion reads a clock.
+
+use std::path::{Path, PathBuf};
+
+use controllers::follower::FollowerStatus;
+use controllers::limits::VelocityLimits;
+use controllers::safety::StopReason;
+use runtime::sim::closed_loop::{ClosedLoop, ClosedLoopConfig, FollowOutcome, Sample};
+use runtime::sim::fixture::{load_sim_fixture, SimFixture};
+use runtime::sim::run::{run_plan, PlanRun};
+use runtime::sim::world::SimWorld;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn scenario(name: &str) -> planner::world::World {
+    planner::scenario::load_scenario(&root().join("fixtures/scenarios").join(format!("{name}.json"))).unwrap()
+}
+
+fn sim_fixture(name: &str) -> SimFixture {
+    load_sim_fixture(&root().join("fixtures/sim").join(format!("{name}.json"))).unwrap()
+}
+
+fn config_for(world: &planner::world::World) -> ClosedLoopConfig {
+    ClosedLoopConfig::for_robot(world.robot.radius())
+}
+
+/// Every sent command within the velocity limits, and every change of it within the
+/// acceleration limits except where a stop replaced the follower's command.
+fn assert_commands_within_limits(samples: &[Sample], limits: &VelocityLimits, dt: f64) {
+    let mut previous = controllers::limits::VelocityCommand::ZERO;
+    for sample in samples {
+        let command = sample.command;
+        assert!(
+            limits.admits(command),
+            "t = {:.2}: {command:?} outside the limits",
+            sample.time
+        );
+        if sample.stop.is_none() {
+            assert!(
+                (command.vx - previous.vx).abs() <= limits.max_ax * dt + 1e-9,
+                "t = {:.2}: vx jumped from {} to {}",
+                sample.time,
+                previous.vx,
+                command.vx
+            );
+            assert!(
+                (command.wz - previous.wz).abs() <= limits.max_aw * dt + 1e-9,
+                "t = {:.2}: wz jumped from {} to {}",
+                sample.time,
+                previous.wz,
+                command.wz
+            );
+        }
+        previous = command;
+    }
+}
+
+fn assert_never_touches(samples: &[Sample]) {
+    for sample in samples {
+        assert!(
+            sample.clearance > 0.0,
+            "t = {:.2}: footprint {:.3} m into {:?}",
+            sample.time,
+            -sample.clearance,
+            sample.nearest
+        );
+    }
+}
+
+fn min_clearance(samples: &[Sample]) -> f64 {
+    samples.iter().map(|s| s.clearance).fold(f64::INFINITY, f64::min)
+}
+
+mod cafes {
+    use super::*;
+
+    /// Fixtures whose best plan leaves room to drive it (see BENCHMARKS.md for the two that
+    /// do not: both pass a gap one centimetre wider than the robot on each side).
+    const REACHABLE: [&str; 3] = ["astron-exp2", "astron-exp3-robot3", "astron-exp3-robot4"];
+    const ALL: [&str; 5] = [
+        "astron-exp2",
+        "astron-exp3-robot1",
+        "astron-exp3-robot2",
+        "astron-exp3-robot3",
+        "astron-exp3-robot4",
+    ];
+
+    fn run(name: &str) -> PlanRun {
+        let world = scenario(name);
+        run_plan(&world, SimWorld::from_world(&world), config_for(&world), 60.0).unwrap()
+    }
+
+    #[test]
+    fn cafe_plans_are_followed_to_the_goal_without_touching_anything() {
+        for name in REACHABLE {
+            let run = run(name);
+            assert!(run.arrived(), "{name}: {:?}", run.outcomes);
+            let samples = run.closed_loop.samples();
+            assert_never_touches(samples);
+            let config = run.closed_loop.config();
+            assert_commands_within_limits(samples, &config.follower.limits, config.dt);
+            // Within the follower's position tolerance of every segment's end.
+            let goal_error = run.closed_loop.pose().position.distance(run.goal);
+            assert!(
+                goal_error <= config.follower.position_tolerance + 0.01,
+                "{name}: {goal_error}"
+            );
+            // Close to the planned path throughout.
+            let metrics = runtime::sim::closed_loop::RunMetrics::of(samples);
+            assert!(metrics.max_tracking_error < 0.25, "{name}: {metrics:?}");
+            assert!(metrics.mean_tracking_error < 0.08, "{name}: {metrics:?}");
+        }
+    }
+
+    #[test]
+    fn robot1_movement_only_plan_has_no_actions_and_is_driven_without_contact() {
+        let world = scenario("astron-exp3-robot1");
+        let run = run("astron-exp3-robot1");
+        // The robot has a mobile base only: one movement, nothing cleared.
+        assert_eq!(world.robot.subsystems.len(), 1);
+        assert_eq!(run.segments.len(), 1);
+        assert!(run.segments[0].cleared.is_empty());
+        let samples = run.closed_loop.samples();
+        assert_never_touches(samples);
+        let config = run.closed_loop.config();
+        assert_commands_within_limits(samples, &config.follower.limits, config.dt);
+        // It drives most of the way along the path before the 0.46 m gap stops it.
+        let metrics = runtime::sim::closed_loop::RunMetrics::of(samples);
+        assert!(metrics.max_tracking_error < 0.25, "{metrics:?}");
+    }
+
+    #[test]
+    fn every_cafe_run_keeps_clear_and_within_limits() {
+        for name in ALL {
+            let run = run(name);
+            assert_never_touches(run.closed_loop.samples());
+            let config = run.closed_loop.config();
+            assert_commands_within_limits(run.closed_loop.samples(), &config.follower.limits, config.dt);
+        }
+    }
+}
+
+mod property {
+    use super::*;
+    use controllers::math::{Pose2, Vec2};
+    use planner::geometry::Shape;
+    use proptest::prelude::*;
+    use runtime::sim::closed_loop::no_replan;
+    use runtime::sim::laser::LaserConfig;
+    use runtime::sim::world::{Motion, SimObstacle};
+
+    fn obstacle() -> impl Strategy<Value = (f64, f64, f64, f64, f64, bool)> {
+        (
+            0.3f64..5.7,
+            0.3f64..5.7,
+            0.1f64..0.5,
+            0.1f64..0.6,
+            0.0f64..3.2,
+            any::<bool>(),
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+        /// Unknown obstacles anywhere (on the path too), a random path: the robot never
+        /// touches anything and every command is finite and within the limits.
+        #[test]
+        fn random_obstacle_fields_never_collide(
+            obstacles in prop::collection::vec(obstacle(), 1..9),
+            waypoints in prop::collection::vec((0.5f64..5.5, 0.5f64..5.5), 1..4),
+            start_yaw in -3.1f64..3.1,
+        ) {
+            let start = Vec2::new(0.6, 0.6);
+            let obstacles: Vec<SimObstacle> = obstacles
+                .into_iter()
+                .enumerate()
+                .map(|(i, (x, y, a, b, yaw, round))| SimObstacle {
+                    name: format!("o{i}"),
+                    shape: if round { Shape::Circle { radius: a } } else { Shape::Rect { length: 2.0 * a, width: b } },
+                    pose: Pose2::new(x, y, yaw),
+                    known: false,
+                    motion: Motion::STATIC,
+                })
+                .collect();
+            let world = SimWorld { map_min: Vec2::new(0.0, 0.0), map_max: Vec2::new(6.0, 6.0), obstacles };
+            // The robot must start clear of everything.
+            prop_assume!(world.nearest_at(0.0, start).0 > 0.22 + 0.05);
+            let mut path = vec![start];
+            path.extend(waypoints.iter().map(|&(x, y)| Vec2::new(x, y)));
+            let mut config = ClosedLoopConfig::for_robot(0.22);
+            config.laser = LaserConfig::fan(541);
+            let limits = config.follower.limits;
+            let dt = config.dt;
+            let mut closed_loop = ClosedLoop::new(world, Pose2 { position: start, yaw: start_yaw }, config);
+            let outcome = closed_loop.follow(&path, None, 25.0, &mut no_replan).unwrap();
+            let samples = closed_loop.samples();
+            for sample in samples {
+                prop_assert!(sample.clearance > 0.0, "t = {:.2}: into {:?} ({outcome:?})", sample.time, sample.nearest);
+                prop_assert!(sample.pose.is_finite());
+            }
+            assert_commands_within_limits(samples, &limits, dt);
+        }
+    }
+}
+
+mod u_trap {
+    use super::*;
+    use controllers::follower::StuckCause;
+
+    #[test]
+    fn u_trap_reports_stuck_and_the_replan_hook_gets_out() {
+        let fixture = sim_fixture("u-trap");
+        let config = config_for(&fixture.world);
+        let run = run_plan(&fixture.world, fixture.sim_world.clone(), config, 120.0).unwrap();
+        let events = run.closed_loop.stuck_events();
+        assert!(!events.is_empty(), "the U should trap the follower");
+        // The first report comes from inside the U, with the subgoal near its bottom.
+        let (_, subgoal, cause) = events[0];
+        assert!(matches!(
+            cause,
+            StuckCause::NoProgress | StuckCause::NoFreeHeading
+        ));
+        assert!(
+            (3.3..5.2).contains(&subgoal.x) && (1.7..3.3).contains(&subgoal.y),
+            "{subgoal:?}"
+        );
+        // Each report was answered with a new path, and the last one reached the goal.
+        assert_eq!(run.closed_loop.paths().len(), 1 + events.len());
+        assert!(run.arrived(), "{:?}", run.outcomes);
+        assert!(run.closed_loop.pose().position.distance(run.goal) <= 0.11);
+        assert_never_touches(run.closed_loop.samples());
+    }
+
+    #[test]
+    fn without_a_replan_hook_the_trap_ends_the_run_stuck() {
+        let fixture = sim_fixture("u-trap");
+        let world = &fixture.world;
+        let segments = runtime::sim::plan::plan_movements(world).unwrap();
+        let start = runtime::sim::world::to_pose2(&world.robot.pose);
+        let mut closed_loop = ClosedLoop::new(fixture.sim_world.clone(), start, config_for(world));
+        let outcome = closed_loop
+            .follow(
+                &segments[0].path,
+                None,
+                60.0,
+                &mut runtime::sim::closed_loop::no_replan,
+            )
+            .unwrap();
+        assert!(matches!(outcome, FollowOutcome::Stuck { .. }), "{outcome:?}");
+        // Stuck means standing still.
+        assert_eq!(closed_loop.samples().last().unwrap().command.vx, 0.0);
+        assert_never_touches(closed_loop.samples());
+    }
+}
+
+mod goal_approach {
+    use super::*;
+    use controllers::math::Vec2;
+
+    /// Sign changes of a sequence, ignoring values within `dead_band` of zero.
+    fn sign_changes(values: impl Iterator<Item = f64>, dead_band: f64) -> usize {
+        let mut changes = 0;
+        let mut last_sign = 0.0;
+        for value in values {
+            if value.abs() <= dead_band {
+                continue;
+            }
+            let sign = value.signum();
+            if last_sign != 0.0 && sign != last_sign {
+                changes += 1;
+            }
+            last_sign = sign;
+        }
+        changes
+    }
+
+    #[test]
+    fn goal_approach_stops_once_without_oscillation() {
+        let world = scenario("controllers-open-room");
+        let start = runtime::sim::world::to_pose2(&world.robot.pose);
+        let goal = Vec2::new(7.0, 2.7);
+        let path = [start.position, Vec2::new(4.0, 2.5), goal];
+        let config = config_for(&world);
+        let tolerance = config.follower.position_tolerance;
+        let mut closed_loop = ClosedLoop::new(SimWorld::from_world(&world), start, config);
+        let outcome = closed_loop
+            .follow(&path, None, 40.0, &mut runtime::sim::closed_loop::no_replan)
+            .unwrap();
+        assert!(matches!(outcome, FollowOutcome::Arrived { .. }), "{outcome:?}");
+        // Stay 3 s at the goal: nothing moves again.
+        let arrived_ticks = closed_loop.samples().len();
+        closed_loop.hold(3.0);
+        let samples = closed_loop.samples();
+        for sample in &samples[arrived_ticks..] {
+            assert_eq!(sample.command, controllers::limits::VelocityCommand::ZERO);
+            assert_eq!(sample.follower.unwrap().status, FollowerStatus::Arrived);
+        }
+        assert!(closed_loop.pose().position.distance(goal) <= tolerance + 1e-9);
+        // Within 1 m of the goal: vx goes to zero once and stays there; no sign change of vx
+        // (never backwards) and at most one of wz.
+        let near: Vec<&Sample> = samples
+            .iter()
+            .filter(|s| s.pose.position.distance(goal) < 1.0)
+            .collect();
+        assert!(near.len() > 10);
+        let first_stop = near.iter().position(|s| s.command.vx == 0.0).unwrap();
+        assert!(
+            near[first_stop..].iter().all(|s| s.command.vx == 0.0),
+            "the robot started again"
+        );
+        assert!(near.iter().all(|s| s.command.vx >= 0.0));
+        assert!(sign_changes(near.iter().map(|s| s.command.wz), 1e-3) <= 1);
+        // Exactly one Arrived episode: once arrived, never Following again.
+        let statuses: Vec<FollowerStatus> = samples
+            .iter()
+            .filter_map(|s| s.follower.map(|f| f.status))
+            .collect();
+        let first_arrival = statuses
+            .iter()
+            .position(|s| *s == FollowerStatus::Arrived)
+            .unwrap();
+        assert!(statuses[first_arrival..]
+            .iter()
+            .all(|s| *s == FollowerStatus::Arrived));
+    }
+}
+
+mod stale_inputs {
+    use super::*;
+    use controllers::safety::StaleInput;
+    use runtime::sim::closed_loop::StaleInputKind;
+
+    #[test]
+    fn stale_scan_or_pose_stops_the_robot() {
+        let fixture = sim_fixture("stale-inputs");
+        let mut config = config_for(&fixture.world);
+        config.stale = fixture.stale.clone();
+        let max_age = config.freshness.max_scan_age;
+        assert_eq!(config.freshness.max_pose_age, max_age);
+        let run = run_plan(&fixture.world, fixture.sim_world.clone(), config, 60.0).unwrap();
+        let samples = run.closed_loop.samples();
+        for window in &fixture.stale {
+            // Once the frozen input is older than the limit (one tick of slack for the
+            // sampling), every command is a stop naming that input.
+            let stopped: Vec<&Sample> = samples
+                .iter()
+                .filter(|s| s.time > window.from + max_age + 0.05 + 1e-9 && s.time < window.until - 1e-9)
+                .collect();
+            assert!(!stopped.is_empty());
+            for sample in stopped {
+                assert_eq!(
+                    sample.command,
+                    controllers::limits::VelocityCommand::ZERO,
+                    "t = {}",
+                    sample.time
+                );
+                match (window.input, sample.stop) {
+                    (StaleInputKind::Scan, Some(StopReason::Stale(StaleInput::Scan { .. })))
+                    | (StaleInputKind::Pose, Some(StopReason::Stale(StaleInput::Pose { .. }))) => {}
+                    other => panic!("t = {}: {other:?}", sample.time),
+                }
+            }
+            // The robot was moving when the input froze.
+            let before = samples.iter().rev().find(|s| s.time < window.from).unwrap();
+            assert!(before.command.vx > 0.1, "{before:?}");
+        }
+        // Fresh again, it carries on to the goal.
+        assert!(run.arrived(), "{:?}", run.outcomes);
+        assert_never_touches(samples);
+    }
+}
+
+mod person_steps_in {
+    use super::*;
+
+    #[test]
+    fn person_stepping_into_the_path_stops_the_robot() {
+        let fixture = sim_fixture("person-steps-in");
+        let person = fixture
+            .sim_world
+            .obstacles
+            .iter()
+            .find(|o| o.name == "person")
+            .unwrap()
+            .clone();
+        let config = config_for(&fixture.world);
+        let run = run_plan(&fixture.world, fixture.sim_world.clone(), config, 60.0).unwrap();
+        let samples = run.closed_loop.samples();
+        // While the person walks in, the robot comes to a standstill in front of them.
+        let walking = (person.motion.moving_from, person.motion.moving_until + 1.0);
+        let stopped = samples.iter().find(|s| {
+            s.time > walking.0 && s.time < walking.1 && s.command.vx == 0.0 && {
+                let offset = person.pose_at(s.time).position - s.pose.position;
+                let ahead = offset.dot(controllers::math::Vec2::from_angle(s.pose.yaw));
+                ahead > 0.0 && offset.norm() < 1.0
+            }
+        });
+        assert!(
+            stopped.is_some(),
+            "the robot never stopped in front of the person"
+        );
+        // The person came closer than the stopping distance: the safety stop fired.
+        assert!(samples
+            .iter()
+            .any(|s| matches!(s.stop, Some(StopReason::ObstacleInStopZone { .. }))));
+        // It never touches them (nor anything else), and goes round to the goal.
+        assert_never_touches(samples);
+        let to_person = samples
+            .iter()
+            .map(|s| person.distance_at(s.time, s.pose.position) - 0.22)
+            .fold(f64::INFINITY, f64::min);
+        assert!(to_person > 0.0, "{to_person}");
+        assert!(min_clearance(samples) > 0.0);
+        assert!(run.arrived(), "{:?}", run.outcomes);
+    }
+}
+
+mod determinism {
+    use super::*;
+    use runtime::sim::laser::RangeNoise;
+
+    fn noisy_run(seed: u64) -> Vec<Sample> {
+        let world = scenario("astron-exp3-robot3");
+        let mut config = config_for(&world);
+        config.laser.noise = Some(RangeNoise { sigma: 0.01, seed });
+        let run = run_plan(&world, SimWorld::from_world(&world), config, 60.0).unwrap();
+        run.closed_loop.samples().to_vec()
+    }
+
+    #[test]
+    fn same_seed_gives_the_same_run_bit_for_bit() {
+        let first = noisy_run(3);
+        let second = noisy_run(3);
+        assert_eq!(first.len(), second.len());
+        for (a, b) in first.iter().zip(&second) {
+            assert_eq!(a.pose.position.x.to_bits(), b.pose.position.x.to_bits());
+            assert_eq!(a.pose.position.y.to_bits(), b.pose.position.y.to_bits());
+            assert_eq!(a.pose.yaw.to_bits(), b.pose.yaw.to_bits());
+            assert_eq!(a, b);
+        }
+        // Another seed is another run.
+        let other = noisy_run(4);
+        assert!(first.len() != other.len() || first.iter().zip(&other).any(|(a, b)| a.pose != b.pose));
+    }
+}
+
+mod fixture_format {
+    use super::*;
+    use runtime::sim::fixture::SimFixtureError;
+
+    #[test]
+    fn unknown_field_in_a_sim_fixture_names_file_and_field() {
+        let dir = std::env::temp_dir().join(format!("astron-sim-fixture-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("bad.json");
+        let scenario_path = root().join("fixtures/scenarios/controllers-open-room.json");
+        std::fs::write(
+            &file,
+            format!(
+                r#"{{ "scenario": {:?}, "obstacles": [], "speed": 2 }}"#,
+                scenario_path.display().to_string()
+            ),
+        )
+        .unwrap();
+        let error = load_sim_fixture(&file).unwrap_err();
+        assert!(matches!(error, SimFixtureError::Parse { .. }), "{error:?}");
+        let message = error.to_string();
+        assert!(
+            message.contains("bad.json") && message.contains("speed"),
+            "{message}"
+        );
+        std::fs::write(
+            &file,
+            format!(
+                r#"{{ "scenario": {:?}, "stale": [ {{ "input": "scan", "from": 3.0, "until": 1.0 }} ] }}"#,
+                scenario_path.display().to_string()
+            ),
+        )
+        .unwrap();
+        let error = load_sim_fixture(&file).unwrap_err();
+        assert!(error.to_string().contains("stale[0]"), "{error}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
