@@ -8,6 +8,7 @@
 //! - `wdag_exp1`: the world-state-dependent action graph of `wdag-exp1.json` (§3.5.1).
 //! - `wdag_exp2`: the WDAG against tamp and namo on `wdag-exp2-1.json` (navigation among
 //!   movable obstacles) and `wdag-exp2-2.json` (tidying) (§3.5.2).
+//! - `lazy`: lazy construction returns the eager optimum on every fixture, building fewer layers.
 //!
 //! The tests match the dissertation's *pattern* (which strategies exist, which reach the goal,
 //! which is cheapest, which plans are executable), not its digits: the fixtures' coordinates are
@@ -505,5 +506,49 @@ mod wdag_exp2 {
         );
         assert_eq!(wdag_actions.len(), 6, "{wdag_actions:?}");
         assert_eq!(wdag_actions[1], "push chair1");
+    }
+}
+
+mod lazy {
+    use super::*;
+    use planner::action_graph::ActionGraph;
+    use planner::world::KnowledgeChoice;
+
+    #[test]
+    fn lazy_construction_finds_eager_optimum_with_fewer_layers() {
+        let mut fewer = 0;
+        for name in [
+            "astron-exp2",
+            "astron-exp3-robot1",
+            "astron-exp3-robot2",
+            "astron-exp3-robot3",
+            "astron-exp3-robot4",
+            "wdag-exp1",
+            "wdag-exp2-1",
+            "wdag-exp2-2",
+        ] {
+            let world = load_scenario(&fixture(name)).unwrap();
+            let knowledge = match world.knowledge {
+                KnowledgeChoice::Wdag => Knowledge::wdag(),
+                _ => Knowledge::astron(),
+            };
+            let params = ActionGraphParams::default();
+            let eager = ActionGraph::build(&world, &knowledge, &params).unwrap();
+            let eager_best = eager.plan().best_plan().map(|p| p.cost);
+            let (lazy, result) = ActionGraph::plan_lazy(&world, &knowledge, &params).unwrap();
+            let lazy_best = result.best_plan().map(|p| p.cost);
+            match (eager_best, lazy_best) {
+                (Some(e), Some(l)) => assert!((e - l).abs() < 1e-9, "{name}: eager {e} lazy {l}"),
+                (e, l) => assert_eq!(e, l, "{name}"),
+            }
+            assert!(lazy.layers.len() <= eager.layers.len(), "{name}");
+            fewer += usize::from(lazy.layers.len() < eager.layers.len());
+            let plan = result.best_plan().unwrap();
+            assert!(check_plan(&world, &knowledge, plan).is_ok(), "{name}");
+        }
+        assert!(
+            fewer >= 3,
+            "lazy construction builds fewer layers on most fixtures ({fewer})"
+        );
     }
 }

@@ -1,6 +1,7 @@
 #![allow(missing_docs)]
-//! Criterion benchmarks of the ASTRON planner: action-graph build and planning time for every
-//! bundled fixture, and build time over generated cafés of 5, 20 and 80 tables.
+//! Criterion benchmarks of the planner: ASTRON action-graph build and planning time for every
+//! bundled fixture, build time over generated cafés of 5, 20 and 80 tables, and the WDAG:
+//! `wdag-exp1` eager build and plan, lazy planning over cafés with 4, 8 and 16 movable chairs.
 //!
 //! Run: `cargo bench -p planner --bench astron`. BENCHMARKS.md reports the figures and what
 //! each is compared against.
@@ -8,11 +9,12 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use planner::action_graph::ActionGraph;
 use planner::action_graph::ActionGraphParams;
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
 use planner::scenario::load_scenario;
-use planner::synthetic::{cafe, CafeSpec};
+use planner::synthetic::{cafe, wdag_cafe, CafeSpec};
 
 const FIXTURES: [&str; 5] = [
     "astron-exp2",
@@ -62,5 +64,26 @@ fn scaling(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, fixtures, scaling);
+fn wdag(c: &mut Criterion) {
+    let knowledge = Knowledge::wdag();
+    let params = ActionGraphParams::default();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/scenarios/wdag-exp1.json");
+    let world = load_scenario(&path).unwrap();
+    let mut group = c.benchmark_group("wdag");
+    group.sample_size(20);
+    group.bench_function("exp1_build", |b| {
+        b.iter(|| ActionGraph::build(&world, &knowledge, &params).unwrap())
+    });
+    let graph = ActionGraph::build(&world, &knowledge, &params).unwrap();
+    group.bench_function("exp1_plan", |b| b.iter(|| graph.plan()));
+    for movable in [4usize, 8, 16] {
+        let world = wdag_cafe(movable, 1);
+        group.bench_with_input(BenchmarkId::new("lazy", movable), &world, |b, world| {
+            b.iter(|| ActionGraph::plan_lazy(world, &knowledge, &params).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, fixtures, scaling, wdag);
 criterion_main!(benches);

@@ -1,4 +1,6 @@
 #![allow(missing_docs)]
+// The counting allocator below is the one unsafe part: it forwards to the system allocator.
+#![allow(unsafe_code)]
 //! Prints the ASTRON figures of BENCHMARKS.md that criterion does not: graph sizes per fixture,
 //! scaling over generated cafés, and path quality against the visibility-graph reference.
 //!
@@ -7,8 +9,46 @@
 //! Times here are medians of repeated single runs (`Instant`), for the scaling table only; the
 //! fixture timings in BENCHMARKS.md come from criterion (`cargo bench -p planner`).
 
+use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
+
+/// Counts live heap bytes and their peak, to report the peak memory of a construction.
+struct PeakCounter;
+
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the counters are atomics
+// that never influence the returned memory.
+unsafe impl GlobalAlloc for PeakCounter {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: same contract as the caller's.
+        let pointer = unsafe { System.alloc(layout) };
+        if !pointer.is_null() {
+            let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
+            PEAK.fetch_max(live, Ordering::Relaxed);
+        }
+        pointer
+    }
+    unsafe fn dealloc(&self, pointer: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(pointer, layout) };
+        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: PeakCounter = PeakCounter;
+
+/// Peak heap bytes above the level at the call, while `work` runs.
+fn peak_bytes<T>(work: impl FnOnce() -> T) -> (T, usize) {
+    let base = LIVE.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    let value = work();
+    (value, PEAK.load(Ordering::Relaxed).saturating_sub(base))
+}
 
 use planner::action_graph::{collision_world, ActionGraphParams, PlanStep};
 use planner::geometry::Point;
@@ -185,6 +225,59 @@ fn main() {
             &format!("generated, {movable} chairs"),
             movable.to_string(),
             &wdag_cafe(movable, 1),
+        );
+    }
+
+    println!("\n## WDAG: eager versus lazy construction on generated cafés\n");
+    println!("| movable chairs | eager layers | eager ms | eager peak MiB | lazy layers | lazy ms | lazy peak MiB | same cost |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for movable in [4usize, 8, 12, 16] {
+        let world = wdag_cafe(movable, 1);
+        let run = |lazy: bool| {
+            let params = ActionGraphParams {
+                lazy,
+                ..ActionGraphParams::default()
+            };
+            let mut times = Vec::new();
+            let mut outcome = None;
+            for _ in 0..3 {
+                let started = Instant::now();
+                let (result, peak) = peak_bytes(|| {
+                    methods::build(&world, &wdag, Method::ActionGraph, &params).map(|graph| {
+                        (
+                            graph.graph.layers.len(),
+                            graph.plan(&wdag).best_plan().map(|p| p.cost),
+                        )
+                    })
+                });
+                times.push(started.elapsed().as_secs_f64() * 1e3);
+                outcome = Some((result, peak));
+            }
+            let (result, peak) = outcome.unwrap();
+            (result, median_ms(times), peak as f64 / (1024.0 * 1024.0))
+        };
+        let (eager, eager_ms, eager_peak) = run(false);
+        let (lazy, lazy_ms, lazy_peak) = run(true);
+        let (eager_layers, eager_cost) = match &eager {
+            Ok((layers, cost)) => (layers.to_string(), *cost),
+            Err(_) => ("cap (4096)".to_owned(), None),
+        };
+        let (lazy_layers, lazy_cost) = match &lazy {
+            Ok((layers, cost)) => (layers.to_string(), *cost),
+            Err(error) => (format!("{error}"), None),
+        };
+        let same = match (eager_cost, lazy_cost) {
+            (Some(e), Some(l)) => {
+                if (e - l).abs() < 1e-9 {
+                    "yes".to_owned()
+                } else {
+                    format!("no ({e:.3} vs {l:.3})")
+                }
+            }
+            _ => "— (eager capped)".to_owned(),
+        };
+        println!(
+            "| {movable} | {eager_layers} | {eager_ms:.1} | {eager_peak:.1} | {lazy_layers} | {lazy_ms:.1} | {lazy_peak:.1} | {same} |"
         );
     }
 

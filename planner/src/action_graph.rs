@@ -147,6 +147,8 @@ pub struct ActionGraphParams {
     /// Most world states (layers) to build before giving up with
     /// [`ActionGraphBuildError::TooManyStates`]: never a hang or an out-of-memory.
     pub max_states: usize,
+    /// Build layers only as the search reaches them ([`ActionGraph::plan_lazy`]).
+    pub lazy: bool,
 }
 
 impl Default for ActionGraphParams {
@@ -154,6 +156,7 @@ impl Default for ActionGraphParams {
         Self {
             movement: MovementParams::default(),
             max_states: 4096,
+            lazy: false,
         }
     }
 }
@@ -263,6 +266,145 @@ impl ActionGraph {
         }
         builder.set_goals();
         Ok(builder.graph)
+    }
+
+    /// Lazy construction (beyond the dissertation, whose §5.2.2 names construction cost as
+    /// the open problem): an A* search over (layer, node) that builds a layer only when the
+    /// search first takes an action into its world state, with the straight-line distance to a
+    /// positional goal as heuristic (zero for a goal scene alone). Layers are made exactly as
+    /// [`ActionGraph::build`] makes them (see [`Builder`]), so the optimum is the same; the
+    /// result has the one strategy found. Returns the partial graph too.
+    pub fn plan_lazy(
+        world: &World,
+        knowledge: &Knowledge,
+        params: &ActionGraphParams,
+    ) -> Result<(ActionGraph, PlanningResult), ActionGraphBuildError> {
+        let mut builder = Builder::new(world, knowledge, params)?;
+        let goal_position = world.task.goal;
+        let heuristic = |point: &Point| goal_position.map_or(0.0, |goal| (goal - point).norm());
+        let mut search = LazySearch::default();
+        search.sync(&builder);
+        let start = builder.graph.start;
+        search.distance[0][start.node] = 0.0;
+        let mut heap = BinaryHeap::new();
+        heap.push(LazyQueued {
+            estimate: heuristic(&builder.graph.layers[0].nodes[start.node]),
+            cost: 0.0,
+            node: start,
+        });
+        let mut found = None;
+        while let Some(LazyQueued { cost, node, .. }) = heap.pop() {
+            if cost > search.distance[node.layer][node.node] {
+                continue;
+            }
+            let layer = &builder.graph.layers[node.layer];
+            let is_goal = layer.satisfies_goal
+                && match layer.goal {
+                    Some(goal) => node.node == goal,
+                    None if node.layer == 0 => node.node == start.node,
+                    None => matches!(layer.kinds[node.node], NodeKind::ActionResult(_)),
+                };
+            if is_goal {
+                found = Some((node, cost));
+                break;
+            }
+            let mut relaxations: Vec<(NodeRef, f64, Link)> = search.adjacency[node.layer][node.node]
+                .iter()
+                .map(|&(next, step)| {
+                    (
+                        NodeRef {
+                            layer: node.layer,
+                            node: next,
+                        },
+                        cost + step,
+                        Link::Move,
+                    )
+                })
+                .collect();
+            if let Some(instance) = search.pending[node.layer].remove(&node.node) {
+                let to = builder.resolve(node.layer, node.node, instance)?;
+                search.sync(&builder);
+                let edge = builder.graph.action_edges.len() - 1;
+                relaxations.push((
+                    to,
+                    cost + builder.graph.action_edges[edge].cost,
+                    Link::Action(edge),
+                ));
+            }
+            for (next, candidate, link) in relaxations {
+                if candidate < search.distance[next.layer][next.node] {
+                    search.distance[next.layer][next.node] = candidate;
+                    search.previous[next.layer][next.node] = Some((node, link));
+                    let point = builder.graph.layers[next.layer].nodes[next.node];
+                    heap.push(LazyQueued {
+                        estimate: candidate + heuristic(&point),
+                        cost: candidate,
+                        node: next,
+                    });
+                }
+            }
+        }
+        builder.set_goals();
+        let graph = builder.graph;
+        let strategies = match found {
+            None => Vec::new(),
+            Some((goal, cost)) => {
+                let mut hops = Vec::new();
+                let mut current = goal;
+                while let Some((previous, link)) = search.previous[current.layer][current.node] {
+                    hops.push((previous, current, link));
+                    current = previous;
+                }
+                hops.reverse();
+                let plan = graph.plan_from_hops(&hops);
+                vec![Strategy {
+                    layer: goal.layer,
+                    changes: graph.layers[goal.layer].changes.clone(),
+                    cost: Some(cost),
+                    plan: Some(plan),
+                }]
+            }
+        };
+        let best = (!strategies.is_empty()).then_some(0);
+        Ok((graph, PlanningResult { strategies, best }))
+    }
+
+    /// The plan along a chain of hops `(from, to, link)` from the start.
+    fn plan_from_hops(&self, hops: &[(NodeRef, NodeRef, Link)]) -> Plan {
+        let position = |r: NodeRef| self.layers[r.layer].nodes[r.node];
+        let mut steps = Vec::new();
+        let mut path = vec![position(self.start)];
+        let mut length = 0.0;
+        for &(from, to, link) in hops {
+            match link {
+                Link::Move => {
+                    length += (position(to) - position(from)).norm();
+                    path.push(position(to));
+                }
+                Link::Action(index) => {
+                    let edge = &self.action_edges[index];
+                    if path.len() > 1 {
+                        steps.push(PlanStep::Movement {
+                            path: std::mem::take(&mut path),
+                            cost: length,
+                        });
+                    }
+                    let at = position(from);
+                    path = vec![at];
+                    length = 0.0;
+                    steps.push(PlanStep::Action {
+                        instance: self.instances[edge.instance].clone(),
+                        at,
+                        cost: edge.cost,
+                    });
+                }
+            }
+        }
+        if path.len() > 1 {
+            steps.push(PlanStep::Movement { path, cost: length });
+        }
+        let cost = steps.iter().map(PlanStep::cost).sum();
+        Plan { steps, cost }
     }
 
     /// Total node count over all layers.
@@ -422,7 +564,7 @@ struct Builder<'a> {
     settled: Vec<usize>,
     /// Per layer: its action positions not yet turned into action edges.
     pending: Vec<Vec<(usize, usize)>>,
-    /// Per layer: the triangulation of its settled nodes, made when the first action arrives.
+    /// Per layer: the triangulation of its settled nodes.
     triangulations: BTreeMap<usize, NodeTriangulation>,
 }
 
@@ -454,8 +596,7 @@ impl<'a> Builder<'a> {
         if let Some(goal) = world.task.goal {
             base.goal = Some(push_node(&mut base, goal, NodeKind::Goal));
         }
-        connect_new_nodes(&prior_world, &mut base, movement_count, radius, None);
-        let base_triangulation = NodeTriangulation::new(&base.nodes);
+        let base_triangulation = connect_new_nodes(&prior_world, &mut base, movement_count, radius, None);
         let mut builder = Self {
             world,
             knowledge,
@@ -521,7 +662,7 @@ impl<'a> Builder<'a> {
         } else {
             Vec::new()
         };
-        connect_new_nodes(
+        let triangulation = connect_new_nodes(
             &collision,
             &mut layer,
             first_new,
@@ -539,6 +680,7 @@ impl<'a> Builder<'a> {
         self.pending.push(positions);
         self.graph.layers.push(layer);
         self.layer_of_state.insert(state, index);
+        self.triangulations.insert(index, triangulation);
         Ok(index)
     }
 
@@ -627,6 +769,71 @@ impl<'a> Builder<'a> {
                     .collect()
             };
         }
+    }
+}
+
+/// Per-layer search state of [`ActionGraph::plan_lazy`], grown as layers and nodes appear.
+#[derive(Default)]
+struct LazySearch {
+    distance: Vec<Vec<f64>>,
+    previous: Vec<Vec<Option<(NodeRef, Link)>>>,
+    adjacency: Vec<Vec<Vec<(usize, f64)>>>,
+    pending: Vec<BTreeMap<usize, usize>>,
+    exits_seen: Vec<usize>,
+}
+
+impl LazySearch {
+    /// Takes in the layers, nodes and exits the builder made since the last call.
+    fn sync(&mut self, builder: &Builder<'_>) {
+        for (index, layer) in builder.graph.layers.iter().enumerate() {
+            if index == self.adjacency.len() {
+                let mut adjacency = vec![Vec::new(); layer.nodes.len()];
+                for edge in &layer.edges {
+                    adjacency[edge.from].push((edge.to, edge.cost));
+                    adjacency[edge.to].push((edge.from, edge.cost));
+                }
+                self.adjacency.push(adjacency);
+                self.distance.push(vec![f64::INFINITY; layer.nodes.len()]);
+                self.previous.push(vec![None; layer.nodes.len()]);
+                self.pending
+                    .push(builder.pending[index].iter().copied().collect());
+                self.exits_seen.push(0);
+            }
+            let count = layer.nodes.len();
+            self.adjacency[index].resize(count, Vec::new());
+            self.distance[index].resize(count, f64::INFINITY);
+            self.previous[index].resize(count, None);
+            for exit in &layer.exits[self.exits_seen[index]..] {
+                self.adjacency[index][exit.from].push((exit.to, exit.cost));
+            }
+            self.exits_seen[index] = layer.exits.len();
+        }
+    }
+}
+
+#[derive(PartialEq)]
+struct LazyQueued {
+    estimate: f64,
+    cost: f64,
+    node: NodeRef,
+}
+
+impl Eq for LazyQueued {}
+
+impl Ord for LazyQueued {
+    fn cmp(&self, other: &Self) -> Ordering {
+        // Min-heap on the estimate; ties: larger cost first (deeper), then lower node.
+        other
+            .estimate
+            .total_cmp(&self.estimate)
+            .then_with(|| self.cost.total_cmp(&other.cost))
+            .then_with(|| other.node.cmp(&self.node))
+    }
+}
+
+impl PartialOrd for LazyQueued {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
     }
 }
 
@@ -1024,9 +1231,10 @@ pub(crate) fn connect_new_nodes(
     first_new: usize,
     radius: f64,
     base: Option<&NodeTriangulation>,
-) {
-    let mut existing: std::collections::BTreeSet<(usize, usize)> =
-        layer.edges.iter().map(|e| (e.from, e.to)).collect();
+) -> NodeTriangulation {
+    // Every candidate pair has a new node, and new nodes have no edges yet: no pair can be a
+    // duplicate of an existing edge.
+    let mut added: Vec<(usize, usize)> = Vec::new();
     let mut connected = vec![false; layer.nodes.len()];
     let mut triangulation = match base {
         Some(base) => base.clone(),
@@ -1062,11 +1270,8 @@ pub(crate) fn connect_new_nodes(
     pairs.sort_unstable();
     pairs.dedup();
     for (a, b) in pairs {
-        if existing.contains(&(a, b)) {
-            continue;
-        }
         if collision.segment_free(&layer.nodes[a], &layer.nodes[b], radius) {
-            existing.insert((a, b));
+            added.push((a, b));
             connected[a] = true;
             connected[b] = true;
         }
@@ -1084,17 +1289,16 @@ pub(crate) fn connect_new_nodes(
             .iter()
             .find(|(_, n)| collision.segment_free(&layer.nodes[new], &layer.nodes[*n], radius))
         {
-            existing.insert((new.min(nearest), new.max(nearest)));
+            added.push((new.min(nearest), new.max(nearest)));
         }
     }
-    layer.edges = existing
-        .into_iter()
-        .map(|(from, to)| Edge {
-            from,
-            to,
-            cost: (layer.nodes[to] - layer.nodes[from]).norm(),
-        })
-        .collect();
+    let nodes = &layer.nodes;
+    layer.edges.extend(added.into_iter().map(|(from, to)| Edge {
+        from,
+        to,
+        cost: (nodes[to] - nodes[from]).norm(),
+    }));
+    triangulation
 }
 
 /// Shortens every movement of `plan` by string pulling: from each kept point, jump to the

@@ -78,6 +78,8 @@ pub struct MethodGraph {
     /// Tamp and namo: the plan their search found (`None` inside when none), made while
     /// building; `graph` is then the prior layer alone, for drawing.
     sequential: Option<Option<Plan>>,
+    /// Lazy action graph: the result its search found while building.
+    lazy: Option<PlanningResult>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -95,12 +97,24 @@ pub fn build(
     params: &ActionGraphParams,
 ) -> Result<MethodGraph, ActionGraphBuildError> {
     match method {
+        Method::ActionGraph if params.lazy => {
+            let (graph, result) = ActionGraph::plan_lazy(world, knowledge, params)?;
+            Ok(MethodGraph {
+                method,
+                graph,
+                model: world.clone(),
+                crossings: Vec::new(),
+                sequential: None,
+                lazy: Some(result),
+            })
+        }
         Method::ActionGraph => Ok(MethodGraph {
             method,
             graph: ActionGraph::build(world, knowledge, params)?,
             model: world.clone(),
             crossings: Vec::new(),
             sequential: None,
+            lazy: None,
         }),
         Method::Tamp | Method::Namo => {
             let plan = if method == Method::Tamp {
@@ -114,6 +128,7 @@ pub fn build(
                 model: world.clone(),
                 crossings: Vec::new(),
                 sequential: Some(plan),
+                lazy: None,
             })
         }
         Method::PosteriorOnly => {
@@ -130,6 +145,7 @@ pub fn build(
                 model: relaxed,
                 crossings: Vec::new(),
                 sequential: None,
+                lazy: None,
             })
         }
         Method::PriorOnly => {
@@ -186,6 +202,7 @@ pub fn build(
                 model: world.clone(),
                 crossings,
                 sequential: None,
+                lazy: None,
             })
         }
     }
@@ -214,7 +231,10 @@ impl MethodGraph {
                 best,
             };
         }
-        let mut result = self.graph.plan();
+        let mut result = match &self.lazy {
+            Some(found) => found.clone(),
+            None => self.graph.plan(),
+        };
         for strategy in &mut result.strategies {
             if let Some(mut plan) = strategy.plan.take() {
                 if self.method == Method::PriorOnly {

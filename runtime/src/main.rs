@@ -44,6 +44,13 @@ struct PlanArgs {
     /// Print the JSON report instead of text.
     #[arg(long)]
     json: bool,
+    /// Build layers only as the search reaches them (action graph; reports the one strategy
+    /// found).
+    #[arg(long)]
+    lazy: bool,
+    /// Most world states to build before giving up.
+    #[arg(long, value_name = "N", default_value_t = 4096)]
+    max_states: usize,
     /// Also draw the map, the layers, every strategy and the plan to this SVG file.
     #[arg(long, value_name = "OUT")]
     svg: Option<PathBuf>,
@@ -123,7 +130,12 @@ fn plan(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let method = Method::from(args.method);
 
     let started = Instant::now();
-    let graph = methods::build(&world, &knowledge, method, &ActionGraphParams::default())
+    let params = ActionGraphParams {
+        lazy: args.lazy,
+        max_states: args.max_states,
+        ..ActionGraphParams::default()
+    };
+    let graph = methods::build(&world, &knowledge, method, &params)
         .with_context(|| format!("{}: building the action graph", args.scenario.display()))?;
     let built = Instant::now();
     let result = graph.plan(&knowledge);
