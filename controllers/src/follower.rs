@@ -5,7 +5,10 @@
 //! 1. **Subgoal** (§4.6.4): the farthest point of the path within `subgoal_radius` (0.9 m) of
 //!    the robot, searched forward from the previous subgoal over the contiguous stretch of path
 //!    inside that circle, so the subgoal never moves backwards and a path that bends back close
-//!    to itself (around a table) is not short-cut. When the robot has left the circle around
+//!    to itself (around a table) is not short-cut, and at most `subgoal_arc_limit` (1.2 m) of
+//!    path ahead of the robot's projection onto the path, so a path that turns round the end of
+//!    a thin wall inside the circle does not put the subgoal behind the wall. When the robot has
+//!    left the circle around
 //!    its subgoal (an avoidance detour) the subgoal catches up with the first point ahead, within
 //!    `subgoal_search_length` of path, that is inside the circle again.
 //! 2. **Goal membership** over the [`HEADING_COUNT`] candidate headings and the exact subgoal
@@ -95,6 +98,10 @@ pub struct FollowerParams {
     /// Path length ahead of the subgoal searched for a point to catch up with after a detour,
     /// metres.
     pub subgoal_search_length: f64,
+    /// Longest stretch of path between the robot's projection onto the path and the subgoal,
+    /// metres: where the path bends round a thin obstacle within the subgoal circle, the
+    /// subgoal stops short of the bend's far side.
+    pub subgoal_arc_limit: f64,
     /// Free distance at which a heading has full obstacle membership regardless of how far the
     /// subgoal is, metres; also the horizon beyond which obstacles are ignored.
     pub clear_distance: f64,
@@ -148,6 +155,7 @@ impl Default for FollowerParams {
             margin_fade_distance: 0.6,
             subgoal_radius: 0.9,
             subgoal_search_length: 2.0,
+            subgoal_arc_limit: 1.2,
             clear_distance: 1.0,
             stop_distance: 0.12,
             min_membership: 0.1,
@@ -556,6 +564,13 @@ impl FuzzyPotentialFollower {
 
         self.advance_subgoal(robot_map);
         self.advance_projection(robot_map);
+        // At most `subgoal_arc_limit` of path ahead of the robot's projection: a path that bends
+        // round the end of a thin wall stays inside the 0.9 m circle and would otherwise put the
+        // subgoal behind the wall.
+        let limit = self.projection.arc + params.subgoal_arc_limit;
+        if self.subgoal.arc > limit {
+            self.subgoal = self.position_at_arc(self.projection, limit);
+        }
         let subgoal_map = self.point_at(self.subgoal);
         let subgoal_robot = pose.to_local(subgoal_map);
         let subgoal_distance = subgoal_robot.norm();

@@ -188,13 +188,9 @@ impl FreeDistances {
         let (hard_squared, soft_squared) = (hard * hard, soft * soft);
         let distance_squared = point.norm_squared();
         let (inside_hard, inside_soft) = (distance_squared < hard_squared, distance_squared < soft_squared);
-        // Touches candidate `index` (`Err(k)`: extra heading k); false when headings farther
-        // from the point's direction are untouched too.
-        let touch = |this: &mut Self, index: Result<usize, usize>| -> bool {
-            let direction = match index {
-                Ok(index) => headings.direction(index),
-                Err(extra) => this.extra_directions[extra],
-            };
+        // Touches one heading; false when headings farther from the point's direction are
+        // untouched too.
+        let touch = |direction: Vec2, free_hard: &mut f64, free_soft: &mut f64| -> bool {
             let forward = point.dot(direction);
             if forward <= 0.0 {
                 return false;
@@ -204,10 +200,6 @@ impl FreeDistances {
             if !inside_soft && lateral_squared >= soft_squared {
                 return false;
             }
-            let (free_hard, free_soft) = match index {
-                Ok(index) => (&mut this.hard[index], &mut this.soft[index]),
-                Err(extra) => (&mut this.extra_hard[extra], &mut this.extra_soft[extra]),
-            };
             shorten(
                 free_soft,
                 forward,
@@ -227,22 +219,39 @@ impl FreeDistances {
             true
         };
         for extra in 0..EXTRA_HEADINGS {
-            touch(self, Err(extra));
+            touch(
+                self.extra_directions[extra],
+                &mut self.extra_hard[extra],
+                &mut self.extra_soft[extra],
+            );
         }
-        if !touch(self, Ok(nearest)) {
+        let (hard_free, soft_free) = (&mut self.hard, &mut self.soft);
+        if !touch(
+            headings.direction(nearest),
+            &mut hard_free[nearest],
+            &mut soft_free[nearest],
+        ) {
             return;
         }
         let mut index = nearest;
         for _ in 0..HEADING_COUNT / 4 {
             index = if index + 1 == HEADING_COUNT { 0 } else { index + 1 };
-            if !touch(self, Ok(index)) {
+            if !touch(
+                headings.direction(index),
+                &mut hard_free[index],
+                &mut soft_free[index],
+            ) {
                 break;
             }
         }
         let mut index = nearest;
         for _ in 0..HEADING_COUNT / 4 {
             index = if index == 0 { HEADING_COUNT - 1 } else { index - 1 };
-            if !touch(self, Ok(index)) {
+            if !touch(
+                headings.direction(index),
+                &mut hard_free[index],
+                &mut soft_free[index],
+            ) {
                 break;
             }
         }
@@ -270,35 +279,34 @@ impl FreeDistances {
         let reach_f32 = reach as f32;
         let mut direction = Vec2::from_angle(scan.angle_min);
         let mut invalid = 0;
-        let mut run: Option<BeamRun> = None;
+        // The open run, kept in locals (no struct copied per beam).
+        let mut open = false;
+        let mut run = BeamRun::new(0, direction, 0.0);
         for (beam, &range) in scan.ranges.iter().enumerate() {
             if !(range >= range_min && range <= range_max) {
                 invalid += 1;
             } else if range <= reach_f32 {
                 let range = f64::from(range);
-                run = Some(match run {
-                    Some(current) => {
-                        let nearest = current.nearest.min(range);
-                        let extent = (beam - current.first) as f64 * step;
-                        if nearest * extent * 0.5 <= MERGE_TOLERANCE {
-                            BeamRun {
-                                last: beam,
-                                last_direction: direction,
-                                nearest,
-                                ..current
-                            }
-                        } else {
-                            self.add_run(headings, &current, step, first_bin, bins_per_beam);
-                            BeamRun::new(beam, direction, range)
-                        }
+                if open {
+                    let nearest = run.nearest.min(range);
+                    let extent = (beam - run.first) as f64 * step;
+                    if nearest * extent * 0.5 <= MERGE_TOLERANCE {
+                        run.last = beam;
+                        run.last_direction = direction;
+                        run.nearest = nearest;
+                    } else {
+                        self.add_run(headings, &run, step, first_bin, bins_per_beam);
+                        run = BeamRun::new(beam, direction, range);
                     }
-                    None => BeamRun::new(beam, direction, range),
-                });
+                } else {
+                    open = true;
+                    run = BeamRun::new(beam, direction, range);
+                }
             }
             direction = direction.rotated_by(step_sin, step_cos);
         }
-        if let Some(current) = run {
-            self.add_run(headings, &current, step, first_bin, bins_per_beam);
+        if open {
+            self.add_run(headings, &run, step, first_bin, bins_per_beam);
         }
         invalid
     }

@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use anyhow::Context as _;
-use runtime::sim::closed_loop::{ClosedLoopConfig, RunMetrics};
+use runtime::sim::closed_loop::{ClosedLoopConfig, FollowOutcome, RunMetrics};
 use runtime::sim::fixture::load_sim_fixture;
 use runtime::sim::laser::RangeNoise;
 use runtime::sim::run::run_plan;
@@ -54,10 +54,13 @@ fn report(name: &str, noise: Option<RangeNoise>, run: &runtime::sim::run::PlanRu
         .iter()
         .map(|s| s.path.windows(2).map(|p| p[0].distance(p[1])).sum::<f64>())
         .sum();
-    let time = run.time_to_goal().map_or_else(
-        || format!("not reached ({:?})", run.outcomes.last()),
-        |t| format!("{t:.2} s"),
-    );
+    let time = match (run.time_to_goal(), run.outcomes.last()) {
+        (Some(time), _) => format!("{time:.2} s"),
+        (None, Some(FollowOutcome::Stuck { subgoal, cause })) => {
+            format!("stuck at ({:.2}, {:.2}), {cause:?}", subgoal.x, subgoal.y)
+        }
+        (None, other) => format!("not reached ({other:?})"),
+    };
     let noise = noise.map_or("—".to_owned(), |n| format!("σ {} cm", n.sigma * 100.0));
     println!(
         "| {name} | {noise} | {} | {length:.2} m | {time} | {:.3} / {:.3} m | {:.3} m ({}) | {} | {} → {} |",

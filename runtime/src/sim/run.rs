@@ -17,16 +17,22 @@ pub const REPLAN_CELL: f64 = 0.05;
 
 /// A re-plan hook: on `Stuck`, block a disc of [`STUCK_OBSTACLE_RADIUS`] at the subgoal and the
 /// cells around every point of the latest scan (both kept for later re-plans), then plan from
-/// the robot to the goal on the grid.
+/// the robot to the goal on the grid, with a 5 cm margin if the scene allows one and with none
+/// otherwise.
 pub fn grid_replan_hook(
     world: &SimWorld,
     robot_radius: f64,
 ) -> impl FnMut(&StuckEvent<'_>) -> Option<Vec<Vec2>> {
-    let mut replanner = GridReplanner::new(world, robot_radius, 0.05, REPLAN_CELL);
+    let mut with_margin = GridReplanner::new(world, robot_radius, 0.05, REPLAN_CELL);
+    let mut without_margin = GridReplanner::new(world, robot_radius, 0.0, REPLAN_CELL);
     move |event: &StuckEvent<'_>| {
-        replanner.add_obstacle_disc(event.subgoal, STUCK_OBSTACLE_RADIUS);
-        replanner.add_observed_points(event.scan_points_map);
-        replanner.plan(event.pose.position, event.goal)
+        for replanner in [&mut with_margin, &mut without_margin] {
+            replanner.add_obstacle_disc(event.subgoal, STUCK_OBSTACLE_RADIUS);
+            replanner.add_observed_points(event.scan_points_map);
+        }
+        with_margin
+            .plan(event.pose.position, event.goal)
+            .or_else(|| without_margin.plan(event.pose.position, event.goal))
     }
 }
 
