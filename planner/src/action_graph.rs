@@ -1495,4 +1495,75 @@ mod tests {
         );
         assert!(check_plan(&world, &knowledge, best.plan.as_ref().unwrap()).is_ok());
     }
+
+    #[test]
+    fn state_cap_gives_clear_error_not_hang() {
+        let world = crate::synthetic::wdag_cafe(12, 1);
+        let params = ActionGraphParams {
+            max_states: 50,
+            ..ActionGraphParams::default()
+        };
+        let error = ActionGraph::build(&world, &Knowledge::wdag(), &params).unwrap_err();
+        assert_eq!(error, ActionGraphBuildError::TooManyStates { cap: 50 });
+        assert!(error.to_string().contains("--max-states"), "{error}");
+        // The lazy search reaches the goal well inside the same cap.
+        let (graph, result) = ActionGraph::plan_lazy(&world, &Knowledge::wdag(), &params).unwrap();
+        assert!(graph.layers.len() <= 50);
+        assert!(result.best.is_some());
+    }
+
+    #[test]
+    fn goal_scene_with_unknown_relation_or_name_fails() {
+        let mut world = corridor(r#""mobile_base", "manipulator""#, "", false, false);
+        world.task.goal_scene = vec![crate::world::GoalFact {
+            subject: "chair1".to_owned(),
+            relation: "under".to_owned(),
+            object: "table".to_owned(),
+        }];
+        let error =
+            ActionGraph::build(&world, &Knowledge::wdag(), &ActionGraphParams::default()).unwrap_err();
+        assert_eq!(
+            error,
+            ActionGraphBuildError::UnknownGoalRelation {
+                index: 0,
+                relation: "under".to_owned()
+            }
+        );
+        world.task.goal_scene[0].relation = "in".to_owned();
+        world.task.goal_scene[0].object = "sofa".to_owned();
+        let error =
+            ActionGraph::build(&world, &Knowledge::wdag(), &ActionGraphParams::default()).unwrap_err();
+        assert_eq!(
+            error,
+            ActionGraphBuildError::UnknownGoalName {
+                index: 0,
+                name: "sofa".to_owned()
+            }
+        );
+    }
+
+    #[test]
+    fn goal_scene_alone_ends_where_the_action_made_it_true() {
+        // Push the chair under a table: the goal is the scene, not a place.
+        let text = r#"{ "name": "tuck", "map": { "min": [0.0, 0.0], "max": [5.0, 4.0] },
+  "objects": [ { "id": "table1", "label": "table", "pose": [2.5, 2.0, 0.0], "shape": { "rect": [0.8, 0.8] } },
+               { "id": "chair1", "label": "chair", "pose": [2.5, 1.4, 0.0], "shape": { "rect": [0.45, 0.45] } } ],
+  "robot": { "footprint": { "circle": 0.2 }, "subsystems": ["mobile_base", "manipulator"], "pose": [0.6, 0.6, 0.0] },
+  "task": { "goal_scene": [["chair1", "in", "table1"]] } }"#;
+        let world = parse_scenario(text, Path::new("tuck.json")).unwrap();
+        let knowledge = Knowledge::wdag();
+        let graph = ActionGraph::build(&world, &knowledge, &ActionGraphParams::default()).unwrap();
+        let result = graph.plan();
+        assert_eq!(
+            result.strategies.len(),
+            1,
+            "only the state with the chair tucked is a goal"
+        );
+        let plan = result.best_plan().unwrap();
+        let last = plan.steps.last().unwrap();
+        assert!(
+            matches!(last, PlanStep::Action { instance, .. } if knowledge.actions[instance.action].label == "push")
+        );
+        assert!(check_plan(&world, &knowledge, plan).is_ok());
+    }
 }

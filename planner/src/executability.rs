@@ -6,7 +6,7 @@
 //! use the action, the instance's conditions hold in the current state, the robot stands within
 //! the action distance (plus [`POSITION_TOLERANCE`]) of the target, and nothing but the target
 //! is on the line from the robot to it. The action's effect then changes the state. The plan
-//! must end at the goal.
+//! must end at the goal position and in a state whose scene graph contains the goal scene.
 
 use crate::action_graph::{collision_world, line_of_sight_exceptions, Plan, PlanStep};
 use crate::geometry::{ObstacleKey, Point};
@@ -165,6 +165,13 @@ pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<W
         if (goal - position).norm() > POSITION_TOLERANCE {
             return Err(ExecutionFailure::GoalMissed);
         }
+    }
+    // A goal scene that names nothing known cannot hold.
+    let scene_holds = crate::action_graph::resolve_goal_facts(world)
+        .map(|facts| facts.iter().all(|f| f.holds(world, &state)))
+        .unwrap_or(false);
+    if !scene_holds {
+        return Err(ExecutionFailure::GoalMissed);
     }
     Ok(state)
 }

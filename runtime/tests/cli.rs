@@ -10,6 +10,7 @@
 //! - `knowledge`: `--knowledge` with the documented file, a bad file, `wdag`, and a scenario that
 //!   names its knowledge file relative to itself.
 //! - `help`: `--help` on the binary and on `plan`.
+//! - `wdag`: `--method tamp/namo`, `--lazy` and `--max-states` on the WDAG fixtures.
 //!
 //! Exit codes (runtime/src/main.rs): 0 success, 1 bad input, 2 no strategy reaches the goal.
 
@@ -853,5 +854,38 @@ mod help {
         ] {
             assert!(run.stdout.contains(option), "`{option}` missing:\n{}", run.stdout);
         }
+    }
+}
+
+mod wdag {
+    use super::*;
+
+    #[test]
+    fn comparison_methods_report_their_name_and_an_executable_plan_works() {
+        for method in ["tamp", "namo", "action-graph"] {
+            let report = plan_json(&scenario_path("wdag-exp2-1"), &["--method", method], 0);
+            assert_eq!(field(&report, "method"), &Value::String(method.to_owned()));
+            assert_eq!(
+                field(&report, "best")["executable"],
+                Value::Bool(true),
+                "{method}"
+            );
+        }
+    }
+
+    #[test]
+    fn lazy_reports_one_strategy_with_the_eager_cost_works() {
+        let eager = plan_json(&scenario_path("wdag-exp1"), &[], 0);
+        let lazy = plan_json(&scenario_path("wdag-exp1"), &["--lazy"], 0);
+        assert_eq!(field(&lazy, "strategies").as_array().unwrap().len(), 1);
+        assert_eq!(field(&lazy, "best")["cost"], field(&eager, "best")["cost"]);
+        assert!(field(&lazy, "layers").as_u64() < field(&eager, "layers").as_u64());
+    }
+
+    #[test]
+    fn state_cap_exceeded_names_the_cap_fails() {
+        let run = astron(&["plan", &scenario_path("wdag-exp1"), "--max-states", "10"]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        assert!(run.stderr.contains("more than 10 world states"), "{}", run.stderr);
     }
 }
