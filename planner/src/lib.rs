@@ -54,6 +54,8 @@ pub mod knowledge;
 pub mod methods;
 /// The movement graph from a generalized Voronoi diagram (§2.3.2).
 pub mod movement;
+/// The multimodal potential field: approaching people, grid A*, action positions (chapter 4).
+pub mod mpf;
 /// An independent reference planner: true shortest paths for judging the movement graph's paths.
 pub mod reference;
 /// Scenario files: strict parsing and validation into a [`world::World`].

@@ -1,0 +1,559 @@
+//! 8-connected grid A* over the potential field (§4.6.3), with buffers that are allocated once.
+//!
+//! **Step cost.** The dissertation's step cost C·(P(m) − P(n)) telescopes: every path from start
+//! to goal costs P(goal) − P(start), and steps can be negative (DESIGN.md §7). This search uses
+//!
+//! ```text
+//! cost(n → m) = len(n, m) · (1 + C · max(0, P(m) − P_min))
+//! ```
+//!
+//! with `len` the step length in metres (one cell or √2 cells), P_min the field's minimum over
+//! free cells (the destination's value) and C the weight of the potential: never negative,
+//! never below the step length, and lower along low potential (away from obstacles, towards the
+//! people). The heuristic is the octile distance in metres, a lower bound of every path's cost,
+//! so A* returns a cheapest path. It is consistent, so no node is expanded twice.
+//!
+//! Moves: the 8 neighbours; a diagonal move needs both cells it passes beside to be free (no
+//! corner cutting). The outermost ring of cells is never entered. Ties in the open list are
+//! broken by the lower cell index, so the path is the same bit for bit on every run.
+
+use crate::geometry::Point;
+use crate::mpf::grid::{CellIndex, Grid};
+
+/// Default weight C of the potential in the step cost.
+pub const DEFAULT_STEP_COST_WEIGHT: f64 = 1.0;
+
+const NO_PARENT: u32 = u32::MAX;
+
+/// The step-cost parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepCost {
+    /// Weight C of the potential.
+    pub weight: f64,
+    /// P_min: the potential that costs nothing extra (the field's minimum over free cells).
+    pub minimum: f64,
+}
+
+impl StepCost {
+    /// The cost of a step of `length` metres into a cell of potential `potential`.
+    #[inline]
+    pub fn step(&self, length: f64, potential: f64) -> f64 {
+        length * (1.0 + self.weight * (potential - self.minimum).max(0.0))
+    }
+}
+
+/// What the caller knows about where the potential is low, for a stronger admissible
+/// heuristic: every cell whose centre is at least `radius` from every one of `centres` has
+/// potential at least `potential_floor` (in the approach field: beyond every person's cut-off
+/// the field is the obstacle potential, never negative).
+///
+/// Then each step into such a cell costs at least `len · (1 + C·(floor − P_min))`, and a path
+/// from a cell at distance D from the nearest disc crosses at least D − √2·cell of them before
+/// it enters a disc, so `h = octile + C·(floor − P_min)·max(0, D − √2·cell)` is still a lower
+/// bound (and consistent); far from the people it is nearly exact, and A* expands far fewer
+/// cells than with the octile distance alone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeuristicBound<'a> {
+    /// Centres of the discs outside which the floor holds.
+    pub centres: &'a [Point],
+    /// Radius of the discs, metres.
+    pub radius: f64,
+    /// The potential's lower bound outside the discs.
+    pub potential_floor: f64,
+}
+
+/// Why no path was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum PathSearchError {
+    /// The buffers were made for a grid of another size, or the field slices do not match it.
+    #[error("the path search was made for {expected} cells, the grid has {actual}")]
+    GridMismatch {
+        /// Cells the search was made for.
+        expected: usize,
+        /// Cells given.
+        actual: usize,
+    },
+    /// The start cell is outside the grid or on its outermost ring.
+    #[error("the start cell {0} is outside the grid's interior")]
+    StartOutside(CellIndex),
+    /// The goal cell is blocked, on the outermost ring, or outside the grid.
+    #[error("the goal cell {0} is blocked")]
+    GoalBlocked(CellIndex),
+    /// No free path joins start and goal.
+    #[error("no free path joins the start and the goal")]
+    Unreachable,
+}
+
+/// An open-list entry: the cell's f = g + h when it was pushed. Ordered so that std's max-heap
+/// pops the least f first, ties to the lower cell index.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Entry {
+    estimate: f64,
+    cell: u32,
+}
+
+impl Eq for Entry {}
+
+impl Ord for Entry {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other
+            .estimate
+            .total_cmp(&self.estimate)
+            .then_with(|| other.cell.cmp(&self.cell))
+    }
+}
+
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// Search state of one cell, kept together so a relaxation touches one cache line.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    cost_to_reach: f64,
+    parent: u32,
+    /// The search generation that last touched the node; older values mean "unseen".
+    stamp: u32,
+    closed: bool,
+}
+
+/// A reusable A* search over grids of one size.
+///
+/// The open list is a binary heap with lazy deletion (an improved cell is pushed again and the
+/// stale entry skipped when popped). Each cell is improved at most once per neighbour, so the
+/// heap never holds more than 8 entries per cell plus one; that capacity is reserved up front
+/// and a search never allocates.
+///
+/// ```
+/// use planner::geometry::{Aabb, Point};
+/// use planner::mpf::astar::{PathSearch, StepCost};
+/// use planner::mpf::grid::Grid;
+///
+/// let map = Aabb { min: Point::new(0.0, 0.0), max: Point::new(1.0, 1.0) };
+/// let grid = Grid::covering(&map, 0.1).unwrap();
+/// let (potential, blocked) = (vec![0.0; grid.len()], vec![false; grid.len()]);
+/// let mut search = PathSearch::new(grid.len());
+/// let cost = StepCost { weight: 1.0, minimum: 0.0 };
+/// let length = search.search(&grid, &potential, &blocked, cost, grid.index(1, 1), grid.index(4, 1)).unwrap();
+/// assert!((length - 0.3).abs() < 1e-12);
+/// assert_eq!(search.path().len(), 4);
+/// ```
+#[derive(Debug, Clone)]
+pub struct PathSearch {
+    generation: u32,
+    nodes: Vec<Node>,
+    open: std::collections::BinaryHeap<Entry>,
+    path: Vec<u32>,
+    expanded: usize,
+}
+
+impl PathSearch {
+    /// Buffers for grids of `cells` cells.
+    pub fn new(cells: usize) -> Self {
+        Self {
+            generation: 0,
+            nodes: vec![
+                Node {
+                    cost_to_reach: 0.0,
+                    parent: NO_PARENT,
+                    stamp: 0,
+                    closed: false,
+                };
+                cells
+            ],
+            open: std::collections::BinaryHeap::with_capacity(8 * cells + 1),
+            path: Vec::with_capacity(cells),
+            expanded: 0,
+        }
+    }
+
+    /// The cells of the last path found, start first.
+    pub fn path(&self) -> &[u32] {
+        &self.path
+    }
+
+    /// How many cells the last search expanded.
+    pub fn expanded(&self) -> usize {
+        self.expanded
+    }
+
+    /// A cheapest path from `start` to `goal` on `grid` with the step cost `cost` over
+    /// `potential`, never entering `blocked` cells (the start may be blocked: the robot may
+    /// begin inside an inflated obstacle and leave it). Returns the path's cost; the path is
+    /// [`PathSearch::path`].
+    pub fn search(
+        &mut self,
+        grid: &Grid,
+        potential: &[f64],
+        blocked: &[bool],
+        cost: StepCost,
+        start: CellIndex,
+        goal: CellIndex,
+    ) -> Result<f64, PathSearchError> {
+        self.search_bounded(grid, potential, blocked, cost, start, goal, None)
+    }
+
+    /// [`PathSearch::search`] with the stronger heuristic a [`HeuristicBound`] allows; the
+    /// path's cost is the same (both heuristics are admissible), fewer cells are expanded.
+    #[allow(clippy::too_many_arguments)]
+    pub fn search_bounded(
+        &mut self,
+        grid: &Grid,
+        potential: &[f64],
+        blocked: &[bool],
+        cost: StepCost,
+        start: CellIndex,
+        goal: CellIndex,
+        bound: Option<&HeuristicBound<'_>>,
+    ) -> Result<f64, PathSearchError> {
+        let cells = self.nodes.len();
+        for actual in [grid.len(), potential.len(), blocked.len()] {
+            if actual != cells {
+                return Err(PathSearchError::GridMismatch {
+                    expected: cells,
+                    actual,
+                });
+            }
+        }
+        if start >= cells || grid.is_frame(start) {
+            return Err(PathSearchError::StartOutside(start));
+        }
+        if goal >= cells || grid.is_frame(goal) || (blocked[goal] && goal != start) {
+            return Err(PathSearchError::GoalBlocked(goal));
+        }
+        self.begin();
+        let generation = self.generation;
+        let columns = grid.columns;
+        let (last_column, last_row) = (grid.columns - 1, grid.rows - 1);
+        let (goal_column, goal_row) = grid.column_row(goal);
+        let resolution = grid.resolution;
+        let diagonal = std::f64::consts::SQRT_2 * resolution;
+        let octile = (std::f64::consts::SQRT_2 - 1.0) * resolution;
+        // The bound's extra cost per metre outside the discs; none when it would not help.
+        let (centres, radius, extra, slack) = match bound {
+            Some(bound) if !bound.centres.is_empty() => (
+                bound.centres,
+                bound.radius,
+                cost.weight * (bound.potential_floor - cost.minimum).max(0.0),
+                diagonal,
+            ),
+            _ => (&[][..], 0.0, 0.0, 0.0),
+        };
+        let origin = grid.origin;
+        let heuristic = |column: usize, row: usize| -> f64 {
+            let dx = column.abs_diff(goal_column) as f64;
+            let dy = row.abs_diff(goal_row) as f64;
+            let mut h = resolution * dx.max(dy) + octile * dx.min(dy);
+            if extra > 0.0 {
+                let x = origin.x + (column as f64 + 0.5) * resolution;
+                let y = origin.y + (row as f64 + 0.5) * resolution;
+                let mut nearest = f64::INFINITY;
+                for centre in centres {
+                    let (ex, ey) = (x - centre.x, y - centre.y);
+                    nearest = nearest.min(ex * ex + ey * ey);
+                }
+                let outside = nearest.sqrt() - radius - slack;
+                if outside > 0.0 {
+                    h += extra * outside;
+                }
+            }
+            h
+        };
+        let (start_column, start_row) = grid.column_row(start);
+        self.nodes[start] = Node {
+            cost_to_reach: 0.0,
+            parent: NO_PARENT,
+            stamp: generation,
+            closed: false,
+        };
+        self.open.push(Entry {
+            estimate: heuristic(start_column, start_row),
+            cell: start as u32,
+        });
+
+        while let Some(Entry { cell: node, .. }) = self.open.pop() {
+            let node_index = node as usize;
+            if self.nodes[node_index].closed {
+                continue; // a stale entry of a cell improved after it was pushed
+            }
+            self.nodes[node_index].closed = true;
+            if node_index == goal {
+                let total = self.nodes[node_index].cost_to_reach;
+                let mut cell = node;
+                while cell != NO_PARENT {
+                    self.path.push(cell);
+                    cell = self.nodes[cell as usize].parent;
+                }
+                self.path.reverse();
+                return Ok(total);
+            }
+            self.expanded += 1;
+            let (column, row) = (node_index % columns, node_index / columns);
+            let base_cost = self.nodes[node_index].cost_to_reach;
+            // The node is never on the frame, so every neighbour index exists; a neighbour on
+            // the frame is not free. A diagonal needs both straight cells beside it free.
+            let east = column + 1 < last_column && !blocked[node_index + 1];
+            let west = column > 1 && !blocked[node_index - 1];
+            let north = row + 1 < last_row && !blocked[node_index + columns];
+            let south = row > 1 && !blocked[node_index - columns];
+            let moves = [
+                (east, node_index + 1, column + 1, row, resolution),
+                (west, node_index - 1, column - 1, row, resolution),
+                (north, node_index + columns, column, row + 1, resolution),
+                (south, node_index - columns, column, row - 1, resolution),
+                (
+                    east && north,
+                    node_index + columns + 1,
+                    column + 1,
+                    row + 1,
+                    diagonal,
+                ),
+                (
+                    west && north,
+                    node_index + columns - 1,
+                    column - 1,
+                    row + 1,
+                    diagonal,
+                ),
+                (
+                    east && south,
+                    node_index - columns + 1,
+                    column + 1,
+                    row - 1,
+                    diagonal,
+                ),
+                (
+                    west && south,
+                    node_index - columns - 1,
+                    column - 1,
+                    row - 1,
+                    diagonal,
+                ),
+            ];
+            for (free, next, next_column, next_row, length) in moves {
+                if !free || blocked[next] {
+                    continue;
+                }
+                let reached = base_cost + cost.step(length, potential[next]);
+                let neighbour = &mut self.nodes[next];
+                if neighbour.stamp == generation && (neighbour.closed || reached >= neighbour.cost_to_reach) {
+                    continue;
+                }
+                *neighbour = Node {
+                    cost_to_reach: reached,
+                    parent: node,
+                    stamp: generation,
+                    closed: false,
+                };
+                self.open.push(Entry {
+                    estimate: reached + heuristic(next_column, next_row),
+                    cell: next as u32,
+                });
+            }
+        }
+        Err(PathSearchError::Unreachable)
+    }
+
+    fn begin(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            for node in &mut self.nodes {
+                node.stamp = 0;
+            }
+            self.generation = 1;
+        }
+        self.open.clear();
+        self.path.clear();
+        self.expanded = 0;
+    }
+}
+
+/// Simplifies a grid path into a polyline: `start` (the robot's own position) first, then the
+/// cell centres Ramer–Douglas–Peucker keeps at `tolerance` metres, the last cell's centre last.
+/// `keep` and `stack` are scratch buffers (cleared here; no allocation once they have the
+/// path's length as capacity).
+pub fn simplify_path(
+    grid: &Grid,
+    cells: &[u32],
+    start: Point,
+    tolerance: f64,
+    keep: &mut Vec<bool>,
+    stack: &mut Vec<(usize, usize)>,
+    out: &mut Vec<Point>,
+) {
+    out.clear();
+    keep.clear();
+    stack.clear();
+    if cells.is_empty() {
+        return;
+    }
+    let point = |i: usize| {
+        if i == 0 {
+            start
+        } else {
+            grid.centre(cells[i] as usize)
+        }
+    };
+    keep.resize(cells.len(), false);
+    keep[0] = true;
+    keep[cells.len() - 1] = true;
+    if cells.len() > 2 {
+        stack.push((0, cells.len() - 1));
+    }
+    while let Some((first, last)) = stack.pop() {
+        let (a, b) = (point(first), point(last));
+        let direction = b - a;
+        let length = direction.norm();
+        let mut worst = (0.0, first);
+        for i in first + 1..last {
+            let offset = point(i) - a;
+            let distance = if length > 0.0 {
+                (direction.x * offset.y - direction.y * offset.x).abs() / length
+            } else {
+                offset.norm()
+            };
+            if distance > worst.0 {
+                worst = (distance, i);
+            }
+        }
+        if worst.0 > tolerance {
+            keep[worst.1] = true;
+            if worst.1 - first > 1 {
+                stack.push((first, worst.1));
+            }
+            if last - worst.1 > 1 {
+                stack.push((worst.1, last));
+            }
+        }
+    }
+    for (i, kept) in keep.iter().enumerate() {
+        if *kept {
+            out.push(point(i));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Aabb;
+
+    fn grid(columns: usize, rows: usize) -> Grid {
+        let map = Aabb {
+            min: Point::new(0.0, 0.0),
+            max: Point::new(columns as f64 * 0.1, rows as f64 * 0.1),
+        };
+        Grid::covering(&map, 0.1).unwrap()
+    }
+
+    #[test]
+    fn open_grid_path_costs_the_octile_distance() {
+        let grid = grid(12, 8);
+        let (potential, blocked) = (vec![0.0; grid.len()], vec![false; grid.len()]);
+        let mut search = PathSearch::new(grid.len());
+        let cost = StepCost {
+            weight: 2.0,
+            minimum: 0.0,
+        };
+        let total = search
+            .search(
+                &grid,
+                &potential,
+                &blocked,
+                cost,
+                grid.index(1, 1),
+                grid.index(9, 4),
+            )
+            .unwrap();
+        assert!((total - 0.1 * (5.0 + 3.0 * std::f64::consts::SQRT_2)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn wall_forces_a_detour_without_corner_cutting() {
+        let grid = grid(10, 10);
+        let mut blocked = vec![false; grid.len()];
+        for row in 0..8 {
+            blocked[grid.index(5, row)] = true;
+        }
+        let potential = vec![0.0; grid.len()];
+        let mut search = PathSearch::new(grid.len());
+        let cost = StepCost {
+            weight: 1.0,
+            minimum: 0.0,
+        };
+        search
+            .search(
+                &grid,
+                &potential,
+                &blocked,
+                cost,
+                grid.index(2, 2),
+                grid.index(7, 2),
+            )
+            .unwrap();
+        for pair in search.path().windows(2) {
+            let (a, b) = (
+                grid.column_row(pair[0] as usize),
+                grid.column_row(pair[1] as usize),
+            );
+            assert!(!blocked[pair[1] as usize]);
+            if a.0 != b.0 && a.1 != b.1 {
+                assert!(!blocked[grid.index(b.0, a.1)] && !blocked[grid.index(a.0, b.1)]);
+            }
+        }
+        assert!(search.path().iter().any(|&c| grid.column_row(c as usize).1 == 8));
+    }
+
+    #[test]
+    fn enclosed_goal_is_unreachable_and_blocked_goal_is_an_error() {
+        let grid = grid(10, 10);
+        let mut blocked = vec![false; grid.len()];
+        for (column, row) in [(6, 5), (7, 5), (8, 5), (6, 6), (8, 6), (6, 7), (7, 7), (8, 7)] {
+            blocked[grid.index(column, row)] = true;
+        }
+        let potential = vec![0.0; grid.len()];
+        let mut search = PathSearch::new(grid.len());
+        let cost = StepCost {
+            weight: 1.0,
+            minimum: 0.0,
+        };
+        let goal = grid.index(7, 6);
+        assert_eq!(
+            search.search(&grid, &potential, &blocked, cost, grid.index(2, 2), goal),
+            Err(PathSearchError::Unreachable)
+        );
+        assert_eq!(
+            search.search(
+                &grid,
+                &potential,
+                &blocked,
+                cost,
+                grid.index(2, 2),
+                grid.index(6, 5)
+            ),
+            Err(PathSearchError::GoalBlocked(grid.index(6, 5)))
+        );
+        assert_eq!(
+            search.search(&grid, &potential, &blocked, cost, 0, goal),
+            Err(PathSearchError::StartOutside(0))
+        );
+    }
+
+    #[test]
+    fn simplified_path_keeps_the_ends_and_the_corner() {
+        let grid = grid(10, 10);
+        let cells: Vec<u32> = [(1, 1), (2, 1), (3, 1), (4, 1), (4, 2), (4, 3), (4, 4)]
+            .iter()
+            .map(|&(c, r)| grid.index(c, r) as u32)
+            .collect();
+        let (mut keep, mut stack, mut out) = (Vec::new(), Vec::new(), Vec::new());
+        let start = Point::new(0.14, 0.16);
+        simplify_path(&grid, &cells, start, 0.05, &mut keep, &mut stack, &mut out);
+        assert_eq!(out.len(), 3);
+        assert_eq!(out[0], start);
+        assert!((out[1] - grid.centre(grid.index(4, 1))).norm() < 1e-12);
+        assert!((out[2] - grid.centre(grid.index(4, 4))).norm() < 1e-12);
+    }
+}
