@@ -4,3 +4,23 @@
 //! Every type that crosses a process boundary lives here so every process agrees on its name.
 //! The wire types are built by the runtime issue; this crate holds their room in the layout of
 //! DESIGN.md §1.
+//!
+//! [`tracking`] turns per-frame body-joint observations into tracked people with a recognition
+//! reliability (eq. 4.1, 4.2) for the multimodal potential field:
+//!
+//! ```
+//! use perception_bridge::tracking::{Joint, PersonObservation, PersonTracker, TrackerParams, JOINT_COUNT};
+//! use planner::geometry::Point;
+//!
+//! let joint = Joint { position_map: [2.0, 1.0, 1.0], confidence: 0.9 };
+//! let observation = PersonObservation { stamp_ns: 0, joints: [joint; JOINT_COUNT] };
+//! let mut tracker = PersonTracker::new(TrackerParams::default(), &[Point::new(2.0, 1.6)]);
+//! let id = tracker.observe(&observation, &Point::new(0.0, 1.0)).unwrap();
+//! let track = tracker.track(id).unwrap();
+//! assert!((track.held_reliability - 0.9 / (1.0 + 0.285 * 4.0)).abs() < 1e-12);
+//! // 0.5 s later, unseen: r = sqrt(r0² − 0.8 · 0.5) (eq. 4.2), or 0 and dropped.
+//! assert!(track.reliability_at(500_000_000) < track.held_reliability);
+//! ```
+
+/// Person tracking: recognition reliability, position filter, orientation, decay.
+pub mod tracking;
