@@ -77,7 +77,7 @@ impl HeadingSet {
 
 /// Largest growth of the disc radius allowed when merging neighbouring beams, metres (see
 /// [`FreeDistances::add_scan`]).
-pub const MERGE_TOLERANCE: f64 = 0.004;
+pub const MERGE_TOLERANCE: f64 = 0.01;
 
 /// A run of neighbouring beams merged into one point.
 #[derive(Debug, Clone, Copy)]
