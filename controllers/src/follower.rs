@@ -1186,6 +1186,68 @@ mod tests {
     }
 
     #[test]
+    fn subgoal_stays_within_arc_limit_round_a_thin_obstacle() {
+        // Up 0.6 m, across 0.2 m, down 0.8 m: round the end of a thin wall, all inside 0.9 m.
+        let path = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.0, 0.6),
+            Vec2::new(0.2, 0.6),
+            Vec2::new(0.2, -0.2),
+        ];
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&path, None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        let out = follower
+            .step(&input(
+                0.0,
+                Pose2::new(0.0, 0.0, PI / 2.0),
+                VelocityCommand::ZERO,
+                scan.scan(),
+            ))
+            .unwrap();
+        // 1.2 m of path from the robot's projection (the start): on the way down, at y = 0.2,
+        // not at the far end behind the wall.
+        assert!(
+            out.subgoal_map.distance(Vec2::new(0.2, 0.2)) < 1e-9,
+            "{:?}",
+            out.subgoal_map
+        );
+    }
+
+    #[test]
+    fn narrow_corridor_switches_to_path_tracking() {
+        // Walls 0.26 m either side of the path: no heading keeps the 10 cm margin.
+        let mut scan = ScanBuffer::open(20.0);
+        for degree in -180..180i32 {
+            let angle = f64::from(degree).to_radians();
+            if angle.sin().abs() > 0.05 {
+                let range = (0.26 / angle.sin().abs()).min(20.0);
+                scan.set(degree..=degree, range as f32);
+            }
+        }
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&straight_path(), None).unwrap();
+        // 3 cm left of the path, facing along it.
+        let pose = Pose2::new(1.0, 0.03, 0.0);
+        let mut velocity = VelocityCommand::ZERO;
+        let mut out = None;
+        for k in 0..10 {
+            let step = follower
+                .step(&input(k as f64 * 0.05, pose, velocity, scan.scan()))
+                .unwrap();
+            velocity = step.command;
+            out = Some(step);
+        }
+        let out = out.unwrap();
+        assert!(out.membership < FollowerParams::default().tracking_membership);
+        // Pure pursuit of the path point 0.2 m ahead of the projection (the fuzzy choice would
+        // aim at the subgoal 0.9 m ahead, atan2(-0.03, 0.9)), and a creep.
+        assert!((out.heading - (-0.03f64).atan2(0.2)).abs() < 1e-9, "{out:?}");
+        assert!(out.command.vx > 0.0);
+        assert!(out.command.vx <= 0.3 * FollowerParams::default().limits.max_vx + 1e-9);
+    }
+
+    #[test]
     fn single_point_path_is_a_goal() {
         let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
         follower.set_path(&[Vec2::new(0.5, 0.0)], None).unwrap();
