@@ -564,6 +564,8 @@ struct Builder<'a> {
     settled: Vec<usize>,
     /// Per layer: its action positions not yet turned into action edges.
     pending: Vec<Vec<(usize, usize)>>,
+    /// Per layer: its collision world.
+    collisions: Vec<CollisionWorld>,
     /// Per layer: the triangulation of its settled nodes.
     triangulations: BTreeMap<usize, NodeTriangulation>,
 }
@@ -618,6 +620,7 @@ impl<'a> Builder<'a> {
             },
             layer_of_state: BTreeMap::new(),
             settled: Vec::new(),
+            collisions: Vec::new(),
             pending: Vec::new(),
             triangulations: BTreeMap::new(),
         };
@@ -681,6 +684,7 @@ impl<'a> Builder<'a> {
         self.graph.layers.push(layer);
         self.layer_of_state.insert(state, index);
         self.triangulations.insert(index, triangulation);
+        self.collisions.push(collision);
         Ok(index)
     }
 
@@ -727,7 +731,7 @@ impl<'a> Builder<'a> {
             .entry(layer_index)
             .or_insert_with(|| NodeTriangulation::new(&layer.nodes[..settled]));
         let node = push_node(layer, position, NodeKind::ActionResult(instance_id));
-        let collision = collision_world(self.world, &layer.state);
+        let collision = &self.collisions[layer_index];
         let mut targets: Vec<usize> = triangulation
             .neighbours_if_inserted(&position)
             .into_iter()

@@ -239,8 +239,10 @@ impl MethodGraph {
             if let Some(mut plan) = strategy.plan.take() {
                 if self.method == Method::PriorOnly {
                     plan = self.insert_crossing_actions(&self.model, plan);
-                    strategy.changes = plan_changes(&self.model, knowledge, &plan);
                 }
+                // The changes of the plan found, in its order (a layer reached in several ways
+                // keeps the changes of whichever way made it first).
+                strategy.changes = plan_changes(&self.model, knowledge, &plan);
                 let plan = shorten_plan(&self.model, knowledge, &plan);
                 strategy.cost = Some(plan.cost);
                 strategy.plan = Some(plan);
