@@ -10,11 +10,12 @@
 //!
 //! ```
 //! use perception_bridge::tracking::{Joint, PersonObservation, PersonTracker, TrackerParams, JOINT_COUNT};
-//! use planner::geometry::Point;
+//! use planner::geometry::{Point, Pose, Shape};
 //!
 //! let joint = Joint { position_map: [2.0, 1.0, 1.0], confidence: 0.9 };
 //! let observation = PersonObservation { stamp_ns: 0, joints: [joint; JOINT_COUNT] };
-//! let mut tracker = PersonTracker::new(TrackerParams::default(), &[Point::new(2.0, 1.6)]);
+//! let table = (Shape::Rect { length: 1.2, width: 0.6 }, Pose::new(2.0, 1.8, 0.0));
+//! let mut tracker = PersonTracker::new(TrackerParams::default(), &[table]);
 //! let id = tracker.observe(&observation, &Point::new(0.0, 1.0)).unwrap();
 //! let track = tracker.track(id).unwrap();
 //! assert!((track.held_reliability - 0.9 / (1.0 + 0.285 * 4.0)).abs() < 1e-12);

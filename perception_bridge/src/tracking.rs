@@ -10,8 +10,9 @@
 //! - **position**: the confidence-weighted mean of the detected joints, filtered by a Kalman
 //!   filter with a static motion model (the person is assumed to stay; the process noise lets a
 //!   walking person be followed);
-//! - **orientation**: towards the nearest table within reach (a seated or standing customer
-//!   faces their table), otherwise perpendicular to the shoulder line, otherwise unchanged.
+//! - **orientation**: towards the nearest point of the nearest table's outline within reach (a
+//!   seated or standing customer faces their table), otherwise perpendicular to the shoulder
+//!   line, otherwise unchanged.
 //!
 //! Between observations the held reliability decays, dr/dt = −0.4 / r, so
 //! r(t) = sqrt(r₀² − 0.8 t) (eq. 4.2); a new observation replaces the held reliability only if it
@@ -21,7 +22,7 @@
 //! is rejected with an [`ObservationError`] and counted ([`RejectionCounts`]), never a panic.
 //! The tracker has a fixed capacity and does not allocate.
 
-use planner::geometry::{Point, Pose};
+use planner::geometry::{Point, Pose, Shape, Vector};
 use planner::mpf::field::PersonEstimate;
 
 /// Joints per person (OpenPose BODY_25).
@@ -231,6 +232,32 @@ impl Track {
     }
 }
 
+/// The point of the outline of `shape` at `pose` nearest to `point` (outside the shape); the
+/// shape's centre when `point` is inside.
+pub fn nearest_outline_point(shape: &Shape, pose: &Pose, point: &Point) -> Point {
+    let offset = point - pose.position;
+    match *shape {
+        Shape::Circle { radius } => {
+            let distance = offset.norm();
+            if distance <= radius || distance == 0.0 {
+                pose.position
+            } else {
+                pose.position + offset * (radius / distance)
+            }
+        }
+        Shape::Rect { length, width } => {
+            let (sin, cos) = pose.yaw.sin_cos();
+            let local = (cos * offset.x + sin * offset.y, -sin * offset.x + cos * offset.y);
+            let (half_x, half_y) = (0.5 * length, 0.5 * width);
+            if local.0.abs() <= half_x && local.1.abs() <= half_y {
+                return pose.position;
+            }
+            let (x, y) = (local.0.clamp(-half_x, half_x), local.1.clamp(-half_y, half_y));
+            pose.position + Vector::new(cos * x - sin * y, sin * x + cos * y)
+        }
+    }
+}
+
 fn seconds_between(earlier_ns: u64, later_ns: u64) -> f64 {
     later_ns.saturating_sub(earlier_ns) as f64 * 1e-9
 }
@@ -245,7 +272,7 @@ pub struct TrackerParams {
     pub measurement_sigma: f64,
     /// Growth of the position variance per second (the static model's process noise), m²/s.
     pub process_noise: f64,
-    /// A person faces the nearest table within this distance, metres.
+    /// A person faces the nearest table whose outline is within this distance, metres.
     pub table_reach: f64,
 }
 
@@ -255,7 +282,7 @@ impl Default for TrackerParams {
             gate: 0.8,
             measurement_sigma: 0.05,
             process_noise: 0.01,
-            table_reach: 1.5,
+            table_reach: 1.0,
         }
     }
 }
@@ -267,7 +294,7 @@ pub const MAX_TABLES: usize = 64;
 #[derive(Debug, Clone)]
 pub struct PersonTracker {
     params: TrackerParams,
-    tables: [Point; MAX_TABLES],
+    tables: [(Shape, Pose); MAX_TABLES],
     table_count: usize,
     tracks: [Option<Track>; MAX_TRACKS],
     next_id: TrackId,
@@ -275,9 +302,9 @@ pub struct PersonTracker {
 }
 
 impl PersonTracker {
-    /// A tracker that knows the table centres `tables` (the first [`MAX_TABLES`]).
-    pub fn new(params: TrackerParams, tables: &[Point]) -> Self {
-        let mut known = [Point::origin(); MAX_TABLES];
+    /// A tracker that knows the tables' outlines `tables` (the first [`MAX_TABLES`]).
+    pub fn new(params: TrackerParams, tables: &[(Shape, Pose)]) -> Self {
+        let mut known = [(Shape::Circle { radius: 0.0 }, Pose::new(0.0, 0.0, 0.0)); MAX_TABLES];
         let table_count = tables.len().min(MAX_TABLES);
         known[..table_count].copy_from_slice(&tables[..table_count]);
         Self {
@@ -416,15 +443,16 @@ impl PersonTracker {
     fn facing(&self, position: &Point, shoulder_yaw: Option<f64>, previous: f64) -> f64 {
         let nearest = self.tables[..self.table_count]
             .iter()
-            .map(|table| (table, (table - position).norm()))
+            .map(|(shape, pose)| nearest_outline_point(shape, pose, position))
+            .map(|point| (point, (point - position).norm()))
             .filter(|(_, distance)| *distance <= self.params.table_reach)
-            .fold(None, |best: Option<(&Point, f64)>, candidate| match best {
+            .fold(None, |best: Option<(Point, f64)>, candidate| match best {
                 Some(best) if best.1 <= candidate.1 => Some(best),
                 _ => Some(candidate),
             });
         match (nearest, shoulder_yaw) {
-            (Some((table, distance)), _) if distance > 1e-9 => {
-                (table.y - position.y).atan2(table.x - position.x)
+            (Some((point, distance)), _) if distance > 1e-9 => {
+                (point.y - position.y).atan2(point.x - position.x)
             }
             (_, Some(yaw)) => yaw,
             _ => previous,
@@ -637,10 +665,18 @@ mod tests {
 
     #[test]
     fn person_faces_the_nearest_table_else_their_shoulders() {
-        let tables = [Point::new(2.0, 2.0), Point::new(5.0, 5.0)];
+        let table = Shape::Rect {
+            length: 1.6,
+            width: 0.5,
+        };
+        let tables = [
+            (table, Pose::new(2.0, 2.0, 0.0)),
+            (table, Pose::new(5.0, 5.0, 0.0)),
+        ];
         let mut tracker = PersonTracker::new(TrackerParams::default(), &tables);
+        // Seated off the table's middle: faces the table's edge, not its centre.
         let seated = tracker
-            .observe(&person(2.0, 1.4, 0.9, 0.9, 0), &Point::origin())
+            .observe(&person(1.5, 1.4, 0.9, 0.9, 0), &Point::origin())
             .unwrap();
         let yaw = tracker.track(seated).unwrap().yaw;
         assert!(
