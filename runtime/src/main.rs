@@ -3,6 +3,7 @@
 //! Exit codes: 0 success; 1 bad input (the message names the file, the position and the field);
 //! 2 the planner found no strategy that reaches the goal.
 
+mod approach;
 mod report;
 mod svg;
 
@@ -29,6 +30,8 @@ struct Cli {
 enum Command {
     /// Build the action graph of a scenario and print every strategy and the best plan.
     Plan(PlanArgs),
+    /// Multimodal potential field of an approach task: destination, path, expected reliabilities.
+    Approach(approach::ApproachArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -99,6 +102,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Plan(args) => plan(&args),
+        Command::Approach(args) => approach::run(&args),
     };
     match result {
         Ok(Outcome::Reached) => ExitCode::SUCCESS,
