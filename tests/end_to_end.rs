@@ -485,7 +485,7 @@ mod wdag_exp2 {
     }
 
     #[test]
-    fn tidying_wdag_is_cheapest_and_all_plans_execute() {
+    fn tidying_wdag_carries_second_bottle_first_and_is_cheapest() {
         let (tamp, tamp_actions) = run("wdag-exp2-2", Method::Tamp);
         let (namo, namo_actions) = run("wdag-exp2-2", Method::Namo);
         let (wdag, wdag_actions) = run("wdag-exp2-2", Method::ActionGraph);
@@ -498,14 +498,30 @@ mod wdag_exp2 {
             tamp_actions,
             ["place bottle1", "pick_up bottle2", "place bottle2"]
         );
-        // namo puts the held bottle on the nearest table to clear the chair; the WDAG puts it
-        // on the table where the other bottle waits, next to the chair.
+        // namo frees its hand at the nearest table to push the chair, then carries bottle1 on.
         assert_eq!(
             namo_actions[..3],
             ["place bottle1", "push chair1", "pick_up bottle1"]
         );
-        assert_eq!(wdag_actions.len(), 6, "{wdag_actions:?}");
-        assert_eq!(wdag_actions[1], "push chair1");
+        // tamp and namo deliver the held bottle1 to table 4 before they fetch bottle2 ...
+        for (name, actions) in [("tamp", &tamp_actions), ("namo", &namo_actions)] {
+            let deliver_bottle1 = actions.iter().rposition(|a| a == "place bottle1").unwrap();
+            let fetch_bottle2 = actions.iter().position(|a| a == "pick_up bottle2").unwrap();
+            assert!(deliver_bottle1 < fetch_bottle2, "{name}: {actions:?}");
+        }
+        // ... the WDAG sets bottle1 down beside bottle2, pushes the chair, and carries bottle2
+        // first: it stands nearer the chair.
+        assert_eq!(
+            wdag_actions,
+            [
+                "place bottle1",
+                "push chair1",
+                "pick_up bottle2",
+                "place bottle2",
+                "pick_up bottle1",
+                "place bottle1"
+            ]
+        );
     }
 }
 
