@@ -494,48 +494,11 @@ impl ActionGraph {
         let mut hops = Vec::new();
         let mut current = goal;
         while let Some((previous, link)) = predecessor[current] {
-            hops.push((previous, current, link));
+            hops.push((locate(previous), locate(current), link));
             current = previous;
         }
         hops.reverse();
-        let position = |global: usize| {
-            let r = locate(global);
-            self.layers[r.layer].nodes[r.node]
-        };
-        let mut steps = Vec::new();
-        let mut path = vec![self.layers[self.start.layer].nodes[self.start.node]];
-        let mut length = 0.0;
-        for (from, to, link) in hops {
-            match link {
-                Link::Move => {
-                    let point = position(to);
-                    length += (point - position(from)).norm();
-                    path.push(point);
-                }
-                Link::Action(index) => {
-                    let edge = &self.action_edges[index];
-                    if path.len() > 1 {
-                        steps.push(PlanStep::Movement {
-                            path: std::mem::take(&mut path),
-                            cost: length,
-                        });
-                    }
-                    let at = position(from);
-                    path = vec![at];
-                    length = 0.0;
-                    steps.push(PlanStep::Action {
-                        instance: self.instances[edge.instance].clone(),
-                        at,
-                        cost: edge.cost,
-                    });
-                }
-            }
-        }
-        if path.len() > 1 {
-            steps.push(PlanStep::Movement { path, cost: length });
-        }
-        let cost = steps.iter().map(PlanStep::cost).sum();
-        Plan { steps, cost }
+        self.plan_from_hops(&hops)
     }
 }
 
