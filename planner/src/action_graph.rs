@@ -820,10 +820,9 @@ pub fn best_strategy(strategies: &[Strategy]) -> Option<usize> {
         .map(|(i, _, _)| i)
 }
 
-/// The collision world of a state; the object the robot holds is carried, never an obstacle.
+/// The collision world of a state (what the robot carries is no obstacle: it has no placed pose).
 pub fn collision_world(world: &World, state: &WorldState) -> CollisionWorld {
-    let held = world.robot.holding;
-    CollisionWorld::new(world.map, world.obstacles(state, |i| Some(i) == held))
+    world.collision_world(state)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -283,15 +283,6 @@ impl World {
         }
     }
 
-    /// True when a person sits on the chair in `state`.
-    pub fn chair_occupied(&self, chair: ObjectIndex, state: &WorldState) -> bool {
-        state
-            .placements
-            .iter()
-            .enumerate()
-            .any(|(i, p)| *p == Placement::In(chair) && self.objects[i].label == "person")
-    }
-
     /// The representative pose of an object in `state`; `None` when it is removed or carried.
     ///
     /// - free, or in / on the object the scenario put it in or on: the scenario pose;
