@@ -46,6 +46,16 @@ impl Canvas {
     }
 }
 
+/// Legend labels longer than the legend column end in an ellipsis.
+fn shorten_label(text: &str) -> String {
+    const MOST: usize = 44;
+    if text.chars().count() <= MOST {
+        text.to_owned()
+    } else {
+        text.chars().take(MOST - 1).chain(std::iter::once('…')).collect()
+    }
+}
+
 fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -97,7 +107,9 @@ pub fn render(
         min: world.map.min,
         max: world.map.max,
     };
-    let (width, height) = (canvas.width() + LEGEND_WIDTH, canvas.height().max(260.0));
+    // Tall enough for the legend too: a WDAG scene can have dozens of strategies.
+    let legend_height = 2.0 * MARGIN + 120.0 + 17.0 * result.strategies.len() as f64;
+    let (width, height) = (canvas.width() + LEGEND_WIDTH, canvas.height().max(legend_height));
     let mut svg = String::new();
     let _ = writeln!(
         svg,
@@ -217,6 +229,9 @@ pub fn render(
         let is_best = result.best == Some(index);
         let width = if is_best { 4.0 } else { 1.8 };
         let opacity = if is_best { 0.95 } else { 0.6 };
+        // Targets are drawn where they stand when the action happens (a bottle placed earlier
+        // in the plan is on its new table).
+        let mut state = world.initial_state();
         for step in &plan.steps {
             match step {
                 PlanStep::Movement { path, .. } => {
@@ -227,7 +242,10 @@ pub fn render(
                     );
                 }
                 PlanStep::Action { instance, at, .. } if is_best => {
-                    let target = world.objects[instance.target].pose.position;
+                    let target = world
+                        .placed_pose(instance.target, &state)
+                        .map_or(world.objects[instance.target].pose.position, |p| p.position);
+                    state = knowledge.apply(instance, &state).0;
                     let _ = writeln!(
                         svg,
                         r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-width="2" stroke-dasharray="2,2"/>"#,
@@ -315,7 +333,7 @@ pub fn render(
             r#"<rect x="{left:.1}" y="{:.1}" width="14" height="5" fill="{colour}"/><text x="{:.1}" y="{y:.1}">{}: {cost}{best}</text>"#,
             y - 6.0,
             left + 20.0,
-            escape(&name)
+            escape(&shorten_label(&name))
         );
     }
     y += 24.0;
