@@ -7,7 +7,8 @@
 //!   stencils are recomputed (the worst case);
 //! - `astar/ours/<cells>` against `astar/pathfinding/<cells>`: the path search alone on the same
 //!   cost grid (the field of the scene), same start, goal, step cost and heuristic; the setup
-//!   asserts both find the same cost.
+//!   asserts both find the same cost. `astar/ours_bounded/<cells>` adds the people-disc bound
+//!   the planning tick uses (`HeuristicBound`), same cost again.
 //!
 //! Run: `cargo bench -p planner --bench mpf`. BENCHMARKS.md reports the figures.
 
@@ -17,7 +18,7 @@ mod mpf_scene;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use pathfinding::num_traits::Zero;
 use planner::geometry::Vector;
-use planner::mpf::astar::{PathSearch, StepCost};
+use planner::mpf::astar::{HeuristicBound, PathSearch, StepCost};
 use planner::mpf::grid::Grid;
 
 /// Café sizes: 16 tables ≈ 40 000 cells, 80 tables ≈ 160 000 cells.
@@ -180,11 +181,28 @@ fn astar(c: &mut Criterion) {
             .unwrap();
         let theirs = pathfinding_astar(&grid, &potential, &blocked, cost, start, goal).unwrap();
         assert!((ours - theirs).abs() < 1e-9, "ours {ours}, pathfinding {theirs}");
+        let centres: Vec<_> = scene.people.iter().map(|p| p.pose_map_person.position).collect();
+        let bound = HeuristicBound {
+            centres: &centres,
+            radius: scene.planner.params().field.person_cutoff,
+            potential_floor: 0.0,
+        };
+        let bounded = search
+            .search_bounded(&grid, &potential, &blocked, cost, start, goal, Some(&bound))
+            .unwrap();
+        assert!((ours - bounded).abs() < 1e-9, "ours {ours}, bounded {bounded}");
         let cells = grid.len();
         group.bench_function(BenchmarkId::new("ours", cells), |b| {
             b.iter(|| {
                 search
                     .search(&grid, &potential, &blocked, cost, start, goal)
+                    .unwrap()
+            })
+        });
+        group.bench_function(BenchmarkId::new("ours_bounded", cells), |b| {
+            b.iter(|| {
+                search
+                    .search_bounded(&grid, &potential, &blocked, cost, start, goal, Some(&bound))
                     .unwrap()
             })
         });

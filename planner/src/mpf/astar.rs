@@ -84,47 +84,60 @@ pub enum PathSearchError {
     Unreachable,
 }
 
-/// An open-list entry: the cell's f = g + h when it was pushed. Ordered so that std's max-heap
-/// pops the least f first, ties to the lower cell index.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// An open-list entry: the cell's f = g + h when it was pushed, as `f64` bits (f ≥ 0, so the
+/// bits order like the values and compare as integers), and the cell. Ordered so that std's
+/// max-heap pops the least f first, ties to the lower cell index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Entry {
-    estimate: f64,
+    key: u64,
     cell: u32,
 }
 
-impl Eq for Entry {}
+impl Entry {
+    #[inline]
+    fn new(estimate: f64, cell: u32) -> Self {
+        Self {
+            key: estimate.to_bits(),
+            cell,
+        }
+    }
+}
 
 impl Ord for Entry {
+    #[inline]
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        other
-            .estimate
-            .total_cmp(&self.estimate)
-            .then_with(|| other.cell.cmp(&self.cell))
+        (other.key, other.cell).cmp(&(self.key, self.cell))
     }
 }
 
 impl PartialOrd for Entry {
+    #[inline]
     fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
         Some(self.cmp(other))
     }
 }
 
-/// Search state of one cell, kept together so a relaxation touches one cache line.
+/// Bit of [`Node::stamp`] that marks a closed node.
+const CLOSED_BIT: u32 = 1 << 31;
+
+/// Search state of one cell in 16 bytes, kept together so a relaxation touches one cache line.
 #[derive(Debug, Clone, Copy)]
 struct Node {
     cost_to_reach: f64,
     parent: u32,
-    /// The search generation that last touched the node; older values mean "unseen".
+    /// The search generation that last touched the node (older values mean "unseen"), with
+    /// [`CLOSED_BIT`] set once it is expanded.
     stamp: u32,
-    closed: bool,
 }
 
 /// A reusable A* search over grids of one size.
 ///
-/// The open list is a binary heap with lazy deletion (an improved cell is pushed again and the
-/// stale entry skipped when popped). Each cell is improved at most once per neighbour, so the
-/// heap never holds more than 8 entries per cell plus one; that capacity is reserved up front
-/// and a search never allocates.
+/// The open list is std's binary heap with lazy deletion (an improved cell is pushed again and
+/// the stale entry skipped when popped). Each cell is improved at most once per neighbour, so the
+/// heap never holds more than 8 entries per cell plus one (16 bytes each); that capacity is
+/// reserved up front and a search never allocates. (A monotone radix heap was tried: on these
+/// open lists of a few thousand entries its bucket redistribution cost more than the binary
+/// heap's sifting, and so did a 4-ary heap.)
 ///
 /// ```
 /// use planner::geometry::{Aabb, Point};
@@ -159,7 +172,6 @@ impl PathSearch {
                     cost_to_reach: 0.0,
                     parent: NO_PARENT,
                     stamp: 0,
-                    closed: false,
                 };
                 cells
             ],
@@ -266,19 +278,16 @@ impl PathSearch {
             cost_to_reach: 0.0,
             parent: NO_PARENT,
             stamp: generation,
-            closed: false,
         };
-        self.open.push(Entry {
-            estimate: heuristic(start_column, start_row),
-            cell: start as u32,
-        });
+        self.open
+            .push(Entry::new(heuristic(start_column, start_row), start as u32));
 
         while let Some(Entry { cell: node, .. }) = self.open.pop() {
             let node_index = node as usize;
-            if self.nodes[node_index].closed {
+            if self.nodes[node_index].stamp & CLOSED_BIT != 0 {
                 continue; // a stale entry of a cell improved after it was pushed
             }
-            self.nodes[node_index].closed = true;
+            self.nodes[node_index].stamp |= CLOSED_BIT;
             if node_index == goal {
                 let total = self.nodes[node_index].cost_to_reach;
                 let mut cell = node;
@@ -336,28 +345,31 @@ impl PathSearch {
                 if !free || blocked[next] {
                     continue;
                 }
-                let reached = base_cost + cost.step(length, potential[next]);
                 let neighbour = &mut self.nodes[next];
-                if neighbour.stamp == generation && (neighbour.closed || reached >= neighbour.cost_to_reach) {
+                let seen = neighbour.stamp & !CLOSED_BIT == generation;
+                if seen && neighbour.stamp & CLOSED_BIT != 0 {
+                    continue;
+                }
+                let reached = base_cost + cost.step(length, potential[next]);
+                if seen && reached >= neighbour.cost_to_reach {
                     continue;
                 }
                 *neighbour = Node {
                     cost_to_reach: reached,
                     parent: node,
                     stamp: generation,
-                    closed: false,
                 };
-                self.open.push(Entry {
-                    estimate: reached + heuristic(next_column, next_row),
-                    cell: next as u32,
-                });
+                self.open.push(Entry::new(
+                    reached + heuristic(next_column, next_row),
+                    next as u32,
+                ));
             }
         }
         Err(PathSearchError::Unreachable)
     }
 
     fn begin(&mut self) {
-        self.generation = self.generation.wrapping_add(1);
+        self.generation = (self.generation + 1) & !CLOSED_BIT;
         if self.generation == 0 {
             for node in &mut self.nodes {
                 node.stamp = 0;

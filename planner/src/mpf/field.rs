@@ -24,7 +24,10 @@
 
 use crate::geometry::{Aabb, Obstacle, Point, Pose, Shape};
 use crate::mpf::grid::Grid;
-use crate::mpf::sensing::{atan2_approx, voice_characteristic_squared, ImageCharacteristic, SensingModel};
+use crate::mpf::sensing::{
+    atan2_approx, ImageCharacteristic, SensingModel, IMAGE_ANGULAR_SLOPE_PER_DEGREE, IMAGE_PEAK_DISTANCE,
+    VOICE_FALLOFF,
+};
 
 /// Most people one field holds (the measurements use up to 8).
 pub const MAX_PEOPLE: usize = 16;
@@ -445,62 +448,87 @@ impl MultimodalField {
 
     fn compute_stencil(&mut self, slot: usize, pose: &Pose) {
         let params = self.params;
-        let body_reach = params.person_radius + params.obstacle.extent(self.robot_radius);
+        let robot_radius = self.robot_radius;
+        let body_reach = params.person_radius + params.obstacle.extent(robot_radius);
         let reach = params.person_cutoff.max(body_reach);
+        let grid = self.grid;
         let stencil = &mut self.stencils[slot];
         stencil.pose = Some(*pose);
-        stencil.image.clear();
-        stencil.voice.clear();
-        stencil.body.clear();
-        stencil.body_blocked.clear();
-        let Some((columns, rows)) = self.grid.window(&pose.position, reach) else {
+        let Some((columns, rows)) = grid.window(&pose.position, reach) else {
             stencil.columns = (1, 0);
             stencil.rows = (1, 0);
+            stencil.image.clear();
+            stencil.voice.clear();
+            stencil.body.clear();
+            stencil.body_blocked.clear();
             return;
         };
         stencil.columns = columns;
         stencil.rows = rows;
+        let width = columns.1 + 1 - columns.0;
+        let cells = width * (rows.1 + 1 - rows.0);
+        // Within the capacity reserved in `new`: no allocation.
+        stencil.image.resize(cells, 0.0);
+        stencil.voice.resize(cells, 0.0);
+        stencil.body.clear();
+        stencil.body.resize(cells, 0.0);
+        stencil.body_blocked.clear();
+        stencil.body_blocked.resize(cells, false);
+
         let cutoff_squared = params.person_cutoff * params.person_cutoff;
         let taper_start = (params.person_cutoff - params.person_taper).max(0.0);
-        let taper_span = (cutoff_squared - taper_start * taper_start).max(f64::MIN_POSITIVE);
-        let body_reach_squared = body_reach * body_reach;
+        let taper_scale = 1.0 / (cutoff_squared - taper_start * taper_start).max(f64::MIN_POSITIVE);
         let (sin, cos) = pose.yaw.sin_cos();
-        let resolution = self.grid.resolution;
-        let origin = self.grid.origin;
-        for row in rows.0..=rows.1 {
-            let dy = origin.y + (row as f64 + 0.5) * resolution - pose.position.y;
-            for column in columns.0..=columns.1 {
-                let dx = origin.x + (column as f64 + 0.5) * resolution - pose.position.x;
+        let resolution = grid.resolution;
+        let centre_x = |column: usize| grid.origin.x + (column as f64 + 0.5) * resolution - pose.position.x;
+        let centre_y = |row: usize| grid.origin.y + (row as f64 + 0.5) * resolution - pose.position.y;
+        let built_in = matches!(self.sensing.image, ImageCharacteristic::BuiltIn);
+        let inverse_peak_squared = 1.0 / (IMAGE_PEAK_DISTANCE * IMAGE_PEAK_DISTANCE);
+        let slope_per_radian = IMAGE_ANGULAR_SLOPE_PER_DEGREE * 180.0 / std::f64::consts::PI;
+        for (offset, row) in (rows.0..=rows.1).enumerate() {
+            let dy = centre_y(row);
+            let images = &mut stencil.image[offset * width..(offset + 1) * width];
+            let voices = &mut stencil.voice[offset * width..(offset + 1) * width];
+            for ((image, voice), column) in images
+                .iter_mut()
+                .zip(voices.iter_mut())
+                .zip(columns.0..=columns.1)
+            {
+                let dx = centre_x(column);
                 let distance_squared = dx * dx + dy * dy;
-                let (image, voice) = if distance_squared >= cutoff_squared {
-                    (0.0, 0.0)
+                if distance_squared >= cutoff_squared {
+                    *image = 0.0;
+                    *voice = 0.0;
+                    continue;
+                }
+                // Smoothstep in d² from 1 at the taper's start to 0 at the cut-off.
+                let x = ((cutoff_squared - distance_squared) * taper_scale).min(1.0);
+                let taper = x * x * (3.0 - 2.0 * x);
+                let angle = atan2_approx(cos * dy - sin * dx, cos * dx + sin * dy);
+                let value = if built_in {
+                    // `image_distance_factor · image_angular_factor`, inlined: d² is finite
+                    // here and the angle is already in [−π, π].
+                    let u = distance_squared * inverse_peak_squared;
+                    let bell = 2.0 * u / (1.0 + u * u);
+                    bell * bell * (1.0 - slope_per_radian * angle.abs())
                 } else {
-                    // Smoothstep in d² from 1 at the taper's start to 0 at the cut-off.
-                    let x = ((cutoff_squared - distance_squared) / taper_span).min(1.0);
-                    let taper = x * x * (3.0 - 2.0 * x);
-                    let angle = atan2_approx(cos * dy - sin * dx, cos * dx + sin * dy);
-                    let image = match &self.sensing.image {
-                        ImageCharacteristic::BuiltIn => {
-                            crate::mpf::sensing::image_distance_factor(distance_squared)
-                                * crate::mpf::sensing::image_angular_factor(angle)
-                        }
-                        other => other.evaluate(distance_squared, angle),
-                    };
-                    (
-                        image * taper,
-                        voice_characteristic_squared(distance_squared) * taper,
-                    )
+                    self.sensing.image.evaluate(distance_squared, angle)
                 };
-                let (body, body_blocked) = if distance_squared < body_reach_squared {
-                    let clearance = distance_squared.sqrt() - params.person_radius - self.robot_radius;
-                    (params.obstacle.potential(clearance), clearance < 0.0)
-                } else {
-                    (0.0, false)
-                };
-                stencil.image.push(image);
-                stencil.voice.push(voice);
-                stencil.body.push(body);
-                stencil.body_blocked.push(body_blocked);
+                *image = value * taper;
+                *voice = taper / (1.0 + VOICE_FALLOFF * distance_squared);
+            }
+        }
+        // The body: a disc of the person's radius, inflated by the robot's, near the centre only.
+        if let Some((body_columns, body_rows)) = grid.window(&pose.position, body_reach) {
+            for row in body_rows.0..=body_rows.1 {
+                let dy = centre_y(row);
+                for column in body_columns.0..=body_columns.1 {
+                    let dx = centre_x(column);
+                    let clearance = (dx * dx + dy * dy).sqrt() - params.person_radius - robot_radius;
+                    let k = (row - rows.0) * width + (column - columns.0);
+                    stencil.body[k] = params.obstacle.potential(clearance);
+                    stencil.body_blocked[k] = clearance < 0.0;
+                }
             }
         }
     }

@@ -105,14 +105,13 @@ pub fn atan2_approx(y: f64, x: f64) -> f64 {
     }
     let a = small / large;
     let s = a * a;
-    let mut r = 0.002_866_225_7;
-    r = r * s - 0.016_165_736_7;
-    r = r * s + 0.042_909_613_8;
-    r = r * s - 0.075_289_640_0;
-    r = r * s + 0.106_562_639_3;
-    r = r * s - 0.142_088_994_4;
-    r = r * s + 0.199_935_508_5;
-    r = r * s - 0.333_331_452_8;
+    // Estrin's scheme: the same polynomial as Horner's, with a dependency chain of depth 4
+    // instead of 8, so neighbouring cells' evaluations overlap in the per-cell loop.
+    let s2 = s * s;
+    let s4 = s2 * s2;
+    let low = (-0.333_331_452_8 + 0.199_935_508_5 * s) + s2 * (-0.142_088_994_4 + 0.106_562_639_3 * s);
+    let high = (-0.075_289_640_0 + 0.042_909_613_8 * s) + s2 * (-0.016_165_736_7 + 0.002_866_225_7 * s);
+    let r = low + s4 * high;
     let mut angle = a + a * s * r;
     if ay > ax {
         angle = std::f64::consts::FRAC_PI_2 - angle;
