@@ -1,12 +1,14 @@
 //! Person tracking with recognition reliability (eq. 4.1, 4.2).
 //!
 //! Input is one person's 25 body joints in OpenPose's BODY_25 order, each a 3-D position in the
-//! map frame with a confidence in [0, 1] ([`PersonObservation`]; the iceoryx2 wire types convert
+//! map frame with a confidence in [0, 1]
+//! ([`PersonObservation`](crate::tracking::PersonObservation); the iceoryx2 wire types convert
 //! into it). From it:
 //!
 //! - **reliability** (eq. 4.1): the weighted mean of the joint confidences, upper-body joints
-//!   weighted higher ([`JOINT_WEIGHTS`]), times the depth-accuracy factor 1 / (1 + 0.285 d²),
-//!   d the horizontal distance from the camera to the person;
+//!   weighted higher ([`JOINT_WEIGHTS`](crate::tracking::JOINT_WEIGHTS)), times the
+//!   depth-accuracy factor 1 / (1 + 0.285 d²), d the horizontal distance from the camera to the
+//!   person;
 //! - **position**: the confidence-weighted mean of the detected joints, filtered by a Kalman
 //!   filter with a static motion model (the person is assumed to stay; the process noise lets a
 //!   walking person be followed);
@@ -19,7 +21,8 @@
 //! is higher than the decayed value, and a track whose reliability reaches 0 is dropped.
 //!
 //! Bad input — non-finite numbers, confidences outside [0, 1], a person with no detected joint —
-//! is rejected with an [`ObservationError`] and counted ([`RejectionCounts`]), never a panic.
+//! is rejected with an [`ObservationError`](crate::tracking::ObservationError) and counted
+//! ([`RejectionCounts`](crate::tracking::RejectionCounts)), never a panic.
 //! The tracker has a fixed capacity and does not allocate.
 
 use planner::geometry::{Point, Pose, Shape, Vector};

@@ -5,6 +5,12 @@
 //!
 //! Pure: the caller passes one world state's obstacles (the target person's body included) and
 //! the person's pose; nothing here knows about the action graph.
+//!
+//! For §4.8.2's comparison of ways to choose handover positions: the field's *single minimum*
+//! is the first position of `action_positions(…, f64::INFINITY, …)` (every local minimum,
+//! deepest first); the *local minima below the threshold* are `action_positions(…, -0.8, …)`;
+//! the expected reliability at a position is
+//! [`SensingModel::expected_reliability`](crate::mpf::sensing::SensingModel::expected_reliability).
 
 use crate::geometry::{Aabb, Obstacle, Point, Pose};
 use crate::mpf::expression::Expression;
