@@ -825,6 +825,45 @@ pub fn collision_world(world: &World, state: &WorldState) -> CollisionWorld {
     world.collision_world(state)
 }
 
+/// Greedy string pulling: from each kept point, the farthest later point the robot disc reaches
+/// in a collision-free straight line.
+pub(crate) fn pull_string(collision: &CollisionWorld, radius: f64, points: &[Point]) -> Vec<Point> {
+    let mut kept = vec![points[0]];
+    let mut anchor = 0;
+    while anchor + 1 < points.len() {
+        let reach = (anchor + 1..points.len())
+            .rev()
+            .find(|&j| j == anchor + 1 || collision.segment_free(&points[anchor], &points[j], radius))
+            .unwrap_or(anchor + 1);
+        kept.push(points[reach]);
+        anchor = reach;
+    }
+    kept
+}
+
+/// The shortest path over one layer's undirected edges and exits, node indices from `source`
+/// to `target`.
+pub(crate) fn layer_shortest_path(layer: &Layer, source: usize, target: usize) -> Option<Vec<usize>> {
+    let mut adjacency: Vec<Vec<(usize, f64, Link)>> = vec![Vec::new(); layer.nodes.len()];
+    for edge in &layer.edges {
+        adjacency[edge.from].push((edge.to, edge.cost, Link::Move));
+        adjacency[edge.to].push((edge.from, edge.cost, Link::Move));
+    }
+    for exit in &layer.exits {
+        adjacency[exit.from].push((exit.to, exit.cost, Link::Move));
+    }
+    let (distance, predecessor) = dijkstra(&adjacency, source);
+    if !distance[target].is_finite() {
+        return None;
+    }
+    let mut nodes = vec![target];
+    while let Some((previous, _)) = predecessor[*nodes.last()?] {
+        nodes.push(previous);
+    }
+    nodes.reverse();
+    Some(nodes)
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Link {
     Move,
@@ -1288,18 +1327,7 @@ pub fn shorten_plan(model: &World, knowledge: &Knowledge, plan: &Plan) -> Plan {
                         points.push(*point);
                     }
                 }
-                let mut shortened = vec![points[0]];
-                let mut anchor = 0;
-                while anchor + 1 < points.len() {
-                    let reach = (anchor + 1..points.len())
-                        .rev()
-                        .find(|&j| {
-                            j == anchor + 1 || collision.segment_free(&points[anchor], &points[j], radius)
-                        })
-                        .unwrap_or(anchor + 1);
-                    shortened.push(points[reach]);
-                    anchor = reach;
-                }
+                let shortened = pull_string(&collision, radius, &points);
                 if shortened.len() == 1 {
                     continue;
                 }

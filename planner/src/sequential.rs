@@ -15,8 +15,8 @@
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use crate::action_graph::{
-    collision_world, connect_new_nodes, push_node, resolve_goal_facts, ActionGraphBuildError,
-    ActionPositionFinder, GoalCondition, Layer, NodeKind, Plan, PlanStep,
+    collision_world, connect_new_nodes, layer_shortest_path, pull_string, push_node, resolve_goal_facts,
+    ActionGraphBuildError, ActionPositionFinder, GoalCondition, Layer, NodeKind, Plan, PlanStep,
 };
 use crate::geometry::{CollisionWorld, Obstacle, ObstacleKey, Point};
 use crate::knowledge::{ActionInstance, EffectOp, Knowledge};
@@ -98,7 +98,7 @@ impl<'a> Motion<'a> {
             Some(((to - from).norm(), vec![from, to]))
         } else {
             connect_new_nodes(collision, &mut layer, first_new, radius, None);
-            shortest(&layer, source, target).map(|nodes| {
+            layer_shortest_path(&layer, source, target).map(|nodes| {
                 let points: Vec<Point> = nodes.iter().map(|&n| layer.nodes[n]).collect();
                 let points = pull_string(collision, radius, &points);
                 (points.windows(2).map(|s| (s[1] - s[0]).norm()).sum(), points)
@@ -139,60 +139,6 @@ impl<'a> Motion<'a> {
         }
         Ok(best)
     }
-}
-
-/// Dijkstra over one layer; node indices from `source` to `target`.
-fn shortest(layer: &Layer, source: usize, target: usize) -> Option<Vec<usize>> {
-    let mut adjacency = vec![Vec::new(); layer.nodes.len()];
-    for edge in &layer.edges {
-        adjacency[edge.from].push((edge.to, edge.cost));
-        adjacency[edge.to].push((edge.from, edge.cost));
-    }
-    let mut distance = vec![f64::INFINITY; layer.nodes.len()];
-    let mut previous = vec![usize::MAX; layer.nodes.len()];
-    let mut done = vec![false; layer.nodes.len()];
-    distance[source] = 0.0;
-    // Small graphs: a linear scan for the next node keeps this simple and deterministic.
-    loop {
-        let next = (0..layer.nodes.len())
-            .filter(|&n| !done[n] && distance[n].is_finite())
-            .min_by(|&a, &b| distance[a].total_cmp(&distance[b]).then(a.cmp(&b)))?;
-        if next == target {
-            break;
-        }
-        done[next] = true;
-        for &(neighbour, cost) in &adjacency[next] {
-            if distance[next] + cost < distance[neighbour] {
-                distance[neighbour] = distance[next] + cost;
-                previous[neighbour] = next;
-            }
-        }
-    }
-    let mut nodes = vec![target];
-    while *nodes.last()? != source {
-        let before = previous[*nodes.last()?];
-        if before == usize::MAX {
-            return None;
-        }
-        nodes.push(before);
-    }
-    nodes.reverse();
-    Some(nodes)
-}
-
-/// Greedy string pulling: from each kept point, the farthest later point in straight sight.
-fn pull_string(collision: &CollisionWorld, radius: f64, points: &[Point]) -> Vec<Point> {
-    let mut kept = vec![points[0]];
-    let mut anchor = 0;
-    while anchor + 1 < points.len() {
-        let reach = (anchor + 1..points.len())
-            .rev()
-            .find(|&j| j == anchor + 1 || collision.segment_free(&points[anchor], &points[j], radius))
-            .unwrap_or(anchor + 1);
-        kept.push(points[reach]);
-        anchor = reach;
-    }
-    kept
 }
 
 /// A partial plan being extended.
