@@ -299,17 +299,9 @@ pub struct KnowledgeError {
 }
 
 impl std::fmt::Display for KnowledgeError {
-    /// `FILE:LINE:COLUMN: FIELD: message`; the position is left out when the file could not be
-    /// read, the field when the error concerns the whole document.
+    /// `FILE:LINE:COLUMN: FIELD: message`, like scenario errors.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}:", self.file.display())?;
-        if self.line > 0 {
-            write!(f, "{}:{}:", self.line, self.column)?;
-        }
-        if !self.field.is_empty() {
-            write!(f, " {}:", self.field)?;
-        }
-        write!(f, " {}", self.kind)
+        crate::scenario::write_positioned(f, &self.file, self.line, self.column, &self.field, &self.kind)
     }
 }
 

@@ -163,15 +163,29 @@ pub struct ScenarioError {
 
 impl fmt::Display for ScenarioError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:", self.file.display())?;
-        if self.line > 0 {
-            write!(f, "{}:{}:", self.line, self.column)?;
-        }
-        if !self.field.is_empty() {
-            write!(f, " {}:", self.field)?;
-        }
-        write!(f, " {}", self.kind)
+        write_positioned(f, &self.file, self.line, self.column, &self.field, &self.kind)
     }
+}
+
+/// `FILE:LINE:COLUMN: FIELD: message`, as every file format of the crate reports errors; the
+/// position is left out when the file could not be read (line 0), the field when the error
+/// concerns the whole document.
+pub(crate) fn write_positioned(
+    f: &mut fmt::Formatter<'_>,
+    file: &Path,
+    line: usize,
+    column: usize,
+    field: &str,
+    message: &dyn fmt::Display,
+) -> fmt::Result {
+    write!(f, "{}:", file.display())?;
+    if line > 0 {
+        write!(f, "{line}:{column}:")?;
+    }
+    if !field.is_empty() {
+        write!(f, " {field}:")?;
+    }
+    write!(f, " {message}")
 }
 
 impl std::error::Error for ScenarioError {}
