@@ -548,6 +548,18 @@ mod tests {
         (Grid::covering(&map, 0.05).unwrap(), map)
     }
 
+    /// A field over `room()` with no extra obstacles, a 0.2 m robot and default parameters.
+    fn empty_field(grid: Grid, map: &Aabb) -> MultimodalField {
+        MultimodalField::new(
+            grid,
+            map,
+            &[],
+            0.2,
+            FieldParams::default(),
+            SensingModel::default(),
+        )
+    }
+
     #[test]
     fn obstacle_potential_is_continuous_and_zero_beyond_reach() {
         let params = ObstacleParams::default();
@@ -586,14 +598,7 @@ mod tests {
     #[test]
     fn field_of_one_person_matches_the_formula() {
         let (grid, map) = room();
-        let mut field = MultimodalField::new(
-            grid,
-            &map,
-            &[],
-            0.2,
-            FieldParams::default(),
-            SensingModel::default(),
-        );
+        let mut field = empty_field(grid, &map);
         let person = PersonEstimate {
             pose_map_person: Pose::new(3.0, 3.0, 0.3),
             reliability: 0.6,
@@ -612,14 +617,7 @@ mod tests {
     #[test]
     fn unchanged_pose_reuses_the_stencil_with_new_weights() {
         let (grid, map) = room();
-        let mut field = MultimodalField::new(
-            grid,
-            &map,
-            &[],
-            0.2,
-            FieldParams::default(),
-            SensingModel::default(),
-        );
+        let mut field = empty_field(grid, &map);
         let mut person = PersonEstimate {
             pose_map_person: Pose::new(2.0, 2.5, 1.0),
             reliability: 0.2,
@@ -628,14 +626,7 @@ mod tests {
         person.reliability = 0.7;
         field.update(&[person], 0.5).unwrap();
         let reused = field.potential().to_vec();
-        let mut fresh = MultimodalField::new(
-            grid,
-            &map,
-            &[],
-            0.2,
-            FieldParams::default(),
-            SensingModel::default(),
-        );
+        let mut fresh = empty_field(grid, &map);
         fresh.update(&[person], 0.5).unwrap();
         assert_eq!(reused, fresh.potential());
     }
@@ -643,14 +634,7 @@ mod tests {
     #[test]
     fn person_terms_vanish_beyond_the_cutoff() {
         let (grid, map) = room();
-        let mut field = MultimodalField::new(
-            grid,
-            &map,
-            &[],
-            0.2,
-            FieldParams::default(),
-            SensingModel::default(),
-        );
+        let mut field = empty_field(grid, &map);
         let person = PersonEstimate {
             pose_map_person: Pose::new(1.0, 1.0, 0.0),
             reliability: 0.5,
@@ -663,14 +647,7 @@ mod tests {
     #[test]
     fn bad_people_are_refused() {
         let (grid, map) = room();
-        let mut field = MultimodalField::new(
-            grid,
-            &map,
-            &[],
-            0.2,
-            FieldParams::default(),
-            SensingModel::default(),
-        );
+        let mut field = empty_field(grid, &map);
         let good = PersonEstimate {
             pose_map_person: Pose::new(1.0, 1.0, 0.0),
             reliability: 0.5,
@@ -700,14 +677,7 @@ mod tests {
     #[test]
     fn escape_potential_raises_the_field_without_blocking() {
         let (grid, map) = room();
-        let mut field = MultimodalField::new(
-            grid,
-            &map,
-            &[],
-            0.2,
-            FieldParams::default(),
-            SensingModel::default(),
-        );
+        let mut field = empty_field(grid, &map);
         let point = Point::new(3.0, 3.0);
         let cell = grid.cell_at(&point).unwrap();
         field.add_escape_potential(point, 0.1).unwrap();
