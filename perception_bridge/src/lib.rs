@@ -1,9 +1,10 @@
 //! Wire types that cross process boundaries (iceoryx2 payloads), person tracking with
 //! recognition reliability, and recording / replay files.
 //!
-//! Every type that crosses a process boundary lives here so every process agrees on its name.
-//! The wire types are built by the runtime issue; this crate holds their room in the layout of
-//! DESIGN.md §1.
+//! Every type that crosses a process boundary lives here so every process agrees on its name:
+//! [`wire`] holds the iceoryx2 payloads of every topic (DESIGN.md §3), fixed-size and
+//! `#[repr(C)]`, each read only through a `validated()` that rejects non-finite and
+//! out-of-range numbers; [`convert`] turns them into planner types and back.
 //!
 //! [`tracking`] turns per-frame body-joint observations into tracked people with a recognition
 //! reliability (eq. 4.1, 4.2) for the multimodal potential field:
@@ -22,6 +23,11 @@
 //! // 0.5 s later, unseen: r = sqrt(r0² − 0.8 · 0.5) (eq. 4.2), or 0 and dropped.
 //! assert!(track.reliability_at(500_000_000) < track.held_reliability);
 //! ```
+
+/// Conversions between wire types and planner types.
+pub mod convert;
+/// Iceoryx2 payloads of every topic.
+pub mod wire;
 
 /// Person tracking: recognition reliability, position filter, orientation, decay.
 pub mod tracking;

@@ -1,0 +1,804 @@
+//! Wire types: the payloads of every topic of DESIGN.md §3, as they lie in iceoryx2 shared
+//! memory.
+//!
+//! Every type is `#[repr(C)]`, [`ZeroCopySend`] and of fixed size: no pointers, no heap, no
+//! nalgebra or heapless fields, so a subscriber in another process reads the publisher's bytes
+//! in place. Variable-length content is a fixed array plus a count. Each type carries a
+//! versioned `type_name` (`astron.<Type>.v<N>`); iceoryx2 refuses to connect ports whose type
+//! names or layouts differ, so a process built from another version fails at start-up, not
+//! with garbage.
+//!
+//! Every payload starts with a [`Header`]: a monotonic stamp in nanoseconds and a per-publisher
+//! sequence number. The `validated()` functions are the only way to read a payload's numbers:
+//! they reject non-finite or out-of-range values with a [`WireError`] naming the field, so the
+//! receiver counts the frame as rejected and keeps its last good value.
+//!
+//! ```
+//! use perception_bridge::wire::{CmdVel, Header, WireError};
+//!
+//! let good = CmdVel { header: Header { stamp_ns: 1, seq: 1 }, vx: 0.3, wz: 0.0 };
+//! assert!(good.validated().is_ok());
+//! let bad = CmdVel { vx: f64::NAN, ..good };
+//! assert_eq!(bad.validated().unwrap_err(), WireError::NonFinite { field: "cmd_vel.vx" });
+//! ```
+
+use core::fmt;
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Most persons in one frame.
+pub const MAX_PERSONS: usize = 16;
+/// Body joints per person (BODY_25 order).
+pub const JOINTS: usize = 25;
+/// Most ranges in one laser scan.
+pub const MAX_RANGES: usize = 2048;
+/// Most semantic map objects in one frame.
+pub const MAX_OBJECTS: usize = 64;
+/// Bytes of a fixed-capacity name (object ids, labels), UTF-8, NUL-padded.
+pub const NAME_BYTES: usize = 32;
+/// Most reliabilities reported in one status frame.
+pub const MAX_STATUS_PEOPLE: usize = 8;
+
+/// Why a payload was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WireError {
+    /// A number is NaN or infinite.
+    NonFinite {
+        /// The field.
+        field: &'static str,
+    },
+    /// A number lies outside its allowed range.
+    OutOfRange {
+        /// The field.
+        field: &'static str,
+    },
+    /// A count exceeds the payload's capacity.
+    Capacity {
+        /// The field.
+        field: &'static str,
+    },
+    /// A name is not valid UTF-8 or is not NUL-padded.
+    BadName {
+        /// The field.
+        field: &'static str,
+    },
+    /// An enumeration code is unknown.
+    UnknownCode {
+        /// The field.
+        field: &'static str,
+    },
+}
+
+impl WireError {
+    /// The offending field.
+    pub fn field(self) -> &'static str {
+        match self {
+            WireError::NonFinite { field }
+            | WireError::OutOfRange { field }
+            | WireError::Capacity { field }
+            | WireError::BadName { field }
+            | WireError::UnknownCode { field } => field,
+        }
+    }
+}
+
+impl fmt::Display for WireError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            WireError::NonFinite { field } => write!(f, "{field}: not a finite number"),
+            WireError::OutOfRange { field } => write!(f, "{field}: out of range"),
+            WireError::Capacity { field } => write!(f, "{field}: count exceeds the capacity"),
+            WireError::BadName { field } => write!(f, "{field}: not a NUL-padded UTF-8 name"),
+            WireError::UnknownCode { field } => write!(f, "{field}: unknown code"),
+        }
+    }
+}
+
+impl std::error::Error for WireError {}
+
+fn finite64(value: f64, field: &'static str) -> Result<f64, WireError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(WireError::NonFinite { field })
+    }
+}
+
+fn finite32(value: f32, field: &'static str) -> Result<f32, WireError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(WireError::NonFinite { field })
+    }
+}
+
+fn count(value: u32, capacity: usize, field: &'static str) -> Result<usize, WireError> {
+    let value = value as usize;
+    if value <= capacity {
+        Ok(value)
+    } else {
+        Err(WireError::Capacity { field })
+    }
+}
+
+/// Stamp and sequence number, first in every payload.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("astron.Header.v1")]
+pub struct Header {
+    /// Monotonic time of the measurement or command, nanoseconds (`CLOCK_MONOTONIC` on the
+    /// robot; the replayed clock in replay).
+    pub stamp_ns: u64,
+    /// Per-publisher sequence number, starting at 1.
+    pub seq: u64,
+}
+
+/// A fixed-capacity UTF-8 name, NUL-padded.
+#[repr(C)]
+#[derive(Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[type_name("astron.WireName.v1")]
+pub struct WireName {
+    /// The bytes; unused ones are 0.
+    pub bytes: [u8; NAME_BYTES],
+}
+
+impl Default for WireName {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
+impl WireName {
+    /// The empty name.
+    pub const EMPTY: WireName = WireName {
+        bytes: [0; NAME_BYTES],
+    };
+
+    /// `name` as a wire name; `None` when it is longer than [`NAME_BYTES`] or contains NUL.
+    pub fn new(name: &str) -> Option<Self> {
+        if name.len() > NAME_BYTES || name.as_bytes().contains(&0) {
+            return None;
+        }
+        let mut bytes = [0; NAME_BYTES];
+        bytes[..name.len()].copy_from_slice(name.as_bytes());
+        Some(Self { bytes })
+    }
+
+    /// The name, checked: UTF-8 followed only by NUL padding.
+    pub fn validated(&self, field: &'static str) -> Result<&str, WireError> {
+        let len = self.bytes.iter().position(|&b| b == 0).unwrap_or(NAME_BYTES);
+        if self.bytes[len..].iter().any(|&b| b != 0) {
+            return Err(WireError::BadName { field });
+        }
+        core::str::from_utf8(&self.bytes[..len]).map_err(|_| WireError::BadName { field })
+    }
+}
+
+impl fmt::Debug for WireName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.validated("name") {
+            Ok(name) => write!(f, "{name:?}"),
+            Err(_) => write!(f, "{:?}", self.bytes),
+        }
+    }
+}
+
+/// One body joint: 3-D position in the map frame and detection confidence.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.JointWire.v1")]
+pub struct JointWire {
+    /// Position, map frame, metres.
+    pub position_map: [f32; 3],
+    /// Confidence in [0, 1]; 0 for a joint not detected.
+    pub confidence: f32,
+}
+
+/// One recognised person.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("astron.PersonWire.v1")]
+pub struct PersonWire {
+    /// The recogniser's id for the person (not a track id).
+    pub detection_id: u32,
+    /// Joints in BODY_25 order.
+    pub joints: [JointWire; JOINTS],
+}
+
+impl Default for PersonWire {
+    fn default() -> Self {
+        Self {
+            detection_id: 0,
+            joints: [JointWire::default(); JOINTS],
+        }
+    }
+}
+
+/// `perception/persons`: the persons of one camera frame.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("astron.PersonsFrame.v1")]
+pub struct PersonsFrame {
+    /// Stamp of the camera frame.
+    pub header: Header,
+    /// Persons used in `persons`.
+    pub count: u32,
+    /// The persons; entries past `count` are ignored.
+    pub persons: [PersonWire; MAX_PERSONS],
+}
+
+impl Default for PersonsFrame {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            count: 0,
+            persons: [PersonWire::default(); MAX_PERSONS],
+        }
+    }
+}
+
+impl PersonsFrame {
+    /// The used persons, after checking every number: positions finite, confidences in
+    /// [0, 1], the count within capacity.
+    pub fn validated(&self) -> Result<&[PersonWire], WireError> {
+        let count = count(self.count, MAX_PERSONS, "persons.count")?;
+        let persons = &self.persons[..count];
+        for person in persons {
+            for joint in &person.joints {
+                for &coordinate in &joint.position_map {
+                    finite32(coordinate, "persons.joints.position_map")?;
+                }
+                let confidence = finite32(joint.confidence, "persons.joints.confidence")?;
+                if !(0.0..=1.0).contains(&confidence) {
+                    return Err(WireError::OutOfRange {
+                        field: "persons.joints.confidence",
+                    });
+                }
+            }
+        }
+        Ok(persons)
+    }
+}
+
+/// `perception/scan`: one planar laser scan, robot frame (REP-103), ranges in metres.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("astron.ScanFrame.v1")]
+pub struct ScanFrame {
+    /// Stamp of the scan.
+    pub header: Header,
+    /// Angle of the first beam, radians.
+    pub angle_min: f32,
+    /// Angle between beams, radians, > 0.
+    pub angle_increment: f32,
+    /// Shortest valid range, metres.
+    pub range_min: f32,
+    /// Longest valid range, metres.
+    pub range_max: f32,
+    /// Beams used in `ranges`.
+    pub count: u32,
+    /// Ranges; a beam with no return reads `range_max` or more, or +∞.
+    pub ranges: [f32; MAX_RANGES],
+}
+
+impl Default for ScanFrame {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            angle_min: 0.0,
+            angle_increment: 0.0,
+            range_min: 0.0,
+            range_max: 0.0,
+            count: 0,
+            ranges: [0.0; MAX_RANGES],
+        }
+    }
+}
+
+impl ScanFrame {
+    /// The used ranges, after checking the geometry: finite angles and limits, a positive
+    /// increment, `0 ≤ range_min < range_max`. Ranges may be +∞ (no return) but not NaN or
+    /// negative.
+    pub fn validated(&self) -> Result<&[f32], WireError> {
+        finite32(self.angle_min, "scan.angle_min")?;
+        let increment = finite32(self.angle_increment, "scan.angle_increment")?;
+        if increment <= 0.0 {
+            return Err(WireError::OutOfRange {
+                field: "scan.angle_increment",
+            });
+        }
+        let range_min = finite32(self.range_min, "scan.range_min")?;
+        let range_max = finite32(self.range_max, "scan.range_max")?;
+        if range_min < 0.0 || range_max <= range_min {
+            return Err(WireError::OutOfRange {
+                field: "scan.range_max",
+            });
+        }
+        let count = count(self.count, MAX_RANGES, "scan.count")?;
+        let ranges = &self.ranges[..count];
+        for &range in ranges {
+            if range.is_nan() || range == f32::NEG_INFINITY {
+                return Err(WireError::NonFinite { field: "scan.ranges" });
+            }
+            if range < 0.0 {
+                return Err(WireError::OutOfRange { field: "scan.ranges" });
+            }
+        }
+        Ok(ranges)
+    }
+}
+
+/// `localization/pose`: the robot's pose in the map frame.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.PoseFrame.v1")]
+pub struct PoseFrame {
+    /// Stamp of the estimate.
+    pub header: Header,
+    /// Position, metres.
+    pub x: f64,
+    /// Position, metres.
+    pub y: f64,
+    /// Heading, radians, counter-clockwise from the map's x axis.
+    pub yaw: f64,
+}
+
+impl PoseFrame {
+    /// `(x, y, yaw)` when all are finite.
+    pub fn validated(&self) -> Result<(f64, f64, f64), WireError> {
+        Ok((
+            finite64(self.x, "pose.x")?,
+            finite64(self.y, "pose.y")?,
+            finite64(self.yaw, "pose.yaw")?,
+        ))
+    }
+}
+
+/// Shape codes of [`ObjectWire::shape_kind`].
+pub mod shape_kind {
+    /// No footprint of its own (a bottle on a table).
+    pub const NONE: u8 = 0;
+    /// `dimensions[0]` is the radius.
+    pub const CIRCLE: u8 = 1;
+    /// `dimensions` are length (along the object's x) and width.
+    pub const RECT: u8 = 2;
+}
+
+/// Relation codes of [`ObjectWire::relation`].
+pub mod relation_kind {
+    /// Free: on and in nothing.
+    pub const NONE: u8 = 0;
+    /// A person seated on the chair `relation_target`.
+    pub const SEATED_ON: u8 = 1;
+    /// An object on the table `relation_target`.
+    pub const ON: u8 = 2;
+    /// Held by the person `relation_target`.
+    pub const HELD_BY: u8 = 3;
+    /// Held by the robot.
+    pub const HELD_BY_ROBOT: u8 = 4;
+}
+
+/// One semantic map object.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.ObjectWire.v1")]
+pub struct ObjectWire {
+    /// Unique id (`chair2`).
+    pub id: WireName,
+    /// Semantic label (`chair`).
+    pub label: WireName,
+    /// Pose, map frame: x, y metres, yaw radians.
+    pub pose: [f64; 3],
+    /// One of [`shape_kind`].
+    pub shape_kind: u8,
+    /// One of [`relation_kind`].
+    pub relation: u8,
+    /// Padding, always 0.
+    pub reserved: [u8; 6],
+    /// Shape dimensions, metres, see [`shape_kind`].
+    pub dimensions: [f64; 2],
+    /// The related object's id, for relations that name one.
+    pub relation_target: WireName,
+}
+
+impl ObjectWire {
+    /// Checks names, codes and numbers (pose finite, dimensions finite and positive).
+    pub fn validate(&self) -> Result<(), WireError> {
+        self.id.validated("objects.id")?;
+        self.label.validated("objects.label")?;
+        self.relation_target.validated("objects.relation_target")?;
+        for &value in &self.pose {
+            finite64(value, "objects.pose")?;
+        }
+        let dimensions = match self.shape_kind {
+            shape_kind::NONE => 0,
+            shape_kind::CIRCLE => 1,
+            shape_kind::RECT => 2,
+            _ => {
+                return Err(WireError::UnknownCode {
+                    field: "objects.shape_kind",
+                })
+            }
+        };
+        for &value in &self.dimensions[..dimensions] {
+            if finite64(value, "objects.dimensions")? <= 0.0 {
+                return Err(WireError::OutOfRange {
+                    field: "objects.dimensions",
+                });
+            }
+        }
+        if self.relation > relation_kind::HELD_BY_ROBOT {
+            return Err(WireError::UnknownCode {
+                field: "objects.relation",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// `perception/objects`: the whole semantic map, sent on change (and periodically, so a
+/// late subscriber gets it).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("astron.ObjectsFrame.v1")]
+pub struct ObjectsFrame {
+    /// Stamp of the map version.
+    pub header: Header,
+    /// Increases whenever an object appeared, vanished or moved.
+    pub revision: u64,
+    /// Objects used in `objects`.
+    pub count: u32,
+    /// Padding, always 0.
+    pub reserved: u32,
+    /// The objects; entries past `count` are ignored.
+    pub objects: [ObjectWire; MAX_OBJECTS],
+}
+
+impl Default for ObjectsFrame {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            revision: 0,
+            count: 0,
+            reserved: 0,
+            objects: [ObjectWire::default(); MAX_OBJECTS],
+        }
+    }
+}
+
+impl ObjectsFrame {
+    /// The used objects, each validated.
+    pub fn validated(&self) -> Result<&[ObjectWire], WireError> {
+        let count = count(self.count, MAX_OBJECTS, "objects.count")?;
+        let objects = &self.objects[..count];
+        for object in objects {
+            object.validate()?;
+        }
+        Ok(objects)
+    }
+}
+
+/// `base/cmd_vel`: a velocity command in the body frame.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.CmdVel.v1")]
+pub struct CmdVel {
+    /// Stamp of the command.
+    pub header: Header,
+    /// Forward speed, m/s.
+    pub vx: f64,
+    /// Turn rate, rad/s, counter-clockwise.
+    pub wz: f64,
+}
+
+impl CmdVel {
+    /// `(vx, wz)` when both are finite.
+    pub fn validated(&self) -> Result<(f64, f64), WireError> {
+        Ok((finite64(self.vx, "cmd_vel.vx")?, finite64(self.wz, "cmd_vel.wz")?))
+    }
+}
+
+/// `base/odom`: odometry of the base.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.Odometry.v1")]
+pub struct Odometry {
+    /// Stamp of the measurement.
+    pub header: Header,
+    /// Integrated position, odometry frame, metres.
+    pub x: f64,
+    /// Integrated position, odometry frame, metres.
+    pub y: f64,
+    /// Integrated heading, radians.
+    pub yaw: f64,
+    /// Measured forward speed, m/s.
+    pub vx: f64,
+    /// Measured turn rate, rad/s.
+    pub wz: f64,
+    /// Sequence number of the last command applied (0: none yet).
+    pub applied_command_seq: u64,
+    /// 1 when the base is stopped because commands went stale.
+    pub stale_stop: u8,
+    /// Padding, always 0.
+    pub reserved: [u8; 7],
+}
+
+impl Odometry {
+    /// `(x, y, yaw, vx, wz)` when all are finite.
+    pub fn validated(&self) -> Result<[f64; 5], WireError> {
+        Ok([
+            finite64(self.x, "odom.x")?,
+            finite64(self.y, "odom.y")?,
+            finite64(self.yaw, "odom.yaw")?,
+            finite64(self.vx, "odom.vx")?,
+            finite64(self.wz, "odom.wz")?,
+        ])
+    }
+}
+
+/// `hri/request`: ask an HRI or manipulation executive to carry out one action.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.HriRequest.v1")]
+pub struct HriRequest {
+    /// Stamp of the request.
+    pub header: Header,
+    /// Unique per runtime run; the result echoes it.
+    pub request_id: u64,
+    /// The knowledge's action label (`speech2`, `push`).
+    pub action: WireName,
+    /// The object the action is applied to.
+    pub target: WireName,
+    /// The object the action changes (may equal `target`).
+    pub affected: WireName,
+    /// Where the robot stands, map frame.
+    pub at: [f64; 2],
+    /// For `place`: the support (table) id; else empty.
+    pub destination: WireName,
+}
+
+impl HriRequest {
+    /// Checks names and numbers.
+    pub fn validate(&self) -> Result<(), WireError> {
+        self.action.validated("hri_request.action")?;
+        self.target.validated("hri_request.target")?;
+        self.affected.validated("hri_request.affected")?;
+        self.destination.validated("hri_request.destination")?;
+        finite64(self.at[0], "hri_request.at")?;
+        finite64(self.at[1], "hri_request.at")?;
+        Ok(())
+    }
+}
+
+/// Outcome codes of [`HriResult::outcome`].
+pub mod outcome {
+    /// The action was carried out; its effect holds.
+    pub const SUCCEEDED: u8 = 1;
+    /// The action failed; the world is as before.
+    pub const FAILED: u8 = 2;
+    /// The executive refused the request (unknown action or object).
+    pub const REJECTED: u8 = 3;
+}
+
+/// `hri/result`: the outcome of one request.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.HriResult.v1")]
+pub struct HriResult {
+    /// Stamp of the outcome.
+    pub header: Header,
+    /// The request's id.
+    pub request_id: u64,
+    /// One of [`outcome`].
+    pub outcome: u8,
+    /// Padding, always 0.
+    pub reserved: [u8; 7],
+}
+
+impl HriResult {
+    /// Checks the outcome code.
+    pub fn validate(&self) -> Result<(), WireError> {
+        if (outcome::SUCCEEDED..=outcome::REJECTED).contains(&self.outcome) {
+            Ok(())
+        } else {
+            Err(WireError::UnknownCode {
+                field: "hri_result.outcome",
+            })
+        }
+    }
+}
+
+/// `camera/gaze`: pan target for the RGB-D camera.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.Gaze.v1")]
+pub struct Gaze {
+    /// Stamp of the target.
+    pub header: Header,
+    /// Pan angle relative to the base, radians.
+    pub pan: f64,
+    /// The gaze point, map frame (eq. 4.13).
+    pub point_map: [f64; 2],
+}
+
+/// Executor state codes of [`RuntimeStatus::executor_state`].
+pub mod executor_state {
+    /// No plan yet.
+    pub const WAITING_FOR_PLAN: u8 = 0;
+    /// Executing a plan.
+    pub const EXECUTING: u8 = 1;
+    /// The task is done.
+    pub const DONE: u8 = 2;
+    /// Stopped: inputs stale or no plan reaches the goal.
+    pub const STOPPED: u8 = 3;
+    /// No strategy reaches the goal.
+    pub const UNREACHABLE: u8 = 4;
+}
+
+/// Latency summary of one histogram, nanoseconds.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("astron.LatencySummary.v1")]
+pub struct LatencySummary {
+    /// Median.
+    pub p50_ns: u64,
+    /// 99th percentile.
+    pub p99_ns: u64,
+    /// Maximum.
+    pub max_ns: u64,
+}
+
+/// `runtime/status`: loop statistics and what the executor is doing.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.RuntimeStatus.v1")]
+pub struct RuntimeStatus {
+    /// Stamp of the report.
+    pub header: Header,
+    /// Control ticks run.
+    pub ticks: u64,
+    /// Ticks that ended after the next deadline.
+    pub overruns: u64,
+    /// Periods skipped entirely after an overrun.
+    pub skipped_periods: u64,
+    /// Actual period between wake-ups.
+    pub period: LatencySummary,
+    /// How late the loop woke after its deadline.
+    pub wake_latency: LatencySummary,
+    /// From wake-up to `cmd_vel` published.
+    pub execution: LatencySummary,
+    /// Frames rejected for bad numbers, per topic: persons, scan, pose, objects, odom, hri.
+    pub rejected: [u64; 6],
+    /// One of [`executor_state`].
+    pub executor_state: u8,
+    /// Padding, always 0.
+    pub reserved: [u8; 3],
+    /// Index of the current step of the plan.
+    pub step_index: u32,
+    /// Label of the current step (`movement`, `speech2`).
+    pub step_label: WireName,
+    /// Plans received from the worker.
+    pub plans_received: u64,
+    /// Current movement destination, map frame.
+    pub destination: [f64; 2],
+    /// People in `reliabilities`.
+    pub people: u32,
+    /// Padding, always 0.
+    pub reserved2: u32,
+    /// Recognition reliability of each tracked person now.
+    pub reliabilities: [f64; MAX_STATUS_PEOPLE],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wire_name_round_trips_and_rejects_overlong_and_garbage() {
+        let name = WireName::new("chair2").unwrap();
+        assert_eq!(name.validated("id").unwrap(), "chair2");
+        assert!(WireName::new(&"x".repeat(NAME_BYTES + 1)).is_none());
+        let mut bytes = [0u8; NAME_BYTES];
+        bytes[0] = b'a';
+        bytes[2] = b'b'; // text after the NUL padding
+        assert_eq!(
+            WireName { bytes }.validated("id"),
+            Err(WireError::BadName { field: "id" })
+        );
+        bytes = [0xff; NAME_BYTES];
+        assert!(WireName { bytes }.validated("id").is_err());
+    }
+
+    #[test]
+    fn persons_with_nan_or_bad_confidence_or_overfull_count_are_rejected() {
+        let mut frame = PersonsFrame {
+            count: 1,
+            ..PersonsFrame::default()
+        };
+        frame.persons[0].joints[3].confidence = 0.7;
+        assert_eq!(frame.validated().unwrap().len(), 1);
+        frame.persons[0].joints[3].position_map[1] = f32::NAN;
+        assert_eq!(
+            frame.validated(),
+            Err(WireError::NonFinite {
+                field: "persons.joints.position_map"
+            })
+        );
+        frame.persons[0].joints[3].position_map[1] = 0.0;
+        frame.persons[0].joints[4].confidence = 1.5;
+        assert_eq!(
+            frame.validated().unwrap_err().field(),
+            "persons.joints.confidence"
+        );
+        frame.persons[0].joints[4].confidence = 0.5;
+        frame.count = MAX_PERSONS as u32 + 1;
+        assert_eq!(
+            frame.validated().unwrap_err(),
+            WireError::Capacity {
+                field: "persons.count"
+            }
+        );
+    }
+
+    #[test]
+    fn scan_allows_infinite_ranges_but_not_nan_or_bad_geometry() {
+        let mut scan = ScanFrame {
+            angle_min: -1.0,
+            angle_increment: 0.01,
+            range_min: 0.05,
+            range_max: 10.0,
+            count: 3,
+            ..ScanFrame::default()
+        };
+        scan.ranges[..3].copy_from_slice(&[1.0, f32::INFINITY, 3.0]);
+        assert_eq!(scan.validated().unwrap().len(), 3);
+        scan.ranges[1] = f32::NAN;
+        assert_eq!(scan.validated().unwrap_err().field(), "scan.ranges");
+        scan.ranges[1] = 2.0;
+        scan.angle_increment = 0.0;
+        assert_eq!(scan.validated().unwrap_err().field(), "scan.angle_increment");
+        scan.angle_increment = 0.01;
+        scan.count = MAX_RANGES as u32 + 1;
+        assert_eq!(scan.validated().unwrap_err().field(), "scan.count");
+    }
+
+    #[test]
+    fn objects_check_codes_dimensions_and_names() {
+        let mut object = ObjectWire {
+            id: WireName::new("chair1").unwrap(),
+            label: WireName::new("chair").unwrap(),
+            pose: [1.0, 2.0, 0.0],
+            shape_kind: shape_kind::RECT,
+            dimensions: [0.45, 0.45],
+            ..ObjectWire::default()
+        };
+        assert!(object.validate().is_ok());
+        object.dimensions[1] = -0.1;
+        assert_eq!(object.validate().unwrap_err().field(), "objects.dimensions");
+        object.dimensions[1] = 0.45;
+        object.shape_kind = 9;
+        assert_eq!(object.validate().unwrap_err().field(), "objects.shape_kind");
+        object.shape_kind = shape_kind::CIRCLE;
+        object.pose[2] = f64::INFINITY;
+        assert_eq!(object.validate().unwrap_err().field(), "objects.pose");
+    }
+
+    #[test]
+    fn pose_odometry_and_commands_reject_non_finite_numbers() {
+        let pose = PoseFrame {
+            yaw: f64::NAN,
+            ..PoseFrame::default()
+        };
+        assert_eq!(pose.validated().unwrap_err().field(), "pose.yaw");
+        let odometry = Odometry {
+            wz: f64::NEG_INFINITY,
+            ..Odometry::default()
+        };
+        assert_eq!(odometry.validated().unwrap_err().field(), "odom.wz");
+        let result = HriResult {
+            outcome: 0,
+            ..HriResult::default()
+        };
+        assert!(result.validate().is_err());
+    }
+}
