@@ -4,5 +4,25 @@
 //! follower and safety layer against a simulated laser and base in the scenario's world.
 //! The binary (`src/main.rs`) keeps its own CLI modules.
 
+/// `astron base-driver`: watchdog, limits, simulated wheels.
+pub mod base_driver;
+/// Runtime configuration files.
+pub mod config;
+/// The plan executor of the control loop.
+pub mod executor;
+/// iceoryx2 topics, nodes and ports.
+pub mod ipc;
+/// Loop statistics: histograms, overruns.
+pub mod loop_stats;
+/// `astron run`: the control loop.
+pub mod onboard;
+/// Monotonic clock, absolute-deadline sleep, real-time scheduling, signals.
+pub mod os;
 /// Closed-loop simulation: unicycle base, ray-cast laser, unknown obstacles, re-planning.
 pub mod sim;
+/// `astron sim-world`: the simulated world process.
+pub mod simulator;
+/// `astron demo`: the supervisor of the simulated stack.
+pub mod supervisor;
+/// The action-graph worker thread.
+pub mod worker;

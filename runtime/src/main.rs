@@ -1,7 +1,7 @@
 //! `astron`: the onboard runtime's command line.
 //!
 //! Exit codes: 0 success; 1 bad input (the message names the file, the position and the field);
-//! 2 the planner found no strategy that reaches the goal.
+//! 2 the planner found no strategy that reaches the goal, or a run ended without its task done.
 
 mod approach;
 mod report;
@@ -32,6 +32,14 @@ enum Command {
     Plan(PlanArgs),
     /// Multimodal potential field of an approach task: destination, path, expected reliabilities.
     Approach(approach::ApproachArgs),
+    /// The whole stack in simulation, each part its own process, under a supervisor.
+    Demo(runtime::supervisor::DemoArgs),
+    /// The onboard runtime: control loop, action-graph worker, executor.
+    Run(runtime::onboard::RunArgs),
+    /// The base driver process: command watchdog, limits, (simulated) wheels.
+    BaseDriver(runtime::base_driver::BaseDriverArgs),
+    /// The simulated world process: laser, persons, semantic map, HRI executive.
+    SimWorld(runtime::simulator::SimWorldArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -103,6 +111,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Plan(args) => plan(&args),
         Command::Approach(args) => approach::run(&args),
+        Command::Demo(args) => runtime::supervisor::run(&args).map(done_or_unreachable),
+        Command::Run(args) => runtime::onboard::run(&args).map(done_or_unreachable),
+        Command::BaseDriver(args) => runtime::base_driver::run(&args).map(|()| Outcome::Reached),
+        Command::SimWorld(args) => runtime::simulator::run(&args).map(|()| Outcome::Reached),
     };
     match result {
         Ok(Outcome::Reached) => ExitCode::SUCCESS,
@@ -111,6 +123,15 @@ fn main() -> ExitCode {
             eprintln!("astron: {error:#}");
             ExitCode::from(1)
         }
+    }
+}
+
+/// A process that ends without its task done exits 2, like a plan that reaches nothing.
+fn done_or_unreachable(done: bool) -> Outcome {
+    if done {
+        Outcome::Reached
+    } else {
+        Outcome::Unreachable
     }
 }
 

@@ -1,0 +1,356 @@
+//! `astron base-driver`: the process between the runtime and the wheels.
+//!
+//! It takes `base/cmd_vel`, applies its own velocity and acceleration limits (it does not
+//! trust its client), and stops the base when no fresh command has come for
+//! `command_timeout` seconds — whatever else has failed, a runtime that crashed or hangs
+//! cannot leave the robot driving. "Fresh" means both received recently and stamped recently
+//! (stamps are `CLOCK_MONOTONIC`, shared by the processes of one machine), so a burst of old
+//! commands replayed late does not move the base either.
+//!
+//! With `--sim` the wheels are simulated: commands are integrated exactly (unicycle) into
+//! odometry, and the integrated pose is published as `localization/pose` (a perfect
+//! localization, which the simulator's laser and the runtime both use). This build has no
+//! hardware back-end; without `--sim` the driver refuses to start.
+
+use std::path::PathBuf;
+
+use controllers::limits::{VelocityCommand, VelocityLimiter, VelocityLimits};
+use controllers::math::Pose2;
+use controllers::time::Stamp;
+use perception_bridge::wire::{CmdVel, Header, Odometry, PoseFrame};
+use serde::Deserialize;
+
+use crate::ipc::{CmdVelTopic, IpcError, Odom, Ports, Pose};
+use crate::os;
+use crate::sim::kinematics::integrate;
+
+/// Configuration of the base driver (TOML, unknown keys are errors).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BaseDriverConfig {
+    /// Topic prefix.
+    pub robot: String,
+    /// Odometry and control rate, Hz.
+    pub rate_hz: f64,
+    /// Stop when no fresh command for this long, seconds.
+    pub command_timeout: f64,
+    /// Own hard limits.
+    pub max_vx: f64,
+    /// Own hard limits.
+    pub max_wz: f64,
+    /// Own acceleration limit, m/s².
+    pub max_ax: f64,
+    /// Own angular acceleration limit, rad/s².
+    pub max_aw: f64,
+    /// Simulation: the pose the base starts at, map frame.
+    pub initial_pose: [f64; 3],
+}
+
+impl Default for BaseDriverConfig {
+    fn default() -> Self {
+        Self {
+            robot: "robot".to_string(),
+            rate_hz: 50.0,
+            command_timeout: 0.5,
+            max_vx: 0.6,
+            max_wz: 1.5,
+            max_ax: 1.5,
+            max_aw: 4.0,
+            initial_pose: [0.0, 0.0, 0.0],
+        }
+    }
+}
+
+/// Command-line options of `astron base-driver`.
+#[derive(Debug, clap::Args)]
+pub struct BaseDriverArgs {
+    /// Simulate the wheels (the only back-end of this build).
+    #[arg(long)]
+    pub sim: bool,
+    /// Configuration file (TOML).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Topic prefix; overrides the file.
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Simulation start pose `x,y,yaw`; overrides the file.
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
+    pub initial_pose: Option<[f64; 3]>,
+    /// Stop when no fresh command for this long, seconds; overrides the file.
+    #[arg(long)]
+    pub command_timeout: Option<f64>,
+}
+
+/// Parses `x,y,yaw`.
+pub fn parse_pose(text: &str) -> Result<[f64; 3], String> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match values[..] {
+        [x, y, yaw] if values.iter().all(|v| v.is_finite()) => Ok([x, y, yaw]),
+        _ => Err("expected three finite numbers x,y,yaw".to_string()),
+    }
+}
+
+/// Whether the base is moving on commands or held by the watchdog.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandState {
+    /// No command received yet.
+    NeverCommanded,
+    /// Commands are fresh.
+    Commanded,
+    /// Commands went stale; the base is braking to a stop.
+    Stale,
+}
+
+/// The driver's logic without ports: a watchdog, limits and (simulated) wheels.
+#[derive(Debug, Clone)]
+pub struct BaseDriver {
+    config: BaseDriverConfig,
+    limiter: VelocityLimiter,
+    pose: Pose2,
+    velocity: VelocityCommand,
+    last_command: Option<(u64, CmdVel)>,
+    state: CommandState,
+    rejected: u64,
+}
+
+impl BaseDriver {
+    /// A driver at rest at `config.initial_pose`.
+    pub fn new(config: BaseDriverConfig) -> Self {
+        let limits = VelocityLimits {
+            max_vx: config.max_vx,
+            max_wz: config.max_wz,
+            max_ax: config.max_ax,
+            max_aw: config.max_aw,
+            max_dt: 1.0 / config.rate_hz,
+        };
+        let [x, y, yaw] = config.initial_pose;
+        Self {
+            limiter: VelocityLimiter::new(limits),
+            pose: Pose2::new(x, y, yaw),
+            velocity: VelocityCommand::ZERO,
+            last_command: None,
+            state: CommandState::NeverCommanded,
+            rejected: 0,
+            config,
+        }
+    }
+
+    /// Takes a command received at `now_ns`; a non-finite one is rejected and counted.
+    pub fn receive(&mut self, command: &CmdVel, now_ns: u64) {
+        if command.validated().is_ok() {
+            self.last_command = Some((now_ns, *command));
+        } else {
+            self.rejected += 1;
+        }
+    }
+
+    /// Advances the base by `dt` seconds at `now_ns`; returns the state of the watchdog.
+    pub fn step(&mut self, now_ns: u64, dt: f64) -> CommandState {
+        let timeout_ns = (self.config.command_timeout * 1e9) as u64;
+        let wanted = match self.last_command {
+            Some((received_ns, command))
+                if now_ns.saturating_sub(received_ns) <= timeout_ns
+                    && now_ns.saturating_sub(command.header.stamp_ns) <= timeout_ns =>
+            {
+                self.state = CommandState::Commanded;
+                VelocityCommand::new(command.vx, command.wz)
+            }
+            Some(_) => {
+                self.state = CommandState::Stale;
+                VelocityCommand::ZERO
+            }
+            None => VelocityCommand::ZERO,
+        };
+        let commanded = self
+            .limiter
+            .limit(wanted, self.velocity, Stamp::from_nanos(now_ns));
+        // Stale: stop at once rather than ramp down; the watchdog's point is a bounded stop.
+        self.velocity = if self.state == CommandState::Stale {
+            VelocityCommand::ZERO
+        } else {
+            commanded
+        };
+        self.pose = integrate(self.pose, self.velocity, dt);
+        self.state
+    }
+
+    /// The integrated pose.
+    pub fn pose(&self) -> Pose2 {
+        self.pose
+    }
+
+    /// The velocity the base drives.
+    pub fn velocity(&self) -> VelocityCommand {
+        self.velocity
+    }
+
+    /// Commands rejected for non-finite numbers.
+    pub fn rejected(&self) -> u64 {
+        self.rejected
+    }
+
+    /// Odometry to publish.
+    pub fn odometry(&self, now_ns: u64) -> Odometry {
+        Odometry {
+            header: Header {
+                stamp_ns: now_ns,
+                seq: 0,
+            },
+            x: self.pose.position.x,
+            y: self.pose.position.y,
+            yaw: self.pose.yaw,
+            vx: self.velocity.vx,
+            wz: self.velocity.wz,
+            applied_command_seq: self.last_command.map_or(0, |(_, c)| c.header.seq),
+            stale_stop: u8::from(self.state == CommandState::Stale),
+            reserved: [0; 7],
+        }
+    }
+}
+
+/// Runs the driver process until SIGINT / SIGTERM.
+pub fn run(args: &BaseDriverArgs) -> anyhow::Result<()> {
+    if !args.sim {
+        anyhow::bail!("this build has no hardware back-end for the base; run with --sim");
+    }
+    let mut config = match &args.config {
+        Some(path) => crate::config::load_base_driver_config(path)?,
+        None => BaseDriverConfig::default(),
+    };
+    if let Some(robot) = &args.robot {
+        config.robot.clone_from(robot);
+    }
+    if let Some(pose) = args.initial_pose {
+        config.initial_pose = pose;
+    }
+    if let Some(timeout) = args.command_timeout {
+        config.command_timeout = timeout;
+    }
+    if !(config.rate_hz > 0.0 && config.command_timeout > 0.0) {
+        anyhow::bail!("rate_hz and command_timeout must be positive");
+    }
+    os::install_termination_handler();
+    let ports = Ports::new(&config.robot, "astron-base-driver")?;
+    if ports.dead_nodes_cleaned() > 0 {
+        eprintln!(
+            "base-driver: removed the resources of {} dead node(s)",
+            ports.dead_nodes_cleaned()
+        );
+    }
+    let commands = ports.subscriber::<CmdVelTopic>()?;
+    let mut odometry = ports.publisher::<Odom>()?;
+    let mut localization = ports.publisher::<Pose>()?;
+    let period_ns = (1e9 / config.rate_hz) as u64;
+    let mut driver = BaseDriver::new(config);
+    let mut state = CommandState::NeverCommanded;
+    let mut deadline = os::monotonic_ns();
+    let mut previous = deadline;
+    eprintln!("base-driver: simulated base ready");
+    while !os::termination_requested() {
+        deadline += period_ns;
+        os::sleep_until_ns(deadline);
+        let now = os::monotonic_ns();
+        if now > deadline + period_ns {
+            // Fell behind (machine suspended, debugger): resume from now, do not catch up.
+            deadline = now;
+        }
+        commands.drain(|command| driver.receive(command, now))?;
+        let next = driver.step(now, (now - previous) as f64 * 1e-9);
+        previous = now;
+        if next != state {
+            match next {
+                CommandState::Stale => eprintln!("base-driver: commands stale, base stopped"),
+                CommandState::Commanded => eprintln!("base-driver: commands fresh, driving"),
+                CommandState::NeverCommanded => {}
+            }
+            state = next;
+        }
+        publish_state(&driver, now, &mut odometry, &mut localization)?;
+    }
+    eprintln!(
+        "base-driver: stopping ({} command(s) rejected)",
+        driver.rejected()
+    );
+    Ok(())
+}
+
+fn publish_state(
+    driver: &BaseDriver,
+    now: u64,
+    odometry: &mut crate::ipc::Publisher<Odom>,
+    localization: &mut crate::ipc::Publisher<Pose>,
+) -> Result<(), IpcError> {
+    odometry.publish(driver.odometry(now))?;
+    let pose = driver.pose();
+    localization.publish(PoseFrame {
+        header: Header {
+            stamp_ns: now,
+            seq: 0,
+        },
+        x: pose.position.x,
+        y: pose.position.y,
+        yaw: pose.yaw,
+    })?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    fn command(stamp_ns: u64, vx: f64) -> CmdVel {
+        CmdVel {
+            header: Header { stamp_ns, seq: 1 },
+            vx,
+            wz: 0.0,
+        }
+    }
+
+    #[test]
+    fn fresh_commands_drive_and_stale_ones_stop_the_base_within_the_timeout() {
+        let mut driver = BaseDriver::new(BaseDriverConfig::default());
+        let mut now = 1_000 * MS;
+        for _ in 0..50 {
+            driver.receive(&command(now, 0.4), now);
+            now += 20 * MS;
+            assert_eq!(driver.step(now, 0.02), CommandState::Commanded);
+        }
+        assert!((driver.velocity().vx - 0.4).abs() < 1e-9);
+        // The client dies: no more commands. Within 0.5 s plus one period the base stands.
+        let last = now;
+        while now - last <= 520 * MS {
+            now += 20 * MS;
+            driver.step(now, 0.02);
+        }
+        assert_eq!(driver.velocity(), VelocityCommand::ZERO);
+        assert_eq!(driver.odometry(now).stale_stop, 1);
+    }
+
+    #[test]
+    fn old_stamped_and_non_finite_commands_do_not_move_the_base() {
+        let mut driver = BaseDriver::new(BaseDriverConfig::default());
+        let now = 10_000 * MS;
+        driver.receive(&command(now - 2_000 * MS, 0.4), now); // stamped 2 s ago
+        assert_eq!(driver.step(now + 20 * MS, 0.02), CommandState::Stale);
+        driver.receive(&command(now, f64::NAN), now);
+        assert_eq!(driver.rejected(), 1);
+        assert_eq!(driver.velocity(), VelocityCommand::ZERO);
+    }
+
+    #[test]
+    fn the_driver_applies_its_own_limits() {
+        let mut driver = BaseDriver::new(BaseDriverConfig::default());
+        let mut now = 0;
+        for _ in 0..100 {
+            now += 20 * MS;
+            driver.receive(&command(now, 5.0), now);
+            driver.step(now, 0.02);
+        }
+        assert!(driver.velocity().vx <= 0.6 + 1e-9);
+    }
+}

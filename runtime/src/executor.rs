@@ -1,0 +1,562 @@
+//! The executor: runs a plan's steps in order, one control tick at a time.
+//!
+//! - **Movement** steps go to the fuzzy-potential follower (controllers), behind the input
+//!   freshness check and the safety stop; arrival ends the step, `Stuck` asks for a re-plan.
+//! - **Actions** (speech, push, pick up, place, handover) become one `hri/request`; the step
+//!   ends with the matching `hri/result`, or fails after the HRI timeout.
+//! - **A failure** (an action failed or timed out) switches at once to the cheapest other
+//!   strategy of the current action graph that uses no failed action — the per-strategy plans
+//!   are already there — joined from where the robot stands by a straight, collision-free
+//!   segment, and asks the worker for a fresh plan without the failed actions. The robot does
+//!   not stand idle while the worker re-plans.
+//! - **New plans** replace the current one at once, except while an action is running (its
+//!   result is awaited first) and except answers to requests older than the last failure.
+//!
+//! `tick` does not allocate after [`Executor::adopt`]: the follower reuses its path storage,
+//! the known-obstacle buffer is preallocated, requests are fixed-size wire types. Adopting a
+//! plan and falling back allocate (once per plan, in the loop thread, not per tick).
+
+use std::sync::Arc;
+
+use controllers::follower::{FollowerInput, FollowerParams, FollowerStatus, FuzzyPotentialFollower};
+use controllers::limits::{VelocityCommand, VelocityLimits};
+use controllers::math::{Pose2, Vec2};
+use controllers::safety::{InputFreshness, SafetyStop, SafetyStopParams, StopReason};
+use controllers::scan::LaserScan;
+use controllers::time::Stamp;
+use perception_bridge::wire::{outcome, Header, HriRequest, HriResult, WireName};
+use planner::action_graph::{collision_world, PlanStep, PlanningResult};
+use planner::geometry::Point;
+use planner::knowledge::Knowledge;
+use planner::world::World;
+
+use crate::sim::world::SimWorld;
+use crate::worker::{PlanResponse, MAX_EXCLUDED};
+
+/// What the executor is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExecutorState {
+    /// No plan yet.
+    WaitingForPlan,
+    /// Executing.
+    Executing,
+    /// Every step done.
+    Done,
+    /// No strategy reaches the goal.
+    Unreachable,
+}
+
+/// Something worth reporting that happened in a tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ExecutorEvent {
+    /// Step `index` of the plan started.
+    StepStarted {
+        /// Its index.
+        index: usize,
+    },
+    /// An action step ended well.
+    ActionSucceeded {
+        /// The action's label.
+        label: WireName,
+        /// Its target.
+        target: WireName,
+    },
+    /// An action failed or timed out; the executor fell back to another strategy if one
+    /// without failed actions exists, and a re-plan is needed.
+    ActionFailed {
+        /// The action's label.
+        label: WireName,
+        /// Its target.
+        target: WireName,
+        /// True when the executor switched to another strategy at once.
+        fell_back: bool,
+        /// True for a timeout rather than a reported failure.
+        timed_out: bool,
+    },
+    /// A movement step arrived at its end.
+    Arrived {
+        /// Its index.
+        index: usize,
+    },
+    /// The follower is stuck; a re-plan is needed.
+    Stuck,
+    /// Every step is done.
+    Done,
+}
+
+/// One tick's inputs.
+#[derive(Debug, Clone, Copy)]
+pub struct TickInput<'a> {
+    /// Now, monotonic nanoseconds.
+    pub now_ns: u64,
+    /// Latest pose, map frame, and its stamp.
+    pub pose_map_robot: Pose2,
+    /// Stamp of the pose.
+    pub pose_stamp_ns: u64,
+    /// Latest scan and its stamp.
+    pub scan: LaserScan<'a>,
+    /// Stamp of the scan.
+    pub scan_stamp_ns: u64,
+    /// An HRI result that arrived this tick.
+    pub hri_result: Option<HriResult>,
+}
+
+/// One tick's outputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickOutput {
+    /// Velocity command for the base.
+    pub command: VelocityCommand,
+    /// Why the command is a stop, when the safety layer made it one.
+    pub stop: Option<StopReason>,
+    /// A request to publish on `hri/request`.
+    pub request: Option<HriRequest>,
+    /// What happened, in order (at most [`MAX_EVENTS`] per tick).
+    pub events: [Option<ExecutorEvent>; MAX_EVENTS],
+    /// True when the worker should re-plan (after a failure or when stuck).
+    pub replan: bool,
+}
+
+/// Most events one tick reports.
+pub const MAX_EVENTS: usize = 4;
+
+impl TickOutput {
+    const IDLE: TickOutput = TickOutput {
+        command: VelocityCommand::ZERO,
+        stop: None,
+        request: None,
+        events: [None; MAX_EVENTS],
+        replan: false,
+    };
+
+    fn push(&mut self, event: ExecutorEvent) {
+        if let Some(slot) = self.events.iter_mut().find(|slot| slot.is_none()) {
+            *slot = Some(event);
+        }
+    }
+
+    /// The events, in order.
+    pub fn events(&self) -> impl Iterator<Item = &ExecutorEvent> {
+        self.events.iter().flatten()
+    }
+}
+
+#[derive(Debug, Clone)]
+struct ActivePlan {
+    world: World,
+    result: PlanningResult,
+    steps: Vec<PlanStep>,
+    index: usize,
+    started: bool,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Awaiting {
+    request: HriRequest,
+    deadline_ns: u64,
+}
+
+/// Executor parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExecutorParams {
+    /// The follower.
+    pub follower: FollowerParams,
+    /// The safety stop.
+    pub safety: SafetyStopParams,
+    /// Input age limits.
+    pub freshness: InputFreshness,
+    /// HRI timeout, seconds.
+    pub hri_timeout: f64,
+}
+
+impl ExecutorParams {
+    /// Defaults for a robot of `radius` with `limits`.
+    pub fn for_robot(radius: f64, limits: VelocityLimits) -> Self {
+        Self {
+            follower: FollowerParams {
+                robot_radius: radius,
+                ..FollowerParams::default()
+            },
+            safety: SafetyStopParams {
+                robot_radius: radius,
+                ..SafetyStopParams::default()
+            },
+            freshness: InputFreshness::default(),
+            hri_timeout: 10.0,
+        }
+        .with_limits(limits)
+    }
+
+    fn with_limits(mut self, limits: VelocityLimits) -> Self {
+        self.follower.limits = limits;
+        self
+    }
+}
+
+/// Largest number of map-outline points handed to the follower per tick.
+const MAX_KNOWN_POINTS: usize = 4096;
+
+/// Runs plans. See the [module documentation](self).
+#[derive(Debug)]
+pub struct Executor {
+    knowledge: Arc<Knowledge>,
+    params: ExecutorParams,
+    follower: FuzzyPotentialFollower,
+    safety: SafetyStop,
+    plan: Option<ActivePlan>,
+    pending: Option<PlanResponse>,
+    state: ExecutorState,
+    awaiting: Option<Awaiting>,
+    next_request_id: u64,
+    failed: [WireName; MAX_EXCLUDED],
+    failed_count: usize,
+    /// Plans answering requests older than this are ignored (they may use failed actions).
+    min_response_id: u64,
+    path: Vec<Vec2>,
+    known_outline: Vec<Vec2>,
+    known_nearby: Vec<Vec2>,
+    sent: VelocityCommand,
+}
+
+impl Executor {
+    /// An executor with no plan.
+    pub fn new(knowledge: Arc<Knowledge>, params: ExecutorParams) -> Self {
+        Self {
+            knowledge,
+            follower: FuzzyPotentialFollower::new(params.follower),
+            safety: SafetyStop::new(params.safety),
+            params,
+            plan: None,
+            pending: None,
+            state: ExecutorState::WaitingForPlan,
+            awaiting: None,
+            next_request_id: 1,
+            failed: [WireName::EMPTY; MAX_EXCLUDED],
+            failed_count: 0,
+            min_response_id: 0,
+            path: Vec::with_capacity(1024),
+            known_outline: Vec::new(),
+            known_nearby: Vec::with_capacity(MAX_KNOWN_POINTS),
+            sent: VelocityCommand::ZERO,
+        }
+    }
+
+    /// The state.
+    pub fn state(&self) -> ExecutorState {
+        self.state
+    }
+
+    /// Action labels that failed in this run (for the next planning request).
+    pub fn failed_labels(&self) -> [WireName; MAX_EXCLUDED] {
+        self.failed
+    }
+
+    /// Answers older than `id` are ignored.
+    pub fn ignore_responses_before(&mut self, id: u64) {
+        self.min_response_id = id;
+    }
+
+    /// The current step's index and label.
+    pub fn current_step(&self) -> Option<(usize, &str)> {
+        let plan = self.plan.as_ref()?;
+        let step = plan.steps.get(plan.index)?;
+        Some((plan.index, self.step_label(step)))
+    }
+
+    /// The current movement's destination, map frame.
+    pub fn destination(&self) -> Option<[f64; 2]> {
+        let plan = self.plan.as_ref()?;
+        plan.steps[plan.index..].iter().find_map(|step| match step {
+            PlanStep::Movement { path, .. } => path.last().map(|p| [p.x, p.y]),
+            PlanStep::Action { at, .. } => Some([at.x, at.y]),
+        })
+    }
+
+    fn step_label<'a>(&'a self, step: &PlanStep) -> &'a str {
+        match step {
+            PlanStep::Movement { .. } => "movement",
+            PlanStep::Action { instance, .. } => &self.knowledge.actions[instance.action].label,
+        }
+    }
+
+    /// Takes a finished plan: adopted now, or after the running action's result. Returns true
+    /// when adopted now.
+    pub fn adopt(&mut self, response: PlanResponse) -> bool {
+        if response.id < self.min_response_id {
+            return false;
+        }
+        if self.awaiting.is_some() {
+            self.pending = Some(response);
+            return false;
+        }
+        self.install(response);
+        true
+    }
+
+    fn install(&mut self, response: PlanResponse) {
+        let Ok(result) = response.result else {
+            self.state = ExecutorState::Unreachable;
+            self.plan = None;
+            return;
+        };
+        let Some(plan) = result.best_plan().cloned() else {
+            self.state = ExecutorState::Unreachable;
+            self.plan = None;
+            return;
+        };
+        self.known_outline = SimWorld::from_world(&response.world).known_outline_points(0.0, 0.05);
+        self.plan = Some(ActivePlan {
+            world: response.world,
+            result,
+            steps: plan.steps,
+            index: 0,
+            started: false,
+        });
+        self.state = ExecutorState::Executing;
+    }
+
+    /// One control tick.
+    pub fn tick(&mut self, input: &TickInput<'_>) -> TickOutput {
+        let mut output = TickOutput::IDLE;
+        if let Some(result) = input.hri_result {
+            self.on_result(&result, &mut output);
+        }
+        if let Some(awaiting) = self.awaiting {
+            if input.now_ns > awaiting.deadline_ns {
+                self.awaiting = None;
+                self.fail(&awaiting.request, true, input.pose_map_robot, &mut output);
+            }
+        }
+        if self.awaiting.is_none() {
+            if let Some(response) = self.pending.take() {
+                self.install(response);
+            }
+        }
+        if self.state != ExecutorState::Executing {
+            self.sent = VelocityCommand::ZERO;
+            return output;
+        }
+        let now = Stamp::from_nanos(input.now_ns);
+        if let Err(stale) = self.params.freshness.check(
+            now,
+            Stamp::from_nanos(input.scan_stamp_ns),
+            Stamp::from_nanos(input.pose_stamp_ns),
+        ) {
+            output.stop = Some(StopReason::Stale(stale));
+            self.sent = VelocityCommand::ZERO;
+            return output;
+        }
+        let Some(plan) = self.plan.as_mut() else {
+            return output;
+        };
+        if plan.index >= plan.steps.len() {
+            self.state = ExecutorState::Done;
+            output.push(ExecutorEvent::Done);
+            return output;
+        }
+        let first_tick = !plan.started;
+        if first_tick {
+            plan.started = true;
+            output.push(ExecutorEvent::StepStarted { index: plan.index });
+        }
+        match &plan.steps[plan.index] {
+            PlanStep::Movement { path, .. } => {
+                if first_tick {
+                    self.path.clear();
+                    self.path.extend(path.iter().map(|p| Vec2::new(p.x, p.y)));
+                    if self.follower.set_path(&self.path, None).is_err() {
+                        plan.index += 1;
+                        plan.started = false;
+                        return output;
+                    }
+                }
+                let reach = self.params.follower.clear_distance
+                    + self.params.follower.robot_radius
+                    + self.params.follower.obstacle_margin;
+                let position = input.pose_map_robot.position;
+                self.known_nearby.clear();
+                for point in self
+                    .known_outline
+                    .iter()
+                    .filter(|p| p.distance(position) <= reach)
+                {
+                    if self.known_nearby.len() == MAX_KNOWN_POINTS {
+                        break;
+                    }
+                    self.known_nearby.push(*point);
+                }
+                let follower_input = FollowerInput {
+                    now,
+                    pose_map_robot: input.pose_map_robot,
+                    velocity: self.sent,
+                    scan: input.scan,
+                    known_obstacles_map: &self.known_nearby,
+                };
+                match self.follower.step(&follower_input) {
+                    Ok(step) => {
+                        let (command, stop) = self.safety.apply(&input.scan, step.command);
+                        output.command = command;
+                        output.stop = stop;
+                        match step.status {
+                            FollowerStatus::Arrived => {
+                                output.push(ExecutorEvent::Arrived { index: plan.index });
+                                plan.index += 1;
+                                plan.started = false;
+                            }
+                            FollowerStatus::Stuck { .. } => {
+                                output.push(ExecutorEvent::Stuck);
+                                output.replan = true;
+                                // Start the step again, so a repeated stuck is reported again.
+                                plan.started = false;
+                            }
+                            FollowerStatus::Following => {}
+                        }
+                    }
+                    Err(_) => output.command = VelocityCommand::ZERO,
+                }
+            }
+            PlanStep::Action { instance, at, .. } => {
+                if first_tick {
+                    let world = &plan.world;
+                    let label = &self.knowledge.actions[instance.action].label;
+                    let (_, changes) = self.knowledge.apply(instance, &world.initial_state());
+                    let destination = changes.iter().find_map(|change| match change.placement {
+                        planner::world::Placement::On(o)
+                        | planner::world::Placement::In(o)
+                        | planner::world::Placement::HeldBy(o) => Some(o),
+                        _ => None,
+                    });
+                    let name = |text: &str| WireName::new(text).unwrap_or(WireName::EMPTY);
+                    let request = HriRequest {
+                        header: Header {
+                            stamp_ns: input.now_ns,
+                            seq: 0,
+                        },
+                        request_id: self.next_request_id,
+                        action: name(label),
+                        target: name(&world.objects[instance.target].id),
+                        affected: name(&world.objects[instance.affected].id),
+                        at: [at.x, at.y],
+                        destination: destination.map_or(WireName::EMPTY, |o| name(&world.objects[o].id)),
+                    };
+                    self.next_request_id += 1;
+                    self.awaiting = Some(Awaiting {
+                        request,
+                        deadline_ns: input.now_ns + (self.params.hri_timeout * 1e9) as u64,
+                    });
+                    output.request = Some(request);
+                }
+            }
+        }
+        self.sent = output.command;
+        output
+    }
+
+    fn on_result(&mut self, result: &HriResult, output: &mut TickOutput) {
+        let Some(awaiting) = self.awaiting else {
+            return;
+        };
+        if result.request_id != awaiting.request.request_id {
+            return;
+        }
+        self.awaiting = None;
+        if result.outcome == outcome::SUCCEEDED {
+            if let Some(plan) = self.plan.as_mut() {
+                plan.index += 1;
+                plan.started = false;
+            }
+            output.push(ExecutorEvent::ActionSucceeded {
+                label: awaiting.request.action,
+                target: awaiting.request.target,
+            });
+        } else {
+            // The position is only needed for the join; the last commanded pose is close.
+            let pose = self.last_pose();
+            self.fail(&awaiting.request, false, pose, output);
+        }
+    }
+
+    fn last_pose(&self) -> Pose2 {
+        let plan = self.plan.as_ref();
+        let at = plan.and_then(|plan| match plan.steps.get(plan.index) {
+            Some(PlanStep::Action { at, .. }) => Some(*at),
+            _ => None,
+        });
+        at.map_or(Pose2::new(0.0, 0.0, 0.0), |at| Pose2::new(at.x, at.y, 0.0))
+    }
+
+    fn fail(&mut self, request: &HriRequest, timed_out: bool, pose: Pose2, output: &mut TickOutput) {
+        if self.failed_count < MAX_EXCLUDED && !self.failed[..self.failed_count].contains(&request.action) {
+            self.failed[self.failed_count] = request.action;
+            self.failed_count += 1;
+        }
+        let fell_back = self.fall_back(pose);
+        output.push(ExecutorEvent::ActionFailed {
+            label: request.action,
+            target: request.target,
+            fell_back,
+            timed_out,
+        });
+        output.replan = true;
+    }
+
+    /// Switches to the cheapest strategy without failed actions, joined from `pose`.
+    fn fall_back(&mut self, pose: Pose2) -> bool {
+        let failed: Vec<&str> = self.failed[..self.failed_count]
+            .iter()
+            .filter_map(|name| name.validated("failed").ok())
+            .collect();
+        let Some(plan) = self.plan.as_mut() else {
+            return false;
+        };
+        let knowledge = &self.knowledge;
+        let uses_failed = |steps: &[PlanStep]| {
+            steps.iter().any(|step| match step {
+                PlanStep::Action { instance, .. } => {
+                    failed.contains(&knowledge.actions[instance.action].label.as_str())
+                }
+                PlanStep::Movement { .. } => false,
+            })
+        };
+        let mut candidates: Vec<(f64, &[PlanStep])> = plan
+            .result
+            .strategies
+            .iter()
+            .filter_map(|strategy| strategy.plan.as_ref())
+            .filter(|candidate| !uses_failed(&candidate.steps))
+            .map(|candidate| (candidate.cost, candidate.steps.as_slice()))
+            .collect();
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let collisions = collision_world(&plan.world, &plan.world.initial_state());
+        let radius = plan.world.robot.radius();
+        let here = Point::new(pose.position.x, pose.position.y);
+        for (_, steps) in candidates {
+            let Some(PlanStep::Movement { path, .. }) = steps.first() else {
+                continue;
+            };
+            // Join the strategy's first movement at its vertex nearest to the robot that a
+            // straight segment reaches without collision.
+            let mut order: Vec<usize> = (0..path.len()).collect();
+            order.sort_by(|&a, &b| (path[a] - here).norm().total_cmp(&(path[b] - here).norm()));
+            let Some(join) = order
+                .into_iter()
+                .find(|&k| collisions.segment_free(&here, &path[k], radius))
+            else {
+                continue;
+            };
+            let mut joined = vec![here];
+            joined.extend_from_slice(&path[join..]);
+            let cost = joined.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+            let mut new_steps = vec![PlanStep::Movement { path: joined, cost }];
+            new_steps.extend_from_slice(&steps[1..]);
+            plan.steps = new_steps;
+            plan.index = 0;
+            plan.started = false;
+            return true;
+        }
+        // Nothing to fall back to: hold still at the end of the plan until the re-plan.
+        plan.index = plan.steps.len();
+        plan.started = false;
+        self.state = ExecutorState::WaitingForPlan;
+        false
+    }
+}

@@ -1,0 +1,380 @@
+//! iceoryx2 wiring: the topics of DESIGN.md §3 as types, one node per thread, and ports that
+//! every process opens with the same quality of service (iceoryx2 refuses to open a service
+//! whose settings differ from its creator's).
+//!
+//! - [`Topic`]: a topic's name and wire type, checked at compile time;
+//! - [`Ports`]: one iceoryx2 node (ports are not `Send`, so each thread makes its own) that
+//!   removes the stale resources of dead nodes when it starts, so a restart after a crash
+//!   works;
+//! - [`Publisher`] numbers its payloads (`header.seq`); [`Subscriber::latest`] drains the
+//!   queue and keeps the newest sample (latest value wins, DESIGN.md §2).
+
+use core::fmt;
+use core::marker::PhantomData;
+
+use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::prelude::*;
+use perception_bridge::wire::{
+    CmdVel, Gaze, Header, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
+    RuntimeStatus, ScanFrame,
+};
+
+/// A payload that starts with a [`Header`].
+pub trait Stamped: Copy + fmt::Debug + ZeroCopySend + 'static {
+    /// The header.
+    fn header(&self) -> &Header;
+    /// The header, to fill in.
+    fn header_mut(&mut self) -> &mut Header;
+}
+
+macro_rules! stamped {
+    ($($payload:ty),*) => {$(
+        impl Stamped for $payload {
+            fn header(&self) -> &Header {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
+            }
+        }
+    )*};
+}
+stamped!(
+    PersonsFrame,
+    ScanFrame,
+    PoseFrame,
+    ObjectsFrame,
+    CmdVel,
+    Odometry,
+    HriRequest,
+    HriResult,
+    Gaze,
+    RuntimeStatus
+);
+
+/// A topic: its name below `astron/<robot>/` and its wire type.
+pub trait Topic {
+    /// The payload.
+    type Payload: Stamped;
+    /// Name below the robot's prefix (`perception/scan`).
+    const NAME: &'static str;
+}
+
+macro_rules! topics {
+    ($($(#[$doc:meta])* $topic:ident = $name:literal => $payload:ty;)*) => {$(
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy)]
+        pub struct $topic;
+        impl Topic for $topic {
+            type Payload = $payload;
+            const NAME: &'static str = $name;
+        }
+    )*
+        /// Every topic's name, in DESIGN.md §3 order.
+        pub const TOPIC_NAMES: &[&str] = &[$($name),*];
+    };
+}
+
+topics! {
+    /// Recognised persons with their joints.
+    Persons = "perception/persons" => PersonsFrame;
+    /// Planar laser scans.
+    Scan = "perception/scan" => ScanFrame;
+    /// The robot's pose in the map.
+    Pose = "localization/pose" => PoseFrame;
+    /// The semantic map.
+    Objects = "perception/objects" => ObjectsFrame;
+    /// Velocity commands to the base.
+    CmdVelTopic = "base/cmd_vel" => CmdVel;
+    /// Odometry from the base.
+    Odom = "base/odom" => Odometry;
+    /// Requests to the HRI and manipulation executives.
+    HriRequests = "hri/request" => HriRequest;
+    /// Their outcomes.
+    HriResults = "hri/result" => HriResult;
+    /// Camera pan target.
+    GazeTopic = "camera/gaze" => Gaze;
+    /// Loop statistics and executor state.
+    Status = "runtime/status" => RuntimeStatus;
+}
+
+/// Quality of service of every topic; the same in every process.
+const MAX_PUBLISHERS: usize = 4;
+const MAX_SUBSCRIBERS: usize = 8;
+const MAX_NODES: usize = 24;
+const SUBSCRIBER_BUFFER: usize = 8;
+/// A late subscriber gets the last sample (the semantic map is sent on change only).
+const HISTORY: usize = 1;
+
+/// What failed while setting up or using iceoryx2.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum IpcError {
+    /// The node could not be created.
+    Node(String),
+    /// A service name was not valid.
+    ServiceName(String),
+    /// The service could not be opened or created (settings differ, too many nodes).
+    Service {
+        /// The service.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// A port could not be created (too many publishers or subscribers).
+    Port {
+        /// The service.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+    /// A sample could not be loaned or sent.
+    Send(&'static str),
+    /// Receiving failed.
+    Receive(&'static str),
+}
+
+impl fmt::Display for IpcError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            IpcError::Node(reason) => write!(f, "creating the iceoryx2 node: {reason}"),
+            IpcError::ServiceName(name) => write!(f, "{name:?} is not a valid iceoryx2 service name"),
+            IpcError::Service { service, reason } => write!(f, "opening service {service}: {reason}"),
+            IpcError::Port { service, reason } => write!(f, "creating a port on {service}: {reason}"),
+            IpcError::Send(topic) => write!(f, "sending on {topic} failed"),
+            IpcError::Receive(topic) => write!(f, "receiving on {topic} failed"),
+        }
+    }
+}
+
+impl std::error::Error for IpcError {}
+
+/// `astron/<robot>/<topic>`.
+pub fn service_name(robot: &str, topic: &str) -> String {
+    format!("astron/{robot}/{topic}")
+}
+
+/// One iceoryx2 node and the robot prefix its ports use.
+pub struct Ports {
+    node: Node<ipc::Service>,
+    robot: String,
+    dead_nodes_cleaned: u64,
+}
+
+impl fmt::Debug for Ports {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Ports")
+            .field("robot", &self.robot)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Ports {
+    /// A node named `name` for the robot `robot`; first removes what dead nodes left in shared
+    /// memory (a process killed with SIGKILL cannot clean up after itself).
+    ///
+    /// Signal handling stays with the process ([`crate::os::install_termination_handler`]).
+    pub fn new(robot: &str, name: &str) -> Result<Self, IpcError> {
+        let node_name: NodeName = name.try_into().map_err(|e| IpcError::Node(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| IpcError::Node(format!("{e:?}")))?;
+        let cleanup = node.try_cleanup_dead_nodes();
+        Ok(Self {
+            node,
+            robot: robot.to_string(),
+            dead_nodes_cleaned: cleanup.cleanups,
+        })
+    }
+
+    /// Dead nodes whose resources this node removed when it started.
+    pub fn dead_nodes_cleaned(&self) -> u64 {
+        self.dead_nodes_cleaned
+    }
+
+    /// The robot prefix.
+    pub fn robot(&self) -> &str {
+        &self.robot
+    }
+
+    fn service<T: Topic>(
+        &self,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T::Payload, ()>,
+        IpcError,
+    > {
+        let service = service_name(&self.robot, T::NAME);
+        let name: ServiceName = service
+            .as_str()
+            .try_into()
+            .map_err(|_| IpcError::ServiceName(service.clone()))?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T::Payload>()
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .history_size(HISTORY)
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| IpcError::Service {
+                service,
+                reason: format!("{e:?}"),
+            })
+    }
+
+    /// A publisher on topic `T`.
+    pub fn publisher<T: Topic>(&self) -> Result<Publisher<T>, IpcError> {
+        let port = self
+            .service::<T>()?
+            .publisher_builder()
+            .create()
+            .map_err(|e| IpcError::Port {
+                service: service_name(&self.robot, T::NAME),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(Publisher {
+            port,
+            seq: 0,
+            topic: PhantomData,
+        })
+    }
+
+    /// A subscriber on topic `T`.
+    pub fn subscriber<T: Topic>(&self) -> Result<Subscriber<T>, IpcError> {
+        let port = self
+            .service::<T>()?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| IpcError::Port {
+                service: service_name(&self.robot, T::NAME),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(Subscriber {
+            port,
+            topic: PhantomData,
+        })
+    }
+}
+
+/// A publisher that numbers what it sends.
+pub struct Publisher<T: Topic> {
+    port: IoxPublisher<ipc::Service, T::Payload, ()>,
+    seq: u64,
+    topic: PhantomData<T>,
+}
+
+impl<T: Topic> Publisher<T> {
+    /// Sends `payload` with the next sequence number (the stamp is the caller's); returns the
+    /// sequence number used. Does not allocate.
+    pub fn publish(&mut self, mut payload: T::Payload) -> Result<u64, IpcError> {
+        self.seq += 1;
+        payload.header_mut().seq = self.seq;
+        let sample = self.port.loan_uninit().map_err(|_| IpcError::Send(T::NAME))?;
+        sample
+            .write_payload(payload)
+            .send()
+            .map_err(|_| IpcError::Send(T::NAME))?;
+        Ok(self.seq)
+    }
+
+    /// Sends `payload` exactly as given, header included (replay keeps recorded numbers).
+    pub fn publish_verbatim(&mut self, payload: T::Payload) -> Result<(), IpcError> {
+        let sample = self.port.loan_uninit().map_err(|_| IpcError::Send(T::NAME))?;
+        sample
+            .write_payload(payload)
+            .send()
+            .map_err(|_| IpcError::Send(T::NAME))?;
+        Ok(())
+    }
+}
+
+/// A subscriber.
+pub struct Subscriber<T: Topic> {
+    port: IoxSubscriber<ipc::Service, T::Payload, ()>,
+    topic: PhantomData<T>,
+}
+
+impl<T: Topic> Subscriber<T> {
+    /// Drains the queue; copies the newest sample into `slot` and returns how many samples
+    /// were waiting (0: `slot` unchanged). Does not allocate.
+    pub fn latest(&self, slot: &mut T::Payload) -> Result<usize, IpcError> {
+        let mut received = 0;
+        while let Some(sample) = self.port.receive().map_err(|_| IpcError::Receive(T::NAME))? {
+            *slot = *sample;
+            received += 1;
+        }
+        Ok(received)
+    }
+
+    /// Calls `visit` on every waiting sample, in order, reading it in place in shared memory.
+    pub fn drain(&self, mut visit: impl FnMut(&T::Payload)) -> Result<usize, IpcError> {
+        let mut received = 0;
+        while let Some(sample) = self.port.receive().map_err(|_| IpcError::Receive(T::NAME))? {
+            visit(&sample);
+            received += 1;
+        }
+        Ok(received)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unique_robot(tag: &str) -> String {
+        format!("test-{tag}-{}-{}", std::process::id(), crate::os::monotonic_ns())
+    }
+
+    #[test]
+    fn a_published_pose_arrives_numbered_and_the_newest_wins() {
+        let robot = unique_robot("ipc");
+        let ports = Ports::new(&robot, "ipc-test").unwrap();
+        let mut publisher = ports.publisher::<Pose>().unwrap();
+        let subscriber = ports.subscriber::<Pose>().unwrap();
+        for x in [1.0, 2.0, 3.0] {
+            publisher
+                .publish(PoseFrame {
+                    x,
+                    ..PoseFrame::default()
+                })
+                .unwrap();
+        }
+        let mut slot = PoseFrame::default();
+        assert_eq!(subscriber.latest(&mut slot).unwrap(), 3);
+        assert_eq!((slot.x, slot.header.seq), (3.0, 3));
+        assert_eq!(subscriber.latest(&mut slot).unwrap(), 0);
+        assert_eq!(slot.x, 3.0);
+    }
+
+    #[test]
+    fn a_second_node_in_another_thread_sees_the_same_topic() {
+        let robot = unique_robot("threads");
+        let ports = Ports::new(&robot, "main").unwrap();
+        let subscriber = ports.subscriber::<CmdVelTopic>().unwrap();
+        let robot_clone = robot.clone();
+        let (sent, wait_for_sent) = std::sync::mpsc::channel();
+        let (read, wait_for_read) = std::sync::mpsc::channel::<()>();
+        let peer = std::thread::spawn(move || {
+            let ports = Ports::new(&robot_clone, "other").unwrap();
+            let mut publisher = ports.publisher::<CmdVelTopic>().unwrap();
+            publisher
+                .publish(CmdVel {
+                    vx: 0.25,
+                    ..CmdVel::default()
+                })
+                .unwrap();
+            sent.send(()).unwrap();
+            wait_for_read.recv().unwrap();
+        });
+        wait_for_sent.recv().unwrap();
+        let mut slot = CmdVel::default();
+        assert_eq!(subscriber.latest(&mut slot).unwrap(), 1);
+        read.send(()).unwrap();
+        peer.join().unwrap();
+        assert_eq!(slot.vx, 0.25);
+    }
+}

@@ -1,0 +1,116 @@
+//! Statistics of a fixed-rate loop: period, wake latency and execution time as histograms
+//! (hdrhistogram: p50 / p99 / max, never a mean alone), overruns and skipped periods.
+//!
+//! Recording does not allocate: the histograms are sized once for 1 µs to 10 s at three
+//! significant digits.
+
+use hdrhistogram::Histogram;
+use perception_bridge::wire::LatencySummary;
+
+/// The histograms and counters of one loop.
+#[derive(Debug, Clone)]
+pub struct LoopStats {
+    /// Time between consecutive wake-ups.
+    pub period: Histogram<u64>,
+    /// How late each wake-up was after its deadline.
+    pub wake_latency: Histogram<u64>,
+    /// From wake-up to the command published.
+    pub execution: Histogram<u64>,
+    /// Ticks.
+    pub ticks: u64,
+    /// Ticks whose work ended after the next deadline.
+    pub overruns: u64,
+    /// Deadlines skipped after an overrun (the loop resumes on the period grid, it does not
+    /// run the missed ticks back to back).
+    pub skipped_periods: u64,
+}
+
+fn histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, 10_000_000_000, 3).unwrap_or_else(|_| Histogram::new(3).unwrap())
+}
+
+/// p50 / p99 / max of `histogram`, nanoseconds.
+pub fn summary(histogram: &Histogram<u64>) -> LatencySummary {
+    if histogram.is_empty() {
+        return LatencySummary::default();
+    }
+    LatencySummary {
+        p50_ns: histogram.value_at_quantile(0.50),
+        p99_ns: histogram.value_at_quantile(0.99),
+        max_ns: histogram.max(),
+    }
+}
+
+impl Default for LoopStats {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LoopStats {
+    /// Empty statistics.
+    pub fn new() -> Self {
+        Self {
+            period: histogram(),
+            wake_latency: histogram(),
+            execution: histogram(),
+            ticks: 0,
+            overruns: 0,
+            skipped_periods: 0,
+        }
+    }
+
+    /// Records one tick.
+    pub fn record(&mut self, period_ns: Option<u64>, wake_latency_ns: u64, execution_ns: u64, overrun: bool) {
+        if let Some(period) = period_ns {
+            self.period.saturating_record(period.max(1));
+        }
+        self.wake_latency.saturating_record(wake_latency_ns.max(1));
+        self.execution.saturating_record(execution_ns.max(1));
+        self.ticks += 1;
+        self.overruns += u64::from(overrun);
+    }
+
+    /// One log line: `ticks`, overruns, and p50/p99/max of each histogram in microseconds.
+    pub fn log_line(&self) -> String {
+        let us = |s: LatencySummary| {
+            format!(
+                "{:.0}/{:.0}/{:.0}",
+                s.p50_ns as f64 * 1e-3,
+                s.p99_ns as f64 * 1e-3,
+                s.max_ns as f64 * 1e-3
+            )
+        };
+        format!(
+            "ticks {} overruns {} skipped {} | period {} | wake {} | exec {} µs p50/p99/max",
+            self.ticks,
+            self.overruns,
+            self.skipped_periods,
+            us(summary(&self.period)),
+            us(summary(&self.wake_latency)),
+            us(summary(&self.execution)),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summaries_report_percentiles_and_the_maximum_not_a_mean() {
+        let mut stats = LoopStats::new();
+        for i in 0..1000u64 {
+            stats.record(Some(50_000_000), 100_000 + i, 200_000, false);
+        }
+        stats.record(Some(50_000_000), 5_000_000, 200_000, true);
+        let wake = summary(&stats.wake_latency);
+        assert!(wake.p50_ns > 400_000 / 4 && wake.p50_ns < 700_000);
+        assert!(
+            wake.max_ns >= 4_990_000,
+            "the one stall shows in the max: {wake:?}"
+        );
+        assert!(wake.p99_ns < 1_200_000, "one stall in 1001 does not move the p99");
+        assert_eq!((stats.ticks, stats.overruns), (1001, 1));
+    }
+}

@@ -1,0 +1,401 @@
+//! `astron sim-world SCENARIO`: the simulated world as its own process — what the robot's
+//! sensors and its HRI and manipulation executives would be on the real robot.
+//!
+//! - **Laser** (`perception/scan`, 20 Hz): ray cast (parry2d-f64, [`crate::sim::laser`]) from
+//!   the pose the base driver publishes, against the world in its current state.
+//! - **Persons** (`perception/persons`, 5 Hz): every person within camera range, 25 joints
+//!   whose confidences follow the image-sensing characteristic at the robot's camera pose
+//!   ([`planner::mpf::sensing`], eq. 4.3 in DESIGN.md §7's sound form) with seeded noise.
+//! - **Semantic map** (`perception/objects`): on every change, and once a second for late
+//!   subscribers.
+//! - **HRI and manipulation executive** (`hri/request` → `hri/result`): a request naming an
+//!   action the knowledge allows in the current state succeeds after `action_delay` seconds
+//!   and its effect is applied to the world (a person asked to let the robot through steps
+//!   out of the way, a chair is pushed in); anything else is rejected. `--fail-action L`
+//!   makes every action labelled `L` fail, to exercise the runtime's fallback.
+
+use std::path::PathBuf;
+
+use controllers::math::Pose2;
+use perception_bridge::convert::{objects_frame, world_with_objects};
+use perception_bridge::wire::{
+    outcome, Header, HriRequest, HriResult, JointWire, ObjectsFrame, PersonsFrame, PoseFrame, ScanFrame,
+    JOINTS, MAX_PERSONS, MAX_RANGES,
+};
+use planner::geometry::{Point, Pose};
+use planner::knowledge::Knowledge;
+use planner::mpf::sensing::SensingModel;
+use planner::world::{World, WorldState};
+
+use crate::ipc::{HriRequests, HriResults, Objects, Persons, Ports, Scan};
+use crate::os;
+use crate::sim::laser::{Laser, LaserConfig, RangeNoise};
+use crate::sim::noise::XorShift64Star;
+use crate::sim::world::SimWorld;
+
+/// Command-line options of `astron sim-world`.
+#[derive(Debug, clap::Args)]
+pub struct SimWorldArgs {
+    /// Scenario file (JSON, DESIGN.md §4).
+    pub scenario: PathBuf,
+    /// Topic prefix.
+    #[arg(long, default_value = "robot")]
+    pub robot: String,
+    /// Seconds an action takes.
+    #[arg(long, default_value_t = 1.0)]
+    pub action_delay: f64,
+    /// Make every action with this label fail (repeatable).
+    #[arg(long = "fail-action", value_name = "LABEL")]
+    pub fail_actions: Vec<String>,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Laser rate, Hz.
+    #[arg(long, default_value_t = 20.0)]
+    pub scan_hz: f64,
+    /// Person recognition rate, Hz (Table 4.3: 5 Hz).
+    #[arg(long, default_value_t = 5.0)]
+    pub persons_hz: f64,
+}
+
+/// Farthest a person is recognised, metres.
+const CAMERA_RANGE: f64 = 6.0;
+/// Height of each BODY_25 joint above the floor for a seated person, metres (head 1.2 m,
+/// hips 0.5 m, feet on the floor).
+const JOINT_HEIGHTS: [f32; JOINTS] = [
+    1.20, 1.05, 1.05, 0.85, 0.70, 1.05, 0.85, 0.70, 0.50, 0.50, 0.45, 0.05, 0.50, 0.45, 0.05, 1.23, 1.23,
+    1.20, 1.20, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02,
+];
+
+/// The world and what happens to it: the scenario, its current state, pending actions.
+#[derive(Debug, Clone)]
+pub struct SimulatedWorld {
+    scenario: World,
+    knowledge: Knowledge,
+    state: WorldState,
+    /// The scenario with the objects where the current state has them.
+    current: World,
+    sim: SimWorld,
+    revision: u64,
+    sensing: SensingModel,
+    rng: XorShift64Star,
+    fail_actions: Vec<String>,
+}
+
+impl SimulatedWorld {
+    /// The scenario's world in its initial state.
+    pub fn new(scenario: World, knowledge: Knowledge, seed: u64, fail_actions: Vec<String>) -> Self {
+        let state = scenario.initial_state();
+        let mut world = Self {
+            current: scenario.clone(),
+            sim: SimWorld::from_world(&scenario),
+            scenario,
+            knowledge,
+            state,
+            revision: 1,
+            sensing: SensingModel::default(),
+            rng: XorShift64Star::new(seed),
+            fail_actions,
+        };
+        world.refresh();
+        world
+    }
+
+    fn refresh(&mut self) {
+        let frame = self.objects(0);
+        self.current = world_with_objects(&self.scenario, frame.validated().unwrap_or(&[]))
+            .unwrap_or_else(|_| self.scenario.clone());
+        self.sim = SimWorld::from_world(&self.current);
+    }
+
+    /// The semantic map now.
+    pub fn objects(&self, stamp_ns: u64) -> ObjectsFrame {
+        objects_frame(
+            &self.scenario,
+            &self.state,
+            Header { stamp_ns, seq: 0 },
+            self.revision,
+        )
+        .unwrap_or_default()
+    }
+
+    /// The world as the sensors see it now.
+    pub fn sim_world(&self) -> &SimWorld {
+        &self.sim
+    }
+
+    /// The world state now.
+    pub fn state(&self) -> &WorldState {
+        &self.state
+    }
+
+    /// Carries out `request` at once: the outcome, and whether the world changed.
+    pub fn execute(&mut self, request: &HriRequest) -> u8 {
+        if request.validate().is_err() {
+            return outcome::REJECTED;
+        }
+        let name = |n: &perception_bridge::wire::WireName| n.validated("name").unwrap_or("").to_string();
+        let (label, target, affected, destination) = (
+            name(&request.action),
+            name(&request.target),
+            name(&request.affected),
+            name(&request.destination),
+        );
+        let world = &self.scenario;
+        let instances = self.knowledge.instances(world, &self.state);
+        let matching = instances.into_iter().find(|instance| {
+            let (next, changes) = self.knowledge.apply(instance, &self.state);
+            let _ = next;
+            self.knowledge.actions[instance.action].label == label
+                && world.objects[instance.target].id == target
+                && world.objects[instance.affected].id == affected
+                && (destination.is_empty()
+                    || changes
+                        .iter()
+                        .any(|change| placement_names(world, change.placement, &destination)))
+        });
+        let Some(instance) = matching else {
+            return outcome::REJECTED;
+        };
+        if self.fail_actions.contains(&label) {
+            return outcome::FAILED;
+        }
+        let (next, _) = self.knowledge.apply(&instance, &self.state);
+        self.state = next;
+        self.revision += 1;
+        self.refresh();
+        outcome::SUCCEEDED
+    }
+
+    /// The persons the camera at `pose_map_robot` recognises, with noisy confidences.
+    pub fn persons(&mut self, stamp_ns: u64, pose_map_robot: Pose2) -> PersonsFrame {
+        let mut frame = PersonsFrame {
+            header: Header { stamp_ns, seq: 0 },
+            ..PersonsFrame::default()
+        };
+        let camera = Point::new(pose_map_robot.position.x, pose_map_robot.position.y);
+        let mut count = 0;
+        for (index, object) in self.current.objects.iter().enumerate() {
+            if object.label != "person" || count == MAX_PERSONS {
+                continue;
+            }
+            let distance = (object.pose.position - camera).norm();
+            if distance > CAMERA_RANGE {
+                continue;
+            }
+            let person = Pose::new(object.pose.position.x, object.pose.position.y, object.pose.yaw);
+            let quality = self.sensing.image_at(&person, &camera).clamp(0.0, 1.0);
+            let entry = &mut frame.persons[count];
+            entry.detection_id = index as u32;
+            for (joint, (wire, height)) in entry.joints.iter_mut().zip(JOINT_HEIGHTS).enumerate() {
+                let noise = 0.05 * self.rng.next_gaussian();
+                // Legs are mostly hidden under the table: a third of the confidence.
+                let visibility = if (9..=14).contains(&joint) || joint >= 19 {
+                    0.33
+                } else {
+                    1.0
+                };
+                *wire = JointWire {
+                    position_map: [
+                        (object.pose.position.x + 0.02 * self.rng.next_gaussian()) as f32,
+                        (object.pose.position.y + 0.02 * self.rng.next_gaussian()) as f32,
+                        height,
+                    ],
+                    confidence: ((quality * visibility) * (1.0 + noise)).clamp(0.0, 1.0) as f32,
+                };
+            }
+            count += 1;
+        }
+        frame.count = count as u32;
+        frame
+    }
+}
+
+fn placement_names(world: &World, placement: planner::world::Placement, id: &str) -> bool {
+    use planner::world::Placement;
+    match placement {
+        Placement::On(o) | Placement::In(o) | Placement::HeldBy(o) => world.objects[o].id == id,
+        _ => false,
+    }
+}
+
+/// Runs the simulated world until SIGINT / SIGTERM.
+pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
+    let scenario = planner::scenario::load_scenario(&args.scenario)?;
+    let knowledge = crate::onboard::knowledge_of(&scenario)?;
+    os::install_termination_handler();
+    let ports = Ports::new(&args.robot, "astron-sim-world")?;
+    let mut scan_out = ports.publisher::<Scan>()?;
+    let mut persons_out = ports.publisher::<Persons>()?;
+    let mut objects_out = ports.publisher::<Objects>()?;
+    let mut results_out = ports.publisher::<HriResults>()?;
+    let requests = ports.subscriber::<HriRequests>()?;
+    let poses = ports.subscriber::<crate::ipc::Pose>()?;
+
+    let mut world = SimulatedWorld::new(scenario.clone(), knowledge, args.seed, args.fail_actions.clone());
+    let mut laser = Laser::new(LaserConfig {
+        noise: Some(RangeNoise {
+            sigma: 0.01,
+            seed: args.seed,
+        }),
+        ..LaserConfig::hokuyo_1081()
+    });
+    let start = os::monotonic_ns();
+    let robot = scenario.robot.pose;
+    let mut pose_frame = PoseFrame {
+        x: robot.position.x,
+        y: robot.position.y,
+        yaw: robot.yaw,
+        ..PoseFrame::default()
+    };
+    let tick_ns = 10_000_000; // 100 Hz scheduler; each output keeps its own rate
+    let scan_period = (1e9 / args.scan_hz) as u64;
+    let persons_period = (1e9 / args.persons_hz) as u64;
+    let (mut next_scan, mut next_persons, mut next_objects) = (start, start, start);
+    let mut pending: Vec<(u64, HriRequest)> = Vec::new();
+    let mut scan = ScanFrame::default();
+    let mut deadline = start;
+    eprintln!("sim-world: {} ready", scenario.name);
+    while !os::termination_requested() {
+        deadline += tick_ns;
+        os::sleep_until_ns(deadline);
+        let now = os::monotonic_ns();
+        poses.latest(&mut pose_frame)?;
+        let pose = match pose_frame.validated() {
+            Ok((x, y, yaw)) => Pose2::new(x, y, yaw),
+            Err(_) => continue,
+        };
+        requests.drain(|request| {
+            pending.push((now + (args.action_delay * 1e9) as u64, *request));
+        })?;
+        let mut changed = false;
+        while let Some(index) = pending.iter().position(|(due, _)| *due <= now) {
+            let (_, request) = pending.remove(index);
+            let result = world.execute(&request);
+            let action = request.action.validated("action").unwrap_or("?");
+            eprintln!(
+                "sim-world: {action} on {} → {}",
+                request.target.validated("target").unwrap_or("?"),
+                match result {
+                    outcome::SUCCEEDED => "done",
+                    outcome::FAILED => "failed",
+                    _ => "rejected",
+                }
+            );
+            changed |= result == outcome::SUCCEEDED;
+            results_out.publish(HriResult {
+                header: Header {
+                    stamp_ns: now,
+                    seq: 0,
+                },
+                request_id: request.request_id,
+                outcome: result,
+                reserved: [0; 7],
+            })?;
+        }
+        if changed || now >= next_objects {
+            objects_out.publish(world.objects(now))?;
+            next_objects = now + 1_000_000_000;
+        }
+        if now >= next_scan {
+            laser.measure(world.sim_world(), (now - start) as f64 * 1e-9, pose);
+            let config = laser.config();
+            let ranges = laser.ranges();
+            let count = ranges.len().min(MAX_RANGES);
+            scan.header = Header {
+                stamp_ns: now,
+                seq: 0,
+            };
+            scan.angle_min = config.angle_min as f32;
+            scan.angle_increment = config.angle_increment as f32;
+            scan.range_min = config.range_min as f32;
+            scan.range_max = config.range_max as f32;
+            scan.count = count as u32;
+            scan.ranges[..count].copy_from_slice(&ranges[..count]);
+            scan_out.publish(scan)?;
+            next_scan += scan_period;
+        }
+        if now >= next_persons {
+            persons_out.publish(world.persons(now, pose))?;
+            next_persons += persons_period;
+        }
+    }
+    eprintln!("sim-world: stopping");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use perception_bridge::wire::WireName;
+
+    fn exp2() -> World {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../fixtures/scenarios/astron-exp2.json"
+        );
+        planner::scenario::load_scenario(std::path::Path::new(path)).unwrap()
+    }
+
+    fn request(label: &str, target: &str) -> HriRequest {
+        HriRequest {
+            action: WireName::new(label).unwrap(),
+            target: WireName::new(target).unwrap(),
+            affected: WireName::new(target).unwrap(),
+            ..HriRequest::default()
+        }
+    }
+
+    #[test]
+    fn an_allowed_action_changes_the_world_and_an_unknown_one_is_rejected() {
+        let scenario = exp2();
+        let knowledge = Knowledge::astron();
+        let mut world = SimulatedWorld::new(scenario.clone(), knowledge.clone(), 1, Vec::new());
+        let instance = knowledge.instances(&scenario, &scenario.initial_state())[0].clone();
+        let label = knowledge.actions[instance.action].label.clone();
+        let target = scenario.objects[instance.target].id.clone();
+        let before = world.objects(0).count;
+        assert_eq!(world.execute(&request("teleport", &target)), outcome::REJECTED);
+        assert_eq!(world.execute(&request(&label, &target)), outcome::SUCCEEDED);
+        assert_ne!(world.state(), &scenario.initial_state());
+        assert!(world.objects(0).revision > 1);
+        assert!(world.objects(0).count <= before);
+    }
+
+    #[test]
+    fn a_configured_failure_leaves_the_world_unchanged() {
+        let scenario = exp2();
+        let knowledge = Knowledge::astron();
+        let instance = knowledge.instances(&scenario, &scenario.initial_state())[0].clone();
+        let label = knowledge.actions[instance.action].label.clone();
+        let target = scenario.objects[instance.target].id.clone();
+        let mut world = SimulatedWorld::new(scenario.clone(), knowledge, 1, vec![label.clone()]);
+        assert_eq!(world.execute(&request(&label, &target)), outcome::FAILED);
+        assert_eq!(world.state(), &scenario.initial_state());
+    }
+
+    #[test]
+    fn persons_facing_the_camera_at_about_a_metre_are_seen_best() {
+        let scenario = exp2();
+        let mut world = SimulatedWorld::new(scenario.clone(), Knowledge::astron(), 1, Vec::new());
+        let person = scenario.objects.iter().find(|o| o.label == "person").unwrap();
+        let front = Pose2::new(
+            person.pose.position.x + 1.1 * person.pose.yaw.cos(),
+            person.pose.position.y + 1.1 * person.pose.yaw.sin(),
+            0.0,
+        );
+        let far = Pose2::new(
+            person.pose.position.x + 4.0 * person.pose.yaw.cos(),
+            person.pose.position.y + 4.0 * person.pose.yaw.sin(),
+            0.0,
+        );
+        let mean = |frame: &PersonsFrame| {
+            let p = &frame.persons[0];
+            p.joints.iter().map(|j| f64::from(j.confidence)).sum::<f64>() / JOINTS as f64
+        };
+        let near_frame = world.persons(0, front);
+        let far_frame = world.persons(0, far);
+        assert!(near_frame.validated().is_ok());
+        assert!(mean(&near_frame) > mean(&far_frame));
+    }
+}

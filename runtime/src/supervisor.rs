@@ -1,0 +1,373 @@
+//! `astron demo [SCENARIO] [--out DIR]`: the whole stack in simulation, each part its own
+//! process, under a supervisor.
+//!
+//! The supervisor
+//! - removes stale iceoryx2 resources of dead nodes before anything starts (its own node does
+//!   so when created), so a demo after a crash starts clean;
+//! - writes the runtime's config (`DIR/runtime.toml`) and starts `astron sim-world`,
+//!   `astron base-driver --sim` and `astron run` (plus `astron record DIR/run.mcap` when the
+//!   build has it) as child processes of its own executable;
+//! - reaps its children (`try_wait` every 50 ms — an unreaped child stays a zombie and its
+//!   iceoryx2 node never shows as dead), restarts one that crashed (the base driver from the
+//!   last pose it published, as a real base stays where it stopped), up to
+//!   [`MAX_RESTARTS`] times each;
+//! - stops every child on exit, on Ctrl-C or SIGTERM (SIGTERM, then SIGKILL after 2 s);
+//! - follows the robot's pose, and at the end writes `DIR/run.svg`: the map, the objects at
+//!   the start, the executed trajectory and where each action ran;
+//! - exits 0 when the runtime reports the task done.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use perception_bridge::wire::PoseFrame;
+use planner::geometry::Shape;
+use planner::world::World;
+
+use crate::ipc::{Ports, Pose};
+use crate::os;
+
+/// Restarts allowed per child before the demo gives up.
+pub const MAX_RESTARTS: u32 = 5;
+
+/// Command-line options of `astron demo`.
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    /// Scenario (default: the bundled café, `fixtures/scenarios/astron-exp2.json`).
+    pub scenario: Option<PathBuf>,
+    /// Output folder for `run.mcap`, `run.svg`, `execution.json`, `runtime.toml`.
+    #[arg(long, default_value = "astron-demo")]
+    pub out: PathBuf,
+    /// Topic prefix (default: `demo-<pid>`, so demos and tests do not meet).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Give up after this many seconds.
+    #[arg(long, default_value_t = 180.0)]
+    pub timeout: f64,
+    /// Make every action with this label fail in the simulated world (repeatable).
+    #[arg(long = "fail-action", value_name = "LABEL")]
+    pub fail_actions: Vec<String>,
+    /// Seconds the simulated executive takes per action.
+    #[arg(long, default_value_t = 1.0)]
+    pub action_delay: f64,
+}
+
+/// The bundled café scenario.
+pub fn default_scenario() -> PathBuf {
+    let relative = Path::new("fixtures/scenarios/astron-exp2.json");
+    if relative.exists() {
+        relative.to_path_buf()
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(relative)
+    }
+}
+
+#[derive(Debug)]
+struct Supervised {
+    name: &'static str,
+    arguments: Vec<String>,
+    child: Option<Child>,
+    restarts: u32,
+}
+
+impl Supervised {
+    fn start(&mut self, executable: &Path) -> anyhow::Result<()> {
+        let child = Command::new(executable)
+            .args(&self.arguments)
+            .stdin(Stdio::null())
+            .spawn()
+            .with_context(|| format!("starting {}", self.name))?;
+        eprintln!("demo: {} started (pid {})", self.name, child.id());
+        self.child = Some(child);
+        Ok(())
+    }
+
+    fn stop(&mut self) {
+        let Some(mut child) = self.child.take() else {
+            return;
+        };
+        os::terminate_process(child.id());
+        let until = Instant::now() + Duration::from_secs(2);
+        while Instant::now() < until {
+            if let Ok(Some(_)) = child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+}
+
+fn describe(status: ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt as _;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exit code {code}"),
+        (None, Some(signal)) => format!("signal {signal}"),
+        _ => "unknown status".to_string(),
+    }
+}
+
+/// Runs the demo; returns whether the task was done.
+pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
+    let scenario_path = args.scenario.clone().unwrap_or_else(default_scenario);
+    let scenario_path = scenario_path
+        .canonicalize()
+        .with_context(|| format!("{}: scenario not found", scenario_path.display()))?;
+    let world = planner::scenario::load_scenario(&scenario_path)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let out = args.out.canonicalize()?;
+    let robot = args
+        .robot
+        .clone()
+        .unwrap_or_else(|| format!("demo-{}", std::process::id()));
+    os::install_termination_handler();
+    let ports = Ports::new(&robot, "astron-demo")?;
+    if ports.dead_nodes_cleaned() > 0 {
+        eprintln!(
+            "demo: removed the resources of {} dead node(s)",
+            ports.dead_nodes_cleaned()
+        );
+    }
+    let poses = ports.subscriber::<Pose>()?;
+
+    let config_path = out.join("runtime.toml");
+    std::fs::write(
+        &config_path,
+        format!(
+            "# Written by `astron demo`.\nrobot = {robot:?}\nscenario = {:?}\nexit_when_done = true\n",
+            scenario_path.display().to_string()
+        ),
+    )?;
+    let report_path = out.join("execution.json");
+    let _ = std::fs::remove_file(&report_path);
+    let executable = std::env::current_exe()?;
+    let start = world.robot.pose;
+    let mut sim_arguments = vec![
+        "sim-world".to_string(),
+        scenario_path.display().to_string(),
+        "--robot".to_string(),
+        robot.clone(),
+        "--action-delay".to_string(),
+        args.action_delay.to_string(),
+    ];
+    for label in &args.fail_actions {
+        sim_arguments.extend(["--fail-action".to_string(), label.clone()]);
+    }
+    let base_arguments = |pose: [f64; 3]| {
+        vec![
+            "base-driver".to_string(),
+            "--sim".to_string(),
+            "--robot".to_string(),
+            robot.clone(),
+            format!("--initial-pose={},{},{}", pose[0], pose[1], pose[2]),
+        ]
+    };
+    let mut children = vec![
+        Supervised {
+            name: "sim-world",
+            arguments: sim_arguments,
+            child: None,
+            restarts: 0,
+        },
+        Supervised {
+            name: "base-driver",
+            arguments: base_arguments([start.position.x, start.position.y, start.yaw]),
+            child: None,
+            restarts: 0,
+        },
+        Supervised {
+            name: "runtime",
+            arguments: vec![
+                "run".to_string(),
+                "--config".to_string(),
+                config_path.display().to_string(),
+                "--report".to_string(),
+                report_path.display().to_string(),
+            ],
+            child: None,
+            restarts: 0,
+        },
+    ];
+    for child in &mut children {
+        child.start(&executable)?;
+    }
+
+    let started = Instant::now();
+    let mut trajectory: Vec<[f64; 2]> = vec![[start.position.x, start.position.y]];
+    let mut last_pose = PoseFrame {
+        x: start.position.x,
+        y: start.position.y,
+        yaw: start.yaw,
+        ..PoseFrame::default()
+    };
+    let mut done = false;
+    let outcome: anyhow::Result<()> = loop {
+        std::thread::sleep(Duration::from_millis(50));
+        poses.drain(|pose| {
+            if pose.validated().is_ok() {
+                last_pose = *pose;
+                let [x, y] = *trajectory.last().unwrap_or(&[f64::NAN, f64::NAN]);
+                if (pose.x - x).hypot(pose.y - y) > 0.01 {
+                    trajectory.push([pose.x, pose.y]);
+                }
+            }
+        })?;
+        if os::termination_requested() {
+            break Err(anyhow::anyhow!("interrupted"));
+        }
+        if started.elapsed().as_secs_f64() > args.timeout {
+            break Err(anyhow::anyhow!("the task was not done within {} s", args.timeout));
+        }
+        let mut failure = None;
+        for child in &mut children {
+            let Some(process) = child.child.as_mut() else {
+                continue;
+            };
+            let Ok(Some(status)) = process.try_wait() else {
+                continue;
+            };
+            child.child = None;
+            if child.name == "runtime" && status.success() {
+                done = true;
+                continue;
+            }
+            eprintln!("demo: {} exited ({}); restarting", child.name, describe(status));
+            if child.restarts == MAX_RESTARTS {
+                failure = Some(anyhow::anyhow!(
+                    "{} crashed {} times",
+                    child.name,
+                    MAX_RESTARTS + 1
+                ));
+                break;
+            }
+            child.restarts += 1;
+            if child.name == "base-driver" {
+                child.arguments = base_arguments([last_pose.x, last_pose.y, last_pose.yaw]);
+            }
+            if let Err(error) = child.start(&executable) {
+                failure = Some(error);
+                break;
+            }
+        }
+        if let Some(error) = failure {
+            break Err(error);
+        }
+        if done {
+            break Ok(());
+        }
+    };
+    for child in children.iter_mut().rev() {
+        child.stop();
+    }
+    let executed = std::fs::read_to_string(&report_path).unwrap_or_default();
+    let svg = render_run(&world, &trajectory, &executed);
+    std::fs::write(out.join("run.svg"), svg)?;
+    eprintln!(
+        "demo: wrote {} and {}",
+        out.join("run.svg").display(),
+        report_path.display()
+    );
+    outcome?;
+    Ok(done)
+}
+
+/// The map, the objects at the start, the executed trajectory and the action positions.
+pub fn render_run(world: &World, trajectory: &[[f64; 2]], execution_json: &str) -> String {
+    let scale = 80.0;
+    let (min, max) = (world.map.min, world.map.max);
+    let (width, height) = ((max.x - min.x) * scale, (max.y - min.y) * scale);
+    let x = |v: f64| (v - min.x) * scale;
+    let y = |v: f64| (max.y - v) * scale;
+    let mut svg = String::new();
+    let _ = writeln!(
+        svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{:.0}" viewBox="0 0 {width:.0} {:.0}">"#,
+        height + 24.0,
+        height + 24.0
+    );
+    let _ = writeln!(
+        svg,
+        r##"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#fafafa" stroke="#222" stroke-width="3"/>"##
+    );
+    let shape = |svg: &mut String, shape: &Shape, pose: &planner::geometry::Pose, fill: &str| match shape {
+        Shape::Circle { radius } => {
+            let _ = writeln!(
+                svg,
+                r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="{fill}" stroke="#444"/>"##,
+                x(pose.position.x),
+                y(pose.position.y),
+                radius * scale
+            );
+        }
+        Shape::Rect { length, width } => {
+            let _ = writeln!(
+                svg,
+                r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{fill}" stroke="#444" transform="rotate({:.2} {:.1} {:.1})"/>"##,
+                x(pose.position.x) - 0.5 * length * scale,
+                y(pose.position.y) - 0.5 * width * scale,
+                length * scale,
+                width * scale,
+                -pose.yaw.to_degrees(),
+                x(pose.position.x),
+                y(pose.position.y)
+            );
+        }
+    };
+    for wall in &world.walls {
+        let (wall_shape, pose) = wall.as_rect();
+        shape(&mut svg, &wall_shape, &pose, "#555");
+    }
+    for object in &world.objects {
+        if let Some(object_shape) = &object.shape {
+            let fill = match object.label.as_str() {
+                "person" => "#f4a582",
+                "chair" => "#92c5de",
+                "table" => "#d1c4a9",
+                _ => "#cccccc",
+            };
+            shape(&mut svg, object_shape, &object.pose, fill);
+        }
+    }
+    if let Some(goal) = world.task.goal {
+        let _ = writeln!(
+            svg,
+            r##"<circle cx="{:.1}" cy="{:.1}" r="8" fill="none" stroke="#1a9850" stroke-width="3"/>"##,
+            x(goal.x),
+            y(goal.y)
+        );
+    }
+    let points: Vec<String> = trajectory
+        .iter()
+        .map(|p| format!("{:.1},{:.1}", x(p[0]), y(p[1])))
+        .collect();
+    let _ = writeln!(
+        svg,
+        r##"<polyline points="{}" fill="none" stroke="#d73027" stroke-width="3"/>"##,
+        points.join(" ")
+    );
+    let steps: Vec<String> = serde_json::from_str::<serde_json::Value>(execution_json)
+        .ok()
+        .and_then(|report| report.get("steps").cloned())
+        .and_then(|steps| steps.as_array().cloned())
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|step| {
+            let label = step.get("label")?.as_str()?;
+            let outcome = step.get("outcome")?.as_str()?;
+            let target = step.get("target").and_then(|t| t.as_str()).unwrap_or("");
+            Some(format!("{label} {target} {outcome}").trim().replace("  ", " "))
+        })
+        .collect();
+    let _ = writeln!(
+        svg,
+        r#"<text x="6" y="{:.0}" font-family="sans-serif" font-size="14">{} · executed: {}</text>"#,
+        height + 18.0,
+        world.name,
+        steps.join(" → ")
+    );
+    svg.push_str("</svg>\n");
+    svg
+}

@@ -1,0 +1,267 @@
+//! The action-graph worker thread: builds the action graph of the latest world snapshot and
+//! plans every strategy, off the control loop.
+//!
+//! Both directions are bounded crossbeam channels of capacity 1 with **latest wins**: a new
+//! request replaces one the worker has not started yet (the sender pops the stale one), and
+//! the loop only ever `try_recv`s, so it never blocks on the worker. A request is moved, not
+//! allocated: the semantic map travels as the fixed-size wire frame and the worker turns it
+//! into a planner world itself.
+
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
+use perception_bridge::convert::world_with_objects;
+use perception_bridge::wire::{ObjectsFrame, WireName};
+use planner::action_graph::{ActionGraphParams, PlanningResult};
+use planner::geometry::Pose;
+use planner::knowledge::Knowledge;
+use planner::methods::{self, Method};
+use planner::world::World;
+
+/// Why a plan is wanted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplanReason {
+    /// The first plan of a run.
+    Start,
+    /// An object appeared, vanished or moved.
+    WorldChanged,
+    /// An action failed or timed out, or the follower got stuck.
+    ExecutorFailure,
+}
+
+/// Most action labels a request can exclude.
+pub const MAX_EXCLUDED: usize = 8;
+
+/// One planning request: the world as perceived and where the robot is.
+#[derive(Debug, Clone, Copy)]
+pub struct PlanRequest {
+    /// Increasing per request.
+    pub id: u64,
+    /// Why.
+    pub reason: ReplanReason,
+    /// The semantic map.
+    pub objects: ObjectsFrame,
+    /// The robot's pose, map frame.
+    pub pose_map_robot: [f64; 3],
+    /// Action labels not to plan with (they failed in this run).
+    pub excluded: [WireName; MAX_EXCLUDED],
+}
+
+/// A finished plan.
+#[derive(Debug, Clone)]
+pub struct PlanResponse {
+    /// The request's id.
+    pub id: u64,
+    /// The request's reason.
+    pub reason: ReplanReason,
+    /// The world planned in.
+    pub world: World,
+    /// Every strategy, or why planning failed.
+    pub result: Result<PlanningResult, String>,
+    /// Time to convert, build and plan, milliseconds.
+    pub planning_ms: f64,
+}
+
+/// The loop's end of the worker.
+#[derive(Debug)]
+pub struct WorkerHandle {
+    requests: Sender<PlanRequest>,
+    stale_requests: Receiver<PlanRequest>,
+    responses: Receiver<PlanResponse>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl WorkerHandle {
+    /// Starts the worker for the scenario `template` (map, walls, robot, task) and knowledge.
+    pub fn spawn(template: World, knowledge: Arc<Knowledge>) -> std::io::Result<Self> {
+        let (requests, inbox) = bounded::<PlanRequest>(1);
+        let (outbox, responses) = bounded::<PlanResponse>(1);
+        let stale_requests = inbox.clone();
+        let stale_responses = responses.clone();
+        let thread = std::thread::Builder::new()
+            .name("astron-worker".to_string())
+            .spawn(move || {
+                while let Ok(request) = inbox.recv() {
+                    let response = plan(&template, &knowledge, &request);
+                    // Latest wins: drop an answer the loop has not taken yet.
+                    let mut response = Some(response);
+                    while let Some(value) = response.take() {
+                        match outbox.try_send(value) {
+                            Ok(()) => {}
+                            Err(TrySendError::Full(value)) => {
+                                let _ = stale_responses.try_recv();
+                                response = Some(value);
+                            }
+                            Err(TrySendError::Disconnected(_)) => return,
+                        }
+                    }
+                }
+            })?;
+        Ok(Self {
+            requests,
+            stale_requests,
+            responses,
+            thread: Some(thread),
+        })
+    }
+
+    /// Hands `request` to the worker, replacing one it has not started. Never blocks.
+    pub fn request(&self, request: PlanRequest) {
+        let mut request = Some(request);
+        while let Some(value) = request.take() {
+            if let Err(TrySendError::Full(value)) = self.requests.try_send(value) {
+                let _ = self.stale_requests.try_recv();
+                request = Some(value);
+            }
+        }
+    }
+
+    /// A finished plan, if one is ready. Never blocks.
+    pub fn poll(&self) -> Option<PlanResponse> {
+        self.responses.try_recv().ok()
+    }
+}
+
+impl Drop for WorkerHandle {
+    fn drop(&mut self) {
+        // Closing the request channel ends the worker's loop.
+        let (closed, _) = bounded(1);
+        self.requests = closed;
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+/// Builds and plans `request` in the world `template` with its objects replaced.
+pub fn plan(template: &World, knowledge: &Knowledge, request: &PlanRequest) -> PlanResponse {
+    let started = Instant::now();
+    let mut world = template.clone();
+    let result = match request.objects.validated() {
+        Err(error) => Err(error.to_string()),
+        Ok(objects) => match world_with_objects(template, objects) {
+            Err(error) => Err(error.to_string()),
+            Ok(perceived) => {
+                world = perceived;
+                let [x, y, yaw] = request.pose_map_robot;
+                world.robot.pose = Pose::new(x, y, yaw);
+                let excluded: Vec<&str> = request
+                    .excluded
+                    .iter()
+                    .filter_map(|name| name.validated("excluded").ok())
+                    .filter(|name| !name.is_empty())
+                    .collect();
+                if !excluded.is_empty() {
+                    let allowed = knowledge
+                        .actions
+                        .iter()
+                        .map(|action| action.label.clone())
+                        .filter(|label| world.robot.may_use(label) && !excluded.contains(&label.as_str()))
+                        .collect();
+                    world.robot.actions = Some(allowed);
+                }
+                methods::build(
+                    &world,
+                    knowledge,
+                    Method::ActionGraph,
+                    &ActionGraphParams::default(),
+                )
+                .map(|graph| graph.plan(knowledge))
+                .map_err(|error| error.to_string())
+            }
+        },
+    };
+    PlanResponse {
+        id: request.id,
+        reason: request.reason,
+        world,
+        result,
+        planning_ms: started.elapsed().as_secs_f64() * 1e3,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use perception_bridge::convert::objects_frame;
+    use perception_bridge::wire::Header;
+
+    fn exp2() -> World {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../fixtures/scenarios/astron-exp2.json"
+        );
+        planner::scenario::load_scenario(std::path::Path::new(path)).unwrap()
+    }
+
+    fn request(world: &World, id: u64) -> PlanRequest {
+        let pose = world.robot.pose;
+        PlanRequest {
+            id,
+            reason: ReplanReason::Start,
+            objects: objects_frame(world, &world.initial_state(), Header::default(), 1).unwrap(),
+            pose_map_robot: [pose.position.x, pose.position.y, pose.yaw],
+            excluded: [WireName::EMPTY; MAX_EXCLUDED],
+        }
+    }
+
+    #[test]
+    fn the_worker_plans_what_the_cli_plans_and_the_latest_request_wins() {
+        let world = exp2();
+        let knowledge = Arc::new(Knowledge::astron());
+        let worker = WorkerHandle::spawn(world.clone(), knowledge.clone()).unwrap();
+        for id in 1..=5 {
+            worker.request(request(&world, id));
+        }
+        let response = loop {
+            if let Some(response) = worker.poll() {
+                if response.id == 5 {
+                    break response;
+                }
+            }
+            std::thread::yield_now();
+        };
+        let direct = methods::build(
+            &world,
+            &knowledge,
+            Method::ActionGraph,
+            &ActionGraphParams::default(),
+        )
+        .unwrap()
+        .plan(&knowledge);
+        let result = response.result.unwrap();
+        assert_eq!(result.best, direct.best);
+        assert_eq!(result.best_plan().unwrap().cost, direct.best_plan().unwrap().cost);
+    }
+
+    #[test]
+    fn an_excluded_label_is_not_planned_with() {
+        let world = exp2();
+        let knowledge = Knowledge::astron();
+        let mut first = request(&world, 1);
+        let best = plan(&world, &knowledge, &first).result.unwrap();
+        let used: Vec<String> = best
+            .best_plan()
+            .unwrap()
+            .steps
+            .iter()
+            .filter_map(|step| match step {
+                planner::action_graph::PlanStep::Action { instance, .. } => {
+                    Some(knowledge.actions[instance.action].label.clone())
+                }
+                _ => None,
+            })
+            .collect();
+        assert!(!used.is_empty(), "exp2's best plan uses an action");
+        first.excluded[0] = WireName::new(&used[0]).unwrap();
+        let fallback = plan(&world, &knowledge, &first).result.unwrap();
+        let plan = fallback.best_plan().expect("exp2 has a second strategy");
+        assert!(plan.steps.iter().all(|step| match step {
+            planner::action_graph::PlanStep::Action { instance, .. } =>
+                knowledge.actions[instance.action].label != used[0],
+            _ => true,
+        }));
+    }
+}
