@@ -176,16 +176,24 @@ impl Ports {
     /// Signal handling stays with the process ([`crate::os::install_termination_handler`]).
     pub fn new(robot: &str, name: &str) -> Result<Self, IpcError> {
         let node_name: NodeName = name.try_into().map_err(|e| IpcError::Node(format!("{e:?}")))?;
+        // iceoryx2 removes dead nodes' resources when a node is created; count them first so
+        // the process can say that it did.
+        let mut dead = 0u64;
+        let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+            dead += u64::from(matches!(state, NodeState::Dead(_)));
+            CallbackProgression::Continue
+        });
         let node = NodeBuilder::new()
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| IpcError::Node(format!("{e:?}")))?;
+        // And again explicitly, should the global config have that switched off.
         let cleanup = node.try_cleanup_dead_nodes();
         Ok(Self {
             node,
             robot: robot.to_string(),
-            dead_nodes_cleaned: cleanup.cleanups,
+            dead_nodes_cleaned: dead.max(cleanup.cleanups),
         })
     }
 

@@ -249,35 +249,50 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
         }
 
         // 2. Inputs.
-        if pose_in.latest(&mut pose_raw)? > 0 {
-            match pose_raw.validated() {
-                Ok((x, y, yaw)) => pose_good = Some((Pose2::new(x, y, yaw), pose_raw.header.stamp_ns)),
-                Err(_) => rejected[REJECT_POSE] += 1,
+        // Every frame is checked (a bad one is counted even when a newer good one follows);
+        // of the good ones the newest stamp wins, whichever publisher sent it.
+        if take_newest(
+            &pose_in,
+            &mut pose_raw,
+            |p| p.validated().is_ok(),
+            &mut rejected[REJECT_POSE],
+        )? {
+            if let Ok((x, y, yaw)) = pose_raw.validated() {
+                pose_good = Some((Pose2::new(x, y, yaw), pose_raw.header.stamp_ns));
             }
         }
-        if scan_in.latest(&mut scan_raw)? > 0 {
-            match scan_raw.validated() {
-                Ok(_) => {
-                    *scan_good = *scan_raw;
-                    scan_good_valid = true;
-                }
-                Err(_) => rejected[REJECT_SCAN] += 1,
-            }
+        if take_newest(
+            &scan_in,
+            &mut scan_raw,
+            |s| s.validated().is_ok(),
+            &mut rejected[REJECT_SCAN],
+        )? {
+            *scan_good = *scan_raw;
+            scan_good_valid = true;
         }
-        if objects_in.latest(&mut objects_raw)? > 0 {
-            match objects_raw.validated() {
-                Ok(_) => {
-                    *objects_good = *objects_raw;
-                    have_objects = true;
-                }
-                Err(_) => rejected[REJECT_OBJECTS] += 1,
-            }
+        if take_newest(
+            &objects_in,
+            &mut objects_raw,
+            |o| o.validated().is_ok(),
+            &mut rejected[REJECT_OBJECTS],
+        )? {
+            *objects_good = *objects_raw;
+            have_objects = true;
         }
-        if odom_in.latest(&mut odom_raw)? > 0 {
-            match odom_raw.validated() {
-                Ok(_) => odom_stamp = Some(wake),
-                Err(_) => rejected[REJECT_ODOM] += 1,
+        let previous_odom_seq = odom_raw.header.seq;
+        if take_newest(
+            &odom_in,
+            &mut odom_raw,
+            |o| o.validated().is_ok(),
+            &mut rejected[REJECT_ODOM],
+        )? {
+            // A new publisher numbers from 1 again: the driver was restarted, however quickly
+            // (faster than the odometry timeout, which then never trips).
+            if odom_raw.header.seq < previous_odom_seq {
+                eprintln!("runtime: base driver restarted (odometry sequence reset)");
+                report.base_driver_losses += 1;
             }
+            odom_stamp = Some(wake);
         }
         let viewpoint = pose_good.map_or(template.robot.pose.position, |(pose, _)| {
             planner::geometry::Point::new(pose.position.x, pose.position.y)
@@ -521,6 +536,28 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(done)
+}
+
+/// Drains `subscriber`, counting frames `valid` refuses in `rejected`, and copies the good
+/// frame with the newest stamp into `slot` if it is not older than what `slot` holds. Returns
+/// whether `slot` changed. Does not allocate.
+fn take_newest<T: crate::ipc::Topic>(
+    subscriber: &crate::ipc::Subscriber<T>,
+    slot: &mut T::Payload,
+    valid: impl Fn(&T::Payload) -> bool,
+    rejected: &mut u64,
+) -> Result<bool, crate::ipc::IpcError> {
+    use crate::ipc::Stamped as _;
+    let mut changed = false;
+    subscriber.drain(|frame| {
+        if !valid(frame) {
+            *rejected += 1;
+        } else if frame.header().stamp_ns >= slot.header().stamp_ns {
+            *slot = *frame;
+            changed = true;
+        }
+    })?;
+    Ok(changed)
 }
 
 fn log_event(event: &ExecutorEvent, executor: &Executor, time: f64, report: &mut RunReport) {

@@ -11,7 +11,8 @@
 //!   iceoryx2 node never shows as dead), restarts one that crashed (the base driver from the
 //!   last pose it published, as a real base stays where it stopped), up to
 //!   [`MAX_RESTARTS`] times each;
-//! - stops every child on exit, on Ctrl-C or SIGTERM (SIGTERM, then SIGKILL after 2 s);
+//! - stops every child on exit, on Ctrl-C or SIGTERM (SIGTERM, then SIGKILL after 2 s); a
+//!   child also gets SIGTERM when the supervisor itself dies (`PR_SET_PDEATHSIG`);
 //! - follows the robot's pose, and at the end writes `DIR/run.svg`: the map, the objects at
 //!   the start, the executed trajectory and where each action ran;
 //! - exits 0 when the runtime reports the task done.
@@ -74,9 +75,10 @@ struct Supervised {
 
 impl Supervised {
     fn start(&mut self, executable: &Path) -> anyhow::Result<()> {
-        let child = Command::new(executable)
-            .args(&self.arguments)
-            .stdin(Stdio::null())
+        let mut command = Command::new(executable);
+        command.args(&self.arguments).stdin(Stdio::null());
+        os::terminate_with_parent(&mut command);
+        let child = command
             .spawn()
             .with_context(|| format!("starting {}", self.name))?;
         eprintln!("demo: {} started (pid {})", self.name, child.id());

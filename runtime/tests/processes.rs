@@ -1,0 +1,436 @@
+//! The onboard stack as real processes over real iceoryx2: the demo end to end, and the
+//! faults a deployed robot must survive.
+//!
+//! Module map:
+//! - `demo_*`: `astron demo` on the bundled café (fixtures/scenarios/astron-exp2.json);
+//! - `killed_*`, `restart_*`: SIGKILL of the base driver and of the runtime, stale shared
+//!   memory after a crash;
+//! - `silent_*`, `nan_*`: perception that stops, frames with non-finite numbers.
+//!
+//! Each test uses its own robot name, so its topics (`astron/<robot>/…`) meet no other test's.
+//! Time limits here are generous deadlines for a loaded CI machine, not performance claims;
+//! the base-stop test judges the stop by the stamps the processes publish.
+
+use std::io::{BufRead as _, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{channel, Receiver};
+use std::time::{Duration, Instant};
+
+use perception_bridge::wire::{CmdVel, Odometry, PoseFrame, RuntimeStatus};
+use runtime::ipc::{CmdVelTopic, Odom, Ports, Pose, Status};
+
+fn astron() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_astron"))
+}
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../fixtures/scenarios")
+        .join(name)
+}
+
+fn unique(tag: &str) -> String {
+    format!(
+        "t{tag}{}x{}",
+        std::process::id(),
+        runtime::os::monotonic_ns() % 1_000_000_007
+    )
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("astron-{}", unique(tag)));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A child that is killed when the test ends, whatever happens.
+struct Process(Child);
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `command` with its stderr read line by line into a channel (and echoed).
+fn spawn_logged(mut command: Command) -> (Process, Receiver<String>) {
+    let mut child = command
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (lines, received) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            eprintln!("{line}");
+            if lines.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    (Process(child), received)
+}
+
+/// Waits for a line containing `needle`; returns it.
+fn wait_for_line(lines: &Receiver<String>, needle: &str, timeout: Duration) -> String {
+    let until = Instant::now() + timeout;
+    while let Some(left) = until.checked_duration_since(Instant::now()) {
+        match lines.recv_timeout(left) {
+            Ok(line) if line.contains(needle) => return line,
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    panic!("no line with {needle:?} within {timeout:?}");
+}
+
+fn wait_exit(process: &mut Process, timeout: Duration) -> std::process::ExitStatus {
+    let until = Instant::now() + timeout;
+    loop {
+        if let Some(status) = process.0.try_wait().unwrap() {
+            return status;
+        }
+        assert!(Instant::now() < until, "process did not exit within {timeout:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn kill9(pid: u32) {
+    let status = Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+fn pid_in(line: &str) -> u32 {
+    let start = line.find("pid ").unwrap() + 4;
+    line[start..].trim_end_matches(')').parse().unwrap()
+}
+
+/// The best plan's action labels and targets, from `astron plan --json`.
+fn planned_actions(scenario: &Path) -> Vec<(String, String)> {
+    let output = astron().arg("plan").arg(scenario).arg("--json").output().unwrap();
+    assert!(output.status.success());
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    report["best"]["actions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|a| a["label"] != "movement")
+        .map(|a| {
+            (
+                a["label"].as_str().unwrap().to_string(),
+                a["target"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+fn executed_actions(report: &serde_json::Value) -> Vec<(String, String)> {
+    report["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["label"] != "movement" && s["outcome"] == "succeeded")
+        .map(|s| {
+            (
+                s["label"].as_str().unwrap().to_string(),
+                s["target"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+fn read_report(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("execution.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn demo_reaches_the_goal_and_executes_the_planned_actions() {
+    let scenario = fixture("astron-exp2.json");
+    let out = temp_dir("demo");
+    let (mut demo, _lines) = spawn_logged({
+        let mut command = astron();
+        command.arg("demo").arg(&scenario).arg("--out").arg(&out);
+        command
+    });
+    let status = wait_exit(&mut demo, Duration::from_secs(240));
+    assert!(status.success(), "demo failed: {status}");
+    let report = read_report(&out);
+    assert_eq!(report["done"], true);
+    let planned = planned_actions(&scenario);
+    assert!(!planned.is_empty(), "the café task needs an action (speech2)");
+    assert_eq!(executed_actions(&report), planned);
+    let svg = std::fs::read_to_string(out.join("run.svg")).unwrap();
+    assert!(svg.contains("<polyline") && svg.contains("speech2"));
+}
+
+#[test]
+fn demo_falls_back_to_another_strategy_when_an_action_fails() {
+    let scenario = fixture("astron-exp2.json");
+    let out = temp_dir("fallback");
+    let planned = planned_actions(&scenario);
+    let failing = planned[0].0.clone();
+    let (demo, lines) = spawn_logged({
+        let mut command = astron();
+        command
+            .arg("demo")
+            .arg(&scenario)
+            .arg("--out")
+            .arg(&out)
+            .args(["--fail-action", &failing]);
+        command
+    });
+    wait_for_line(
+        &lines,
+        "falling back to the next-best strategy",
+        Duration::from_secs(120),
+    );
+    // The fallback strategy's own action runs next, without waiting for the re-plan.
+    let next = wait_for_line(&lines, " succeeded", Duration::from_secs(120));
+    assert!(!next.contains(&failing), "{next}");
+    // Driving on to the goal along the fallback route is the closed loop's job (issue 5: the
+    // follower still stalls at the end of the x = 2.3 m wall); this test ends here.
+    drop(demo);
+    let _ = out;
+}
+
+#[test]
+fn killed_base_driver_is_reported_restarted_and_the_robot_resumes() {
+    let out = temp_dir("killbase");
+    let (mut demo, lines) = spawn_logged({
+        let mut command = astron();
+        command
+            .arg("demo")
+            .arg(fixture("astron-exp2.json"))
+            .arg("--out")
+            .arg(&out);
+        command
+    });
+    let started = wait_for_line(&lines, "demo: base-driver started", Duration::from_secs(60));
+    wait_for_line(&lines, "step 0: movement", Duration::from_secs(120));
+    std::thread::sleep(Duration::from_millis(1500));
+    kill9(pid_in(&started));
+    wait_for_line(
+        &lines,
+        "demo: base-driver exited (signal 9); restarting",
+        Duration::from_secs(30),
+    );
+    // The runtime notices either way: odometry missing for longer than its timeout, or (after
+    // a restart faster than that) the odometry sequence starting again.
+    let noticed = wait_for_line(&lines, "runtime: base driver ", Duration::from_secs(30));
+    assert!(
+        noticed.contains("restarted") || noticed.contains("missing"),
+        "{noticed}"
+    );
+    let status = wait_exit(&mut demo, Duration::from_secs(240));
+    assert!(
+        status.success(),
+        "the robot did not finish after the restart: {status}"
+    );
+    let report = read_report(&out);
+    assert_eq!(report["done"], true);
+    assert!(report["base_driver_losses"].as_u64().unwrap() >= 1);
+}
+
+/// sim-world, base-driver and runtime started by hand on `robot`, config in `dir`.
+fn start_stack(robot: &str, dir: &Path) -> (Process, Process, (Process, Receiver<String>)) {
+    let scenario = fixture("astron-exp2.json");
+    let config = dir.join("runtime.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "robot = {robot:?}\nscenario = {:?}\n",
+            scenario.display().to_string()
+        ),
+    )
+    .unwrap();
+    let world = Process(
+        astron()
+            .arg("sim-world")
+            .arg(&scenario)
+            .args(["--robot", robot])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let pose = planner::scenario::load_scenario(&scenario).unwrap().robot.pose;
+    let base = Process(
+        astron()
+            .args(["base-driver", "--sim", "--robot", robot])
+            .arg(format!(
+                "--initial-pose={},{},{}",
+                pose.position.x, pose.position.y, pose.yaw
+            ))
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let runtime = spawn_logged({
+        let mut command = astron();
+        command.arg("run").arg("--config").arg(&config);
+        command
+    });
+    (world, base, runtime)
+}
+
+/// Waits until the base reports driving; returns the odometry then.
+fn wait_until_driving(odom: &runtime::ipc::Subscriber<Odom>, timeout: Duration) -> Odometry {
+    let until = Instant::now() + timeout;
+    let mut latest = Odometry::default();
+    while Instant::now() < until {
+        odom.latest(&mut latest).unwrap();
+        if latest.vx > 0.05 {
+            return latest;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("the base never drove");
+}
+
+#[test]
+fn killed_runtime_lets_the_base_stop_within_the_command_timeout() {
+    let robot = unique("killrt");
+    let dir = temp_dir("killrt");
+    let ports = Ports::new(&robot, "test-observer").unwrap();
+    let odom = ports.subscriber::<Odom>().unwrap();
+    let commands = ports.subscriber::<CmdVelTopic>().unwrap();
+    let (_world, _base, (mut runtime, _lines)) = start_stack(&robot, &dir);
+    wait_until_driving(&odom, Duration::from_secs(120));
+    let mut last_command = CmdVel::default();
+    commands.latest(&mut last_command).unwrap();
+    kill9(runtime.0.id());
+    runtime.0.wait().unwrap();
+    commands.latest(&mut last_command).unwrap();
+    let until = Instant::now() + Duration::from_secs(10);
+    let stopped = loop {
+        let mut samples = Vec::new();
+        odom.drain(|o| samples.push(*o)).unwrap();
+        if let Some(first) = samples.iter().find(|o| o.stale_stop == 1) {
+            break *first;
+        }
+        assert!(Instant::now() < until, "the base kept driving without commands");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert_eq!((stopped.vx, stopped.wz), (0.0, 0.0));
+    // Judged by the processes' own stamps (one monotonic clock): the last command, the first
+    // stopped odometry. 0.5 s timeout + one 20 ms base period, plus scheduling slack.
+    let delay = (stopped.header.stamp_ns - last_command.header.stamp_ns) as f64 * 1e-9;
+    assert!(
+        delay <= 0.5 + 0.02 + 0.15,
+        "the base stopped {delay:.3} s after the last command"
+    );
+}
+
+#[test]
+fn restart_after_a_crash_cleans_the_stale_resources_and_works() {
+    let robot = unique("restart");
+    let base = || {
+        spawn_logged({
+            let mut command = astron();
+            command.args(["base-driver", "--sim", "--robot", &robot]);
+            command
+        })
+    };
+    // Each SIGKILLed driver leaves a node, a publisher on `base/odom` and one on
+    // `localization/pose` in shared memory. More crashes than a topic has publisher slots
+    // (4): without the clean-up at start-up the last start would fail.
+    for _ in 0..5 {
+        let (crashed, lines) = base();
+        wait_for_line(&lines, "simulated base ready", Duration::from_secs(30));
+        kill9(crashed.0.id());
+        drop(crashed);
+    }
+    let (_second, lines) = base();
+    wait_for_line(&lines, "simulated base ready", Duration::from_secs(30));
+    let ports = Ports::new(&robot, "test-observer").unwrap();
+    let poses = ports.subscriber::<Pose>().unwrap();
+    let mut pose = PoseFrame::default();
+    let until = Instant::now() + Duration::from_secs(10);
+    while poses.latest(&mut pose).unwrap() == 0 {
+        assert!(Instant::now() < until, "the restarted driver publishes nothing");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn silent_perception_stops_the_robot_and_it_resumes_when_frames_return() {
+    let robot = unique("silent");
+    let dir = temp_dir("silent");
+    let ports = Ports::new(&robot, "test-observer").unwrap();
+    let odom = ports.subscriber::<Odom>().unwrap();
+    let (world, _base, (_runtime, _lines)) = start_stack(&robot, &dir);
+    wait_until_driving(&odom, Duration::from_secs(120));
+    // Freeze the simulated sensors: no scans, persons or objects any more.
+    let pid = world.0.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-STOP", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let until = Instant::now() + Duration::from_secs(10);
+    let mut latest = Odometry::default();
+    loop {
+        odom.latest(&mut latest).unwrap();
+        if latest.vx == 0.0 && latest.wz == 0.0 {
+            break;
+        }
+        assert!(Instant::now() < until, "the robot kept driving blind");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(latest.stale_stop, 0, "the runtime itself commanded the stop");
+    assert!(Command::new("kill")
+        .args(["-CONT", &pid])
+        .status()
+        .unwrap()
+        .success());
+    wait_until_driving(&odom, Duration::from_secs(30));
+}
+
+#[test]
+fn nan_frames_are_rejected_and_counted_and_the_loop_keeps_running() {
+    let robot = unique("nan");
+    let dir = temp_dir("nan");
+    let ports = Ports::new(&robot, "test-injector").unwrap();
+    let status_in = ports.subscriber::<Status>().unwrap();
+    let mut poses_out = ports.publisher::<Pose>().unwrap();
+    let (_world, _base, (_runtime, lines)) = start_stack(&robot, &dir);
+    wait_for_line(&lines, "step 0: movement", Duration::from_secs(120));
+    for _ in 0..40 {
+        poses_out
+            .publish(PoseFrame {
+                header: perception_bridge::wire::Header {
+                    stamp_ns: runtime::os::monotonic_ns(),
+                    seq: 0,
+                },
+                x: f64::NAN,
+                y: 1.0,
+                yaw: 0.0,
+            })
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(25));
+    }
+    let until = Instant::now() + Duration::from_secs(10);
+    let mut status = RuntimeStatus::default();
+    let mut first_ticks = None;
+    loop {
+        status_in.latest(&mut status).unwrap();
+        if status.ticks > 0 {
+            let first = *first_ticks.get_or_insert(status.ticks);
+            if status.rejected[2] > 0 && status.ticks > first {
+                break;
+            }
+        }
+        assert!(
+            Instant::now() < until,
+            "no status with counted rejections: {status:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Not every NaN frame is seen (the newest pose of a tick wins), but some are, and counted.
+    assert!(status.rejected[2] >= 1 && status.rejected[2] <= 40);
+}
