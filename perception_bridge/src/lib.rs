@@ -31,3 +31,7 @@ pub mod wire;
 
 /// Person tracking: recognition reliability, position filter, orientation, decay.
 pub mod tracking;
+
+/// Recording files: every topic to and from MCAP (postcard payloads), checked reading with
+/// salvage of damaged files, JSON export.
+pub mod recording;

@@ -1,0 +1,179 @@
+//! The registry of recorded topics: each topic of DESIGN.md §3 with its wire type and schema.
+
+use core::fmt;
+
+use super::codec::{DecodeError, Payload, WireMessage};
+use super::schema::{self, Shape};
+use crate::wire::{
+    CmdVel, Gaze, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus,
+    ScanFrame,
+};
+
+/// One topic of DESIGN.md §3. A recording has one MCAP channel per topic, named by
+/// [`Topic::name`] (without the `astron/<robot>/` service prefix, so a recording made on one
+/// robot replays on another).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Topic {
+    /// `perception/persons`: [`PersonsFrame`].
+    Persons,
+    /// `perception/scan`: [`ScanFrame`].
+    Scan,
+    /// `localization/pose`: [`PoseFrame`].
+    Pose,
+    /// `perception/objects`: [`ObjectsFrame`].
+    Objects,
+    /// `base/cmd_vel`: [`CmdVel`].
+    CmdVel,
+    /// `base/odom`: [`Odometry`].
+    Odometry,
+    /// `hri/request`: [`HriRequest`].
+    HriRequest,
+    /// `hri/result`: [`HriResult`].
+    HriResult,
+    /// `camera/gaze`: [`Gaze`].
+    Gaze,
+    /// `runtime/status`: [`RuntimeStatus`].
+    Status,
+}
+
+impl Topic {
+    /// Number of topics.
+    pub const COUNT: usize = 10;
+
+    /// Every topic, in DESIGN.md §3 order (also the order of [`Topic::index`]).
+    pub const ALL: [Topic; Topic::COUNT] = [
+        Topic::Persons,
+        Topic::Scan,
+        Topic::Pose,
+        Topic::Objects,
+        Topic::CmdVel,
+        Topic::Odometry,
+        Topic::HriRequest,
+        Topic::HriResult,
+        Topic::Gaze,
+        Topic::Status,
+    ];
+
+    /// Position in [`Topic::ALL`], for per-topic arrays.
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The topic name of DESIGN.md §3 (`perception/scan`), used as the MCAP channel topic.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Topic::Persons => "perception/persons",
+            Topic::Scan => "perception/scan",
+            Topic::Pose => "localization/pose",
+            Topic::Objects => "perception/objects",
+            Topic::CmdVel => "base/cmd_vel",
+            Topic::Odometry => "base/odom",
+            Topic::HriRequest => "hri/request",
+            Topic::HriResult => "hri/result",
+            Topic::Gaze => "camera/gaze",
+            Topic::Status => "runtime/status",
+        }
+    }
+
+    /// The wire type's versioned iceoryx2 type name (`astron.ScanFrame.v1`), used as the MCAP
+    /// schema name. A reader accepts a channel only when its schema name is exactly this.
+    pub const fn type_name(self) -> &'static str {
+        match self {
+            Topic::Persons => "astron.PersonsFrame.v1",
+            Topic::Scan => "astron.ScanFrame.v1",
+            Topic::Pose => "astron.PoseFrame.v1",
+            Topic::Objects => "astron.ObjectsFrame.v1",
+            Topic::CmdVel => "astron.CmdVel.v1",
+            Topic::Odometry => "astron.Odometry.v1",
+            Topic::HriRequest => "astron.HriRequest.v1",
+            Topic::HriResult => "astron.HriResult.v1",
+            Topic::Gaze => "astron.Gaze.v1",
+            Topic::Status => "astron.RuntimeStatus.v1",
+        }
+    }
+
+    /// The topic named `name` (as [`Topic::name`] spells it).
+    pub fn from_name(name: &str) -> Option<Topic> {
+        Topic::ALL.into_iter().find(|topic| topic.name() == name)
+    }
+
+    /// Decodes one postcard message of this topic (see [`WireMessage::decode`]).
+    pub fn decode(self, bytes: &[u8]) -> Result<Payload, DecodeError> {
+        Ok(match self {
+            Topic::Persons => Payload::Persons(Box::new(PersonsFrame::decode(bytes)?)),
+            Topic::Scan => Payload::Scan(Box::new(ScanFrame::decode(bytes)?)),
+            Topic::Pose => Payload::Pose(PoseFrame::decode(bytes)?),
+            Topic::Objects => Payload::Objects(Box::new(ObjectsFrame::decode(bytes)?)),
+            Topic::CmdVel => Payload::CmdVel(CmdVel::decode(bytes)?),
+            Topic::Odometry => Payload::Odometry(Odometry::decode(bytes)?),
+            Topic::HriRequest => Payload::HriRequest(HriRequest::decode(bytes)?),
+            Topic::HriResult => Payload::HriResult(HriResult::decode(bytes)?),
+            Topic::Gaze => Payload::Gaze(Gaze::decode(bytes)?),
+            Topic::Status => Payload::Status(Box::new(RuntimeStatus::decode(bytes)?)),
+        })
+    }
+
+    /// The layout of the encoded message, from which both schema texts are rendered.
+    pub(crate) fn shape(self) -> &'static Shape {
+        match self {
+            Topic::Persons => &schema::PERSONS,
+            Topic::Scan => &schema::SCAN,
+            Topic::Pose => &schema::POSE,
+            Topic::Objects => &schema::OBJECTS,
+            Topic::CmdVel => &schema::CMD_VEL,
+            Topic::Odometry => &schema::ODOMETRY,
+            Topic::HriRequest => &schema::HRI_REQUEST,
+            Topic::HriResult => &schema::HRI_RESULT,
+            Topic::Gaze => &schema::GAZE,
+            Topic::Status => &schema::STATUS,
+        }
+    }
+}
+
+impl fmt::Display for Topic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_indices_follow_all() {
+        for (index, topic) in Topic::ALL.into_iter().enumerate() {
+            assert_eq!(topic.index(), index);
+            assert_eq!(Topic::from_name(topic.name()), Some(topic));
+        }
+        assert_eq!(Topic::from_name("perception/faces"), None);
+    }
+
+    /// The registry spells the type names out (calling `ZeroCopySend::type_name` is `unsafe`);
+    /// this test keeps them equal to the names the wire types declare.
+    #[test]
+    #[allow(unsafe_code)]
+    fn type_names_match_the_wire_types() {
+        use iceoryx2::prelude::ZeroCopySend;
+        fn name<T: ZeroCopySend>() -> &'static str {
+            // SAFETY: `type_name` only returns the name given in `#[type_name(..)]`; its
+            // safety contract is on implementors (same layout everywhere), not on callers.
+            unsafe { <T as ZeroCopySend>::type_name() }
+        }
+        let declared = [
+            name::<PersonsFrame>(),
+            name::<ScanFrame>(),
+            name::<PoseFrame>(),
+            name::<ObjectsFrame>(),
+            name::<CmdVel>(),
+            name::<Odometry>(),
+            name::<HriRequest>(),
+            name::<HriResult>(),
+            name::<Gaze>(),
+            name::<RuntimeStatus>(),
+        ];
+        for (topic, declared) in Topic::ALL.into_iter().zip(declared) {
+            assert_eq!(topic.type_name(), declared, "{topic}");
+        }
+    }
+}
