@@ -1,28 +1,70 @@
 //! Recording files: every topic of DESIGN.md §3 written to and read from MCAP (DESIGN.md §4).
 //!
-//! This part holds the payload layer: the registry of topics ([`Topic`]: channel topic name,
-//! versioned schema name) and the compact postcard encoding of every wire type
-//! ([`WireMessage`]): only the used entries of the fixed arrays, no padding, validated on the
-//! way in and on the way out. Decoding never panics.
+//! A recording has one MCAP channel per topic ([`Topic::name`], `perception/scan`), whose
+//! schema is named by the wire type's versioned type name ([`Topic::type_name`],
+//! `astron.ScanFrame.v1`, schema encoding `postcard`, schema data a text description of the
+//! layout). Messages are postcard-encoded ([`WireMessage`]): only the used entries of the fixed
+//! arrays, no padding. Log time is when the recorder received the frame, publish time is the
+//! frame's stamp. `fixtures/recordings/README.md` describes the layout for other tools.
+//!
+//! - [`RecordingWriter`] writes frames as they arrive, closing and flushing a chunk every
+//!   1 MiB or 1 s of receive time, so a recorder killed mid-run leaves a file readable up to
+//!   its last closed chunk. Memory is bounded by one chunk.
+//! - [`RecordingReader`] hands the messages back in log-time order, decoded and validated. A
+//!   damaged file (cut off, a CRC mismatch, a malformed record) is an error naming the byte
+//!   offset ([`ReadMode::Strict`]) or the end of the valid prefix ([`ReadMode::Salvage`]); a
+//!   schema this build does not know is an error naming it.
+//! - [`export_json`] rewrites a recording as JSON-encoded MCAP with JSON schemas.
+//!
+//! Invariants: a recording holds only frames that pass their wire type's validation (the
+//! writer refuses others, the reader checks again); the same frames with the same receive
+//! times give byte-identical files; no input makes the reader or a decoder panic.
 //!
 //! ```
-//! use perception_bridge::recording::{Payload, Topic, WireMessage};
+//! use std::io::Cursor;
+//! use perception_bridge::recording::{Payload, ReadMode, RecordingReader, RecordingWriter, Topic, WriterOptions};
 //! use perception_bridge::wire::{Header, PoseFrame};
 //!
-//! let pose = PoseFrame { header: Header { stamp_ns: 100, seq: 1 }, x: 1.0, y: 2.0, yaw: 0.5 };
-//! let mut bytes = Vec::new();
-//! pose.encode(&mut bytes)?;
-//! assert_eq!(bytes.len(), 2 + 3 * 8); // two one-byte varints, three doubles
-//! assert_eq!(Topic::Pose.decode(&bytes)?, Payload::Pose(pose));
+//! let mut writer = RecordingWriter::new(Cursor::new(Vec::new()), WriterOptions::default())?;
+//! for seq in 1..=3 {
+//!     let pose = PoseFrame { header: Header { stamp_ns: seq * 100_000_000, seq }, x: 1.0, y: 2.0, yaw: 0.5 };
+//!     writer.write(&pose, seq * 100_000_000 + 2_000_000)?;
+//! }
+//! let bytes = writer.finish()?.into_inner();
+//!
+//! for message in RecordingReader::from_bytes(&bytes, ReadMode::Strict) {
+//!     let message = message?;
+//!     assert_eq!(message.topic, Topic::Pose);
+//!     let Payload::Pose(pose) = message.payload else { unreachable!() };
+//!     assert_eq!(message.publish_time_ns, pose.header.stamp_ns);
+//! }
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 mod codec;
+mod export;
+mod reader;
 mod schema;
 mod topic;
+mod writer;
 
 pub use codec::{DecodeError, EncodeError, Payload, WireMessage};
+pub use export::{export_json, export_json_with, ExportError, ExportSummary};
+pub use reader::{CrcSection, ReadError, ReadMode, RecordedMessage, RecordingReader};
 pub use topic::Topic;
+pub use writer::{RecordingWriter, WriteError, WriterOptions, WriterStats};
+
+/// Message and schema encoding of a recording.
+pub const POSTCARD: &str = "postcard";
+/// Message encoding of an export.
+pub const JSON: &str = "json";
+/// Schema encoding of an export.
+pub const JSON_SCHEMA: &str = "jsonschema";
+/// MCAP header profile of recordings and exports.
+pub const PROFILE: &str = "astron";
+/// MCAP header library of recordings and exports. Without a version number, so a rebuild
+/// writes the same bytes; the schema names carry the format versions.
+pub const LIBRARY: &str = "astron perception_bridge";
 
 /// The postcard schema text (a recording's schema data) of `topic`.
 pub fn postcard_schema(topic: Topic) -> String {
