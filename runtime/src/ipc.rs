@@ -15,6 +15,7 @@ use core::marker::PhantomData;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::prelude::*;
+use perception_bridge::recording::Topic as RecordedTopic;
 use perception_bridge::wire::{
     CmdVel, Gaze, Header, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
     RuntimeStatus, ScanFrame,
@@ -59,44 +60,45 @@ pub trait Topic {
     type Payload: Stamped;
     /// Name below the robot's prefix (`perception/scan`).
     const NAME: &'static str;
+    /// The topic in recordings.
+    const RECORDED: RecordedTopic;
 }
 
 macro_rules! topics {
-    ($($(#[$doc:meta])* $topic:ident = $name:literal => $payload:ty;)*) => {$(
+    ($($(#[$doc:meta])* $topic:ident = $recorded:ident => $payload:ty;)*) => {$(
         $(#[$doc])*
         #[derive(Debug, Clone, Copy)]
         pub struct $topic;
         impl Topic for $topic {
             type Payload = $payload;
-            const NAME: &'static str = $name;
+            const NAME: &'static str = RecordedTopic::$recorded.name();
+            const RECORDED: RecordedTopic = RecordedTopic::$recorded;
         }
-    )*
-        /// Every topic's name, in DESIGN.md §3 order.
-        pub const TOPIC_NAMES: &[&str] = &[$($name),*];
-    };
+    )*};
 }
 
+// The names come from the recording's topic registry, so a topic is spelled in one place.
 topics! {
     /// Recognised persons with their joints.
-    Persons = "perception/persons" => PersonsFrame;
+    Persons = Persons => PersonsFrame;
     /// Planar laser scans.
-    Scan = "perception/scan" => ScanFrame;
+    Scan = Scan => ScanFrame;
     /// The robot's pose in the map.
-    Pose = "localization/pose" => PoseFrame;
+    Pose = Pose => PoseFrame;
     /// The semantic map.
-    Objects = "perception/objects" => ObjectsFrame;
+    Objects = Objects => ObjectsFrame;
     /// Velocity commands to the base.
-    CmdVelTopic = "base/cmd_vel" => CmdVel;
+    CmdVelTopic = CmdVel => CmdVel;
     /// Odometry from the base.
-    Odom = "base/odom" => Odometry;
+    Odom = Odometry => Odometry;
     /// Requests to the HRI and manipulation executives.
-    HriRequests = "hri/request" => HriRequest;
+    HriRequests = HriRequest => HriRequest;
     /// Their outcomes.
-    HriResults = "hri/result" => HriResult;
+    HriResults = HriResult => HriResult;
     /// Camera pan target.
-    GazeTopic = "camera/gaze" => Gaze;
+    GazeTopic = Gaze => Gaze;
     /// Loop statistics and executor state.
-    Status = "runtime/status" => RuntimeStatus;
+    Status = Status => RuntimeStatus;
 }
 
 /// Quality of service of every topic; the same in every process.

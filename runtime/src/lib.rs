@@ -18,6 +18,8 @@ pub mod loop_stats;
 pub mod onboard;
 /// Monotonic clock, absolute-deadline sleep, real-time scheduling, signals.
 pub mod os;
+/// `astron record`, `replay`, `export`.
+pub mod recorder;
 /// Closed-loop simulation: unicycle base, ray-cast laser, unknown obstacles, re-planning.
 pub mod sim;
 /// `astron sim-world`: the simulated world process.

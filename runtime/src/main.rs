@@ -40,6 +40,12 @@ enum Command {
     BaseDriver(runtime::base_driver::BaseDriverArgs),
     /// The simulated world process: laser, persons, semantic map, HRI executive.
     SimWorld(runtime::simulator::SimWorldArgs),
+    /// Record every topic into an MCAP file.
+    Record(runtime::recorder::RecordArgs),
+    /// Publish a recording back into the topics (hardware-in-loop replay).
+    Replay(runtime::recorder::ReplayArgs),
+    /// Recording → JSON-encoded MCAP for general viewers.
+    Export(runtime::recorder::ExportArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -115,6 +121,9 @@ fn main() -> ExitCode {
         Command::Run(args) => runtime::onboard::run(&args).map(done_or_unreachable),
         Command::BaseDriver(args) => runtime::base_driver::run(&args).map(|()| Outcome::Reached),
         Command::SimWorld(args) => runtime::simulator::run(&args).map(|()| Outcome::Reached),
+        Command::Record(args) => runtime::recorder::record(&args).map(|()| Outcome::Reached),
+        Command::Replay(args) => runtime::recorder::replay(&args).map(|()| Outcome::Reached),
+        Command::Export(args) => runtime::recorder::export(&args).map(|()| Outcome::Reached),
     };
     match result {
         Ok(Outcome::Reached) => ExitCode::SUCCESS,

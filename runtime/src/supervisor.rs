@@ -5,8 +5,8 @@
 //! - removes stale iceoryx2 resources of dead nodes before anything starts (its own node does
 //!   so when created), so a demo after a crash starts clean;
 //! - writes the runtime's config (`DIR/runtime.toml`) and starts `astron sim-world`,
-//!   `astron base-driver --sim` and `astron run` (plus `astron record DIR/run.mcap` when the
-//!   build has it) as child processes of its own executable;
+//!   `astron base-driver --sim`, `astron run` and `astron record DIR/run.mcap` as child
+//!   processes of its own executable;
 //! - reaps its children (`try_wait` every 50 ms — an unreaped child stays a zombie and its
 //!   iceoryx2 node never shows as dead), restarts one that crashed (the base driver from the
 //!   last pose it published, as a real base stays where it stopped), up to
@@ -168,6 +168,18 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
         ]
     };
     let mut children = vec![
+        // First to start and, stopped in reverse order, last to stop: it sees everything.
+        Supervised {
+            name: "recorder",
+            arguments: vec![
+                "record".to_string(),
+                out.join("run.mcap").display().to_string(),
+                "--robot".to_string(),
+                robot.clone(),
+            ],
+            child: None,
+            restarts: 0,
+        },
         Supervised {
             name: "sim-world",
             arguments: sim_arguments,
@@ -268,8 +280,9 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
     let svg = render_run(&world, &trajectory, &executed);
     std::fs::write(out.join("run.svg"), svg)?;
     eprintln!(
-        "demo: wrote {} and {}",
+        "demo: wrote {}, {} and {}",
         out.join("run.svg").display(),
+        out.join("run.mcap").display(),
         report_path.display()
     );
     outcome?;
