@@ -287,6 +287,17 @@ mod tests {
     }
 
     #[test]
+    fn the_deployment_examples_are_valid() {
+        let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy");
+        let text = std::fs::read_to_string(folder.join("runtime.toml")).unwrap();
+        let config: RuntimeConfig = parse_toml(&text, Path::new("runtime.toml")).unwrap();
+        assert_eq!(config.validate(), Ok(()));
+        assert!(config.control.lock_memory && config.control.realtime_priority > 0);
+        let base = load_base_driver_config(&folder.join("base-driver.toml")).unwrap();
+        assert_eq!(base.command_timeout, 0.5);
+    }
+
+    #[test]
     fn out_of_range_values_name_their_field() {
         let config =
             parse("scenario = \"a.json\"\n[control]\nrate_hz = 20.0\nplanning_rate_hz = 40.0\n").unwrap();
