@@ -145,8 +145,39 @@ struct ActivePlan {
     world: World,
     result: PlanningResult,
     steps: Vec<PlanStep>,
+    /// The request of each action step (made when the plan is installed, not in a tick).
+    requests: Vec<Option<HriRequest>>,
     index: usize,
     started: bool,
+}
+
+/// The `hri/request` of each action step of `steps` (id and stamp are filled in when sent).
+fn action_requests(knowledge: &Knowledge, world: &World, steps: &[PlanStep]) -> Vec<Option<HriRequest>> {
+    let name = |text: &str| WireName::new(text).unwrap_or(WireName::EMPTY);
+    steps
+        .iter()
+        .map(|step| {
+            let PlanStep::Action { instance, at, .. } = step else {
+                return None;
+            };
+            let (_, changes) = knowledge.apply(instance, &world.initial_state());
+            let destination = changes.iter().find_map(|change| match change.placement {
+                planner::world::Placement::On(o)
+                | planner::world::Placement::In(o)
+                | planner::world::Placement::HeldBy(o) => Some(o),
+                _ => None,
+            });
+            Some(HriRequest {
+                header: Header::default(),
+                request_id: 0,
+                action: name(&knowledge.actions[instance.action].label),
+                target: name(&world.objects[instance.target].id),
+                affected: name(&world.objects[instance.affected].id),
+                at: [at.x, at.y],
+                destination: destination.map_or(WireName::EMPTY, |o| name(&world.objects[o].id)),
+            })
+        })
+        .collect()
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -304,10 +335,12 @@ impl Executor {
             return;
         };
         self.known_outline = SimWorld::from_world(&response.world).known_outline_points(0.0, 0.05);
+        let requests = action_requests(&self.knowledge, &response.world, &plan.steps);
         self.plan = Some(ActivePlan {
             world: response.world,
             result,
             steps: plan.steps,
+            requests,
             index: 0,
             started: false,
         });
@@ -414,36 +447,21 @@ impl Executor {
                     Err(_) => output.command = VelocityCommand::ZERO,
                 }
             }
-            PlanStep::Action { instance, at, .. } => {
+            PlanStep::Action { .. } => {
                 if first_tick {
-                    let world = &plan.world;
-                    let label = &self.knowledge.actions[instance.action].label;
-                    let (_, changes) = self.knowledge.apply(instance, &world.initial_state());
-                    let destination = changes.iter().find_map(|change| match change.placement {
-                        planner::world::Placement::On(o)
-                        | planner::world::Placement::In(o)
-                        | planner::world::Placement::HeldBy(o) => Some(o),
-                        _ => None,
-                    });
-                    let name = |text: &str| WireName::new(text).unwrap_or(WireName::EMPTY);
-                    let request = HriRequest {
-                        header: Header {
+                    if let Some(mut request) = plan.requests[plan.index] {
+                        request.header = Header {
                             stamp_ns: input.now_ns,
                             seq: 0,
-                        },
-                        request_id: self.next_request_id,
-                        action: name(label),
-                        target: name(&world.objects[instance.target].id),
-                        affected: name(&world.objects[instance.affected].id),
-                        at: [at.x, at.y],
-                        destination: destination.map_or(WireName::EMPTY, |o| name(&world.objects[o].id)),
-                    };
-                    self.next_request_id += 1;
-                    self.awaiting = Some(Awaiting {
-                        request,
-                        deadline_ns: input.now_ns + (self.params.hri_timeout * 1e9) as u64,
-                    });
-                    output.request = Some(request);
+                        };
+                        request.request_id = self.next_request_id;
+                        self.next_request_id += 1;
+                        self.awaiting = Some(Awaiting {
+                            request,
+                            deadline_ns: input.now_ns + (self.params.hri_timeout * 1e9) as u64,
+                        });
+                        output.request = Some(request);
+                    }
                 }
             }
         }
@@ -548,6 +566,7 @@ impl Executor {
             let cost = joined.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
             let mut new_steps = vec![PlanStep::Movement { path: joined, cost }];
             new_steps.extend_from_slice(&steps[1..]);
+            plan.requests = action_requests(knowledge, &plan.world, &new_steps);
             plan.steps = new_steps;
             plan.index = 0;
             plan.started = false;

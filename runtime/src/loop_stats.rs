@@ -73,23 +73,34 @@ impl LoopStats {
 
     /// One log line: `ticks`, overruns, and p50/p99/max of each histogram in microseconds.
     pub fn log_line(&self) -> String {
-        let us = |s: LatencySummary| {
-            format!(
+        self.to_string()
+    }
+}
+
+impl std::fmt::Display for LoopStats {
+    /// Writes straight to the formatter (no intermediate strings), so the loop can log a
+    /// line without allocating.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let us = |f: &mut std::fmt::Formatter<'_>, s: LatencySummary| {
+            write!(
+                f,
                 "{:.0}/{:.0}/{:.0}",
                 s.p50_ns as f64 * 1e-3,
                 s.p99_ns as f64 * 1e-3,
                 s.max_ns as f64 * 1e-3
             )
         };
-        format!(
-            "ticks {} overruns {} skipped {} | period {} | wake {} | exec {} µs p50/p99/max",
-            self.ticks,
-            self.overruns,
-            self.skipped_periods,
-            us(summary(&self.period)),
-            us(summary(&self.wake_latency)),
-            us(summary(&self.execution)),
-        )
+        write!(
+            f,
+            "ticks {} overruns {} skipped {} | period ",
+            self.ticks, self.overruns, self.skipped_periods
+        )?;
+        us(f, summary(&self.period))?;
+        f.write_str(" | wake ")?;
+        us(f, summary(&self.wake_latency))?;
+        f.write_str(" | exec ")?;
+        us(f, summary(&self.execution))?;
+        f.write_str(" µs p50/p99/max")
     }
 }
 
