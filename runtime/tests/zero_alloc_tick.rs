@@ -101,7 +101,7 @@ fn a_control_tick_allocates_nothing_after_warm_up() {
 
     let mut in_publish = 0u64;
     let mut publishes = 0u64;
-    let mut counted = |in_publish: &mut u64, publishes: &mut u64, publish: &mut dyn FnMut()| {
+    let counted = |in_publish: &mut u64, publishes: &mut u64, publish: &mut dyn FnMut()| {
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         publish();
         *in_publish += ALLOCATIONS.load(Ordering::SeqCst) - before;
