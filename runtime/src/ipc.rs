@@ -204,6 +204,11 @@ impl Ports {
         self.dead_nodes_cleaned
     }
 
+    /// The iceoryx2 node, for ports this module does not wrap (events in the benchmarks).
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
     /// The robot prefix.
     pub fn robot(&self) -> &str {
         &self.robot
