@@ -174,6 +174,9 @@ pub struct ActionGraph {
     pub start: NodeRef,
     /// Robot disc radius used for every clearance check.
     pub radius: f64,
+    /// Clearance beyond `radius` that the plans' paths keep where the space allows it
+    /// ([`MovementParams::clearance_margin`]), metres.
+    pub clearance_margin: f64,
 }
 
 /// One strategy's result: the cheapest way to the goal in one layer.
@@ -580,6 +583,7 @@ impl<'a> Builder<'a> {
                     node: start,
                 },
                 radius,
+                clearance_margin: params.movement.clearance_margin.max(0.0),
             },
             layer_of_state: BTreeMap::new(),
             settled: Vec::new(),
@@ -825,15 +829,25 @@ pub fn collision_world(world: &World, state: &WorldState) -> CollisionWorld {
     world.collision_world(state)
 }
 
-/// Greedy string pulling: from each kept point, the farthest later point the robot disc reaches
-/// in a collision-free straight line.
-pub(crate) fn pull_string(collision: &CollisionWorld, radius: f64, points: &[Point]) -> Vec<Point> {
+/// Greedy string pulling: from each kept point, the farthest later point that a disc of
+/// `radius + clearance` reaches in a collision-free straight line, else the next point. The
+/// pulled path keeps the margin wherever the points' own path did and never comes closer to an
+/// obstacle than that path: through a passage narrower than the margin allows it follows the
+/// points (the movement graph's centre line there) instead of cutting towards a wall.
+pub(crate) fn pull_string(
+    collision: &CollisionWorld,
+    radius: f64,
+    clearance: f64,
+    points: &[Point],
+) -> Vec<Point> {
     let mut kept = vec![points[0]];
     let mut anchor = 0;
     while anchor + 1 < points.len() {
         let reach = (anchor + 1..points.len())
             .rev()
-            .find(|&j| j == anchor + 1 || collision.segment_free(&points[anchor], &points[j], radius))
+            .find(|&j| {
+                j == anchor + 1 || collision.segment_free(&points[anchor], &points[j], radius + clearance)
+            })
             .unwrap_or(anchor + 1);
         kept.push(points[reach]);
         anchor = reach;
@@ -1308,12 +1322,13 @@ pub(crate) fn connect_new_nodes(
 
 /// Shortens every movement of `plan` by string pulling: from each kept point, jump to the
 /// farthest later point of the same movement that the robot disc reaches in a collision-free
-/// straight line, in the world state of that movement (`model` with the changes of the plan's
-/// earlier actions). Consecutive duplicate points are dropped; costs are recomputed.
+/// straight line keeping `clearance_margin` beyond its radius ([`pull_string`]), in the world
+/// state of that movement (`model` with the changes of the plan's earlier actions). Consecutive
+/// duplicate points are dropped; costs are recomputed.
 ///
 /// The graph's Dijkstra optimum follows Voronoi nodes through the middle of corridors; the
 /// shortened path keeps the same homotopy and the same actions but is what a robot would drive.
-pub fn shorten_plan(model: &World, knowledge: &Knowledge, plan: &Plan) -> Plan {
+pub fn shorten_plan(model: &World, knowledge: &Knowledge, plan: &Plan, clearance_margin: f64) -> Plan {
     let radius = model.robot.radius();
     let mut state = model.initial_state();
     let mut steps = Vec::with_capacity(plan.steps.len());
@@ -1327,7 +1342,7 @@ pub fn shorten_plan(model: &World, knowledge: &Knowledge, plan: &Plan) -> Plan {
                         points.push(*point);
                     }
                 }
-                let shortened = pull_string(&collision, radius, &points);
+                let shortened = pull_string(&collision, radius, clearance_margin, &points);
                 if shortened.len() == 1 {
                     continue;
                 }
@@ -1494,15 +1509,15 @@ mod tests {
     fn state_cap_gives_clear_error_not_hang() {
         let world = crate::synthetic::wdag_cafe(12, 1);
         let params = ActionGraphParams {
-            max_states: 50,
+            max_states: 80,
             ..ActionGraphParams::default()
         };
         let error = ActionGraph::build(&world, &Knowledge::wdag(), &params).unwrap_err();
-        assert_eq!(error, ActionGraphBuildError::TooManyStates { cap: 50 });
+        assert_eq!(error, ActionGraphBuildError::TooManyStates { cap: 80 });
         assert!(error.to_string().contains("--max-states"), "{error}");
         // The lazy search reaches the goal well inside the same cap.
         let (graph, result) = ActionGraph::plan_lazy(&world, &Knowledge::wdag(), &params).unwrap();
-        assert!(graph.layers.len() <= 50);
+        assert!(graph.layers.len() <= 80);
         assert!(result.best.is_some());
     }
 

@@ -215,7 +215,7 @@ impl MethodGraph {
         if let Some(found) = &self.sequential {
             let plan = found
                 .as_ref()
-                .map(|plan| shorten_plan(&self.model, knowledge, plan));
+                .map(|plan| shorten_plan(&self.model, knowledge, plan, self.graph.clearance_margin));
             let strategy = crate::action_graph::Strategy {
                 layer: 0,
                 changes: plan
@@ -243,7 +243,7 @@ impl MethodGraph {
                 // The changes of the plan found, in its order (a layer reached in several ways
                 // keeps the changes of whichever way made it first).
                 strategy.changes = plan_changes(&self.model, knowledge, &plan);
-                let plan = shorten_plan(&self.model, knowledge, &plan);
+                let plan = shorten_plan(&self.model, knowledge, &plan, self.graph.clearance_margin);
                 strategy.cost = Some(plan.cost);
                 strategy.plan = Some(plan);
             }

@@ -10,9 +10,19 @@
 //! 3. Voronoi vertices (circumcentres) where the robot disc does not fit, and edges it cannot
 //!    sweep, are removed (exact parry2d-f64 clearance against the obstacle shapes, not the
 //!    samples);
-//! 4. chains of degree-2 nodes are merged greedily while the merged straight edge stays
-//!    collision-free;
-//! 5. Delaunay edges between the remaining nodes are added as shortcuts where collision-free.
+//! 4. chains of degree-2 nodes are merged greedily while the merged straight edge keeps the
+//!    clearance margin;
+//! 5. Delaunay edges between the remaining nodes are added as shortcuts where they keep the
+//!    clearance margin, and, only to join parts of the graph that would otherwise stay apart,
+//!    where they are merely collision-free.
+//!
+//! **Clearance margin** ([`MovementParams::clearance_margin`]): the diagram itself needs only
+//! the robot radius, so every passage the robot fits through stays in the graph, and in a
+//! passage narrower than the robot plus twice the margin the diagram's edge is its centre line,
+//! the most clearance there is. Everything that pulls paths towards obstacles (tangent nodes,
+//! merged chains, shortcuts, and the string pulling of a plan) keeps `radius + margin` where the
+//! space allows it. So the margin changes where paths run and how long they are, never which
+//! places are reachable.
 //!
 //! Edge cost is Euclidean length. The result depends only on the input order of obstacles and
 //! spade's deterministic triangulation: same input, same graph.
@@ -40,6 +50,14 @@ pub struct MovementParams {
     /// that contains the inflated circle), where a shortest path bends; the Delaunay shortcuts
     /// of step 5 join them to the diagram.
     pub tangent_margin: Option<f64>,
+    /// Clearance the paths keep beyond the robot radius where the space allows it, metres (see
+    /// the [module documentation](self)); 0 gives paths that may touch the robot's inflated
+    /// obstacles. The default, 0.05 m, is half the fuzzy-potential follower's soft margin: a
+    /// wider one makes the paths through a café's 0.6–0.8 m aisles hug neither side but costs
+    /// the lazy WDAG search many more world states (12 generated chairs: 46 layers without a
+    /// margin, 65 with 0.05 m, 232 with 0.10 m), because every detour it adds is one more
+    /// state whose bound is below the optimum.
+    pub clearance_margin: f64,
 }
 
 impl Default for MovementParams {
@@ -48,6 +66,7 @@ impl Default for MovementParams {
             sample_spacing: 0.05,
             merge_distance: 0.005,
             tangent_margin: Some(0.02),
+            clearance_margin: 0.05,
         }
     }
 }
@@ -250,12 +269,13 @@ impl MovementGraph {
         {
             return Err(MovementBuildError::NonFiniteSample);
         }
+        let clearance = params.clearance_margin.max(0.0);
         let (nodes, edges) = voronoi_skeleton(world, radius, params, samples);
-        let (mut nodes, mut edges) = merge_chains(world, radius, &nodes, &edges);
+        let (mut nodes, mut edges) = merge_chains(world, radius, clearance, &nodes, &edges);
         if let Some(margin) = params.tangent_margin {
-            add_tangent_nodes(world, radius, margin.max(0.0), &mut nodes);
+            add_tangent_nodes(world, radius, margin.max(0.0), clearance, &mut nodes);
         }
-        add_shortcuts(world, radius, &nodes, &mut edges);
+        add_shortcuts(world, radius, clearance, &nodes, &mut edges);
         let mut graph = MovementGraph {
             edges: edges
                 .into_iter()
@@ -387,11 +407,18 @@ fn voronoi_skeleton(
     (nodes, edges)
 }
 
-/// Step 4: replaces chains of degree-2 nodes by as few straight collision-free edges as the
-/// greedy walk along the chain finds. Returns the kept nodes (re-indexed) and edges.
+/// How much closer than the chain's own nodes a merged chain edge may pass an obstacle, metres.
+const MERGE_CLEARANCE_SLACK: f64 = 0.01;
+
+/// Step 4: replaces chains of degree-2 nodes by as few straight edges as the greedy walk along
+/// the chain finds, each keeping `radius + clearance`, or, where the chain's nodes themselves
+/// are closer to an obstacle than that (a narrow passage), as much clearance as those nodes
+/// have less [`MERGE_CLEARANCE_SLACK`] (at least `radius`): a merged edge through a passage
+/// stays on its centre line. Returns the kept nodes (re-indexed) and edges.
 fn merge_chains(
     world: &CollisionWorld,
     radius: f64,
+    clearance: f64,
     nodes: &[Point],
     edges: &BTreeSet<(usize, usize)>,
 ) -> (Vec<Point>, BTreeSet<(usize, usize)>) {
@@ -424,12 +451,22 @@ fn merge_chains(
             previous = current;
             current = next;
         }
+        let wanted = radius + clearance;
+        let node_clearance: Vec<f64> = chain
+            .iter()
+            .map(|&n| world.clearance(&nodes[n], wanted + MERGE_CLEARANCE_SLACK))
+            .collect();
         let mut anchor = 0;
         while anchor + 1 < chain.len() {
             let mut reach = anchor + 1;
-            while reach + 1 < chain.len()
-                && world.segment_free(&nodes[chain[anchor]], &nodes[chain[reach + 1]], radius)
-            {
+            let mut nearest = node_clearance[anchor].min(node_clearance[reach]);
+            while reach + 1 < chain.len() {
+                let nearest_next = nearest.min(node_clearance[reach + 1]);
+                let sweep = (nearest_next - MERGE_CLEARANCE_SLACK).clamp(radius, wanted);
+                if !world.segment_free(&nodes[chain[anchor]], &nodes[chain[reach + 1]], sweep) {
+                    break;
+                }
+                nearest = nearest_next;
                 reach += 1;
             }
             let (a, b) = (chain[anchor], chain[reach]);
@@ -484,40 +521,129 @@ fn merge_chains(
     (kept, edges)
 }
 
-/// Step 4b: tangent nodes `radius + margin` outside every obstacle (see
-/// [`MovementParams::tangent_margin`]) where the robot disc fits.
-fn add_tangent_nodes(world: &CollisionWorld, radius: f64, margin: f64, nodes: &mut Vec<Point>) {
-    let offset = radius + margin;
-    let mut candidates = Vec::new();
+/// Step 4b: tangent nodes outside every obstacle (see [`MovementParams::tangent_margin`]): at
+/// `radius + clearance` where a disc of that radius fits there, else at `radius + margin` where
+/// the robot disc fits. A candidate on top of an earlier one (two obstacles a robot's width
+/// apart share it) is left out: the triangulation would drop it and leave it without edges.
+fn add_tangent_nodes(
+    world: &CollisionWorld,
+    radius: f64,
+    margin: f64,
+    clearance: f64,
+    nodes: &mut Vec<Point>,
+) {
+    let offsets = [radius + margin.max(clearance), radius + margin];
+    let first_tangent = nodes.len();
+    let push = |nodes: &mut Vec<Point>, point: Point| {
+        if nodes[first_tangent..]
+            .iter()
+            .all(|n| (n - point).norm_squared() > 1e-12)
+        {
+            nodes.push(point);
+        }
+    };
     for obstacle in &world.obstacles {
         let centre = obstacle.pose.position;
         let (sin, cos) = obstacle.pose.yaw.sin_cos();
         let rotate = |x: f64, y: f64| centre + Vector::new(cos * x - sin * y, sin * x + cos * y);
-        match obstacle.shape {
+        let corner = |offset: f64, k: usize| match obstacle.shape {
             Shape::Rect { length, width } => {
-                let (half_length, half_width) = (0.5 * length + offset, 0.5 * width + offset);
-                for (sx, sy) in [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)] {
-                    candidates.push(rotate(sx * half_length, sy * half_width));
-                }
+                let (sx, sy) = [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)][k];
+                rotate(sx * (0.5 * length + offset), sy * (0.5 * width + offset))
             }
             Shape::Circle { radius: circle } => {
                 // The octagon around the inflated circle: its edges stay outside the circle.
                 let reach = (circle + offset) / (std::f64::consts::PI / 8.0).cos();
-                for k in 0..8 {
-                    let angle = std::f64::consts::FRAC_PI_4 * k as f64;
-                    candidates.push(centre + Vector::new(angle.cos(), angle.sin()) * reach);
+                let angle = std::f64::consts::FRAC_PI_4 * k as f64;
+                centre + Vector::new(angle.cos(), angle.sin()) * reach
+            }
+        };
+        let count = match obstacle.shape {
+            Shape::Rect { .. } => 4,
+            Shape::Circle { .. } => 8,
+        };
+        for k in 0..count {
+            let far = corner(offsets[0], k);
+            if world.point_free(&far, offsets[0]) {
+                push(nodes, far);
+            } else {
+                let near = corner(offsets[1], k);
+                if world.point_free(&near, radius) {
+                    push(nodes, near);
                 }
             }
         }
     }
-    nodes.extend(candidates.into_iter().filter(|c| world.point_free(c, radius)));
 }
 
-/// Step 5: Delaunay edges between nodes as shortcuts where the robot can sweep them.
-fn add_shortcuts(world: &CollisionWorld, radius: f64, nodes: &[Point], edges: &mut BTreeSet<(usize, usize)>) {
+/// Step 5: Delaunay edges between nodes as shortcuts where a disc of `radius + clearance` can
+/// sweep them; then, shortest first, those the robot disc can sweep that join two parts of the
+/// graph not joined yet, so the margin never disconnects what the robot can drive between.
+fn add_shortcuts(
+    world: &CollisionWorld,
+    radius: f64,
+    clearance: f64,
+    nodes: &[Point],
+    edges: &mut BTreeSet<(usize, usize)>,
+) {
+    let mut narrow = Vec::new();
     for (a, b) in delaunay_pairs(nodes) {
-        if !edges.contains(&(a, b)) && world.segment_free(&nodes[a], &nodes[b], radius) {
+        if edges.contains(&(a, b)) {
+            continue;
+        }
+        if world.segment_free(&nodes[a], &nodes[b], radius + clearance) {
             edges.insert((a, b));
+        } else if clearance > 0.0 {
+            narrow.push((a, b));
+        } else if world.segment_free(&nodes[a], &nodes[b], radius) {
+            edges.insert((a, b));
+        }
+    }
+    if narrow.is_empty() {
+        return;
+    }
+    let mut parts = DisjointSets::new(nodes.len());
+    for &(a, b) in edges.iter() {
+        parts.join(a, b);
+    }
+    narrow.sort_by(|&(a, b), &(c, d)| {
+        (nodes[b] - nodes[a])
+            .norm_squared()
+            .total_cmp(&(nodes[d] - nodes[c]).norm_squared())
+            .then((a, b).cmp(&(c, d)))
+    });
+    for (a, b) in narrow {
+        if parts.find(a) != parts.find(b) && world.segment_free(&nodes[a], &nodes[b], radius) {
+            parts.join(a, b);
+            edges.insert((a, b));
+        }
+    }
+}
+
+/// Union-find over node indices (path halving, union by index).
+struct DisjointSets {
+    parent: Vec<usize>,
+}
+
+impl DisjointSets {
+    fn new(count: usize) -> Self {
+        Self {
+            parent: (0..count).collect(),
+        }
+    }
+
+    fn find(&mut self, mut node: usize) -> usize {
+        while self.parent[node] != node {
+            self.parent[node] = self.parent[self.parent[node]];
+            node = self.parent[node];
+        }
+        node
+    }
+
+    fn join(&mut self, a: usize, b: usize) {
+        let (a, b) = (self.find(a), self.find(b));
+        if a != b {
+            self.parent[a.max(b)] = a.min(b);
         }
     }
 }
@@ -620,6 +746,66 @@ mod tests {
     }
 
     #[test]
+    fn clearance_margin_keeps_a_gap_the_robot_just_fits_connected() {
+        // A 0.48 m gap for a 0.44 m robot: no room for the margin, still one component, and
+        // every node in the gap on its centre line.
+        let post = |y: f64, key: usize| {
+            Obstacle::new(
+                ObstacleKey::Object(key),
+                Shape::Rect {
+                    length: 0.1,
+                    width: 0.76,
+                },
+                Pose::new(2.0, y, 0.0),
+            )
+        };
+        let world = CollisionWorld::new(
+            Aabb {
+                min: Point::new(0.0, 0.0),
+                max: Point::new(4.0, 2.0),
+            },
+            vec![post(0.38, 0), post(1.62, 1)],
+        );
+        let params = MovementParams::default();
+        assert!(params.clearance_margin > 0.0);
+        let graph = MovementGraph::build(&world, 0.22, &params).unwrap();
+        assert_eq!(components(&graph), 1);
+        for node in graph.nodes.iter().filter(|n| (n.x - 2.0).abs() < 0.05) {
+            assert!(
+                (node.y - 1.0).abs() < 0.01,
+                "{node:?} is off the gap's centre line"
+            );
+        }
+    }
+
+    #[test]
+    fn clearance_margin_moves_tangent_nodes_out_where_there_is_room() {
+        let world = room_with_table();
+        let near = MovementGraph::build(
+            &world,
+            0.22,
+            &MovementParams {
+                clearance_margin: 0.0,
+                ..MovementParams::default()
+            },
+        )
+        .unwrap();
+        let far = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
+        let table = &world.obstacles[0];
+        let closest = |graph: &MovementGraph| {
+            graph
+                .nodes
+                .iter()
+                .map(|n| table.distance_to_point(n))
+                .fold(f64::INFINITY, f64::min)
+        };
+        // Tangent nodes stand diagonally off the corners, √2 times their offset away.
+        let far_offset = (0.22 + MovementParams::default().clearance_margin) * std::f64::consts::SQRT_2;
+        assert!(closest(&near) < far_offset - 0.01);
+        assert!(closest(&far) >= far_offset - 1e-9);
+    }
+
+    #[test]
     fn building_twice_gives_the_same_graph() {
         let world = room_with_table();
         let first = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
@@ -677,6 +863,10 @@ mod tests {
                 proptest::prop_assert!(edge.from < edge.to);
                 proptest::prop_assert!((edge.cost - (b - a).norm()).abs() < 1e-12);
             }
+            // The margin changes where paths run, never what is connected.
+            let no_margin = MovementParams { clearance_margin: 0.0, ..MovementParams::default() };
+            let without = MovementGraph::build(&world, radius, &no_margin).unwrap();
+            proptest::prop_assert_eq!(components(&graph), components(&without));
         }
 
         #[test]

@@ -76,6 +76,7 @@ impl<'a> Motion<'a> {
             return Ok(known.clone());
         }
         let radius = self.radius;
+        let clearance = self.params.clearance_margin.max(0.0);
         let (graph, collision) = self.graph(state)?;
         let mut layer = Layer {
             state: state.clone(),
@@ -100,7 +101,7 @@ impl<'a> Motion<'a> {
             connect_new_nodes(collision, &mut layer, first_new, radius, None);
             layer_shortest_path(&layer, source, target).map(|nodes| {
                 let points: Vec<Point> = nodes.iter().map(|&n| layer.nodes[n]).collect();
-                let points = pull_string(collision, radius, &points);
+                let points = pull_string(collision, radius, clearance, &points);
                 (points.windows(2).map(|s| (s[1] - s[0]).norm()).sum(), points)
             })
         };
