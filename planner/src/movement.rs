@@ -407,14 +407,15 @@ fn voronoi_skeleton(
     (nodes, edges)
 }
 
-/// How much closer than the chain's own nodes a merged chain edge may pass an obstacle, metres.
-const MERGE_CLEARANCE_SLACK: f64 = 0.01;
+/// How far a node of a chain may lie from the straight edge that replaces it where that edge
+/// cannot keep the clearance margin, metres.
+const MERGE_DEVIATION: f64 = 0.005;
 
 /// Step 4: replaces chains of degree-2 nodes by as few straight edges as the greedy walk along
-/// the chain finds, each keeping `radius + clearance`, or, where the chain's nodes themselves
-/// are closer to an obstacle than that (a narrow passage), as much clearance as those nodes
-/// have less [`MERGE_CLEARANCE_SLACK`] (at least `radius`): a merged edge through a passage
-/// stays on its centre line. Returns the kept nodes (re-indexed) and edges.
+/// the chain finds. A merged edge keeps `radius + clearance`; where it cannot (a narrow
+/// passage), it only replaces nodes within [`MERGE_DEVIATION`] of it and must be free for the
+/// robot: in a passage the graph keeps the diagram's centre line, curve and all, instead of a
+/// chord that cuts towards one side. Returns the kept nodes (re-indexed) and edges.
 fn merge_chains(
     world: &CollisionWorld,
     radius: f64,
@@ -452,21 +453,20 @@ fn merge_chains(
             current = next;
         }
         let wanted = radius + clearance;
-        let node_clearance: Vec<f64> = chain
-            .iter()
-            .map(|&n| world.clearance(&nodes[n], wanted + MERGE_CLEARANCE_SLACK))
-            .collect();
+        let straight_enough = |from: usize, to: usize| {
+            let (start, end) = (nodes[chain[from]], nodes[chain[to]]);
+            (from + 1..to).all(|k| point_segment_distance(&nodes[chain[k]], &start, &end) <= MERGE_DEVIATION)
+        };
         let mut anchor = 0;
         while anchor + 1 < chain.len() {
             let mut reach = anchor + 1;
-            let mut nearest = node_clearance[anchor].min(node_clearance[reach]);
             while reach + 1 < chain.len() {
-                let nearest_next = nearest.min(node_clearance[reach + 1]);
-                let sweep = (nearest_next - MERGE_CLEARANCE_SLACK).clamp(radius, wanted);
-                if !world.segment_free(&nodes[chain[anchor]], &nodes[chain[reach + 1]], sweep) {
+                let (from, to) = (&nodes[chain[anchor]], &nodes[chain[reach + 1]]);
+                let mergeable = world.segment_free(from, to, wanted)
+                    || (straight_enough(anchor, reach + 1) && world.segment_free(from, to, radius));
+                if !mergeable {
                     break;
                 }
-                nearest = nearest_next;
                 reach += 1;
             }
             let (a, b) = (chain[anchor], chain[reach]);
@@ -519,6 +519,18 @@ fn merge_chains(
         })
         .collect();
     (kept, edges)
+}
+
+/// Distance from `point` to the segment `from`–`to`.
+fn point_segment_distance(point: &Point, from: &Point, to: &Point) -> f64 {
+    let direction = to - from;
+    let length_squared = direction.norm_squared();
+    let t = if length_squared < 1e-18 {
+        0.0
+    } else {
+        ((point - from).dot(&direction) / length_squared).clamp(0.0, 1.0)
+    };
+    (from + direction * t - point).norm()
 }
 
 /// Step 4b: tangent nodes outside every obstacle (see [`MovementParams::tangent_margin`]): at
