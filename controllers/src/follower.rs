@@ -45,6 +45,16 @@
 //! `heading_tolerance_exit`): the gap between the two tolerances is the hysteresis that makes
 //! the robot stop once instead of hunting around the goal.
 //!
+//! **Narrow passages**: where no heading keeps the margin (best membership below
+//! `tracking_membership`, 0.35, or below `tracking_clear_path_membership`, 0.55, when the
+//! footprint can drive straight to the pursuit point), the follower tracks the planned path by
+//! pure pursuit instead: the point `tracking_lookahead` (0.2 m) of path ahead of the robot's
+//! projection, but not past the next vertex until the projection is within
+//! `tracking_vertex_capture` (3 cm) of it, so it drives into a bend and turns there instead of
+//! cutting it; at `tracking_speed_fraction` of the top speed, braking to keep
+//! `tracking_stop_distance` (4 cm) straight ahead. A planned passage two centimetres wider than
+//! the robot on each side is driven this way.
+//!
 //! **Local minimum**: when the path progress (subgoal arc length minus the distance to it) has
 //! not grown by `progress_epsilon` for `stuck_time`, or when no heading has `min_membership` for
 //! `blocked_time`, the follower reports [`FollowerStatus::Stuck`] with the subgoal, commands a
@@ -62,15 +72,20 @@ use crate::membership::{
 use crate::scan::{LaserScan, ScanError};
 use crate::time::Stamp;
 
-/// Where the two nearer path points lie between the robot's projection onto the path and the
-/// subgoal, as fractions of that stretch's length.
-pub const NEAR_POINT_FRACTIONS: [f64; 2] = [0.5, 0.25];
+/// Where the first of the two nearer path points lies between the robot's projection onto the
+/// path and the subgoal, as a fraction of that stretch's length. The second is the
+/// pure-pursuit point of path tracking (`tracking_lookahead` ahead, stopping at the next
+/// vertex), so its free distance also tells whether the path ahead is drivable.
+pub const NEAR_POINT_FRACTIONS: [f64; 1] = [0.5];
 
 /// Goal membership of the headings to the nearer path points: well below the subgoal's 1, so
 /// they only win when every other heading is poor (a heading that avoids an obstacle keeps a
 /// goal membership above 0.6 up to 70° off the subgoal direction). They are a fallback for
 /// passages the straight line to the subgoal cannot enter, not a shorter look-ahead.
 pub const NEAR_POINT_PREFERENCE: [f64; 2] = [0.6, 0.5];
+
+/// Index of the pursuit point among the extra headings.
+const PURSUIT_TARGET: usize = 2;
 
 /// Parameters of the [`FuzzyPotentialFollower`]. The defaults are for a 0.22 m service robot in
 /// a café at 0.5 m/s; each field says what it trades.
@@ -137,10 +152,24 @@ pub struct FollowerParams {
     pub blocked_time: f64,
     /// Best membership below which the follower tracks the path instead (narrow passages).
     pub tracking_membership: f64,
+    /// Best membership below which the follower tracks the path when the footprint can drive
+    /// straight to the pursuit point: in a passage the planner found, where the margin cannot
+    /// be kept, the escape headings that keep it (goal membership about 0.5) would otherwise
+    /// win and turn the robot about.
+    pub tracking_clear_path_membership: f64,
     /// Pure-pursuit look-ahead along the path while tracking, metres.
     pub tracking_lookahead: f64,
     /// Speed while tracking, as a fraction of `limits.max_vx`.
     pub tracking_speed_fraction: f64,
+    /// While tracking, the pursuit point stops at the next vertex of the path until the robot's
+    /// projection is this close to it, metres: the robot drives into a bend and turns there
+    /// instead of cutting it (in a gap two centimetres wider than the robot, a cut corner is a
+    /// collision the hard disc refuses, and the robot stalls).
+    pub tracking_vertex_capture: f64,
+    /// Free distance straight ahead kept in reserve by the braking bound while tracking a path
+    /// the footprint can drive to the pursuit point, metres (`stop_distance` otherwise): at the creep speed the robot brakes within 2 cm, and
+    /// the full reserve would stop it in every gap that is only a little wider than itself.
+    pub tracking_stop_distance: f64,
     /// Hard velocity and acceleration limits.
     pub limits: VelocityLimits,
 }
@@ -172,8 +201,11 @@ impl Default for FollowerParams {
             stuck_time: 5.0,
             blocked_time: 0.5,
             tracking_membership: 0.35,
+            tracking_clear_path_membership: 0.55,
             tracking_lookahead: 0.2,
             tracking_speed_fraction: 0.3,
+            tracking_vertex_capture: 0.03,
+            tracking_stop_distance: 0.04,
             limits: VelocityLimits::default(),
         }
     }
@@ -579,14 +611,17 @@ impl FuzzyPotentialFollower {
 
         // Obstacles: free distance of every heading and of the subgoal direction.
         // The subgoal and two path points between the robot's projection and the subgoal, at
-        // NEAR_POINT_FRACTIONS of the way: when the straight line to the subgoal clips a corner
-        // (a gap barely wider than the robot, entered off-centre), a nearer point on the path
-        // still leads into it.
+        // NEAR_POINT_FRACTIONS of the way and the pursuit point: when the straight line to the
+        // subgoal clips a corner (a gap barely wider than the robot, entered off-centre), a
+        // nearer point on the path still leads into it.
         let mut targets_robot = [subgoal_robot; EXTRA_HEADINGS];
         for (target, fraction) in targets_robot.iter_mut().skip(1).zip(NEAR_POINT_FRACTIONS) {
             let arc = self.projection.arc + fraction * (self.subgoal.arc - self.projection.arc);
             *target = pose.to_local(self.point_at(self.position_at_arc(self.projection, arc)));
         }
+        let pursuit_arc = self.tracking_target_arc().min(self.subgoal.arc);
+        let pursuit_robot = pose.to_local(self.point_at(self.position_at_arc(self.projection, pursuit_arc)));
+        targets_robot[PURSUIT_TARGET] = pursuit_robot;
         let directions = targets_robot.map(|target| {
             if target.norm_squared() > 1e-18 {
                 target * (1.0 / target.norm())
@@ -680,25 +715,33 @@ impl FuzzyPotentialFollower {
             }
         }
         // Narrow passages: where no heading keeps the margin (every membership at or below
-        // `tracking_membership`), the planned path itself is the best guide, and the fuzzy choice
-        // of a straight line to a point 0.9 m ahead cuts the corners that lead into a gap barely
-        // wider than the robot. There the follower tracks the path by pure pursuit with a short
-        // look-ahead (`tracking_lookahead` of path beyond the robot's projection) at a creep, the
-        // braking bound on the free distance straight ahead still applying. It leaves the mode
-        // when the best membership is 0.1 above the threshold.
-        if best_membership < params.tracking_membership {
+        // `tracking_membership`, or `tracking_clear_path_membership` when the footprint can
+        // drive straight to the pursuit point), the planned path itself is the best guide, and
+        // the fuzzy choice of a straight line to a point 0.9 m ahead cuts the corners that lead
+        // into a gap barely wider than the robot. There the follower tracks the path by pure
+        // pursuit with a short look-ahead (`tracking_lookahead` of path beyond the robot's
+        // projection, not past the next bend until it is there) at a creep, the braking bound
+        // on the free distance straight ahead still applying. It leaves the mode when the best
+        // membership is 0.1 above the threshold.
+        let pursuit_distance = pursuit_robot.norm();
+        let path_clear =
+            free.extra_hard[PURSUIT_TARGET] >= pursuit_distance.min(params.clear_distance) - 1e-6;
+        let threshold = if path_clear {
+            params
+                .tracking_membership
+                .max(params.tracking_clear_path_membership)
+        } else {
+            params.tracking_membership
+        };
+        if best_membership < threshold {
             self.tracking = true;
-        } else if best_membership > params.tracking_membership + 0.1 {
+        } else if best_membership > threshold + 0.1 {
             self.tracking = false;
         }
         let mut speed_membership = best_membership;
-        if self.tracking && !self.arrived {
-            let arc = (self.projection.arc + params.tracking_lookahead).min(self.subgoal.arc);
-            let target_robot = pose.to_local(self.point_at(self.position_at_arc(self.projection, arc)));
-            if target_robot.norm_squared() > 1e-12 {
-                best_heading = target_robot.angle();
-                speed_membership = params.tracking_speed_fraction;
-            }
+        if self.tracking && !self.arrived && pursuit_robot.norm_squared() > 1e-12 {
+            best_heading = pursuit_robot.angle();
+            speed_membership = params.tracking_speed_fraction;
         }
         self.previous_heading_map = Some(best_heading + pose.yaw);
 
@@ -745,14 +788,19 @@ impl FuzzyPotentialFollower {
                 ),
                 _ => (VelocityCommand::ZERO, FollowerStatus::Arrived),
             }
-        } else if best_membership < params.min_membership && !self.tracking {
+        } else if best_membership < params.min_membership {
             (VelocityCommand::ZERO, FollowerStatus::Following)
         } else {
             let error = best_heading;
             let alignment = (1.0 - error.abs() / params.rotate_in_place_error.max(1e-6)).max(0.0);
             let braking = 2.0 * params.braking_decel.max(0.0);
+            let reserve = if self.tracking && path_clear {
+                params.tracking_stop_distance
+            } else {
+                params.stop_distance
+            };
             let vx = (params.limits.max_vx * speed_membership * alignment)
-                .min((braking * (free_ahead - params.stop_distance).max(0.0)).sqrt())
+                .min((braking * (free_ahead - reserve).max(0.0)).sqrt())
                 .min((braking * remaining).sqrt())
                 .min(params.approach_gain * remaining);
             (
@@ -770,6 +818,21 @@ impl FuzzyPotentialFollower {
             free_ahead,
             invalid_beams,
         })
+    }
+
+    /// Arc length of the pursuit point while tracking: `tracking_lookahead` beyond the
+    /// projection, but not beyond the next vertex of the path unless the projection is within
+    /// `tracking_vertex_capture` of it (then not beyond the one after).
+    fn tracking_target_arc(&self) -> f64 {
+        let params = &self.params;
+        let wanted = self.projection.arc + params.tracking_lookahead;
+        let vertex_after = |segment: usize| self.arc_lengths.get(segment + 1).copied().unwrap_or(wanted);
+        let next = vertex_after(self.projection.segment);
+        if next - self.projection.arc > params.tracking_vertex_capture {
+            wanted.min(next)
+        } else {
+            wanted.min(vertex_after(self.projection.segment + 1))
+        }
     }
 
     /// Selection bonus for a candidate at `heading_map` (map frame): within one heading step of
@@ -1245,6 +1308,29 @@ mod tests {
         assert!((out.heading - (-0.03f64).atan2(0.2)).abs() < 1e-9, "{out:?}");
         assert!(out.command.vx > 0.0);
         assert!(out.command.vx <= 0.3 * FollowerParams::default().limits.max_vx + 1e-9);
+    }
+
+    #[test]
+    fn pursuit_point_waits_at_a_bend_until_the_robot_is_there() {
+        let path = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0)];
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(&path, None).unwrap();
+        let scan = ScanBuffer::open(20.0);
+        let mut at = |x: f64, now: f64| {
+            follower
+                .step(&input(
+                    now,
+                    Pose2::new(x, 0.0, 0.0),
+                    VelocityCommand::ZERO,
+                    scan.scan(),
+                ))
+                .unwrap();
+            follower.tracking_target_arc()
+        };
+        // 15 cm before the bend: the look-ahead (20 cm) stops at the vertex, no corner cut.
+        assert!((at(0.85, 0.0) - 1.0).abs() < 1e-9);
+        // Within the 3 cm capture of the vertex: 20 cm on, along the next leg.
+        assert!((at(0.98, 0.1) - 1.18).abs() < 1e-9);
     }
 
     #[test]

@@ -90,9 +90,6 @@ fn min_clearance(samples: &[Sample]) -> f64 {
 mod cafes {
     use super::*;
 
-    /// Fixtures whose best plan leaves room to drive it (see BENCHMARKS.md for the two that
-    /// do not: both pass a gap one centimetre wider than the robot on each side).
-    const REACHABLE: [&str; 3] = ["astron-exp2", "astron-exp3-robot3", "astron-exp3-robot4"];
     const ALL: [&str; 5] = [
         "astron-exp2",
         "astron-exp3-robot1",
@@ -106,9 +103,12 @@ mod cafes {
         run_plan(&world, SimWorld::from_world(&world), config_for(&world), 60.0).unwrap()
     }
 
+    /// Every café's best plan is driven to its end: within tolerance of every segment's end,
+    /// the footprint never touching anything (clearance above zero at every tick, the 0.48 m
+    /// gap of exp3 included), commands within the limits, close to the path.
     #[test]
     fn cafe_plans_are_followed_to_the_goal_without_touching_anything() {
-        for name in REACHABLE {
+        for name in ALL {
             let run = run(name);
             assert!(run.arrived(), "{name}: {:?}", run.outcomes);
             let samples = run.closed_loop.samples();
@@ -129,30 +129,38 @@ mod cafes {
     }
 
     #[test]
-    fn robot1_movement_only_plan_has_no_actions_and_is_driven_without_contact() {
+    fn robot1_drives_the_gap_one_robot_width_wide() {
         let world = scenario("astron-exp3-robot1");
         let run = run("astron-exp3-robot1");
-        // The robot has a mobile base only: one movement, nothing cleared.
+        // The robot has a mobile base only: one movement, nothing cleared, through the 0.48 m
+        // gap between table3 and the east border.
         assert_eq!(world.robot.subsystems.len(), 1);
         assert_eq!(run.segments.len(), 1);
         assert!(run.segments[0].cleared.is_empty());
+        assert!(run.arrived(), "{:?}", run.outcomes);
         let samples = run.closed_loop.samples();
+        let in_gap = samples
+            .iter()
+            .filter(|s| s.pose.position.x > 4.6 && (3.6..4.4).contains(&s.pose.position.y))
+            .count();
+        assert!(
+            in_gap > 20,
+            "the robot did not pass the gap ({in_gap} ticks in it)"
+        );
         assert_never_touches(samples);
-        let config = run.closed_loop.config();
-        assert_commands_within_limits(samples, &config.follower.limits, config.dt);
-        // It drives most of the way along the path before the 0.46 m gap stops it.
-        let metrics = runtime::sim::closed_loop::RunMetrics::of(samples);
-        assert!(metrics.max_tracking_error < 0.25, "{metrics:?}");
+        assert!(min_clearance(samples) < 0.03, "the gap leaves 2 cm per side");
     }
 
     #[test]
-    fn every_cafe_run_keeps_clear_and_within_limits() {
-        for name in ALL {
-            let run = run(name);
-            assert_never_touches(run.closed_loop.samples());
-            let config = run.closed_loop.config();
-            assert_commands_within_limits(run.closed_loop.samples(), &config.follower.limits, config.dt);
-        }
+    fn robot2_goes_round_the_wall_end_without_cutting_it() {
+        let run = run("astron-exp3-robot2");
+        assert!(run.arrived(), "{:?}", run.outcomes);
+        let samples = run.closed_loop.samples();
+        assert_never_touches(samples);
+        // It passed west of the wall's upper end (x = 2.3, y 6.8–7.2) over the top.
+        assert!(samples
+            .iter()
+            .any(|s| s.pose.position.y > 7.2 + 0.22 && (2.2..2.4).contains(&s.pose.position.x)));
     }
 }
 

@@ -69,34 +69,17 @@ impl PlanRun {
     }
 }
 
-/// Clearances tried, largest first, on top of the robot's footprint when planning the paths the
-/// closed loop follows, metres. The planner's paths may pass obstacles at exactly the footprint
-/// radius (the cafés have gaps one centimetre wider than the robot); a path meant to be driven
-/// gets as much room as the scene allows, down to none.
-pub const PLANNING_MARGINS: [f64; 3] = [0.05, 0.03, 0.0];
-
-/// Plans `world` (ASTRON, built-in knowledge) for the robot's footprint grown by the largest
-/// of [`PLANNING_MARGINS`] that gives a plan, and follows every movement segment in `sim_world` from the scenario's
-/// start pose, removing the objects the plan's actions cleared before each segment (actions
-/// themselves take no time here).
+/// Plans `world` (ASTRON, built-in knowledge, the movement graph's default clearance margin,
+/// so the paths keep 0.05 m beyond the footprint where the café allows it) and follows every
+/// movement segment in `sim_world` from the scenario's start pose, removing the objects the
+/// plan's actions cleared before each segment (actions themselves take no time here).
 pub fn run_plan(
     world: &World,
     sim_world: SimWorld,
     config: ClosedLoopConfig,
     max_time_per_segment: f64,
 ) -> Result<PlanRun, PlanMovementsError> {
-    let mut segments = Err(PlanMovementsError::NoPlan);
-    for margin in PLANNING_MARGINS {
-        let mut planning_world = world.clone();
-        planning_world.robot.footprint = planner::geometry::Shape::Circle {
-            radius: world.robot.radius() + margin,
-        };
-        segments = plan_movements(&planning_world);
-        if segments.is_ok() {
-            break;
-        }
-    }
-    let segments = segments?;
+    let segments = plan_movements(world)?;
     let start: Pose2 = to_pose2(&world.robot.pose);
     let radius = config.follower.robot_radius;
     let mut closed_loop = ClosedLoop::new(sim_world, start, config);
