@@ -12,7 +12,7 @@
 //!    its subgoal (an avoidance detour) the subgoal catches up with the first point ahead, within
 //!    `subgoal_search_length` of path, that is inside the circle again.
 //! 2. **Goal membership** over the [`HEADING_COUNT`] candidate headings and the exact subgoal
-//!    direction: a triangle peaked at the subgoal direction ([`goal_membership`]).
+//!    direction: a triangle peaked at the subgoal direction ([`goal_membership`](crate::membership::goal_membership)).
 //! 3. **Obstacle membership** per heading from its free distances over the scan points and any
 //!    known obstacle points ([`FreeDistances`], [`obstacle_membership`]), for two discs: the
 //!    footprint (`robot_radius + hard_margin`) and the footprint plus margin
@@ -66,7 +66,7 @@ use core::fmt;
 use crate::limits::{VelocityCommand, VelocityLimiter, VelocityLimits};
 use crate::math::{wrap_angle, Pose2, Vec2};
 use crate::membership::{
-    goal_membership, heading_angle, obstacle_membership, FreeDistances, HeadingSet, EXTRA_HEADINGS,
+    heading_angle, obstacle_membership, BeamDirections, FreeDistances, HeadingSet, EXTRA_HEADINGS,
     FORWARD_HEADING, HEADING_COUNT, HEADING_STEP,
 };
 use crate::scan::{LaserScan, ScanError};
@@ -83,6 +83,10 @@ pub const NEAR_POINT_FRACTIONS: [f64; 1] = [0.5];
 /// goal membership above 0.6 up to 70° off the subgoal direction). They are a fallback for
 /// passages the straight line to the subgoal cannot enter, not a shorter look-ahead.
 pub const NEAR_POINT_PREFERENCE: [f64; 2] = [0.6, 0.5];
+
+/// Largest scan whose beam directions the follower keeps between steps (a 360° scan at 0.25°);
+/// larger scans work, computing their directions every step.
+pub const CACHED_BEAMS: usize = 1441;
 
 /// Index of the pursuit point among the extra headings.
 const PURSUIT_TARGET: usize = 2;
@@ -347,6 +351,8 @@ impl PathPosition {
 pub struct FuzzyPotentialFollower {
     params: FollowerParams,
     headings: HeadingSet,
+    /// Beam directions of the last scan's geometry.
+    beam_directions: BeamDirections,
     limiter: VelocityLimiter,
     path: Vec<Vec2>,
     /// Arc length from the start to each point.
@@ -373,6 +379,7 @@ impl FuzzyPotentialFollower {
         Self {
             params,
             headings: HeadingSet::new(),
+            beam_directions: BeamDirections::with_capacity(CACHED_BEAMS),
             limiter: VelocityLimiter::new(params.limits),
             path: Vec::new(),
             arc_lengths: Vec::new(),
@@ -636,7 +643,12 @@ impl FuzzyPotentialFollower {
             params.clear_distance,
             directions,
         );
-        let invalid_beams = free.add_scan(&self.headings, &input.scan);
+        let cached = self.beam_directions.update(&input.scan);
+        let invalid_beams = free.add_scan_cached(
+            &self.headings,
+            cached.then_some(&self.beam_directions),
+            &input.scan,
+        );
         for &point_map in input.known_obstacles_map {
             free.add_point_robot(&self.headings, pose.to_local(point_map));
         }
@@ -693,17 +705,32 @@ impl FuzzyPotentialFollower {
                 best_heading = angle;
             }
         }
+        // The candidate bins: the same memberships as `obstacle_of` and `goal_membership`, with
+        // the ramp's divisor, the subgoal offset's wrap and the hysteresis reference taken out
+        // of the loop (72 bins a step).
+        let needed = subgoal_distance
+            .min(params.clear_distance)
+            .max(params.stop_distance + 0.05);
+        let ramp_scale = 1.0 / (needed - params.stop_distance);
+        let ramp = |free: f64| ((free - params.stop_distance) * ramp_scale).clamp(0.0, 1.0);
+        let previous_robot = self.previous_heading_map.map(|previous| previous - pose.yaw);
+        let bonus_reach = HEADING_STEP + 1e-9;
         let mut best_index = None;
         let mut best_offset = 0.0;
         for index in 0..HEADING_COUNT {
             let angle = heading_angle(index);
             let offset = wrap_angle(angle - subgoal_angle).abs();
-            let membership = goal_membership(offset).min(obstacle_of(
-                free.hard[index],
-                free.soft[index],
-                subgoal_distance,
-            ));
-            let score = membership + self.hysteresis_bonus(angle + pose.yaw);
+            let goal = (1.0 - offset * core::f64::consts::FRAC_1_PI).clamp(0.0, 1.0);
+            let obstacle =
+                ramp(free.hard[index]) * (soft_floor + (1.0 - soft_floor) * ramp(free.soft[index]));
+            let membership = goal.min(obstacle);
+            let bonus = match previous_robot {
+                Some(previous) if wrap_angle(angle - previous).abs() <= bonus_reach => {
+                    params.heading_hysteresis
+                }
+                _ => 0.0,
+            };
+            let score = membership + bonus;
             let better =
                 score > best_score || (score == best_score && best_index.is_some() && offset < best_offset);
             if better {

@@ -150,8 +150,26 @@ impl Pose2 {
 }
 
 /// `angle` wrapped into [-π, π). Non-finite input gives NaN, which callers reject first.
+///
+/// Angles within one turn of the interval (every difference of two wrapped angles) take a
+/// branch and one addition; only others pay for the remainder, a software `fmod` that cost the
+/// follower's step a tenth of its time when every angle went through it.
 pub fn wrap_angle(angle: f64) -> f64 {
     use core::f64::consts::{PI, TAU};
+    if (-PI..PI).contains(&angle) {
+        return angle;
+    }
+    if (PI..3.0 * PI).contains(&angle) {
+        let wrapped = angle - TAU;
+        if (-PI..PI).contains(&wrapped) {
+            return wrapped;
+        }
+    } else if (-3.0 * PI..-PI).contains(&angle) {
+        let wrapped = angle + TAU;
+        if (-PI..PI).contains(&wrapped) {
+            return wrapped;
+        }
+    }
     let wrapped = (angle + PI).rem_euclid(TAU) - PI;
     // rem_euclid can round up to exactly TAU for angles just below -π.
     if wrapped >= PI {
@@ -175,6 +193,25 @@ mod tests {
         }
         assert_eq!(wrap_angle(PI), -PI);
         assert!((wrap_angle(0.25) - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn wrap_angle_fast_path_agrees_with_the_remainder() {
+        use core::f64::consts::TAU;
+        let by_remainder = |angle: f64| {
+            let wrapped = (angle + PI).rem_euclid(TAU) - PI;
+            if wrapped >= PI {
+                wrapped - TAU
+            } else {
+                wrapped
+            }
+        };
+        for k in -4000..=4000 {
+            let angle = f64::from(k) * 0.0025 + 0.000_13;
+            let (fast, slow) = (wrap_angle(angle), by_remainder(angle));
+            assert!((-PI..PI).contains(&fast), "{angle} -> {fast}");
+            assert!((fast - slow).abs() < 1e-12, "{angle}: {fast} vs {slow}");
+        }
     }
 
     #[test]

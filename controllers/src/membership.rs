@@ -14,7 +14,8 @@
 //! of 78 000. Points farther than `horizon + ρ` cannot shorten a free distance below the horizon
 //! and are skipped, and neighbouring beams are first merged conservatively (within
 //! [`MERGE_TOLERANCE`], see [`FreeDistances::add_scan`]), which bounds the cost of a scan in which
-//! everything is near.
+//! everything is near. The beams' directions come from a table kept while the scan's angles stay
+//! the same ([`BeamDirections`]), so a step computes no sine or cosine per beam.
 
 use core::f64::consts::{PI, TAU};
 
@@ -39,11 +40,22 @@ pub fn heading_angle(index: usize) -> f64 {
 
 /// Index of the candidate heading nearest to `angle` (any real angle; non-finite gives 0).
 pub fn nearest_heading(angle: f64) -> usize {
-    let bins = ((angle + PI) / HEADING_STEP).round();
+    let bins = (angle + PI) / HEADING_STEP;
     if bins.is_finite() {
-        (bins as i64).rem_euclid(HEADING_COUNT as i64) as usize
+        round_to_i64(bins).rem_euclid(HEADING_COUNT as i64) as usize
     } else {
         0
+    }
+}
+
+/// `value.round() as i64` without the library call `round` is on x86-64's baseline (no
+/// SSE4.1): halves away from zero, by truncation of the magnitude plus one half.
+#[inline(always)]
+fn round_to_i64(value: f64) -> i64 {
+    if value >= 0.0 {
+        (value + 0.5) as i64
+    } else {
+        -((0.5 - value) as i64)
     }
 }
 
@@ -75,31 +87,72 @@ impl HeadingSet {
     }
 }
 
+/// The directions of a scan's beams and of the bisectors between neighbouring beams, kept from
+/// one scan to the next while the scan's angles stay the same: index `2 · beam` is a beam,
+/// `first + last` the bisector of the run `first..=last`. A sine and cosine per merged run cost
+/// the follower's step a tenth of its time; a lookup costs nothing.
+///
+/// The storage is reserved once ([`with_capacity`](Self::with_capacity)); a scan with more
+/// beams than that is not cached (and [`FreeDistances::add_scan_cached`] computes its
+/// directions), so [`update`](Self::update) never allocates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeamDirections {
+    header: Option<(u64, u64, usize)>,
+    half_steps: Vec<Vec2>,
+}
+
+impl BeamDirections {
+    /// Room for scans of up to `beams` beams.
+    pub fn with_capacity(beams: usize) -> Self {
+        Self {
+            header: None,
+            half_steps: Vec::with_capacity(2 * beams),
+        }
+    }
+
+    /// Makes the table match `scan`'s angles; false when the scan has more beams than the
+    /// capacity (the table is then empty).
+    pub fn update(&mut self, scan: &LaserScan<'_>) -> bool {
+        let header = Self::header_of(scan);
+        if self.header == Some(header) {
+            return true;
+        }
+        self.half_steps.clear();
+        self.header = None;
+        let count = (2 * scan.ranges.len()).saturating_sub(1);
+        if count > self.half_steps.capacity() {
+            return false;
+        }
+        let half = 0.5 * scan.angle_increment;
+        self.half_steps
+            .extend((0..count).map(|k| Vec2::from_angle(scan.angle_min + k as f64 * half)));
+        self.header = Some(header);
+        true
+    }
+
+    /// True when the table holds `scan`'s directions.
+    pub fn matches(&self, scan: &LaserScan<'_>) -> bool {
+        self.header == Some(Self::header_of(scan))
+    }
+
+    fn header_of(scan: &LaserScan<'_>) -> (u64, u64, usize) {
+        (
+            scan.angle_min.to_bits(),
+            scan.angle_increment.to_bits(),
+            scan.ranges.len(),
+        )
+    }
+
+    /// Direction of beam `twice_middle / 2` (a half index for a bisector), if cached.
+    #[inline(always)]
+    fn get(&self, twice_middle: usize) -> Option<Vec2> {
+        self.half_steps.get(twice_middle).copied()
+    }
+}
+
 /// Largest growth of the disc radius allowed when merging neighbouring beams, metres (see
 /// [`FreeDistances::add_scan`]).
 pub const MERGE_TOLERANCE: f64 = 0.01;
-
-/// A run of neighbouring beams merged into one point.
-#[derive(Debug, Clone, Copy)]
-struct BeamRun {
-    first: usize,
-    first_direction: Vec2,
-    last: usize,
-    last_direction: Vec2,
-    nearest: f64,
-}
-
-impl BeamRun {
-    fn new(beam: usize, direction: Vec2, range: f64) -> Self {
-        Self {
-            first: beam,
-            first_direction: direction,
-            last: beam,
-            last_direction: direction,
-            nearest: range,
-        }
-    }
-}
 
 /// Number of extra exact headings evaluated besides the candidate bins (the follower's
 /// subgoal direction and the directions of two nearer path points).
@@ -123,6 +176,52 @@ pub struct FreeDistances {
     hard_radius: f64,
     soft_radius: f64,
     horizon: f64,
+}
+
+/// One obstacle point against both discs.
+#[derive(Clone, Copy)]
+struct Contact {
+    point: Vec2,
+    hard: f64,
+    hard_squared: f64,
+    inside_hard: bool,
+    soft: f64,
+    soft_squared: f64,
+    inside_soft: bool,
+}
+
+impl Contact {
+    /// Shortens the free distances of one heading; false when headings farther from the
+    /// point's direction are untouched too.
+    #[inline(always)]
+    fn touch(&self, direction: Vec2, free_hard: &mut f64, free_soft: &mut f64) -> bool {
+        let forward = self.point.dot(direction);
+        if forward <= 0.0 {
+            return false;
+        }
+        let lateral = self.point.cross(direction);
+        let lateral_squared = lateral * lateral;
+        if !self.inside_soft && lateral_squared >= self.soft_squared {
+            return false;
+        }
+        shorten(
+            free_soft,
+            forward,
+            lateral_squared,
+            self.soft,
+            self.soft_squared,
+            self.inside_soft,
+        );
+        shorten(
+            free_hard,
+            forward,
+            lateral_squared,
+            self.hard,
+            self.hard_squared,
+            self.inside_hard,
+        );
+        true
+    }
 }
 
 /// Shortens `free` to the contact distance of a disc of squared radius `radius_squared` moving
@@ -188,35 +287,17 @@ impl FreeDistances {
         let (hard_squared, soft_squared) = (hard * hard, soft * soft);
         let distance_squared = point.norm_squared();
         let (inside_hard, inside_soft) = (distance_squared < hard_squared, distance_squared < soft_squared);
-        // Touches one heading; false when headings farther from the point's direction are
-        // untouched too.
-        let touch = |direction: Vec2, free_hard: &mut f64, free_soft: &mut f64| -> bool {
-            let forward = point.dot(direction);
-            if forward <= 0.0 {
-                return false;
-            }
-            let lateral = point.cross(direction);
-            let lateral_squared = lateral * lateral;
-            if !inside_soft && lateral_squared >= soft_squared {
-                return false;
-            }
-            shorten(
-                free_soft,
-                forward,
-                lateral_squared,
-                soft,
-                soft_squared,
-                inside_soft,
-            );
-            shorten(
-                free_hard,
-                forward,
-                lateral_squared,
-                hard,
-                hard_squared,
-                inside_hard,
-            );
-            true
+        let disc = Contact {
+            point,
+            hard,
+            hard_squared,
+            inside_hard,
+            soft,
+            soft_squared,
+            inside_soft,
+        };
+        let touch = |direction: Vec2, free_hard: &mut f64, free_soft: &mut f64| {
+            disc.touch(direction, free_hard, free_soft)
         };
         for extra in 0..EXTRA_HEADINGS {
             touch(
@@ -268,70 +349,77 @@ impl FreeDistances {
     /// each, are merged most. The free distances are never longer than those of the unmerged
     /// beams, and never shorter than those of discs grown by twice the tolerance.
     pub fn add_scan(&mut self, headings: &HeadingSet, scan: &LaserScan<'_>) -> usize {
+        self.add_scan_cached(headings, None, scan)
+    }
+
+    /// As [`add_scan`](Self::add_scan), taking the beams' directions from `directions` when it
+    /// holds this scan's geometry ([`BeamDirections::matches`]; otherwise they are computed).
+    pub fn add_scan_cached(
+        &mut self,
+        headings: &HeadingSet,
+        directions: Option<&BeamDirections>,
+        scan: &LaserScan<'_>,
+    ) -> usize {
+        let directions = directions.filter(|table| table.matches(scan));
         let step = scan.angle_increment.abs();
-        let (step_sin, step_cos) = scan.angle_increment.sin_cos();
-        let bins_per_beam = scan.angle_increment / HEADING_STEP;
-        let first_bin = (scan.angle_min + PI) / HEADING_STEP;
-        let reach = self.reach();
         // Compared in f32: NaN fails both comparisons, ±∞ fails one. Rounding the limits to f32
         // moves them by less than a micrometre.
         let (range_min, range_max) = (scan.range_min as f32, scan.range_max as f32);
-        let reach_f32 = reach as f32;
-        let mut direction = Vec2::from_angle(scan.angle_min);
-        let mut invalid = 0;
-        // The open run, kept in locals (no struct copied per beam).
+        // Invalid beams are counted in a pass of their own; the merging loop then only looks at
+        // beams near enough to matter.
+        let valid: usize = scan
+            .ranges
+            .iter()
+            .map(|&range| usize::from(range >= range_min) & usize::from(range <= range_max))
+            .sum();
+        let invalid = scan.ranges.len() - valid;
+        let near = (self.reach() as f32).min(range_max);
+        // The open run: first and last beam, nearest range. A run's direction is looked up (or
+        // computed) once, when it is added, instead of a rotation per beam.
         let mut open = false;
-        let mut run = BeamRun::new(0, direction, 0.0);
+        let (mut first, mut last, mut nearest) = (0usize, 0usize, 0.0f64);
         for (beam, &range) in scan.ranges.iter().enumerate() {
-            if !(range >= range_min && range <= range_max) {
-                invalid += 1;
-            } else if range <= reach_f32 {
-                let range = f64::from(range);
-                if open {
-                    let nearest = run.nearest.min(range);
-                    let extent = (beam - run.first) as f64 * step;
-                    if nearest * extent * 0.5 <= MERGE_TOLERANCE {
-                        run.last = beam;
-                        run.last_direction = direction;
-                        run.nearest = nearest;
-                    } else {
-                        self.add_run(headings, &run, step, first_bin, bins_per_beam);
-                        run = BeamRun::new(beam, direction, range);
-                    }
-                } else {
-                    open = true;
-                    run = BeamRun::new(beam, direction, range);
-                }
+            if !(range >= range_min && range <= near) {
+                continue;
             }
-            direction = direction.rotated_by(step_sin, step_cos);
+            let range = f64::from(range);
+            if open {
+                let merged = nearest.min(range);
+                if merged * (beam - first) as f64 * step * 0.5 <= MERGE_TOLERANCE {
+                    last = beam;
+                    nearest = merged;
+                    continue;
+                }
+                self.add_run(headings, directions, scan, (first, last), nearest);
+            }
+            open = true;
+            (first, last, nearest) = (beam, beam, range);
         }
         if open {
-            self.add_run(headings, &run, step, first_bin, bins_per_beam);
+            self.add_run(headings, directions, scan, (first, last), nearest);
         }
         invalid
     }
 
+    /// Adds the run of beams `first..=last` whose nearest range is `nearest` as one point on
+    /// the run's bisector, both discs grown by half the run's chord at that range.
     fn add_run(
         &mut self,
         headings: &HeadingSet,
-        run: &BeamRun,
-        step: f64,
-        first_bin: f64,
-        bins_per_beam: f64,
+        directions: Option<&BeamDirections>,
+        scan: &LaserScan<'_>,
+        (first, last): (usize, usize),
+        nearest: f64,
     ) {
-        let bisector = run.first_direction + run.last_direction;
-        let length = bisector.norm();
-        // Beams half a turn apart cannot be merged (the tolerance forbids it); guard anyway.
-        let bisector = if length > 1e-9 {
-            bisector * (1.0 / length)
-        } else {
-            run.first_direction
-        };
-        let middle = 0.5 * (run.first + run.last) as f64;
-        let bin = (first_bin + middle * bins_per_beam).round() as i64;
+        let middle = 0.5 * (first + last) as f64;
+        let angle = scan.angle_min + middle * scan.angle_increment;
+        let direction = directions
+            .and_then(|table| table.get(first + last))
+            .unwrap_or_else(|| Vec2::from_angle(angle));
+        let bin = round_to_i64((angle + PI) / HEADING_STEP);
         let nearest_bin = bin.rem_euclid(HEADING_COUNT as i64) as usize;
-        let growth = run.nearest * (run.last - run.first) as f64 * step * 0.5;
-        self.add_inflated_point(headings, bisector * run.nearest, nearest_bin, growth);
+        let growth = nearest * (last - first) as f64 * scan.angle_increment.abs() * 0.5;
+        self.add_inflated_point(headings, direction * nearest, nearest_bin, growth);
     }
 
     /// Adds a point given in the robot frame, finding its nearest heading itself.
@@ -442,6 +530,45 @@ mod tests {
         for k in 0..EXTRA_HEADINGS {
             assert!((by_scan.extra_hard[k] - by_point.extra_hard[k]).abs() < 1e-9);
             assert!((by_scan.extra_soft[k] - by_point.extra_soft[k]).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn cached_beam_directions_give_the_same_free_distances() {
+        let headings = HeadingSet::new();
+        let ranges: Vec<f32> = (0..1081)
+            .map(|beam| (0.6 + 0.5 * (beam as f64 * 0.021).sin()) as f32)
+            .collect();
+        let scan = LaserScan {
+            angle_min: -0.75 * PI,
+            angle_increment: 1.5 * PI / 1080.0,
+            range_min: 0.05,
+            range_max: 10.0,
+            ranges: &ranges,
+        };
+        let extra = [Vec2::from_angle(0.1); EXTRA_HEADINGS];
+        let mut table = BeamDirections::with_capacity(1081);
+        assert!(table.update(&scan));
+        let mut cached = FreeDistances::new(0.22, 0.32, 1.0, extra);
+        cached.add_scan_cached(&headings, Some(&table), &scan);
+        let mut computed = FreeDistances::new(0.22, 0.32, 1.0, extra);
+        computed.add_scan(&headings, &scan);
+        for index in 0..HEADING_COUNT {
+            assert!((cached.hard[index] - computed.hard[index]).abs() < 1e-9);
+            assert!((cached.soft[index] - computed.soft[index]).abs() < 1e-9);
+        }
+        // A table too small for the scan is not used.
+        let mut small = BeamDirections::with_capacity(100);
+        assert!(!small.update(&scan));
+        let mut fallback = FreeDistances::new(0.22, 0.32, 1.0, extra);
+        fallback.add_scan_cached(&headings, Some(&small), &scan);
+        assert_eq!(fallback, computed);
+    }
+
+    #[test]
+    fn rounding_matches_the_library() {
+        for value in [-2.5, -1.5, -0.5, -0.49, 0.0, 0.49, 0.5, 1.5, 2.5, 71.6, -71.6] {
+            assert_eq!(round_to_i64(value), value.round() as i64, "{value}");
         }
     }
 
