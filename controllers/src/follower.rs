@@ -66,8 +66,8 @@ use core::fmt;
 use crate::limits::{VelocityCommand, VelocityLimiter, VelocityLimits};
 use crate::math::{wrap_angle, Pose2, Vec2};
 use crate::membership::{
-    heading_angle, obstacle_membership, BeamDirections, FreeDistances, HeadingSet, EXTRA_HEADINGS,
-    FORWARD_HEADING, HEADING_COUNT, HEADING_STEP,
+    heading_angle, obstacle_membership, obstacle_ramp, BeamDirections, FreeDistances, HeadingSet,
+    EXTRA_HEADINGS, FORWARD_HEADING, HEADING_COUNT, HEADING_STEP,
 };
 use crate::scan::{LaserScan, ScanError};
 use crate::time::Stamp;
@@ -708,11 +708,9 @@ impl FuzzyPotentialFollower {
         // The candidate bins: the same memberships as `obstacle_of` and `goal_membership`, with
         // the ramp's divisor, the subgoal offset's wrap and the hysteresis reference taken out
         // of the loop (72 bins a step).
-        let needed = subgoal_distance
-            .min(params.clear_distance)
-            .max(params.stop_distance + 0.05);
-        let ramp_scale = 1.0 / (needed - params.stop_distance);
-        let ramp = |free: f64| ((free - params.stop_distance) * ramp_scale).clamp(0.0, 1.0);
+        let (ramp_lower, ramp_scale) =
+            obstacle_ramp(params.stop_distance, subgoal_distance.min(params.clear_distance));
+        let ramp = |free: f64| ((free - ramp_lower) * ramp_scale).clamp(0.0, 1.0);
         let previous_robot = self.previous_heading_map.map(|previous| previous - pose.yaw);
         let bonus_reach = HEADING_STEP + 1e-9;
         let mut best_index = None;
@@ -821,11 +819,15 @@ impl FuzzyPotentialFollower {
             let error = best_heading;
             let alignment = (1.0 - error.abs() / params.rotate_in_place_error.max(1e-6)).max(0.0);
             let braking = 2.0 * params.braking_decel.max(0.0);
+            // The free distance kept in reserve; near the goal no more than the obstacle ramp
+            // keeps for the remaining way (see `obstacle_ramp`), or a goal a few centimetres
+            // from a table is never reached.
             let reserve = if self.tracking && path_clear {
                 params.tracking_stop_distance
             } else {
                 params.stop_distance
             };
+            let reserve = reserve.min(obstacle_ramp(params.stop_distance, remaining).0);
             let vx = (params.limits.max_vx * speed_membership * alignment)
                 .min((braking * (free_ahead - reserve).max(0.0)).sqrt())
                 .min((braking * remaining).sqrt())
@@ -1358,6 +1360,38 @@ mod tests {
         assert!((at(0.85, 0.0) - 1.0).abs() < 1e-9);
         // Within the 3 cm capture of the vertex: 20 cm on, along the next leg.
         assert!((at(0.98, 0.1) - 1.18).abs() < 1e-9);
+    }
+
+    #[test]
+    fn goal_a_few_centimetres_from_a_wall_is_reached() {
+        // The goal at x = 0.5, a wall across the path at x = 0.735: the footprint at the goal
+        // keeps 1.5 cm. Driven straight, with the scan moving as the robot does.
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower
+            .set_path(&[Vec2::new(0.0, 0.0), Vec2::new(0.5, 0.0)], None)
+            .unwrap();
+        let (mut x, mut velocity) = (0.0, VelocityCommand::ZERO);
+        let mut status = FollowerStatus::Following;
+        for k in 0..200 {
+            let mut scan = ScanBuffer::open(20.0);
+            for degree in -60..=60i32 {
+                let angle = f64::from(degree).to_radians();
+                scan.set(degree..=degree, ((0.735 - x) / angle.cos()) as f32);
+            }
+            let out = follower
+                .step(&input(
+                    k as f64 * 0.05,
+                    Pose2::new(x, 0.0, 0.0),
+                    velocity,
+                    scan.scan(),
+                ))
+                .unwrap();
+            velocity = out.command;
+            x += velocity.vx * 0.05;
+            assert!(0.735 - x > 0.22, "touched the wall at x = {x}");
+            status = out.status;
+        }
+        assert_eq!(status, FollowerStatus::Arrived, "stopped at x = {x}");
     }
 
     #[test]

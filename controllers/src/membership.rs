@@ -439,11 +439,22 @@ pub fn goal_membership(angle_error: f64) -> f64 {
 
 /// Obstacle membership of a heading with free distance `free`: 0 up to `stop_distance`, rising
 /// linearly to 1 at `needed` (a heading free for as far as the robot needs to go is fully
-/// acceptable, a heading that runs into something soon is not). `needed` is raised to at least
-/// `stop_distance + 0.05` so the ramp never divides by zero.
+/// acceptable, a heading that runs into something soon is not). When the robot needs to go
+/// less than `stop_distance + 0.05` (a goal a few centimetres from a table), the ramp is the
+/// 5 cm below `needed` instead (from 0 at most), so a heading free as far as the goal stays
+/// fully acceptable: with the ramp starting at `stop_distance`, the way to a goal 13 cm off
+/// looked blocked and the robot turned about beside it.
 pub fn obstacle_membership(free: f64, stop_distance: f64, needed: f64) -> f64 {
-    let needed = needed.max(stop_distance + 0.05);
-    ((free - stop_distance) / (needed - stop_distance)).clamp(0.0, 1.0)
+    let (lower, scale) = obstacle_ramp(stop_distance, needed);
+    ((free - lower) * scale).clamp(0.0, 1.0)
+}
+
+/// The ramp of [`obstacle_membership`]: its lower end and the reciprocal of its length.
+pub fn obstacle_ramp(stop_distance: f64, needed: f64) -> (f64, f64) {
+    const SHORTEST: f64 = 0.05;
+    let lower = stop_distance.min((needed - SHORTEST).max(0.0));
+    let upper = needed.max(lower + SHORTEST);
+    (lower, 1.0 / (upper - lower))
 }
 
 #[cfg(test)]
@@ -633,6 +644,11 @@ mod tests {
         assert_eq!(obstacle_membership(3.0, 0.05, 1.0), 1.0);
         // A degenerate ramp still has a defined answer.
         assert_eq!(obstacle_membership(0.2, 0.05, 0.0), 1.0);
-        assert_eq!(obstacle_membership(0.05, 0.05, 0.0), 0.0);
+        assert_eq!(obstacle_membership(0.0, 0.05, 0.0), 0.0);
+        // A goal nearer than the stop distance: free as far as the goal is fully acceptable,
+        // 5 cm short of it is not.
+        assert_eq!(obstacle_membership(0.13, 0.12, 0.13), 1.0);
+        assert_eq!(obstacle_membership(0.08, 0.12, 0.13), 0.0);
+        assert!((obstacle_membership(0.105, 0.12, 0.13) - 0.5).abs() < 1e-9);
     }
 }
