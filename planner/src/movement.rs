@@ -13,8 +13,8 @@
 //! 4. chains of degree-2 nodes are merged greedily while the merged straight edge keeps the
 //!    clearance margin;
 //! 5. Delaunay edges between the remaining nodes are added as shortcuts where they keep the
-//!    clearance margin, and, only to join parts of the graph that would otherwise stay apart,
-//!    where they are merely collision-free.
+//!    clearance margin, and, where they are merely collision-free, only to join parts of the
+//!    graph that would otherwise stay apart or be joined by a long detour only.
 //!
 //! **Clearance margin** ([`MovementParams::clearance_margin`]): the diagram itself needs only
 //! the robot radius, so every passage the robot fits through stays in the graph, and in a
@@ -52,11 +52,11 @@ pub struct MovementParams {
     pub tangent_margin: Option<f64>,
     /// Clearance the paths keep beyond the robot radius where the space allows it, metres (see
     /// the [module documentation](self)); 0 gives paths that may touch the robot's inflated
-    /// obstacles. The default, 0.05 m, is half the fuzzy-potential follower's soft margin: a
-    /// wider one makes the paths through a café's 0.6–0.8 m aisles hug neither side but costs
-    /// the lazy WDAG search many more world states (12 generated chairs: 46 layers without a
-    /// margin, 65 with 0.05 m, 232 with 0.10 m), because every detour it adds is one more
-    /// state whose bound is below the optimum.
+    /// obstacles. The default, 0.03 m, is what the cafés' aisles and the lazy WDAG search
+    /// afford: with 0.10 m (the follower's soft margin) the lazy search on 12 generated chairs
+    /// needed 232 world states instead of 46 without a margin, with 0.05 m 16 chairs took
+    /// 109 ms instead of 73.5 (every detour the margin adds is one more state whose bound is
+    /// below the optimum); with 0.03 m they take about 83 ms.
     pub clearance_margin: f64,
 }
 
@@ -66,7 +66,7 @@ impl Default for MovementParams {
             sample_spacing: 0.05,
             merge_distance: 0.005,
             tangent_margin: Some(0.02),
-            clearance_margin: 0.05,
+            clearance_margin: 0.03,
         }
     }
 }
@@ -588,9 +588,17 @@ fn add_tangent_nodes(
     }
 }
 
+/// How much longer than a collision-free shortcut the way round it that keeps the margin may
+/// be before the shortcut is added anyway: `NARROW_DETOUR_FACTOR × length + NARROW_DETOUR_SLACK`.
+const NARROW_DETOUR_FACTOR: f64 = 1.25;
+/// See [`NARROW_DETOUR_FACTOR`], metres.
+const NARROW_DETOUR_SLACK: f64 = 0.25;
+
 /// Step 5: Delaunay edges between nodes as shortcuts where a disc of `radius + clearance` can
-/// sweep them; then, shortest first, those the robot disc can sweep that join two parts of the
-/// graph not joined yet, so the margin never disconnects what the robot can drive between.
+/// sweep them; then, shortest first, those the robot disc can sweep whose endpoints the graph
+/// does not join yet, or joins only by a detour longer than `NARROW_DETOUR_FACTOR × length +
+/// NARROW_DETOUR_SLACK`: the margin never disconnects what the robot can drive between, and
+/// never sends it far round to avoid a passage it fits through.
 fn add_shortcuts(
     world: &CollisionWorld,
     radius: f64,
@@ -614,49 +622,91 @@ fn add_shortcuts(
     if narrow.is_empty() {
         return;
     }
-    let mut parts = DisjointSets::new(nodes.len());
+    let mut adjacency: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nodes.len()];
+    let link = |adjacency: &mut Vec<Vec<(usize, f64)>>, a: usize, b: usize| {
+        let length = (nodes[b] - nodes[a]).norm();
+        adjacency[a].push((b, length));
+        adjacency[b].push((a, length));
+    };
     for &(a, b) in edges.iter() {
-        parts.join(a, b);
+        link(&mut adjacency, a, b);
     }
-    narrow.sort_by(|&(a, b), &(c, d)| {
-        (nodes[b] - nodes[a])
-            .norm_squared()
-            .total_cmp(&(nodes[d] - nodes[c]).norm_squared())
-            .then((a, b).cmp(&(c, d)))
-    });
+    let length = |&(a, b): &(usize, usize)| (nodes[b] - nodes[a]).norm();
+    narrow.sort_by(|x, y| length(x).total_cmp(&length(y)).then(x.cmp(y)));
+    let mut search = BoundedSearch::new(nodes.len());
     for (a, b) in narrow {
-        if parts.find(a) != parts.find(b) && world.segment_free(&nodes[a], &nodes[b], radius) {
-            parts.join(a, b);
+        let limit = NARROW_DETOUR_FACTOR * length(&(a, b)) + NARROW_DETOUR_SLACK;
+        if !search.within(&adjacency, a, b, limit) && world.segment_free(&nodes[a], &nodes[b], radius) {
+            link(&mut adjacency, a, b);
             edges.insert((a, b));
         }
     }
 }
 
-/// Union-find over node indices (path halving, union by index).
-struct DisjointSets {
-    parent: Vec<usize>,
+/// Dijkstra from one node that gives up beyond a distance, reusing its buffers.
+struct BoundedSearch {
+    distance: Vec<f64>,
+    touched: Vec<usize>,
+    heap: std::collections::BinaryHeap<(std::cmp::Reverse<OrderedLength>, usize)>,
 }
 
-impl DisjointSets {
+/// A finite path length ordered by `total_cmp`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct OrderedLength(f64);
+
+impl Eq for OrderedLength {}
+
+impl PartialOrd for OrderedLength {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for OrderedLength {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+impl BoundedSearch {
     fn new(count: usize) -> Self {
         Self {
-            parent: (0..count).collect(),
+            distance: vec![f64::INFINITY; count],
+            touched: Vec::new(),
+            heap: std::collections::BinaryHeap::new(),
         }
     }
 
-    fn find(&mut self, mut node: usize) -> usize {
-        while self.parent[node] != node {
-            self.parent[node] = self.parent[self.parent[node]];
-            node = self.parent[node];
+    /// True when `to` is at most `limit` from `from` over `adjacency`.
+    fn within(&mut self, adjacency: &[Vec<(usize, f64)>], from: usize, to: usize, limit: f64) -> bool {
+        for &node in &self.touched {
+            self.distance[node] = f64::INFINITY;
         }
-        node
-    }
-
-    fn join(&mut self, a: usize, b: usize) {
-        let (a, b) = (self.find(a), self.find(b));
-        if a != b {
-            self.parent[a.max(b)] = a.min(b);
+        self.touched.clear();
+        self.heap.clear();
+        self.distance[from] = 0.0;
+        self.touched.push(from);
+        self.heap.push((std::cmp::Reverse(OrderedLength(0.0)), from));
+        while let Some((std::cmp::Reverse(OrderedLength(distance)), node)) = self.heap.pop() {
+            if node == to {
+                return true;
+            }
+            if distance > self.distance[node] {
+                continue;
+            }
+            for &(next, length) in &adjacency[node] {
+                let candidate = distance + length;
+                if candidate <= limit && candidate < self.distance[next] {
+                    if self.distance[next].is_infinite() {
+                        self.touched.push(next);
+                    }
+                    self.distance[next] = candidate;
+                    self.heap
+                        .push((std::cmp::Reverse(OrderedLength(candidate)), next));
+                }
+            }
         }
+        false
     }
 }
 
@@ -788,6 +838,59 @@ mod tests {
                 "{node:?} is off the gap's centre line"
             );
         }
+    }
+
+    #[test]
+    fn clearance_margin_does_not_send_the_robot_round_a_gap_it_fits_through() {
+        // A wall across the room at x = 3 with a 0.48 m gap at y = 1.5 (too narrow for the
+        // margin) and a wide way round its top end, more than a metre longer.
+        let wall = |y_from: f64, y_to: f64, key: usize| {
+            Obstacle::new(
+                ObstacleKey::Object(key),
+                Shape::Rect {
+                    length: 0.1,
+                    width: y_to - y_from,
+                },
+                Pose::new(3.0, 0.5 * (y_from + y_to), 0.0),
+            )
+        };
+        let world = CollisionWorld::new(
+            Aabb {
+                min: Point::new(0.0, 0.0),
+                max: Point::new(6.0, 3.0),
+            },
+            vec![wall(0.0, 1.26, 0), wall(1.74, 2.3, 1)],
+        );
+        let graph = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
+        let nearest = |target: Point| {
+            (0..graph.nodes.len())
+                .min_by(|&a, &b| {
+                    (graph.nodes[a] - target)
+                        .norm()
+                        .total_cmp(&(graph.nodes[b] - target).norm())
+                })
+                .unwrap()
+        };
+        let (from, to) = (nearest(Point::new(2.2, 1.5)), nearest(Point::new(3.8, 1.5)));
+        let adjacency = graph.adjacency();
+        let mut distance = vec![f64::INFINITY; graph.nodes.len()];
+        let mut open = vec![from];
+        distance[from] = 0.0;
+        // Bellman-Ford style relaxation: the graph is small.
+        while let Some(node) = open.pop() {
+            for &(next, cost) in &adjacency[node] {
+                if distance[node] + cost < distance[next] - 1e-12 {
+                    distance[next] = distance[node] + cost;
+                    open.push(next);
+                }
+            }
+        }
+        let direct = (graph.nodes[to] - graph.nodes[from]).norm();
+        assert!(
+            distance[to] < direct + 0.5,
+            "{} through the graph for {direct} straight: sent round the wall",
+            distance[to]
+        );
     }
 
     #[test]

@@ -70,7 +70,7 @@ impl PlanRun {
 }
 
 /// Plans `world` (ASTRON, built-in knowledge, the movement graph's default clearance margin,
-/// so the paths keep 0.05 m beyond the footprint where the café allows it) and follows every
+/// so the paths keep 3 cm beyond the footprint where the café allows it) and follows every
 /// movement segment in `sim_world` from the scenario's start pose, removing the objects the
 /// plan's actions cleared before each segment (actions themselves take no time here).
 pub fn run_plan(
