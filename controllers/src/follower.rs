@@ -98,9 +98,10 @@ pub struct FollowerParams {
     /// Radius of the circular footprint, metres.
     pub robot_radius: f64,
     /// Added to the footprint for the **hard** disc, metres: headings on which this disc runs
-    /// into something within `stop_distance` are refused. The planner's paths may pass
-    /// obstacles at exactly the footprint radius (a 0.46 m gap for a 0.44 m robot), so the
-    /// default is 0: the footprint itself.
+    /// into something within `stop_distance` are refused. The planner's paths keep a margin
+    /// only where there is room for it and may pass obstacles a centimetre or two beyond the
+    /// footprint radius (exp3's 0.48 m gap for a 0.44 m robot), so the default is 0: the
+    /// footprint itself.
     pub hard_margin: f64,
     /// Added to the footprint for the **soft** disc, metres: headings on which this disc runs
     /// into something keep only `soft_floor` of their obstacle membership, so the robot keeps
