@@ -12,7 +12,8 @@
 //!    its subgoal (an avoidance detour) the subgoal catches up with the first point ahead, within
 //!    `subgoal_search_length` of path, that is inside the circle again.
 //! 2. **Goal membership** over the [`HEADING_COUNT`] candidate headings and the exact subgoal
-//!    direction: a triangle peaked at the subgoal direction ([`goal_membership`](crate::membership::goal_membership)).
+//!    direction: a triangle peaked at the subgoal direction
+//!    ([`goal_membership`](crate::membership::goal_membership)).
 //! 3. **Obstacle membership** per heading from its free distances over the scan points and any
 //!    known obstacle points ([`FreeDistances`], [`obstacle_membership`]), for two discs: the
 //!    footprint (`robot_radius + hard_margin`) and the footprint plus margin
@@ -172,8 +173,9 @@ pub struct FollowerParams {
     /// collision the hard disc refuses, and the robot stalls).
     pub tracking_vertex_capture: f64,
     /// Free distance straight ahead kept in reserve by the braking bound while tracking a path
-    /// the footprint can drive to the pursuit point, metres (`stop_distance` otherwise): at the creep speed the robot brakes within 2 cm, and
-    /// the full reserve would stop it in every gap that is only a little wider than itself.
+    /// the footprint can drive to the pursuit point, metres (`stop_distance` otherwise): at the
+    /// creep speed the robot brakes within 2 cm, and the full reserve would stop it in every
+    /// gap that is only a little wider than itself.
     pub tracking_stop_distance: f64,
     /// Hard velocity and acceleration limits.
     pub limits: VelocityLimits,

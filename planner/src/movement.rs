@@ -11,7 +11,7 @@
 //!    sweep, are removed (exact parry2d-f64 clearance against the obstacle shapes, not the
 //!    samples);
 //! 4. chains of degree-2 nodes are merged greedily while the merged straight edge keeps the
-//!    clearance margin;
+//!    clearance margin, or, where it cannot, replaces only nodes within 5 mm of it;
 //! 5. Delaunay edges between the remaining nodes are added as shortcuts where they keep the
 //!    clearance margin, and, where they are merely collision-free, only to join parts of the
 //!    graph that would otherwise stay apart or be joined by a long detour only.
@@ -53,10 +53,10 @@ pub struct MovementParams {
     /// Clearance the paths keep beyond the robot radius where the space allows it, metres (see
     /// the [module documentation](self)); 0 gives paths that may touch the robot's inflated
     /// obstacles. The default, 0.03 m, is what the cafés' aisles and the lazy WDAG search
-    /// afford: with 0.10 m (the follower's soft margin) the lazy search on 12 generated chairs
-    /// needed 232 world states instead of 46 without a margin, with 0.05 m 16 chairs took
-    /// 109 ms instead of 73.5 (every detour the margin adds is one more state whose bound is
-    /// below the optimum); with 0.03 m they take about 83 ms.
+    /// afford: every detour the margin adds leaves more world states with a bound below the
+    /// optimum. On 16 generated chairs the lazy search builds 162 layers without a margin and
+    /// 190 with 0.03 m; with 0.10 m (the follower's soft margin) 12 chairs already took 232
+    /// instead of 46 (BENCHMARKS.md, "WDAG: eager versus lazy").
     pub clearance_margin: f64,
 }
 
