@@ -10,9 +10,19 @@
 //! 3. Voronoi vertices (circumcentres) where the robot disc does not fit, and edges it cannot
 //!    sweep, are removed (exact parry2d-f64 clearance against the obstacle shapes, not the
 //!    samples);
-//! 4. chains of degree-2 nodes are merged greedily while the merged straight edge stays
-//!    collision-free;
-//! 5. Delaunay edges between the remaining nodes are added as shortcuts where collision-free.
+//! 4. chains of degree-2 nodes are merged greedily while the merged straight edge keeps the
+//!    clearance margin, or, where it cannot, replaces only nodes within 5 mm of it;
+//! 5. Delaunay edges between the remaining nodes are added as shortcuts where they keep the
+//!    clearance margin, and, where they are merely collision-free, only to join parts of the
+//!    graph that would otherwise stay apart or be joined by a long detour only.
+//!
+//! **Clearance margin** ([`MovementParams::clearance_margin`]): the diagram itself needs only
+//! the robot radius, so every passage the robot fits through stays in the graph, and in a
+//! passage narrower than the robot plus twice the margin the diagram's edge is its centre line,
+//! the most clearance there is. Everything that pulls paths towards obstacles (tangent nodes,
+//! merged chains, shortcuts, and the string pulling of a plan) keeps `radius + margin` where the
+//! space allows it. So the margin changes where paths run and how long they are, never which
+//! places are reachable.
 //!
 //! Edge cost is Euclidean length. The result depends only on the input order of obstacles and
 //! spade's deterministic triangulation: same input, same graph.
@@ -40,6 +50,14 @@ pub struct MovementParams {
     /// that contains the inflated circle), where a shortest path bends; the Delaunay shortcuts
     /// of step 5 join them to the diagram.
     pub tangent_margin: Option<f64>,
+    /// Clearance the paths keep beyond the robot radius where the space allows it, metres (see
+    /// the [module documentation](self)); 0 gives paths that may touch the robot's inflated
+    /// obstacles. The default, 0.03 m, is what the cafés' aisles and the lazy WDAG search
+    /// afford: every detour the margin adds leaves more world states with a bound below the
+    /// optimum. On 16 generated chairs the lazy search builds 162 layers without a margin and
+    /// 190 with 0.03 m; with 0.10 m (the follower's soft margin) 12 chairs already took 232
+    /// instead of 46 (BENCHMARKS.md, "WDAG: eager versus lazy").
+    pub clearance_margin: f64,
 }
 
 impl Default for MovementParams {
@@ -48,6 +66,7 @@ impl Default for MovementParams {
             sample_spacing: 0.05,
             merge_distance: 0.005,
             tangent_margin: Some(0.02),
+            clearance_margin: 0.03,
         }
     }
 }
@@ -250,12 +269,13 @@ impl MovementGraph {
         {
             return Err(MovementBuildError::NonFiniteSample);
         }
+        let clearance = params.clearance_margin.max(0.0);
         let (nodes, edges) = voronoi_skeleton(world, radius, params, samples);
-        let (mut nodes, mut edges) = merge_chains(world, radius, &nodes, &edges);
+        let (mut nodes, mut edges) = merge_chains(world, radius, clearance, &nodes, &edges);
         if let Some(margin) = params.tangent_margin {
-            add_tangent_nodes(world, radius, margin.max(0.0), &mut nodes);
+            add_tangent_nodes(world, radius, margin.max(0.0), clearance, &mut nodes);
         }
-        add_shortcuts(world, radius, &nodes, &mut edges);
+        add_shortcuts(world, radius, clearance, &nodes, &mut edges);
         let mut graph = MovementGraph {
             edges: edges
                 .into_iter()
@@ -387,11 +407,19 @@ fn voronoi_skeleton(
     (nodes, edges)
 }
 
-/// Step 4: replaces chains of degree-2 nodes by as few straight collision-free edges as the
-/// greedy walk along the chain finds. Returns the kept nodes (re-indexed) and edges.
+/// How far a node of a chain may lie from the straight edge that replaces it where that edge
+/// cannot keep the clearance margin, metres.
+const MERGE_DEVIATION: f64 = 0.005;
+
+/// Step 4: replaces chains of degree-2 nodes by as few straight edges as the greedy walk along
+/// the chain finds. A merged edge keeps `radius + clearance`; where it cannot (a narrow
+/// passage), it only replaces nodes within [`MERGE_DEVIATION`] of it and must be free for the
+/// robot: in a passage the graph keeps the diagram's centre line, curve and all, instead of a
+/// chord that cuts towards one side. Returns the kept nodes (re-indexed) and edges.
 fn merge_chains(
     world: &CollisionWorld,
     radius: f64,
+    clearance: f64,
     nodes: &[Point],
     edges: &BTreeSet<(usize, usize)>,
 ) -> (Vec<Point>, BTreeSet<(usize, usize)>) {
@@ -424,12 +452,21 @@ fn merge_chains(
             previous = current;
             current = next;
         }
+        let wanted = radius + clearance;
+        let straight_enough = |from: usize, to: usize| {
+            let (start, end) = (nodes[chain[from]], nodes[chain[to]]);
+            (from + 1..to).all(|k| point_segment_distance(&nodes[chain[k]], &start, &end) <= MERGE_DEVIATION)
+        };
         let mut anchor = 0;
         while anchor + 1 < chain.len() {
             let mut reach = anchor + 1;
-            while reach + 1 < chain.len()
-                && world.segment_free(&nodes[chain[anchor]], &nodes[chain[reach + 1]], radius)
-            {
+            while reach + 1 < chain.len() {
+                let (from, to) = (&nodes[chain[anchor]], &nodes[chain[reach + 1]]);
+                let mergeable = world.segment_free(from, to, wanted)
+                    || (straight_enough(anchor, reach + 1) && world.segment_free(from, to, radius));
+                if !mergeable {
+                    break;
+                }
                 reach += 1;
             }
             let (a, b) = (chain[anchor], chain[reach]);
@@ -484,41 +521,192 @@ fn merge_chains(
     (kept, edges)
 }
 
-/// Step 4b: tangent nodes `radius + margin` outside every obstacle (see
-/// [`MovementParams::tangent_margin`]) where the robot disc fits.
-fn add_tangent_nodes(world: &CollisionWorld, radius: f64, margin: f64, nodes: &mut Vec<Point>) {
-    let offset = radius + margin;
-    let mut candidates = Vec::new();
+/// Distance from `point` to the segment `from`–`to`.
+fn point_segment_distance(point: &Point, from: &Point, to: &Point) -> f64 {
+    let direction = to - from;
+    let length_squared = direction.norm_squared();
+    let t = if length_squared < 1e-18 {
+        0.0
+    } else {
+        ((point - from).dot(&direction) / length_squared).clamp(0.0, 1.0)
+    };
+    (from + direction * t - point).norm()
+}
+
+/// Step 4b: tangent nodes outside every obstacle (see [`MovementParams::tangent_margin`]): at
+/// `radius + clearance` where a disc of that radius fits there, else at `radius + margin` where
+/// the robot disc fits. A candidate on top of an earlier one (two obstacles a robot's width
+/// apart share it) is left out: the triangulation would drop it and leave it without edges.
+fn add_tangent_nodes(
+    world: &CollisionWorld,
+    radius: f64,
+    margin: f64,
+    clearance: f64,
+    nodes: &mut Vec<Point>,
+) {
+    let offsets = [radius + margin.max(clearance), radius + margin];
+    let first_tangent = nodes.len();
+    let push = |nodes: &mut Vec<Point>, point: Point| {
+        if nodes[first_tangent..]
+            .iter()
+            .all(|n| (n - point).norm_squared() > 1e-12)
+        {
+            nodes.push(point);
+        }
+    };
     for obstacle in &world.obstacles {
         let centre = obstacle.pose.position;
         let (sin, cos) = obstacle.pose.yaw.sin_cos();
         let rotate = |x: f64, y: f64| centre + Vector::new(cos * x - sin * y, sin * x + cos * y);
-        match obstacle.shape {
+        let corner = |offset: f64, k: usize| match obstacle.shape {
             Shape::Rect { length, width } => {
-                let (half_length, half_width) = (0.5 * length + offset, 0.5 * width + offset);
-                for (sx, sy) in [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)] {
-                    candidates.push(rotate(sx * half_length, sy * half_width));
-                }
+                let (sx, sy) = [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)][k];
+                rotate(sx * (0.5 * length + offset), sy * (0.5 * width + offset))
             }
             Shape::Circle { radius: circle } => {
                 // The octagon around the inflated circle: its edges stay outside the circle.
                 let reach = (circle + offset) / (std::f64::consts::PI / 8.0).cos();
-                for k in 0..8 {
-                    let angle = std::f64::consts::FRAC_PI_4 * k as f64;
-                    candidates.push(centre + Vector::new(angle.cos(), angle.sin()) * reach);
+                let angle = std::f64::consts::FRAC_PI_4 * k as f64;
+                centre + Vector::new(angle.cos(), angle.sin()) * reach
+            }
+        };
+        let count = match obstacle.shape {
+            Shape::Rect { .. } => 4,
+            Shape::Circle { .. } => 8,
+        };
+        for k in 0..count {
+            let far = corner(offsets[0], k);
+            if world.point_free(&far, offsets[0]) {
+                push(nodes, far);
+            } else {
+                let near = corner(offsets[1], k);
+                if world.point_free(&near, radius) {
+                    push(nodes, near);
                 }
             }
         }
     }
-    nodes.extend(candidates.into_iter().filter(|c| world.point_free(c, radius)));
 }
 
-/// Step 5: Delaunay edges between nodes as shortcuts where the robot can sweep them.
-fn add_shortcuts(world: &CollisionWorld, radius: f64, nodes: &[Point], edges: &mut BTreeSet<(usize, usize)>) {
+/// How much longer than a collision-free shortcut the way round it that keeps the margin may
+/// be before the shortcut is added anyway: `NARROW_DETOUR_FACTOR × length + NARROW_DETOUR_SLACK`.
+const NARROW_DETOUR_FACTOR: f64 = 1.25;
+/// See [`NARROW_DETOUR_FACTOR`], metres.
+const NARROW_DETOUR_SLACK: f64 = 0.25;
+
+/// Step 5: Delaunay edges between nodes as shortcuts where a disc of `radius + clearance` can
+/// sweep them; then, shortest first, those the robot disc can sweep whose endpoints the graph
+/// does not join yet, or joins only by a detour longer than `NARROW_DETOUR_FACTOR × length +
+/// NARROW_DETOUR_SLACK`: the margin never disconnects what the robot can drive between, and
+/// never sends it far round to avoid a passage it fits through.
+fn add_shortcuts(
+    world: &CollisionWorld,
+    radius: f64,
+    clearance: f64,
+    nodes: &[Point],
+    edges: &mut BTreeSet<(usize, usize)>,
+) {
+    let mut narrow = Vec::new();
     for (a, b) in delaunay_pairs(nodes) {
-        if !edges.contains(&(a, b)) && world.segment_free(&nodes[a], &nodes[b], radius) {
+        if edges.contains(&(a, b)) {
+            continue;
+        }
+        if world.segment_free(&nodes[a], &nodes[b], radius + clearance) {
+            edges.insert((a, b));
+        } else if clearance > 0.0 {
+            narrow.push((a, b));
+        } else if world.segment_free(&nodes[a], &nodes[b], radius) {
             edges.insert((a, b));
         }
+    }
+    if narrow.is_empty() {
+        return;
+    }
+    let mut adjacency: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nodes.len()];
+    let link = |adjacency: &mut Vec<Vec<(usize, f64)>>, a: usize, b: usize| {
+        let length = (nodes[b] - nodes[a]).norm();
+        adjacency[a].push((b, length));
+        adjacency[b].push((a, length));
+    };
+    for &(a, b) in edges.iter() {
+        link(&mut adjacency, a, b);
+    }
+    let length = |&(a, b): &(usize, usize)| (nodes[b] - nodes[a]).norm();
+    narrow.sort_by(|x, y| length(x).total_cmp(&length(y)).then(x.cmp(y)));
+    let mut search = BoundedSearch::new(nodes.len());
+    for (a, b) in narrow {
+        let limit = NARROW_DETOUR_FACTOR * length(&(a, b)) + NARROW_DETOUR_SLACK;
+        if !search.within(&adjacency, a, b, limit) && world.segment_free(&nodes[a], &nodes[b], radius) {
+            link(&mut adjacency, a, b);
+            edges.insert((a, b));
+        }
+    }
+}
+
+/// Dijkstra from one node that gives up beyond a distance, reusing its buffers.
+struct BoundedSearch {
+    distance: Vec<f64>,
+    touched: Vec<usize>,
+    heap: std::collections::BinaryHeap<(std::cmp::Reverse<OrderedLength>, usize)>,
+}
+
+/// A finite path length ordered by `total_cmp`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct OrderedLength(f64);
+
+impl Eq for OrderedLength {}
+
+impl PartialOrd for OrderedLength {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for OrderedLength {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+impl BoundedSearch {
+    fn new(count: usize) -> Self {
+        Self {
+            distance: vec![f64::INFINITY; count],
+            touched: Vec::new(),
+            heap: std::collections::BinaryHeap::new(),
+        }
+    }
+
+    /// True when `to` is at most `limit` from `from` over `adjacency`.
+    fn within(&mut self, adjacency: &[Vec<(usize, f64)>], from: usize, to: usize, limit: f64) -> bool {
+        for &node in &self.touched {
+            self.distance[node] = f64::INFINITY;
+        }
+        self.touched.clear();
+        self.heap.clear();
+        self.distance[from] = 0.0;
+        self.touched.push(from);
+        self.heap.push((std::cmp::Reverse(OrderedLength(0.0)), from));
+        while let Some((std::cmp::Reverse(OrderedLength(distance)), node)) = self.heap.pop() {
+            if node == to {
+                return true;
+            }
+            if distance > self.distance[node] {
+                continue;
+            }
+            for &(next, length) in &adjacency[node] {
+                let candidate = distance + length;
+                if candidate <= limit && candidate < self.distance[next] {
+                    if self.distance[next].is_infinite() {
+                        self.touched.push(next);
+                    }
+                    self.distance[next] = candidate;
+                    self.heap
+                        .push((std::cmp::Reverse(OrderedLength(candidate)), next));
+                }
+            }
+        }
+        false
     }
 }
 
@@ -620,6 +808,119 @@ mod tests {
     }
 
     #[test]
+    fn clearance_margin_keeps_a_gap_the_robot_just_fits_connected() {
+        // A 0.48 m gap for a 0.44 m robot: no room for the margin, still one component, and
+        // every node in the gap on its centre line.
+        let post = |y: f64, key: usize| {
+            Obstacle::new(
+                ObstacleKey::Object(key),
+                Shape::Rect {
+                    length: 0.1,
+                    width: 0.76,
+                },
+                Pose::new(2.0, y, 0.0),
+            )
+        };
+        let world = CollisionWorld::new(
+            Aabb {
+                min: Point::new(0.0, 0.0),
+                max: Point::new(4.0, 2.0),
+            },
+            vec![post(0.38, 0), post(1.62, 1)],
+        );
+        let params = MovementParams::default();
+        assert!(params.clearance_margin > 0.0);
+        let graph = MovementGraph::build(&world, 0.22, &params).unwrap();
+        assert_eq!(components(&graph), 1);
+        for node in graph.nodes.iter().filter(|n| (n.x - 2.0).abs() < 0.05) {
+            assert!(
+                (node.y - 1.0).abs() < 0.01,
+                "{node:?} is off the gap's centre line"
+            );
+        }
+    }
+
+    #[test]
+    fn clearance_margin_does_not_send_the_robot_round_a_gap_it_fits_through() {
+        // A wall across the room at x = 3 with a 0.48 m gap at y = 1.5 (too narrow for the
+        // margin) and a wide way round its top end, more than a metre longer.
+        let wall = |y_from: f64, y_to: f64, key: usize| {
+            Obstacle::new(
+                ObstacleKey::Object(key),
+                Shape::Rect {
+                    length: 0.1,
+                    width: y_to - y_from,
+                },
+                Pose::new(3.0, 0.5 * (y_from + y_to), 0.0),
+            )
+        };
+        let world = CollisionWorld::new(
+            Aabb {
+                min: Point::new(0.0, 0.0),
+                max: Point::new(6.0, 3.0),
+            },
+            vec![wall(0.0, 1.26, 0), wall(1.74, 2.3, 1)],
+        );
+        let graph = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
+        let nearest = |target: Point| {
+            (0..graph.nodes.len())
+                .min_by(|&a, &b| {
+                    (graph.nodes[a] - target)
+                        .norm()
+                        .total_cmp(&(graph.nodes[b] - target).norm())
+                })
+                .unwrap()
+        };
+        let (from, to) = (nearest(Point::new(2.2, 1.5)), nearest(Point::new(3.8, 1.5)));
+        let adjacency = graph.adjacency();
+        let mut distance = vec![f64::INFINITY; graph.nodes.len()];
+        let mut open = vec![from];
+        distance[from] = 0.0;
+        // Bellman-Ford style relaxation: the graph is small.
+        while let Some(node) = open.pop() {
+            for &(next, cost) in &adjacency[node] {
+                if distance[node] + cost < distance[next] - 1e-12 {
+                    distance[next] = distance[node] + cost;
+                    open.push(next);
+                }
+            }
+        }
+        let direct = (graph.nodes[to] - graph.nodes[from]).norm();
+        assert!(
+            distance[to] < direct + 0.5,
+            "{} through the graph for {direct} straight: sent round the wall",
+            distance[to]
+        );
+    }
+
+    #[test]
+    fn clearance_margin_moves_tangent_nodes_out_where_there_is_room() {
+        let world = room_with_table();
+        let near = MovementGraph::build(
+            &world,
+            0.22,
+            &MovementParams {
+                clearance_margin: 0.0,
+                ..MovementParams::default()
+            },
+        )
+        .unwrap();
+        let far = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
+        let table = &world.obstacles[0];
+        let closest = |graph: &MovementGraph| {
+            graph
+                .nodes
+                .iter()
+                .map(|n| table.distance_to_point(n))
+                .fold(f64::INFINITY, f64::min)
+        };
+        // Tangent nodes stand diagonally off the corners, √2 times their offset away.
+        let far_offset = (0.22 + MovementParams::default().clearance_margin) * std::f64::consts::SQRT_2;
+        assert!(closest(&near) < far_offset - 0.01);
+        assert!(closest(&far) >= far_offset - 1e-9);
+    }
+
+    #[test]
     fn building_twice_gives_the_same_graph() {
         let world = room_with_table();
         let first = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
@@ -677,6 +978,10 @@ mod tests {
                 proptest::prop_assert!(edge.from < edge.to);
                 proptest::prop_assert!((edge.cost - (b - a).norm()).abs() < 1e-12);
             }
+            // The margin changes where paths run, never what is connected.
+            let no_margin = MovementParams { clearance_margin: 0.0, ..MovementParams::default() };
+            let without = MovementGraph::build(&world, radius, &no_margin).unwrap();
+            proptest::prop_assert_eq!(components(&graph), components(&without));
         }
 
         #[test]
