@@ -23,6 +23,7 @@ use crate::geometry::{CollisionWorld, Obstacle, ObstacleKey, Point};
 pub use crate::knowledge::Change;
 use crate::knowledge::{ActionInstance, Knowledge, Positions};
 use crate::movement::{Edge, MovementBuildError, MovementGraph, MovementParams, NodeTriangulation};
+use crate::mpf::handover::{self, ActionPositionParams};
 use crate::scene::{NodeSelector, Relation, SceneGraph, SceneNode};
 use crate::world::{ObjectIndex, Placement, World, WorldState};
 
@@ -939,10 +940,15 @@ pub(crate) fn push_node(layer: &mut Layer, position: Point, kind: NodeKind) -> u
 /// - [`Positions::Circle`] (WDAG, §3.3.5): N_pa points on the circle of the action's reach
 ///   around the target, the first pointing away from the target's support (a bottle on a table:
 ///   away from the table's centre) or along the target's heading.
+/// - [`Positions::LocalMinima`] (§4.7.3) and [`Positions::SingleMinimum`] (§4.8.2): the local
+///   minima of the action model's field (model around the target plus the layer's obstacle
+///   potential, [`handover::action_positions`]) below the model's threshold, deepest first; or
+///   only the deepest one where the robot fits.
 ///
-/// A position is kept when the robot fits there and nothing but the target (and what it stands
-/// on or in) lies on the line to the target. Positions closer than 1 cm to one already made for
-/// the same instance are dropped.
+/// A position is kept when the robot fits there and, for the geometric kinds, nothing but the
+/// target (and what it stands on or in) lies on the line to the target; an action model's field
+/// already says where its action works. Positions closer than 1 cm to one already made for the
+/// same instance are dropped.
 fn add_action_positions(
     world: &World,
     knowledge: &Knowledge,
@@ -1048,15 +1054,55 @@ impl<'a> ActionPositionFinder<'a> {
                     })
                     .collect()
             }
+            Positions::SingleMinimum | Positions::LocalMinima => {
+                let Some(model) = &action.action_model else {
+                    return Vec::new(); // the knowledge loader refuses minima without a model
+                };
+                let threshold = match action.positions {
+                    Positions::SingleMinimum => f64::INFINITY,
+                    _ => model.threshold,
+                };
+                handover::action_positions(
+                    &collision.map,
+                    &collision.obstacles,
+                    radius,
+                    &target_pose,
+                    &model.expression,
+                    threshold,
+                    &ActionPositionParams::default(),
+                )
+                // The arm's reach still bounds where the action can be done (the executability
+                // check's action distance).
+                .map(|minima| {
+                    minima
+                        .into_iter()
+                        .map(|m| m.position)
+                        .filter(|p| (p - target).norm() <= reach)
+                        .collect()
+                })
+                .unwrap_or_default()
+            }
         };
+        // An action model says where its action works, so its positions need only fit the robot
+        // (`needs_line_of_sight`). §4.8.2's single minimum is the deepest minimum the robot fits
+        // at, so later ones are tried only when deeper ones fail.
+        let most = match action.positions {
+            Positions::SingleMinimum => 1,
+            _ => usize::MAX,
+        };
+        let needs_sight = action.needs_line_of_sight();
         let sight_ignores = line_of_sight_exceptions(state, instance.target);
         let mut made: Vec<Point> = Vec::new();
         for position in candidates {
+            if made.len() == most {
+                break;
+            }
             if made.iter().any(|p| (p - position).norm() < ACTION_POSITION_MERGE) {
                 continue;
             }
             if collision.point_free(&position, radius)
-                && collision.line_of_sight(&position, &target, |k| sight_ignores.contains(&k))
+                && (!needs_sight
+                    || collision.line_of_sight(&position, &target, |k| sight_ignores.contains(&k)))
             {
                 made.push(position);
             }

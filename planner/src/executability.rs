@@ -5,7 +5,8 @@
 //! touching an obstacle of the current state. An action step is executable when the robot may
 //! use the action, the instance's conditions hold in the current state, the robot stands within
 //! the action distance (plus [`POSITION_TOLERANCE`]) of the target, and nothing but the target
-//! is on the line from the robot to it. The action's effect then changes the state. The plan
+//! is on the line from the robot to it (unless an action model places the action, see
+//! [`ActionKnowledge::needs_line_of_sight`](crate::knowledge::ActionKnowledge::needs_line_of_sight)). The action's effect then changes the state. The plan
 //! must end at the goal position and in a state whose scene graph contains the goal scene.
 
 use crate::action_graph::{collision_world, line_of_sight_exceptions, Plan, PlanStep};
@@ -154,7 +155,9 @@ pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<W
                 }
                 let collision = collision_world(world, &state);
                 let ignored = line_of_sight_exceptions(&state, instance.target);
-                if !collision.line_of_sight(at, &target, |k| ignored.contains(&k)) {
+                if action.needs_line_of_sight()
+                    && !collision.line_of_sight(at, &target, |k| ignored.contains(&k))
+                {
                     return Err(ExecutionFailure::NoLineOfSight { step });
                 }
                 state = knowledge.apply(instance, &state).0;

@@ -16,6 +16,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::mpf::expression::{Expression, ExpressionError};
+use crate::mpf::handover::DEFAULT_ACTION_POSITION_THRESHOLD;
+use crate::mpf::sensing::ImageCharacteristic;
 use crate::scene::{AbsentEnd, NodeSelector, Pattern, Relation, SceneGraph, SceneNode};
 use crate::world::{ObjectIndex, Placement, Subsystem, World, WorldState};
 
@@ -36,6 +39,13 @@ pub enum Positions {
     /// WDAG (§3.3.5): this many points on a circle of the action distance around the target,
     /// the first in the target's heading.
     Circle(usize),
+    /// §4.8.2's comparison: the deepest local minimum of the action model's field (model plus
+    /// obstacle potential, [`crate::mpf::handover`]), whatever its depth. Needs an
+    /// `action_model`.
+    SingleMinimum,
+    /// §4.7.3: every local minimum of the action model's field below the model's threshold
+    /// (default −0.8, §4.8.2). Needs an `action_model`; the default when there is one.
+    LocalMinima,
 }
 
 /// What the action distance is measured from.
@@ -76,14 +86,16 @@ impl EffectOp {
     }
 }
 
-/// An action model for potential-field action positions (§4.7.3): an expression in `d` and
-/// `theta` and the threshold below which a local minimum is an action position. Kept for the
-/// potential-field planner; the action graph places such actions on a circle meanwhile.
+/// An action model for potential-field action positions (§4.7.3): an expression in `d` (metres
+/// from the target's centre) and `theta` (radians from its front), compiled once, and the
+/// threshold below which a local minimum of model plus obstacle potential is an action
+/// position ([`Positions::LocalMinima`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActionModel {
-    /// The expression text.
-    pub expression: String,
-    /// Threshold on the combined field.
+    /// The compiled expression.
+    pub expression: Expression,
+    /// Threshold on the combined field (default
+    /// [`DEFAULT_ACTION_POSITION_THRESHOLD`], −0.8, §4.8.2).
     pub threshold: f64,
 }
 
@@ -124,6 +136,9 @@ pub struct Knowledge {
     pub actions: Vec<ActionKnowledge>,
     /// Most actions in one plan; `None` = no limit but the world-state cap.
     pub max_changes: Option<usize>,
+    /// The camera's image characteristic r^I (eq. 4.3's documented replacement unless the file
+    /// gives an expression in `d` and `theta`), for the potential-field approach.
+    pub image_characteristic: ImageCharacteristic,
 }
 
 /// One applicable action: which action, with which scene nodes.
@@ -165,6 +180,13 @@ impl Change {
 }
 
 impl ActionKnowledge {
+    /// Whether the robot needs a clear line to the target to act: for geometric positions yes;
+    /// an action model's field already says where its action works (a handover reaches over
+    /// the corner of the person's table, §4.7.3).
+    pub fn needs_line_of_sight(&self) -> bool {
+        matches!(self.positions, Positions::TowardsNodes | Positions::Circle(_))
+    }
+
     /// Distance from the target's centre at which the robot's centre stands.
     pub fn reach(&self, world: &World, target: ObjectIndex) -> f64 {
         match self.measured_from {
@@ -340,6 +362,9 @@ pub enum KnowledgeErrorKind {
     /// Two actions share a label.
     #[error("duplicate action label `{0}`")]
     DuplicateLabel(String),
+    /// An expression in `d` and `theta` does not parse or names another variable.
+    #[error(transparent)]
+    Expression(#[from] ExpressionError),
 }
 
 #[derive(Deserialize)]
@@ -349,6 +374,8 @@ struct KnowledgeFile {
     max_changes: Option<usize>,
     #[serde(default)]
     labels: Vec<String>,
+    #[serde(default)]
+    image_characteristic: Option<String>,
     actions: Vec<ActionFile>,
 }
 
@@ -419,7 +446,8 @@ enum PositionsFile {
 #[serde(deny_unknown_fields)]
 struct ActionModelFile {
     expression: String,
-    threshold: f64,
+    #[serde(default)]
+    threshold: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -685,16 +713,29 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
             }
         };
         let positions = match action.positions {
+            None if action.action_model.is_some() => Positions::LocalMinima,
             None => Positions::Circle(4),
-            Some(PositionsFile::Named(name)) if name == "towards_nodes" => Positions::TowardsNodes,
-            Some(PositionsFile::Named(name)) => {
-                return Err(error(
-                    at("positions"),
-                    KnowledgeErrorKind::Schema(format!(
-                        "unknown positions `{name}`, expected `towards_nodes` or {{\"circle\": N}}"
-                    )),
-                ));
-            }
+            Some(PositionsFile::Named(name)) => match name.as_str() {
+                "towards_nodes" => Positions::TowardsNodes,
+                "single_minimum" | "local_minima" if action.action_model.is_none() => {
+                    return Err(error(
+                        at("positions"),
+                        KnowledgeErrorKind::Schema(format!(
+                            "positions `{name}` are minima of the action model's field; the action has no `action_model`"
+                        )),
+                    ));
+                }
+                "single_minimum" => Positions::SingleMinimum,
+                "local_minima" => Positions::LocalMinima,
+                _ => {
+                    return Err(error(
+                        at("positions"),
+                        KnowledgeErrorKind::Schema(format!(
+                            "unknown positions `{name}`, expected `towards_nodes`, `single_minimum`, `local_minima` or {{\"circle\": N}}"
+                        )),
+                    ));
+                }
+            },
             Some(PositionsFile::Circle { circle: 0 }) => {
                 return Err(error(
                     at("positions.circle"),
@@ -716,15 +757,18 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
         let action_model = match action.action_model {
             None => None,
             Some(model) => {
-                if !model.threshold.is_finite() {
+                let threshold = model.threshold.unwrap_or(DEFAULT_ACTION_POSITION_THRESHOLD);
+                if !threshold.is_finite() {
                     return Err(error(
                         at("action_model.threshold"),
                         KnowledgeErrorKind::InvalidNumber("not finite".to_owned()),
                     ));
                 }
+                let expression = Expression::parse(&model.expression)
+                    .map_err(|e| error(at("action_model.expression"), e.into()))?;
                 Some(ActionModel {
-                    expression: model.expression,
-                    threshold: model.threshold,
+                    expression,
+                    threshold,
                 })
             }
         };
@@ -743,9 +787,16 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
             blocks_except,
         });
     }
+    let image_characteristic = match file.image_characteristic {
+        None => ImageCharacteristic::BuiltIn,
+        Some(text) => ImageCharacteristic::Expression(Box::new(
+            Expression::parse(&text).map_err(|e| error("image_characteristic".to_owned(), e.into()))?,
+        )),
+    };
     Ok(Knowledge {
         actions,
         max_changes: file.max_changes,
+        image_characteristic,
     })
 }
 
@@ -779,6 +830,77 @@ mod tests {
             ["pick_up", "place", "push", "speech", "dont_disturb", "handover"]
         );
         assert_eq!(wdag.max_changes, None);
+    }
+
+    #[test]
+    fn builtin_handover_takes_local_minima_of_the_default_model() {
+        let wdag = Knowledge::wdag();
+        let handover = wdag.actions.iter().find(|a| a.label == "handover").unwrap();
+        assert_eq!(handover.positions, Positions::LocalMinima);
+        let model = handover.action_model.as_ref().unwrap();
+        assert_eq!(
+            model.expression.text(),
+            crate::mpf::handover::DEFAULT_HANDOVER_MODEL
+        );
+        assert_eq!(model.threshold, DEFAULT_ACTION_POSITION_THRESHOLD);
+        assert_eq!(wdag.image_characteristic, ImageCharacteristic::BuiltIn);
+    }
+
+    #[test]
+    fn action_model_positions_and_defaults_parse() {
+        let body = |positions: &str| {
+            format!(
+                r#""pattern": {{ "nodes": {{ "p": "person", "b": "bottle" }} }}, "target": "p", "effects": [ {{ "give": ["b", "p"] }} ], "action_model": {{ "expression": "0 - exp(0 - (d - 1)^2)" }}{positions}"#
+            )
+        };
+        let default = one_action(&body("")).unwrap();
+        assert_eq!(default.actions[0].positions, Positions::LocalMinima);
+        let model = default.actions[0].action_model.as_ref().unwrap();
+        assert_eq!(model.threshold, DEFAULT_ACTION_POSITION_THRESHOLD);
+        assert!((model.expression.evaluate(1.0, 0.0) + 1.0).abs() < 1e-12);
+        let single = one_action(&body(r#", "positions": "single_minimum""#)).unwrap();
+        assert_eq!(single.actions[0].positions, Positions::SingleMinimum);
+        let circle = one_action(&body(r#", "positions": { "circle": 4 }"#)).unwrap();
+        assert_eq!(circle.actions[0].positions, Positions::Circle(4));
+    }
+
+    #[test]
+    fn minima_without_action_model_or_bad_expression_fails() {
+        let error = one_action(
+            r#""pattern": { "nodes": { "p": "person" } }, "target": "p", "effects": [ { "remove": "p" } ], "positions": "local_minima""#,
+        )
+        .unwrap_err();
+        assert_eq!(error.field, "actions[0].positions");
+        assert!(matches!(error.kind, KnowledgeErrorKind::Schema(_)), "{error}");
+        let error = one_action(
+            r#""pattern": { "nodes": { "p": "person" } }, "target": "p", "effects": [ { "remove": "p" } ], "action_model": { "expression": "d * x" }"#,
+        )
+        .unwrap_err();
+        assert_eq!(error.field, "actions[0].action_model.expression");
+        assert!(
+            matches!(
+                error.kind,
+                KnowledgeErrorKind::Expression(ExpressionError::UnknownVariable { .. })
+            ),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn image_characteristic_expression_parses_or_names_its_field() {
+        let text = r#"{ "image_characteristic": "exp(0 - (d - 1.1)^2) * (1 - 0.0036 * abs(theta) * 180 / PI)", "actions": [] }"#;
+        let knowledge = parse_knowledge(text, Path::new("k.json")).unwrap();
+        let ImageCharacteristic::Expression(expression) = &knowledge.image_characteristic else {
+            panic!("an expression: {:?}", knowledge.image_characteristic);
+        };
+        assert!((expression.evaluate(1.1, 0.0) - 1.0).abs() < 1e-12);
+        let error = parse_knowledge(
+            r#"{ "image_characteristic": "d * (", "actions": [] }"#,
+            Path::new("k.json"),
+        )
+        .unwrap_err();
+        assert_eq!(error.field, "image_characteristic");
+        assert!(matches!(error.kind, KnowledgeErrorKind::Expression(_)), "{error}");
     }
 
     #[test]

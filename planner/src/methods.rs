@@ -377,7 +377,7 @@ fn without_objects(world: &World, objects: &[ObjectIndex]) -> World {
 
 fn no_actions(knowledge: &Knowledge) -> Knowledge {
     Knowledge {
-        actions: knowledge.actions.clone(),
         max_changes: Some(0),
+        ..knowledge.clone()
     }
 }

@@ -1,4 +1,4 @@
-//! `astron approach SCENARIO [--json] [--svg OUT]`: the multimodal potential field of a
+//! `astron approach SCENARIO [--knowledge K] [--json] [--svg OUT]`: the multimodal potential field of a
 //! scenario's approach task, offline (every person recognised with the task's assumed
 //! reliability): destination, path, cost and the expected reliability per person at the
 //! destination; optionally an SVG heat map of the field.
@@ -25,6 +25,10 @@ pub struct ApproachArgs {
     /// Print the JSON report instead of text.
     #[arg(long)]
     json: bool,
+    /// Knowledge: `astron`, `wdag`, or a knowledge file; overrides the scenario's choice. Its
+    /// `image_characteristic`, when it has one, replaces the built-in r^I.
+    #[arg(long, value_name = "K")]
+    knowledge: Option<String>,
     /// Also draw the field as a heat map with the people, the destination and the path.
     #[arg(long, value_name = "OUT")]
     svg: Option<PathBuf>,
@@ -60,7 +64,10 @@ pub fn run(args: &ApproachArgs) -> anyhow::Result<Outcome> {
         )
     })?;
     let state = world.initial_state();
-    let sensing = SensingModel::default();
+    let knowledge = super::resolve_knowledge(&world, args.knowledge.as_deref())?;
+    let sensing = SensingModel {
+        image: knowledge.image_characteristic,
+    };
     let mut planner = ApproachPlanner::for_world(&world, &state, ApproachParams::default(), sensing.clone())
         .with_context(|| format!("{}: laying the planning grid", args.scenario.display()))?;
     let people = offline_people(&world, &state);

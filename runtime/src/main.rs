@@ -114,7 +114,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn resolve_knowledge(world: &World, argument: Option<&str>) -> anyhow::Result<Knowledge> {
+pub(crate) fn resolve_knowledge(world: &World, argument: Option<&str>) -> anyhow::Result<Knowledge> {
     let choice = match argument {
         None => world.knowledge.clone(),
         Some("astron") => KnowledgeChoice::Astron,

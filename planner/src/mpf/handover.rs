@@ -67,14 +67,15 @@ pub enum ActionPositionError {
     /// The grid cannot cover the map.
     #[error(transparent)]
     Grid(#[from] GridError),
-    /// The person's pose, the threshold or the robot radius is not finite.
-    #[error("the person's pose, the threshold and the robot radius must be finite")]
+    /// The person's pose or the robot radius is not finite, or the threshold is NaN.
+    #[error("the person's pose and the robot radius must be finite, the threshold a number")]
     NonFinite,
 }
 
 /// The action positions around the person at `pose_map_person`: local minima of
 /// `model(d, theta) + P^O` below `threshold`, deepest first (ties: lower cell index). Cells the
-/// robot disc cannot occupy are never positions. Empty when no minimum is deep enough.
+/// robot disc cannot occupy are never positions. Empty when no minimum is deep enough; with
+/// `threshold` = +∞, every local minimum.
 pub fn action_positions(
     map: &Aabb,
     obstacles: &[Obstacle],
@@ -87,7 +88,7 @@ pub fn action_positions(
     let finite = pose_map_person.position.x.is_finite()
         && pose_map_person.position.y.is_finite()
         && pose_map_person.yaw.is_finite()
-        && threshold.is_finite()
+        && !threshold.is_nan()
         && robot_radius.is_finite();
     if !finite {
         return Err(ActionPositionError::NonFinite);
