@@ -11,6 +11,11 @@
 //!   and the destination moves away).
 //! - `path_search`: the grid A* returns the cost of an independent Dijkstra on random grids
 //!   (property test), with and without the people-disc heuristic bound.
+//! - `table_4_6`: §4.8.2 (`mpf-4.6.json`): handing bottles to two seated people, one bottle held
+//!   and one on the counter, planned by the WDAG with the handover's positions chosen three ways
+//!   (four circle points, the action-model field's single minimum, its local minima below
+//!   −0.8); the expected reliability at the chosen handover positions and the plan costs follow
+//!   Table 4.6's order.
 //!
 //! The tests check the dissertation's *pattern* (where the destination is relative to the
 //! people and obstacles), not its digits: the fixtures' coordinates are our own.
@@ -550,6 +555,147 @@ mod path_search {
                     prop_assert_eq!(bounded, Err(PathSearchError::Unreachable));
                 }
             }
+        }
+    }
+}
+
+mod table_4_6 {
+    use planner::action_graph::{ActionGraphParams, Plan, PlanStep};
+    use planner::executability::check_plan;
+    use planner::knowledge::{Knowledge, Positions};
+    use planner::methods::{self, Method};
+    use planner::mpf::handover::{action_positions, ActionPositionParams};
+
+    use super::*;
+
+    struct Handovers {
+        plan: Plan,
+        /// Per handover step: the person, where the robot stood, r^I there.
+        steps: Vec<(usize, Point, f64)>,
+    }
+
+    impl Handovers {
+        fn mean_reliability(&self) -> f64 {
+            self.steps.iter().map(|s| s.2).sum::<f64>() / self.steps.len() as f64
+        }
+    }
+
+    fn wdag_with(positions: Positions) -> Knowledge {
+        let mut knowledge = Knowledge::wdag();
+        let handover = knowledge
+            .actions
+            .iter_mut()
+            .find(|a| a.label == "handover")
+            .unwrap();
+        handover.positions = positions;
+        knowledge
+    }
+
+    /// Plans the fixture with the handover's positions chosen by `positions`; the expected
+    /// reliability of a handover is the image characteristic r^I (eq. 4.3 as documented in
+    /// `mpf::sensing`) at the robot's position: handing over needs the camera to see the
+    /// person's posture.
+    fn plan_with(world: &World, positions: Positions) -> Handovers {
+        let knowledge = wdag_with(positions);
+        // As `astron plan` does: the action graph's optimum, its movements string-pulled.
+        let graph = methods::build(
+            world,
+            &knowledge,
+            Method::ActionGraph,
+            &ActionGraphParams::default(),
+        )
+        .unwrap();
+        let plan = graph
+            .plan(&knowledge)
+            .best_plan()
+            .cloned()
+            .expect("a plan reaches the goal scene");
+        check_plan(world, &knowledge, &plan).expect("the plan replays against the world");
+        let state = world.initial_state();
+        let sensing = SensingModel::default();
+        let steps = plan
+            .steps
+            .iter()
+            .filter_map(|step| match step {
+                PlanStep::Action { instance, at, .. }
+                    if knowledge.actions[instance.action].label == "handover" =>
+                {
+                    let person = world.placed_pose(instance.target, &state).unwrap();
+                    Some((instance.target, *at, sensing.image_at(&person, at)))
+                }
+                _ => None,
+            })
+            .collect();
+        Handovers { plan, steps }
+    }
+
+    #[test]
+    fn local_minima_sit_between_circle_points_and_the_single_minimum() {
+        let world = load_scenario(&fixture("mpf-4.6")).unwrap();
+        let circle = plan_with(&world, Positions::Circle(4));
+        let single = plan_with(&world, Positions::SingleMinimum);
+        let local = plan_with(&world, Positions::LocalMinima);
+        let summary = |name: &str, h: &Handovers| {
+            format!(
+                "{name}: reliability {:.3}, cost {:.2}",
+                h.mean_reliability(),
+                h.plan.cost
+            )
+        };
+        let report = [
+            summary("circle", &circle),
+            summary("single", &single),
+            summary("local", &local),
+        ]
+        .join("; ");
+        for handovers in [&circle, &single, &local] {
+            assert_eq!(handovers.steps.len(), 2, "two people served: {report}");
+        }
+        eprintln!("{report}");
+        // Table 4.6's order: circle points see the people worst, the single minimum best, the
+        // local minima in between…
+        assert!(circle.mean_reliability() < local.mean_reliability(), "{report}");
+        assert!(local.mean_reliability() < single.mean_reliability(), "{report}");
+        // …and the single minimum costs most, the local minima close to the circle points.
+        assert!(circle.plan.cost < local.plan.cost, "{report}");
+        assert!(local.plan.cost < single.plan.cost, "{report}");
+        assert!(
+            local.plan.cost - circle.plan.cost < single.plan.cost - local.plan.cost,
+            "{report}"
+        );
+    }
+
+    #[test]
+    fn field_positions_are_the_action_models_minima() {
+        let world = load_scenario(&fixture("mpf-4.6")).unwrap();
+        let knowledge = Knowledge::wdag();
+        let handover = knowledge.actions.iter().find(|a| a.label == "handover").unwrap();
+        let model = handover.action_model.as_ref().unwrap();
+        let state = world.initial_state();
+        let collision = world.collision_world(&state);
+        let minima = |person: usize, threshold: f64| {
+            let pose = world.placed_pose(person, &state).unwrap();
+            action_positions(
+                &world.map,
+                &collision.obstacles,
+                world.robot.radius(),
+                &pose,
+                &model.expression,
+                threshold,
+                &ActionPositionParams::default(),
+            )
+            .unwrap()
+        };
+        // The handovers stand where the robot holds no other bottle than the one it hands
+        // over, so nothing it places changes the field: the positions are the initial state's.
+        for (person, at, _) in plan_with(&world, Positions::SingleMinimum).steps {
+            assert_eq!(at, minima(person, f64::INFINITY)[0].position);
+        }
+        for (person, at, _) in plan_with(&world, Positions::LocalMinima).steps {
+            let below = minima(person, model.threshold);
+            assert!(below.len() >= 2, "{below:?}");
+            assert!(below.iter().any(|m| m.position == at), "{at:?} in {below:?}");
+            assert_ne!(at, below[0].position, "the cheaper, shallower minimum");
         }
     }
 }
