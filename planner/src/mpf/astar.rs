@@ -120,10 +120,13 @@ impl PartialOrd for Entry {
 /// Bit of [`Node::stamp`] that marks a closed node.
 const CLOSED_BIT: u32 = 1 << 31;
 
-/// Search state of one cell in 16 bytes, kept together so a relaxation touches one cache line.
+/// Search state of one cell in 24 bytes, kept together so a relaxation touches one cache line.
 #[derive(Debug, Clone, Copy)]
 struct Node {
     cost_to_reach: f64,
+    /// The heuristic, computed when the search first reaches the cell (the people-disc bound
+    /// costs a distance to every centre, so it is worth keeping).
+    heuristic: f64,
     parent: u32,
     /// The search generation that last touched the node (older values mean "unseen"), with
     /// [`CLOSED_BIT`] set once it is expanded.
@@ -170,6 +173,7 @@ impl PathSearch {
             nodes: vec![
                 Node {
                     cost_to_reach: 0.0,
+                    heuristic: 0.0,
                     parent: NO_PARENT,
                     stamp: 0,
                 };
@@ -274,13 +278,14 @@ impl PathSearch {
             h
         };
         let (start_column, start_row) = grid.column_row(start);
+        let start_heuristic = heuristic(start_column, start_row);
         self.nodes[start] = Node {
             cost_to_reach: 0.0,
+            heuristic: start_heuristic,
             parent: NO_PARENT,
             stamp: generation,
         };
-        self.open
-            .push(Entry::new(heuristic(start_column, start_row), start as u32));
+        self.open.push(Entry::new(start_heuristic, start as u32));
 
         while let Some(Entry { cell: node, .. }) = self.open.pop() {
             let node_index = node as usize;
@@ -354,15 +359,18 @@ impl PathSearch {
                 if seen && reached >= neighbour.cost_to_reach {
                     continue;
                 }
+                let estimate = if seen {
+                    neighbour.heuristic
+                } else {
+                    heuristic(next_column, next_row)
+                };
                 *neighbour = Node {
                     cost_to_reach: reached,
+                    heuristic: estimate,
                     parent: node,
                     stamp: generation,
                 };
-                self.open.push(Entry::new(
-                    reached + heuristic(next_column, next_row),
-                    next as u32,
-                ));
+                self.open.push(Entry::new(reached + estimate, next as u32));
             }
         }
         Err(PathSearchError::Unreachable)

@@ -25,8 +25,8 @@
 use crate::geometry::{Aabb, Obstacle, Point, Pose, Shape};
 use crate::mpf::grid::Grid;
 use crate::mpf::sensing::{
-    atan2_approx, ImageCharacteristic, SensingModel, IMAGE_ANGULAR_SLOPE_PER_DEGREE, IMAGE_PEAK_DISTANCE,
-    VOICE_FALLOFF,
+    abs_atan2_approx, atan2_approx, ImageCharacteristic, SensingModel, IMAGE_ANGULAR_SLOPE_PER_DEGREE,
+    IMAGE_PEAK_DISTANCE, VOICE_FALLOFF,
 };
 
 /// Most people one field holds (the measurements use up to 8).
@@ -489,6 +489,51 @@ impl MultimodalField {
             let dy = centre_y(row);
             let images = &mut stencil.image[offset * width..(offset + 1) * width];
             let voices = &mut stencil.voice[offset * width..(offset + 1) * width];
+            if built_in {
+                // Only the columns near the cut-off circle are evaluated (the square window
+                // holds 27 % more); a cell of the span beyond the cut-off gets taper 0, so
+                // exactly 0 as in the general loop below.
+                images.fill(0.0);
+                voices.fill(0.0);
+                let half_squared = cutoff_squared - dy * dy;
+                if half_squared <= 0.0 {
+                    continue;
+                }
+                let half = half_squared.sqrt();
+                let to_column = |x: f64| (x - grid.origin.x) / resolution - 0.5;
+                let low = (to_column(pose.position.x - half).floor() - 1.0).max(columns.0 as f64) as usize;
+                let high = (to_column(pose.position.x + half).ceil() + 1.0).min(columns.1 as f64) as usize;
+                if low > high {
+                    continue;
+                }
+                let span = low - columns.0..high + 1 - columns.0;
+                // The column from an integer counter, so `dx` is `centre_x`'s value bit for
+                // bit; grids are far narrower than 2³¹ cells.
+                let low_column = low as i32;
+                for (k, (image, voice)) in images[span.clone()]
+                    .iter_mut()
+                    .zip(voices[span].iter_mut())
+                    .enumerate()
+                {
+                    let column = f64::from(low_column + k as i32);
+                    let dx = grid.origin.x + (column + 0.5) * resolution - pose.position.x;
+                    let distance_squared = dx * dx + dy * dy;
+                    let x = ((cutoff_squared - distance_squared) * taper_scale).clamp(0.0, 1.0);
+                    let taper = x * x * (3.0 - 2.0 * x);
+                    let angle = abs_atan2_approx(cos * dy - sin * dx, cos * dx + sin * dy);
+                    // `image_distance_factor · image_angular_factor` and the voice term,
+                    // inlined (d² is finite here, the angle already in [0, π]), their two
+                    // divisions done as one.
+                    let u = distance_squared * inverse_peak_squared;
+                    let (bell_denominator, voice_denominator) =
+                        (1.0 + u * u, 1.0 + VOICE_FALLOFF * distance_squared);
+                    let inverse = 1.0 / (bell_denominator * voice_denominator);
+                    let bell = 2.0 * u * voice_denominator * inverse;
+                    *image = bell * bell * (1.0 - slope_per_radian * angle) * taper;
+                    *voice = taper * bell_denominator * inverse;
+                }
+                continue;
+            }
             for ((image, voice), column) in images
                 .iter_mut()
                 .zip(voices.iter_mut())
@@ -505,16 +550,7 @@ impl MultimodalField {
                 let x = ((cutoff_squared - distance_squared) * taper_scale).min(1.0);
                 let taper = x * x * (3.0 - 2.0 * x);
                 let angle = atan2_approx(cos * dy - sin * dx, cos * dx + sin * dy);
-                let value = if built_in {
-                    // `image_distance_factor · image_angular_factor`, inlined: d² is finite
-                    // here and the angle is already in [−π, π].
-                    let u = distance_squared * inverse_peak_squared;
-                    let bell = 2.0 * u / (1.0 + u * u);
-                    bell * bell * (1.0 - slope_per_radian * angle.abs())
-                } else {
-                    self.sensing.image.evaluate(distance_squared, angle)
-                };
-                *image = value * taper;
+                *image = self.sensing.image.evaluate(distance_squared, angle) * taper;
                 *voice = taper / (1.0 + VOICE_FALLOFF * distance_squared);
             }
         }
