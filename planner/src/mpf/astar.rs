@@ -120,7 +120,7 @@ impl PartialOrd for Entry {
 /// Bit of [`Node::stamp`] that marks a closed node.
 const CLOSED_BIT: u32 = 1 << 31;
 
-/// Search state of one cell in 24 bytes, kept together so a relaxation touches one cache line.
+/// Search state of one cell in 24 bytes, kept together so a relaxation reads one place in memory.
 #[derive(Debug, Clone, Copy)]
 struct Node {
     cost_to_reach: f64,
