@@ -23,7 +23,7 @@ use crate::geometry::{CollisionWorld, Obstacle, ObstacleKey, Point};
 pub use crate::knowledge::Change;
 use crate::knowledge::{ActionInstance, Knowledge, Positions};
 use crate::movement::{Edge, MovementBuildError, MovementGraph, MovementParams, NodeTriangulation};
-use crate::mpf::handover::{self, ActionPositionParams};
+use crate::mpf::handover::{ActionPositionField, ActionPositionParams};
 use crate::scene::{NodeSelector, Relation, SceneGraph, SceneNode};
 use crate::world::{ObjectIndex, Placement, World, WorldState};
 
@@ -942,7 +942,7 @@ pub(crate) fn push_node(layer: &mut Layer, position: Point, kind: NodeKind) -> u
 ///   away from the table's centre) or along the target's heading.
 /// - [`Positions::LocalMinima`] (§4.7.3) and [`Positions::SingleMinimum`] (§4.8.2): the local
 ///   minima of the action model's field (model around the target plus the layer's obstacle
-///   potential, [`handover::action_positions`]) below the model's threshold, deepest first; or
+///   potential, [`crate::mpf::handover::action_positions`]) below the model's threshold, deepest first; or
 ///   only the deepest one where the robot fits.
 ///
 /// A position is kept when the robot fits there and, for the geometric kinds, nothing but the
@@ -983,11 +983,13 @@ fn add_action_positions(
 }
 
 /// Computes action positions of instances in one world state; caches the triangulation of the
-/// movement nodes and each target's reachable nodes.
+/// movement nodes, each target's reachable nodes and the state's obstacle potential for action
+/// models.
 pub(crate) struct ActionPositionFinder<'a> {
     movement_nodes: &'a [Point],
     triangulation: Option<NodeTriangulation>,
     reachable_by_target: BTreeMap<ObjectIndex, Vec<Point>>,
+    action_field: Option<ActionPositionField>,
 }
 
 impl<'a> ActionPositionFinder<'a> {
@@ -996,6 +998,7 @@ impl<'a> ActionPositionFinder<'a> {
             movement_nodes,
             triangulation: None,
             reachable_by_target: BTreeMap::new(),
+            action_field: None,
         }
     }
 
@@ -1062,25 +1065,30 @@ impl<'a> ActionPositionFinder<'a> {
                     Positions::SingleMinimum => f64::INFINITY,
                     _ => model.threshold,
                 };
-                handover::action_positions(
-                    &collision.map,
-                    &collision.obstacles,
-                    radius,
-                    &target_pose,
-                    &model.expression,
-                    threshold,
-                    &ActionPositionParams::default(),
-                )
-                // The arm's reach still bounds where the action can be done (the executability
-                // check's action distance).
-                .map(|minima| {
-                    minima
-                        .into_iter()
-                        .map(|m| m.position)
-                        .filter(|p| (p - target).norm() <= reach)
-                        .collect()
-                })
-                .unwrap_or_default()
+                let field = match &mut self.action_field {
+                    Some(field) => field,
+                    empty => match ActionPositionField::new(
+                        &collision.map,
+                        &collision.obstacles,
+                        radius,
+                        &ActionPositionParams::default(),
+                    ) {
+                        Ok(field) => empty.insert(field),
+                        Err(_) => return Vec::new(),
+                    },
+                };
+                field
+                    .positions(&target_pose, &model.expression, threshold)
+                    // The arm's reach still bounds where the action can be done (the executability
+                    // check's action distance).
+                    .map(|minima| {
+                        minima
+                            .into_iter()
+                            .map(|m| m.position)
+                            .filter(|p| (p - target).norm() <= reach)
+                            .collect()
+                    })
+                    .unwrap_or_default()
             }
         };
         // An action model says where its action works, so its positions need only fit the robot

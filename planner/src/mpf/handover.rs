@@ -75,7 +75,8 @@ pub enum ActionPositionError {
 /// The action positions around the person at `pose_map_person`: local minima of
 /// `model(d, theta) + P^O` below `threshold`, deepest first (ties: lower cell index). Cells the
 /// robot disc cannot occupy are never positions. Empty when no minimum is deep enough; with
-/// `threshold` = +∞, every local minimum.
+/// `threshold` = +∞, every local minimum. For several people in one world state,
+/// [`ActionPositionField`] lays the obstacle potential once.
 pub fn action_positions(
     map: &Aabb,
     obstacles: &[Obstacle],
@@ -85,64 +86,108 @@ pub fn action_positions(
     threshold: f64,
     params: &ActionPositionParams,
 ) -> Result<Vec<ActionPosition>, ActionPositionError> {
-    let finite = pose_map_person.position.x.is_finite()
-        && pose_map_person.position.y.is_finite()
-        && pose_map_person.yaw.is_finite()
-        && !threshold.is_nan()
-        && robot_radius.is_finite();
-    if !finite {
-        return Err(ActionPositionError::NonFinite);
-    }
-    let grid = Grid::covering(map, params.resolution)?;
-    let Some(((column_low, column_high), (row_low, row_high))) =
-        grid.window(&pose_map_person.position, params.model_cutoff)
-    else {
-        return Ok(Vec::new());
-    };
-    let obstacle_map = ObstacleMap::build(&grid, map, obstacles, robot_radius, &params.obstacle);
-    let (columns, rows) = (column_high + 1 - column_low, row_high + 1 - row_low);
-    // The combined field on the window; +∞ where the robot cannot stand or the model is undefined.
-    let mut field = vec![f64::INFINITY; columns * rows];
-    for row in 0..rows {
-        for column in 0..columns {
-            let cell = grid.index(column_low + column, row_low + row);
-            let offset = grid.centre(cell) - pose_map_person.position;
-            let distance = offset.norm();
-            if obstacle_map.blocked[cell] || distance > params.model_cutoff {
-                continue;
-            }
-            let angle = angle_from_front(pose_map_person.yaw, offset.x, offset.y);
-            let value = model.evaluate(distance, angle) + obstacle_map.potential[cell];
-            if !value.is_nan() {
-                field[row * columns + column] = value;
-            }
+    ActionPositionField::new(map, obstacles, robot_radius, params)?.positions(
+        pose_map_person,
+        model,
+        threshold,
+    )
+}
+
+/// The obstacle potential of one world state on the action-position grid, for the positions of
+/// any number of people in that state.
+#[derive(Debug, Clone)]
+pub struct ActionPositionField {
+    grid: Grid,
+    obstacle_map: ObstacleMap,
+    params: ActionPositionParams,
+}
+
+impl ActionPositionField {
+    /// The grid over `map` and the potential of its border and `obstacles` for a robot disc of
+    /// `robot_radius`.
+    pub fn new(
+        map: &Aabb,
+        obstacles: &[Obstacle],
+        robot_radius: f64,
+        params: &ActionPositionParams,
+    ) -> Result<Self, ActionPositionError> {
+        if !robot_radius.is_finite() {
+            return Err(ActionPositionError::NonFinite);
         }
-    }
-    let half = (params.window_radius / params.resolution).round().max(1.0) as usize;
-    let filtered = minimum_filter(&field, columns, rows, half);
-    let mut candidates: Vec<(f64, usize)> = (0..field.len())
-        .filter(|&k| field[k] < threshold && field[k] == filtered[k])
-        .map(|k| (field[k], k))
-        .collect();
-    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    // A plateau or a shallow twin within the window of a deeper minimum is that minimum.
-    let mut accepted: Vec<(f64, usize)> = Vec::new();
-    for (value, k) in candidates {
-        let (column, row) = (k % columns, k / columns);
-        let near = accepted.iter().any(|&(_, other)| {
-            column.abs_diff(other % columns) <= half && row.abs_diff(other / columns) <= half
-        });
-        if !near {
-            accepted.push((value, k));
-        }
-    }
-    Ok(accepted
-        .into_iter()
-        .map(|(value, k)| ActionPosition {
-            position: grid.centre(grid.index(column_low + k % columns, row_low + k / columns)),
-            value,
+        let grid = Grid::covering(map, params.resolution)?;
+        let obstacle_map = ObstacleMap::build(&grid, map, obstacles, robot_radius, &params.obstacle);
+        Ok(Self {
+            grid,
+            obstacle_map,
+            params: *params,
         })
-        .collect())
+    }
+
+    /// See [`action_positions`].
+    pub fn positions(
+        &self,
+        pose_map_person: &Pose,
+        model: &Expression,
+        threshold: f64,
+    ) -> Result<Vec<ActionPosition>, ActionPositionError> {
+        let finite = pose_map_person.position.x.is_finite()
+            && pose_map_person.position.y.is_finite()
+            && pose_map_person.yaw.is_finite()
+            && !threshold.is_nan();
+        if !finite {
+            return Err(ActionPositionError::NonFinite);
+        }
+        let (grid, params, obstacle_map) = (&self.grid, &self.params, &self.obstacle_map);
+        let Some(((column_low, column_high), (row_low, row_high))) =
+            grid.window(&pose_map_person.position, params.model_cutoff)
+        else {
+            return Ok(Vec::new());
+        };
+        let (columns, rows) = (column_high + 1 - column_low, row_high + 1 - row_low);
+        // The combined field on the window; +∞ where the robot cannot stand or the model is
+        // undefined.
+        let mut field = vec![f64::INFINITY; columns * rows];
+        for row in 0..rows {
+            for column in 0..columns {
+                let cell = grid.index(column_low + column, row_low + row);
+                let offset = grid.centre(cell) - pose_map_person.position;
+                let distance = offset.norm();
+                if obstacle_map.blocked[cell] || distance > params.model_cutoff {
+                    continue;
+                }
+                let angle = angle_from_front(pose_map_person.yaw, offset.x, offset.y);
+                let value = model.evaluate(distance, angle) + obstacle_map.potential[cell];
+                if !value.is_nan() {
+                    field[row * columns + column] = value;
+                }
+            }
+        }
+        let half = (params.window_radius / params.resolution).round().max(1.0) as usize;
+        let filtered = minimum_filter(&field, columns, rows, half);
+        let mut candidates: Vec<(f64, usize)> = (0..field.len())
+            .filter(|&k| field[k] < threshold && field[k] == filtered[k])
+            .map(|k| (field[k], k))
+            .collect();
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        // A plateau or a shallow twin within the window of a deeper minimum is that minimum.
+        let mut accepted: Vec<(f64, usize)> = Vec::new();
+        for (value, k) in candidates {
+            let (column, row) = (k % columns, k / columns);
+            let near = accepted.iter().any(|&(_, other)| {
+                column.abs_diff(other % columns) <= half && row.abs_diff(other / columns) <= half
+            });
+            if !near {
+                accepted.push((value, k));
+            }
+        }
+        Ok(accepted
+            .into_iter()
+            .map(|(value, k)| ActionPosition {
+                position: grid.centre(grid.index(column_low + k % columns, row_low + k / columns)),
+                value,
+            })
+            .collect())
+    }
 }
 
 /// The minimum over the (2·half + 1)² square window around every cell of a `columns` × `rows`
