@@ -7,6 +7,9 @@
 //! - `text_and_svg`: the human-readable report and the `--svg` heat map.
 //! - `errors`: a scenario without an approach task and a missing file: exit 1, nothing on stdout,
 //!   the message names the file and the field.
+//! - `knowledge`: `--knowledge fixtures/knowledge/image-peak-2m.json` replaces the image
+//!   characteristic by the file's expression (peak 2 m in front), and the serving-drinks
+//!   destination moves out to it.
 
 use std::path::Path;
 use std::process::Command;
@@ -187,5 +190,35 @@ mod errors {
         let run = astron(&["approach", "--help"]);
         assert_eq!(run.code, Some(0));
         assert!(run.stdout.contains("--json") && run.stdout.contains("--svg"));
+    }
+}
+
+mod knowledge {
+    use super::*;
+
+    fn distance_to_person(args: &[&str]) -> f64 {
+        let run = astron(args);
+        assert_eq!(run.code, Some(0), "{}", run.stderr);
+        let report: Value = serde_json::from_str(&run.stdout).unwrap();
+        let [x, y] = point(&report["destination"]);
+        // person1 of mpf-1.2 sits at (3.0, 1.95).
+        (x - 3.0).hypot(y - 1.95)
+    }
+
+    #[test]
+    fn image_characteristic_from_knowledge_file_moves_the_destination() {
+        let built_in = distance_to_person(&["approach", &scenario("mpf-1.2"), "--json"]);
+        let replaced = distance_to_person(&[
+            "approach",
+            &scenario("mpf-1.2"),
+            "--json",
+            "--knowledge",
+            "fixtures/knowledge/image-peak-2m.json",
+        ]);
+        assert!(built_in < 1.45, "built-in r^I peaks at 1.1 m: {built_in:.2}");
+        assert!(
+            (replaced - 2.0).abs() < 0.2,
+            "the file's r^I peaks at 2 m: {replaced:.2}"
+        );
     }
 }
