@@ -144,7 +144,7 @@ fn done_or_unreachable(done: bool) -> Outcome {
     }
 }
 
-fn resolve_knowledge(world: &World, argument: Option<&str>) -> anyhow::Result<Knowledge> {
+pub(crate) fn resolve_knowledge(world: &World, argument: Option<&str>) -> anyhow::Result<Knowledge> {
     let choice = match argument {
         None => world.knowledge.clone(),
         Some("astron") => KnowledgeChoice::Astron,
