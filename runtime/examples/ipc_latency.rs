@@ -10,12 +10,20 @@ use std::time::Duration;
 use hdrhistogram::Histogram;
 use iceoryx2::prelude::*;
 use perception_bridge::wire::{Header, PoseFrame, ScanFrame};
-use runtime::ipc::{Pose, Ports, Scan};
+use runtime::ipc::{Ports, Pose, Scan};
 use runtime::os;
 
 fn event_service(ports: &Ports) -> iceoryx2::service::port_factory::event::PortFactory<ipc::Service> {
-    let name: ServiceName = format!("astron/{}/bench/pose_ready", ports.robot()).as_str().try_into().unwrap();
-    ports.node().service_builder(&name).event().open_or_create().unwrap()
+    let name: ServiceName = format!("astron/{}/bench/pose_ready", ports.robot())
+        .as_str()
+        .try_into()
+        .unwrap();
+    ports
+        .node()
+        .service_builder(&name)
+        .event()
+        .open_or_create()
+        .unwrap()
 }
 
 fn publisher(robot: &str, samples: u64) {

@@ -223,6 +223,10 @@ impl ExecutorParams {
     }
 }
 
+/// How far short of an action position a stalled robot may stop and still act, metres: an
+/// action position is where the action works best (eq. 2.3, §3.3.5), not the only place.
+pub const ACTION_POSITION_TOLERANCE: f64 = 0.15;
+
 /// Largest number of map-outline points handed to the follower per tick.
 const MAX_KNOWN_POINTS: usize = 4096;
 
@@ -431,6 +435,24 @@ impl Executor {
                         output.stop = stop;
                         match step.status {
                             FollowerStatus::Arrived => {
+                                output.push(ExecutorEvent::Arrived { index: plan.index });
+                                plan.index += 1;
+                                plan.started = false;
+                            }
+                            FollowerStatus::Stuck { .. }
+                                if plan
+                                    .steps
+                                    .get(plan.index + 1)
+                                    .is_some_and(|next| matches!(next, PlanStep::Action { .. }))
+                                    && self.path.last().is_some_and(|end| {
+                                        end.distance(input.pose_map_robot.position)
+                                            <= ACTION_POSITION_TOLERANCE
+                                    }) =>
+                            {
+                                // Stalled just short of an action position (the safety stop
+                                // keeps a margin the position itself may not have): the action
+                                // works from here.
+                                output.command = VelocityCommand::ZERO;
                                 output.push(ExecutorEvent::Arrived { index: plan.index });
                                 plan.index += 1;
                                 plan.started = false;

@@ -617,7 +617,13 @@ fn log_event(event: &ExecutorEvent, executor: &Executor, time: f64, report: &mut
                 outcome: if *timed_out { "timed out" } else { "failed" }.to_string(),
             });
         }
-        ExecutorEvent::Stuck => eprintln!("runtime: t={time:.1}s follower stuck; re-planning"),
+        ExecutorEvent::Stuck => {
+            let end = executor.destination().unwrap_or([f64::NAN; 2]);
+            eprintln!(
+                "runtime: t={time:.1}s follower stuck short of ({:.2}, {:.2}); re-planning",
+                end[0], end[1]
+            );
+        }
         ExecutorEvent::Done => eprintln!("runtime: t={time:.1}s task done"),
     }
 }

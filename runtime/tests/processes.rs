@@ -175,7 +175,7 @@ fn demo_falls_back_to_another_strategy_when_an_action_fails() {
     let out = temp_dir("fallback");
     let planned = planned_actions(&scenario);
     let failing = planned[0].0.clone();
-    let (demo, lines) = spawn_logged({
+    let (mut demo, lines) = spawn_logged({
         let mut command = astron();
         command
             .arg("demo")
@@ -193,10 +193,16 @@ fn demo_falls_back_to_another_strategy_when_an_action_fails() {
     // The fallback strategy's own action runs next, without waiting for the re-plan.
     let next = wait_for_line(&lines, " succeeded", Duration::from_secs(120));
     assert!(!next.contains(&failing), "{next}");
-    // Driving on to the goal along the fallback route is the closed loop's job (issue 5: the
-    // follower still stalls at the end of the x = 2.3 m wall); this test ends here.
-    drop(demo);
-    let _ = out;
+    let status = wait_exit(&mut demo, Duration::from_secs(240));
+    assert!(status.success(), "demo failed: {status}");
+    let report = read_report(&out);
+    assert_eq!(report["done"], true);
+    assert_eq!(report["fallbacks"], 1);
+    let succeeded = executed_actions(&report);
+    assert!(
+        !succeeded.is_empty() && succeeded.iter().all(|(label, _)| *label != failing),
+        "{succeeded:?}"
+    );
 }
 
 #[test]
