@@ -9,6 +9,9 @@
 //!   are already there — joined from where the robot stands by a straight, collision-free
 //!   segment, and asks the worker for a fresh plan without the failed actions. The robot does
 //!   not stand idle while the worker re-plans.
+//! - **Approach tasks** (§4.6) have no action plan: each planning tick hands the executor the
+//!   potential-field A* path to the field's minimum ([`Executor::update_approach`]); the task
+//!   is done on arrival at a destination chosen with the people recognised.
 //! - **New plans** replace the current one at once, except while an action is running (its
 //!   result is awaited first) and except answers to requests older than the last failure.
 //!
@@ -227,6 +230,15 @@ impl ExecutorParams {
 /// action position is where the action works best (eq. 2.3, §3.3.5), not the only place.
 pub const ACTION_POSITION_TOLERANCE: f64 = 0.15;
 
+/// A potential-field destination that moved less than this is the same destination, metres.
+pub const APPROACH_DESTINATION_MOVED: f64 = 0.10;
+
+#[derive(Debug, Clone, Copy)]
+struct ApproachState {
+    destination: Option<Vec2>,
+    final_destination: bool,
+}
+
 /// Largest number of map-outline points handed to the follower per tick.
 const MAX_KNOWN_POINTS: usize = 4096;
 
@@ -247,6 +259,7 @@ pub struct Executor {
     /// Plans answering requests older than this are ignored (they may use failed actions).
     min_response_id: u64,
     path: Vec<Vec2>,
+    approach: Option<ApproachState>,
     known_outline: Vec<Vec2>,
     known_nearby: Vec<Vec2>,
     sent: VelocityCommand,
@@ -269,6 +282,7 @@ impl Executor {
             failed_count: 0,
             min_response_id: 0,
             path: Vec::with_capacity(1024),
+            approach: None,
             known_outline: Vec::new(),
             known_nearby: Vec::with_capacity(MAX_KNOWN_POINTS),
             sent: VelocityCommand::ZERO,
@@ -299,6 +313,9 @@ impl Executor {
 
     /// The current movement's destination, map frame.
     pub fn destination(&self) -> Option<[f64; 2]> {
+        if let Some(approach) = &self.approach {
+            return approach.destination.map(|d| [d.x, d.y]);
+        }
         let plan = self.plan.as_ref()?;
         plan.steps[plan.index..].iter().find_map(|step| match step {
             PlanStep::Movement { path, .. } => path.last().map(|p| [p.x, p.y]),
@@ -382,6 +399,11 @@ impl Executor {
             self.sent = VelocityCommand::ZERO;
             return output;
         }
+        if self.approach.is_some() {
+            self.tick_approach(input, now, &mut output);
+            self.sent = output.command;
+            return output;
+        }
         let Some(plan) = self.plan.as_mut() else {
             return output;
         };
@@ -406,67 +428,42 @@ impl Executor {
                         return output;
                     }
                 }
-                let reach = self.params.follower.clear_distance
-                    + self.params.follower.robot_radius
-                    + self.params.follower.obstacle_margin;
-                let position = input.pose_map_robot.position;
-                self.known_nearby.clear();
-                for point in self
-                    .known_outline
-                    .iter()
-                    .filter(|p| p.distance(position) <= reach)
-                {
-                    if self.known_nearby.len() == MAX_KNOWN_POINTS {
-                        break;
-                    }
-                    self.known_nearby.push(*point);
-                }
-                let follower_input = FollowerInput {
-                    now,
-                    pose_map_robot: input.pose_map_robot,
-                    velocity: self.sent,
-                    scan: input.scan,
-                    known_obstacles_map: &self.known_nearby,
+                let Some(status) = self.drive(input, now, &mut output) else {
+                    self.sent = output.command;
+                    return output;
                 };
-                match self.follower.step(&follower_input) {
-                    Ok(step) => {
-                        let (command, stop) = self.safety.apply(&input.scan, step.command);
-                        output.command = command;
-                        output.stop = stop;
-                        match step.status {
-                            FollowerStatus::Arrived => {
-                                output.push(ExecutorEvent::Arrived { index: plan.index });
-                                plan.index += 1;
-                                plan.started = false;
-                            }
-                            FollowerStatus::Stuck { .. }
-                                if plan
-                                    .steps
-                                    .get(plan.index + 1)
-                                    .is_some_and(|next| matches!(next, PlanStep::Action { .. }))
-                                    && self.path.last().is_some_and(|end| {
-                                        end.distance(input.pose_map_robot.position)
-                                            <= ACTION_POSITION_TOLERANCE
-                                    }) =>
-                            {
-                                // Stalled just short of an action position (the safety stop
-                                // keeps a margin the position itself may not have): the action
-                                // works from here.
-                                output.command = VelocityCommand::ZERO;
-                                output.push(ExecutorEvent::Arrived { index: plan.index });
-                                plan.index += 1;
-                                plan.started = false;
-                            }
-                            FollowerStatus::Stuck { .. } => {
-                                output.push(ExecutorEvent::Stuck);
-                                output.replan = true;
-                                // Start the step again, so a repeated stuck is reported again.
-                                plan.started = false;
-                            }
-                            FollowerStatus::Following => {}
-                        }
+                let Some(plan) = self.plan.as_mut() else {
+                    return output;
+                };
+                match status {
+                    FollowerStatus::Arrived => {
+                        output.push(ExecutorEvent::Arrived { index: plan.index });
+                        plan.index += 1;
+                        plan.started = false;
                     }
-                    Err(_) => output.command = VelocityCommand::ZERO,
+                    FollowerStatus::Stuck { .. }
+                        if plan
+                            .steps
+                            .get(plan.index + 1)
+                            .is_some_and(|next| matches!(next, PlanStep::Action { .. }))
+                            && self.path.last().is_some_and(|end| {
+                                end.distance(input.pose_map_robot.position) <= ACTION_POSITION_TOLERANCE
+                            }) =>
+                    {
+                        // Stalled just short of an action position (the safety stop keeps a
+                        // margin the position itself may not have): the action works from here.
+                        output.command = VelocityCommand::ZERO;
+                        output.push(ExecutorEvent::Arrived { index: plan.index });
+                        plan.index += 1;
+                        plan.started = false;
+                    }
+                    FollowerStatus::Stuck { .. } => {
+                        output.push(ExecutorEvent::Stuck);
+                        output.replan = true;
+                        // Start the step again, so a repeated stuck is reported again.
+                        plan.started = false;
+                    }
+                    FollowerStatus::Following => {}
                 }
             }
             PlanStep::Action { .. } => {
@@ -489,6 +486,117 @@ impl Executor {
         }
         self.sent = output.command;
         output
+    }
+
+    /// One follower step along `self.path` behind the safety stop; the follower's status, or
+    /// `None` when it could not run (the command is then a stop).
+    fn drive(
+        &mut self,
+        input: &TickInput<'_>,
+        now: Stamp,
+        output: &mut TickOutput,
+    ) -> Option<FollowerStatus> {
+        let reach = self.params.follower.clear_distance
+            + self.params.follower.robot_radius
+            + self.params.follower.obstacle_margin;
+        let position = input.pose_map_robot.position;
+        self.known_nearby.clear();
+        for point in self
+            .known_outline
+            .iter()
+            .filter(|p| p.distance(position) <= reach)
+        {
+            if self.known_nearby.len() == MAX_KNOWN_POINTS {
+                break;
+            }
+            self.known_nearby.push(*point);
+        }
+        let follower_input = FollowerInput {
+            now,
+            pose_map_robot: input.pose_map_robot,
+            velocity: self.sent,
+            scan: input.scan,
+            known_obstacles_map: &self.known_nearby,
+        };
+        match self.follower.step(&follower_input) {
+            Ok(step) => {
+                let (command, stop) = self.safety.apply(&input.scan, step.command);
+                output.command = command;
+                output.stop = stop;
+                Some(step.status)
+            }
+            Err(_) => {
+                output.command = VelocityCommand::ZERO;
+                None
+            }
+        }
+    }
+
+    /// Switches to approach mode (§4.6) for the map of `world`: no action plan; the path comes
+    /// from the potential field each planning tick ([`Executor::update_approach`]).
+    pub fn start_approach(&mut self, world: &World) {
+        self.known_outline = SimWorld::from_world(world).known_outline_points(0.0, 0.05);
+        self.plan = None;
+        self.approach = Some(ApproachState {
+            destination: None,
+            final_destination: false,
+        });
+        self.state = ExecutorState::Executing;
+    }
+
+    /// A new potential-field path (map frame, from the robot to the destination). The follower
+    /// takes it when the destination moved more than [`APPROACH_DESTINATION_MOVED`], so small
+    /// re-plans do not restart its progress and arrival; does not allocate once the path
+    /// buffer has grown.
+    ///
+    /// `final_destination` is false while nobody is recognised (the destination is the free
+    /// place nearest the target table, §4.6.1): arriving there is not the end of the task,
+    /// the robot waits for the people to be recognised.
+    pub fn update_approach(&mut self, path: &[Point], final_destination: bool) {
+        let Some(approach) = self.approach.as_mut() else {
+            return;
+        };
+        approach.final_destination = final_destination;
+        let (Some(first), Some(last)) = (path.first(), path.last()) else {
+            return;
+        };
+        let destination = Vec2::new(last.x, last.y);
+        if approach
+            .destination
+            .is_some_and(|previous| previous.distance(destination) <= APPROACH_DESTINATION_MOVED)
+        {
+            return;
+        }
+        approach.destination = Some(destination);
+        self.path.clear();
+        self.path.push(Vec2::new(first.x, first.y));
+        self.path.extend(path[1..].iter().map(|p| Vec2::new(p.x, p.y)));
+        let _ = self.follower.set_path(&self.path, None);
+        if self.state == ExecutorState::Done {
+            self.state = ExecutorState::Executing;
+        }
+    }
+
+    fn tick_approach(&mut self, input: &TickInput<'_>, now: Stamp, output: &mut TickOutput) {
+        if self.approach.is_some_and(|a| a.destination.is_none()) {
+            return;
+        }
+        match self.drive(input, now, output) {
+            Some(FollowerStatus::Arrived) if self.approach.is_some_and(|a| a.final_destination) => {
+                output.command = VelocityCommand::ZERO;
+                self.state = ExecutorState::Done;
+                output.push(ExecutorEvent::Arrived { index: 0 });
+                output.push(ExecutorEvent::Done);
+            }
+            Some(FollowerStatus::Stuck { .. }) => {
+                output.push(ExecutorEvent::Stuck);
+                // The next potential-field path restarts the follower.
+                if let Some(approach) = self.approach.as_mut() {
+                    approach.destination = None;
+                }
+            }
+            _ => {}
+        }
     }
 
     fn on_result(&mut self, result: &HriResult, output: &mut TickOutput) {

@@ -11,6 +11,9 @@
 //!    publishes the gaze target (eq. 4.13), and compares the semantic map with the one last
 //!    planned in: an object that appeared, vanished or moved beyond `replan.object_moved`
 //!    sends a new world snapshot to the worker;
+//!    For an `approach` task (§4.6) the planning tick instead updates the multimodal potential
+//!    field from the tracked people, takes its minimum as the destination and plans the grid
+//!    A* path to it, which the executor follows;
 //! 4. runs the executor ([`crate::executor`]) and publishes `base/cmd_vel`;
 //! 5. once a second: `runtime/status` and one log line with the loop's histograms.
 //!
@@ -36,6 +39,9 @@ use perception_bridge::wire::{
     PoseFrame, RuntimeStatus, ScanFrame, WireName, MAX_STATUS_PEOPLE,
 };
 use planner::knowledge::{load_knowledge, Knowledge};
+use planner::mpf::approach::{ApproachParams, ApproachPlanner, DestinationKind};
+use planner::mpf::field::PersonEstimate;
+use planner::mpf::sensing::SensingModel;
 use planner::world::{KnowledgeChoice, World};
 use serde::Serialize;
 
@@ -99,6 +105,13 @@ pub struct RunReport {
     pub loop_stats: String,
     /// Times the base driver went missing (no odometry within `timeouts.odom`).
     pub base_driver_losses: u64,
+    /// The robot's last pose, map frame: x, y, yaw.
+    pub final_pose: Option<[f64; 3]>,
+    /// Recognition reliability of each tracked person at the end.
+    pub reliabilities: Vec<f64>,
+    /// Potential-field planning ticks (approach tasks): p50 / p99 / max, microseconds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field_tick_us: Option<[f64; 3]>,
 }
 
 const REJECT_PERSONS: usize = 0;
@@ -189,6 +202,27 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
         .filter_map(|o| o.shape.map(|shape| (shape, o.pose)))
         .collect();
     let mut tracker = PersonTracker::new(TrackerParams::default(), &tables);
+    // Approach tasks (§4.6): no action graph; the potential field plans the path each planning
+    // tick from the people as recognised now.
+    let mut approach = match &template.task.approach {
+        Some(task) => {
+            let planner = ApproachPlanner::for_world(
+                &template,
+                &template.initial_state(),
+                ApproachParams::default(),
+                SensingModel::default(),
+            )
+            .map_err(|error| anyhow::anyhow!("{}: approach planner: {error}", config.scenario.display()))?;
+            executor.start_approach(&template);
+            Some((planner, task.voice_importance))
+        }
+        None => None,
+    };
+    let mut estimates = [PersonEstimate {
+        pose_map_person: planner::geometry::Pose::new(0.0, 0.0, 0.0),
+        reliability: 0.0,
+    }; MAX_TRACKS];
+    let mut planning_ticks = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 10_000_000_000, 3)?;
 
     // Latest good value of each input, and the raw slots the subscribers copy into.
     let (mut pose_raw, mut scan_raw, mut objects_raw, mut odom_raw) = (
@@ -231,6 +265,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
     let mut next_status = start;
     let mut done = false;
     let mut pending_result: Option<HriResult> = None;
+    let mut approach_failures = 0u64;
     eprintln!(
         "runtime: {} at {} Hz (planning {} Hz), robot {:?}",
         template.name, config.control.rate_hz, config.control.planning_rate_hz, config.robot
@@ -355,7 +390,19 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
                     point_map: [point.x, point.y],
                 })?;
             }
-            if let (true, Some((pose, _))) = (have_objects, pose_good) {
+            if let (Some((planner, voice_importance)), Some((pose, _))) = (approach.as_mut(), pose_good) {
+                let started = os::monotonic_ns();
+                let count = tracker.estimates(wake, &mut estimates);
+                let robot = planner::geometry::Point::new(pose.position.x, pose.position.y);
+                match planner.plan(&estimates[..count], *voice_importance, robot) {
+                    Ok(plan) => {
+                        let recognised = plan.kind == DestinationKind::FieldMinimum;
+                        executor.update_approach(planner.path(), recognised);
+                    }
+                    Err(_) => approach_failures += 1,
+                }
+                planning_ticks.saturating_record((os::monotonic_ns() - started).max(1));
+            } else if let (true, Some((pose, _))) = (have_objects, pose_good) {
                 let changed = !requested_first
                     || world_changed(
                         objects_planned.validated().unwrap_or(&[]),
@@ -507,11 +554,22 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
             status.people = status.people.min(MAX_STATUS_PEOPLE as u32);
             status_out.publish(status)?;
             let mut stderr = std::io::stderr().lock();
-            let _ = writeln!(
-                stderr,
-                "runtime: t={time:.1}s {} | rejected {rejected:?}",
-                stats.log_line()
-            );
+            let _ = write!(stderr, "runtime: t={time:.1}s {stats} | rejected {rejected:?}");
+            if approach.is_some() {
+                let planning = summary(&planning_ticks);
+                let _ = write!(
+                    stderr,
+                    " | field+A* {:.0}/{:.0}/{:.0} µs, {} failed",
+                    planning.p50_ns as f64 * 1e-3,
+                    planning.p99_ns as f64 * 1e-3,
+                    planning.max_ns as f64 * 1e-3,
+                    approach_failures
+                );
+                for track in tracker.tracks() {
+                    let _ = write!(stderr, " r={:.2}", track.reliability_at(wake));
+                }
+            }
+            let _ = writeln!(stderr);
         }
         if done && config.exit_when_done {
             break;
@@ -529,6 +587,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
     })?;
     report.done = done;
     report.rejected = rejected;
+    report.final_pose = pose_good.map(|(pose, _)| [pose.position.x, pose.position.y, pose.yaw]);
+    let end = os::monotonic_ns();
+    report.reliabilities = tracker.tracks().map(|track| track.reliability_at(end)).collect();
+    if approach.is_some() {
+        let planning = summary(&planning_ticks);
+        report.field_tick_us =
+            Some([planning.p50_ns, planning.p99_ns, planning.max_ns].map(|ns| ns as f64 * 1e-3));
+    }
     report.loop_stats = stats.log_line();
     eprintln!("runtime: stopping; {}", report.loop_stats);
     if let Some(path) = &args.report {

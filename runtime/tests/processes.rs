@@ -206,6 +206,43 @@ fn demo_falls_back_to_another_strategy_when_an_action_fails() {
 }
 
 #[test]
+fn demo_approaches_a_person_where_the_field_puts_it_and_recognises_them() {
+    // mpf-1.1: one customer seated at a table, taking an order. The robot starts 3 m away,
+    // too far to recognise them (eq. 4.1's depth factor), goes to the free place nearest the
+    // table (§4.6.1), recognises them, and stops at the potential field's minimum (§4.6.2).
+    let scenario = fixture("mpf-1.1.json");
+    let out = temp_dir("approach");
+    let (mut demo, _lines) = spawn_logged({
+        let mut command = astron();
+        command.arg("demo").arg(&scenario).arg("--out").arg(&out);
+        command
+    });
+    let status = wait_exit(&mut demo, Duration::from_secs(240));
+    assert!(status.success(), "demo failed: {status}");
+    let report = read_report(&out);
+    assert_eq!(report["done"], true);
+    let reliabilities = report["reliabilities"].as_array().unwrap();
+    assert_eq!(reliabilities.len(), 1, "the customer is tracked at the end");
+    let world = planner::scenario::load_scenario(&scenario).unwrap();
+    let person = world
+        .objects
+        .iter()
+        .find(|o| o.label == "person")
+        .unwrap()
+        .pose
+        .position;
+    let pose = report["final_pose"].as_array().unwrap();
+    let (x, y) = (pose[0].as_f64().unwrap(), pose[1].as_f64().unwrap());
+    let start = world.robot.pose.position;
+    let distance = (x - person.x).hypot(y - person.y);
+    assert!(
+        distance < (start - person).norm() && distance < 2.0,
+        "the robot ended {distance:.2} m from the person"
+    );
+    assert!(report["field_tick_us"].is_array());
+}
+
+#[test]
 fn killed_base_driver_is_reported_restarted_and_the_robot_resumes() {
     let out = temp_dir("killbase");
     let (mut demo, lines) = spawn_logged({
