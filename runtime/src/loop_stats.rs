@@ -14,8 +14,12 @@ pub struct LoopStats {
     pub period: Histogram<u64>,
     /// How late each wake-up was after its deadline.
     pub wake_latency: Histogram<u64>,
-    /// From wake-up to the command published.
+    /// From wake-up to the command published, every tick.
     pub execution: Histogram<u64>,
+    /// The same, planning ticks only (tracker, field, A*, re-plan checks).
+    pub execution_planning: Histogram<u64>,
+    /// The same, control-only ticks.
+    pub execution_control: Histogram<u64>,
     /// Ticks.
     pub ticks: u64,
     /// Ticks whose work ended after the next deadline.
@@ -54,6 +58,8 @@ impl LoopStats {
             period: histogram(),
             wake_latency: histogram(),
             execution: histogram(),
+            execution_planning: histogram(),
+            execution_control: histogram(),
             ticks: 0,
             overruns: 0,
             skipped_periods: 0,
@@ -62,11 +68,28 @@ impl LoopStats {
 
     /// Records one tick.
     pub fn record(&mut self, period_ns: Option<u64>, wake_latency_ns: u64, execution_ns: u64, overrun: bool) {
+        self.record_tick(period_ns, wake_latency_ns, execution_ns, overrun, false);
+    }
+
+    /// Records one tick, a planning tick or a control-only one.
+    pub fn record_tick(
+        &mut self,
+        period_ns: Option<u64>,
+        wake_latency_ns: u64,
+        execution_ns: u64,
+        overrun: bool,
+        planning: bool,
+    ) {
         if let Some(period) = period_ns {
             self.period.saturating_record(period.max(1));
         }
         self.wake_latency.saturating_record(wake_latency_ns.max(1));
         self.execution.saturating_record(execution_ns.max(1));
+        if planning {
+            self.execution_planning.saturating_record(execution_ns.max(1));
+        } else {
+            self.execution_control.saturating_record(execution_ns.max(1));
+        }
         self.ticks += 1;
         self.overruns += u64::from(overrun);
     }
@@ -98,8 +121,10 @@ impl std::fmt::Display for LoopStats {
         us(f, summary(&self.period))?;
         f.write_str(" | wake ")?;
         us(f, summary(&self.wake_latency))?;
-        f.write_str(" | exec ")?;
-        us(f, summary(&self.execution))?;
+        f.write_str(" | exec control ")?;
+        us(f, summary(&self.execution_control))?;
+        f.write_str(" planning ")?;
+        us(f, summary(&self.execution_planning))?;
         f.write_str(" µs p50/p99/max")
     }
 }

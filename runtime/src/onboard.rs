@@ -504,11 +504,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
 
         let finished = os::monotonic_ns();
         let overrun = finished > deadline + period_ns;
-        stats.record(
+        stats.record_tick(
             previous_wake.map(|previous| wake - previous),
             wake_latency,
             finished - wake,
             overrun,
+            planning_tick,
         );
         previous_wake = Some(wake);
 
