@@ -6,6 +6,8 @@
 
 /// `astron base-driver`: watchdog, limits, simulated wheels.
 pub mod base_driver;
+/// The loop's clock: monotonic, virtual (deterministic replay) or paced (real-time replay).
+pub mod clock;
 /// Runtime configuration files.
 pub mod config;
 /// The plan executor of the control loop.

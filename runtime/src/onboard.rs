@@ -18,9 +18,14 @@
 //! adoption allocates once), and stops the robot when its pose or scan goes stale. A base
 //! driver that stops publishing odometry is reported; the base itself stops on its own
 //! watchdog when the runtime dies.
+//!
+//! The tick is [`ControlLoop`], driven through four interfaces so that the robot and a replay
+//! run the same code: a [`Clock`] (time and waiting), [`LoopInputs`], [`LoopOutputs`] and a
+//! [`PlanService`]. On the robot they are the monotonic clock, the iceoryx2 subscribers and
+//! publishers and the worker thread.
 
 use std::io::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::Context as _;
@@ -30,23 +35,27 @@ use controllers::math::{Pose2, Vec2};
 use controllers::safety::InputFreshness;
 use controllers::scan::LaserScan;
 use perception_bridge::convert::person_observation;
-use perception_bridge::tracking::{PersonObservation, PersonTracker, TrackerParams, MAX_TRACKS};
+use perception_bridge::tracking::{
+    ObservationError, PersonObservation, PersonTracker, TrackId, TrackerParams, MAX_TRACKS,
+};
 use perception_bridge::wire::{
-    executor_state, CmdVel, Gaze, Header, HriResult, ObjectWire, ObjectsFrame, Odometry, PersonsFrame,
-    PoseFrame, RuntimeStatus, ScanFrame, WireName, MAX_STATUS_PEOPLE,
+    executor_state, CmdVel, Gaze, Header, HriRequest, HriResult, ObjectWire, ObjectsFrame, Odometry,
+    PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, WireName, MAX_STATUS_PEOPLE,
 };
 use planner::knowledge::{load_knowledge, Knowledge};
 use planner::world::{KnowledgeChoice, World};
 use serde::Serialize;
 
+use crate::clock::{Clock, MonotonicClock};
 use crate::config::RuntimeConfig;
 use crate::executor::{Executor, ExecutorEvent, ExecutorParams, ExecutorState, TickInput};
 use crate::ipc::{
-    CmdVelTopic, GazeTopic, HriRequests, HriResults, Objects, Odom, Persons, Ports, Pose, Scan, Status,
+    CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, Objects, Odom, Persons, Ports, Pose,
+    Publisher, Scan, Stamped, Status, Subscriber,
 };
 use crate::loop_stats::{summary, LoopStats};
 use crate::os;
-use crate::worker::{PlanRequest, ReplanReason, WorkerHandle};
+use crate::worker::{PlanRequest, PlanService, ReplanReason, WorkerHandle};
 
 /// Command-line options of `astron run`.
 #[derive(Debug, clap::Args)]
@@ -126,15 +135,137 @@ pub fn world_changed(old: &[ObjectWire], new: &[ObjectWire], threshold: f64) -> 
         })
 }
 
-/// Runs the onboard runtime until the task is done (with `exit_when_done`) or SIGINT /
-/// SIGTERM; returns whether the task was done.
-pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
-    let config = RuntimeConfig::load(&args.config)?;
-    let template = planner::scenario::load_scenario(&config.scenario)
-        .with_context(|| format!("{}: scenario", args.config.display()))?;
-    let knowledge = Arc::new(knowledge_of(&template)?);
-    os::install_termination_handler();
+/// Where a tick's inputs come from: the iceoryx2 subscribers on the robot ([`TopicInputs`]),
+/// or a recording in replay. Each `drain_*` visits
+/// every frame waiting on its topic, oldest first, and returns how many there were.
+pub trait LoopInputs {
+    /// Makes the frames that arrived by `now_ns` available. False when no frame will ever come
+    /// again (the end of a recording), which ends the loop; live topics always say true.
+    fn advance_to(&mut self, now_ns: u64) -> anyhow::Result<bool>;
+    /// `localization/pose`.
+    fn drain_pose(&mut self, visit: &mut dyn FnMut(&PoseFrame)) -> Result<usize, IpcError>;
+    /// `perception/scan`.
+    fn drain_scan(&mut self, visit: &mut dyn FnMut(&ScanFrame)) -> Result<usize, IpcError>;
+    /// `perception/persons`.
+    fn drain_persons(&mut self, visit: &mut dyn FnMut(&PersonsFrame)) -> Result<usize, IpcError>;
+    /// `perception/objects`.
+    fn drain_objects(&mut self, visit: &mut dyn FnMut(&ObjectsFrame)) -> Result<usize, IpcError>;
+    /// `base/odom`.
+    fn drain_odom(&mut self, visit: &mut dyn FnMut(&Odometry)) -> Result<usize, IpcError>;
+    /// `hri/result`.
+    fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError>;
+}
 
+/// Where a tick's outputs go: the iceoryx2 publishers ([`TopicOutputs`]) or a recording.
+pub trait LoopOutputs {
+    /// `base/cmd_vel`.
+    fn cmd_vel(&mut self, command: CmdVel) -> anyhow::Result<()>;
+    /// `camera/gaze`.
+    fn gaze(&mut self, gaze: Gaze) -> anyhow::Result<()>;
+    /// `hri/request`.
+    fn hri_request(&mut self, request: HriRequest) -> anyhow::Result<()>;
+    /// `runtime/status`.
+    fn status(&mut self, status: RuntimeStatus) -> anyhow::Result<()>;
+}
+
+/// The runtime's subscribers.
+pub struct TopicInputs {
+    pose: Subscriber<Pose>,
+    scan: Subscriber<Scan>,
+    persons: Subscriber<Persons>,
+    objects: Subscriber<Objects>,
+    odom: Subscriber<Odom>,
+    results: Subscriber<HriResults>,
+}
+
+impl TopicInputs {
+    /// Subscribes to every input topic on `ports`.
+    pub fn new(ports: &Ports) -> Result<Self, IpcError> {
+        Ok(Self {
+            pose: ports.subscriber()?,
+            scan: ports.subscriber()?,
+            persons: ports.subscriber()?,
+            objects: ports.subscriber()?,
+            odom: ports.subscriber()?,
+            results: ports.subscriber()?,
+        })
+    }
+}
+
+impl LoopInputs for TopicInputs {
+    fn advance_to(&mut self, _now_ns: u64) -> anyhow::Result<bool> {
+        Ok(true)
+    }
+    fn drain_pose(&mut self, visit: &mut dyn FnMut(&PoseFrame)) -> Result<usize, IpcError> {
+        self.pose.drain(visit)
+    }
+    fn drain_scan(&mut self, visit: &mut dyn FnMut(&ScanFrame)) -> Result<usize, IpcError> {
+        self.scan.drain(visit)
+    }
+    fn drain_persons(&mut self, visit: &mut dyn FnMut(&PersonsFrame)) -> Result<usize, IpcError> {
+        self.persons.drain(visit)
+    }
+    fn drain_objects(&mut self, visit: &mut dyn FnMut(&ObjectsFrame)) -> Result<usize, IpcError> {
+        self.objects.drain(visit)
+    }
+    fn drain_odom(&mut self, visit: &mut dyn FnMut(&Odometry)) -> Result<usize, IpcError> {
+        self.odom.drain(visit)
+    }
+    fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError> {
+        self.results.drain(visit)
+    }
+}
+
+/// The runtime's publishers.
+pub struct TopicOutputs {
+    cmd: Publisher<CmdVelTopic>,
+    gaze: Publisher<GazeTopic>,
+    status: Publisher<Status>,
+    requests: Publisher<HriRequests>,
+}
+
+impl TopicOutputs {
+    /// Publishers of every output topic on `ports`.
+    pub fn new(ports: &Ports) -> Result<Self, IpcError> {
+        Ok(Self {
+            cmd: ports.publisher()?,
+            gaze: ports.publisher()?,
+            status: ports.publisher()?,
+            requests: ports.publisher()?,
+        })
+    }
+}
+
+impl LoopOutputs for TopicOutputs {
+    fn cmd_vel(&mut self, command: CmdVel) -> anyhow::Result<()> {
+        self.cmd.publish(command)?;
+        Ok(())
+    }
+    fn gaze(&mut self, gaze: Gaze) -> anyhow::Result<()> {
+        self.gaze.publish(gaze)?;
+        Ok(())
+    }
+    fn hri_request(&mut self, request: HriRequest) -> anyhow::Result<()> {
+        self.requests.publish(request)?;
+        Ok(())
+    }
+    fn status(&mut self, status: RuntimeStatus) -> anyhow::Result<()> {
+        self.status.publish(status)?;
+        Ok(())
+    }
+}
+
+/// Loads the config, the scenario and its knowledge.
+pub fn load(config_path: &Path) -> anyhow::Result<(RuntimeConfig, World, Arc<Knowledge>)> {
+    let config = RuntimeConfig::load(config_path)?;
+    let template = planner::scenario::load_scenario(&config.scenario)
+        .with_context(|| format!("{}: scenario", config_path.display()))?;
+    let knowledge = Arc::new(knowledge_of(&template)?);
+    Ok((config, template, knowledge))
+}
+
+/// Asks for locked memory and SCHED_FIFO as the config says; warns and carries on without.
+pub fn apply_realtime_settings(config: &RuntimeConfig) {
     if config.control.lock_memory {
         if let Err(error) = os::lock_memory() {
             eprintln!("runtime: warning: memory not locked ({error}); running without (raise RLIMIT_MEMLOCK or grant CAP_IPC_LOCK)");
@@ -149,6 +280,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
             );
         }
     }
+}
+
+/// Runs the onboard runtime until the task is done (with `exit_when_done`) or SIGINT /
+/// SIGTERM; returns whether the task was done.
+pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
+    let (config, template, knowledge) = load(&args.config)?;
+    os::install_termination_handler();
+    apply_realtime_settings(&config);
 
     let ports = Ports::new(&config.robot, "astron-runtime")?;
     if ports.dead_nodes_cleaned() > 0 {
@@ -157,147 +296,269 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
             ports.dead_nodes_cleaned()
         );
     }
-    let pose_in = ports.subscriber::<Pose>()?;
-    let scan_in = ports.subscriber::<Scan>()?;
-    let persons_in = ports.subscriber::<Persons>()?;
-    let objects_in = ports.subscriber::<Objects>()?;
-    let odom_in = ports.subscriber::<Odom>()?;
-    let results_in = ports.subscriber::<HriResults>()?;
-    let mut cmd_out = ports.publisher::<CmdVelTopic>()?;
-    let mut gaze_out = ports.publisher::<GazeTopic>()?;
-    let mut status_out = ports.publisher::<Status>()?;
-    let mut requests_out = ports.publisher::<HriRequests>()?;
+    let mut inputs = TopicInputs::new(&ports)?;
+    let mut outputs = TopicOutputs::new(&ports)?;
+    let mut worker = WorkerHandle::spawn(template.clone(), knowledge.clone())?;
+    let mut clock = MonotonicClock;
+    let mut control = ControlLoop::new(&config, &template, knowledge, clock.now_ns());
+    control.run(&mut clock, &mut inputs, &mut outputs, &mut worker)?;
+    control.finish(args.report.as_deref())
+}
 
-    let worker = WorkerHandle::spawn(template.clone(), knowledge.clone())?;
-    let limits = VelocityLimits {
-        max_vx: config.limits.max_vx,
-        max_wz: config.limits.max_wz,
-        max_dt: 1.0 / config.control.rate_hz,
-        ..VelocityLimits::default()
-    };
-    let mut params = ExecutorParams::for_robot(template.robot.radius(), limits);
-    params.freshness = InputFreshness {
-        max_scan_age: config.timeouts.scan,
-        max_pose_age: config.timeouts.pose,
-    };
-    params.hri_timeout = config.timeouts.hri;
-    let mut executor = Executor::new(knowledge.clone(), params);
-    let tables: Vec<_> = template
-        .objects
-        .iter()
-        .filter(|o| o.label == "table")
-        .filter_map(|o| o.shape.map(|shape| (shape, o.pose)))
-        .collect();
-    let mut tracker = PersonTracker::new(TrackerParams::default(), &tables);
-
+/// The control loop's state from tick to tick: the latest good value of every input, the
+/// tracker, the executor, the statistics. [`ControlLoop::run`] drives it with any clock,
+/// inputs, outputs and planner, so the robot and a replay run the same tick code.
+pub struct ControlLoop {
+    config: RuntimeConfig,
+    template: World,
+    executor: Executor,
+    tracker: PersonTracker,
     // Latest good value of each input, and the raw slots the subscribers copy into.
-    let (mut pose_raw, mut scan_raw, mut objects_raw, mut odom_raw) = (
-        PoseFrame::default(),
-        Box::new(ScanFrame::default()),
-        Box::new(ObjectsFrame::default()),
-        Odometry::default(),
-    );
-    let mut pose_good: Option<(Pose2, u64)> = None;
-    let mut scan_good = Box::new(ScanFrame::default());
-    let mut scan_good_valid = false;
-    let mut objects_good = Box::new(ObjectsFrame::default());
-    let mut objects_planned = Box::new(ObjectsFrame::default());
-    let mut have_objects = false;
-    let mut odom_stamp: Option<u64> = None;
-    let mut base_present = false;
-    let mut rejected = [0u64; 6];
-    let mut observations = [PersonObservation {
-        stamp_ns: 0,
-        joints: [Default::default(); perception_bridge::tracking::JOINT_COUNT],
-    }; MAX_TRACKS];
-    let mut observation_results = [None; MAX_TRACKS];
-    let mut gaze_targets = [GazeTarget {
-        point: Vec2::ZERO,
-        reliability: 0.0,
-    }; MAX_TRACKS];
+    pose_raw: PoseFrame,
+    scan_raw: Box<ScanFrame>,
+    objects_raw: Box<ObjectsFrame>,
+    odom_raw: Odometry,
+    pose_good: Option<(Pose2, u64)>,
+    scan_good: Box<ScanFrame>,
+    scan_good_valid: bool,
+    objects_good: Box<ObjectsFrame>,
+    objects_planned: Box<ObjectsFrame>,
+    have_objects: bool,
+    odom_stamp: Option<u64>,
+    base_present: bool,
+    rejected: [u64; 6],
+    observations: [PersonObservation; MAX_TRACKS],
+    observation_results: [Option<Result<TrackId, ObservationError>>; MAX_TRACKS],
+    gaze_targets: [GazeTarget; MAX_TRACKS],
+    report: RunReport,
+    stats: LoopStats,
+    next_request_id: u64,
+    requested_first: bool,
+    period_ns: u64,
+    planning_every: u64,
+    start: u64,
+    next_status: u64,
+    done: bool,
+    pending_result: Option<HriResult>,
+}
 
-    let mut report = RunReport::default();
-    let mut stats = LoopStats::new();
-    let mut next_request_id = 1u64;
-    let mut requested_first = false;
-    let period_ns = (1e9 / config.control.rate_hz) as u64;
-    let planning_every = (config.control.rate_hz / config.control.planning_rate_hz)
-        .round()
-        .max(1.0) as u64;
-    let spin_ns = config.control.spin_us * 1000;
-    let start = os::monotonic_ns();
-    let mut deadline = start;
-    let mut previous_wake: Option<u64> = None;
-    let mut next_status = start;
-    let mut done = false;
-    let mut pending_result: Option<HriResult> = None;
-    eprintln!(
-        "runtime: {} at {} Hz (planning {} Hz), robot {:?}",
-        template.name, config.control.rate_hz, config.control.planning_rate_hz, config.robot
-    );
+impl ControlLoop {
+    /// A loop for `config` and the scenario `template`, starting at `start_ns` on its clock.
+    pub fn new(config: &RuntimeConfig, template: &World, knowledge: Arc<Knowledge>, start_ns: u64) -> Self {
+        let limits = VelocityLimits {
+            max_vx: config.limits.max_vx,
+            max_wz: config.limits.max_wz,
+            max_dt: 1.0 / config.control.rate_hz,
+            ..VelocityLimits::default()
+        };
+        let mut params = ExecutorParams::for_robot(template.robot.radius(), limits);
+        params.freshness = InputFreshness {
+            max_scan_age: config.timeouts.scan,
+            max_pose_age: config.timeouts.pose,
+        };
+        params.hri_timeout = config.timeouts.hri;
+        let executor = Executor::new(knowledge, params);
+        let tables: Vec<_> = template
+            .objects
+            .iter()
+            .filter(|o| o.label == "table")
+            .filter_map(|o| o.shape.map(|shape| (shape, o.pose)))
+            .collect();
+        let tracker = PersonTracker::new(TrackerParams::default(), &tables);
+        let period_ns = (1e9 / config.control.rate_hz) as u64;
+        let planning_every = (config.control.rate_hz / config.control.planning_rate_hz)
+            .round()
+            .max(1.0) as u64;
+        eprintln!(
+            "runtime: {} at {} Hz (planning {} Hz), robot {:?}",
+            template.name, config.control.rate_hz, config.control.planning_rate_hz, config.robot
+        );
+        Self {
+            config: config.clone(),
+            template: template.clone(),
+            executor,
+            tracker,
+            pose_raw: PoseFrame::default(),
+            scan_raw: Box::new(ScanFrame::default()),
+            objects_raw: Box::new(ObjectsFrame::default()),
+            odom_raw: Odometry::default(),
+            pose_good: None,
+            scan_good: Box::new(ScanFrame::default()),
+            scan_good_valid: false,
+            objects_good: Box::new(ObjectsFrame::default()),
+            objects_planned: Box::new(ObjectsFrame::default()),
+            have_objects: false,
+            odom_stamp: None,
+            base_present: false,
+            rejected: [0u64; 6],
+            observations: [PersonObservation {
+                stamp_ns: 0,
+                joints: [Default::default(); perception_bridge::tracking::JOINT_COUNT],
+            }; MAX_TRACKS],
+            observation_results: [None; MAX_TRACKS],
+            gaze_targets: [GazeTarget {
+                point: Vec2::ZERO,
+                reliability: 0.0,
+            }; MAX_TRACKS],
+            report: RunReport::default(),
+            stats: LoopStats::new(),
+            next_request_id: 1,
+            requested_first: false,
+            period_ns,
+            planning_every,
+            start: start_ns,
+            next_status: start_ns,
+            done: false,
+            pending_result: None,
+        }
+    }
 
-    while !os::termination_requested() {
-        deadline += period_ns;
-        os::wait_until_ns(deadline, spin_ns);
-        let wake = os::monotonic_ns();
-        let wake_latency = wake.saturating_sub(deadline);
-        if wake_latency >= period_ns {
-            // Missed whole periods: skip them, stay on the period grid.
-            let skipped = wake_latency / period_ns;
-            stats.skipped_periods += skipped;
-            deadline += skipped * period_ns;
+    /// The loop statistics so far.
+    pub fn stats(&self) -> &LoopStats {
+        &self.stats
+    }
+
+    /// True once the task was done.
+    pub fn done(&self) -> bool {
+        self.done
+    }
+
+    /// The run report so far (`done`, `rejected` and `loop_stats` are filled in by
+    /// [`ControlLoop::finish`]).
+    pub fn report(&self) -> &RunReport {
+        &self.report
+    }
+
+    /// Ticks until the task is done (with `exit_when_done`), SIGINT / SIGTERM, or the end of
+    /// the inputs; then commands a stop.
+    pub fn run(
+        &mut self,
+        clock: &mut impl Clock,
+        inputs: &mut impl LoopInputs,
+        outputs: &mut impl LoopOutputs,
+        planner: &mut impl PlanService,
+    ) -> anyhow::Result<()> {
+        let period_ns = self.period_ns;
+        let spin_ns = self.config.control.spin_us * 1000;
+        let mut deadline = self.start;
+        let mut previous_wake: Option<u64> = None;
+        while !os::termination_requested() {
+            deadline += period_ns;
+            clock.wait_until_ns(deadline, spin_ns);
+            let wake = clock.now_ns();
+            // The tick's own cost, on the wall clock whatever clock the loop runs on.
+            let work_started = os::monotonic_ns();
+            let wake_latency = wake.saturating_sub(deadline);
+            if wake_latency >= period_ns {
+                // Missed whole periods: skip them, stay on the period grid.
+                let skipped = wake_latency / period_ns;
+                self.stats.skipped_periods += skipped;
+                deadline += skipped * period_ns;
+            }
+            if !inputs.advance_to(wake)? {
+                break;
+            }
+
+            self.tick(wake, inputs, outputs, planner)?;
+
+            let execution = os::monotonic_ns() - work_started;
+            let overrun = wake + execution > deadline + period_ns;
+            self.stats.record(
+                previous_wake.map(|previous| wake - previous),
+                wake_latency,
+                execution,
+                overrun,
+            );
+            previous_wake = Some(wake);
+
+            // 5. Status, once a second.
+            if wake >= self.next_status || self.done {
+                self.next_status = wake + os::NANOS_PER_SEC;
+                self.publish_status(wake, outputs)?;
+            }
+            if self.done && self.config.exit_when_done {
+                break;
+            }
         }
 
+        // Leave the base standing.
+        outputs.cmd_vel(CmdVel {
+            header: Header {
+                stamp_ns: clock.now_ns(),
+                seq: 0,
+            },
+            vx: 0.0,
+            wz: 0.0,
+        })?;
+        Ok(())
+    }
+
+    /// Steps 2–4 of a tick at `wake`: inputs, planning tick, executor, command.
+    fn tick(
+        &mut self,
+        wake: u64,
+        inputs: &mut impl LoopInputs,
+        outputs: &mut impl LoopOutputs,
+        planner: &mut impl PlanService,
+    ) -> anyhow::Result<()> {
         // 2. Inputs.
         // Every frame is checked (a bad one is counted even when a newer good one follows);
         // of the good ones the newest stamp wins, whichever publisher sent it.
         if take_newest(
-            &pose_in,
-            &mut pose_raw,
+            |visit| inputs.drain_pose(visit),
+            &mut self.pose_raw,
             |p| p.validated().is_ok(),
-            &mut rejected[REJECT_POSE],
+            &mut self.rejected[REJECT_POSE],
         )? {
-            if let Ok((x, y, yaw)) = pose_raw.validated() {
-                pose_good = Some((Pose2::new(x, y, yaw), pose_raw.header.stamp_ns));
+            if let Ok((x, y, yaw)) = self.pose_raw.validated() {
+                self.pose_good = Some((Pose2::new(x, y, yaw), self.pose_raw.header.stamp_ns));
             }
         }
         if take_newest(
-            &scan_in,
-            &mut scan_raw,
+            |visit| inputs.drain_scan(visit),
+            &mut *self.scan_raw,
             |s| s.validated().is_ok(),
-            &mut rejected[REJECT_SCAN],
+            &mut self.rejected[REJECT_SCAN],
         )? {
-            *scan_good = *scan_raw;
-            scan_good_valid = true;
+            *self.scan_good = *self.scan_raw;
+            self.scan_good_valid = true;
         }
         if take_newest(
-            &objects_in,
-            &mut objects_raw,
+            |visit| inputs.drain_objects(visit),
+            &mut *self.objects_raw,
             |o| o.validated().is_ok(),
-            &mut rejected[REJECT_OBJECTS],
+            &mut self.rejected[REJECT_OBJECTS],
         )? {
-            *objects_good = *objects_raw;
-            have_objects = true;
+            *self.objects_good = *self.objects_raw;
+            self.have_objects = true;
         }
-        let previous_odom_seq = odom_raw.header.seq;
+        let previous_odom_seq = self.odom_raw.header.seq;
         if take_newest(
-            &odom_in,
-            &mut odom_raw,
+            |visit| inputs.drain_odom(visit),
+            &mut self.odom_raw,
             |o| o.validated().is_ok(),
-            &mut rejected[REJECT_ODOM],
+            &mut self.rejected[REJECT_ODOM],
         )? {
             // A new publisher numbers from 1 again: the driver was restarted, however quickly
             // (faster than the odometry timeout, which then never trips).
-            if odom_raw.header.seq < previous_odom_seq {
+            if self.odom_raw.header.seq < previous_odom_seq {
                 eprintln!("runtime: base driver restarted (odometry sequence reset)");
-                report.base_driver_losses += 1;
+                self.report.base_driver_losses += 1;
             }
-            odom_stamp = Some(wake);
+            self.odom_stamp = Some(wake);
         }
-        let viewpoint = pose_good.map_or(template.robot.pose.position, |(pose, _)| {
-            planner::geometry::Point::new(pose.position.x, pose.position.y)
-        });
-        persons_in.drain(|frame: &PersonsFrame| match frame.validated() {
+        let viewpoint = self
+            .pose_good
+            .map_or(self.template.robot.pose.position, |(pose, _)| {
+                planner::geometry::Point::new(pose.position.x, pose.position.y)
+            });
+        let (observations, observation_results, tracker, rejected) = (
+            &mut self.observations,
+            &mut self.observation_results,
+            &mut self.tracker,
+            &mut self.rejected,
+        );
+        inputs.drain_persons(&mut |frame: &PersonsFrame| match frame.validated() {
             Ok(persons) => {
                 let count = persons.len().min(MAX_TRACKS);
                 for (slot, person) in observations.iter_mut().zip(persons) {
@@ -311,42 +572,46 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
             }
             Err(_) => rejected[REJECT_PERSONS] += 1,
         })?;
-        results_in.drain(|result: &HriResult| match result.validate() {
-            Ok(()) => pending_result = Some(*result),
+        let (pending_result, rejected) = (&mut self.pending_result, &mut self.rejected);
+        inputs.drain_hri_results(&mut |result: &HriResult| match result.validate() {
+            Ok(()) => *pending_result = Some(*result),
             Err(_) => rejected[REJECT_HRI] += 1,
         })?;
 
-        let odom_fresh = odom_stamp.is_some_and(|stamp| wake - stamp <= (config.timeouts.odom * 1e9) as u64);
-        if odom_fresh != base_present {
+        let odom_fresh = self
+            .odom_stamp
+            .is_some_and(|stamp| wake - stamp <= (self.config.timeouts.odom * 1e9) as u64);
+        if odom_fresh != self.base_present {
             if odom_fresh {
                 eprintln!("runtime: base driver present");
             } else {
                 eprintln!(
                     "runtime: base driver missing: no odometry for {} s",
-                    config.timeouts.odom
+                    self.config.timeouts.odom
                 );
-                report.base_driver_losses += 1;
+                self.report.base_driver_losses += 1;
             }
-            base_present = odom_fresh;
+            self.base_present = odom_fresh;
         }
 
         // 3. Planning tick.
-        let planning_tick = stats.ticks.is_multiple_of(planning_every);
+        let planning_tick = self.stats.ticks.is_multiple_of(self.planning_every);
         if planning_tick {
-            tracker.advance(wake);
+            self.tracker.advance(wake);
             let mut count = 0;
-            for track in tracker.tracks() {
-                if count < gaze_targets.len() {
-                    gaze_targets[count] = GazeTarget {
+            for track in self.tracker.tracks() {
+                if count < self.gaze_targets.len() {
+                    self.gaze_targets[count] = GazeTarget {
                         point: Vec2::new(track.position_map.x, track.position_map.y),
                         reliability: track.reliability_at(wake),
                     };
                     count += 1;
                 }
             }
-            if let (Some(point), Some((pose, _))) = (gaze_point(&gaze_targets[..count]), pose_good) {
+            if let (Some(point), Some((pose, _))) = (gaze_point(&self.gaze_targets[..count]), self.pose_good)
+            {
                 let local = pose.to_local(point);
-                gaze_out.publish(Gaze {
+                outputs.gaze(Gaze {
                     header: Header {
                         stamp_ns: wake,
                         seq: 0,
@@ -355,36 +620,36 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
                     point_map: [point.x, point.y],
                 })?;
             }
-            if let (true, Some((pose, _))) = (have_objects, pose_good) {
-                let changed = !requested_first
+            if let (true, Some((pose, _))) = (self.have_objects, self.pose_good) {
+                let changed = !self.requested_first
                     || world_changed(
-                        objects_planned.validated().unwrap_or(&[]),
-                        objects_good.validated().unwrap_or(&[]),
-                        config.replan.object_moved,
+                        self.objects_planned.validated().unwrap_or(&[]),
+                        self.objects_good.validated().unwrap_or(&[]),
+                        self.config.replan.object_moved,
                     );
                 if changed {
-                    let reason = if requested_first {
+                    let reason = if self.requested_first {
                         ReplanReason::WorldChanged
                     } else {
                         ReplanReason::Start
                     };
-                    worker.request(PlanRequest {
-                        id: next_request_id,
+                    planner.request(PlanRequest {
+                        id: self.next_request_id,
                         reason,
-                        objects: *objects_good,
+                        objects: *self.objects_good,
                         pose_map_robot: [pose.position.x, pose.position.y, pose.yaw],
-                        excluded: executor.failed_labels(),
+                        excluded: self.executor.failed_labels(),
                     });
-                    next_request_id += 1;
-                    *objects_planned = *objects_good;
-                    requested_first = true;
+                    self.next_request_id += 1;
+                    *self.objects_planned = *self.objects_good;
+                    self.requested_first = true;
                 }
             }
         }
 
         // 4. Executor.
-        if let Some(response) = worker.poll() {
-            report.plans.push(response.planning_ms);
+        if let Some(response) = planner.poll() {
+            self.report.plans.push(response.planning_ms);
             let cost = response
                 .result
                 .as_ref()
@@ -398,34 +663,34 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
                 response.planning_ms,
                 cost.map_or("none".to_string(), |c| format!("{c:.2}"))
             );
-            executor.adopt(response);
+            self.executor.adopt(response);
         }
-        let (pose, pose_stamp) = pose_good.unwrap_or((Pose2::new(0.0, 0.0, 0.0), 0));
-        let ranges: &[f32] = if scan_good_valid {
-            &scan_good.ranges[..scan_good.count as usize]
+        let (pose, pose_stamp) = self.pose_good.unwrap_or((Pose2::new(0.0, 0.0, 0.0), 0));
+        let ranges: &[f32] = if self.scan_good_valid {
+            &self.scan_good.ranges[..self.scan_good.count as usize]
         } else {
             &[]
         };
         let scan = LaserScan {
-            angle_min: f64::from(scan_good.angle_min),
-            angle_increment: f64::from(scan_good.angle_increment),
-            range_min: f64::from(scan_good.range_min),
-            range_max: f64::from(scan_good.range_max),
+            angle_min: f64::from(self.scan_good.angle_min),
+            angle_increment: f64::from(self.scan_good.angle_increment),
+            range_min: f64::from(self.scan_good.range_min),
+            range_max: f64::from(self.scan_good.range_max),
             ranges,
         };
-        let output = executor.tick(&TickInput {
+        let output = self.executor.tick(&TickInput {
             now_ns: wake,
             pose_map_robot: pose,
             pose_stamp_ns: pose_stamp,
             scan,
-            scan_stamp_ns: if scan_good_valid {
-                scan_good.header.stamp_ns
+            scan_stamp_ns: if self.scan_good_valid {
+                self.scan_good.header.stamp_ns
             } else {
                 0
             },
-            hri_result: pending_result.take(),
+            hri_result: self.pending_result.take(),
         });
-        cmd_out.publish(CmdVel {
+        outputs.cmd_vel(CmdVel {
             header: Header {
                 stamp_ns: wake,
                 seq: 0,
@@ -434,122 +699,108 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
             wz: output.command.wz,
         })?;
         if let Some(request) = output.request {
-            requests_out.publish(request)?;
+            outputs.hri_request(request)?;
         }
         if output.replan {
-            if let Some((pose, _)) = pose_good {
-                executor.ignore_responses_before(next_request_id);
-                worker.request(PlanRequest {
-                    id: next_request_id,
+            if let Some((pose, _)) = self.pose_good {
+                self.executor.ignore_responses_before(self.next_request_id);
+                planner.request(PlanRequest {
+                    id: self.next_request_id,
                     reason: ReplanReason::ExecutorFailure,
-                    objects: *objects_good,
+                    objects: *self.objects_good,
                     pose_map_robot: [pose.position.x, pose.position.y, pose.yaw],
-                    excluded: executor.failed_labels(),
+                    excluded: self.executor.failed_labels(),
                 });
-                next_request_id += 1;
+                self.next_request_id += 1;
             }
         }
-        let time = (wake - start) as f64 * 1e-9;
+        let time = (wake - self.start) as f64 * 1e-9;
         for event in output.events() {
-            log_event(event, &executor, time, &mut report);
-            done |= *event == ExecutorEvent::Done;
+            log_event(event, &self.executor, time, &mut self.report);
+            self.done |= *event == ExecutorEvent::Done;
         }
+        Ok(())
+    }
 
-        let finished = os::monotonic_ns();
-        let overrun = finished > deadline + period_ns;
-        stats.record(
-            previous_wake.map(|previous| wake - previous),
-            wake_latency,
-            finished - wake,
-            overrun,
+    /// `runtime/status` and one log line.
+    fn publish_status(&mut self, wake: u64, outputs: &mut impl LoopOutputs) -> anyhow::Result<()> {
+        let stats = &self.stats;
+        let executor = &self.executor;
+        let mut status = RuntimeStatus {
+            header: Header {
+                stamp_ns: wake,
+                seq: 0,
+            },
+            ticks: stats.ticks,
+            overruns: stats.overruns,
+            skipped_periods: stats.skipped_periods,
+            period: summary(&stats.period),
+            wake_latency: summary(&stats.wake_latency),
+            execution: summary(&stats.execution),
+            rejected: self.rejected,
+            executor_state: match executor.state() {
+                ExecutorState::WaitingForPlan => executor_state::WAITING_FOR_PLAN,
+                ExecutorState::Executing => executor_state::EXECUTING,
+                ExecutorState::Done => executor_state::DONE,
+                ExecutorState::Unreachable => executor_state::UNREACHABLE,
+            },
+            plans_received: self.report.plans.len() as u64,
+            destination: executor.destination().unwrap_or([f64::NAN; 2]).map(|v| {
+                if v.is_finite() {
+                    v
+                } else {
+                    0.0
+                }
+            }),
+            ..RuntimeStatus::default()
+        };
+        if let Some((index, label)) = executor.current_step() {
+            status.step_index = index as u32;
+            status.step_label = WireName::new(label).unwrap_or(WireName::EMPTY);
+        }
+        for (slot, track) in status.reliabilities.iter_mut().zip(self.tracker.tracks()) {
+            *slot = track.reliability_at(wake);
+            status.people += 1;
+        }
+        status.people = status.people.min(MAX_STATUS_PEOPLE as u32);
+        outputs.status(status)?;
+        let time = (wake - self.start) as f64 * 1e-9;
+        let mut stderr = std::io::stderr().lock();
+        let _ = writeln!(
+            stderr,
+            "runtime: t={time:.1}s {} | rejected {:?}",
+            stats.log_line(),
+            self.rejected
         );
-        previous_wake = Some(wake);
-
-        // 5. Status, once a second.
-        if wake >= next_status || done {
-            next_status = wake + os::NANOS_PER_SEC;
-            let mut status = RuntimeStatus {
-                header: Header {
-                    stamp_ns: wake,
-                    seq: 0,
-                },
-                ticks: stats.ticks,
-                overruns: stats.overruns,
-                skipped_periods: stats.skipped_periods,
-                period: summary(&stats.period),
-                wake_latency: summary(&stats.wake_latency),
-                execution: summary(&stats.execution),
-                rejected,
-                executor_state: match executor.state() {
-                    ExecutorState::WaitingForPlan => executor_state::WAITING_FOR_PLAN,
-                    ExecutorState::Executing => executor_state::EXECUTING,
-                    ExecutorState::Done => executor_state::DONE,
-                    ExecutorState::Unreachable => executor_state::UNREACHABLE,
-                },
-                plans_received: report.plans.len() as u64,
-                destination: executor.destination().unwrap_or([f64::NAN; 2]).map(|v| {
-                    if v.is_finite() {
-                        v
-                    } else {
-                        0.0
-                    }
-                }),
-                ..RuntimeStatus::default()
-            };
-            if let Some((index, label)) = executor.current_step() {
-                status.step_index = index as u32;
-                status.step_label = WireName::new(label).unwrap_or(WireName::EMPTY);
-            }
-            for (slot, track) in status.reliabilities.iter_mut().zip(tracker.tracks()) {
-                *slot = track.reliability_at(wake);
-                status.people += 1;
-            }
-            status.people = status.people.min(MAX_STATUS_PEOPLE as u32);
-            status_out.publish(status)?;
-            let mut stderr = std::io::stderr().lock();
-            let _ = writeln!(
-                stderr,
-                "runtime: t={time:.1}s {} | rejected {rejected:?}",
-                stats.log_line()
-            );
-        }
-        if done && config.exit_when_done {
-            break;
-        }
+        Ok(())
     }
 
-    // Leave the base standing.
-    cmd_out.publish(CmdVel {
-        header: Header {
-            stamp_ns: os::monotonic_ns(),
-            seq: 0,
-        },
-        vx: 0.0,
-        wz: 0.0,
-    })?;
-    report.done = done;
-    report.rejected = rejected;
-    report.loop_stats = stats.log_line();
-    eprintln!("runtime: stopping; {}", report.loop_stats);
-    if let Some(path) = &args.report {
-        std::fs::write(path, serde_json::to_string_pretty(&report)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+    /// Ends the run: logs the statistics, writes the report to `report_path` if given, and
+    /// returns whether the task was done.
+    pub fn finish(mut self, report_path: Option<&Path>) -> anyhow::Result<bool> {
+        self.report.done = self.done;
+        self.report.rejected = self.rejected;
+        self.report.loop_stats = self.stats.log_line();
+        eprintln!("runtime: stopping; {}", self.report.loop_stats);
+        if let Some(path) = report_path {
+            std::fs::write(path, serde_json::to_string_pretty(&self.report)?)
+                .with_context(|| format!("writing {}", path.display()))?;
+        }
+        Ok(self.done)
     }
-    Ok(done)
 }
 
-/// Drains `subscriber`, counting frames `valid` refuses in `rejected`, and copies the good
-/// frame with the newest stamp into `slot` if it is not older than what `slot` holds. Returns
-/// whether `slot` changed. Does not allocate.
-fn take_newest<T: crate::ipc::Topic>(
-    subscriber: &crate::ipc::Subscriber<T>,
-    slot: &mut T::Payload,
-    valid: impl Fn(&T::Payload) -> bool,
+/// Drains a topic through `drain`, counting frames `valid` refuses in `rejected`, and copies
+/// the good frame with the newest stamp into `slot` if it is not older than what `slot` holds.
+/// Returns whether `slot` changed. Does not allocate.
+fn take_newest<P: Stamped>(
+    drain: impl FnOnce(&mut dyn FnMut(&P)) -> Result<usize, IpcError>,
+    slot: &mut P,
+    valid: impl Fn(&P) -> bool,
     rejected: &mut u64,
-) -> Result<bool, crate::ipc::IpcError> {
-    use crate::ipc::Stamped as _;
+) -> Result<bool, IpcError> {
     let mut changed = false;
-    subscriber.drain(|frame| {
+    drain(&mut |frame| {
         if !valid(frame) {
             *rejected += 1;
         } else if frame.header().stamp_ns >= slot.header().stamp_ns {

@@ -6,6 +6,11 @@
 //! the loop only ever `try_recv`s, so it never blocks on the worker. A request is moved, not
 //! allocated: the semantic map travels as the fixed-size wire frame and the worker turns it
 //! into a planner world itself.
+//!
+//! The loop talks to either through [`PlanService`]: the thread ([`WorkerHandle`]) on the robot,
+//! or [`InlinePlanner`] in deterministic replay, which plans synchronously inside
+//! [`PlanService::request`], so the answer is ready at the next [`PlanService::poll`] whatever
+//! the machine's speed — the same request in the same tick gives the same plan in the same tick.
 
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -121,6 +126,56 @@ impl WorkerHandle {
     /// A finished plan, if one is ready. Never blocks.
     pub fn poll(&self) -> Option<PlanResponse> {
         self.responses.try_recv().ok()
+    }
+}
+
+/// Where the control loop sends planning requests and picks up plans.
+pub trait PlanService {
+    /// Hands `request` over, replacing one not yet started.
+    fn request(&mut self, request: PlanRequest);
+    /// A finished plan, if one is ready.
+    fn poll(&mut self) -> Option<PlanResponse>;
+}
+
+impl PlanService for WorkerHandle {
+    fn request(&mut self, request: PlanRequest) {
+        WorkerHandle::request(self, request);
+    }
+
+    fn poll(&mut self) -> Option<PlanResponse> {
+        WorkerHandle::poll(self)
+    }
+}
+
+/// Plans in the caller's thread, at the request: the deterministic stand-in for the worker
+/// thread in replay. A request blocks the loop for the planning time (tens of milliseconds),
+/// which a replay on a virtual clock does not notice.
+#[derive(Debug)]
+pub struct InlinePlanner {
+    template: World,
+    knowledge: Arc<Knowledge>,
+    answer: Option<PlanResponse>,
+}
+
+impl InlinePlanner {
+    /// A planner for the scenario `template` and knowledge.
+    pub fn new(template: World, knowledge: Arc<Knowledge>) -> Self {
+        Self {
+            template,
+            knowledge,
+            answer: None,
+        }
+    }
+}
+
+impl PlanService for InlinePlanner {
+    fn request(&mut self, request: PlanRequest) {
+        // Latest wins, as with the thread: an answer not yet taken is replaced.
+        self.answer = Some(plan(&self.template, &self.knowledge, &request));
+    }
+
+    fn poll(&mut self) -> Option<PlanResponse> {
+        self.answer.take()
     }
 }
 
