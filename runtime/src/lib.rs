@@ -22,6 +22,8 @@ pub mod onboard;
 pub mod os;
 /// `astron record`, `replay`, `export`.
 pub mod recorder;
+/// `astron run --replay`: the runtime against a recording.
+pub mod replay_mode;
 /// Closed-loop simulation: unicycle base, ray-cast laser, unknown obstacles, re-planning.
 pub mod sim;
 /// `astron sim-world`: the simulated world process.

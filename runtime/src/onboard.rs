@@ -22,7 +22,8 @@
 //! The tick is [`ControlLoop`], driven through four interfaces so that the robot and a replay
 //! run the same code: a [`Clock`] (time and waiting), [`LoopInputs`], [`LoopOutputs`] and a
 //! [`PlanService`]. On the robot they are the monotonic clock, the iceoryx2 subscribers and
-//! publishers and the worker thread.
+//! publishers and the worker thread; `astron run --replay IN.mcap` swaps them for a recording
+//! ([`crate::replay_mode`]).
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -66,6 +67,32 @@ pub struct RunArgs {
     /// Write what was executed (steps, outcomes, times) as JSON to this file on exit.
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
+    /// Replay mode: take the inputs from this recording instead of the topics, and open no
+    /// iceoryx2 port ([`crate::replay_mode`]).
+    #[arg(long, value_name = "IN.mcap")]
+    pub replay: Option<PathBuf>,
+    /// Replay mode: write the commands produced (`base/cmd_vel`, `hri/request`, `camera/gaze`)
+    /// to this MCAP file.
+    #[arg(long, value_name = "OUT.mcap", requires = "replay")]
+    pub out_commands: Option<PathBuf>,
+    /// Replay mode: `virtual` steps a virtual clock tick by tick without sleeping and plans
+    /// in the loop thread (deterministic: the same recording gives the same commands, bit for
+    /// bit); `realtime` runs the loop at wall-clock speed with the worker thread, as on the
+    /// robot (for latency measurements).
+    #[arg(long, value_enum, default_value_t = ReplayPace::Virtual, requires = "replay")]
+    pub pace: ReplayPace,
+    /// Replay mode: replay the valid prefix of a damaged recording instead of refusing it.
+    #[arg(long, requires = "replay")]
+    pub salvage: bool,
+}
+
+/// How a replay advances time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReplayPace {
+    /// A virtual clock, one control period per tick, no sleeping; planning in the loop thread.
+    Virtual,
+    /// The recording's time base at wall-clock speed; planning in the worker thread.
+    Realtime,
 }
 
 /// The knowledge a scenario asks for.
@@ -136,7 +163,7 @@ pub fn world_changed(old: &[ObjectWire], new: &[ObjectWire], threshold: f64) -> 
 }
 
 /// Where a tick's inputs come from: the iceoryx2 subscribers on the robot ([`TopicInputs`]),
-/// or a recording in replay. Each `drain_*` visits
+/// or a recording in replay ([`crate::replay_mode::RecordedInputs`]). Each `drain_*` visits
 /// every frame waiting on its topic, oldest first, and returns how many there were.
 pub trait LoopInputs {
     /// Makes the frames that arrived by `now_ns` available. False when no frame will ever come
@@ -156,7 +183,8 @@ pub trait LoopInputs {
     fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError>;
 }
 
-/// Where a tick's outputs go: the iceoryx2 publishers ([`TopicOutputs`]) or a recording.
+/// Where a tick's outputs go: the iceoryx2 publishers ([`TopicOutputs`]) or a recording
+/// ([`crate::replay_mode::RecordedOutputs`]).
 pub trait LoopOutputs {
     /// `base/cmd_vel`.
     fn cmd_vel(&mut self, command: CmdVel) -> anyhow::Result<()>;
@@ -283,8 +311,12 @@ pub fn apply_realtime_settings(config: &RuntimeConfig) {
 }
 
 /// Runs the onboard runtime until the task is done (with `exit_when_done`) or SIGINT /
-/// SIGTERM; returns whether the task was done.
+/// SIGTERM; returns whether the task was done. With `--replay`, runs it against a recording
+/// instead ([`crate::replay_mode`]).
 pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
+    if let Some(recording) = &args.replay {
+        return crate::replay_mode::run(args, recording);
+    }
     let (config, template, knowledge) = load(&args.config)?;
     os::install_termination_handler();
     apply_realtime_settings(&config);

@@ -1,0 +1,459 @@
+//! `astron run --config C --replay IN.mcap [--out-commands OUT.mcap] [--pace virtual|realtime]`:
+//! the onboard runtime against a recording instead of live topics.
+//!
+//! The runtime reads the recording itself (no iceoryx2 port is opened, no `astron replay`
+//! process is needed) and feeds its runtime inputs — `perception/persons`, `perception/scan`,
+//! `localization/pose`, `perception/objects`, `base/odom`, `hri/result` — to the same
+//! [`ControlLoop`] as on the robot: before each tick at loop time `now`, every frame whose
+//! log time (when the recorder received it) is ≤ `now` is queued on its topic, in log-time
+//! order, and the tick drains the queues as it drains subscribers.
+//!
+//! The loop's clock is in the time base of the recorded stamps (the original run's monotonic
+//! clock), so freshness checks see the ages they saw live. It starts where the recorded
+//! runtime's loop started — one period before the first recorded `base/cmd_vel` stamp — so
+//! the replayed ticks fall on the recorded loop's period grid and each replayed command can be
+//! held against the recorded command of the same tick; a recording without commands (sensors
+//! only) starts the clock at its first input's log time. Frames logged before the start are
+//! all handed to the first tick (the newest wins, as with a late subscriber).
+//!
+//! - **`--pace virtual`** (the default) is deterministic: a [`VirtualClock`] jumps from
+//!   deadline to deadline without sleeping, and planning happens synchronously in the loop
+//!   thread ([`InlinePlanner`]): a plan requested in a tick is adopted in that same tick,
+//!   whatever the machine's speed. So the same recording and config give the same
+//!   `base/cmd_vel` stream, bit for bit, on every run. The loop's histograms then show the
+//!   ticks' real computing time (the tick that plans includes the planning).
+//! - **`--pace realtime`** runs the recording's time base at wall-clock speed
+//!   ([`PacedClock`]) with the worker thread, as deployed: the loop's wake latency, execution
+//!   time and overruns are real, which is what the latency-budget tests and
+//!   `astron bench latency` measure. Not deterministic (plans arrive when the worker is done).
+//!
+//! The commands produced — `base/cmd_vel`, `hri/request`, `camera/gaze`, stamped with loop
+//! time — go to `--out-commands` as an MCAP recording with log time = stamp. `runtime/status`
+//! is not written: it carries wall-clock histograms, which differ from run to run.
+//!
+//! The replay is open loop: the recorded poses are where the original run's base went, and
+//! the replayed commands move nothing. Whatever the replayed executor decides, the robot is
+//! where the recording says; the commands match the recorded ones where the two runs agree
+//! on the plan and its timing (fixtures/recordings/README.md says how close they are).
+//!
+//! Because the runtime reads the file itself, `--pace virtual` is lock-step for free: a frame
+//! is never dropped or merged because the consumer was slow, unlike `astron replay --max`,
+//! which publishes as fast as it can into topics whose subscriber buffers (8 samples) overflow.
+
+use std::collections::VecDeque;
+use std::fs::File;
+use std::io::{BufWriter, Read};
+use std::path::Path;
+use std::sync::Arc;
+
+use anyhow::Context as _;
+use perception_bridge::recording::{
+    Payload, ReadMode, RecordedMessage, RecordingReader, RecordingWriter, WriterOptions,
+};
+use perception_bridge::wire::{
+    CmdVel, Gaze, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus,
+    ScanFrame,
+};
+use planner::knowledge::Knowledge;
+use planner::world::World;
+
+use crate::clock::{Clock, PacedClock, VirtualClock};
+use crate::config::RuntimeConfig;
+use crate::ipc::IpcError;
+use crate::onboard::{self, ControlLoop, LoopInputs, LoopOutputs, ReplayPace, RunArgs};
+use crate::os;
+use crate::recorder::is_runtime_input;
+use crate::worker::{InlinePlanner, WorkerHandle};
+
+/// A recording's runtime inputs, released to the loop by log time.
+pub struct RecordedInputs<R: Read> {
+    reader: RecordingReader<R>,
+    /// The next runtime input, read but not yet due.
+    next: Option<RecordedMessage>,
+    /// Log time of the first runtime input.
+    first_log_ns: Option<u64>,
+    /// Log time of the last runtime input released.
+    last_log_ns: u64,
+    /// Inputs due after this loop time are not replayed.
+    until_ns: Option<u64>,
+    pose: VecDeque<PoseFrame>,
+    scan: VecDeque<Box<ScanFrame>>,
+    persons: VecDeque<Box<PersonsFrame>>,
+    objects: VecDeque<Box<ObjectsFrame>>,
+    odom: VecDeque<Odometry>,
+    results: VecDeque<HriResult>,
+    released: u64,
+}
+
+impl<R: Read> RecordedInputs<R> {
+    /// Reads up to the first runtime input of `reader`; fails on a damaged file (in strict
+    /// mode) or one without any runtime input.
+    pub fn new(reader: RecordingReader<R>) -> anyhow::Result<Self> {
+        let mut inputs = Self {
+            reader,
+            next: None,
+            first_log_ns: None,
+            last_log_ns: 0,
+            until_ns: None,
+            pose: VecDeque::new(),
+            scan: VecDeque::new(),
+            persons: VecDeque::new(),
+            objects: VecDeque::new(),
+            odom: VecDeque::new(),
+            results: VecDeque::new(),
+            released: 0,
+        };
+        inputs.read_next()?;
+        let first =
+            inputs.next.as_ref().map(|message| message.log_time_ns).context(
+                "the recording has no runtime input (persons, scan, pose, objects, odom, hri/result)",
+            )?;
+        inputs.first_log_ns = Some(first);
+        Ok(inputs)
+    }
+
+    /// Replays only the inputs logged in the first `seconds` of the recording.
+    pub fn limit_to(&mut self, seconds: f64) {
+        self.until_ns = Some(self.start_ns() + (seconds * 1e9) as u64);
+    }
+
+    /// Log time of the first runtime input: where the replay clock starts.
+    pub fn start_ns(&self) -> u64 {
+        self.first_log_ns.unwrap_or(0)
+    }
+
+    /// Log time of the last input released so far.
+    pub fn last_log_ns(&self) -> u64 {
+        self.last_log_ns
+    }
+
+    /// Frames released to the loop so far.
+    pub fn released(&self) -> u64 {
+        self.released
+    }
+
+    /// In salvage mode, the damage that ended the recording early.
+    pub fn damage(&self) -> Option<String> {
+        self.reader.damage().map(ToString::to_string)
+    }
+
+    fn read_next(&mut self) -> anyhow::Result<()> {
+        self.next = None;
+        for message in self.reader.by_ref() {
+            let message = message?;
+            if is_runtime_input(message.topic) {
+                self.next = Some(message);
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    fn queues_empty(&self) -> bool {
+        self.pose.is_empty()
+            && self.scan.is_empty()
+            && self.persons.is_empty()
+            && self.objects.is_empty()
+            && self.odom.is_empty()
+            && self.results.is_empty()
+    }
+}
+
+impl<R: Read> LoopInputs for RecordedInputs<R> {
+    fn advance_to(&mut self, now_ns: u64) -> anyhow::Result<bool> {
+        let mut released_any = false;
+        while let Some(message) = &self.next {
+            if message.log_time_ns > now_ns || self.until_ns.is_some_and(|until| message.log_time_ns > until)
+            {
+                break;
+            }
+            let Some(message) = self.next.take() else {
+                break;
+            };
+            self.last_log_ns = message.log_time_ns;
+            self.released += 1;
+            released_any = true;
+            match message.payload {
+                Payload::Pose(frame) => self.pose.push_back(frame),
+                Payload::Scan(frame) => self.scan.push_back(frame),
+                Payload::Persons(frame) => self.persons.push_back(frame),
+                Payload::Objects(frame) => self.objects.push_back(frame),
+                Payload::Odometry(frame) => self.odom.push_back(frame),
+                Payload::HriResult(frame) => self.results.push_back(frame),
+                _ => {}
+            }
+            self.read_next()?;
+        }
+        let more_to_come = self
+            .next
+            .as_ref()
+            .is_some_and(|message| self.until_ns.is_none_or(|until| message.log_time_ns <= until));
+        // The tick after the last frames were released still runs, to take them.
+        Ok(released_any || more_to_come || !self.queues_empty())
+    }
+
+    fn drain_pose(&mut self, visit: &mut dyn FnMut(&PoseFrame)) -> Result<usize, IpcError> {
+        Ok(drain_queue(&mut self.pose, |frame| visit(frame)))
+    }
+    fn drain_scan(&mut self, visit: &mut dyn FnMut(&ScanFrame)) -> Result<usize, IpcError> {
+        Ok(drain_queue(&mut self.scan, |frame| visit(frame)))
+    }
+    fn drain_persons(&mut self, visit: &mut dyn FnMut(&PersonsFrame)) -> Result<usize, IpcError> {
+        Ok(drain_queue(&mut self.persons, |frame| visit(frame)))
+    }
+    fn drain_objects(&mut self, visit: &mut dyn FnMut(&ObjectsFrame)) -> Result<usize, IpcError> {
+        Ok(drain_queue(&mut self.objects, |frame| visit(frame)))
+    }
+    fn drain_odom(&mut self, visit: &mut dyn FnMut(&Odometry)) -> Result<usize, IpcError> {
+        Ok(drain_queue(&mut self.odom, |frame| visit(frame)))
+    }
+    fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError> {
+        Ok(drain_queue(&mut self.results, |frame| visit(frame)))
+    }
+}
+
+fn drain_queue<T>(queue: &mut VecDeque<T>, mut visit: impl FnMut(&T)) -> usize {
+    let count = queue.len();
+    for frame in queue.drain(..) {
+        visit(&frame);
+    }
+    count
+}
+
+/// The loop's commands, written to an MCAP file (or counted only), numbered like a publisher
+/// numbers them, with log time = stamp = loop time.
+pub struct RecordedOutputs {
+    writer: Option<RecordingWriter<BufWriter<File>>>,
+    seq: [u64; 3],
+    /// `base/cmd_vel` frames produced.
+    pub commands: u64,
+}
+
+impl RecordedOutputs {
+    /// Outputs written to `path`, or only counted when `None`.
+    pub fn new(path: Option<&Path>) -> anyhow::Result<Self> {
+        let writer = path
+            .map(|path| {
+                RecordingWriter::create(path, WriterOptions::default())
+                    .with_context(|| format!("creating {}", path.display()))
+            })
+            .transpose()?;
+        Ok(Self {
+            writer,
+            seq: [0; 3],
+            commands: 0,
+        })
+    }
+
+    /// Closes the file.
+    pub fn finish(self) -> anyhow::Result<()> {
+        if let Some(writer) = self.writer {
+            writer.finish()?;
+        }
+        Ok(())
+    }
+
+    fn write<M: perception_bridge::recording::WireMessage + crate::ipc::Stamped>(
+        &mut self,
+        index: usize,
+        mut frame: M,
+    ) -> anyhow::Result<()> {
+        self.seq[index] += 1;
+        frame.header_mut().seq = self.seq[index];
+        if let Some(writer) = &mut self.writer {
+            let stamp = crate::ipc::Stamped::header(&frame).stamp_ns;
+            writer.write(&frame, stamp).context("writing the commands")?;
+        }
+        Ok(())
+    }
+}
+
+impl LoopOutputs for RecordedOutputs {
+    fn cmd_vel(&mut self, command: CmdVel) -> anyhow::Result<()> {
+        self.commands += 1;
+        self.write(0, command)
+    }
+    fn gaze(&mut self, gaze: Gaze) -> anyhow::Result<()> {
+        self.write(1, gaze)
+    }
+    fn hri_request(&mut self, request: HriRequest) -> anyhow::Result<()> {
+        self.write(2, request)
+    }
+    fn status(&mut self, _status: RuntimeStatus) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
+
+/// How to replay.
+#[derive(Debug, Clone, Copy)]
+pub struct ReplayOptions<'a> {
+    /// Virtual (deterministic) or real-time pacing.
+    pub pace: ReplayPace,
+    /// Strict, or salvage the valid prefix of a damaged file.
+    pub mode: ReadMode,
+    /// Where to write the commands produced.
+    pub out_commands: Option<&'a Path>,
+    /// Replay only the first this many seconds of the recording.
+    pub duration_s: Option<f64>,
+}
+
+/// What a replay did.
+pub struct Replayed {
+    /// The loop after its last tick: statistics and report.
+    pub control: ControlLoop,
+    /// Input frames replayed.
+    pub frames: u64,
+    /// `base/cmd_vel` frames produced.
+    pub commands: u64,
+    /// Recording time covered: from the first to the last input replayed, nanoseconds.
+    pub recording_ns: u64,
+    /// Wall-clock time the replay took, nanoseconds.
+    pub wall_ns: u64,
+    /// Damage that ended a salvaged recording early.
+    pub damage: Option<String>,
+}
+
+/// Replays `recording` through a control loop for `config` and the scenario `template`.
+pub fn replay(
+    config: &RuntimeConfig,
+    template: &World,
+    knowledge: Arc<Knowledge>,
+    recording: &Path,
+    options: ReplayOptions<'_>,
+) -> anyhow::Result<Replayed> {
+    let reader = RecordingReader::open(recording, options.mode)
+        .with_context(|| format!("{}: opening the recording", recording.display()))?;
+    let mut inputs = RecordedInputs::new(reader).with_context(|| format!("{}", recording.display()))?;
+    if let Some(seconds) = options.duration_s {
+        inputs.limit_to(seconds);
+    }
+    let mut outputs = RecordedOutputs::new(options.out_commands)?;
+    let started = os::monotonic_ns();
+    let period_ns = (1e9 / config.control.rate_hz) as u64;
+    let start = match recorded_loop_start(recording, options.mode, period_ns)? {
+        Some(start) => start,
+        None => inputs.start_ns(),
+    };
+    let mut control;
+    match options.pace {
+        ReplayPace::Virtual => {
+            let mut clock = VirtualClock::starting_at(start);
+            let mut planner = InlinePlanner::new(template.clone(), knowledge.clone());
+            control = ControlLoop::new(config, template, knowledge, clock.now_ns());
+            control
+                .run(&mut clock, &mut inputs, &mut outputs, &mut planner)
+                .with_context(|| format!("{}", recording.display()))?;
+        }
+        ReplayPace::Realtime => {
+            let mut clock = PacedClock::starting_at(start);
+            let mut worker = WorkerHandle::spawn(template.clone(), knowledge.clone())?;
+            control = ControlLoop::new(config, template, knowledge, clock.now_ns());
+            control
+                .run(&mut clock, &mut inputs, &mut outputs, &mut worker)
+                .with_context(|| format!("{}", recording.display()))?;
+        }
+    }
+    let wall_ns = os::monotonic_ns() - started;
+    let commands = outputs.commands;
+    outputs.finish()?;
+    Ok(Replayed {
+        control,
+        frames: inputs.released(),
+        commands,
+        recording_ns: inputs.last_log_ns().saturating_sub(start),
+        wall_ns,
+        damage: inputs.damage(),
+    })
+}
+
+/// Where the recorded runtime's loop started: one period before its first `base/cmd_vel`
+/// stamp (the loop stamps a command with its wake time), if the recording has commands.
+fn recorded_loop_start(recording: &Path, mode: ReadMode, period_ns: u64) -> anyhow::Result<Option<u64>> {
+    let reader = RecordingReader::open(recording, mode)
+        .with_context(|| format!("{}: opening the recording", recording.display()))?;
+    for message in reader {
+        let message = message.with_context(|| format!("{}", recording.display()))?;
+        if let Payload::CmdVel(command) = message.payload {
+            return Ok(Some(command.header.stamp_ns.saturating_sub(period_ns)));
+        }
+    }
+    Ok(None)
+}
+
+/// `astron run --replay`: replays, logs how fast, writes the report; returns whether the task
+/// was done.
+pub fn run(args: &RunArgs, recording: &Path) -> anyhow::Result<bool> {
+    let (config, template, knowledge) = onboard::load(&args.config)?;
+    os::install_termination_handler();
+    if args.pace == ReplayPace::Realtime {
+        onboard::apply_realtime_settings(&config);
+    }
+    let mode = if args.salvage {
+        ReadMode::Salvage
+    } else {
+        ReadMode::Strict
+    };
+    let replayed = replay(
+        &config,
+        &template,
+        knowledge,
+        recording,
+        ReplayOptions {
+            pace: args.pace,
+            mode,
+            out_commands: args.out_commands.as_deref(),
+            duration_s: None,
+        },
+    )?;
+    if let Some(damage) = &replayed.damage {
+        eprintln!("runtime: {}: stopped at damage: {damage}", recording.display());
+    }
+    eprintln!(
+        "runtime: replayed {} frame(s), {:.2} s of recording in {:.3} s ({:.0}× real time), {} command(s)",
+        replayed.frames,
+        replayed.recording_ns as f64 * 1e-9,
+        replayed.wall_ns as f64 * 1e-9,
+        replayed.recording_ns as f64 / replayed.wall_ns.max(1) as f64,
+        replayed.commands
+    );
+    replayed.control.finish(args.report.as_deref())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use perception_bridge::wire::Header;
+    use std::io::Cursor;
+
+    #[test]
+    fn inputs_are_released_by_log_time_and_outputs_of_the_recording_are_not() {
+        let mut writer = RecordingWriter::new(Cursor::new(Vec::new()), WriterOptions::default()).unwrap();
+        for (index, log) in [10u64, 20, 30].into_iter().enumerate() {
+            let pose = PoseFrame {
+                header: Header {
+                    stamp_ns: log - 1,
+                    seq: index as u64 + 1,
+                },
+                x: index as f64,
+                ..PoseFrame::default()
+            };
+            writer.write(&pose, log).unwrap();
+            writer.write(&CmdVel::default(), log).unwrap();
+        }
+        let bytes = writer.finish().unwrap().into_inner();
+        let mut inputs = RecordedInputs::new(RecordingReader::from_bytes(&bytes, ReadMode::Strict)).unwrap();
+        assert_eq!(inputs.start_ns(), 10);
+        let mut seen = Vec::new();
+        let mut take = |inputs: &mut RecordedInputs<&[u8]>, now| {
+            let more = inputs.advance_to(now).unwrap();
+            inputs.drain_pose(&mut |pose| seen.push((now, pose.x))).unwrap();
+            more
+        };
+        assert!(take(&mut inputs, 15));
+        assert!(take(&mut inputs, 30));
+        // Nothing left to release: the loop ends.
+        assert!(!take(&mut inputs, 45));
+        assert_eq!(seen, [(15, 0.0), (30, 1.0), (30, 2.0)]);
+        assert_eq!(inputs.released(), 3);
+    }
+}
