@@ -252,6 +252,11 @@ impl RuntimeConfig {
 
 /// Reads a base-driver configuration file (same rules as [`RuntimeConfig::load`]).
 pub fn load_base_driver_config(path: &Path) -> Result<BaseDriverConfig, ConfigError> {
+    load_toml(path)
+}
+
+/// Reads a TOML file into `T`; errors name the file, the position and the field.
+pub fn load_toml<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, ConfigError> {
     let text = std::fs::read_to_string(path).map_err(|error| ConfigError {
         file: path.display().to_string(),
         line: 0,

@@ -6,6 +6,8 @@
 
 /// `astron base-driver`: watchdog, limits, simulated wheels.
 pub mod base_driver;
+/// `astron bench latency`: the loop against a recording, histograms against budgets.
+pub mod bench;
 /// The loop's clock: monotonic, virtual (deterministic replay) or paced (real-time replay).
 pub mod clock;
 /// Runtime configuration files.

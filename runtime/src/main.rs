@@ -46,6 +46,8 @@ enum Command {
     Replay(runtime::recorder::ReplayArgs),
     /// Recording → JSON-encoded MCAP for general viewers.
     Export(runtime::recorder::ExportArgs),
+    /// Measurements against budgets (exit 2 when a budget is missed).
+    Bench(runtime::bench::BenchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -124,6 +126,7 @@ fn main() -> ExitCode {
         Command::Record(args) => runtime::recorder::record(&args).map(|()| Outcome::Reached),
         Command::Replay(args) => runtime::recorder::replay(&args).map(|()| Outcome::Reached),
         Command::Export(args) => runtime::recorder::export(&args).map(|()| Outcome::Reached),
+        Command::Bench(args) => runtime::bench::run(&args).map(done_or_unreachable),
     };
     match result {
         Ok(Outcome::Reached) => ExitCode::SUCCESS,

@@ -248,3 +248,20 @@ mod fixture {
         assert!(quantile(&dvx, 0.99) <= 0.1 && quantile(&dwz, 0.99) <= 0.3);
     }
 }
+
+mod latency {
+    use super::*;
+    use runtime::bench::{check, measure, report, BudgetProfile, LatencyBudgets};
+
+    #[test]
+    fn latency_of_the_loop_against_the_fixture_stays_within_the_ci_budgets() {
+        let budgets = LatencyBudgets::load(&root().join("fixtures/config/latency-budgets.toml")).unwrap();
+        let budget = budgets.profile(BudgetProfile::Ci);
+        let run = measure(&fixture_config(), &fixture_recording(), budget).unwrap();
+        let misses = check(&run.stats, budget);
+        eprint!("{}", report(&run, BudgetProfile::Ci, budget, &misses));
+        // A loop that ran at all: one tick per period of the replayed time.
+        assert!(run.stats.ticks as f64 >= budget.duration_s * 20.0 * 0.9);
+        assert!(misses.is_empty(), "{misses:?}");
+    }
+}
