@@ -8,6 +8,12 @@
 //!   scaled by `--speed`, or with `--max` as fast as it can. By default only what the runtime
 //!   consumes is replayed (persons, scan, pose, objects, odometry, HRI results), so the
 //!   runtime under test produces its own commands; `--all-topics` replays everything.
+//!   `--max` is not lock-step: it does not wait for a consumer, so a subscriber that polls at
+//!   its own rate sees at most its buffer (8 samples per topic) of what was published since
+//!   its last poll, the oldest dropped. Lock-step replay through the runtime is
+//!   `astron run --replay IN.mcap` ([`crate::replay_mode`]): the runtime reads the file itself
+//!   and takes every frame in the tick its log time falls in, so nothing is dropped and no
+//!   handshake over the topics is needed.
 //! - **export** writes a JSON-encoded MCAP with JSON schemas for general viewers.
 
 use std::path::PathBuf;
@@ -49,7 +55,8 @@ pub struct ReplayArgs {
     /// Time scale: 2 replays twice as fast.
     #[arg(long, default_value_t = 1.0, conflicts_with = "max")]
     pub speed: f64,
-    /// As fast as possible, no pacing.
+    /// As fast as possible, no pacing and no lock-step (for lock-step replay through the
+    /// runtime, use `astron run --replay`).
     #[arg(long)]
     pub max: bool,
     /// Replay the valid prefix of a damaged file instead of refusing it.
@@ -130,12 +137,17 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     }
     let stats = writer.stats();
     writer.finish()?;
+    let seconds = (os::monotonic_ns() - start) as f64 * 1e-9;
+    let cpu_seconds = os::process_cpu_ns() as f64 * 1e-9;
     eprintln!(
-        "record: {} message(s) in {} chunk(s), {} refused, {}",
+        "record: {} message(s) in {} chunk(s), {} refused, {}; cpu {:.2} s in {:.1} s ({:.1} % of a core)",
         stats.messages,
         stats.chunks,
         refused,
-        args.output.display()
+        args.output.display(),
+        cpu_seconds,
+        seconds,
+        100.0 * cpu_seconds / seconds.max(1e-9)
     );
     Ok(())
 }
@@ -219,6 +231,7 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
     let mut reader = reader;
     let start = os::monotonic_ns();
     let mut first_log: Option<u64> = None;
+    let mut last_log = 0u64;
     let mut published = 0u64;
     for message in reader.by_ref() {
         if os::termination_requested() {
@@ -229,6 +242,7 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
             continue;
         }
         let first = *first_log.get_or_insert(message.log_time_ns);
+        last_log = message.log_time_ns;
         if !args.max {
             let offset = ((message.log_time_ns - first) as f64 / args.speed) as u64;
             os::sleep_until_ns(start + offset);
@@ -240,7 +254,12 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
         eprintln!("replay: {}: stopped at damage: {damage}", args.input.display());
     }
     let seconds = (os::monotonic_ns() - start) as f64 * 1e-9;
-    eprintln!("replay: {published} message(s) in {seconds:.2} s");
+    let recorded = last_log.saturating_sub(first_log.unwrap_or(last_log)) as f64 * 1e-9;
+    eprintln!(
+        "replay: {published} message(s), {recorded:.2} s of recording in {:.1} ms ({:.0}× real time)",
+        seconds * 1e3,
+        recorded / seconds.max(1e-9)
+    );
     Ok(())
 }
 

@@ -53,6 +53,15 @@ pub struct DemoArgs {
     /// Seconds the simulated executive takes per action.
     #[arg(long, default_value_t = 1.0)]
     pub action_delay: f64,
+    /// Simulated laser rate, Hz.
+    #[arg(long, default_value_t = 20.0)]
+    pub scan_hz: f64,
+    /// Simulated person recognition rate, Hz.
+    #[arg(long, default_value_t = 5.0)]
+    pub persons_hz: f64,
+    /// Do not start the recorder (no `run.mcap`), to measure what recording costs.
+    #[arg(long)]
+    pub no_record: bool,
 }
 
 /// The bundled café scenario.
@@ -154,6 +163,10 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
         robot.clone(),
         "--action-delay".to_string(),
         args.action_delay.to_string(),
+        "--scan-hz".to_string(),
+        args.scan_hz.to_string(),
+        "--persons-hz".to_string(),
+        args.persons_hz.to_string(),
     ];
     for label in &args.fail_actions {
         sim_arguments.extend(["--fail-action".to_string(), label.clone()]);
@@ -205,6 +218,9 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
             restarts: 0,
         },
     ];
+    if args.no_record {
+        children.retain(|child| child.name != "recorder");
+    }
     for child in &mut children {
         child.start(&executable)?;
     }
