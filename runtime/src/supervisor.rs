@@ -295,10 +295,14 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
     let executed = std::fs::read_to_string(&report_path).unwrap_or_default();
     let svg = render_run(&world, &trajectory, &executed);
     std::fs::write(out.join("run.svg"), svg)?;
+    let recording = if args.no_record {
+        String::new()
+    } else {
+        format!("{}, ", out.join("run.mcap").display())
+    };
     eprintln!(
-        "demo: wrote {}, {} and {}",
+        "demo: wrote {}, {recording}and {}",
         out.join("run.svg").display(),
-        out.join("run.mcap").display(),
         report_path.display()
     );
     outcome?;

@@ -9,6 +9,8 @@
 //!   tick of the recorded run, and at least three quarters of the commands bit-identical to
 //!   the recorded ones, the rest close (open loop: fixtures/recordings/README.md says what
 //!   can and cannot match);
+//! - `damaged_*`: a truncated recording: the error names the byte offset, `--salvage` replays
+//!   the valid prefix;
 //! - `latency_*`: the loop at real-time pace against the fixture's frames, its histograms held
 //!   to the loose budgets of fixtures/config/latency-budgets.toml (`[ci]`).
 //!
@@ -263,5 +265,47 @@ mod latency {
         // A loop that ran at all: one tick per period of the replayed time.
         assert!(run.stats.ticks as f64 >= budget.duration_s * 20.0 * 0.9);
         assert!(misses.is_empty(), "{misses:?}");
+    }
+}
+
+mod damaged {
+    use super::*;
+
+    fn run_replay(recording: &Path, salvage: bool) -> std::process::Output {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_astron"));
+        command
+            .arg("run")
+            .arg("--config")
+            .arg(fixture_config())
+            .arg("--replay")
+            .arg(recording);
+        if salvage {
+            command.arg("--salvage");
+        }
+        command.output().unwrap()
+    }
+
+    #[test]
+    fn damaged_recording_fails_with_the_byte_offset_and_salvage_replays_the_valid_prefix() {
+        let bytes = std::fs::read(fixture_recording()).unwrap();
+        let cut = temp_path("cut");
+        std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+
+        let strict = run_replay(&cut, false);
+        let message = String::from_utf8_lossy(&strict.stderr);
+        assert_eq!(strict.status.code(), Some(1), "{message}");
+        assert!(
+            message.contains("byte ") && message.contains("truncated"),
+            "{message}"
+        );
+        assert!(!message.contains("panicked"), "{message}");
+
+        // Half the run: the task is not done (exit 2), but the valid prefix was replayed.
+        let salvaged = run_replay(&cut, true);
+        let message = String::from_utf8_lossy(&salvaged.stderr);
+        let _ = std::fs::remove_file(&cut);
+        assert_eq!(salvaged.status.code(), Some(2), "{message}");
+        assert!(message.contains("stopped at damage"), "{message}");
+        assert!(message.contains("step 0: movement"), "{message}");
     }
 }
