@@ -96,6 +96,20 @@ pub fn set_realtime_priority(priority: i32) -> Result<(), OsError> {
     }
 }
 
+/// Puts the calling thread under `SCHED_OTHER` (priority 0). A thread inherits the policy of
+/// the thread that created it, so a helper started by a real-time loop thread calls this to
+/// not compete with the loop at its priority. Lowering is always permitted.
+pub fn set_normal_scheduling() -> Result<(), OsError> {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: `param` is a valid sched_param; pthread_self() is the calling thread.
+    let result = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_OTHER, &param) };
+    if result == 0 {
+        Ok(())
+    } else {
+        Err(OsError { errno: result })
+    }
+}
+
 /// The calling thread's scheduling policy, as a name.
 pub fn scheduling_policy() -> &'static str {
     // SAFETY: sched_getscheduler(0) only reads the calling thread's policy.
@@ -199,5 +213,17 @@ mod tests {
         assert!(monotonic_ns() > start);
         // A past deadline returns at once (no wait for a full period).
         sleep_until_ns(start);
+    }
+
+    #[test]
+    fn a_thread_can_always_return_to_normal_scheduling() {
+        std::thread::spawn(|| {
+            // Whether or not real-time priority is granted here, lowering works.
+            let _ = set_realtime_priority(10);
+            assert_eq!(set_normal_scheduling(), Ok(()));
+            assert_eq!(scheduling_policy(), "SCHED_OTHER");
+        })
+        .join()
+        .unwrap();
     }
 }

@@ -88,6 +88,10 @@ impl WorkerHandle {
         let thread = std::thread::Builder::new()
             .name("astron-worker".to_string())
             .spawn(move || {
+                // Started by the loop thread, the worker would inherit its SCHED_FIFO priority
+                // and plan for tens of milliseconds at it; it runs as a normal thread instead,
+                // so the loop preempts it.
+                let _ = crate::os::set_normal_scheduling();
                 while let Ok(request) = inbox.recv() {
                     let response = plan(&template, &knowledge, &request);
                     // Latest wins: drop an answer the loop has not taken yet.
