@@ -6,6 +6,10 @@
 
 /// `astron base-driver`: watchdog, limits, simulated wheels.
 pub mod base_driver;
+/// `astron bench latency`: the loop against a recording, histograms against budgets.
+pub mod bench;
+/// The loop's clock: monotonic, virtual (deterministic replay) or paced (real-time replay).
+pub mod clock;
 /// Runtime configuration files.
 pub mod config;
 /// The plan executor of the control loop.
@@ -20,6 +24,8 @@ pub mod onboard;
 pub mod os;
 /// `astron record`, `replay`, `export`.
 pub mod recorder;
+/// `astron run --replay`: the runtime against a recording.
+pub mod replay_mode;
 /// Closed-loop simulation: unicycle base, ray-cast laser, unknown obstacles, re-planning.
 pub mod sim;
 /// `astron sim-world`: the simulated world process.
