@@ -185,12 +185,7 @@ fn parse_toml<T: for<'de> Deserialize<'de>>(text: &str, path: &Path) -> Result<T
 impl RuntimeConfig {
     /// Reads and validates `path`; the scenario path becomes absolute (relative to the file).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|error| ConfigError {
-            file: path.display().to_string(),
-            line: 0,
-            column: 0,
-            message: error.to_string(),
-        })?;
+        let text = read_text(path)?;
         let mut config: RuntimeConfig = parse_toml(&text, path)?;
         if config.scenario.is_relative() {
             let folder = path.parent().unwrap_or(Path::new("."));
@@ -257,13 +252,17 @@ pub fn load_base_driver_config(path: &Path) -> Result<BaseDriverConfig, ConfigEr
 
 /// Reads a TOML file into `T`; errors name the file, the position and the field.
 pub fn load_toml<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|error| ConfigError {
+    parse_toml(&read_text(path)?, path)
+}
+
+/// The file's text; an I/O error names the file.
+fn read_text(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|error| ConfigError {
         file: path.display().to_string(),
         line: 0,
         column: 0,
         message: error.to_string(),
-    })?;
-    parse_toml(&text, path)
+    })
 }
 
 #[cfg(test)]

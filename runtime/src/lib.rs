@@ -34,3 +34,16 @@ pub mod simulator;
 pub mod supervisor;
 /// The action-graph worker thread.
 pub mod worker;
+
+/// Fixtures shared by the unit tests of several modules.
+#[cfg(test)]
+pub(crate) mod test_support {
+    /// The café of ASTRON experiment 2 (`fixtures/scenarios/astron-exp2.json`).
+    pub fn exp2() -> planner::world::World {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../fixtures/scenarios/astron-exp2.json"
+        );
+        planner::scenario::load_scenario(std::path::Path::new(path)).unwrap()
+    }
+}

@@ -327,15 +327,8 @@ pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::exp2;
     use perception_bridge::wire::WireName;
-
-    fn exp2() -> World {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../fixtures/scenarios/astron-exp2.json"
-        );
-        planner::scenario::load_scenario(std::path::Path::new(path)).unwrap()
-    }
 
     fn request(label: &str, target: &str) -> HriRequest {
         HriRequest {

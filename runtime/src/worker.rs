@@ -244,16 +244,9 @@ pub fn plan(template: &World, knowledge: &Knowledge, request: &PlanRequest) -> P
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::exp2;
     use perception_bridge::convert::objects_frame;
     use perception_bridge::wire::Header;
-
-    fn exp2() -> World {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../fixtures/scenarios/astron-exp2.json"
-        );
-        planner::scenario::load_scenario(std::path::Path::new(path)).unwrap()
-    }
 
     fn request(world: &World, id: u64) -> PlanRequest {
         let pose = world.robot.pose;
