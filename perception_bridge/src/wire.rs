@@ -315,6 +315,10 @@ impl ScanFrame {
             });
         }
         let count = count(self.count, MAX_RANGES, "scan.count")?;
+        if count == 0 {
+            // A laser that sees nothing must not read as a free world.
+            return Err(WireError::OutOfRange { field: "scan.count" });
+        }
         let ranges = &self.ranges[..count];
         for &range in ranges {
             if range.is_nan() || range == f32::NEG_INFINITY {
@@ -758,6 +762,12 @@ mod tests {
         scan.angle_increment = 0.0;
         assert_eq!(scan.validated().unwrap_err().field(), "scan.angle_increment");
         scan.angle_increment = 0.01;
+        scan.count = 0;
+        assert_eq!(
+            scan.validated().unwrap_err().field(),
+            "scan.count",
+            "a scan of no beams is no free world"
+        );
         scan.count = MAX_RANGES as u32 + 1;
         assert_eq!(scan.validated().unwrap_err().field(), "scan.count");
     }

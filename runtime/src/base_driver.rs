@@ -140,7 +140,10 @@ impl BaseDriver {
 
     /// Takes a command received at `now_ns`; a non-finite one is rejected and counted.
     pub fn receive(&mut self, command: &CmdVel, now_ns: u64) {
-        if command.validated().is_ok() {
+        // A stamp from the future (a replayed recording's clock) would pass the age check
+        // until this clock caught up: refused like a non-finite one.
+        let from_future = command.header.stamp_ns > now_ns + 50_000_000;
+        if command.validated().is_ok() && !from_future {
             self.last_command = Some((now_ns, *command));
         } else {
             self.rejected += 1;
@@ -339,6 +342,10 @@ mod tests {
         assert_eq!(driver.step(now + 20 * MS, 0.02), CommandState::Stale);
         driver.receive(&command(now, f64::NAN), now);
         assert_eq!(driver.rejected(), 1);
+        // Stamped an hour ahead (a recording's clock): refused, it would never go stale.
+        driver.receive(&command(now + 3_600_000 * MS, 0.4), now);
+        assert_eq!(driver.rejected(), 2);
+        assert_eq!(driver.step(now + 40 * MS, 0.02), CommandState::Stale);
         assert_eq!(driver.velocity(), VelocityCommand::ZERO);
     }
 

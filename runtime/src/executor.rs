@@ -277,7 +277,9 @@ impl Executor {
             pending: None,
             state: ExecutorState::WaitingForPlan,
             awaiting: None,
-            next_request_id: 1,
+            // Unique per run, so a result for a request of an earlier run of the runtime (the
+            // executive may still hold one after a restart) never matches.
+            next_request_id: (u64::from(std::process::id()) << 32) | 1,
             failed: [WireName::EMPTY; MAX_EXCLUDED],
             failed_count: 0,
             min_response_id: 0,
@@ -292,6 +294,11 @@ impl Executor {
     /// The state.
     pub fn state(&self) -> ExecutorState {
         self.state
+    }
+
+    /// The id of the HRI request whose result is awaited.
+    pub fn awaited_request_id(&self) -> Option<u64> {
+        self.awaiting.map(|awaiting| awaiting.request.request_id)
     }
 
     /// Action labels that failed in this run (for the next planning request).
@@ -372,7 +379,7 @@ impl Executor {
     pub fn tick(&mut self, input: &TickInput<'_>) -> TickOutput {
         let mut output = TickOutput::IDLE;
         if let Some(result) = input.hri_result {
-            self.on_result(&result, &mut output);
+            self.on_result(&result, input.pose_map_robot, &mut output);
         }
         if let Some(awaiting) = self.awaiting {
             if input.now_ns > awaiting.deadline_ns {
@@ -381,7 +388,7 @@ impl Executor {
             }
         }
         if self.awaiting.is_none() {
-            if let Some(response) = self.pending.take() {
+            if let Some(response) = self.pending.take().filter(|r| r.id >= self.min_response_id) {
                 self.install(response);
             }
         }
@@ -423,8 +430,12 @@ impl Executor {
                     self.path.clear();
                     self.path.extend(path.iter().map(|p| Vec2::new(p.x, p.y)));
                     if self.follower.set_path(&self.path, None).is_err() {
-                        plan.index += 1;
+                        // Never skip a movement: the next step may be an action that must run
+                        // where this one ends. Hold still and ask for a new plan.
                         plan.started = false;
+                        output.replan = true;
+                        output.push(ExecutorEvent::Stuck);
+                        self.sent = VelocityCommand::ZERO;
                         return output;
                     }
                 }
@@ -599,7 +610,7 @@ impl Executor {
         }
     }
 
-    fn on_result(&mut self, result: &HriResult, output: &mut TickOutput) {
+    fn on_result(&mut self, result: &HriResult, pose: Pose2, output: &mut TickOutput) {
         let Some(awaiting) = self.awaiting else {
             return;
         };
@@ -608,6 +619,9 @@ impl Executor {
         }
         self.awaiting = None;
         if result.outcome == outcome::SUCCEEDED {
+            // A plan parked during the action was made before its effect: the new semantic map
+            // the effect brings asks for a fresh one.
+            self.pending = None;
             if let Some(plan) = self.plan.as_mut() {
                 plan.index += 1;
                 plan.started = false;
@@ -617,22 +631,13 @@ impl Executor {
                 target: awaiting.request.target,
             });
         } else {
-            // The position is only needed for the join; the last commanded pose is close.
-            let pose = self.last_pose();
             self.fail(&awaiting.request, false, pose, output);
         }
     }
 
-    fn last_pose(&self) -> Pose2 {
-        let plan = self.plan.as_ref();
-        let at = plan.and_then(|plan| match plan.steps.get(plan.index) {
-            Some(PlanStep::Action { at, .. }) => Some(*at),
-            _ => None,
-        });
-        at.map_or(Pose2::new(0.0, 0.0, 0.0), |at| Pose2::new(at.x, at.y, 0.0))
-    }
-
     fn fail(&mut self, request: &HriRequest, timed_out: bool, pose: Pose2, output: &mut TickOutput) {
+        // A plan that waited for this action's result may use the failed action: dropped.
+        self.pending = None;
         if self.failed_count < MAX_EXCLUDED && !self.failed[..self.failed_count].contains(&request.action) {
             self.failed[self.failed_count] = request.action;
             self.failed_count += 1;

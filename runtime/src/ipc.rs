@@ -106,8 +106,12 @@ const MAX_PUBLISHERS: usize = 4;
 const MAX_SUBSCRIBERS: usize = 8;
 const MAX_NODES: usize = 24;
 const SUBSCRIBER_BUFFER: usize = 8;
-/// A late subscriber gets the last sample (the semantic map is sent on change only).
-const HISTORY: usize = 1;
+/// The semantic map is sent on change only: a late subscriber gets the last one. No other
+/// topic keeps history — a restarted executive must not receive the last `hri/request` again,
+/// nor a restarted base driver an old `cmd_vel`.
+fn history_of(topic: RecordedTopic) -> usize {
+    usize::from(topic == RecordedTopic::Objects)
+}
 
 /// What failed while setting up or using iceoryx2.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -231,7 +235,7 @@ impl Ports {
             .max_publishers(MAX_PUBLISHERS)
             .max_subscribers(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
-            .history_size(HISTORY)
+            .history_size(history_of(T::RECORDED))
             .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
             .enable_safe_overflow(true)
             .open_or_create()

@@ -516,6 +516,26 @@ impl ControlLoop {
         outputs: &mut impl LoopOutputs,
         planner: &mut impl PlanService,
     ) -> anyhow::Result<()> {
+        let result = self.run_ticks(clock, inputs, outputs, planner);
+        // Leave the base standing, on every way out, errors included.
+        let stop = outputs.cmd_vel(CmdVel {
+            header: Header {
+                stamp_ns: clock.now_ns(),
+                seq: 0,
+            },
+            vx: 0.0,
+            wz: 0.0,
+        });
+        result.and(stop)
+    }
+
+    fn run_ticks(
+        &mut self,
+        clock: &mut impl Clock,
+        inputs: &mut impl LoopInputs,
+        outputs: &mut impl LoopOutputs,
+        planner: &mut impl PlanService,
+    ) -> anyhow::Result<()> {
         let period_ns = self.period_ns;
         let spin_ns = self.config.control.spin_us * 1000;
         let mut deadline = self.start;
@@ -553,22 +573,15 @@ impl ControlLoop {
             // 5. Status, once a second.
             if wake >= self.next_status || self.done {
                 self.next_status = wake + os::NANOS_PER_SEC;
-                self.publish_status(wake, outputs)?;
+                // Best effort: a status report that cannot be sent must not end the loop.
+                if let Err(error) = self.publish_status(wake, outputs) {
+                    eprintln!("runtime: status not published: {error:#}");
+                }
             }
             if self.done && self.config.exit_when_done {
                 break;
             }
         }
-
-        // Leave the base standing.
-        outputs.cmd_vel(CmdVel {
-            header: Header {
-                stamp_ns: clock.now_ns(),
-                seq: 0,
-            },
-            vx: 0.0,
-            wz: 0.0,
-        })?;
         Ok(())
     }
 
@@ -589,6 +602,7 @@ impl ControlLoop {
             &mut self.pose_raw,
             |p| p.validated().is_ok(),
             &mut self.rejected[REJECT_POSE],
+            wake,
         )? {
             if let Ok((x, y, yaw)) = self.pose_raw.validated() {
                 self.pose_good = Some((Pose2::new(x, y, yaw), self.pose_raw.header.stamp_ns));
@@ -599,6 +613,7 @@ impl ControlLoop {
             &mut *self.scan_raw,
             |s| s.validated().is_ok(),
             &mut self.rejected[REJECT_SCAN],
+            wake,
         )? {
             *self.scan_good = *self.scan_raw;
             self.scan_good_valid = true;
@@ -608,6 +623,7 @@ impl ControlLoop {
             &mut *self.objects_raw,
             |o| o.validated().is_ok(),
             &mut self.rejected[REJECT_OBJECTS],
+            wake,
         )? {
             *self.objects_good = *self.objects_raw;
             self.have_objects = true;
@@ -618,6 +634,7 @@ impl ControlLoop {
             &mut self.odom_raw,
             |o| o.validated().is_ok(),
             &mut self.rejected[REJECT_ODOM],
+            wake,
         )? {
             // A new publisher numbers from 1 again: the driver was restarted, however quickly
             // (faster than the odometry timeout, which then never trips).
@@ -639,6 +656,9 @@ impl ControlLoop {
             &mut self.rejected,
         );
         inputs.drain_persons(&mut |frame: &PersonsFrame| match frame.validated() {
+            Ok(_) if frame.header.stamp_ns > wake + FUTURE_STAMP_TOLERANCE_NS => {
+                rejected[REJECT_PERSONS] += 1
+            }
             Ok(persons) => {
                 let count = persons.len().min(MAX_TRACKS);
                 for (slot, person) in observations.iter_mut().zip(persons) {
@@ -653,8 +673,12 @@ impl ControlLoop {
             Err(_) => rejected[REJECT_PERSONS] += 1,
         })?;
         let (pending_result, rejected) = (&mut self.pending_result, &mut self.rejected);
+        // Only the result of the request awaited now: a late one for a request that already
+        // timed out must not overwrite it in the same tick.
+        let awaited = self.executor.awaited_request_id();
         inputs.drain_hri_results(&mut |result: &HriResult| match result.validate() {
-            Ok(()) => *pending_result = Some(*result),
+            Ok(()) if Some(result.request_id) == awaited => *pending_result = Some(*result),
+            Ok(()) => {}
             Err(_) => rejected[REJECT_HRI] += 1,
         })?;
 
@@ -913,6 +937,10 @@ impl ControlLoop {
     }
 }
 
+/// How far in the future a frame's stamp may lie and still be taken (clock reads in two
+/// processes of one machine are a few µs apart; 50 ms is generous).
+pub const FUTURE_STAMP_TOLERANCE_NS: u64 = 50_000_000;
+
 /// Drains a topic through `drain`, counting frames `valid` refuses in `rejected`, and copies
 /// the good frame with the newest stamp into `slot` if it is not older than what `slot` holds.
 /// Returns whether `slot` changed. Does not allocate.
@@ -921,10 +949,13 @@ fn take_newest<P: Stamped>(
     slot: &mut P,
     valid: impl Fn(&P) -> bool,
     rejected: &mut u64,
+    now_ns: u64,
 ) -> Result<bool, IpcError> {
     let mut changed = false;
     drain(&mut |frame| {
-        if !valid(frame) {
+        // A stamp from the future (another machine's clock, a recording replayed with its
+        // own stamps) would count as fresh until this clock catches up: rejected.
+        if !valid(frame) || frame.header().stamp_ns > now_ns + FUTURE_STAMP_TOLERANCE_NS {
             *rejected += 1;
         } else if frame.header().stamp_ns >= slot.header().stamp_ns {
             *slot = *frame;
@@ -999,5 +1030,47 @@ fn log_event(event: &ExecutorEvent, executor: &Executor, time: f64, report: &mut
             );
         }
         ExecutorEvent::Done => eprintln!("runtime: t={time:.1}s task done"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose_at(stamp_ns: u64, x: f64) -> PoseFrame {
+        PoseFrame {
+            header: Header { stamp_ns, seq: 0 },
+            x,
+            ..PoseFrame::default()
+        }
+    }
+
+    #[test]
+    fn frames_from_the_future_and_bad_ones_are_counted_and_the_newest_good_one_wins() {
+        let now = 10_000_000_000;
+        let frames = [
+            pose_at(now - 20_000_000, 1.0),
+            pose_at(now + 3_600_000_000_000, 2.0), // a recording's clock, an hour ahead
+            pose_at(now - 10_000_000, 3.0),
+            PoseFrame {
+                y: f64::NAN,
+                ..pose_at(now - 5_000_000, 4.0)
+            },
+        ];
+        let mut slot = PoseFrame::default();
+        let mut rejected = 0;
+        let changed = take_newest(
+            |visit| {
+                frames.iter().for_each(visit);
+                Ok(frames.len())
+            },
+            &mut slot,
+            |p| p.validated().is_ok(),
+            &mut rejected,
+            now,
+        )
+        .unwrap();
+        assert!(changed);
+        assert_eq!((slot.x, rejected), (3.0, 2));
     }
 }

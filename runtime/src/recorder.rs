@@ -65,6 +65,11 @@ pub struct ReplayArgs {
     /// Replay the runtime's own outputs too (commands, gaze, status, HRI requests).
     #[arg(long)]
     pub all_topics: bool,
+    /// Publish the recorded stamps unchanged. By default stamps are moved onto this machine's
+    /// clock (`now at start + (stamp − first log time)`): recorded stamps come from the
+    /// recording machine's monotonic clock and would read as fresh, or as from the future.
+    #[arg(long)]
+    pub keep_stamps: bool,
 }
 
 /// Command-line options of `astron export`.
@@ -213,6 +218,22 @@ pub fn is_runtime_input(topic: RecordedTopic) -> bool {
     )
 }
 
+/// The payload's stamp, to rebase.
+fn payload_stamp(payload: &mut Payload) -> &mut u64 {
+    match payload {
+        Payload::Persons(frame) => &mut frame.header.stamp_ns,
+        Payload::Scan(frame) => &mut frame.header.stamp_ns,
+        Payload::Pose(frame) => &mut frame.header.stamp_ns,
+        Payload::Objects(frame) => &mut frame.header.stamp_ns,
+        Payload::CmdVel(frame) => &mut frame.header.stamp_ns,
+        Payload::Odometry(frame) => &mut frame.header.stamp_ns,
+        Payload::HriRequest(frame) => &mut frame.header.stamp_ns,
+        Payload::HriResult(frame) => &mut frame.header.stamp_ns,
+        Payload::Gaze(frame) => &mut frame.header.stamp_ns,
+        Payload::Status(frame) => &mut frame.header.stamp_ns,
+    }
+}
+
 /// Replays a recording into the topics.
 pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
     if !(args.speed.is_finite() && args.speed > 0.0) {
@@ -247,7 +268,12 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
             let offset = ((message.log_time_ns - first) as f64 / args.speed) as u64;
             os::sleep_until_ns(start + offset);
         }
-        publishers.publish(&message.payload)?;
+        let mut payload = message.payload;
+        if !args.keep_stamps {
+            let stamp = payload_stamp(&mut payload);
+            *stamp = (*stamp).saturating_sub(first).saturating_add(start);
+        }
+        publishers.publish(&payload)?;
         published += 1;
     }
     if let Some(damage) = reader.damage() {

@@ -93,7 +93,18 @@ impl WorkerHandle {
                 // so the loop preempts it.
                 let _ = crate::os::set_normal_scheduling();
                 while let Ok(request) = inbox.recv() {
-                    let response = plan(&template, &knowledge, &request);
+                    // A planner panic must not silently end planning for the rest of the run:
+                    // it becomes a failed plan the executor reports.
+                    let response = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        plan(&template, &knowledge, &request)
+                    }))
+                    .unwrap_or_else(|_| PlanResponse {
+                        id: request.id,
+                        reason: request.reason,
+                        world: template.clone(),
+                        result: Err("the planner panicked".to_string()),
+                        planning_ms: 0.0,
+                    });
                     // Latest wins: drop an answer the loop has not taken yet.
                     let mut response = Some(response);
                     while let Some(value) = response.take() {
