@@ -131,6 +131,89 @@ pub fn shortest_path_with(
     a_star(world, radius, &nodes, EdgeFilter::Tangent)
 }
 
+/// The clearance a [`shortest_path_keeping`] result keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KeptClearance {
+    /// The whole path keeps `radius + margin`.
+    Margin,
+    /// The start or the goal is closer than `radius + margin` to an obstacle: the result is the
+    /// radius-only [`shortest_path`].
+    EndWithinMargin,
+    /// No path keeps the margin along the radius-only path's route (none at all, or only a
+    /// detour through other gaps, see [`shortest_path_keeping`]): the result is the radius-only
+    /// [`shortest_path`].
+    RouteTooNarrow,
+}
+
+/// Extra length, metres, beyond `margin` × the turning allowance that a margin path may have and
+/// still count as the radius path's route; absorbs the polygon resolution.
+const SAME_ROUTE_SLACK: f64 = 0.01;
+
+/// The reference for a planner that keeps a clearance `margin` beyond the robot radius where the
+/// space allows it (the movement graph's [`crate::movement::MovementParams::clearance_margin`]):
+/// the shortest path for a disc of `radius + margin` when it follows the route of the radius-only
+/// [`shortest_path`], otherwise that radius-only path, with which of the two it is.
+///
+/// "Follows the route" is judged by length: inflating the obstacles along one route by `margin`
+/// lengthens the shortest path by about `margin` × its total turning angle. A margin path longer
+/// than the radius path by more than twice that (plus 1 cm) goes another way, round a passage the
+/// robot fits through without the margin; the planner keeps the radius-only route there (centre
+/// line of the passage), so that detour is no reference for it.
+///
+/// This is the simple variant of "the margin where it fits": a route that could keep the margin
+/// everywhere except in one narrow passage, or whose start or goal is within the margin of an
+/// obstacle, falls back to the radius only over its whole length, so for such pairs the reference
+/// is shorter than the true "margin where it fits" optimum and the ratio against it errs towards
+/// the planner looking worse. A margin that is not a non-negative finite number is treated as 0
+/// (the result is then always the radius-only path, as [`KeptClearance::RouteTooNarrow`]).
+/// `None` exactly when [`shortest_path`] gives `None`.
+///
+/// ```
+/// use planner::geometry::{Aabb, CollisionWorld, Point};
+/// use planner::reference::{shortest_path_keeping, KeptClearance};
+/// let room = CollisionWorld::new(
+///     Aabb { min: Point::new(0.0, 0.0), max: Point::new(3.0, 2.0) },
+///     Vec::new(),
+/// );
+/// let (path, kept) =
+///     shortest_path_keeping(&room, Point::new(0.5, 1.0), Point::new(2.5, 1.0), 0.2, 0.03).unwrap();
+/// assert_eq!((path.length, kept), (2.0, KeptClearance::Margin));
+/// ```
+pub fn shortest_path_keeping(
+    world: &CollisionWorld,
+    start: Point,
+    goal: Point,
+    radius: f64,
+    margin: f64,
+) -> Option<(ReferencePath, KeptClearance)> {
+    let tight = shortest_path(world, start, goal, radius)?;
+    let margin = if margin.is_finite() { margin.max(0.0) } else { 0.0 };
+    if margin == 0.0 {
+        return Some((tight, KeptClearance::RouteTooNarrow));
+    }
+    let inflated = radius + margin;
+    if !world.point_free(&start, inflated) || !world.point_free(&goal, inflated) {
+        return Some((tight, KeptClearance::EndWithinMargin));
+    }
+    match shortest_path(world, start, goal, inflated) {
+        Some(path) if path.length <= tight.length + 2.0 * margin * turning(&tight) + SAME_ROUTE_SLACK => {
+            Some((path, KeptClearance::Margin))
+        }
+        _ => Some((tight, KeptClearance::RouteTooNarrow)),
+    }
+}
+
+/// Total turning angle of a path, radians: the sum of the absolute heading changes at its bends.
+fn turning(path: &ReferencePath) -> f64 {
+    path.points
+        .windows(3)
+        .map(|w| {
+            let (a, b) = (w[1] - w[0], w[2] - w[1]);
+            a.perp(&b).atan2(a.dot(&b)).abs()
+        })
+        .sum()
+}
+
 /// The start (node 0), the goal (node 1) and the free vertices of the inflated polygons.
 ///
 /// A vertex within [`pinch_reach`] of another obstacle's inflated outline is *pinched*: it may sit
@@ -594,6 +677,57 @@ mod tests {
         let path = shortest_path(&world, start, goal, ROBOT_RADIUS).unwrap();
         assert!(path.points.len() > 2, "the direct line is blocked");
         assert_path_valid(&world, &path, start, goal, ROBOT_RADIUS);
+    }
+
+    #[test]
+    fn margin_reference_keeps_the_margin_where_it_connects() {
+        let world = furnished_room();
+        let (start, goal) = (Point::new(0.4, 0.4), Point::new(4.5, 3.5));
+        let margin = 0.03;
+        let (path, kept) = shortest_path_keeping(&world, start, goal, ROBOT_RADIUS, margin).unwrap();
+        assert_eq!(kept, KeptClearance::Margin);
+        assert_path_valid(&world, &path, start, goal, ROBOT_RADIUS + margin);
+        let tight = shortest_path(&world, start, goal, ROBOT_RADIUS).unwrap();
+        assert!(path.length >= tight.length - 1e-9);
+    }
+
+    #[test]
+    fn margin_reference_falls_back_to_the_radius_in_a_tight_gap() {
+        // A 0.42 m gap to the border: the 0.4 m robot fits, not with 3 cm on either side.
+        let world = room(4.0, 3.0, vec![rect(0, 2.0, 1.29, 0.0, 0.1, 2.58)]);
+        let (start, goal) = (Point::new(0.5, 1.5), Point::new(3.5, 1.5));
+        let (path, kept) = shortest_path_keeping(&world, start, goal, ROBOT_RADIUS, 0.03).unwrap();
+        assert_eq!(kept, KeptClearance::RouteTooNarrow);
+        assert_eq!(Some(path), shortest_path(&world, start, goal, ROBOT_RADIUS));
+        // A start within the margin of the border falls back too.
+        let open = room(4.0, 3.0, Vec::new());
+        let near_border = Point::new(0.21, 1.5);
+        let (_, kept) = shortest_path_keeping(&open, near_border, goal, ROBOT_RADIUS, 0.03).unwrap();
+        assert_eq!(kept, KeptClearance::EndWithinMargin);
+        assert_eq!(
+            shortest_path_keeping(&open, near_border, goal, ROBOT_RADIUS, f64::NAN)
+                .unwrap()
+                .1,
+            KeptClearance::RouteTooNarrow
+        );
+    }
+
+    #[test]
+    fn margin_reference_falls_back_rather_than_detour_round_a_tight_gap() {
+        // A wall with a 0.42 m gap at the bottom and a wide one at the top: with the margin only
+        // the top gap is open, a detour of about 2 m.
+        let world = room(4.0, 4.0, vec![rect(0, 2.0, 1.71, 0.0, 0.1, 2.58)]);
+        let (start, goal) = (Point::new(1.0, 0.5), Point::new(3.0, 0.5));
+        let wide = shortest_path(&world, start, goal, ROBOT_RADIUS + 0.03).unwrap();
+        let tight = shortest_path(&world, start, goal, ROBOT_RADIUS).unwrap();
+        assert!(
+            wide.length > tight.length + 1.0,
+            "{} vs {}",
+            wide.length,
+            tight.length
+        );
+        let (path, kept) = shortest_path_keeping(&world, start, goal, ROBOT_RADIUS, 0.03).unwrap();
+        assert_eq!((path, kept), (tight, KeptClearance::RouteTooNarrow));
     }
 
     #[test]
