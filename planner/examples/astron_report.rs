@@ -54,7 +54,7 @@ use planner::action_graph::{collision_world, ActionGraphParams, PlanStep};
 use planner::geometry::Point;
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
-use planner::reference::shortest_path;
+use planner::reference::{shortest_path, shortest_path_keeping, KeptClearance};
 use planner::scenario::load_scenario;
 use planner::synthetic::{cafe, wdag_cafe, CafeSpec};
 use planner::world::World;
@@ -102,11 +102,26 @@ fn sizes_and_times(world: &World, runs: usize) -> (usize, usize, usize, usize, f
     )
 }
 
-/// Plan length over reference length for `pairs` random free start/goal pairs of a
-/// navigation-only world; pairs the reference cannot connect are skipped.
-fn path_quality(world: &World, pairs: usize, seed: u64) -> Vec<f64> {
+/// One start/goal pair of the path-quality table.
+#[derive(Clone, Copy)]
+struct PairQuality {
+    start: Point,
+    goal: Point,
+    plan: f64,
+    /// Reference inflated by the robot radius only.
+    radius_reference: f64,
+    /// Reference inflated by radius + clearance margin, or the radius only where that does not
+    /// fit the pair (see `kept` and `shortest_path_keeping`).
+    fair_reference: f64,
+    kept: KeptClearance,
+}
+
+/// Plan length against both references for `pairs` random free start/goal pairs of a
+/// navigation-only world; pairs the radius-only reference cannot connect are skipped.
+fn path_quality(world: &World, pairs: usize, seed: u64) -> Vec<PairQuality> {
     let knowledge = Knowledge::astron();
     let params = ActionGraphParams::default();
+    let margin = params.movement.clearance_margin;
     let collision = collision_world(world, &world.initial_state());
     let radius = world.robot.radius();
     let mut state = seed | 1;
@@ -126,8 +141,8 @@ fn path_quality(world: &World, pairs: usize, seed: u64) -> Vec<f64> {
             return point;
         }
     };
-    let mut ratios = Vec::new();
-    while ratios.len() < pairs {
+    let mut results = Vec::new();
+    while results.len() < pairs {
         let (start, goal) = (free_point(), free_point());
         if (goal - start).norm() < 1.0 {
             continue;
@@ -135,6 +150,8 @@ fn path_quality(world: &World, pairs: usize, seed: u64) -> Vec<f64> {
         let Some(reference) = shortest_path(&collision, start, goal, radius) else {
             continue;
         };
+        let (fair, kept) = shortest_path_keeping(&collision, start, goal, radius, margin)
+            .expect("the radius-only reference connects the pair");
         let mut scene = world.clone();
         scene.robot.pose.position = start;
         scene.task.goal = Some(goal);
@@ -145,9 +162,53 @@ fn path_quality(world: &World, pairs: usize, seed: u64) -> Vec<f64> {
             continue;
         };
         assert!(plan.steps.iter().all(|s| matches!(s, PlanStep::Movement { .. })));
-        ratios.push(plan.cost / reference.length);
+        results.push(PairQuality {
+            start,
+            goal,
+            plan: plan.cost,
+            radius_reference: reference.length,
+            fair_reference: fair.length,
+            kept,
+        });
     }
-    ratios
+    results
+}
+
+/// Mean and max of `values` (NaN for an empty list).
+fn mean_max(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut sum, mut count, mut max) = (0.0, 0usize, f64::NEG_INFINITY);
+    for value in values {
+        sum += value;
+        count += 1;
+        max = max.max(value);
+    }
+    if count == 0 {
+        (f64::NAN, f64::NAN)
+    } else {
+        (sum / count as f64, max)
+    }
+}
+
+/// Table rows for `results`: radius-only reference; fair reference (margin, radius only where the
+/// margin does not connect); fair reference over the margin-kept pairs only.
+fn quality_row(name: &str, results: &[PairQuality]) {
+    let (radius_mean, radius_max) = mean_max(results.iter().map(|q| q.plan / q.radius_reference));
+    let (fair_mean, fair_max) = mean_max(results.iter().map(|q| q.plan / q.fair_reference));
+    let kept: Vec<&PairQuality> = results
+        .iter()
+        .filter(|q| q.kept == KeptClearance::Margin)
+        .collect();
+    let (kept_mean, kept_max) = mean_max(kept.iter().map(|q| q.plan / q.fair_reference));
+    let fair_min = results
+        .iter()
+        .map(|q| q.plan / q.fair_reference)
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "| {name} | {} | {radius_mean:.3} | {radius_max:.3} | {fair_mean:.3} | {fair_max:.3} | {fair_min:.3} | {} / {} | {kept_mean:.3} | {kept_max:.3} |",
+        results.len(),
+        results.iter().filter(|q| q.kept == KeptClearance::EndWithinMargin).count(),
+        results.iter().filter(|q| q.kept == KeptClearance::RouteTooNarrow).count(),
+    );
 }
 
 fn main() {
@@ -282,8 +343,14 @@ fn main() {
     }
 
     println!("\n## Path quality: plan length / reference shortest length (navigation only)\n");
-    println!("| scene | pairs | mean | max |");
-    println!("|---|---|---|---|");
+    println!(
+        "Radius: reference inflated by the robot radius only. Fair: inflated by radius + clearance \
+         margin ({} m), radius only for the pairs where start or goal is within the margin of an obstacle or the \
+         margin path leaves the radius path's route (\"fallback\": end within margin / route too narrow).\n",
+        ActionGraphParams::default().movement.clearance_margin
+    );
+    println!("| scene | pairs | radius mean | radius max | fair mean | fair max | fair min | fallback (end / route) | fair mean, margin kept | fair max, margin kept |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut scenes: Vec<(String, World)> =
         vec![("astron-exp3-robot1".to_owned(), fixture("astron-exp3-robot1"))];
     for tables in [5usize, 20] {
@@ -298,13 +365,31 @@ fn main() {
     }
     let mut all = Vec::new();
     for (name, world) in &scenes {
-        let ratios = path_quality(world, 20, 11);
-        let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
-        let max = ratios.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        println!("| {name} | {} | {mean:.3} | {max:.3} |", ratios.len());
-        all.extend(ratios);
+        let results = path_quality(world, 20, 11);
+        quality_row(name, &results);
+        all.extend(results.into_iter().map(|q| (name.clone(), q)));
     }
-    let mean = all.iter().sum::<f64>() / all.len() as f64;
-    let max = all.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    println!("| all | {} | {mean:.3} | {max:.3} |", all.len());
+    let pairs: Vec<PairQuality> = all.iter().map(|(_, q)| *q).collect();
+    quality_row("all", &pairs);
+    println!("\nWorst pairs against the fair reference (ratio > 1.08):\n");
+    let mut worst: Vec<&(String, PairQuality)> = all
+        .iter()
+        .filter(|(_, q)| q.plan / q.fair_reference > 1.08)
+        .collect();
+    worst.sort_by(|a, b| (b.1.plan / b.1.fair_reference).total_cmp(&(a.1.plan / a.1.fair_reference)));
+    for (name, q) in worst {
+        println!(
+            "- {name}: ({:.3}, {:.3}) → ({:.3}, {:.3}), direct {:.3} m, plan {:.3} m, fair reference {:.3} m ({:?}), radius reference {:.3} m, fair ratio {:.3}",
+            q.start.x,
+            q.start.y,
+            q.goal.x,
+            q.goal.y,
+            (q.goal - q.start).norm(),
+            q.plan,
+            q.fair_reference,
+            q.kept,
+            q.radius_reference,
+            q.plan / q.fair_reference,
+        );
+    }
 }
