@@ -190,7 +190,7 @@ fn mean_max(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Table rows for `results`: radius-only reference; fair reference (margin, radius only where the
-/// margin does not connect); fair reference over the margin-kept pairs only.
+/// margin does not fit, see `shortest_path_keeping`); fair reference over the margin-kept pairs only.
 fn quality_row(name: &str, results: &[PairQuality]) {
     let (radius_mean, radius_max) = mean_max(results.iter().map(|q| q.plan / q.radius_reference));
     let (fair_mean, fair_max) = mean_max(results.iter().map(|q| q.plan / q.fair_reference));
