@@ -277,9 +277,7 @@ impl Executor {
             pending: None,
             state: ExecutorState::WaitingForPlan,
             awaiting: None,
-            // Unique per run, so a result for a request of an earlier run of the runtime (the
-            // executive may still hold one after a restart) never matches.
-            next_request_id: (u64::from(std::process::id()) << 32) | 1,
+            next_request_id: 1,
             failed: [WireName::EMPTY; MAX_EXCLUDED],
             failed_count: 0,
             min_response_id: 0,
@@ -294,6 +292,13 @@ impl Executor {
     /// The state.
     pub fn state(&self) -> ExecutorState {
         self.state
+    }
+
+    /// The id the next HRI request gets. The loop sets it from its start time, so ids are
+    /// unique per run (a result the executive still holds for an earlier run's request never
+    /// matches), and a replay sets it from the recording, so recorded results answer it.
+    pub fn set_next_request_id(&mut self, id: u64) {
+        self.next_request_id = id.max(1);
     }
 
     /// The id of the HRI request whose result is awaited.

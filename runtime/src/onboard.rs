@@ -408,6 +408,7 @@ impl ControlLoop {
         };
         params.hri_timeout = config.timeouts.hri;
         let mut executor = Executor::new(knowledge, params);
+        executor.set_next_request_id(start_ns);
         // Approach tasks: no action graph; the potential field plans the path each planning
         // tick from the people as recognised now. A field that cannot be made is reported and
         // the task is not started.
@@ -489,6 +490,11 @@ impl ControlLoop {
                 .unwrap_or_else(|_| hdrhistogram::Histogram::new(3).unwrap()),
             approach_failures: 0,
         }
+    }
+
+    /// The id the next HRI request gets (a replay takes the recording's).
+    pub fn set_next_request_id(&mut self, id: u64) {
+        self.executor.set_next_request_id(id);
     }
 
     /// The loop statistics so far.

@@ -334,12 +334,16 @@ pub fn replay(
         Some(start) => start,
         None => inputs.start_ns(),
     };
+    let first_request_id = recorded_first_request_id(recording, options.mode)?;
     let mut control;
     match options.pace {
         ReplayPace::Virtual => {
             let mut clock = VirtualClock::starting_at(start);
             let mut planner = InlinePlanner::new(template.clone(), knowledge.clone());
             control = ControlLoop::new(config, template, knowledge, clock.now_ns());
+            if let Some(id) = first_request_id {
+                control.set_next_request_id(id);
+            }
             control
                 .run(&mut clock, &mut inputs, &mut outputs, &mut planner)
                 .with_context(|| format!("{}", recording.display()))?;
@@ -348,6 +352,9 @@ pub fn replay(
             let mut clock = PacedClock::starting_at(start);
             let mut worker = WorkerHandle::spawn(template.clone(), knowledge.clone())?;
             control = ControlLoop::new(config, template, knowledge, clock.now_ns());
+            if let Some(id) = first_request_id {
+                control.set_next_request_id(id);
+            }
             control
                 .run(&mut clock, &mut inputs, &mut outputs, &mut worker)
                 .with_context(|| format!("{}", recording.display()))?;
@@ -368,6 +375,20 @@ pub fn replay(
 
 /// Where the recorded runtime's loop started: one period before its first `base/cmd_vel`
 /// stamp (the loop stamps a command with its wake time), if the recording has commands.
+/// The id of the recording's first HRI request: the replayed run numbers its requests from
+/// it, so the recorded results answer them.
+fn recorded_first_request_id(recording: &Path, mode: ReadMode) -> anyhow::Result<Option<u64>> {
+    let reader = RecordingReader::open(recording, mode)
+        .with_context(|| format!("{}: opening the recording", recording.display()))?;
+    for message in reader {
+        let message = message.with_context(|| format!("{}", recording.display()))?;
+        if let Payload::HriRequest(request) = message.payload {
+            return Ok(Some(request.request_id));
+        }
+    }
+    Ok(None)
+}
+
 fn recorded_loop_start(recording: &Path, mode: ReadMode, period_ns: u64) -> anyhow::Result<Option<u64>> {
     let reader = RecordingReader::open(recording, mode)
         .with_context(|| format!("{}: opening the recording", recording.display()))?;
