@@ -216,6 +216,16 @@ pub enum Placement {
     HeldBy(ObjectIndex),
 }
 
+impl Placement {
+    /// The object this placement relates to: the support, the container or the holder.
+    pub fn related_object(self) -> Option<ObjectIndex> {
+        match self {
+            Placement::On(object) | Placement::In(object) | Placement::HeldBy(object) => Some(object),
+            Placement::Free | Placement::Removed | Placement::HeldByRobot => None,
+        }
+    }
+}
+
 /// A world state: the robot's state (what its manipulator holds) and the environment (where
 /// every object is), as one placement per object in [`World::objects`] order.
 ///

@@ -164,12 +164,9 @@ fn action_requests(knowledge: &Knowledge, world: &World, steps: &[PlanStep]) -> 
                 return None;
             };
             let (_, changes) = knowledge.apply(instance, &world.initial_state());
-            let destination = changes.iter().find_map(|change| match change.placement {
-                planner::world::Placement::On(o)
-                | planner::world::Placement::In(o)
-                | planner::world::Placement::HeldBy(o) => Some(o),
-                _ => None,
-            });
+            let destination = changes
+                .iter()
+                .find_map(|change| change.placement.related_object());
             Some(HriRequest {
                 header: Header::default(),
                 request_id: 0,

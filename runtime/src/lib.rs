@@ -32,6 +32,8 @@ pub mod sim;
 pub mod simulator;
 /// `astron demo`: the supervisor of the simulated stack.
 pub mod supervisor;
+/// SVG drawings of plans and runs.
+pub mod svg;
 /// The action-graph worker thread.
 pub mod worker;
 

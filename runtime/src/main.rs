@@ -5,7 +5,6 @@
 
 mod approach;
 mod report;
-mod svg;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -206,7 +205,7 @@ fn plan(args: &PlanArgs) -> anyhow::Result<Outcome> {
         let title = format!("{} · {}", world.name, method.name());
         write_file(
             out,
-            &svg::render(&world, &graph.graph, &result, &knowledge, &title),
+            &runtime::svg::render(&world, &graph.graph, &result, &knowledge, &title),
         )?;
     }
     Ok(if report.best.is_some() {

@@ -143,24 +143,31 @@ impl SimulatedWorld {
         );
         let world = &self.scenario;
         let instances = self.knowledge.instances(world, &self.state);
-        let matching = instances.into_iter().find(|instance| {
-            let (next, changes) = self.knowledge.apply(instance, &self.state);
-            let _ = next;
-            self.knowledge.actions[instance.action].label == label
-                && world.objects[instance.target].id == target
-                && world.objects[instance.affected].id == affected
-                && (destination.is_empty()
-                    || changes
-                        .iter()
-                        .any(|change| placement_names(world, change.placement, &destination)))
-        });
-        let Some(instance) = matching else {
+        // The instance the request names; its effect is computed once, for the match on the
+        // destination and for the new state.
+        let matching = instances
+            .iter()
+            .filter(|instance| {
+                self.knowledge.actions[instance.action].label == label
+                    && world.objects[instance.target].id == target
+                    && world.objects[instance.affected].id == affected
+            })
+            .map(|instance| self.knowledge.apply(instance, &self.state))
+            .find(|(_, changes)| {
+                destination.is_empty()
+                    || changes.iter().any(|change| {
+                        change
+                            .placement
+                            .related_object()
+                            .is_some_and(|object| world.objects[object].id == destination)
+                    })
+            });
+        let Some((next, _)) = matching else {
             return outcome::REJECTED;
         };
         if self.fail_actions.contains(&label) {
             return outcome::FAILED;
         }
-        let (next, _) = self.knowledge.apply(&instance, &self.state);
         self.state = next;
         self.revision += 1;
         self.refresh();
@@ -208,14 +215,6 @@ impl SimulatedWorld {
         }
         frame.count = count as u32;
         frame
-    }
-}
-
-fn placement_names(world: &World, placement: planner::world::Placement, id: &str) -> bool {
-    use planner::world::Placement;
-    match placement {
-        Placement::On(o) | Placement::In(o) | Placement::HeldBy(o) => world.objects[o].id == id,
-        _ => false,
     }
 }
 

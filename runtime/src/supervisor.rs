@@ -24,11 +24,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use perception_bridge::wire::PoseFrame;
-use planner::geometry::Shape;
+use planner::geometry::{Point, Shape};
 use planner::world::World;
 
 use crate::ipc::{Ports, Pose};
 use crate::os;
+use crate::svg::{escape, object_fill, shape_element, Canvas};
 
 /// Restarts allowed per child before the demo gives up.
 pub const MAX_RESTARTS: u32 = 5;
@@ -309,79 +310,74 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
     Ok(done)
 }
 
-/// The map, the objects at the start, the executed trajectory and the action positions.
+/// The map, the objects at the start, the executed trajectory and the executed steps.
 pub fn render_run(world: &World, trajectory: &[[f64; 2]], execution_json: &str) -> String {
-    let scale = 80.0;
-    let (min, max) = (world.map.min, world.map.max);
-    let (width, height) = ((max.x - min.x) * scale, (max.y - min.y) * scale);
-    let x = |v: f64| (v - min.x) * scale;
-    let y = |v: f64| (max.y - v) * scale;
+    let canvas = Canvas::of(world);
+    let (width, height) = (canvas.width(), canvas.height());
     let mut svg = String::new();
     let _ = writeln!(
         svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{:.0}" viewBox="0 0 {width:.0} {:.0}">"#,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{:.0}" viewBox="0 0 {width:.0} {:.0}" font-family="sans-serif" font-size="14">"#,
         height + 24.0,
         height + 24.0
     );
+    let _ = writeln!(svg, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let map = Shape::Rect {
+        length: world.map.max.x - world.map.min.x,
+        width: world.map.max.y - world.map.min.y,
+    };
+    let centre = Point::new(
+        0.5 * (world.map.min.x + world.map.max.x),
+        0.5 * (world.map.min.y + world.map.max.y),
+    );
     let _ = writeln!(
         svg,
-        r##"<rect x="0" y="0" width="{width:.1}" height="{height:.1}" fill="#fafafa" stroke="#222" stroke-width="3"/>"##
+        "{}",
+        shape_element(
+            &canvas,
+            &map,
+            centre,
+            0.0,
+            r##"fill="#fafafa" stroke="#222" stroke-width="3""##
+        )
     );
-    let shape = |svg: &mut String, shape: &Shape, pose: &planner::geometry::Pose, fill: &str| match shape {
-        Shape::Circle { radius } => {
-            let _ = writeln!(
-                svg,
-                r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="{fill}" stroke="#444"/>"##,
-                x(pose.position.x),
-                y(pose.position.y),
-                radius * scale
-            );
-        }
-        Shape::Rect { length, width } => {
-            let _ = writeln!(
-                svg,
-                r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{fill}" stroke="#444" transform="rotate({:.2} {:.1} {:.1})"/>"##,
-                x(pose.position.x) - 0.5 * length * scale,
-                y(pose.position.y) - 0.5 * width * scale,
-                length * scale,
-                width * scale,
-                -pose.yaw.to_degrees(),
-                x(pose.position.x),
-                y(pose.position.y)
-            );
-        }
-    };
     for wall in &world.walls {
         let (wall_shape, pose) = wall.as_rect();
-        shape(&mut svg, &wall_shape, &pose, "#555");
+        let _ = writeln!(
+            svg,
+            "{}",
+            shape_element(&canvas, &wall_shape, pose.position, pose.yaw, r##"fill="#555""##)
+        );
     }
-    for object in &world.objects {
+    for (index, object) in world.objects.iter().enumerate() {
         if let Some(object_shape) = &object.shape {
-            let fill = match object.label.as_str() {
-                "person" => "#f4a582",
-                "chair" => "#92c5de",
-                "table" => "#d1c4a9",
-                _ => "#cccccc",
-            };
-            shape(&mut svg, object_shape, &object.pose, fill);
+            let style = format!(r##"fill="{}" stroke="#444""##, object_fill(world, index));
+            let _ = writeln!(
+                svg,
+                "{}",
+                shape_element(
+                    &canvas,
+                    object_shape,
+                    object.pose.position,
+                    object.pose.yaw,
+                    &style
+                )
+            );
         }
     }
     if let Some(goal) = world.task.goal {
         let _ = writeln!(
             svg,
             r##"<circle cx="{:.1}" cy="{:.1}" r="8" fill="none" stroke="#1a9850" stroke-width="3"/>"##,
-            x(goal.x),
-            y(goal.y)
+            canvas.x(goal.x),
+            canvas.y(goal.y)
         );
     }
-    let points: Vec<String> = trajectory
-        .iter()
-        .map(|p| format!("{:.1},{:.1}", x(p[0]), y(p[1])))
-        .collect();
+    let points: Vec<Point> = trajectory.iter().map(|p| Point::new(p[0], p[1])).collect();
     let _ = writeln!(
         svg,
         r##"<polyline points="{}" fill="none" stroke="#d73027" stroke-width="3"/>"##,
-        points.join(" ")
+        canvas.polyline(&points)
     );
     let steps: Vec<String> = serde_json::from_str::<serde_json::Value>(execution_json)
         .ok()
@@ -398,10 +394,10 @@ pub fn render_run(world: &World, trajectory: &[[f64; 2]], execution_json: &str) 
         .collect();
     let _ = writeln!(
         svg,
-        r#"<text x="6" y="{:.0}" font-family="sans-serif" font-size="14">{} · executed: {}</text>"#,
+        r#"<text x="6" y="{:.0}">{} · executed: {}</text>"#,
         height + 18.0,
-        world.name,
-        steps.join(" → ")
+        escape(&world.name),
+        escape(&steps.join(" → "))
     );
     svg.push_str("</svg>\n");
     svg

@@ -1,5 +1,6 @@
 //! SVG drawing of a scenario with its action graph: the map, the layers, every strategy's path
-//! and the chosen plan (`astron plan --svg`).
+//! and the chosen plan (`astron plan --svg`); the [`Canvas`] and shape drawing are shared with
+//! the demo's drawing of an executed run (`crate::supervisor::render_run`).
 
 use std::fmt::Write as _;
 
@@ -19,25 +20,39 @@ const PALETTE: [&str; 8] = [
     "#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22",
 ];
 
-struct Canvas {
+/// Map coordinates to pixels: `SCALE` pixels per metre, y up, a margin round the map.
+#[derive(Debug, Clone, Copy)]
+pub struct Canvas {
     min: Point,
     max: Point,
 }
 
 impl Canvas {
-    fn x(&self, x: f64) -> f64 {
+    /// The canvas of `world`'s map.
+    pub fn of(world: &World) -> Self {
+        Self {
+            min: world.map.min,
+            max: world.map.max,
+        }
+    }
+    /// Pixel column of map `x`.
+    pub fn x(&self, x: f64) -> f64 {
         MARGIN + (x - self.min.x) * SCALE
     }
-    fn y(&self, y: f64) -> f64 {
+    /// Pixel row of map `y`.
+    pub fn y(&self, y: f64) -> f64 {
         MARGIN + (self.max.y - y) * SCALE
     }
-    fn width(&self) -> f64 {
+    /// Width with the margins, pixels.
+    pub fn width(&self) -> f64 {
         2.0 * MARGIN + (self.max.x - self.min.x) * SCALE
     }
-    fn height(&self) -> f64 {
+    /// Height with the margins, pixels.
+    pub fn height(&self) -> f64 {
         2.0 * MARGIN + (self.max.y - self.min.y) * SCALE
     }
-    fn polyline(&self, points: &[Point]) -> String {
+    /// SVG `points` of a polyline.
+    pub fn polyline(&self, points: &[Point]) -> String {
         points
             .iter()
             .map(|p| format!("{:.1},{:.1}", self.x(p.x), self.y(p.y)))
@@ -56,13 +71,15 @@ fn shorten_label(text: &str) -> String {
     }
 }
 
-fn escape(text: &str) -> String {
+/// `text` escaped for SVG text content.
+pub fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
 }
 
-fn shape_element(canvas: &Canvas, shape: &Shape, position: Point, yaw: f64, style: &str) -> String {
+/// One shape as an SVG element with the attributes `style`.
+pub fn shape_element(canvas: &Canvas, shape: &Shape, position: Point, yaw: f64, style: &str) -> String {
     match *shape {
         Shape::Circle { radius } => format!(
             r#"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" {style}/>"#,
@@ -83,7 +100,8 @@ fn shape_element(canvas: &Canvas, shape: &Shape, position: Point, yaw: f64, styl
     }
 }
 
-fn object_fill(world: &World, index: usize) -> &'static str {
+/// The fill colour of object `index` by its label.
+pub fn object_fill(world: &World, index: usize) -> &'static str {
     let object = &world.objects[index];
     match object.label.as_str() {
         "table" => "#c8a27a",
@@ -103,10 +121,7 @@ pub fn render(
     knowledge: &Knowledge,
     title: &str,
 ) -> String {
-    let canvas = Canvas {
-        min: world.map.min,
-        max: world.map.max,
-    };
+    let canvas = Canvas::of(world);
     // Tall enough for the legend too: a WDAG scene can have dozens of strategies.
     let legend_height = 2.0 * MARGIN + 120.0 + 17.0 * result.strategies.len() as f64;
     let (width, height) = (canvas.width() + LEGEND_WIDTH, canvas.height().max(legend_height));
