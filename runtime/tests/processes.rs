@@ -74,6 +74,18 @@ fn spawn_logged(mut command: Command) -> (Process, Receiver<String>) {
     (Process(child), received)
 }
 
+/// `astron demo SCENARIO --out OUT ARGS…`, its stderr read line by line.
+fn spawn_demo(scenario: &Path, out: &Path, arguments: &[&str]) -> (Process, Receiver<String>) {
+    let mut command = astron();
+    command
+        .arg("demo")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .args(arguments);
+    spawn_logged(command)
+}
+
 /// Waits for a line containing `needle`; returns it.
 fn wait_for_line(lines: &Receiver<String>, needle: &str, timeout: Duration) -> String {
     let until = Instant::now() + timeout;
@@ -153,11 +165,7 @@ fn read_report(dir: &Path) -> serde_json::Value {
 fn demo_reaches_the_goal_and_executes_the_planned_actions() {
     let scenario = fixture("astron-exp2.json");
     let out = temp_dir("demo");
-    let (mut demo, _lines) = spawn_logged({
-        let mut command = astron();
-        command.arg("demo").arg(&scenario).arg("--out").arg(&out);
-        command
-    });
+    let (mut demo, _lines) = spawn_demo(&scenario, &out, &[]);
     let status = wait_exit(&mut demo, Duration::from_secs(240));
     assert!(status.success(), "demo failed: {status}");
     let report = read_report(&out);
@@ -175,16 +183,7 @@ fn demo_falls_back_to_another_strategy_when_an_action_fails() {
     let out = temp_dir("fallback");
     let planned = planned_actions(&scenario);
     let failing = planned[0].0.clone();
-    let (mut demo, lines) = spawn_logged({
-        let mut command = astron();
-        command
-            .arg("demo")
-            .arg(&scenario)
-            .arg("--out")
-            .arg(&out)
-            .args(["--fail-action", &failing]);
-        command
-    });
+    let (mut demo, lines) = spawn_demo(&scenario, &out, &["--fail-action", &failing]);
     wait_for_line(
         &lines,
         "falling back to the next-best strategy",
@@ -212,11 +211,7 @@ fn demo_approaches_a_person_where_the_field_puts_it_and_recognises_them() {
     // table (§4.6.1), recognises them, and stops at the potential field's minimum (§4.6.2).
     let scenario = fixture("mpf-1.1.json");
     let out = temp_dir("approach");
-    let (mut demo, _lines) = spawn_logged({
-        let mut command = astron();
-        command.arg("demo").arg(&scenario).arg("--out").arg(&out);
-        command
-    });
+    let (mut demo, _lines) = spawn_demo(&scenario, &out, &[]);
     let status = wait_exit(&mut demo, Duration::from_secs(240));
     assert!(status.success(), "demo failed: {status}");
     let report = read_report(&out);
@@ -245,15 +240,7 @@ fn demo_approaches_a_person_where_the_field_puts_it_and_recognises_them() {
 #[test]
 fn killed_base_driver_is_reported_restarted_and_the_robot_resumes() {
     let out = temp_dir("killbase");
-    let (mut demo, lines) = spawn_logged({
-        let mut command = astron();
-        command
-            .arg("demo")
-            .arg(fixture("astron-exp2.json"))
-            .arg("--out")
-            .arg(&out);
-        command
-    });
+    let (mut demo, lines) = spawn_demo(&fixture("astron-exp2.json"), &out, &[]);
     let started = wait_for_line(&lines, "demo: base-driver started", Duration::from_secs(60));
     wait_for_line(&lines, "step 0: movement", Duration::from_secs(120));
     std::thread::sleep(Duration::from_millis(1500));
