@@ -3,9 +3,7 @@
 //! buffer, so a tick after the first does not allocate.
 
 use crate::geometry::{Aabb, Obstacle, Point, Pose, Shape};
-use crate::mpf::astar::{
-    simplify_path, HeuristicBound, PathSearch, PathSearchError, StepCost, DEFAULT_STEP_COST_WEIGHT,
-};
+use crate::mpf::astar::{simplify_path, PathSearch, PathSearchError, StepCost, DEFAULT_STEP_COST_WEIGHT};
 use crate::mpf::destination::{field_minimum, nearest_free_place};
 use crate::mpf::field::{
     EscapePotentialFullError, FieldParams, FieldUpdateError, MultimodalField, PersonEstimate,
@@ -110,7 +108,6 @@ pub struct ApproachPlanner {
     keep: Vec<bool>,
     stack: Vec<(usize, usize)>,
     path: Vec<Point>,
-    centres: Vec<Point>,
 }
 
 impl ApproachPlanner {
@@ -136,7 +133,6 @@ impl ApproachPlanner {
             keep: Vec::with_capacity(cells),
             stack: Vec::with_capacity(cells),
             path: Vec::with_capacity(cells),
-            centres: Vec::with_capacity(crate::mpf::field::MAX_PEOPLE),
         })
     }
 
@@ -242,24 +238,12 @@ impl ApproachPlanner {
             weight: self.params.step_cost_weight,
             minimum: potential[minimum],
         };
-        // Beyond every person's cut-off the field is the obstacle potential, never negative.
-        self.centres.clear();
-        self.centres
-            .extend(people.iter().map(|p| p.pose_map_person.position));
-        let bound = HeuristicBound {
-            centres: &self.centres,
-            radius: self.params.field.person_cutoff,
-            potential_floor: 0.0,
-        };
-        let cost = self.search.search_bounded(
-            &grid,
-            potential,
-            blocked,
-            step_cost,
-            robot_cell,
-            destination_cell,
-            Some(&bound),
-        )?;
+        // The octile distance alone: the people-disc bound (`HeuristicBound`) expands about a
+        // tenth fewer cells on the benchmark cafés, but its distances to every person cost more
+        // per cell than those expansions (BENCHMARKS.md, "Multimodal potential field").
+        let cost = self
+            .search
+            .search(&grid, potential, blocked, step_cost, robot_cell, destination_cell)?;
         simplify_path(
             &grid,
             self.search.path(),

@@ -14,8 +14,9 @@
 //! so A* returns a cheapest path. It is consistent, so no node is expanded twice.
 //!
 //! Moves: the 8 neighbours; a diagonal move needs both cells it passes beside to be free (no
-//! corner cutting). The outermost ring of cells is never entered. Ties in the open list are
-//! broken by the lower cell index, so the path is the same bit for bit on every run.
+//! corner cutting). The outermost ring of cells is never entered. Ties in the open list leave in
+//! an order fixed by the search's own sequence of operations, so the path is the same bit for
+//! bit on every run.
 
 use crate::geometry::Point;
 use crate::mpf::grid::{CellIndex, Grid};
@@ -43,7 +44,9 @@ impl StepCost {
 }
 
 /// What the caller knows about where the potential is low, for a stronger admissible
-/// heuristic: every cell whose centre is at least `radius` from every one of `centres` has
+/// heuristic ([`PathSearch::search_bounded`]; the approach tick does not use it: on the
+/// benchmark cafés it expands about a tenth fewer cells, but its distance to every centre
+/// costs more per cell than those expansions): every cell whose centre is at least `radius` from every one of `centres` has
 /// potential at least `potential_floor` (in the approach field: beyond every person's cut-off
 /// the field is the obstacle potential, never negative).
 ///
@@ -84,36 +87,99 @@ pub enum PathSearchError {
     Unreachable,
 }
 
-/// An open-list entry: the cell's f = g + h when it was pushed, as `f64` bits (f ≥ 0, so the
-/// bits order like the values and compare as integers), and the cell. Ordered so that std's
-/// max-heap pops the least f first, ties to the lower cell index.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct Entry {
-    key: u64,
-    cell: u32,
+/// The open list: a 4-ary min-heap of estimates f = g + h, kept as `f64` bits (f ≥ 0, so the
+/// bits order like the values and compare as integers), with the cells in a parallel array.
+///
+/// Sifting compares keys only, and a sift-down picks the least of four children with two
+/// independent comparisons and a third, so a pop walks half the levels of a binary heap with
+/// short dependency chains. On the operation sequence of a 160 000-cell search (114 000 pushes,
+/// 113 000 pops, never more than ~1 500 entries) std's `BinaryHeap` of (f, cell) took about
+/// half of the search; this takes about 25 % less than a binary heap of bare keys (see
+/// BENCHMARKS.md). A monotone bucket ring was tried as well: its linked buckets scatter over
+/// memory and it was no faster.
+///
+/// Equal estimates leave in an order fixed by the sequence of pushes and pops, so a search is
+/// the same bit for bit on every run.
+#[derive(Debug, Clone)]
+struct OpenList {
+    keys: Vec<u64>,
+    cells: Vec<u32>,
 }
 
-impl Entry {
-    #[inline]
-    fn new(estimate: f64, cell: u32) -> Self {
+impl OpenList {
+    fn with_capacity(capacity: usize) -> Self {
         Self {
-            key: estimate.to_bits(),
-            cell,
+            keys: Vec::with_capacity(capacity),
+            cells: Vec::with_capacity(capacity),
         }
     }
-}
 
-impl Ord for Entry {
-    #[inline]
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        (other.key, other.cell).cmp(&(self.key, self.cell))
+    fn clear(&mut self) {
+        self.keys.clear();
+        self.cells.clear();
     }
-}
 
-impl PartialOrd for Entry {
     #[inline]
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
+    fn push(&mut self, estimate: f64, cell: u32) {
+        let key = estimate.to_bits();
+        let mut hole = self.keys.len();
+        self.keys.push(key);
+        self.cells.push(cell);
+        while hole > 0 {
+            let parent = (hole - 1) / 4;
+            let parent_key = self.keys[parent];
+            if parent_key <= key {
+                break;
+            }
+            self.keys[hole] = parent_key;
+            self.cells[hole] = self.cells[parent];
+            hole = parent;
+        }
+        self.keys[hole] = key;
+        self.cells[hole] = cell;
+    }
+
+    #[inline]
+    fn pop(&mut self) -> Option<u32> {
+        let top = *self.cells.first()?;
+        let (Some(key), Some(cell)) = (self.keys.pop(), self.cells.pop()) else {
+            return None;
+        };
+        let len = self.keys.len();
+        if len == 0 {
+            return Some(top);
+        }
+        // Sift the last entry down from the root.
+        let mut hole = 0;
+        loop {
+            let first = 4 * hole + 1;
+            if first >= len {
+                break;
+            }
+            let least = if first + 3 < len {
+                let children = &self.keys[first..first + 4];
+                let a = usize::from(children[1] < children[0]);
+                let b = 2 + usize::from(children[3] < children[2]);
+                first + if children[b] < children[a] { b } else { a }
+            } else {
+                let mut least = first;
+                for child in first + 1..len {
+                    if self.keys[child] < self.keys[least] {
+                        least = child;
+                    }
+                }
+                least
+            };
+            if self.keys[least] >= key {
+                break;
+            }
+            self.keys[hole] = self.keys[least];
+            self.cells[hole] = self.cells[least];
+            hole = least;
+        }
+        self.keys[hole] = key;
+        self.cells[hole] = cell;
+        Some(top)
     }
 }
 
@@ -135,12 +201,10 @@ struct Node {
 
 /// A reusable A* search over grids of one size.
 ///
-/// The open list is std's binary heap with lazy deletion (an improved cell is pushed again and
-/// the stale entry skipped when popped). Each cell is improved at most once per neighbour, so the
-/// heap never holds more than 8 entries per cell plus one (16 bytes each); that capacity is
-/// reserved up front and a search never allocates. (A monotone radix heap was tried: on these
-/// open lists of a few thousand entries its bucket redistribution cost more than the binary
-/// heap's sifting, and so did a 4-ary heap.)
+/// The open list ([`OpenList`]) uses lazy deletion (an improved cell is pushed again and the
+/// stale entry skipped when popped). Each cell is improved at most once per neighbour, so the
+/// list never holds more than 8 entries per cell plus one (12 bytes each); that capacity is
+/// reserved up front and a search never allocates.
 ///
 /// ```
 /// use planner::geometry::{Aabb, Point};
@@ -160,7 +224,7 @@ struct Node {
 pub struct PathSearch {
     generation: u32,
     nodes: Vec<Node>,
-    open: std::collections::BinaryHeap<Entry>,
+    open: OpenList,
     path: Vec<u32>,
     expanded: usize,
 }
@@ -179,7 +243,7 @@ impl PathSearch {
                 };
                 cells
             ],
-            open: std::collections::BinaryHeap::with_capacity(8 * cells + 1),
+            open: OpenList::with_capacity(8 * cells + 1),
             path: Vec::with_capacity(cells),
             expanded: 0,
         }
@@ -285,9 +349,9 @@ impl PathSearch {
             parent: NO_PARENT,
             stamp: generation,
         };
-        self.open.push(Entry::new(start_heuristic, start as u32));
+        self.open.push(start_heuristic, start as u32);
 
-        while let Some(Entry { cell: node, .. }) = self.open.pop() {
+        while let Some(node) = self.open.pop() {
             let node_index = node as usize;
             if self.nodes[node_index].stamp & CLOSED_BIT != 0 {
                 continue; // a stale entry of a cell improved after it was pushed
@@ -370,7 +434,7 @@ impl PathSearch {
                     parent: node,
                     stamp: generation,
                 };
-                self.open.push(Entry::new(reached + estimate, next as u32));
+                self.open.push(reached + estimate, next as u32);
             }
         }
         Err(PathSearchError::Unreachable)
@@ -466,6 +530,149 @@ mod tests {
             max: Point::new(columns as f64 * 0.1, rows as f64 * 0.1),
         };
         Grid::covering(&map, 0.1).unwrap()
+    }
+
+    #[test]
+    fn open_list_pops_in_order_of_estimate() {
+        // Pushes and pops interleaved as in a search: estimates at or above the last one popped,
+        // coarse, so many are equal. Each pop must give an entry of the least estimate held.
+        let mut open = OpenList::with_capacity(20_000);
+        let mut reference = std::collections::BinaryHeap::new();
+        let mut estimates = Vec::new();
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut last = 0.0;
+        let mut popped = 0;
+        for _ in 0..20_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            if state % 5 < 3 || reference.is_empty() {
+                let estimate = last + ((state >> 40) % 64) as f64 * 0.125;
+                open.push(estimate, estimates.len() as u32);
+                estimates.push(estimate);
+                reference.push(std::cmp::Reverse(estimate.to_bits()));
+            } else {
+                let cell = open.pop().unwrap();
+                let std::cmp::Reverse(least) = reference.pop().unwrap();
+                assert_eq!(estimates[cell as usize].to_bits(), least);
+                last = f64::from_bits(least);
+                popped += 1;
+            }
+        }
+        while let Some(std::cmp::Reverse(least)) = reference.pop() {
+            let cell = open.pop().unwrap();
+            assert_eq!(estimates[cell as usize].to_bits(), least);
+        }
+        assert_eq!(open.pop(), None);
+        assert!(popped > 5_000);
+    }
+
+    /// The cheapest cost from `start` to `goal` by plain Dijkstra over the same moves and step
+    /// cost, written independently of the search.
+    fn dijkstra(
+        grid: &Grid,
+        potential: &[f64],
+        blocked: &[bool],
+        cost: StepCost,
+        start: usize,
+        goal: usize,
+    ) -> Option<f64> {
+        let mut best = vec![f64::INFINITY; grid.len()];
+        let mut queue = std::collections::BinaryHeap::new();
+        best[start] = 0.0;
+        queue.push((std::cmp::Reverse(0u64), start));
+        let free = |column: i64, row: i64| {
+            column > 0
+                && row > 0
+                && column < grid.columns as i64 - 1
+                && row < grid.rows as i64 - 1
+                && !blocked[grid.index(column as usize, row as usize)]
+        };
+        while let Some((std::cmp::Reverse(bits), cell)) = queue.pop() {
+            let here = f64::from_bits(bits);
+            if here > best[cell] {
+                continue;
+            }
+            if cell == goal {
+                return Some(here);
+            }
+            let (column, row) = grid.column_row(cell);
+            let (column, row) = (column as i64, row as i64);
+            for (dc, dr) in [
+                (1, 0),
+                (-1, 0),
+                (0, 1),
+                (0, -1),
+                (1, 1),
+                (-1, 1),
+                (1, -1),
+                (-1, -1),
+            ] {
+                let (c, r) = (column + dc, row + dr);
+                if !free(c, r) || (dc != 0 && dr != 0 && !(free(column + dc, row) && free(column, row + dr)))
+                {
+                    continue;
+                }
+                let next = grid.index(c as usize, r as usize);
+                let length = if dc != 0 && dr != 0 {
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                } * grid.resolution;
+                let reached = here + cost.step(length, potential[next]);
+                if reached < best[next] {
+                    best[next] = reached;
+                    queue.push((std::cmp::Reverse(reached.to_bits()), next));
+                }
+            }
+        }
+        None
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn search_costs_what_dijkstra_costs(
+            seed in 0u64..u64::MAX,
+            walls in 0.0..0.35f64,
+            weight in 0.0..3.0f64,
+        ) {
+            let grid = grid(23, 17);
+            let mut state = seed | 1;
+            let mut next = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let potential: Vec<f64> = (0..grid.len()).map(|_| next() * 2.0 - 1.0).collect();
+            let blocked: Vec<bool> = (0..grid.len()).map(|_| next() < walls).collect();
+            let minimum = potential.iter().copied().fold(f64::INFINITY, f64::min);
+            let cost = StepCost { weight, minimum };
+            let (start, goal) = (grid.index(1, 1), grid.index(21, 15));
+            let mut blocked = blocked;
+            blocked[goal] = false;
+            let mut search = PathSearch::new(grid.len());
+            let expected = dijkstra(&grid, &potential, &blocked, cost, start, goal);
+            match (search.search(&grid, &potential, &blocked, cost, start, goal), expected) {
+                (Ok(found), Some(expected)) => {
+                    proptest::prop_assert!((found - expected).abs() < 1e-9, "{found} vs {expected}");
+                    // The path is a chain of allowed moves whose steps add up to the cost.
+                    let path = search.path();
+                    let mut total = 0.0;
+                    for pair in path.windows(2) {
+                        let (a, b) = (grid.column_row(pair[0] as usize), grid.column_row(pair[1] as usize));
+                        let diagonal = a.0 != b.0 && a.1 != b.1;
+                        proptest::prop_assert!(a.0.abs_diff(b.0) <= 1 && a.1.abs_diff(b.1) <= 1);
+                        proptest::prop_assert!(!blocked[pair[1] as usize]);
+                        let length = if diagonal { std::f64::consts::SQRT_2 } else { 1.0 } * grid.resolution;
+                        total += cost.step(length, potential[pair[1] as usize]);
+                    }
+                    proptest::prop_assert!((total - found).abs() < 1e-9);
+                }
+                (Err(PathSearchError::Unreachable), None) => {}
+                (found, expected) => proptest::prop_assert!(false, "search {found:?}, Dijkstra {expected:?}"),
+            }
+        }
     }
 
     #[test]
