@@ -228,22 +228,32 @@ struct Stencil {
     pose: Option<Pose>,
     columns: (usize, usize),
     rows: (usize, usize),
+    /// Per row of the window, the columns (offsets into the row) whose image or voice term may
+    /// be non-zero; the rest of the row is exactly 0 and is skipped when re-weighting.
+    spans: Vec<(usize, usize)>,
     image: Vec<f64>,
     voice: Vec<f64>,
+    /// The body's own window (within the stencil's) and its potential and blocking there: the
+    /// body reaches about half a metre, a small part of the sensing cut-off.
+    body_columns: (usize, usize),
+    body_rows: (usize, usize),
     body: Vec<f64>,
     body_blocked: Vec<bool>,
 }
 
 impl Stencil {
-    fn with_capacity(cells: usize) -> Self {
+    fn with_capacity(cells: usize, rows: usize, body_cells: usize) -> Self {
         Self {
             pose: None,
             columns: (1, 0),
             rows: (1, 0),
+            spans: Vec::with_capacity(rows),
             image: Vec::with_capacity(cells),
             voice: Vec::with_capacity(cells),
-            body: Vec::with_capacity(cells),
-            body_blocked: Vec::with_capacity(cells),
+            body_columns: (1, 0),
+            body_rows: (1, 0),
+            body: Vec::with_capacity(body_cells),
+            body_blocked: Vec::with_capacity(body_cells),
         }
     }
 }
@@ -281,6 +291,8 @@ impl MultimodalField {
             .person_cutoff
             .max(params.person_radius + params.obstacle.extent(robot_radius));
         let side = 2 * (reach / grid.resolution).ceil() as usize + 2;
+        let body_reach = params.person_radius + params.obstacle.extent(robot_radius);
+        let body_side = 2 * (body_reach / grid.resolution).ceil() as usize + 2;
         Self {
             grid,
             robot_radius,
@@ -292,7 +304,7 @@ impl MultimodalField {
             map_obstacles,
             escapes: Vec::with_capacity(MAX_ESCAPE_POTENTIALS),
             stencils: (0..MAX_PEOPLE)
-                .map(|_| Stencil::with_capacity(side * side))
+                .map(|_| Stencil::with_capacity(side * side, side, body_side * body_side))
                 .collect(),
             people: 0,
         }
@@ -422,19 +434,36 @@ impl MultimodalField {
             let stencil = &self.stencils[slot];
             let width = stencil.columns.1 + 1 - stencil.columns.0;
             for (offset, row) in (stencil.rows.0..=stencil.rows.1).enumerate() {
-                let first = self.grid.index(stencil.columns.0, row);
-                let window = offset * width..(offset + 1) * width;
-                let potential = &mut self.potential[first..first + width];
-                let blocked = &mut self.blocked[first..first + width];
-                let terms = stencil.image[window.clone()]
-                    .iter()
-                    .zip(&stencil.voice[window.clone()])
-                    .zip(&stencil.body[window.clone()]);
-                for (value, ((image, voice), body)) in potential.iter_mut().zip(terms) {
-                    *value += body - image_weight * image - voice_weight * voice;
+                let (low, high) = stencil.spans[offset];
+                if low > high {
+                    continue;
                 }
-                for (cell, body_blocked) in blocked.iter_mut().zip(&stencil.body_blocked[window]) {
-                    *cell |= body_blocked;
+                let first = self.grid.index(stencil.columns.0, row);
+                let window = offset * width + low..offset * width + high + 1;
+                let potential = &mut self.potential[first + low..first + high + 1];
+                let terms = stencil.image[window.clone()].iter().zip(&stencil.voice[window]);
+                for (value, (image, voice)) in potential.iter_mut().zip(terms) {
+                    *value += -(image_weight * image) - voice_weight * voice;
+                }
+            }
+            // The body's potential and blocking, in its own small window.
+            let body_width = stencil
+                .body_columns
+                .1
+                .wrapping_add(1)
+                .wrapping_sub(stencil.body_columns.0);
+            if stencil.body_columns.0 <= stencil.body_columns.1 {
+                for (offset, row) in (stencil.body_rows.0..=stencil.body_rows.1).enumerate() {
+                    let first = self.grid.index(stencil.body_columns.0, row);
+                    let window = offset * body_width..(offset + 1) * body_width;
+                    let potential = &mut self.potential[first..first + body_width];
+                    for (value, body) in potential.iter_mut().zip(&stencil.body[window.clone()]) {
+                        *value += body;
+                    }
+                    let blocked = &mut self.blocked[first..first + body_width];
+                    for (cell, body_blocked) in blocked.iter_mut().zip(&stencil.body_blocked[window]) {
+                        *cell |= body_blocked;
+                    }
                 }
             }
         }
@@ -454,13 +483,16 @@ impl MultimodalField {
         let grid = self.grid;
         let stencil = &mut self.stencils[slot];
         stencil.pose = Some(*pose);
+        stencil.spans.clear();
+        stencil.body.clear();
+        stencil.body_blocked.clear();
+        stencil.body_columns = (1, 0);
+        stencil.body_rows = (1, 0);
         let Some((columns, rows)) = grid.window(&pose.position, reach) else {
             stencil.columns = (1, 0);
             stencil.rows = (1, 0);
             stencil.image.clear();
             stencil.voice.clear();
-            stencil.body.clear();
-            stencil.body_blocked.clear();
             return;
         };
         stencil.columns = columns;
@@ -470,10 +502,6 @@ impl MultimodalField {
         // Within the capacity reserved in `new`: no allocation.
         stencil.image.resize(cells, 0.0);
         stencil.voice.resize(cells, 0.0);
-        stencil.body.clear();
-        stencil.body.resize(cells, 0.0);
-        stencil.body_blocked.clear();
-        stencil.body_blocked.resize(cells, false);
 
         let cutoff_squared = params.person_cutoff * params.person_cutoff;
         let taper_start = (params.person_cutoff - params.person_taper).max(0.0);
@@ -497,6 +525,7 @@ impl MultimodalField {
                 voices.fill(0.0);
                 let half_squared = cutoff_squared - dy * dy;
                 if half_squared <= 0.0 {
+                    stencil.spans.push((1, 0));
                     continue;
                 }
                 let half = half_squared.sqrt();
@@ -504,8 +533,10 @@ impl MultimodalField {
                 let low = (to_column(pose.position.x - half).floor() - 1.0).max(columns.0 as f64) as usize;
                 let high = (to_column(pose.position.x + half).ceil() + 1.0).min(columns.1 as f64) as usize;
                 if low > high {
+                    stencil.spans.push((1, 0));
                     continue;
                 }
+                stencil.spans.push((low - columns.0, high - columns.0));
                 let span = low - columns.0..high + 1 - columns.0;
                 // The column from an integer counter, so `dx` is `centre_x`'s value bit for
                 // bit; grids are far narrower than 2³¹ cells.
@@ -534,6 +565,7 @@ impl MultimodalField {
                 }
                 continue;
             }
+            stencil.spans.push((0, width - 1));
             for ((image, voice), column) in images
                 .iter_mut()
                 .zip(voices.iter_mut())
@@ -556,14 +588,15 @@ impl MultimodalField {
         }
         // The body: a disc of the person's radius, inflated by the robot's, near the centre only.
         if let Some((body_columns, body_rows)) = grid.window(&pose.position, body_reach) {
+            stencil.body_columns = body_columns;
+            stencil.body_rows = body_rows;
             for row in body_rows.0..=body_rows.1 {
                 let dy = centre_y(row);
                 for column in body_columns.0..=body_columns.1 {
                     let dx = centre_x(column);
                     let clearance = (dx * dx + dy * dy).sqrt() - params.person_radius - robot_radius;
-                    let k = (row - rows.0) * width + (column - columns.0);
-                    stencil.body[k] = params.obstacle.potential(clearance);
-                    stencil.body_blocked[k] = clearance < 0.0;
+                    stencil.body.push(params.obstacle.potential(clearance));
+                    stencil.body_blocked.push(clearance < 0.0);
                 }
             }
         }
