@@ -8,7 +8,7 @@
 //! - `astar/ours/<cells>` against `astar/pathfinding/<cells>`: the path search alone on the same
 //!   cost grid (the field of the scene), same start, goal, step cost and heuristic; the setup
 //!   asserts both find the same cost. `astar/ours_bounded/<cells>` adds the people-disc bound
-//!   the planning tick uses (`HeuristicBound`), same cost again.
+//!   (`HeuristicBound`, which the planning tick no longer uses), same cost again.
 //!
 //! Run: `cargo bench -p planner --bench mpf`. BENCHMARKS.md reports the figures.
 
