@@ -44,11 +44,11 @@ impl StepCost {
 }
 
 /// What the caller knows about where the potential is low, for a stronger admissible
-/// heuristic ([`PathSearch::search_bounded`]; the approach tick does not use it: on the
-/// benchmark cafés it expands about a tenth fewer cells, but its distance to every centre
-/// costs more per cell than those expansions): every cell whose centre is at least `radius` from every one of `centres` has
-/// potential at least `potential_floor` (in the approach field: beyond every person's cut-off
-/// the field is the obstacle potential, never negative).
+/// heuristic ([`PathSearch::search_bounded`]): every cell whose centre is at least `radius`
+/// from every one of `centres` has potential at least `potential_floor` (in the approach field:
+/// beyond every person's cut-off the field is the obstacle potential, never negative). The
+/// approach tick does not use it: on the benchmark cafés it expands about a tenth fewer cells,
+/// but its distance to every centre costs more per cell than those expansions save.
 ///
 /// Then each step into such a cell costs at least `len · (1 + C·(floor − P_min))`, and a path
 /// from a cell at distance D from the nearest disc crosses at least D − √2·cell of them before
@@ -92,11 +92,12 @@ pub enum PathSearchError {
 ///
 /// Sifting compares keys only, and a sift-down picks the least of four children with two
 /// independent comparisons and a third, so a pop walks half the levels of a binary heap with
-/// short dependency chains. On the operation sequence of a 160 000-cell search (114 000 pushes,
-/// 113 000 pops, never more than ~1 500 entries) std's `BinaryHeap` of (f, cell) took about
-/// half of the search; this takes about 25 % less than a binary heap of bare keys (see
-/// BENCHMARKS.md). A monotone bucket ring was tried as well: its linked buckets scatter over
-/// memory and it was no faster.
+/// short dependency chains. Replayed alone, the open-list operations of a 160 000-cell search
+/// (114 000 pushes, 113 000 pops, never more than ~1 500 entries) take about half of that
+/// search's time in a binary heap; with this list the whole search takes about 17 % less than
+/// with std's `BinaryHeap` of (f, cell) (a binary heap of bare keys: 11 % less). A monotone
+/// bucket ring was slower in the search: its linked buckets scatter over memory (see
+/// BENCHMARKS.md).
 ///
 /// Equal estimates leave in an order fixed by the sequence of pushes and pops, so a search is
 /// the same bit for bit on every run.
