@@ -32,6 +32,12 @@ pub const MAX_PERSONS: usize = 16;
 pub const JOINTS: usize = 25;
 /// Most ranges in one laser scan.
 pub const MAX_RANGES: usize = 2048;
+/// A laser scan is rejected as blind when fewer than this percentage of its beams return (a
+/// range in `[range_min, range_max)`). A blocked window, a failed sensor or a driver fault reads
+/// as no return or as ranges below `range_min`, and the planner and the safety stop would take
+/// either as free space. In a room nearly every beam returns; in an open hall with a 10 m laser,
+/// most do.
+pub const MIN_SCAN_RETURN_PERCENT: usize = 5;
 /// Most semantic map objects in one frame.
 pub const MAX_OBJECTS: usize = 64;
 /// Bytes of a fixed-capacity name (object ids, labels), UTF-8, NUL-padded.
@@ -67,6 +73,12 @@ pub enum WireError {
         /// The field.
         field: &'static str,
     },
+    /// Too few beams of a laser scan return (see [`MIN_SCAN_RETURN_PERCENT`] and
+    /// [`ScanFrame::usable`]).
+    Blind {
+        /// The field.
+        field: &'static str,
+    },
 }
 
 impl WireError {
@@ -77,7 +89,8 @@ impl WireError {
             | WireError::OutOfRange { field }
             | WireError::Capacity { field }
             | WireError::BadName { field }
-            | WireError::UnknownCode { field } => field,
+            | WireError::UnknownCode { field }
+            | WireError::Blind { field } => field,
         }
     }
 }
@@ -90,6 +103,10 @@ impl fmt::Display for WireError {
             WireError::Capacity { field } => write!(f, "{field}: count exceeds the capacity"),
             WireError::BadName { field } => write!(f, "{field}: not a NUL-padded UTF-8 name"),
             WireError::UnknownCode { field } => write!(f, "{field}: unknown code"),
+            WireError::Blind { field } => write!(
+                f,
+                "{field}: fewer than {MIN_SCAN_RETURN_PERCENT} % of the beams return (a blind laser)"
+            ),
         }
     }
 }
@@ -298,7 +315,8 @@ impl Default for ScanFrame {
 impl ScanFrame {
     /// The used ranges, after checking the geometry: finite angles and limits, a positive
     /// increment, `0 ≤ range_min < range_max`. Ranges may be +∞ (no return) but not NaN or
-    /// negative.
+    /// negative. A frame that passes can be recorded; whether the robot may use it is
+    /// [`ScanFrame::usable`].
     pub fn validated(&self) -> Result<&[f32], WireError> {
         finite32(self.angle_min, "scan.angle_min")?;
         let increment = finite32(self.angle_increment, "scan.angle_increment")?;
@@ -327,6 +345,22 @@ impl ScanFrame {
             if range < 0.0 {
                 return Err(WireError::OutOfRange { field: "scan.ranges" });
             }
+        }
+        Ok(ranges)
+    }
+
+    /// [`ScanFrame::validated`]'s ranges, when at least [`MIN_SCAN_RETURN_PERCENT`] % of them
+    /// return: what the control loop accepts. A blind scan is still a well-formed frame, so it
+    /// is recorded and replayed like any other and refused (and counted) where it would be used.
+    pub fn usable(&self) -> Result<&[f32], WireError> {
+        let ranges = self.validated()?;
+        let (range_min, range_max) = (self.range_min, self.range_max);
+        let returns = ranges
+            .iter()
+            .filter(|&&range| range >= range_min && range < range_max)
+            .count();
+        if returns * 100 < ranges.len() * MIN_SCAN_RETURN_PERCENT {
+            return Err(WireError::Blind { field: "scan.ranges" });
         }
         Ok(ranges)
     }
@@ -770,6 +804,39 @@ mod tests {
         );
         scan.count = MAX_RANGES as u32 + 1;
         assert_eq!(scan.validated().unwrap_err().field(), "scan.count");
+    }
+
+    #[test]
+    fn blind_scans_are_rejected() {
+        let mut scan = ScanFrame {
+            angle_min: -2.0,
+            angle_increment: 0.004,
+            range_min: 0.05,
+            range_max: 10.0,
+            count: 1000,
+            ..ScanFrame::default()
+        };
+        let blind = Err(WireError::Blind { field: "scan.ranges" });
+        // No return at all, read as +∞, as range_max, or as a driver's 0.
+        for no_return in [f32::INFINITY, 10.0, 0.0] {
+            scan.ranges[..1000].fill(no_return);
+            assert_eq!(scan.usable(), blind, "all beams {no_return}");
+            // Well-formed all the same: it can be recorded.
+            assert_eq!(scan.validated().unwrap().len(), 1000);
+        }
+        // 49 of 1000 beams return: blind; 50 (5 %): a scan.
+        scan.ranges[..1000].fill(f32::INFINITY);
+        scan.ranges[..49].fill(3.0);
+        assert_eq!(scan.usable(), blind);
+        scan.ranges[49] = 0.05;
+        assert_eq!(scan.usable().unwrap().len(), 1000);
+        scan.ranges[0] = f32::NAN;
+        assert_eq!(scan.usable().unwrap_err().field(), "scan.ranges");
+        let message = WireError::Blind { field: "scan.ranges" }.to_string();
+        assert!(
+            message.contains("scan.ranges") && message.contains("5 %"),
+            "{message}"
+        );
     }
 
     #[test]

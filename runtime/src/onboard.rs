@@ -617,7 +617,8 @@ impl ControlLoop {
         if take_newest(
             |visit| inputs.drain_scan(visit),
             &mut *self.scan_raw,
-            |s| s.validated().is_ok(),
+            // A blind laser (too few returns) would read as free space: refused and counted.
+            |s| s.usable().is_ok(),
             &mut self.rejected[REJECT_SCAN],
             wake,
         )? {

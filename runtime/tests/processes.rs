@@ -5,7 +5,8 @@
 //! - `demo_*`: `astron demo` on the bundled café (fixtures/scenarios/astron-exp2.json);
 //! - `killed_*`, `restart_*`: SIGKILL of the base driver and of the runtime, stale shared
 //!   memory after a crash;
-//! - `silent_*`, `nan_*`: perception that stops, frames with non-finite numbers.
+//! - `silent_*`, `nan_*`, `a_blind_laser_*`: perception that stops, frames with non-finite
+//!   numbers, a laser whose beams all read "no return".
 //!
 //! Each test uses its own robot name, so its topics (`astron/<robot>/…`) meet no other test's.
 //! Time limits here are generous deadlines for a loaded CI machine, not performance claims;
@@ -17,8 +18,8 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{channel, Receiver};
 use std::time::{Duration, Instant};
 
-use perception_bridge::wire::{CmdVel, Odometry, PoseFrame, RuntimeStatus};
-use runtime::ipc::{CmdVelTopic, Odom, Ports, Pose, Status};
+use perception_bridge::wire::{CmdVel, Odometry, PoseFrame, RuntimeStatus, ScanFrame};
+use runtime::ipc::{CmdVelTopic, Odom, Ports, Pose, Scan, Status};
 
 fn astron() -> Command {
     Command::new(env!("CARGO_BIN_EXE_astron"))
@@ -411,6 +412,61 @@ fn silent_perception_stops_the_robot_and_it_resumes_when_frames_return() {
         }
         assert!(Instant::now() < until, "the robot kept driving blind");
         std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(latest.stale_stop, 0, "the runtime itself commanded the stop");
+    assert!(Command::new("kill")
+        .args(["-CONT", &pid])
+        .status()
+        .unwrap()
+        .success());
+    wait_until_driving(&odom, Duration::from_secs(30));
+}
+
+#[test]
+fn a_blind_laser_is_refused_and_the_robot_stops() {
+    let robot = unique("blind");
+    let dir = temp_dir("blind");
+    let ports = Ports::new(&robot, "test-blind-laser").unwrap();
+    let odom = ports.subscriber::<Odom>().unwrap();
+    let status_in = ports.subscriber::<Status>().unwrap();
+    let mut scans_out = ports.publisher::<Scan>().unwrap();
+    let (world, _base, (_runtime, _lines)) = start_stack(&robot, &dir);
+    wait_until_driving(&odom, Duration::from_secs(120));
+    // The simulated laser falls silent, and in its place a laser whose beams all read "no
+    // return", fresh at 20 Hz: well-formed frames that would read as an empty world.
+    let pid = world.0.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-STOP", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let mut blind = Box::new(ScanFrame {
+        angle_min: -2.356,
+        angle_increment: 0.004_363,
+        range_min: 0.05,
+        range_max: 10.0,
+        count: 1081,
+        ..ScanFrame::default()
+    });
+    blind.ranges[..1081].fill(f32::INFINITY);
+    let until = Instant::now() + Duration::from_secs(10);
+    let mut latest = Odometry::default();
+    let mut status = RuntimeStatus::default();
+    loop {
+        blind.header.stamp_ns = runtime::os::monotonic_ns();
+        scans_out.publish(*blind).unwrap();
+        odom.latest(&mut latest).unwrap();
+        status_in.latest(&mut status).unwrap();
+        // Index 1 counts refused scans (persons, scan, pose, objects, odom, hri).
+        if latest.vx == 0.0 && latest.wz == 0.0 && status.rejected[1] >= 5 {
+            break;
+        }
+        assert!(
+            Instant::now() < until,
+            "blind scans: robot {latest:?}, refused scans {}",
+            status.rejected[1]
+        );
+        std::thread::sleep(Duration::from_millis(50));
     }
     assert_eq!(latest.stale_stop, 0, "the runtime itself commanded the stop");
     assert!(Command::new("kill")
