@@ -87,62 +87,91 @@ pub enum PathSearchError {
     Unreachable,
 }
 
-/// The open list: a 4-ary min-heap of estimates f = g + h, kept as `f64` bits (f ≥ 0, so the
-/// bits order like the values and compare as integers), with the cells in a parallel array.
+/// The open list: an indexed 4-ary min-heap of estimates f = g + h, kept as `f64` bits (f ≥ 0,
+/// so the bits order like the values and compare as integers), with the cells in a parallel
+/// array and each cell's place in the heap, so an improved cell moves up in place
+/// (decrease-key) instead of being pushed again. Each cell is in the list at most once, so it
+/// never holds more than one entry per cell; that capacity is reserved up front.
 ///
 /// Sifting compares keys only, and a sift-down picks the least of four children with two
 /// independent comparisons and a third, so a pop walks half the levels of a binary heap with
 /// short dependency chains. Replayed alone, the open-list operations of a 160 000-cell search
-/// (114 000 pushes, 113 000 pops, never more than ~1 500 entries) take about half of that
-/// search's time in a binary heap; with this list the whole search takes about 17 % less than
-/// with std's `BinaryHeap` of (f, cell) (a binary heap of bare keys: 11 % less). A monotone
-/// bucket ring was slower in the search: its linked buckets scatter over memory (see
-/// BENCHMARKS.md).
+/// (114 000 pushes, 113 000 pops, never more than ~1 500 entries) took about half of that
+/// search's time in a binary heap with lazy deletion. Against std's `BinaryHeap` of (f, cell)
+/// with lazy deletion, the 4-ary heap alone made the search about 17 % faster and
+/// decrease-key, which removes the ~47 000 stale pops, about 16 % more (BENCHMARKS.md). A
+/// monotone bucket ring was slower in the search: its linked buckets scatter over memory.
 ///
-/// Equal estimates leave in an order fixed by the sequence of pushes and pops, so a search is
-/// the same bit for bit on every run.
+/// Equal estimates leave in an order fixed by the sequence of operations, so a search is the
+/// same bit for bit on every run.
 #[derive(Debug, Clone)]
 struct OpenList {
     keys: Vec<u64>,
     cells: Vec<u32>,
+    /// Each cell's index in `keys` and `cells`, or [`ABSENT`].
+    position: Vec<u32>,
 }
 
+/// [`OpenList::position`] of a cell not in the list.
+const ABSENT: u32 = u32::MAX;
+
 impl OpenList {
-    fn with_capacity(capacity: usize) -> Self {
+    /// A list for cells `0..cells`.
+    fn with_capacity(cells: usize) -> Self {
         Self {
-            keys: Vec::with_capacity(capacity),
-            cells: Vec::with_capacity(capacity),
+            keys: Vec::with_capacity(cells),
+            cells: Vec::with_capacity(cells),
+            position: vec![ABSENT; cells],
         }
     }
 
     fn clear(&mut self) {
+        for &cell in &self.cells {
+            self.position[cell as usize] = ABSENT;
+        }
         self.keys.clear();
         self.cells.clear();
     }
 
     #[inline]
-    fn push(&mut self, estimate: f64, cell: u32) {
-        let key = estimate.to_bits();
-        let mut hole = self.keys.len();
-        self.keys.push(key);
-        self.cells.push(cell);
+    fn sift_up(&mut self, mut hole: usize, key: u64, cell: u32) {
         while hole > 0 {
             let parent = (hole - 1) / 4;
             let parent_key = self.keys[parent];
             if parent_key <= key {
                 break;
             }
+            let moved = self.cells[parent];
             self.keys[hole] = parent_key;
-            self.cells[hole] = self.cells[parent];
+            self.cells[hole] = moved;
+            self.position[moved as usize] = hole as u32;
             hole = parent;
         }
         self.keys[hole] = key;
         self.cells[hole] = cell;
+        self.position[cell as usize] = hole as u32;
+    }
+
+    /// Adds `cell` with `estimate`, or lowers its estimate to `estimate` when it is in the list
+    /// already (the search only ever lowers one).
+    #[inline]
+    fn push(&mut self, estimate: f64, cell: u32) {
+        let key = estimate.to_bits();
+        let at = self.position[cell as usize];
+        if at != ABSENT {
+            self.sift_up(at as usize, key, cell);
+            return;
+        }
+        let hole = self.keys.len();
+        self.keys.push(key);
+        self.cells.push(cell);
+        self.sift_up(hole, key, cell);
     }
 
     #[inline]
     fn pop(&mut self) -> Option<u32> {
         let top = *self.cells.first()?;
+        self.position[top as usize] = ABSENT;
         let (Some(key), Some(cell)) = (self.keys.pop(), self.cells.pop()) else {
             return None;
         };
@@ -150,7 +179,6 @@ impl OpenList {
         if len == 0 {
             return Some(top);
         }
-        // Sift the last entry down from the root.
         let mut hole = 0;
         loop {
             let first = 4 * hole + 1;
@@ -174,12 +202,15 @@ impl OpenList {
             if self.keys[least] >= key {
                 break;
             }
+            let moved = self.cells[least];
             self.keys[hole] = self.keys[least];
-            self.cells[hole] = self.cells[least];
+            self.cells[hole] = moved;
+            self.position[moved as usize] = hole as u32;
             hole = least;
         }
         self.keys[hole] = key;
         self.cells[hole] = cell;
+        self.position[cell as usize] = hole as u32;
         Some(top)
     }
 }
@@ -202,10 +233,9 @@ struct Node {
 
 /// A reusable A* search over grids of one size.
 ///
-/// The open list ([`OpenList`]) uses lazy deletion (an improved cell is pushed again and the
-/// stale entry skipped when popped). Each cell is improved at most once per neighbour, so the
-/// list never holds more than 8 entries per cell plus one (12 bytes each); that capacity is
-/// reserved up front and a search never allocates.
+/// The open list ([`OpenList`]) holds each open cell once and lowers its estimate in place when
+/// the cell is reached more cheaply; its capacity of one entry per cell is reserved up front and
+/// a search never allocates.
 ///
 /// ```
 /// use planner::geometry::{Aabb, Point};
@@ -244,7 +274,7 @@ impl PathSearch {
                 };
                 cells
             ],
-            open: OpenList::with_capacity(8 * cells + 1),
+            open: OpenList::with_capacity(cells),
             path: Vec::with_capacity(cells),
             expanded: 0,
         }
@@ -354,9 +384,9 @@ impl PathSearch {
 
         while let Some(node) = self.open.pop() {
             let node_index = node as usize;
-            if self.nodes[node_index].stamp & CLOSED_BIT != 0 {
-                continue; // a stale entry of a cell improved after it was pushed
-            }
+            // Each open cell is in the list once, and a closed one is never reopened (the
+            // heuristic is consistent).
+            debug_assert_eq!(self.nodes[node_index].stamp & CLOSED_BIT, 0);
             self.nodes[node_index].stamp |= CLOSED_BIT;
             if node_index == goal {
                 let total = self.nodes[node_index].cost_to_reach;
