@@ -549,6 +549,19 @@ mod path_search {
                     let path = search.path();
                     prop_assert_eq!(path[0] as usize, start);
                     prop_assert_eq!(*path.last().unwrap() as usize, goal);
+                    let mut total = 0.0;
+                    for pair in path.windows(2) {
+                        let (a, b) = (grid.column_row(pair[0] as usize), grid.column_row(pair[1] as usize));
+                        prop_assert!(a.0.abs_diff(b.0) <= 1 && a.1.abs_diff(b.1) <= 1 && a != b);
+                        prop_assert!(!blocked[pair[1] as usize]);
+                        let diagonal = a.0 != b.0 && a.1 != b.1;
+                        if diagonal {
+                            prop_assert!(!blocked[grid.index(b.0, a.1)] && !blocked[grid.index(a.0, b.1)]);
+                        }
+                        let length = if diagonal { std::f64::consts::SQRT_2 } else { 1.0 } * grid.resolution;
+                        total += cost.step(length, potential[pair[1] as usize]);
+                    }
+                    prop_assert!((total - plain).abs() < 1e-9, "steps add to {}, reported {}", total, plain);
                 }
                 None => {
                     prop_assert_eq!(plain, Err(PathSearchError::Unreachable));
