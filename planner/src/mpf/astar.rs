@@ -133,6 +133,15 @@ impl OpenList {
         self.cells.clear();
     }
 
+    /// Puts `key` and `cell` at `hole` and records the cell's place.
+    #[inline]
+    fn place(&mut self, hole: usize, key: u64, cell: u32) {
+        self.keys[hole] = key;
+        self.cells[hole] = cell;
+        self.position[cell as usize] = hole as u32;
+    }
+
+    /// Places `key` and `cell` at `hole` or above it, moving larger parents down.
     #[inline]
     fn sift_up(&mut self, mut hole: usize, key: u64, cell: u32) {
         while hole > 0 {
@@ -141,15 +150,10 @@ impl OpenList {
             if parent_key <= key {
                 break;
             }
-            let moved = self.cells[parent];
-            self.keys[hole] = parent_key;
-            self.cells[hole] = moved;
-            self.position[moved as usize] = hole as u32;
+            self.place(hole, parent_key, self.cells[parent]);
             hole = parent;
         }
-        self.keys[hole] = key;
-        self.cells[hole] = cell;
-        self.position[cell as usize] = hole as u32;
+        self.place(hole, key, cell);
     }
 
     /// Adds `cell` with `estimate`, or lowers its estimate to `estimate` when it is in the list
@@ -159,6 +163,7 @@ impl OpenList {
         let key = estimate.to_bits();
         let at = self.position[cell as usize];
         if at != ABSENT {
+            debug_assert!(key <= self.keys[at as usize], "an estimate only ever falls");
             self.sift_up(at as usize, key, cell);
             return;
         }
@@ -202,15 +207,10 @@ impl OpenList {
             if self.keys[least] >= key {
                 break;
             }
-            let moved = self.cells[least];
-            self.keys[hole] = self.keys[least];
-            self.cells[hole] = moved;
-            self.position[moved as usize] = hole as u32;
+            self.place(hole, self.keys[least], self.cells[least]);
             hole = least;
         }
-        self.keys[hole] = key;
-        self.cells[hole] = cell;
-        self.position[cell as usize] = hole as u32;
+        self.place(hole, key, cell);
         Some(top)
     }
 }
