@@ -318,6 +318,23 @@ impl ScanFrame {
     /// negative. A frame that passes can be recorded; whether the robot may use it is
     /// [`ScanFrame::usable`].
     pub fn validated(&self) -> Result<&[f32], WireError> {
+        self.checked().map(|(ranges, _)| ranges)
+    }
+
+    /// [`ScanFrame::validated`]'s ranges, when at least [`MIN_SCAN_RETURN_PERCENT`] % of them
+    /// return: what the control loop accepts. A blind scan is still a well-formed frame, so it
+    /// is recorded and replayed like any other and refused (and counted) where it would be used.
+    pub fn usable(&self) -> Result<&[f32], WireError> {
+        let (ranges, returns) = self.checked()?;
+        if returns * 100 < ranges.len() * MIN_SCAN_RETURN_PERCENT {
+            return Err(WireError::Blind { field: "scan.ranges" });
+        }
+        Ok(ranges)
+    }
+
+    /// The checks of [`ScanFrame::validated`], and in the same pass the number of beams that
+    /// return (a range in `[range_min, range_max)`).
+    fn checked(&self) -> Result<(&[f32], usize), WireError> {
         finite32(self.angle_min, "scan.angle_min")?;
         let increment = finite32(self.angle_increment, "scan.angle_increment")?;
         if increment <= 0.0 {
@@ -338,6 +355,7 @@ impl ScanFrame {
             return Err(WireError::OutOfRange { field: "scan.count" });
         }
         let ranges = &self.ranges[..count];
+        let mut returns = 0;
         for &range in ranges {
             if range.is_nan() || range == f32::NEG_INFINITY {
                 return Err(WireError::NonFinite { field: "scan.ranges" });
@@ -345,24 +363,9 @@ impl ScanFrame {
             if range < 0.0 {
                 return Err(WireError::OutOfRange { field: "scan.ranges" });
             }
+            returns += usize::from(range >= range_min && range < range_max);
         }
-        Ok(ranges)
-    }
-
-    /// [`ScanFrame::validated`]'s ranges, when at least [`MIN_SCAN_RETURN_PERCENT`] % of them
-    /// return: what the control loop accepts. A blind scan is still a well-formed frame, so it
-    /// is recorded and replayed like any other and refused (and counted) where it would be used.
-    pub fn usable(&self) -> Result<&[f32], WireError> {
-        let ranges = self.validated()?;
-        let (range_min, range_max) = (self.range_min, self.range_max);
-        let returns = ranges
-            .iter()
-            .filter(|&&range| range >= range_min && range < range_max)
-            .count();
-        if returns * 100 < ranges.len() * MIN_SCAN_RETURN_PERCENT {
-            return Err(WireError::Blind { field: "scan.ranges" });
-        }
-        Ok(ranges)
+        Ok((ranges, returns))
     }
 }
 
