@@ -111,12 +111,23 @@ fn wait_exit(process: &mut Process, timeout: Duration) -> std::process::ExitStat
     }
 }
 
-fn kill9(pid: u32) {
+/// Sends `signal` (`"-9"`, `"-STOP"`, `"-CONT"`) to process `pid`.
+fn signal(pid: u32, signal: &str) {
     let status = Command::new("kill")
-        .args(["-9", &pid.to_string()])
+        .args([signal, &pid.to_string()])
         .status()
         .unwrap();
-    assert!(status.success());
+    assert!(status.success(), "kill {signal} {pid}");
+}
+
+/// Waits for `astron demo` to exit successfully and returns its `execution.json`, which must
+/// report the task done.
+fn finish_demo(demo: &mut Process, out: &Path) -> serde_json::Value {
+    let status = wait_exit(demo, Duration::from_secs(240));
+    assert!(status.success(), "demo failed: {status}");
+    let report = read_report(out);
+    assert_eq!(report["done"], true);
+    report
 }
 
 fn pid_in(line: &str) -> u32 {
@@ -167,10 +178,7 @@ fn demo_reaches_the_goal_and_executes_the_planned_actions() {
     let scenario = fixture("astron-exp2.json");
     let out = temp_dir("demo");
     let (mut demo, _lines) = spawn_demo(&scenario, &out, &[]);
-    let status = wait_exit(&mut demo, Duration::from_secs(240));
-    assert!(status.success(), "demo failed: {status}");
-    let report = read_report(&out);
-    assert_eq!(report["done"], true);
+    let report = finish_demo(&mut demo, &out);
     let planned = planned_actions(&scenario);
     assert!(!planned.is_empty(), "the café task needs an action (speech2)");
     assert_eq!(executed_actions(&report), planned);
@@ -193,10 +201,7 @@ fn demo_falls_back_to_another_strategy_when_an_action_fails() {
     // The fallback strategy's own action runs next, without waiting for the re-plan.
     let next = wait_for_line(&lines, " succeeded", Duration::from_secs(120));
     assert!(!next.contains(&failing), "{next}");
-    let status = wait_exit(&mut demo, Duration::from_secs(240));
-    assert!(status.success(), "demo failed: {status}");
-    let report = read_report(&out);
-    assert_eq!(report["done"], true);
+    let report = finish_demo(&mut demo, &out);
     assert_eq!(report["fallbacks"], 1);
     let succeeded = executed_actions(&report);
     assert!(
@@ -213,10 +218,7 @@ fn demo_approaches_a_person_where_the_field_puts_it_and_recognises_them() {
     let scenario = fixture("mpf-1.1.json");
     let out = temp_dir("approach");
     let (mut demo, _lines) = spawn_demo(&scenario, &out, &[]);
-    let status = wait_exit(&mut demo, Duration::from_secs(240));
-    assert!(status.success(), "demo failed: {status}");
-    let report = read_report(&out);
-    assert_eq!(report["done"], true);
+    let report = finish_demo(&mut demo, &out);
     let reliabilities = report["reliabilities"].as_array().unwrap();
     assert_eq!(reliabilities.len(), 1, "the customer is tracked at the end");
     let world = planner::scenario::load_scenario(&scenario).unwrap();
@@ -245,7 +247,7 @@ fn killed_base_driver_is_reported_restarted_and_the_robot_resumes() {
     let started = wait_for_line(&lines, "demo: base-driver started", Duration::from_secs(60));
     wait_for_line(&lines, "step 0: movement", Duration::from_secs(120));
     std::thread::sleep(Duration::from_millis(1500));
-    kill9(pid_in(&started));
+    signal(pid_in(&started), "-9");
     wait_for_line(
         &lines,
         "demo: base-driver exited (signal 9); restarting",
@@ -258,13 +260,7 @@ fn killed_base_driver_is_reported_restarted_and_the_robot_resumes() {
         noticed.contains("restarted") || noticed.contains("missing"),
         "{noticed}"
     );
-    let status = wait_exit(&mut demo, Duration::from_secs(240));
-    assert!(
-        status.success(),
-        "the robot did not finish after the restart: {status}"
-    );
-    let report = read_report(&out);
-    assert_eq!(report["done"], true);
+    let report = finish_demo(&mut demo, &out);
     assert!(report["base_driver_losses"].as_u64().unwrap() >= 1);
 }
 
@@ -334,7 +330,7 @@ fn killed_runtime_lets_the_base_stop_within_the_command_timeout() {
     wait_until_driving(&odom, Duration::from_secs(120));
     let mut last_command = CmdVel::default();
     commands.latest(&mut last_command).unwrap();
-    kill9(runtime.0.id());
+    signal(runtime.0.id(), "-9");
     runtime.0.wait().unwrap();
     commands.latest(&mut last_command).unwrap();
     let until = Instant::now() + Duration::from_secs(10);
@@ -373,7 +369,7 @@ fn restart_after_a_crash_cleans_the_stale_resources_and_works() {
     for _ in 0..5 {
         let (crashed, lines) = base();
         wait_for_line(&lines, "simulated base ready", Duration::from_secs(30));
-        kill9(crashed.0.id());
+        signal(crashed.0.id(), "-9");
         drop(crashed);
     }
     let (_second, lines) = base();
@@ -397,12 +393,8 @@ fn silent_perception_stops_the_robot_and_it_resumes_when_frames_return() {
     let (world, _base, (_runtime, _lines)) = start_stack(&robot, &dir);
     wait_until_driving(&odom, Duration::from_secs(120));
     // Freeze the simulated sensors: no scans, persons or objects any more.
-    let pid = world.0.id().to_string();
-    assert!(Command::new("kill")
-        .args(["-STOP", &pid])
-        .status()
-        .unwrap()
-        .success());
+    let pid = world.0.id();
+    signal(pid, "-STOP");
     let until = Instant::now() + Duration::from_secs(10);
     let mut latest = Odometry::default();
     loop {
@@ -414,11 +406,7 @@ fn silent_perception_stops_the_robot_and_it_resumes_when_frames_return() {
         std::thread::sleep(Duration::from_millis(10));
     }
     assert_eq!(latest.stale_stop, 0, "the runtime itself commanded the stop");
-    assert!(Command::new("kill")
-        .args(["-CONT", &pid])
-        .status()
-        .unwrap()
-        .success());
+    signal(pid, "-CONT");
     wait_until_driving(&odom, Duration::from_secs(30));
 }
 
@@ -434,12 +422,8 @@ fn a_blind_laser_is_refused_and_the_robot_stops() {
     wait_until_driving(&odom, Duration::from_secs(120));
     // The simulated laser falls silent, and in its place a laser whose beams all read "no
     // return", fresh at 20 Hz: well-formed frames that would read as an empty world.
-    let pid = world.0.id().to_string();
-    assert!(Command::new("kill")
-        .args(["-STOP", &pid])
-        .status()
-        .unwrap()
-        .success());
+    let pid = world.0.id();
+    signal(pid, "-STOP");
     let mut blind = Box::new(ScanFrame {
         angle_min: -2.356,
         angle_increment: 0.004_363,
@@ -469,11 +453,7 @@ fn a_blind_laser_is_refused_and_the_robot_stops() {
         std::thread::sleep(Duration::from_millis(50));
     }
     assert_eq!(latest.stale_stop, 0, "the runtime itself commanded the stop");
-    assert!(Command::new("kill")
-        .args(["-CONT", &pid])
-        .status()
-        .unwrap()
-        .success());
+    signal(pid, "-CONT");
     wait_until_driving(&odom, Duration::from_secs(30));
 }
 
