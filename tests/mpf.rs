@@ -10,7 +10,7 @@
 //!   destination moves to include them) or leaves (their track decays by eq. 4.2, is dropped,
 //!   and the destination moves away).
 //! - `path_search`: the grid A* returns the cost of an independent Dijkstra on random grids
-//!   (property test), with and without the people-disc heuristic bound.
+//!   (property test), with either heuristic (octile distance, goal-ring bound).
 //! - `table_4_6`: §4.8.2 (`mpf-4.6.json`): handing bottles to two seated people, one bottle held
 //!   and one on the counter, planned by the WDAG with the handover's positions chosen three ways
 //!   (four circle points, the action-model field's single minimum, its local minima below
@@ -433,7 +433,7 @@ mod path_search {
     use std::collections::BinaryHeap;
 
     use planner::geometry::Aabb;
-    use planner::mpf::astar::{HeuristicBound, PathSearch, PathSearchError, StepCost};
+    use planner::mpf::astar::{Heuristic, PathSearch, PathSearchError, StepCost};
     use planner::mpf::grid::Grid;
     use proptest::prelude::*;
 
@@ -522,7 +522,7 @@ mod path_search {
             let mut blocked = Vec::with_capacity(grid.len());
             for cell in 0..grid.len() {
                 let inside = (grid.centre(cell) - centre).norm() < disc.2;
-                // Below 0 only inside the disc, as the bound promises.
+                // Below 0 only inside the disc: a well the ring bound must see.
                 potential.push(if inside { -next() } else { next() });
                 blocked.push(next() < blocked_share);
             }
@@ -533,40 +533,32 @@ mod path_search {
             let minimum = (0..grid.len()).filter(|&c| !blocked[c]).map(|c| potential[c]).fold(f64::INFINITY, f64::min);
             let cost = StepCost { weight, minimum };
             let reference = dijkstra(&grid, &potential, &blocked, cost, start, goal);
-            let mut search = PathSearch::new(grid.len());
-            let plain = search.search(&grid, &potential, &blocked, cost, start, goal);
-            let centres = [centre];
-            let bound = HeuristicBound { centres: &centres, radius: disc.2, potential_floor: 0.0 };
-            let mut bounded_search = PathSearch::new(grid.len());
-            let bounded = bounded_search.search_bounded(&grid, &potential, &blocked, cost, start, goal, Some(&bound));
-            match reference {
-                Some(expected) => {
-                    let plain = plain.unwrap();
-                    let bounded = bounded.unwrap();
-                    prop_assert!((plain - expected).abs() < 1e-9, "A* {} vs Dijkstra {}", plain, expected);
-                    prop_assert!((bounded - expected).abs() < 1e-9, "bounded A* {} vs Dijkstra {}", bounded, expected);
-                    // The path is a chain of moves whose costs add up to the reported cost.
-                    let path = search.path();
-                    prop_assert_eq!(path[0] as usize, start);
-                    prop_assert_eq!(*path.last().unwrap() as usize, goal);
-                    let mut total = 0.0;
-                    for pair in path.windows(2) {
-                        let (a, b) = (grid.column_row(pair[0] as usize), grid.column_row(pair[1] as usize));
-                        prop_assert!(a.0.abs_diff(b.0) <= 1 && a.1.abs_diff(b.1) <= 1 && a != b);
-                        prop_assert!(!blocked[pair[1] as usize]);
-                        let diagonal = a.0 != b.0 && a.1 != b.1;
-                        if diagonal {
-                            prop_assert!(!blocked[grid.index(b.0, a.1)] && !blocked[grid.index(a.0, b.1)]);
-                        }
-                        let length = if diagonal { std::f64::consts::SQRT_2 } else { 1.0 } * grid.resolution;
-                        total += cost.step(length, potential[pair[1] as usize]);
+            for heuristic in [Heuristic::Octile, Heuristic::GoalRings] {
+                let mut search = PathSearch::new(grid.len());
+                let found = search.search_with(&grid, &potential, &blocked, cost, start, goal, heuristic);
+                let Some(expected) = reference else {
+                    prop_assert_eq!(found, Err(PathSearchError::Unreachable));
+                    continue;
+                };
+                let found = found.unwrap();
+                prop_assert!((found - expected).abs() < 1e-9, "A* ({:?}) {} vs Dijkstra {}", heuristic, found, expected);
+                // The path is a chain of moves whose costs add up to the reported cost.
+                let path = search.path();
+                prop_assert_eq!(path[0] as usize, start);
+                prop_assert_eq!(*path.last().unwrap() as usize, goal);
+                let mut total = 0.0;
+                for pair in path.windows(2) {
+                    let (a, b) = (grid.column_row(pair[0] as usize), grid.column_row(pair[1] as usize));
+                    prop_assert!(a.0.abs_diff(b.0) <= 1 && a.1.abs_diff(b.1) <= 1 && a != b);
+                    prop_assert!(!blocked[pair[1] as usize]);
+                    let diagonal = a.0 != b.0 && a.1 != b.1;
+                    if diagonal {
+                        prop_assert!(!blocked[grid.index(b.0, a.1)] && !blocked[grid.index(a.0, b.1)]);
                     }
-                    prop_assert!((total - plain).abs() < 1e-9, "steps add to {}, reported {}", total, plain);
+                    let length = if diagonal { std::f64::consts::SQRT_2 } else { 1.0 } * grid.resolution;
+                    total += cost.step(length, potential[pair[1] as usize]);
                 }
-                None => {
-                    prop_assert_eq!(plain, Err(PathSearchError::Unreachable));
-                    prop_assert_eq!(bounded, Err(PathSearchError::Unreachable));
-                }
+                prop_assert!((total - found).abs() < 1e-9, "steps add to {}, reported {}", total, found);
             }
         }
     }

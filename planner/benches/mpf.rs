@@ -5,10 +5,13 @@
 //!   destination, A*, path simplification) on generated cafés of about 40 000 and 160 000 cells;
 //! - `tick_moving/<cells>`: the same with every person's pose changed every tick, so all eight
 //!   stencils are recomputed (the worst case);
-//! - `astar/ours/<cells>` against `astar/pathfinding/<cells>`: the path search alone on the same
-//!   cost grid (the field of the scene), same start, goal, step cost and heuristic; the setup
-//!   asserts both find the same cost. `astar/ours_bounded/<cells>` adds the people-disc bound
-//!   (`HeuristicBound`, which the planning tick no longer uses), same cost again.
+//! - the path search alone on the same cost grid (the field of the scene), same start, goal and
+//!   step cost; the setup asserts all three find the same cost:
+//!   - `astar/pathfinding/<cells>`: the `pathfinding` crate's A* with the octile distance;
+//!   - `astar/ours_octile/<cells>`: ours with the same heuristic;
+//!   - `astar/ours_rings/<cells>`: ours with the goal-ring bound;
+//!   - `astar/ours/<cells>`: ours as the planning tick runs it (`PathSearch::search`, which
+//!     builds the goal-ring bound on the 160 k café and not on the 40 k one).
 //!
 //! Run: `cargo bench -p planner --bench mpf`. BENCHMARKS.md reports the figures.
 
@@ -18,7 +21,7 @@ mod mpf_scene;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use pathfinding::num_traits::Zero;
 use planner::geometry::Vector;
-use planner::mpf::astar::{HeuristicBound, PathSearch, StepCost};
+use planner::mpf::astar::{Heuristic, PathSearch, StepCost};
 use planner::mpf::grid::Grid;
 
 /// Café sizes: 16 tables ≈ 40 000 cells, 80 tables ≈ 160 000 cells.
@@ -175,23 +178,49 @@ fn astar(c: &mut Criterion) {
         };
         let start = grid.cell_at(&scene.robot).unwrap();
         let goal = plan.destination_cell;
-        let mut search = PathSearch::new(grid.len());
+        let cells = grid.len();
+        let mut search = PathSearch::new(cells);
         let ours = search
             .search(&grid, &potential, &blocked, cost, start, goal)
             .unwrap();
+        let octile = search
+            .search_with(&grid, &potential, &blocked, cost, start, goal, Heuristic::Octile)
+            .unwrap();
         let theirs = pathfinding_astar(&grid, &potential, &blocked, cost, start, goal).unwrap();
         assert!((ours - theirs).abs() < 1e-9, "ours {ours}, pathfinding {theirs}");
-        let centres: Vec<_> = scene.people.iter().map(|p| p.pose_map_person.position).collect();
-        let bound = HeuristicBound {
-            centres: &centres,
-            radius: scene.planner.params().field.person_cutoff,
-            potential_floor: 0.0,
-        };
-        let bounded = search
-            .search_bounded(&grid, &potential, &blocked, cost, start, goal, Some(&bound))
+        assert!(
+            (octile - theirs).abs() < 1e-9,
+            "ours (octile) {octile}, pathfinding {theirs}"
+        );
+        let rings = search
+            .search_with(
+                &grid,
+                &potential,
+                &blocked,
+                cost,
+                start,
+                goal,
+                Heuristic::GoalRings,
+            )
             .unwrap();
-        assert!((ours - bounded).abs() < 1e-9, "ours {ours}, bounded {bounded}");
-        let cells = grid.len();
+        assert!(
+            (rings - theirs).abs() < 1e-9,
+            "ours (rings) {rings}, pathfinding {theirs}"
+        );
+        let ring_expanded = search.expanded();
+        search
+            .search_with(&grid, &potential, &blocked, cost, start, goal, Heuristic::Octile)
+            .unwrap();
+        let ((sc, sr), (gc, gr)) = (grid.column_row(start), grid.column_row(goal));
+        eprintln!(
+            "astar/{cells}: start and goal {:.1} m apart (octile), {} cells expanded with the \
+             octile distance, {ring_expanded} with the ring bound; search() builds it: {}",
+            grid.resolution
+                * (sc.abs_diff(gc).max(sr.abs_diff(gr)) as f64
+                    + (std::f64::consts::SQRT_2 - 1.0) * sc.abs_diff(gc).min(sr.abs_diff(gr)) as f64),
+            search.expanded(),
+            PathSearch::chooses_rings(&grid, start, goal)
+        );
         group.bench_function(BenchmarkId::new("ours", cells), |b| {
             b.iter(|| {
                 search
@@ -199,10 +228,25 @@ fn astar(c: &mut Criterion) {
                     .unwrap()
             })
         });
-        group.bench_function(BenchmarkId::new("ours_bounded", cells), |b| {
+        group.bench_function(BenchmarkId::new("ours_rings", cells), |b| {
             b.iter(|| {
                 search
-                    .search_bounded(&grid, &potential, &blocked, cost, start, goal, Some(&bound))
+                    .search_with(
+                        &grid,
+                        &potential,
+                        &blocked,
+                        cost,
+                        start,
+                        goal,
+                        Heuristic::GoalRings,
+                    )
+                    .unwrap()
+            })
+        });
+        group.bench_function(BenchmarkId::new("ours_octile", cells), |b| {
+            b.iter(|| {
+                search
+                    .search_with(&grid, &potential, &blocked, cost, start, goal, Heuristic::Octile)
                     .unwrap()
             })
         });

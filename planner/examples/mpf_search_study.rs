@@ -1,7 +1,7 @@
 #![allow(missing_docs)]
-//! How many cells the approach tick's path search expands with other admissible heuristics,
-//! and two reference searches: the study behind BENCHMARKS.md's "What was tried for the 160 k
-//! tick". Every search here is a plain, independent A* over the field's cost grid (same moves,
+//! How many cells the approach tick's path search expands with other admissible heuristics
+//! (the goal-ring bound it uses among them), and two reference searches: the study behind
+//! BENCHMARKS.md's "What was tried for the 160 k tick". Every search here is a plain, independent A* over the field's cost grid (same moves,
 //! same step cost `len · (1 + C·max(0, P − P_min))` as `planner::mpf::astar`) that re-opens
 //! closed cells, so inconsistent heuristics stay exact; each row checks its cost against the
 //! octile search's. Counts, not times: the variants are written for clarity.
@@ -404,6 +404,34 @@ fn main() {
         "distance field from the poses alone",
         search(&grid, blocked, &weight, &poses_h, start, goal),
         poses_h(start),
+    );
+    // The goal-ring bound (`planner::mpf::astar`'s `Heuristic::GoalRings`), from its
+    // definition: half-cell rings of octile distance φ around the goal, each ring's slope 1 +
+    // the least extra cost of a free cell within one diagonal step nearer the goal, h = ∫ slope.
+    let width = grid.resolution / 2.0;
+    let ring_of = |n: usize| (octile(n) / width) as usize;
+    let rings = (0..grid.len()).map(ring_of).max().unwrap() + 1;
+    let mut on_ring = vec![f64::INFINITY; rings];
+    for cell in (0..grid.len()).filter(|&c| !blocked[c]) {
+        on_ring[ring_of(cell)] = on_ring[ring_of(cell)].min(extra[cell]);
+    }
+    let reach = (SQRT_2 * grid.resolution / width).ceil() as usize;
+    let mut inner_edge = vec![0.0; rings + 1];
+    for k in 0..rings {
+        let least = on_ring[k.saturating_sub(reach)..=k]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        inner_edge[k + 1] = inner_edge[k] + width * (1.0 + if least.is_finite() { least } else { 0.0 });
+    }
+    let ring_bound = |n: usize| {
+        let (k, phi) = (ring_of(n), octile(n));
+        inner_edge[k] + (inner_edge[k + 1] - inner_edge[k]) * (phi - k as f64 * width) / width
+    };
+    row(
+        "goal rings (the search's bound on long searches)",
+        search(&grid, blocked, &weight, &ring_bound, start, goal),
+        ring_bound(start),
     );
     let extra_to_goal = distances_to(&grid, blocked, &|m| extra[m], &[goal]);
     let exact_parts = |n: usize| length_to_goal[n].max(octile(n)) + extra_to_goal[n];

@@ -11,6 +11,7 @@ use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use planner::geometry::Vector;
+use planner::mpf::astar::PathSearch;
 
 struct CountingAllocator;
 
@@ -60,7 +61,7 @@ fn planning_tick_does_not_allocate_after_warm_up() {
         .unwrap();
 
     COUNTING.with(|counting| counting.set(true));
-    let mut plans = 0;
+    let (mut plans, mut with_rings) = (0, 0);
     for tick in 0..200 {
         mpf_scene::vary_reliabilities(&mut people, tick);
         if tick % 2 == 0 {
@@ -74,16 +75,23 @@ fn planning_tick_does_not_allocate_after_warm_up() {
             40..=44 => 3,
             _ => 0,
         };
-        if scene
+        if let Ok(plan) = scene
             .planner
             .plan(&people[..count], voice_importance, scene.robot)
-            .is_ok()
         {
             plans += 1;
+            let grid = scene.planner.field().grid();
+            let robot = grid.cell_at(&scene.robot).unwrap();
+            with_rings += usize::from(PathSearch::chooses_rings(grid, robot, plan.destination_cell));
         }
     }
     COUNTING.with(|counting| counting.set(false));
 
     assert_eq!(plans, 200);
+    // Both heuristics ran: the goal-ring bound's buffers are reserved too.
+    assert!(
+        with_rings > 0 && with_rings < plans,
+        "{with_rings} of {plans} ticks with the ring bound"
+    );
     assert_eq!(ALLOCATIONS.load(Ordering::Relaxed), 0);
 }

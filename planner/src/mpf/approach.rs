@@ -128,7 +128,7 @@ impl ApproachPlanner {
         Ok(Self {
             params,
             field: MultimodalField::new(grid, map, obstacles, robot_radius, params.field, sensing),
-            search: PathSearch::new(cells),
+            search: PathSearch::for_grid(&grid),
             target_table: None,
             keep: Vec::with_capacity(cells),
             stack: Vec::with_capacity(cells),
@@ -238,9 +238,9 @@ impl ApproachPlanner {
             weight: self.params.step_cost_weight,
             minimum: potential[minimum],
         };
-        // The octile distance alone: the people-disc bound (`HeuristicBound`) expands about a
-        // tenth fewer cells on the benchmark cafés, but its distances to every person cost more
-        // per cell than those expansions (BENCHMARKS.md, "Multimodal potential field").
+        // The search picks its heuristic: the goal-ring bound on long searches, where it
+        // expands about 40 % fewer cells, the octile distance on short ones, where the ring
+        // bound's pass over the grid costs more than it saves (BENCHMARKS.md).
         let cost = self
             .search
             .search(&grid, potential, blocked, step_cost, robot_cell, destination_cell)?;

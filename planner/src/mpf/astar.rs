@@ -10,8 +10,15 @@
 //! with `len` the step length in metres (one cell or √2 cells), P_min the field's minimum over
 //! free cells (the destination's value) and C the weight of the potential: never negative,
 //! never below the step length, and lower along low potential (away from obstacles, towards the
-//! people). The heuristic is the octile distance in metres, a lower bound of every path's cost,
-//! so A* returns a cheapest path. It is consistent, so no node is expanded twice.
+//! people).
+//!
+//! **Heuristics** ([`Heuristic`]). The octile distance in metres bounds the length part of every
+//! path's cost. In free space a step costs 1 + C·|P_min| per metre, so that bound sees little
+//! more than half of a long path's cost and A* floods the aisles. The goal-ring bound
+//! (`GoalRings`) adds a lower bound of the potential part: the least extra cost on every ring of
+//! octile distance a path towards the goal must cross. Both are consistent, so A* returns a
+//! cheapest path and expands no cell twice; [`PathSearch::search`] builds the ring bound when
+//! the search is large enough to pay for it.
 //!
 //! Moves: the 8 neighbours; a diagonal move needs both cells it passes beside to be free (no
 //! corner cutting). The outermost ring of cells is never entered. Ties in the open list leave in
@@ -43,26 +50,162 @@ impl StepCost {
     }
 }
 
-/// What the caller knows about where the potential is low, for a stronger admissible
-/// heuristic ([`PathSearch::search_bounded`]): every cell whose centre is at least `radius`
-/// from every one of `centres` has potential at least `potential_floor` (in the approach field:
-/// beyond every person's cut-off the field is the obstacle potential, never negative). The
-/// approach tick does not use it: on the benchmark cafés it expands about a tenth fewer cells,
-/// but its distance to every centre costs more per cell than those expansions save.
+/// Which admissible heuristic a search uses. Both are consistent, so either finds a cheapest
+/// path and never expands a cell twice; they differ in how many cells they expand.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Heuristic {
+    /// The octile distance in metres: a lower bound of the step cost's length part only.
+    Octile,
+    /// The octile distance plus a lower bound of the potential part, from the field's least
+    /// extra cost on each ring of octile distance around the goal ([`GoalRings`] below). Costs
+    /// one pass over the grid per search; the approach tick uses it.
+    GoalRings,
+}
+
+/// [`PathSearch::search`] builds the goal-ring bound when (start-to-goal octile distance in
+/// cells)² is at least this share of the grid's cells ([`PathSearch::chooses_rings`]).
+pub const RING_BOUND_MIN_SHARE: f64 = 0.5;
+
+/// Rings per cell of octile distance around the goal.
+const RINGS_PER_CELL: usize = 2;
+/// Rings a ring's bound looks back over towards the goal: a step is at most √2 cells long, and
+/// ⌈√2 · [`RINGS_PER_CELL`]⌉ = 3.
+const RING_LOOKBACK: usize = 3;
+
+/// The goal-ring bound of the potential part of the cost-to-go, built for one search.
 ///
-/// Then each step into such a cell costs at least `len · (1 + C·(floor − P_min))`, and a path
-/// from a cell at distance D from the nearest disc crosses at least D − √2·cell of them before
-/// it enters a disc, so `h = octile + C·(floor − P_min)·max(0, D − √2·cell)` is still a lower
-/// bound (and consistent); far from the people it is nearly exact, and A* expands far fewer
-/// cells than with the octile distance alone.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HeuristicBound<'a> {
-    /// Centres of the discs outside which the floor holds.
-    pub centres: &'a [Point],
-    /// Radius of the discs, metres.
-    pub radius: f64,
-    /// The potential's lower bound outside the discs.
-    pub potential_floor: f64,
+/// Let φ(n) be the octile distance from cell n to the goal (metres) and e(m) = C·max(0, P(m) −
+/// P_min) the extra cost per metre of entering m, so a step n → m costs len·(1 + e(m)). A move
+/// changes φ by at most its length, so a path from n to the goal passes every value of φ
+/// between φ(n) and 0, each within one step of a cell it enters. Cut φ into rings of
+/// 1 / [`RINGS_PER_CELL`] cell and let `least(k)` be the least e over the free cells of rings
+/// k − [`RING_LOOKBACK`] ..= k; then
+///
+/// ```text
+/// h(n) = G(φ(n)),   G(φ) = ∫₀^φ (1 + least(ring of t)) dt
+/// ```
+///
+/// is consistent: for a step n → m with φ(n) > φ(m), every t in [φ(m), φ(n)] lies less than
+/// one step beyond φ(m), so least(ring of t) ≤ e(m) and G(φ(n)) − G(φ(m)) ≤ (φ(n) − φ(m))·(1 +
+/// e(m)) ≤ len·(1 + e(m)); a step away from the goal lowers nothing. With G(0) = 0 it is a lower
+/// bound of every path's cost, and at least the octile distance.
+///
+/// Far from the people every free cell costs 1 + C·|P_min| per metre, and a ring is cheap only
+/// where it crosses a person's well, so most rings carry the full extra cost the octile
+/// distance leaves out. On the 160 k-cell benchmark café it expands about 40 % fewer cells
+/// than the octile distance alone (BENCHMARKS.md, "Multimodal potential field").
+///
+/// A cell's ring is computed in integers, `2·max(dx, dy) + ⌊2(√2 − 1)·min(dx, dy)⌋` with the
+/// second term from a table, so the build and the heuristic agree on every cell's ring exactly.
+#[derive(Debug, Clone, Default)]
+struct GoalRings {
+    /// ⌊2(√2 − 1)·k⌋ for k up to the grid's longer side.
+    part: Vec<usize>,
+    /// Per ring, the least extra cost of a free cell on it (∞ where no free cell is).
+    least: Vec<f64>,
+    /// Per ring, G at its inner edge and G's slope across it.
+    table: Vec<(f64, f64)>,
+}
+
+impl GoalRings {
+    /// Buffers for grids of `columns × rows` cells, so building for such a grid never allocates.
+    fn for_grid(columns: usize, rows: usize) -> Self {
+        let rings = RINGS_PER_CELL * (columns + rows);
+        let mut bound = Self {
+            part: Vec::new(),
+            least: Vec::with_capacity(rings),
+            table: Vec::with_capacity(rings),
+        };
+        bound.fill_part(columns.max(rows));
+        bound
+    }
+
+    /// ⌊2(√2 − 1)·k⌋ for k in `0..side`.
+    fn fill_part(&mut self, side: usize) {
+        self.part.clear();
+        self.part
+            .extend((0..side).map(|k| (2.0 * (std::f64::consts::SQRT_2 - 1.0) * k as f64) as usize));
+    }
+
+    /// Builds the bound for a search towards the cell at `goal` (column, row). Allocates only
+    /// when the grid is larger than any before.
+    fn build(
+        &mut self,
+        grid: &Grid,
+        potential: &[f64],
+        blocked: &[bool],
+        cost: StepCost,
+        goal: (usize, usize),
+    ) {
+        let (columns, rows) = (grid.columns, grid.rows);
+        let side = columns.max(rows);
+        if self.part.len() != side {
+            self.fill_part(side);
+        }
+        // φ < columns + rows cells.
+        let rings = RINGS_PER_CELL * (columns + rows);
+        self.least.clear();
+        self.least.resize(rings, f64::INFINITY);
+        let (part, least) = (&self.part[..], &mut self.least[..]);
+        let mut record = |cell: usize, ring: usize| {
+            if !blocked[cell] {
+                let extra = cost.weight * (potential[cell] - cost.minimum).max(0.0);
+                if extra < least[ring] {
+                    least[ring] = extra;
+                }
+            }
+        };
+        let (goal_column, goal_row) = goal;
+        for row in 0..rows {
+            let dy = row.abs_diff(goal_row);
+            let first = row * columns;
+            // Left of the cone |dx| ≤ dy, in it, right of it: the ring is linear in dx outside.
+            let cone = (
+                goal_column.saturating_sub(dy),
+                (goal_column + dy).min(columns - 1),
+            );
+            for column in 0..cone.0 {
+                let dx = goal_column - column;
+                record(first + column, 2 * dx + part[dy]);
+            }
+            for column in cone.0..=cone.1 {
+                let dx = column.abs_diff(goal_column);
+                record(first + column, 2 * dy + part[dx]);
+            }
+            for column in cone.1 + 1..columns {
+                let dx = column - goal_column;
+                record(first + column, 2 * dx + part[dy]);
+            }
+        }
+        let width = grid.resolution / RINGS_PER_CELL as f64;
+        self.table.clear();
+        self.table.resize(rings, (0.0, 0.0));
+        let mut below = 0.0;
+        for ring in 0..rings {
+            let least = self.least[ring.saturating_sub(RING_LOOKBACK)..=ring]
+                .iter()
+                .fold(f64::INFINITY, |a, &b| a.min(b));
+            // No free cell within a step of the ring: no step enters one, any slope ≥ 1 holds.
+            let slope = 1.0 + if least.is_finite() { least } else { 0.0 };
+            self.table[ring] = (below, slope * width);
+            below += slope * width;
+        }
+    }
+
+    /// h for a cell `dx`, `dy` cells from the goal, `octile` of them in octile distance.
+    #[inline]
+    fn bound(&self, dx: usize, dy: usize, octile: f64) -> f64 {
+        let ring = RINGS_PER_CELL * dx.max(dy) + self.part[dx.min(dy)];
+        let (below, across) = self.table[ring];
+        // The share of the ring below the cell, in [0, 1) up to rounding.
+        below + across * (RINGS_PER_CELL as f64 * octile - ring as f64)
+    }
+}
+
+/// The octile distance in cells for offsets of `dx` and `dy` cells.
+#[inline]
+fn octile_cells(dx: f64, dy: f64) -> f64 {
+    dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
 }
 
 /// Why no path was found.
@@ -222,8 +365,8 @@ const CLOSED_BIT: u32 = 1 << 31;
 #[derive(Debug, Clone, Copy)]
 struct Node {
     cost_to_reach: f64,
-    /// The heuristic, computed when the search first reaches the cell (the people-disc bound
-    /// costs a distance to every centre, so it is worth keeping).
+    /// The heuristic, computed when the search first reaches the cell (the ring bound costs a
+    /// table lookup, so it is worth keeping).
     heuristic: f64,
     parent: u32,
     /// The search generation that last touched the node (older values mean "unseen"), with
@@ -257,11 +400,21 @@ pub struct PathSearch {
     nodes: Vec<Node>,
     open: OpenList,
     path: Vec<u32>,
+    rings: GoalRings,
     expanded: usize,
 }
 
 impl PathSearch {
-    /// Buffers for grids of `cells` cells.
+    /// Buffers for `grid`'s size, the ring bound's included: no search on such a grid allocates.
+    pub fn for_grid(grid: &Grid) -> Self {
+        Self {
+            rings: GoalRings::for_grid(grid.columns, grid.rows),
+            ..Self::new(grid.len())
+        }
+    }
+
+    /// Buffers for grids of `cells` cells; the ring bound's small tables are allocated by the
+    /// first search that builds it ([`PathSearch::for_grid`] reserves them too).
     pub fn new(cells: usize) -> Self {
         Self {
             generation: 0,
@@ -276,6 +429,7 @@ impl PathSearch {
             ],
             open: OpenList::with_capacity(cells),
             path: Vec::with_capacity(cells),
+            rings: GoalRings::default(),
             expanded: 0,
         }
     }
@@ -294,6 +448,10 @@ impl PathSearch {
     /// `potential`, never entering `blocked` cells (the start may be blocked: the robot may
     /// begin inside an inflated obstacle and leave it). Returns the path's cost; the path is
     /// [`PathSearch::path`].
+    ///
+    /// Guided by the goal-ring bound ([`Heuristic::GoalRings`]) when the search is expected to
+    /// be large enough to pay for its pass over the grid, by the octile distance otherwise; see
+    /// [`PathSearch::chooses_rings`].
     pub fn search(
         &mut self,
         grid: &Grid,
@@ -303,13 +461,31 @@ impl PathSearch {
         start: CellIndex,
         goal: CellIndex,
     ) -> Result<f64, PathSearchError> {
-        self.search_bounded(grid, potential, blocked, cost, start, goal, None)
+        let heuristic = if Self::chooses_rings(grid, start, goal) {
+            Heuristic::GoalRings
+        } else {
+            Heuristic::Octile
+        };
+        self.search_with(grid, potential, blocked, cost, start, goal, heuristic)
     }
 
-    /// [`PathSearch::search`] with the stronger heuristic a [`HeuristicBound`] allows; the
-    /// path's cost is the same (both heuristics are admissible), fewer cells are expanded.
+    /// Whether [`PathSearch::search`] builds the goal-ring bound: when the octile distance φ
+    /// from start to goal, in cells, squared, is at least [`RING_BOUND_MIN_SHARE`] of the
+    /// grid's cells. The bound's pass over the grid costs about 1.8 ns a cell (a plain minimum
+    /// over the potential takes 0.8); what it saves grows with the search, roughly with φ². On
+    /// the benchmark cafés (BENCHMARKS.md): 40 k cells, φ²/cells = 0.30 and 0.47: the octile
+    /// search is 86 and 52 µs faster; 160 k cells, φ²/cells = 0.53 and 2.05: the ring bound is
+    /// 0.13 and 2.1 ms faster.
+    pub fn chooses_rings(grid: &Grid, start: CellIndex, goal: CellIndex) -> bool {
+        let ((sc, sr), (gc, gr)) = (grid.column_row(start), grid.column_row(goal));
+        let distance = octile_cells(sc.abs_diff(gc) as f64, sr.abs_diff(gr) as f64);
+        distance * distance >= RING_BOUND_MIN_SHARE * grid.len() as f64
+    }
+
+    /// [`PathSearch::search`] with the given heuristic: the same cost whichever it is (both are
+    /// admissible), a different number of cells expanded.
     #[allow(clippy::too_many_arguments)]
-    pub fn search_bounded(
+    pub fn search_with(
         &mut self,
         grid: &Grid,
         potential: &[f64],
@@ -317,7 +493,7 @@ impl PathSearch {
         cost: StepCost,
         start: CellIndex,
         goal: CellIndex,
-        bound: Option<&HeuristicBound<'_>>,
+        heuristic: Heuristic,
     ) -> Result<f64, PathSearchError> {
         let cells = self.nodes.len();
         for actual in [grid.len(), potential.len(), blocked.len()] {
@@ -341,36 +517,21 @@ impl PathSearch {
         let (goal_column, goal_row) = grid.column_row(goal);
         let resolution = grid.resolution;
         let diagonal = std::f64::consts::SQRT_2 * resolution;
-        let octile = (std::f64::consts::SQRT_2 - 1.0) * resolution;
-        // The bound's extra cost per metre outside the discs; none when it would not help.
-        let (centres, radius, extra, slack) = match bound {
-            Some(bound) if !bound.centres.is_empty() => (
-                bound.centres,
-                bound.radius,
-                cost.weight * (bound.potential_floor - cost.minimum).max(0.0),
-                diagonal,
-            ),
-            _ => (&[][..], 0.0, 0.0, 0.0),
-        };
-        let origin = grid.origin;
-        let heuristic = |column: usize, row: usize| -> f64 {
-            let dx = column.abs_diff(goal_column) as f64;
-            let dy = row.abs_diff(goal_row) as f64;
-            let mut h = resolution * dx.max(dy) + octile * dx.min(dy);
-            if extra > 0.0 {
-                let x = origin.x + (column as f64 + 0.5) * resolution;
-                let y = origin.y + (row as f64 + 0.5) * resolution;
-                let mut nearest = f64::INFINITY;
-                for centre in centres {
-                    let (ex, ey) = (x - centre.x, y - centre.y);
-                    nearest = nearest.min(ex * ex + ey * ey);
-                }
-                let outside = nearest.sqrt() - radius - slack;
-                if outside > 0.0 {
-                    h += extra * outside;
-                }
+        let rings = match heuristic {
+            Heuristic::Octile => None,
+            Heuristic::GoalRings => {
+                self.rings
+                    .build(grid, potential, blocked, cost, (goal_column, goal_row));
+                Some(&self.rings)
             }
-            h
+        };
+        let heuristic = |column: usize, row: usize| -> f64 {
+            let (dx, dy) = (column.abs_diff(goal_column), row.abs_diff(goal_row));
+            let octile = octile_cells(dx as f64, dy as f64);
+            match rings {
+                None => resolution * octile,
+                Some(rings) => rings.bound(dx, dy, octile),
+            }
         };
         let (start_column, start_row) = grid.column_row(start);
         let start_heuristic = heuristic(start_column, start_row);
@@ -561,6 +722,148 @@ mod tests {
             max: Point::new(columns as f64 * 0.1, rows as f64 * 0.1),
         };
         Grid::covering(&map, 0.1).unwrap()
+    }
+
+    /// The moves a search may make from `cell`: (entered cell, length).
+    fn moves(grid: &Grid, blocked: &[bool], cell: usize) -> Vec<(usize, f64)> {
+        let (column, row) = grid.column_row(cell);
+        let free = |c: i64, r: i64| {
+            c > 0
+                && r > 0
+                && c < grid.columns as i64 - 1
+                && r < grid.rows as i64 - 1
+                && !blocked[grid.index(c as usize, r as usize)]
+        };
+        let (c, r) = (column as i64, row as i64);
+        let mut out = Vec::new();
+        for (dc, dr) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (-1, 1),
+            (1, -1),
+            (-1, -1),
+        ] {
+            let diagonal = dc != 0 && dr != 0;
+            if free(c + dc, r + dr) && (!diagonal || (free(c + dc, r) && free(c, r + dr))) {
+                let length = if diagonal { std::f64::consts::SQRT_2 } else { 1.0 } * grid.resolution;
+                out.push((grid.index((c + dc) as usize, (r + dr) as usize), length));
+            }
+        }
+        out
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// The property the search's exactness rests on: the ring bound never falls by more
+        /// than a step's cost along a step, is 0 at the goal, and is never below the octile
+        /// distance.
+        #[test]
+        fn goal_ring_bound_is_consistent(
+            columns in 3usize..40,
+            rows in 3usize..40,
+            seed in proptest::prelude::any::<u64>(),
+            blocked_share in 0.0f64..0.4,
+            weight in 0.0f64..4.0,
+            smooth in proptest::prelude::any::<bool>(),
+        ) {
+            let grid = grid(columns, rows);
+            let mut state = seed | 1;
+            let mut next = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let (wx, wy) = (next() * columns as f64, next() * rows as f64);
+            let (potential, blocked): (Vec<f64>, Vec<bool>) = (0..grid.len())
+                .map(|cell| {
+                    let (c, r) = grid.column_row(cell);
+                    // A well, smooth or with noise: rings both cheap and dear.
+                    let d = ((c as f64 - wx).powi(2) + (r as f64 - wy).powi(2)).sqrt();
+                    let well = -(-d / 4.0).exp();
+                    let p = if smooth { well } else { well + next() - 0.5 };
+                    (p, next() < blocked_share)
+                })
+                .unzip();
+            let goal = grid.index(1 + (next() * (columns - 2) as f64) as usize, 1 + (next() * (rows - 2) as f64) as usize);
+            let minimum = (0..grid.len()).filter(|&c| !blocked[c]).map(|c| potential[c]).fold(0.0, f64::min);
+            let cost = StepCost { weight, minimum };
+            let (goal_column, goal_row) = grid.column_row(goal);
+            let mut rings = GoalRings::default();
+            rings.build(&grid, &potential, &blocked, cost, (goal_column, goal_row));
+            let h = |cell: usize| {
+                let (c, r) = grid.column_row(cell);
+                let (dx, dy) = (c.abs_diff(goal_column), r.abs_diff(goal_row));
+                (rings.bound(dx, dy, octile_cells(dx as f64, dy as f64)), grid.resolution * octile_cells(dx as f64, dy as f64))
+            };
+            proptest::prop_assert!(h(goal).0.abs() < 1e-12, "h(goal) = {}", h(goal).0);
+            for cell in 0..grid.len() {
+                let (here, octile) = h(cell);
+                proptest::prop_assert!(here >= octile - 1e-12, "h {} below the octile distance {}", here, octile);
+                for (next, length) in moves(&grid, &blocked, cell) {
+                    let step = cost.step(length, potential[next]);
+                    proptest::prop_assert!(
+                        here <= step + h(next).0 + 1e-12,
+                        "h({}) = {} > step {} + h({}) = {}", cell, here, step, next, h(next).0
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn goal_ring_bound_is_exact_where_the_extra_cost_is_uniform() {
+        // P = 0 everywhere and P_min = −0.5: every step costs 1.5 × its length, the ring bound
+        // is 1.5 × the octile distance (the true cost-to-go on an open grid) and A* walks
+        // straight to the goal; the octile distance alone sees two thirds of it and floods.
+        let grid = grid(80, 80);
+        let (potential, blocked) = (vec![0.0; grid.len()], vec![false; grid.len()]);
+        let cost = StepCost {
+            weight: 1.0,
+            minimum: -0.5,
+        };
+        let (start, goal) = (grid.index(5, 10), grid.index(70, 60));
+        let mut search = PathSearch::new(grid.len());
+        let rings = search
+            .search_with(
+                &grid,
+                &potential,
+                &blocked,
+                cost,
+                start,
+                goal,
+                Heuristic::GoalRings,
+            )
+            .unwrap();
+        let ring_expanded = search.expanded();
+        let octile = search
+            .search_with(&grid, &potential, &blocked, cost, start, goal, Heuristic::Octile)
+            .unwrap();
+        let octile_expanded = search.expanded();
+        assert!((rings - octile).abs() < 1e-9);
+        assert!((rings - 1.5 * 0.1 * (65.0 + 50.0 * (std::f64::consts::SQRT_2 - 1.0))).abs() < 1e-9);
+        // Only cells on cheapest paths (the 16 × 51 parallelogram between the two) have
+        // f = cost; ties among them leave in push order.
+        assert!(ring_expanded <= 16 * 51, "ring bound expanded {ring_expanded}");
+        assert!(
+            octile_expanded > 5 * ring_expanded,
+            "octile {octile_expanded}, rings {ring_expanded}"
+        );
+    }
+
+    #[test]
+    fn search_builds_the_ring_bound_only_for_long_searches() {
+        let grid = grid(100, 100);
+        let centre = grid.index(50, 50);
+        assert!(!PathSearch::chooses_rings(&grid, centre, grid.index(55, 50)));
+        assert!(PathSearch::chooses_rings(
+            &grid,
+            grid.index(5, 5),
+            grid.index(95, 95)
+        ));
     }
 
     #[test]
