@@ -16,11 +16,24 @@ pub const FREE_PLACE_POTENTIAL: f64 = 0.05;
 /// The free cell (not blocked, not on the grid's outer ring) of least potential; ties (within
 /// [`TIE_TOLERANCE`]) go to the cell nearest `robot`, then to the lower index. `None` when every
 /// cell is blocked.
+///
+/// The cells are visited in index order and the running best only falls, so a row whose free
+/// cells all lie above the best so far plus the tolerance cannot change it and is skipped after
+/// a branch-free minimum over it; only rows that hold a new best or a tie are walked cell by cell.
 pub fn field_minimum(grid: &Grid, potential: &[f64], blocked: &[bool], robot: &Point) -> Option<CellIndex> {
+    let columns = grid.columns;
+    if columns < 3 {
+        return None;
+    }
     let mut best: Option<(CellIndex, f64, f64)> = None;
     for row in 1..grid.rows.saturating_sub(1) {
-        for column in 1..grid.columns.saturating_sub(1) {
-            let cell = grid.index(column, row);
+        let cells = row * columns + 1..(row + 1) * columns - 1;
+        if let Some((_, best_value, _)) = best {
+            if row_minimum(&potential[cells.clone()], &blocked[cells.clone()]) > best_value + TIE_TOLERANCE {
+                continue;
+            }
+        }
+        for cell in cells {
             if blocked[cell] {
                 continue;
             }
@@ -38,6 +51,29 @@ pub fn field_minimum(grid: &Grid, potential: &[f64], blocked: &[bool], robot: &P
         }
     }
     best.map(|(cell, _, _)| cell)
+}
+
+/// The least potential of the free cells of a row (∞ if none), in four independent lanes so
+/// the comparisons do not wait on each other.
+fn row_minimum(potential: &[f64], blocked: &[bool]) -> f64 {
+    let free = |p: f64, b: bool| if b { f64::INFINITY } else { p };
+    let lesser = |a: f64, b: f64| if b < a { b } else { a };
+    let mut lanes = [f64::INFINITY; 4];
+    let (values, flags) = (potential.chunks_exact(4), blocked.chunks_exact(4));
+    let tail = values
+        .remainder()
+        .iter()
+        .zip(flags.remainder())
+        .fold(f64::INFINITY, |m, (&p, &b)| lesser(m, free(p, b)));
+    for (values, flags) in values.zip(flags) {
+        for lane in 0..4 {
+            lanes[lane] = lesser(lanes[lane], free(values[lane], flags[lane]));
+        }
+    }
+    lesser(
+        lesser(lanes[0], lanes[1]),
+        lesser(lesser(lanes[2], lanes[3]), tail),
+    )
 }
 
 /// The free place nearest the target table's outline (§4.6.1): the cell, not blocked and with
@@ -111,6 +147,69 @@ mod tests {
             field_minimum(&grid, &potential, &blocked, &Point::new(0.9, 0.5)),
             Some(left)
         );
+    }
+
+    /// The definition, cell by cell, without the row skip.
+    fn minimum_by_definition(
+        grid: &Grid,
+        potential: &[f64],
+        blocked: &[bool],
+        robot: &Point,
+    ) -> Option<CellIndex> {
+        let mut best: Option<(CellIndex, f64, f64)> = None;
+        for row in 1..grid.rows.saturating_sub(1) {
+            for column in 1..grid.columns.saturating_sub(1) {
+                let cell = grid.index(column, row);
+                if blocked[cell] {
+                    continue;
+                }
+                let value = potential[cell];
+                let distance = (grid.centre(cell) - robot).norm_squared();
+                best = match best {
+                    Some((_, v, _)) if value > v + TIE_TOLERANCE => best,
+                    Some((_, v, d)) if value >= v - TIE_TOLERANCE => {
+                        if distance < d {
+                            Some((cell, value.min(v), distance))
+                        } else {
+                            best
+                        }
+                    }
+                    _ => Some((cell, value, distance)),
+                };
+            }
+        }
+        best.map(|(cell, _, _)| cell)
+    }
+
+    proptest::proptest! {
+        /// Skipping rows changes nothing, ties within the tolerance and chains of them included.
+        #[test]
+        fn row_skipping_finds_the_defined_minimum(
+            columns in 1usize..30,
+            rows in 1usize..30,
+            seed in proptest::prelude::any::<u64>(),
+            levels in 1u32..6,
+            blocked_share in 0.0f64..0.9,
+        ) {
+            let map = Aabb { min: Point::new(0.0, 0.0), max: Point::new(columns as f64 * 0.1, rows as f64 * 0.1) };
+            let grid = Grid::covering(&map, 0.1).unwrap();
+            let mut state = seed | 1;
+            let mut next = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            };
+            // Few distinct levels, each spread by less than the tolerance: many ties.
+            let (potential, blocked): (Vec<f64>, Vec<bool>) = (0..grid.len())
+                .map(|_| (-((next() * levels as f64) as u32 as f64) + next() * 2.0 * TIE_TOLERANCE, next() < blocked_share))
+                .unzip();
+            let robot = Point::new(next() * columns as f64 * 0.1, next() * rows as f64 * 0.1);
+            proptest::prop_assert_eq!(
+                field_minimum(&grid, &potential, &blocked, &robot),
+                minimum_by_definition(&grid, &potential, &blocked, &robot)
+            );
+        }
     }
 
     #[test]
