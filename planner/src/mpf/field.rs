@@ -19,13 +19,15 @@
 //! each person's image, voice and body terms are computed once per pose into a window around
 //! them (a *stencil*, the characteristics tapered to 0 between `person_cutoff − person_taper` and
 //! `person_cutoff`), so a tick whose people did not move only re-weights the stencils by the new
-//! reliabilities. Every buffer is allocated when the field is made; [`MultimodalField::update`]
-//! does not allocate.
+//! reliabilities. A stencil holds its image and voice terms in f32, within 1e-6 of the f64
+//! formula (tested), so the built-in characteristics are computed four cells at a time; the
+//! field itself sums them in f64. Every buffer is allocated when the field is made;
+//! [`MultimodalField::update`] does not allocate.
 
 use crate::geometry::{Aabb, Obstacle, Point, Pose, Shape};
 use crate::mpf::grid::Grid;
 use crate::mpf::sensing::{
-    abs_atan2_approx, atan2_approx, ImageCharacteristic, SensingModel, IMAGE_ANGULAR_SLOPE_PER_DEGREE,
+    abs_atan2_approx_f32, atan2_approx, ImageCharacteristic, SensingModel, IMAGE_ANGULAR_SLOPE_PER_DEGREE,
     IMAGE_PEAK_DISTANCE, VOICE_FALLOFF,
 };
 
@@ -231,8 +233,8 @@ struct Stencil {
     /// Per row of the window, the columns (offsets into the row) whose image or voice term may
     /// be non-zero; the rest of the row is exactly 0 and is skipped when re-weighting.
     spans: Vec<(usize, usize)>,
-    image: Vec<f64>,
-    voice: Vec<f64>,
+    image: Vec<f32>,
+    voice: Vec<f32>,
     /// The body's own window (within the stencil's) and its potential and blocking there: the
     /// body reaches about half a metre, a small part of the sensing cut-off.
     body_columns: (usize, usize),
@@ -443,7 +445,7 @@ impl MultimodalField {
                 let potential = &mut self.potential[first + low..first + high + 1];
                 let terms = stencil.image[window.clone()].iter().zip(&stencil.voice[window]);
                 for (value, (image, voice)) in potential.iter_mut().zip(terms) {
-                    *value += -(image_weight * image) - voice_weight * voice;
+                    *value += -(image_weight * f64::from(*image)) - voice_weight * f64::from(*voice);
                 }
             }
             // The body's potential and blocking, in its own small window.
@@ -538,26 +540,34 @@ impl MultimodalField {
                 }
                 stencil.spans.push((low - columns.0, high - columns.0));
                 let span = low - columns.0..high + 1 - columns.0;
-                // The column from an integer counter, so `dx` is `centre_x`'s value bit for
-                // bit; grids are far narrower than 2³¹ cells.
+                // In f32, four cells to an SSE register: the characteristics are known to a
+                // few digits, the terms stay within about 1e-6 of the f64 formula. Offsets are
+                // taken from the person's position in f64 first, so no large coordinate is
+                // rounded; the column comes from an integer counter.
                 let low_column = low as i32;
+                let first_x = grid.origin.x + 0.5 * resolution - pose.position.x;
+                let (first_x, step_x, dy) = (first_x as f32, resolution as f32, dy as f32);
+                let (cos, sin) = (cos as f32, sin as f32);
+                let (cutoff_squared, taper_scale) = (cutoff_squared as f32, taper_scale as f32);
+                let (inverse_peak_squared, slope_per_radian) =
+                    (inverse_peak_squared as f32, slope_per_radian as f32);
+                let voice_falloff = VOICE_FALLOFF as f32;
                 for (k, (image, voice)) in images[span.clone()]
                     .iter_mut()
                     .zip(voices[span].iter_mut())
                     .enumerate()
                 {
-                    let column = f64::from(low_column + k as i32);
-                    let dx = grid.origin.x + (column + 0.5) * resolution - pose.position.x;
+                    let dx = first_x + (low_column + k as i32) as f32 * step_x;
                     let distance_squared = dx * dx + dy * dy;
                     let x = ((cutoff_squared - distance_squared) * taper_scale).clamp(0.0, 1.0);
                     let taper = x * x * (3.0 - 2.0 * x);
-                    let angle = abs_atan2_approx(cos * dy - sin * dx, cos * dx + sin * dy);
+                    let angle = abs_atan2_approx_f32(cos * dy - sin * dx, cos * dx + sin * dy);
                     // `image_distance_factor · image_angular_factor` and the voice term,
                     // inlined (d² is finite here, the angle already in [0, π]), their two
                     // divisions done as one.
                     let u = distance_squared * inverse_peak_squared;
                     let (bell_denominator, voice_denominator) =
-                        (1.0 + u * u, 1.0 + VOICE_FALLOFF * distance_squared);
+                        (1.0 + u * u, 1.0 + voice_falloff * distance_squared);
                     let inverse = 1.0 / (bell_denominator * voice_denominator);
                     let bell = 2.0 * u * voice_denominator * inverse;
                     *image = bell * bell * (1.0 - slope_per_radian * angle) * taper;
@@ -582,8 +592,8 @@ impl MultimodalField {
                 let x = ((cutoff_squared - distance_squared) * taper_scale).min(1.0);
                 let taper = x * x * (3.0 - 2.0 * x);
                 let angle = atan2_approx(cos * dy - sin * dx, cos * dx + sin * dy);
-                *image = self.sensing.image.evaluate(distance_squared, angle) * taper;
-                *voice = taper / (1.0 + VOICE_FALLOFF * distance_squared);
+                *image = (self.sensing.image.evaluate(distance_squared, angle) * taper) as f32;
+                *voice = (taper / (1.0 + VOICE_FALLOFF * distance_squared)) as f32;
             }
         }
         // The body: a disc of the person's radius, inflated by the robot's, near the centre only.
@@ -681,6 +691,25 @@ mod tests {
         let expected = -(1.0 - r * w) * (1.0 - r) * image_characteristic(offset.norm(), angle)
             - r * w * voice_characteristic(offset.norm());
         assert!((field.potential()[cell] - expected).abs() < 1e-7);
+
+        // Every cell inside the taper's start: the f32 stencil stays within 1e-6 of the f64
+        // formula (the body's own terms are kept out: only cells beyond 1 m).
+        let params = FieldParams::default();
+        let mut worst: f64 = 0.0;
+        for cell in 0..grid.len() {
+            let offset = grid.centre(cell) - person.pose_map_person.position;
+            let d = offset.norm();
+            if !(1.0..params.person_cutoff - params.person_taper).contains(&d) {
+                continue;
+            }
+            let angle = (offset.y.atan2(offset.x) - 0.3 + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            let expected =
+                -(1.0 - r * w) * (1.0 - r) * image_characteristic(d, angle) - r * w * voice_characteristic(d);
+            worst = worst.max((field.potential()[cell] - field.obstacle_potential()[cell] - expected).abs());
+        }
+        assert!(worst < 1e-6, "worst {worst}");
     }
 
     #[test]

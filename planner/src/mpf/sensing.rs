@@ -126,28 +126,28 @@ pub fn atan2_approx(y: f64, x: f64) -> f64 {
     }
 }
 
-/// |atan2(y, x)|, bit for bit `atan2_approx(y, x).abs()`, with selects instead of branches
-/// for the field's per-cell loop (the built-in image term needs only |φ|).
+/// |atan2(y, x)| in f32 with selects instead of branches, for the field's built-in stencil
+/// loop (four cells to an SSE register): [`atan2_approx`]'s polynomial, within 1e-6 rad of it;
+/// (0, 0) gives 0, as `atan2_approx` returns.
 #[inline]
-pub fn abs_atan2_approx(y: f64, x: f64) -> f64 {
+pub fn abs_atan2_approx_f32(y: f32, x: f32) -> f32 {
     let (ay, ax) = (y.abs(), x.abs());
     let (small, large) = (ay.min(ax), ay.max(ax));
-    // (0, 0) gives a = 0 and so angle 0, as `atan2_approx` returns.
-    let a = small / large.max(f64::MIN_POSITIVE);
+    let a = small / large.max(f32::MIN_POSITIVE);
     let s = a * a;
     let s2 = s * s;
     let s4 = s2 * s2;
-    let low = (-0.333_331_452_8 + 0.199_935_508_5 * s) + s2 * (-0.142_088_994_4 + 0.106_562_639_3 * s);
-    let high = (-0.075_289_640_0 + 0.042_909_613_8 * s) + s2 * (-0.016_165_736_7 + 0.002_866_225_7 * s);
+    let low = (-0.333_331_45 + 0.199_935_51 * s) + s2 * (-0.142_089 + 0.106_562_64 * s);
+    let high = (-0.075_289_64 + 0.042_909_614 * s) + s2 * (-0.016_165_737 + 0.002_866_225_7 * s);
     let r = low + s4 * high;
     let angle = a + a * s * r;
     let angle = if ay > ax {
-        std::f64::consts::FRAC_PI_2 - angle
+        std::f32::consts::FRAC_PI_2 - angle
     } else {
         angle
     };
     if x < 0.0 {
-        std::f64::consts::PI - angle
+        std::f32::consts::PI - angle
     } else {
         angle
     }
@@ -303,17 +303,17 @@ mod tests {
         }
         assert!(worst < 2e-8, "worst {worst}");
         assert_eq!(atan2_approx(0.0, 0.0), 0.0);
-        assert_eq!(abs_atan2_approx(0.0, 0.0), 0.0);
+        assert_eq!(abs_atan2_approx_f32(0.0, 0.0), 0.0);
+        let mut worst_f32: f64 = 0.0;
         for k in 0..10_000 {
             let angle = k as f64 * 0.000_7 - 3.5;
             for scale in [1e-3, 0.7, 3.0] {
                 let (y, x) = (scale * angle.sin(), scale * angle.cos());
-                assert_eq!(
-                    abs_atan2_approx(y, x).to_bits(),
-                    atan2_approx(y, x).abs().to_bits()
-                );
+                let f32_angle = f64::from(abs_atan2_approx_f32(y as f32, x as f32));
+                worst_f32 = worst_f32.max((f32_angle - atan2_approx(y, x).abs()).abs());
             }
         }
+        assert!(worst_f32 < 1e-6, "f32 worst {worst_f32}");
         assert!((atan2_approx(0.0, -1.0) - std::f64::consts::PI).abs() < 1e-15);
     }
 
