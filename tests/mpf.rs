@@ -541,7 +541,7 @@ mod path_search {
                     continue;
                 };
                 let found = found.unwrap();
-                prop_assert!((found - expected).abs() < 1e-9, "A* ({:?}) {} vs Dijkstra {}", heuristic, found, expected);
+                prop_assert!((found - expected).abs() < 1e-9, "A* {:?} {} vs {}", heuristic, found, expected);
                 // The path is a chain of moves whose costs add up to the reported cost.
                 let path = search.path();
                 prop_assert_eq!(path[0] as usize, start);

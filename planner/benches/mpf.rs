@@ -153,15 +153,18 @@ fn pathfinding_astar(
         }
         next
     };
-    let heuristic = |&(column, row): &(usize, usize)| {
-        let dx = column.abs_diff(goal_column) as f64;
-        let dy = row.abs_diff(goal_row) as f64;
-        Cost(resolution * (dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)))
-    };
+    let heuristic =
+        |&(column, row): &(usize, usize)| Cost(octile_metres(grid, (column, row), (goal_column, goal_row)));
     pathfinding::prelude::astar(&grid.column_row(start), successors, heuristic, |&node| {
         node == (goal_column, goal_row)
     })
     .map(|(_, total)| total.0)
+}
+
+/// The octile distance in metres between two cells given as (column, row).
+fn octile_metres(grid: &Grid, a: (usize, usize), b: (usize, usize)) -> f64 {
+    let (dx, dy) = (a.0.abs_diff(b.0) as f64, a.1.abs_diff(b.1) as f64);
+    grid.resolution * (dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy))
 }
 
 fn astar(c: &mut Criterion) {
@@ -180,45 +183,28 @@ fn astar(c: &mut Criterion) {
         let goal = plan.destination_cell;
         let cells = grid.len();
         let mut search = PathSearch::new(cells);
+        let theirs = pathfinding_astar(&grid, &potential, &blocked, cost, start, goal).unwrap();
         let ours = search
             .search(&grid, &potential, &blocked, cost, start, goal)
             .unwrap();
-        let octile = search
-            .search_with(&grid, &potential, &blocked, cost, start, goal, Heuristic::Octile)
-            .unwrap();
-        let theirs = pathfinding_astar(&grid, &potential, &blocked, cost, start, goal).unwrap();
         assert!((ours - theirs).abs() < 1e-9, "ours {ours}, pathfinding {theirs}");
-        assert!(
-            (octile - theirs).abs() < 1e-9,
-            "ours (octile) {octile}, pathfinding {theirs}"
-        );
-        let rings = search
-            .search_with(
-                &grid,
-                &potential,
-                &blocked,
-                cost,
-                start,
-                goal,
-                Heuristic::GoalRings,
-            )
-            .unwrap();
-        assert!(
-            (rings - theirs).abs() < 1e-9,
-            "ours (rings) {rings}, pathfinding {theirs}"
-        );
-        let ring_expanded = search.expanded();
-        search
-            .search_with(&grid, &potential, &blocked, cost, start, goal, Heuristic::Octile)
-            .unwrap();
-        let ((sc, sr), (gc, gr)) = (grid.column_row(start), grid.column_row(goal));
+        let mut expanded = Vec::new();
+        for heuristic in [Heuristic::Octile, Heuristic::GoalRings] {
+            let found = search
+                .search_with(&grid, &potential, &blocked, cost, start, goal, heuristic)
+                .unwrap();
+            assert!(
+                (found - theirs).abs() < 1e-9,
+                "ours ({heuristic:?}) {found}, pathfinding {theirs}"
+            );
+            expanded.push(search.expanded());
+        }
         eprintln!(
-            "astar/{cells}: start and goal {:.1} m apart (octile), {} cells expanded with the \
-             octile distance, {ring_expanded} with the ring bound; search() builds it: {}",
-            grid.resolution
-                * (sc.abs_diff(gc).max(sr.abs_diff(gr)) as f64
-                    + (std::f64::consts::SQRT_2 - 1.0) * sc.abs_diff(gc).min(sr.abs_diff(gr)) as f64),
-            search.expanded(),
+            "astar/{cells}: start and goal {:.1} m apart (octile), {} cells expanded with the octile \
+             distance, {} with the ring bound; search() builds it: {}",
+            octile_metres(&grid, grid.column_row(start), grid.column_row(goal)),
+            expanded[0],
+            expanded[1],
             PathSearch::chooses_rings(&grid, start, goal)
         );
         group.bench_function(BenchmarkId::new("ours", cells), |b| {

@@ -1,10 +1,11 @@
 #![allow(missing_docs)]
-//! How many cells the approach tick's path search expands with other admissible heuristics
-//! (the goal-ring bound it uses among them), and two reference searches: the study behind
-//! BENCHMARKS.md's "What was tried for the 160 k tick". Every search here is a plain, independent A* over the field's cost grid (same moves,
-//! same step cost `len · (1 + C·max(0, P − P_min))` as `planner::mpf::astar`) that re-opens
-//! closed cells, so inconsistent heuristics stay exact; each row checks its cost against the
-//! octile search's. Counts, not times: the variants are written for clarity.
+//! How many cells the approach tick's path search expands with other admissible heuristics (the
+//! goal-ring bound it uses among them), and two reference searches: the study behind
+//! BENCHMARKS.md's "What was tried for the 160 k tick". Every search here is a plain, independent
+//! A* over the field's cost grid (same moves, same step cost `len · (1 + C·max(0, P − P_min))` as
+//! `planner::mpf::astar`) that re-opens closed cells, so inconsistent heuristics stay exact; each
+//! row checks its cost against the octile search's. Counts, not times: the variants are written for
+//! clarity.
 //!
 //! Run: `cargo run --release -p planner --example mpf_search_study [TABLES] [TICK]` (default
 //! the 80-table café at tick 10 of the `reliabilities` pattern of `mpf_ticks`).
@@ -225,7 +226,7 @@ fn block_bound(grid: &Grid, blocked: &[bool], extra: &[f64], goal: usize, k: usi
 }
 
 /// Chained-disc lengths: the least length of a path from each cell to the goal outside discs
-/// (centre, radius), chained through the discs (see `planner::mpf::astar::HeuristicBound`).
+/// (centre, radius), chained through the discs (the people-disc bound an earlier build's search used).
 fn outside_length(grid: &Grid, goal: Point, centres: &[Point], radii: &[f64]) -> impl Fn(Point) -> f64 {
     let slack = SQRT_2 * grid.resolution;
     let n = centres.len();

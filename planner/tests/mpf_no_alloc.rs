@@ -54,11 +54,15 @@ fn planning_tick_does_not_allocate_after_warm_up() {
     let mut scene = mpf_scene::cafe_scene(16, 8);
     let mut people = scene.people.clone();
     let voice_importance = 0.9;
-    // Warm-up: the first tick fills every stencil once.
-    scene
+    // Warm-up: the first tick fills every stencil once. It searches with the octile distance,
+    // so the ring bound's buffers must have been reserved when the planner was made.
+    let warm_up = scene
         .planner
         .plan(&people, voice_importance, scene.robot)
         .unwrap();
+    let grid = scene.planner.field().grid();
+    let robot = grid.cell_at(&scene.robot).unwrap();
+    assert!(!PathSearch::chooses_rings(grid, robot, warm_up.destination_cell));
 
     COUNTING.with(|counting| counting.set(true));
     let (mut plans, mut with_rings) = (0, 0);
@@ -81,7 +85,6 @@ fn planning_tick_does_not_allocate_after_warm_up() {
         {
             plans += 1;
             let grid = scene.planner.field().grid();
-            let robot = grid.cell_at(&scene.robot).unwrap();
             with_rings += usize::from(PathSearch::chooses_rings(grid, robot, plan.destination_cell));
         }
     }

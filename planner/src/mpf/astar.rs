@@ -57,8 +57,9 @@ pub enum Heuristic {
     /// The octile distance in metres: a lower bound of the step cost's length part only.
     Octile,
     /// The octile distance plus a lower bound of the potential part, from the field's least
-    /// extra cost on each ring of octile distance around the goal ([`GoalRings`] below). Costs
-    /// one pass over the grid per search; the approach tick uses it.
+    /// extra cost on each ring of octile distance around the goal (the goal-ring bound, see the
+    /// module documentation). Costs one pass over the grid per search; the approach tick uses
+    /// it on long searches ([`PathSearch::chooses_rings`]).
     GoalRings,
 }
 
@@ -71,6 +72,7 @@ const RINGS_PER_CELL: usize = 2;
 /// Rings a ring's bound looks back over towards the goal: a step is at most √2 cells long, and
 /// ⌈√2 · [`RINGS_PER_CELL`]⌉ = 3.
 const RING_LOOKBACK: usize = 3;
+const _: () = assert!(RING_LOOKBACK * RING_LOOKBACK >= 2 * RINGS_PER_CELL * RINGS_PER_CELL);
 
 /// The goal-ring bound of the potential part of the cost-to-go, built for one search.
 ///
@@ -128,7 +130,8 @@ impl GoalRings {
     }
 
     /// Builds the bound for a search towards the cell at `goal` (column, row). Allocates only
-    /// when the grid is larger than any before.
+    /// when max(columns, rows) differs from, or columns + rows exceeds, what it was made or last
+    /// built for.
     fn build(
         &mut self,
         grid: &Grid,
@@ -377,8 +380,9 @@ struct Node {
 /// A reusable A* search over grids of one size.
 ///
 /// The open list ([`OpenList`]) holds each open cell once and lowers its estimate in place when
-/// the cell is reached more cheaply; its capacity of one entry per cell is reserved up front and
-/// a search never allocates.
+/// the cell is reached more cheaply; its capacity of one entry per cell is reserved up front.
+/// Made with [`PathSearch::for_grid`], no search on that grid allocates; made with
+/// [`PathSearch::new`], the first search that builds the ring bound allocates its small tables.
 ///
 /// ```
 /// use planner::geometry::{Aabb, Point};
@@ -477,8 +481,12 @@ impl PathSearch {
     /// search is 86 and 52 µs faster; 160 k cells, φ²/cells = 0.53 and 2.05: the ring bound is
     /// 0.13 and 2.1 ms faster.
     pub fn chooses_rings(grid: &Grid, start: CellIndex, goal: CellIndex) -> bool {
-        let ((sc, sr), (gc, gr)) = (grid.column_row(start), grid.column_row(goal));
-        let distance = octile_cells(sc.abs_diff(gc) as f64, sr.abs_diff(gr) as f64);
+        let ((start_column, start_row), (goal_column, goal_row)) =
+            (grid.column_row(start), grid.column_row(goal));
+        let distance = octile_cells(
+            start_column.abs_diff(goal_column) as f64,
+            start_row.abs_diff(goal_row) as f64,
+        );
         distance * distance >= RING_BOUND_MIN_SHARE * grid.len() as f64
     }
 
@@ -770,13 +778,7 @@ mod tests {
             smooth in proptest::prelude::any::<bool>(),
         ) {
             let grid = grid(columns, rows);
-            let mut state = seed | 1;
-            let mut next = || {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                (state >> 11) as f64 / (1u64 << 53) as f64
-            };
+            let mut next = crate::mpf::uniform_sequence(seed);
             let (wx, wy) = (next() * columns as f64, next() * rows as f64);
             let (potential, blocked): (Vec<f64>, Vec<bool>) = (0..grid.len())
                 .map(|cell| {
@@ -788,7 +790,8 @@ mod tests {
                     (p, next() < blocked_share)
                 })
                 .unzip();
-            let goal = grid.index(1 + (next() * (columns - 2) as f64) as usize, 1 + (next() * (rows - 2) as f64) as usize);
+            let goal_column = 1 + (next() * (columns - 2) as f64) as usize;
+            let goal = grid.index(goal_column, 1 + (next() * (rows - 2) as f64) as usize);
             let minimum = (0..grid.len()).filter(|&c| !blocked[c]).map(|c| potential[c]).fold(0.0, f64::min);
             let cost = StepCost { weight, minimum };
             let (goal_column, goal_row) = grid.column_row(goal);
@@ -797,12 +800,13 @@ mod tests {
             let h = |cell: usize| {
                 let (c, r) = grid.column_row(cell);
                 let (dx, dy) = (c.abs_diff(goal_column), r.abs_diff(goal_row));
-                (rings.bound(dx, dy, octile_cells(dx as f64, dy as f64)), grid.resolution * octile_cells(dx as f64, dy as f64))
+                let octile = octile_cells(dx as f64, dy as f64);
+                (rings.bound(dx, dy, octile), grid.resolution * octile)
             };
             proptest::prop_assert!(h(goal).0.abs() < 1e-12, "h(goal) = {}", h(goal).0);
             for cell in 0..grid.len() {
                 let (here, octile) = h(cell);
-                proptest::prop_assert!(here >= octile - 1e-12, "h {} below the octile distance {}", here, octile);
+                proptest::prop_assert!(here >= octile - 1e-12, "h {} below the octile {}", here, octile);
                 for (next, length) in moves(&grid, &blocked, cell) {
                     let step = cost.step(length, potential[next]);
                     proptest::prop_assert!(
@@ -856,14 +860,42 @@ mod tests {
 
     #[test]
     fn search_builds_the_ring_bound_only_for_long_searches() {
+        // A uniform extra cost, on which the two heuristics expand different numbers of cells.
         let grid = grid(100, 100);
-        let centre = grid.index(50, 50);
-        assert!(!PathSearch::chooses_rings(&grid, centre, grid.index(55, 50)));
-        assert!(PathSearch::chooses_rings(
-            &grid,
-            grid.index(5, 5),
-            grid.index(95, 95)
-        ));
+        let (potential, blocked) = (vec![0.0; grid.len()], vec![false; grid.len()]);
+        let cost = StepCost {
+            weight: 1.0,
+            minimum: -0.5,
+        };
+        let mut search = PathSearch::for_grid(&grid);
+        for (start, goal, rings) in [
+            (grid.index(50, 50), grid.index(55, 50), false),
+            (grid.index(5, 5), grid.index(95, 95), true),
+        ] {
+            assert_eq!(PathSearch::chooses_rings(&grid, start, goal), rings);
+            let heuristic = if rings {
+                Heuristic::GoalRings
+            } else {
+                Heuristic::Octile
+            };
+            let other = if rings {
+                Heuristic::Octile
+            } else {
+                Heuristic::GoalRings
+            };
+            let expanded = |search: &mut PathSearch, heuristic| {
+                search
+                    .search_with(&grid, &potential, &blocked, cost, start, goal, heuristic)
+                    .unwrap();
+                search.expanded()
+            };
+            let (chosen, unchosen) = (expanded(&mut search, heuristic), expanded(&mut search, other));
+            assert_ne!(chosen, unchosen);
+            search
+                .search(&grid, &potential, &blocked, cost, start, goal)
+                .unwrap();
+            assert_eq!(search.expanded(), chosen);
+        }
     }
 
     #[test]

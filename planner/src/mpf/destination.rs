@@ -6,8 +6,9 @@ use crate::mpf::field::signed_distance;
 use crate::mpf::grid::{CellIndex, Grid};
 
 /// Potentials within this of each other count as equal when choosing the minimum, so mirror-
-/// symmetric places (equal up to rounding) are decided by the documented tie rule.
-pub const TIE_TOLERANCE: f64 = 1e-9;
+/// symmetric places (equal up to rounding) are decided by the documented tie rule. The
+/// people's terms are computed in f32 (`field`), so mirror images can differ by a few 1e-7.
+pub const TIE_TOLERANCE: f64 = 1e-6;
 
 /// Obstacle potential up to which a cell counts as a free place for the fallback destination
 /// (with the default obstacle potential: about 0.1 m of clearance or more).
@@ -15,7 +16,7 @@ pub const FREE_PLACE_POTENTIAL: f64 = 0.05;
 
 /// The free cell (not blocked, not on the grid's outer ring) of least potential; ties (within
 /// [`TIE_TOLERANCE`]) go to the cell nearest `robot`, then to the lower index. `None` when every
-/// cell is blocked.
+/// cell is blocked. The potentials must be finite (the field's are).
 ///
 /// The cells are visited in index order and the running best only falls, so a row whose free
 /// cells all lie above the best so far plus the tolerance cannot change it and is skipped after
@@ -191,18 +192,16 @@ mod tests {
             levels in 1u32..6,
             blocked_share in 0.0f64..0.9,
         ) {
-            let map = Aabb { min: Point::new(0.0, 0.0), max: Point::new(columns as f64 * 0.1, rows as f64 * 0.1) };
+            let max = Point::new(columns as f64 * 0.1, rows as f64 * 0.1);
+            let map = Aabb { min: Point::new(0.0, 0.0), max };
             let grid = Grid::covering(&map, 0.1).unwrap();
-            let mut state = seed | 1;
-            let mut next = || {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                (state >> 11) as f64 / (1u64 << 53) as f64
-            };
+            let mut next = crate::mpf::uniform_sequence(seed);
             // Few distinct levels, each spread by less than the tolerance: many ties.
             let (potential, blocked): (Vec<f64>, Vec<bool>) = (0..grid.len())
-                .map(|_| (-((next() * levels as f64) as u32 as f64) + next() * 2.0 * TIE_TOLERANCE, next() < blocked_share))
+                .map(|_| {
+                    let level = (next() * levels as f64) as u32 as f64;
+                    (-level + next() * 2.0 * TIE_TOLERANCE, next() < blocked_share)
+                })
                 .unzip();
             let robot = Point::new(next() * columns as f64 * 0.1, next() * rows as f64 * 0.1);
             proptest::prop_assert_eq!(

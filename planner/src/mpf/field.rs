@@ -541,11 +541,10 @@ impl MultimodalField {
                 stencil.spans.push((low - columns.0, high - columns.0));
                 let span = low - columns.0..high + 1 - columns.0;
                 // In f32, four cells to an SSE register: the characteristics are known to a
-                // few digits, the terms stay within about 1e-6 of the f64 formula. Offsets are
-                // taken from the person's position in f64 first, so no large coordinate is
-                // rounded; the column comes from an integer counter.
-                let low_column = low as i32;
-                let first_x = grid.origin.x + 0.5 * resolution - pose.position.x;
+                // few digits, the terms stay within about 1e-7 of the f64 formula. The first
+                // cell's offset from the person is taken in f64, so f32 only ever holds offsets
+                // up to the cut-off, wherever the person is on the map.
+                let first_x = grid.origin.x + (low as f64 + 0.5) * resolution - pose.position.x;
                 let (first_x, step_x, dy) = (first_x as f32, resolution as f32, dy as f32);
                 let (cos, sin) = (cos as f32, sin as f32);
                 let (cutoff_squared, taper_scale) = (cutoff_squared as f32, taper_scale as f32);
@@ -557,7 +556,7 @@ impl MultimodalField {
                     .zip(voices[span].iter_mut())
                     .enumerate()
                 {
-                    let dx = first_x + (low_column + k as i32) as f32 * step_x;
+                    let dx = first_x + k as i32 as f32 * step_x;
                     let distance_squared = dx * dx + dy * dy;
                     let x = ((cutoff_squared - distance_squared) * taper_scale).clamp(0.0, 1.0);
                     let taper = x * x * (3.0 - 2.0 * x);
@@ -617,6 +616,7 @@ impl MultimodalField {
 mod tests {
     use super::*;
     use crate::geometry::ObstacleKey;
+    use crate::mpf::destination::{field_minimum, TIE_TOLERANCE};
     use crate::mpf::sensing::{image_characteristic, voice_characteristic};
 
     fn room() -> (Grid, Aabb) {
@@ -710,6 +710,55 @@ mod tests {
             worst = worst.max((field.potential()[cell] - field.obstacle_potential()[cell] - expected).abs());
         }
         assert!(worst < 1e-6, "worst {worst}");
+    }
+
+    #[test]
+    fn mirror_image_places_tie_and_go_to_the_robots_side() {
+        // A wide map with the person far from column 0 (f32 offsets must not grow with the
+        // map), facing +y on a cell boundary: the field is mirror-symmetric about x = 22, its
+        // minimum is a pair of mirrored cells, and the tie rule picks the robot's side.
+        let map = Aabb {
+            min: Point::new(0.0, 0.0),
+            max: Point::new(26.0, 6.0),
+        };
+        let grid = Grid::covering(&map, 0.05).unwrap();
+        let mut field = empty_field(grid, &map);
+        let person = PersonEstimate {
+            pose_map_person: Pose::new(22.0, 2.0, std::f64::consts::FRAC_PI_2),
+            reliability: 0.5,
+        };
+        for voice_importance in [0.1, 0.9] {
+            field.update(&[person], voice_importance).unwrap();
+            let (potential, blocked) = (field.potential(), field.blocked());
+            let mut worst: f64 = 0.0;
+            // Within the person's reach; the map's own edges are not symmetric about x = 22.
+            for cell in (0..grid.len()).filter(|&c| (grid.centre(c).x - 22.0).abs() < 3.5) {
+                let mirror = grid.cell_at(&Point::new(44.0 - grid.centre(cell).x, grid.centre(cell).y));
+                if let Some(mirror) = mirror {
+                    worst = worst.max((potential[cell] - potential[mirror]).abs());
+                }
+            }
+            assert!(worst < TIE_TOLERANCE, "mirror cells differ by {worst}");
+            // And the f32 stencil stays within 1e-6 of the f64 formula this far from column 0.
+            let (r, w) = (0.5, voice_importance);
+            let mut error: f64 = 0.0;
+            for cell in 0..grid.len() {
+                let offset = grid.centre(cell) - person.pose_map_person.position;
+                let d = offset.norm();
+                if (1.0..2.5).contains(&d) {
+                    let angle = offset.y.atan2(offset.x) - std::f64::consts::FRAC_PI_2;
+                    let expected = -(1.0 - r * w) * (1.0 - r) * image_characteristic(d, angle)
+                        - r * w * voice_characteristic(d);
+                    error = error.max((potential[cell] - field.obstacle_potential()[cell] - expected).abs());
+                }
+            }
+            assert!(error < 1e-6, "{error} from the formula");
+            let left = field_minimum(&grid, potential, blocked, &Point::new(15.0, 5.0)).unwrap();
+            let right = field_minimum(&grid, potential, blocked, &Point::new(25.5, 5.0)).unwrap();
+            let (left, right) = (grid.centre(left), grid.centre(right));
+            assert!(left.x < 22.0 && right.x > 22.0, "{left:?} {right:?}");
+            assert!((left.x + right.x - 44.0).abs() < 1e-9 && (left.y - right.y).abs() < 1e-9);
+        }
     }
 
     #[test]

@@ -57,3 +57,15 @@ pub mod grid;
 pub mod handover;
 /// Image and voice sensing characteristics (eq. 4.3, 4.4).
 pub mod sensing;
+
+/// Tests' reproducible numbers: a uniform sequence in [0, 1) from `seed` (xorshift64).
+#[cfg(test)]
+pub(crate) fn uniform_sequence(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed | 1;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
