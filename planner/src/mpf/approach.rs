@@ -239,7 +239,7 @@ impl ApproachPlanner {
             minimum: potential[minimum],
         };
         // The search picks its heuristic: the goal-ring bound on long searches, where it
-        // expands about 40 % fewer cells, the octile distance on short ones, where the ring
+        // expands about 37 % fewer cells, the octile distance on short ones, where the ring
         // bound's pass over the grid costs more than it saves (BENCHMARKS.md).
         let cost = self
             .search

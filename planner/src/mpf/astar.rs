@@ -93,8 +93,8 @@ const _: () = assert!(RING_LOOKBACK * RING_LOOKBACK >= 2 * RINGS_PER_CELL * RING
 /// bound of every path's cost, and at least the octile distance.
 ///
 /// Far from the people every free cell costs 1 + C·|P_min| per metre, and a ring is cheap only
-/// where it crosses a person's well, so most rings carry the full extra cost the octile
-/// distance leaves out. On the 160 k-cell benchmark café it expands about 40 % fewer cells
+/// where it crosses a person's well, so many rings carry nearly the full extra cost the octile
+/// distance leaves out. On the 160 k-cell benchmark café it expands about 37 % fewer cells
 /// than the octile distance alone (BENCHMARKS.md, "Multimodal potential field").
 ///
 /// A cell's ring is computed in integers, `2·max(dx, dy) + ⌊2(√2 − 1)·min(dx, dy)⌋` with the
