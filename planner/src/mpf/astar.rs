@@ -46,7 +46,14 @@ impl StepCost {
     /// The cost of a step of `length` metres into a cell of potential `potential`.
     #[inline]
     pub fn step(&self, length: f64, potential: f64) -> f64 {
-        length * (1.0 + self.weight * (potential - self.minimum).max(0.0))
+        length * (1.0 + self.extra(potential))
+    }
+
+    /// The cost per metre above the length, C·max(0, P − P_min), of a cell of potential
+    /// `potential`.
+    #[inline]
+    pub fn extra(&self, potential: f64) -> f64 {
+        self.weight * (potential - self.minimum).max(0.0)
     }
 }
 
@@ -97,8 +104,8 @@ const _: () = assert!(RING_LOOKBACK * RING_LOOKBACK >= 2 * RINGS_PER_CELL * RING
 /// distance leaves out. On the 160 k-cell benchmark café it expands about 37 % fewer cells
 /// than the octile distance alone (BENCHMARKS.md, "Multimodal potential field").
 ///
-/// A cell's ring is computed in integers, `2·max(dx, dy) + ⌊2(√2 − 1)·min(dx, dy)⌋` with the
-/// second term from a table, so the build and the heuristic agree on every cell's ring exactly.
+/// A cell's ring is computed in integers by [`ring_of`], so the build and the heuristic agree on
+/// every cell's ring exactly.
 #[derive(Debug, Clone, Default)]
 struct GoalRings {
     /// ⌊2(√2 − 1)·k⌋ for k up to the grid's longer side.
@@ -149,35 +156,19 @@ impl GoalRings {
         let rings = RINGS_PER_CELL * (columns + rows);
         self.least.clear();
         self.least.resize(rings, f64::INFINITY);
-        let (part, least) = (&self.part[..], &mut self.least[..]);
-        let mut record = |cell: usize, ring: usize| {
-            if !blocked[cell] {
-                let extra = cost.weight * (potential[cell] - cost.minimum).max(0.0);
-                if extra < least[ring] {
-                    least[ring] = extra;
-                }
-            }
-        };
         let (goal_column, goal_row) = goal;
         for row in 0..rows {
             let dy = row.abs_diff(goal_row);
-            let first = row * columns;
-            // Left of the cone |dx| ≤ dy, in it, right of it: the ring is linear in dx outside.
-            let cone = (
-                goal_column.saturating_sub(dy),
-                (goal_column + dy).min(columns - 1),
-            );
-            for column in 0..cone.0 {
-                let dx = goal_column - column;
-                record(first + column, 2 * dx + part[dy]);
-            }
-            for column in cone.0..=cone.1 {
-                let dx = column.abs_diff(goal_column);
-                record(first + column, 2 * dy + part[dx]);
-            }
-            for column in cone.1 + 1..columns {
-                let dx = column - goal_column;
-                record(first + column, 2 * dx + part[dy]);
+            let cells = row * columns..(row + 1) * columns;
+            for (column, (&p, &blocked)) in potential[cells.clone()].iter().zip(&blocked[cells]).enumerate() {
+                if blocked {
+                    continue;
+                }
+                let ring = ring_of(&self.part, column.abs_diff(goal_column), dy);
+                let extra = cost.extra(p);
+                if extra < self.least[ring] {
+                    self.least[ring] = extra;
+                }
             }
         }
         let width = grid.resolution / RINGS_PER_CELL as f64;
@@ -198,11 +189,18 @@ impl GoalRings {
     /// h for a cell `dx`, `dy` cells from the goal, `octile` of them in octile distance.
     #[inline]
     fn bound(&self, dx: usize, dy: usize, octile: f64) -> f64 {
-        let ring = RINGS_PER_CELL * dx.max(dy) + self.part[dx.min(dy)];
+        let ring = ring_of(&self.part, dx, dy);
         let (below, across) = self.table[ring];
         // The share of the ring below the cell, in [0, 1) up to rounding.
         below + across * (RINGS_PER_CELL as f64 * octile - ring as f64)
     }
+}
+
+/// The ring of a cell `dx`, `dy` cells from the goal: ⌊[`RINGS_PER_CELL`] · octile distance⌋,
+/// in integers (`part[k]` = ⌊2(√2 − 1)·k⌋), so the bound's build and its lookups agree exactly.
+#[inline]
+fn ring_of(part: &[usize], dx: usize, dy: usize) -> usize {
+    RINGS_PER_CELL * dx.max(dy) + part[dx.min(dy)]
 }
 
 /// The octile distance in cells for offsets of `dx` and `dy` cells.
