@@ -10,8 +10,8 @@ use std::time::Duration;
 use hdrhistogram::Histogram;
 use iceoryx2::prelude::*;
 use perception_bridge::wire::{Header, PoseFrame, ScanFrame};
-use runtime::ipc::{Ports, Pose, Scan};
-use runtime::os;
+use runtime::platform::os;
+use runtime::transport::{Ports, Pose, Scan};
 
 fn event_service(ports: &Ports) -> iceoryx2::service::port_factory::event::PortFactory<ipc::Service> {
     let name: ServiceName = format!("astron/{}/bench/pose_ready", ports.robot())

@@ -10,7 +10,7 @@
 //! the CPU share of the loop thread.
 
 use hdrhistogram::Histogram;
-use runtime::os;
+use runtime::platform::os;
 
 fn main() {
     let arguments: Vec<String> = std::env::args().collect();

@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::base_driver::BaseDriverConfig;
+use crate::processes::base_driver::BaseDriverConfig;
 
 /// The whole configuration of `astron run`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]

@@ -4,38 +4,22 @@
 //! follower and safety layer against a simulated laser and base in the scenario's world.
 //! The binary (`src/main.rs`) keeps its own CLI modules.
 
-/// `astron base-driver`: watchdog, limits, simulated wheels.
-pub mod base_driver;
-/// `astron bench latency`: the loop against a recording, histograms against budgets.
-pub mod bench;
-/// The loop's clock: monotonic, virtual (deterministic replay) or paced (real-time replay).
-pub mod clock;
 /// Runtime configuration files.
 pub mod config;
-/// The plan executor of the control loop.
-pub mod executor;
-/// iceoryx2 topics, nodes and ports.
-pub mod ipc;
-/// Loop statistics: histograms, overruns.
-pub mod loop_stats;
-/// `astron run`: the control loop.
+/// SVG drawings of plans and runs.
+pub mod draw;
+/// `astron run`: the control loop, its executor, the action-graph worker, loop statistics.
 pub mod onboard;
-/// Monotonic clock, absolute-deadline sleep, real-time scheduling, signals.
-pub mod os;
-/// `astron record`, `replay`, `export`.
-pub mod recorder;
-/// `astron run --replay`: the runtime against a recording.
-pub mod replay_mode;
+/// Monotonic clock, absolute-deadline sleep, real-time scheduling, signals; the loop's clocks.
+pub mod platform;
+/// The processes around the runtime: supervisor, base driver, simulated world, recorder.
+pub mod processes;
+/// `astron run --replay` and `astron bench latency`: the runtime against a recording.
+pub mod replay;
 /// Closed-loop simulation: unicycle base, ray-cast laser, unknown obstacles, re-planning.
 pub mod sim;
-/// `astron sim-world`: the simulated world process.
-pub mod simulator;
-/// `astron demo`: the supervisor of the simulated stack.
-pub mod supervisor;
-/// SVG drawings of plans and runs.
-pub mod svg;
-/// The action-graph worker thread.
-pub mod worker;
+/// iceoryx2 topics, nodes and ports.
+pub mod transport;
 
 /// Fixtures shared by the unit tests of several modules.
 #[cfg(test)]

@@ -3,8 +3,7 @@
 //! Exit codes: 0 success; 1 bad input (the message names the file, the position and the field);
 //! 2 the planner found no strategy that reaches the goal, or a run ended without its task done.
 
-mod approach;
-mod report;
+mod cli;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -30,23 +29,23 @@ enum Command {
     /// Build the action graph of a scenario and print every strategy and the best plan.
     Plan(PlanArgs),
     /// Multimodal potential field of an approach task: destination, path, expected reliabilities.
-    Approach(approach::ApproachArgs),
+    Approach(cli::approach::ApproachArgs),
     /// The whole stack in simulation, each part its own process, under a supervisor.
-    Demo(runtime::supervisor::DemoArgs),
+    Demo(runtime::processes::supervisor::DemoArgs),
     /// The onboard runtime: control loop, action-graph worker, executor.
     Run(runtime::onboard::RunArgs),
     /// The base driver process: command watchdog, limits, (simulated) wheels.
-    BaseDriver(runtime::base_driver::BaseDriverArgs),
+    BaseDriver(runtime::processes::base_driver::BaseDriverArgs),
     /// The simulated world process: laser, persons, semantic map, HRI executive.
-    SimWorld(runtime::simulator::SimWorldArgs),
+    SimWorld(runtime::processes::sim_world::SimWorldArgs),
     /// Record every topic into an MCAP file.
-    Record(runtime::recorder::RecordArgs),
+    Record(runtime::processes::recorder::RecordArgs),
     /// Publish a recording back into the topics (hardware-in-loop replay).
-    Replay(runtime::recorder::ReplayArgs),
+    Replay(runtime::processes::recorder::ReplayArgs),
     /// Recording → JSON-encoded MCAP for general viewers.
-    Export(runtime::recorder::ExportArgs),
+    Export(runtime::processes::recorder::ExportArgs),
     /// Measurements against budgets (exit 2 when a budget is missed).
-    Bench(runtime::bench::BenchArgs),
+    Bench(runtime::replay::latency::BenchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -117,15 +116,15 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Plan(args) => plan(&args),
-        Command::Approach(args) => approach::run(&args),
-        Command::Demo(args) => runtime::supervisor::run(&args).map(done_or_unreachable),
+        Command::Approach(args) => cli::approach::run(&args),
+        Command::Demo(args) => runtime::processes::supervisor::run(&args).map(done_or_unreachable),
         Command::Run(args) => runtime::onboard::run(&args).map(done_or_unreachable),
-        Command::BaseDriver(args) => runtime::base_driver::run(&args).map(|()| Outcome::Reached),
-        Command::SimWorld(args) => runtime::simulator::run(&args).map(|()| Outcome::Reached),
-        Command::Record(args) => runtime::recorder::record(&args).map(|()| Outcome::Reached),
-        Command::Replay(args) => runtime::recorder::replay(&args).map(|()| Outcome::Reached),
-        Command::Export(args) => runtime::recorder::export(&args).map(|()| Outcome::Reached),
-        Command::Bench(args) => runtime::bench::run(&args).map(done_or_unreachable),
+        Command::BaseDriver(args) => runtime::processes::base_driver::run(&args).map(|()| Outcome::Reached),
+        Command::SimWorld(args) => runtime::processes::sim_world::run(&args).map(|()| Outcome::Reached),
+        Command::Record(args) => runtime::processes::recorder::record(&args).map(|()| Outcome::Reached),
+        Command::Replay(args) => runtime::processes::recorder::replay(&args).map(|()| Outcome::Reached),
+        Command::Export(args) => runtime::processes::recorder::export(&args).map(|()| Outcome::Reached),
+        Command::Bench(args) => runtime::replay::latency::run(&args).map(done_or_unreachable),
     };
     match result {
         Ok(Outcome::Reached) => ExitCode::SUCCESS,
@@ -180,7 +179,7 @@ fn plan(args: &PlanArgs) -> anyhow::Result<Outcome> {
         .best_plan()
         .map(|plan| planner::executability::check_plan(&world, &knowledge, plan).map(|_| ()));
 
-    let report = report::PlanReport::new(
+    let report = cli::plan_report::PlanReport::new(
         &world,
         &knowledge,
         method.name(),
@@ -205,7 +204,7 @@ fn plan(args: &PlanArgs) -> anyhow::Result<Outcome> {
         let title = format!("{} · {}", world.name, method.name());
         write_file(
             out,
-            &runtime::svg::render(&world, &graph.graph, &result, &knowledge, &title),
+            &runtime::draw::render(&world, &graph.graph, &result, &knowledge, &title),
         )?;
     }
     Ok(if report.best.is_some() {

@@ -19,7 +19,7 @@ use std::sync::mpsc::{channel, Receiver};
 use std::time::{Duration, Instant};
 
 use perception_bridge::wire::{CmdVel, Odometry, PoseFrame, RuntimeStatus, ScanFrame};
-use runtime::ipc::{CmdVelTopic, Odom, Ports, Pose, Scan, Status};
+use runtime::transport::{CmdVelTopic, Odom, Ports, Pose, Scan, Status};
 
 fn astron() -> Command {
     Command::new(env!("CARGO_BIN_EXE_astron"))
@@ -35,7 +35,7 @@ fn unique(tag: &str) -> String {
     format!(
         "t{tag}{}x{}",
         std::process::id(),
-        runtime::os::monotonic_ns() % 1_000_000_007
+        runtime::platform::os::monotonic_ns() % 1_000_000_007
     )
 }
 
@@ -306,7 +306,7 @@ fn start_stack(robot: &str, dir: &Path) -> (Process, Process, (Process, Receiver
 }
 
 /// Waits until the base reports driving; returns the odometry then.
-fn wait_until_driving(odom: &runtime::ipc::Subscriber<Odom>, timeout: Duration) -> Odometry {
+fn wait_until_driving(odom: &runtime::transport::Subscriber<Odom>, timeout: Duration) -> Odometry {
     let until = Instant::now() + timeout;
     let mut latest = Odometry::default();
     while Instant::now() < until {
@@ -437,7 +437,7 @@ fn a_blind_laser_is_refused_and_the_robot_stops() {
     let mut latest = Odometry::default();
     let mut status = RuntimeStatus::default();
     loop {
-        blind.header.stamp_ns = runtime::os::monotonic_ns();
+        blind.header.stamp_ns = runtime::platform::os::monotonic_ns();
         scans_out.publish(*blind).unwrap();
         odom.latest(&mut latest).unwrap();
         status_in.latest(&mut status).unwrap();
@@ -470,7 +470,7 @@ fn nan_frames_are_rejected_and_counted_and_the_loop_keeps_running() {
         poses_out
             .publish(PoseFrame {
                 header: perception_bridge::wire::Header {
-                    stamp_ns: runtime::os::monotonic_ns(),
+                    stamp_ns: runtime::platform::os::monotonic_ns(),
                     seq: 0,
                 },
                 x: f64::NAN,

@@ -38,7 +38,7 @@ fn temp_path(tag: &str) -> PathBuf {
     std::env::temp_dir().join(format!(
         "astron-replay-{tag}-{}-{}.mcap",
         std::process::id(),
-        runtime::os::monotonic_ns()
+        runtime::platform::os::monotonic_ns()
     ))
 }
 
@@ -127,7 +127,7 @@ mod deterministic {
 mod fixture {
     use super::*;
     use runtime::onboard::{load, ReplayPace};
-    use runtime::replay_mode::{replay, ReplayOptions};
+    use runtime::replay::{replay, ReplayOptions};
 
     /// The recorded command of the tick nearest in time to `stamp_ns`.
     fn nearest(recorded: &[CmdVel], stamp_ns: u64) -> CmdVel {
@@ -253,7 +253,7 @@ mod fixture {
 
 mod latency {
     use super::*;
-    use runtime::bench::{check, measure, report, BudgetProfile, LatencyBudgets};
+    use runtime::replay::latency::{check, measure, report, BudgetProfile, LatencyBudgets};
 
     #[test]
     fn latency_of_the_loop_against_the_fixture_stays_within_the_ci_budgets() {

@@ -21,10 +21,10 @@ use controllers::scan::LaserScan;
 use perception_bridge::convert::objects_frame;
 use perception_bridge::wire::{CmdVel, Header, PoseFrame, ScanFrame, WireName};
 use planner::knowledge::Knowledge;
-use runtime::executor::{Executor, ExecutorParams, TickInput};
-use runtime::ipc::{CmdVelTopic, Ports, Pose, Scan};
-use runtime::loop_stats::LoopStats;
-use runtime::worker::{plan, PlanRequest, ReplanReason, MAX_EXCLUDED};
+use runtime::onboard::executor::{Executor, ExecutorParams, TickInput};
+use runtime::onboard::loop_stats::LoopStats;
+use runtime::onboard::worker::{plan, PlanRequest, ReplanReason, MAX_EXCLUDED};
+use runtime::transport::{CmdVelTopic, Ports, Pose, Scan};
 
 struct CountingAllocator;
 

@@ -14,7 +14,7 @@
 //! monotonic stamps of the machine they were made on, and a replay clock starts at the
 //! recording's first log time.
 
-use crate::os;
+use crate::platform::os;
 
 /// The loop's time: "now" and "wait until".
 pub trait Clock {

@@ -2,7 +2,7 @@
 //! its histograms held to a latency budget.
 //!
 //! The loop is the runtime's own ([`crate::onboard::ControlLoop`]) with the worker thread, fed
-//! in process from the recording by log time on a [`crate::clock::PacedClock`]
+//! in process from the recording by log time on a [`crate::platform::clock::PacedClock`]
 //! (`astron run --replay … --pace realtime`), so wake-up latency, execution time and overruns
 //! are what the robot would see with these inputs on this machine. No iceoryx2 transport is in
 //! the path (BENCHMARKS.md has the transport's own figures).
@@ -21,10 +21,10 @@ use perception_bridge::wire::LatencySummary;
 use serde::Deserialize;
 
 use crate::config::{ConfigError, RuntimeConfig};
-use crate::loop_stats::{summary, LoopStats};
+use crate::onboard::loop_stats::{summary, LoopStats};
 use crate::onboard::{self, ReplayPace};
-use crate::os;
-use crate::replay_mode::{replay, ReplayOptions};
+use crate::platform::os;
+use crate::replay::{replay, ReplayOptions};
 
 /// Command-line options of `astron bench`.
 #[derive(Debug, clap::Args)]

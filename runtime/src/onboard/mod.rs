@@ -1,7 +1,7 @@
 //! `astron run --config C`: the onboard runtime.
 //!
 //! One fixed-rate control loop (this thread) and one action-graph worker thread
-//! ([`crate::worker`]). Each control tick:
+//! ([`crate::onboard::worker`]). Each control tick:
 //!
 //! 1. sleeps to the next absolute deadline on the monotonic clock (optionally spinning the
 //!    last `spin_us`), and records period, wake latency, overruns and skipped periods;
@@ -14,7 +14,7 @@
 //!    For an `approach` task (§4.6) the planning tick instead updates the multimodal potential
 //!    field from the tracked people, takes its minimum as the destination and plans the grid
 //!    A* path to it, which the executor follows;
-//! 4. runs the executor ([`crate::executor`]) and publishes `base/cmd_vel`;
+//! 4. runs the executor ([`crate::onboard::executor`]) and publishes `base/cmd_vel`;
 //! 5. once a second: `runtime/status` and one log line with the loop's histograms.
 //!
 //! The loop never waits for the worker, never allocates per tick after warm-up (a plan's
@@ -26,7 +26,14 @@
 //! run the same code: a [`Clock`] (time and waiting), [`LoopInputs`], [`LoopOutputs`] and a
 //! [`PlanService`]. On the robot they are the monotonic clock, the iceoryx2 subscribers and
 //! publishers and the worker thread; `astron run --replay IN.mcap` swaps them for a recording
-//! ([`crate::replay_mode`]).
+//! ([`crate::replay`]).
+
+/// The plan executor of the control loop.
+pub mod executor;
+/// Loop statistics: histograms, overruns.
+pub mod loop_stats;
+/// The action-graph worker thread.
+pub mod worker;
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -53,16 +60,16 @@ use planner::mpf::sensing::SensingModel;
 use planner::world::{KnowledgeChoice, World};
 use serde::Serialize;
 
-use crate::clock::{Clock, MonotonicClock};
 use crate::config::RuntimeConfig;
-use crate::executor::{Executor, ExecutorEvent, ExecutorParams, ExecutorState, TickInput};
-use crate::ipc::{
+use crate::onboard::executor::{Executor, ExecutorEvent, ExecutorParams, ExecutorState, TickInput};
+use crate::onboard::loop_stats::{summary, LoopStats};
+use crate::onboard::worker::{PlanRequest, PlanService, ReplanReason, WorkerHandle};
+use crate::platform::clock::{Clock, MonotonicClock};
+use crate::platform::os;
+use crate::transport::{
     CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, Objects, Odom, Persons, Ports, Pose,
     Publisher, Scan, Stamped, Status, Subscriber,
 };
-use crate::loop_stats::{summary, LoopStats};
-use crate::os;
-use crate::worker::{PlanRequest, PlanService, ReplanReason, WorkerHandle};
 
 /// Command-line options of `astron run`.
 #[derive(Debug, clap::Args)]
@@ -74,7 +81,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
     /// Replay mode: take the inputs from this recording instead of the topics, and open no
-    /// iceoryx2 port ([`crate::replay_mode`]).
+    /// iceoryx2 port ([`crate::replay`]).
     #[arg(long, value_name = "IN.mcap")]
     pub replay: Option<PathBuf>,
     /// Replay mode: write the commands produced (`base/cmd_vel`, `hri/request`, `camera/gaze`)
@@ -176,7 +183,7 @@ pub fn world_changed(old: &[ObjectWire], new: &[ObjectWire], threshold: f64) -> 
 }
 
 /// Where a tick's inputs come from: the iceoryx2 subscribers on the robot ([`TopicInputs`]),
-/// or a recording in replay ([`crate::replay_mode::RecordedInputs`]). Each `drain_*` visits
+/// or a recording in replay ([`crate::replay::RecordedInputs`]). Each `drain_*` visits
 /// every frame waiting on its topic, oldest first, and returns how many there were.
 pub trait LoopInputs {
     /// Makes the frames that arrived by `now_ns` available. False when no frame will ever come
@@ -197,7 +204,7 @@ pub trait LoopInputs {
 }
 
 /// Where a tick's outputs go: the iceoryx2 publishers ([`TopicOutputs`]) or a recording
-/// ([`crate::replay_mode::RecordedOutputs`]).
+/// ([`crate::replay::RecordedOutputs`]).
 pub trait LoopOutputs {
     /// `base/cmd_vel`.
     fn cmd_vel(&mut self, command: CmdVel) -> anyhow::Result<()>;
@@ -325,10 +332,10 @@ pub fn apply_realtime_settings(config: &RuntimeConfig) {
 
 /// Runs the onboard runtime until the task is done (with `exit_when_done`) or SIGINT /
 /// SIGTERM; returns whether the task was done. With `--replay`, runs it against a recording
-/// instead ([`crate::replay_mode`]).
+/// instead ([`crate::replay`]).
 pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
     if let Some(recording) = &args.replay {
-        return crate::replay_mode::run(args, recording);
+        return crate::replay::run(args, recording);
     }
     let (config, template, knowledge) = load(&args.config)?;
     os::install_termination_handler();

@@ -91,7 +91,7 @@ impl WorkerHandle {
                 // Started by the loop thread, the worker would inherit its SCHED_FIFO priority
                 // and plan for tens of milliseconds at it; it runs as a normal thread instead,
                 // so the loop preempts it.
-                let _ = crate::os::set_normal_scheduling();
+                let _ = crate::platform::os::set_normal_scheduling();
                 while let Ok(request) = inbox.recv() {
                     // A planner panic must not silently end planning for the rest of the run:
                     // it becomes a failed plan the executor reports.

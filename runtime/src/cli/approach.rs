@@ -15,7 +15,7 @@ use planner::mpf::sensing::SensingModel;
 use planner::world::World;
 use serde::Serialize;
 
-use super::Outcome;
+use crate::Outcome;
 
 /// Arguments of `astron approach`.
 #[derive(Debug, clap::Args)]
@@ -64,7 +64,7 @@ pub fn run(args: &ApproachArgs) -> anyhow::Result<Outcome> {
         )
     })?;
     let state = world.initial_state();
-    let knowledge = super::resolve_knowledge(&world, args.knowledge.as_deref())?;
+    let knowledge = crate::resolve_knowledge(&world, args.knowledge.as_deref())?;
     let sensing = SensingModel {
         image: knowledge.image_characteristic,
     };

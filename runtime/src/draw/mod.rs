@@ -1,6 +1,6 @@
 //! SVG drawing of a scenario with its action graph: the map, the layers, every strategy's path
 //! and the chosen plan (`astron plan --svg`); the [`Canvas`] and shape drawing are shared with
-//! the demo's drawing of an executed run (`crate::supervisor::render_run`).
+//! the demo's drawing of an executed run (`crate::processes::supervisor::render_run`).
 
 use std::fmt::Write as _;
 

@@ -33,8 +33,8 @@ use planner::geometry::Point;
 use planner::knowledge::Knowledge;
 use planner::world::World;
 
+use crate::onboard::worker::{PlanResponse, MAX_EXCLUDED};
 use crate::sim::world::SimWorld;
-use crate::worker::{PlanResponse, MAX_EXCLUDED};
 
 /// What the executor is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

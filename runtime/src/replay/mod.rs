@@ -40,6 +40,9 @@
 //! is never dropped or merged because the consumer was slow, unlike `astron replay --max`,
 //! which publishes as fast as it can into topics whose subscriber buffers (8 samples) overflow.
 
+/// `astron bench latency`: the loop against a recording, histograms against budgets.
+pub mod latency;
+
 use std::collections::VecDeque;
 use std::fs::File;
 use std::io::{BufWriter, Read};
@@ -57,13 +60,13 @@ use perception_bridge::wire::{
 use planner::knowledge::Knowledge;
 use planner::world::World;
 
-use crate::clock::{Clock, PacedClock, VirtualClock};
 use crate::config::RuntimeConfig;
-use crate::ipc::IpcError;
+use crate::onboard::worker::{InlinePlanner, WorkerHandle};
 use crate::onboard::{self, ControlLoop, LoopInputs, LoopOutputs, ReplayPace, RunArgs};
-use crate::os;
-use crate::recorder::is_runtime_input;
-use crate::worker::{InlinePlanner, WorkerHandle};
+use crate::platform::clock::{Clock, PacedClock, VirtualClock};
+use crate::platform::os;
+use crate::processes::recorder::is_runtime_input;
+use crate::transport::IpcError;
 
 /// A recording's runtime inputs, released to the loop by log time.
 pub struct RecordedInputs<R: Read> {
@@ -253,7 +256,7 @@ impl RecordedOutputs {
         Ok(())
     }
 
-    fn write<M: perception_bridge::recording::WireMessage + crate::ipc::Stamped>(
+    fn write<M: perception_bridge::recording::WireMessage + crate::transport::Stamped>(
         &mut self,
         index: usize,
         mut frame: M,
@@ -261,7 +264,7 @@ impl RecordedOutputs {
         self.seq[index] += 1;
         frame.header_mut().seq = self.seq[index];
         if let Some(writer) = &mut self.writer {
-            let stamp = crate::ipc::Stamped::header(&frame).stamp_ns;
+            let stamp = crate::transport::Stamped::header(&frame).stamp_ns;
             writer.write(&frame, stamp).context("writing the commands")?;
         }
         Ok(())

@@ -27,9 +27,9 @@ use perception_bridge::wire::PoseFrame;
 use planner::geometry::{Point, Shape};
 use planner::world::World;
 
-use crate::ipc::{Ports, Pose};
-use crate::os;
-use crate::svg::{escape, object_fill, shape_element, Canvas};
+use crate::draw::{escape, object_fill, shape_element, Canvas};
+use crate::platform::os;
+use crate::transport::{Ports, Pose};
 
 /// Restarts allowed per child before the demo gives up.
 pub const MAX_RESTARTS: u32 = 5;

@@ -179,7 +179,7 @@ impl Ports {
     /// A node named `name` for the robot `robot`; first removes what dead nodes left in shared
     /// memory (a process killed with SIGKILL cannot clean up after itself).
     ///
-    /// Signal handling stays with the process ([`crate::os::install_termination_handler`]).
+    /// Signal handling stays with the process ([`crate::platform::os::install_termination_handler`]).
     pub fn new(robot: &str, name: &str) -> Result<Self, IpcError> {
         let node_name: NodeName = name.try_into().map_err(|e| IpcError::Node(format!("{e:?}")))?;
         // iceoryx2 removes dead nodes' resources when a node is created; count them first so
@@ -345,7 +345,11 @@ mod tests {
     use super::*;
 
     fn unique_robot(tag: &str) -> String {
-        format!("test-{tag}-{}-{}", std::process::id(), crate::os::monotonic_ns())
+        format!(
+            "test-{tag}-{}-{}",
+            std::process::id(),
+            crate::platform::os::monotonic_ns()
+        )
     }
 
     #[test]

@@ -27,11 +27,11 @@ use planner::knowledge::Knowledge;
 use planner::mpf::sensing::SensingModel;
 use planner::world::{World, WorldState};
 
-use crate::ipc::{HriRequests, HriResults, Objects, Persons, Ports, Scan};
-use crate::os;
+use crate::platform::os;
 use crate::sim::laser::{Laser, LaserConfig, RangeNoise};
 use crate::sim::noise::XorShift64Star;
 use crate::sim::world::SimWorld;
+use crate::transport::{HriRequests, HriResults, Objects, Persons, Ports, Scan};
 
 /// Command-line options of `astron sim-world`.
 #[derive(Debug, clap::Args)]
@@ -229,7 +229,7 @@ pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
     let mut objects_out = ports.publisher::<Objects>()?;
     let mut results_out = ports.publisher::<HriResults>()?;
     let requests = ports.subscriber::<HriRequests>()?;
-    let poses = ports.subscriber::<crate::ipc::Pose>()?;
+    let poses = ports.subscriber::<crate::transport::Pose>()?;
 
     let mut world = SimulatedWorld::new(scenario.clone(), knowledge, args.seed, args.fail_actions.clone());
     let mut laser = Laser::new(LaserConfig {

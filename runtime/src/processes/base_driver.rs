@@ -20,9 +20,9 @@ use controllers::time::Stamp;
 use perception_bridge::wire::{CmdVel, Header, Odometry, PoseFrame};
 use serde::Deserialize;
 
-use crate::ipc::{CmdVelTopic, IpcError, Odom, Ports, Pose};
-use crate::os;
+use crate::platform::os;
 use crate::sim::kinematics::integrate;
+use crate::transport::{CmdVelTopic, IpcError, Odom, Ports, Pose};
 
 /// Configuration of the base driver (TOML, unknown keys are errors).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -283,8 +283,8 @@ pub fn run(args: &BaseDriverArgs) -> anyhow::Result<()> {
 fn publish_state(
     driver: &BaseDriver,
     now: u64,
-    odometry: &mut crate::ipc::Publisher<Odom>,
-    localization: &mut crate::ipc::Publisher<Pose>,
+    odometry: &mut crate::transport::Publisher<Odom>,
+    localization: &mut crate::transport::Publisher<Pose>,
 ) -> Result<(), IpcError> {
     odometry.publish(driver.odometry(now))?;
     let pose = driver.pose();

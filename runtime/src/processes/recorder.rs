@@ -11,7 +11,7 @@
 //!   `--max` is not lock-step: it does not wait for a consumer, so a subscriber that polls at
 //!   its own rate sees at most its buffer (8 samples per topic) of what was published since
 //!   its last poll, the oldest dropped. Lock-step replay through the runtime is
-//!   `astron run --replay IN.mcap` ([`crate::replay_mode`]): the runtime reads the file itself
+//!   `astron run --replay IN.mcap` ([`crate::replay`]): the runtime reads the file itself
 //!   and takes every frame in the tick its log time falls in, so nothing is dropped and no
 //!   handshake over the topics is needed.
 //! - **export** writes a JSON-encoded MCAP with JSON schemas for general viewers.
@@ -25,11 +25,11 @@ use perception_bridge::recording::{
     WireMessage, WriteError, WriterOptions,
 };
 
-use crate::ipc::{
+use crate::platform::os;
+use crate::transport::{
     CmdVelTopic, GazeTopic, HriRequests, HriResults, Objects, Odom, Persons, Ports, Pose, Publisher, Scan,
     Status, Subscriber, Topic,
 };
-use crate::os;
 
 /// Command-line options of `astron record`.
 #[derive(Debug, clap::Args)]
