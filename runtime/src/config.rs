@@ -25,12 +25,12 @@
 //! max_vx = 0.5
 //! max_wz = 1.2
 //! ```
+//!
+//! The base driver has its own file ([`BaseDriverConfig`], `deploy/base-driver.toml`).
 
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
-
-use crate::processes::base_driver::BaseDriverConfig;
 
 /// The whole configuration of `astron run`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -149,6 +149,59 @@ impl Default for LimitsConfig {
     }
 }
 
+/// Configuration of the base driver (TOML, unknown keys are errors).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BaseDriverConfig {
+    /// Topic prefix.
+    pub robot: String,
+    /// Odometry and control rate, Hz.
+    pub rate_hz: f64,
+    /// Stop when no fresh command for this long, seconds.
+    pub command_timeout: f64,
+    /// Own hard limits.
+    pub max_vx: f64,
+    /// Own hard limits.
+    pub max_wz: f64,
+    /// Own acceleration limit, m/s².
+    pub max_ax: f64,
+    /// Own angular acceleration limit, rad/s².
+    pub max_aw: f64,
+    /// Simulation: the pose the base starts at, map frame.
+    pub initial_pose: [f64; 3],
+}
+
+impl Default for BaseDriverConfig {
+    fn default() -> Self {
+        Self {
+            robot: "robot".to_string(),
+            rate_hz: 50.0,
+            command_timeout: 0.5,
+            max_vx: 0.6,
+            max_wz: 1.5,
+            max_ax: 1.5,
+            max_aw: 4.0,
+            initial_pose: [0.0, 0.0, 0.0],
+        }
+    }
+}
+
+impl BaseDriverConfig {
+    /// Reads a base-driver configuration file (same rules as [`RuntimeConfig::load`]).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        load_toml(path)
+    }
+
+    /// Checks the values the driver cannot run without; the error names the fields.
+    pub fn validate(&self) -> Result<(), &'static str> {
+        if self.rate_hz > 0.0 && self.command_timeout > 0.0 {
+            Ok(())
+        } else {
+            Err("rate_hz and command_timeout must be positive")
+        }
+    }
+}
+
 /// Why a configuration file was refused: the file, and the position and field where known.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{file}:{line}:{column}: {message}")]
@@ -170,7 +223,9 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
-fn parse_toml<T: for<'de> Deserialize<'de>>(text: &str, path: &Path) -> Result<T, ConfigError> {
+/// Parses the TOML `text` of the file `path` into `T`; errors name the file, the position and
+/// the field.
+pub fn parse_toml<T: for<'de> Deserialize<'de>>(text: &str, path: &Path) -> Result<T, ConfigError> {
     toml::from_str(text).map_err(|error| {
         let (line, column) = error.span().map_or((1, 1), |span| line_column(text, span.start));
         ConfigError {
@@ -185,8 +240,13 @@ fn parse_toml<T: for<'de> Deserialize<'de>>(text: &str, path: &Path) -> Result<T
 impl RuntimeConfig {
     /// Reads and validates `path`; the scenario path becomes absolute (relative to the file).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = read_text(path)?;
-        let mut config: RuntimeConfig = parse_toml(&text, path)?;
+        Self::parse(&read_text(path)?, path)
+    }
+
+    /// Parses and validates `text`, the contents of the file `path` (which errors name and the
+    /// scenario path is relative to).
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let mut config: RuntimeConfig = parse_toml(text, path)?;
         if config.scenario.is_relative() {
             let folder = path.parent().unwrap_or(Path::new("."));
             config.scenario = folder.join(&config.scenario);
@@ -194,7 +254,7 @@ impl RuntimeConfig {
         config.validate().map_err(|(field, message)| {
             let (line, column) = text
                 .find(field.rsplit('.').next().unwrap_or(field))
-                .map_or((1, 1), |offset| line_column(&text, offset));
+                .map_or((1, 1), |offset| line_column(text, offset));
             ConfigError {
                 file: path.display().to_string(),
                 line,
@@ -245,11 +305,6 @@ impl RuntimeConfig {
     }
 }
 
-/// Reads a base-driver configuration file (same rules as [`RuntimeConfig::load`]).
-pub fn load_base_driver_config(path: &Path) -> Result<BaseDriverConfig, ConfigError> {
-    load_toml(path)
-}
-
 /// Reads a TOML file into `T`; errors name the file, the position and the field.
 pub fn load_toml<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, ConfigError> {
     parse_toml(&read_text(path)?, path)
@@ -297,7 +352,7 @@ mod tests {
         let config: RuntimeConfig = parse_toml(&text, Path::new("runtime.toml")).unwrap();
         assert_eq!(config.validate(), Ok(()));
         assert!(config.control.lock_memory && config.control.realtime_priority > 0);
-        let base = load_base_driver_config(&folder.join("base-driver.toml")).unwrap();
+        let base = BaseDriverConfig::load(&folder.join("base-driver.toml")).unwrap();
         assert_eq!(base.command_timeout, 0.5);
     }
 

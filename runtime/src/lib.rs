@@ -1,22 +1,39 @@
-//! The astron runtime as a library: what the `astron` binary and the integration tests share.
+//! The astron runtime: everything of the `astron` binary but its command line, in rooms by
+//! role. Production code never imports [`sim`]; only the simulated processes and the tests do.
 //!
-//! For now this is the closed-loop simulator ([`sim`]) that drives the controllers crate's
-//! follower and safety layer against a simulated laser and base in the scenario's world.
-//! The binary (`src/main.rs`) keeps its own CLI modules.
+//! | room | what is inside |
+//! |---|---|
+//! | [`platform`] | Linux: monotonic clock, absolute-deadline sleep, SCHED_FIFO, mlockall, signals; the loop's clocks (monotonic, virtual, paced) |
+//! | [`transport`] | iceoryx2: the topics of DESIGN.md §3 as types, nodes, publishers, subscribers |
+//! | [`config`] | the runtime's and the base driver's TOML files, typed and validated |
+//! | [`onboard`] | `astron run`: the fixed-rate control loop in stages, the executor, the action-graph worker, loop statistics |
+//! | [`replay`] | the runtime against a recording (`astron run --replay`), the latency bench |
+//! | [`processes`] | the other processes: demo supervisor, base driver, simulated world, recorder |
+//! | [`sim`] | the simulated world's physics: obstacles and ray casting, laser, noise, kinematics |
+//! | [`draw`] | SVG drawings of plans, potential fields and runs, on one canvas |
+//! | [`poses`] | one pose vocabulary between planner, controllers and wire types |
+//! | [`bundled`] | files compiled into the binary, so an installed `astron` needs no source tree |
+//!
+//! The binary's subcommands (`src/cli/`) parse options, call these, and print; only they and
+//! `main` use `anyhow`. Every error a caller decides on here is a typed enum.
 
+/// Files compiled into the binary: the café demo's scenario, config, recording and budgets.
+pub mod bundled;
 /// Runtime configuration files.
 pub mod config;
-/// SVG drawings of plans and runs.
+/// SVG drawings of plans, potential fields and runs.
 pub mod draw;
 /// `astron run`: the control loop, its executor, the action-graph worker, loop statistics.
 pub mod onboard;
 /// Monotonic clock, absolute-deadline sleep, real-time scheduling, signals; the loop's clocks.
 pub mod platform;
+/// One pose vocabulary: conversions between planner, controllers and wire poses.
+pub mod poses;
 /// The processes around the runtime: supervisor, base driver, simulated world, recorder.
 pub mod processes;
 /// `astron run --replay` and `astron bench latency`: the runtime against a recording.
 pub mod replay;
-/// Closed-loop simulation: unicycle base, ray-cast laser, unknown obstacles, re-planning.
+/// The simulated world's physics: obstacles, ray-cast laser, noise, unicycle kinematics.
 pub mod sim;
 /// iceoryx2 topics, nodes and ports.
 pub mod transport;

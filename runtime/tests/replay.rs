@@ -126,8 +126,8 @@ mod deterministic {
 
 mod fixture {
     use super::*;
-    use runtime::onboard::{load, ReplayPace};
-    use runtime::replay::{replay, ReplayOptions};
+    use runtime::onboard::load;
+    use runtime::replay::{replay, RecordingSource, ReplayOptions, ReplayPace};
 
     /// The recorded command of the tick nearest in time to `stamp_ns`.
     fn nearest(recorded: &[CmdVel], stamp_ns: u64) -> CmdVel {
@@ -152,7 +152,7 @@ mod fixture {
             &config,
             &template,
             knowledge,
-            &fixture_recording(),
+            RecordingSource::File(&fixture_recording()),
             ReplayOptions {
                 pace: ReplayPace::Virtual,
                 mode: ReadMode::Strict,
@@ -253,13 +253,20 @@ mod fixture {
 
 mod latency {
     use super::*;
-    use runtime::replay::latency::{check, measure, report, BudgetProfile, LatencyBudgets};
+    use runtime::replay::latency::{check, measure, report, BudgetProfile, LatencyBudgets, RuntimeSource};
+    use runtime::replay::RecordingSource;
 
     #[test]
     fn latency_of_the_loop_against_the_fixture_stays_within_the_ci_budgets() {
         let budgets = LatencyBudgets::load(&root().join("fixtures/config/latency-budgets.toml")).unwrap();
         let budget = budgets.profile(BudgetProfile::Ci);
-        let run = measure(&fixture_config(), &fixture_recording(), budget).unwrap();
+        let (config, recording) = (fixture_config(), fixture_recording());
+        let run = measure(
+            RuntimeSource::File(&config),
+            RecordingSource::File(&recording),
+            budget,
+        )
+        .unwrap();
         let misses = check(&run.stats, budget);
         eprint!("{}", report(&run, BudgetProfile::Ci, budget, &misses));
         // A loop that ran at all: one tick per period of the replayed time.

@@ -68,7 +68,7 @@ fn a_control_tick_allocates_nothing_after_warm_up() {
             id: 1,
             reason: ReplanReason::Start,
             objects: objects_frame(&world, &world.initial_state(), Header::default(), 1).unwrap(),
-            pose_map_robot: [start.position.x, start.position.y, start.yaw],
+            pose_map_robot: start,
             excluded: [WireName::EMPTY; MAX_EXCLUDED],
         },
     );

@@ -1,6 +1,70 @@
-//! The subcommands that only the `astron` binary has: planning and approach reports.
+//! The subcommands of the `astron` binary: each parses its options, calls the library and
+//! prints. Only here and in `main` are errors `anyhow` (DESIGN.md §5: they name the file, the
+//! position and the field).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use planner::knowledge::{load_knowledge, Knowledge};
+use planner::world::{KnowledgeChoice, World};
 
 /// `astron approach`: the multimodal potential field of an approach task.
 pub mod approach;
+/// `astron base-driver`.
+pub mod base_driver;
+/// `astron bench latency`.
+pub mod bench;
+/// `astron demo`.
+pub mod demo;
+/// `astron plan`.
+pub mod plan;
 /// `astron plan`'s report: JSON (DESIGN.md §5) and text.
 pub mod plan_report;
+/// `astron record`, `replay`, `export`.
+pub mod recording;
+/// `astron run`, live or against a recording.
+pub mod run;
+/// `astron sim-world`.
+pub mod sim_world;
+
+/// What a command ended with, for the exit code.
+pub enum Outcome {
+    /// Done: a plan was found, a run's task done (exit 0).
+    Reached,
+    /// No strategy reaches the goal, or a run ended without its task done (exit 2).
+    Unreachable,
+}
+
+impl Outcome {
+    /// A process that ends without its task done exits 2, like a plan that reaches nothing.
+    pub fn done_or_unreachable(done: bool) -> Self {
+        if done {
+            Outcome::Reached
+        } else {
+            Outcome::Unreachable
+        }
+    }
+}
+
+/// The knowledge `--knowledge` names (`astron`, `wdag` or a file), else the scenario's.
+pub fn resolve_knowledge(world: &World, argument: Option<&str>) -> anyhow::Result<Knowledge> {
+    let choice = match argument {
+        None => world.knowledge.clone(),
+        Some("astron") => KnowledgeChoice::Astron,
+        Some("wdag") => KnowledgeChoice::Wdag,
+        Some(path) => KnowledgeChoice::File(PathBuf::from(path)),
+    };
+    match choice {
+        KnowledgeChoice::Astron => Ok(Knowledge::astron()),
+        KnowledgeChoice::Wdag => Ok(Knowledge::wdag()),
+        KnowledgeChoice::File(path) => Ok(load_knowledge(&path)?),
+    }
+}
+
+/// Writes `contents` to `path`, making its folder.
+pub fn write_file(path: &Path, contents: &str) -> anyhow::Result<()> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    std::fs::write(path, contents).with_context(|| format!("writing {}", path.display()))
+}

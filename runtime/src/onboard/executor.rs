@@ -21,7 +21,9 @@
 
 use std::sync::Arc;
 
-use controllers::follower::{FollowerInput, FollowerParams, FollowerStatus, FuzzyPotentialFollower};
+use controllers::follower::{
+    FollowerInput, FollowerOutput, FollowerParams, FollowerStatus, FuzzyPotentialFollower,
+};
 use controllers::limits::{VelocityCommand, VelocityLimits};
 use controllers::math::{Pose2, Vec2};
 use controllers::safety::{InputFreshness, SafetyStop, SafetyStopParams, StopReason};
@@ -34,6 +36,7 @@ use planner::knowledge::Knowledge;
 use planner::world::World;
 
 use crate::onboard::worker::{PlanResponse, MAX_EXCLUDED};
+use crate::poses;
 use crate::sim::world::SimWorld;
 
 /// What the executor is doing.
@@ -105,41 +108,45 @@ pub struct TickInput<'a> {
 }
 
 /// One tick's outputs.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TickOutput {
     /// Velocity command for the base.
     pub command: VelocityCommand,
     /// Why the command is a stop, when the safety layer made it one.
     pub stop: Option<StopReason>,
+    /// The follower's step, when it ran this tick: its command before the safety stop, its
+    /// status, subgoal, heading and membership.
+    pub follower: Option<FollowerOutput>,
     /// A request to publish on `hri/request`.
     pub request: Option<HriRequest>,
-    /// What happened, in order (at most [`MAX_EVENTS`] per tick).
-    pub events: [Option<ExecutorEvent>; MAX_EVENTS],
+    /// What happened, in order.
+    pub events: heapless::Vec<ExecutorEvent, MAX_EVENTS>,
     /// True when the worker should re-plan (after a failure or when stuck).
     pub replan: bool,
 }
 
-/// Most events one tick reports.
+/// Most events one tick reports. A tick reports at most three (an action's result, the next
+/// step started, and arrival or a failure); a fourth would be dropped, never block.
 pub const MAX_EVENTS: usize = 4;
 
 impl TickOutput {
     const IDLE: TickOutput = TickOutput {
         command: VelocityCommand::ZERO,
         stop: None,
+        follower: None,
         request: None,
-        events: [None; MAX_EVENTS],
+        events: heapless::Vec::new(),
         replan: false,
     };
 
     fn push(&mut self, event: ExecutorEvent) {
-        if let Some(slot) = self.events.iter_mut().find(|slot| slot.is_none()) {
-            *slot = Some(event);
-        }
+        let full = self.events.push(event).is_err();
+        debug_assert!(!full, "more than {MAX_EVENTS} executor events in one tick");
     }
 
     /// The events, in order.
     pub fn events(&self) -> impl Iterator<Item = &ExecutorEvent> {
-        self.events.iter().flatten()
+        self.events.iter()
     }
 }
 
@@ -251,14 +258,15 @@ pub struct Executor {
     state: ExecutorState,
     awaiting: Option<Awaiting>,
     next_request_id: u64,
-    failed: [WireName; MAX_EXCLUDED],
-    failed_count: usize,
+    /// Labels of the actions that failed in this run, at most [`MAX_EXCLUDED`].
+    failed: heapless::Vec<WireName, MAX_EXCLUDED>,
     /// Plans answering requests older than this are ignored (they may use failed actions).
     min_response_id: u64,
     path: Vec<Vec2>,
     approach: Option<ApproachState>,
     known_outline: Vec<Vec2>,
-    known_nearby: Vec<Vec2>,
+    /// The outline points near the robot handed to the follower this tick.
+    known_nearby: Box<heapless::Vec<Vec2, MAX_KNOWN_POINTS>>,
     sent: VelocityCommand,
 }
 
@@ -275,13 +283,12 @@ impl Executor {
             state: ExecutorState::WaitingForPlan,
             awaiting: None,
             next_request_id: 1,
-            failed: [WireName::EMPTY; MAX_EXCLUDED],
-            failed_count: 0,
+            failed: heapless::Vec::new(),
             min_response_id: 0,
             path: Vec::with_capacity(1024),
             approach: None,
             known_outline: Vec::new(),
-            known_nearby: Vec::with_capacity(MAX_KNOWN_POINTS),
+            known_nearby: Box::default(),
             sent: VelocityCommand::ZERO,
         }
     }
@@ -303,9 +310,12 @@ impl Executor {
         self.awaiting.map(|awaiting| awaiting.request.request_id)
     }
 
-    /// Action labels that failed in this run (for the next planning request).
+    /// Action labels that failed in this run (for the next planning request; the rest of
+    /// the array is empty names).
     pub fn failed_labels(&self) -> [WireName; MAX_EXCLUDED] {
-        self.failed
+        let mut labels = [WireName::EMPTY; MAX_EXCLUDED];
+        labels[..self.failed.len()].copy_from_slice(&self.failed);
+        labels
     }
 
     /// Answers older than `id` are ignored.
@@ -430,7 +440,7 @@ impl Executor {
             PlanStep::Movement { path, .. } => {
                 if first_tick {
                     self.path.clear();
-                    self.path.extend(path.iter().map(|p| Vec2::new(p.x, p.y)));
+                    self.path.extend(path.iter().copied().map(poses::vec2));
                     if self.follower.set_path(&self.path, None).is_err() {
                         // Never skip a movement: the next step may be an action that must run
                         // where this one ends. Hold still and ask for a new plan.
@@ -519,10 +529,11 @@ impl Executor {
             .iter()
             .filter(|p| p.distance(position) <= reach)
         {
-            if self.known_nearby.len() == MAX_KNOWN_POINTS {
+            // The nearest points of a dense map beyond the capacity are left out: the laser
+            // still sees them.
+            if self.known_nearby.push(*point).is_err() {
                 break;
             }
-            self.known_nearby.push(*point);
         }
         let follower_input = FollowerInput {
             now,
@@ -536,6 +547,7 @@ impl Executor {
                 let (command, stop) = self.safety.apply(&input.scan, step.command);
                 output.command = command;
                 output.stop = stop;
+                output.follower = Some(step);
                 Some(step.status)
             }
             Err(_) => {
@@ -573,7 +585,7 @@ impl Executor {
         let (Some(first), Some(last)) = (path.first(), path.last()) else {
             return;
         };
-        let destination = Vec2::new(last.x, last.y);
+        let destination = poses::vec2(*last);
         if approach
             .destination
             .is_some_and(|previous| previous.distance(destination) <= APPROACH_DESTINATION_MOVED)
@@ -582,8 +594,8 @@ impl Executor {
         }
         approach.destination = Some(destination);
         self.path.clear();
-        self.path.push(Vec2::new(first.x, first.y));
-        self.path.extend(path[1..].iter().map(|p| Vec2::new(p.x, p.y)));
+        self.path.push(poses::vec2(*first));
+        self.path.extend(path[1..].iter().copied().map(poses::vec2));
         let _ = self.follower.set_path(&self.path, None);
         if self.state == ExecutorState::Done {
             self.state = ExecutorState::Executing;
@@ -640,9 +652,10 @@ impl Executor {
     fn fail(&mut self, request: &HriRequest, timed_out: bool, pose: Pose2, output: &mut TickOutput) {
         // A plan that waited for this action's result may use the failed action: dropped.
         self.pending = None;
-        if self.failed_count < MAX_EXCLUDED && !self.failed[..self.failed_count].contains(&request.action) {
-            self.failed[self.failed_count] = request.action;
-            self.failed_count += 1;
+        // Beyond MAX_EXCLUDED different failed labels the rest are not excluded: the worker
+        // may plan with them again, and they fail again.
+        if !self.failed.contains(&request.action) {
+            let _ = self.failed.push(request.action);
         }
         let fell_back = self.fall_back(pose);
         output.push(ExecutorEvent::ActionFailed {
@@ -656,7 +669,8 @@ impl Executor {
 
     /// Switches to the cheapest strategy without failed actions, joined from `pose`.
     fn fall_back(&mut self, pose: Pose2) -> bool {
-        let failed: Vec<&str> = self.failed[..self.failed_count]
+        let failed: Vec<&str> = self
+            .failed
             .iter()
             .filter_map(|name| name.validated("failed").ok())
             .collect();
@@ -683,7 +697,7 @@ impl Executor {
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
         let collisions = collision_world(&plan.world, &plan.world.initial_state());
         let radius = plan.world.robot.radius();
-        let here = Point::new(pose.position.x, pose.position.y);
+        let here = poses::point(pose.position);
         for (_, steps) in candidates {
             let Some(PlanStep::Movement { path, .. }) = steps.first() else {
                 continue;

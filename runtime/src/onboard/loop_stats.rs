@@ -29,7 +29,9 @@ pub struct LoopStats {
     pub skipped_periods: u64,
 }
 
-fn histogram() -> Histogram<u64> {
+/// An empty latency histogram: 1 ns to 10 s at three significant digits; recording into it
+/// never allocates.
+pub fn latency_histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, 10_000_000_000, 3).unwrap_or_else(|_| Histogram::new(3).unwrap())
 }
 
@@ -55,11 +57,11 @@ impl LoopStats {
     /// Empty statistics.
     pub fn new() -> Self {
         Self {
-            period: histogram(),
-            wake_latency: histogram(),
-            execution: histogram(),
-            execution_planning: histogram(),
-            execution_control: histogram(),
+            period: latency_histogram(),
+            wake_latency: latency_histogram(),
+            execution: latency_histogram(),
+            execution_planning: latency_histogram(),
+            execution_control: latency_histogram(),
             ticks: 0,
             overruns: 0,
             skipped_periods: 0,

@@ -17,9 +17,9 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
-use perception_bridge::convert::world_with_objects;
-use perception_bridge::wire::{ObjectsFrame, WireName};
-use planner::action_graph::{ActionGraphParams, PlanningResult};
+use perception_bridge::convert::{world_with_objects, ConvertError};
+use perception_bridge::wire::{ObjectsFrame, WireError, WireName};
+use planner::action_graph::{ActionGraphBuildError, ActionGraphParams, PlanningResult};
 use planner::geometry::Pose;
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
@@ -49,9 +49,28 @@ pub struct PlanRequest {
     /// The semantic map.
     pub objects: ObjectsFrame,
     /// The robot's pose, map frame.
-    pub pose_map_robot: [f64; 3],
+    pub pose_map_robot: Pose,
     /// Action labels not to plan with (they failed in this run).
     pub excluded: [WireName; MAX_EXCLUDED],
+}
+
+/// Why a request gave no plan. The executor holds still on any of them; the kinds say
+/// whether the input (the semantic map) or the planner was at fault.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanFailure {
+    /// The semantic map frame is malformed.
+    #[error("semantic map: {0}")]
+    Objects(WireError),
+    /// The semantic map does not fit the scenario (unknown relation target, duplicate id).
+    #[error("semantic map: {0}")]
+    World(ConvertError),
+    /// The action graph could not be built (no movement graph, too many world states, an
+    /// unknown goal fact).
+    #[error(transparent)]
+    Build(ActionGraphBuildError),
+    /// The planner panicked; planning goes on with the next request.
+    #[error("the planner panicked")]
+    Panicked,
 }
 
 /// A finished plan.
@@ -64,7 +83,7 @@ pub struct PlanResponse {
     /// The world planned in.
     pub world: World,
     /// Every strategy, or why planning failed.
-    pub result: Result<PlanningResult, String>,
+    pub result: Result<PlanningResult, PlanFailure>,
     /// Time to convert, build and plan, milliseconds.
     pub planning_ms: f64,
 }
@@ -102,7 +121,7 @@ impl WorkerHandle {
                         id: request.id,
                         reason: request.reason,
                         world: template.clone(),
-                        result: Err("the planner panicked".to_string()),
+                        result: Err(PlanFailure::Panicked),
                         planning_ms: 0.0,
                     });
                     // Latest wins: drop an answer the loop has not taken yet.
@@ -210,13 +229,12 @@ pub fn plan(template: &World, knowledge: &Knowledge, request: &PlanRequest) -> P
     let started = Instant::now();
     let mut world = template.clone();
     let result = match request.objects.validated() {
-        Err(error) => Err(error.to_string()),
+        Err(error) => Err(PlanFailure::Objects(error)),
         Ok(objects) => match world_with_objects(template, objects) {
-            Err(error) => Err(error.to_string()),
+            Err(error) => Err(PlanFailure::World(error)),
             Ok(perceived) => {
                 world = perceived;
-                let [x, y, yaw] = request.pose_map_robot;
-                world.robot.pose = Pose::new(x, y, yaw);
+                world.robot.pose = request.pose_map_robot;
                 let excluded: Vec<&str> = request
                     .excluded
                     .iter()
@@ -239,7 +257,7 @@ pub fn plan(template: &World, knowledge: &Knowledge, request: &PlanRequest) -> P
                     &ActionGraphParams::default(),
                 )
                 .map(|graph| graph.plan(knowledge))
-                .map_err(|error| error.to_string())
+                .map_err(PlanFailure::Build)
             }
         },
     };
@@ -260,12 +278,11 @@ mod tests {
     use perception_bridge::wire::Header;
 
     fn request(world: &World, id: u64) -> PlanRequest {
-        let pose = world.robot.pose;
         PlanRequest {
             id,
             reason: ReplanReason::Start,
             objects: objects_frame(world, &world.initial_state(), Header::default(), 1).unwrap(),
-            pose_map_robot: [pose.position.x, pose.position.y, pose.yaw],
+            pose_map_robot: world.robot.pose,
             excluded: [WireName::EMPTY; MAX_EXCLUDED],
         }
     }

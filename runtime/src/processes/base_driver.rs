@@ -12,86 +12,15 @@
 //! localization, which the simulator's laser and the runtime both use). This build has no
 //! hardware back-end; without `--sim` the driver refuses to start.
 
-use std::path::PathBuf;
-
 use controllers::limits::{VelocityCommand, VelocityLimiter, VelocityLimits};
 use controllers::math::Pose2;
 use controllers::time::Stamp;
 use perception_bridge::wire::{CmdVel, Header, Odometry, PoseFrame};
-use serde::Deserialize;
 
+use crate::config::BaseDriverConfig;
 use crate::platform::os;
 use crate::sim::kinematics::integrate;
-use crate::transport::{CmdVelTopic, IpcError, Odom, Ports, Pose};
-
-/// Configuration of the base driver (TOML, unknown keys are errors).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct BaseDriverConfig {
-    /// Topic prefix.
-    pub robot: String,
-    /// Odometry and control rate, Hz.
-    pub rate_hz: f64,
-    /// Stop when no fresh command for this long, seconds.
-    pub command_timeout: f64,
-    /// Own hard limits.
-    pub max_vx: f64,
-    /// Own hard limits.
-    pub max_wz: f64,
-    /// Own acceleration limit, m/s².
-    pub max_ax: f64,
-    /// Own angular acceleration limit, rad/s².
-    pub max_aw: f64,
-    /// Simulation: the pose the base starts at, map frame.
-    pub initial_pose: [f64; 3],
-}
-
-impl Default for BaseDriverConfig {
-    fn default() -> Self {
-        Self {
-            robot: "robot".to_string(),
-            rate_hz: 50.0,
-            command_timeout: 0.5,
-            max_vx: 0.6,
-            max_wz: 1.5,
-            max_ax: 1.5,
-            max_aw: 4.0,
-            initial_pose: [0.0, 0.0, 0.0],
-        }
-    }
-}
-
-/// Command-line options of `astron base-driver`.
-#[derive(Debug, clap::Args)]
-pub struct BaseDriverArgs {
-    /// Simulate the wheels (the only back-end of this build).
-    #[arg(long)]
-    pub sim: bool,
-    /// Configuration file (TOML).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Topic prefix; overrides the file.
-    #[arg(long)]
-    pub robot: Option<String>,
-    /// Simulation start pose `x,y,yaw`; overrides the file.
-    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
-    pub initial_pose: Option<[f64; 3]>,
-    /// Stop when no fresh command for this long, seconds; overrides the file.
-    #[arg(long)]
-    pub command_timeout: Option<f64>,
-}
-
-/// Parses `x,y,yaw`.
-pub fn parse_pose(text: &str) -> Result<[f64; 3], String> {
-    let values: Vec<f64> = text
-        .split(',')
-        .map(|v| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
-        .collect::<Result<_, _>>()?;
-    match values[..] {
-        [x, y, yaw] if values.iter().all(|v| v.is_finite()) => Ok([x, y, yaw]),
-        _ => Err("expected three finite numbers x,y,yaw".to_string()),
-    }
-}
+use crate::transport::{CmdVelTopic, IpcError, Odom, Ports, Pose, Publisher};
 
 /// Whether the base is moving on commands or held by the watchdog.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -214,27 +143,20 @@ impl BaseDriver {
     }
 }
 
-/// Runs the driver process until SIGINT / SIGTERM.
-pub fn run(args: &BaseDriverArgs) -> anyhow::Result<()> {
-    if !args.sim {
-        anyhow::bail!("this build has no hardware back-end for the base; run with --sim");
-    }
-    let mut config = match &args.config {
-        Some(path) => crate::config::load_base_driver_config(path)?,
-        None => BaseDriverConfig::default(),
-    };
-    if let Some(robot) = &args.robot {
-        config.robot.clone_from(robot);
-    }
-    if let Some(pose) = args.initial_pose {
-        config.initial_pose = pose;
-    }
-    if let Some(timeout) = args.command_timeout {
-        config.command_timeout = timeout;
-    }
-    if !(config.rate_hz > 0.0 && config.command_timeout > 0.0) {
-        anyhow::bail!("rate_hz and command_timeout must be positive");
-    }
+/// Why the driver process stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum BaseDriverError {
+    /// A configuration value the driver cannot run with.
+    #[error("{0}")]
+    Config(&'static str),
+    /// iceoryx2 failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}
+
+/// Runs the driver process with the simulated wheels until SIGINT / SIGTERM.
+pub fn run(config: BaseDriverConfig) -> Result<(), BaseDriverError> {
+    config.validate().map_err(BaseDriverError::Config)?;
     os::install_termination_handler();
     let ports = Ports::new(&config.robot, "astron-base-driver")?;
     if ports.dead_nodes_cleaned() > 0 {
@@ -283,8 +205,8 @@ pub fn run(args: &BaseDriverArgs) -> anyhow::Result<()> {
 fn publish_state(
     driver: &BaseDriver,
     now: u64,
-    odometry: &mut crate::transport::Publisher<Odom>,
-    localization: &mut crate::transport::Publisher<Pose>,
+    odometry: &mut Publisher<Odom>,
+    localization: &mut Publisher<Pose>,
 ) -> Result<(), IpcError> {
     odometry.publish(driver.odometry(now))?;
     let pose = driver.pose();

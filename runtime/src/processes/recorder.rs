@@ -16,79 +16,110 @@
 //!   handshake over the topics is needed.
 //! - **export** writes a JSON-encoded MCAP with JSON schemas for general viewers.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use anyhow::Context as _;
 use perception_bridge::recording::{
-    export_json_with, Payload, ReadMode, RecordingReader, RecordingWriter, Topic as RecordedTopic,
+    export_json_with, ExportError, Payload, ReadError, ReadMode, RecordingReader, RecordingWriter,
     WireMessage, WriteError, WriterOptions,
 };
 
+use crate::onboard::inputs::is_runtime_input;
 use crate::platform::os;
 use crate::transport::{
-    CmdVelTopic, GazeTopic, HriRequests, HriResults, Objects, Odom, Persons, Ports, Pose, Publisher, Scan,
-    Status, Subscriber, Topic,
+    CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, Objects, Odom, Persons, Ports, Pose,
+    Publisher, Scan, Status, Subscriber, Topic,
 };
 
-/// Command-line options of `astron record`.
-#[derive(Debug, clap::Args)]
-pub struct RecordArgs {
+/// What `astron record` records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordOptions {
     /// Output file (MCAP).
     pub output: PathBuf,
     /// Topic prefix.
-    #[arg(long, default_value = "robot")]
     pub robot: String,
-    /// Stop after this many seconds (default: until SIGINT / SIGTERM).
-    #[arg(long)]
+    /// Stop after this many seconds (`None`: until SIGINT / SIGTERM).
     pub duration: Option<f64>,
 }
 
-/// Command-line options of `astron replay`.
-#[derive(Debug, clap::Args)]
-pub struct ReplayArgs {
+/// How `astron replay` publishes a recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopicReplayOptions {
     /// Recording (MCAP).
     pub input: PathBuf,
     /// Topic prefix to publish into.
-    #[arg(long, default_value = "robot")]
     pub robot: String,
-    /// Time scale: 2 replays twice as fast.
-    #[arg(long, default_value_t = 1.0, conflicts_with = "max")]
-    pub speed: f64,
-    /// As fast as possible, no pacing and no lock-step (for lock-step replay through the
-    /// runtime, use `astron run --replay`).
-    #[arg(long)]
-    pub max: bool,
+    /// Time scale (2: twice as fast); `None`: as fast as possible, no pacing.
+    pub speed: Option<f64>,
     /// Replay the valid prefix of a damaged file instead of refusing it.
-    #[arg(long)]
     pub salvage: bool,
     /// Replay the runtime's own outputs too (commands, gaze, status, HRI requests).
-    #[arg(long)]
     pub all_topics: bool,
-    /// Publish the recorded stamps unchanged. By default stamps are moved onto this machine's
-    /// clock (`now at start + (stamp − first log time)`): recorded stamps come from the
-    /// recording machine's monotonic clock and would read as fresh, or as from the future.
-    #[arg(long)]
+    /// Publish the recorded stamps unchanged instead of moving them onto this machine's clock.
     pub keep_stamps: bool,
 }
 
-/// Command-line options of `astron export`.
-#[derive(Debug, clap::Args)]
-pub struct ExportArgs {
-    /// Recording (MCAP, postcard payloads).
-    pub input: PathBuf,
-    /// Output (MCAP, JSON payloads and JSON schemas).
-    pub output: PathBuf,
-    /// Export the valid prefix of a damaged file.
-    #[arg(long)]
-    pub salvage: bool,
+/// Why recording, replaying or exporting stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum RecorderError {
+    /// iceoryx2 failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The output file could not be created.
+    #[error("creating {}", path.display())]
+    Create {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: WriteError,
+    },
+    /// Writing the output failed (disk full, I/O error).
+    #[error("writing the recording")]
+    Write(#[from] WriteError),
+    /// The recording could not be opened.
+    #[error("{}: opening the recording", path.display())]
+    Open {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: ReadError,
+    },
+    /// The recording is damaged.
+    #[error("{}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Where and how.
+        source: ReadError,
+    },
+    /// The replay speed is not a positive number.
+    #[error("--speed must be a positive number, not {0}")]
+    BadSpeed(f64),
+    /// The export failed.
+    #[error("exporting {} to {}", input.display(), output.display())]
+    Export {
+        /// The recording.
+        input: PathBuf,
+        /// The output.
+        output: PathBuf,
+        /// Why.
+        source: ExportError,
+    },
+}
+
+fn read_mode(salvage: bool) -> ReadMode {
+    if salvage {
+        ReadMode::Salvage
+    } else {
+        ReadMode::Strict
+    }
 }
 
 fn record_from<T: Topic>(
     subscriber: &Subscriber<T>,
     writer: &mut RecordingWriter<std::io::BufWriter<std::fs::File>>,
     refused: &mut u64,
-) -> anyhow::Result<()>
+) -> Result<(), RecorderError>
 where
     T::Payload: WireMessage,
 {
@@ -100,13 +131,13 @@ where
         Err(error) => failure = Some(error),
     })?;
     match failure {
-        Some(error) => Err(error).context("writing the recording"),
+        Some(error) => Err(RecorderError::Write(error)),
         None => Ok(()),
     }
 }
 
 /// Records every topic until SIGINT / SIGTERM or `--duration`.
-pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
+pub fn record(args: &RecordOptions) -> Result<(), RecorderError> {
     os::install_termination_handler();
     let ports = Ports::new(&args.robot, "astron-record")?;
     let persons = ports.subscriber::<Persons>()?;
@@ -119,8 +150,12 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     let results = ports.subscriber::<HriResults>()?;
     let gaze = ports.subscriber::<GazeTopic>()?;
     let status = ports.subscriber::<Status>()?;
-    let mut writer = RecordingWriter::create(&args.output, WriterOptions::default())
-        .with_context(|| format!("creating {}", args.output.display()))?;
+    let mut writer = RecordingWriter::create(&args.output, WriterOptions::default()).map_err(|source| {
+        RecorderError::Create {
+            path: args.output.clone(),
+            source,
+        }
+    })?;
     let start = os::monotonic_ns();
     let until = args.duration.map(|seconds| start + (seconds * 1e9) as u64);
     let mut refused = 0;
@@ -172,7 +207,7 @@ struct ReplayPorts {
 }
 
 impl ReplayPorts {
-    fn new(ports: &Ports) -> anyhow::Result<Self> {
+    fn new(ports: &Ports) -> Result<Self, IpcError> {
         Ok(Self {
             persons: ports.publisher()?,
             scan: ports.publisher()?,
@@ -188,7 +223,7 @@ impl ReplayPorts {
     }
 
     /// Publishes `payload` with its recorded header.
-    fn publish(&mut self, payload: &Payload) -> anyhow::Result<()> {
+    fn publish(&mut self, payload: &Payload) -> Result<(), IpcError> {
         match payload {
             Payload::Persons(frame) => self.persons.publish_verbatim(**frame)?,
             Payload::Scan(frame) => self.scan.publish_verbatim(**frame)?,
@@ -203,19 +238,6 @@ impl ReplayPorts {
         }
         Ok(())
     }
-}
-
-/// True for the topics the runtime consumes.
-pub fn is_runtime_input(topic: RecordedTopic) -> bool {
-    matches!(
-        topic,
-        RecordedTopic::Persons
-            | RecordedTopic::Scan
-            | RecordedTopic::Pose
-            | RecordedTopic::Objects
-            | RecordedTopic::Odometry
-            | RecordedTopic::HriResult
-    )
 }
 
 /// The payload's stamp, to rebase.
@@ -235,18 +257,17 @@ fn payload_stamp(payload: &mut Payload) -> &mut u64 {
 }
 
 /// Replays a recording into the topics.
-pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
-    if !(args.speed.is_finite() && args.speed > 0.0) {
-        anyhow::bail!("--speed must be a positive number, not {}", args.speed);
+pub fn replay(args: &TopicReplayOptions) -> Result<(), RecorderError> {
+    if let Some(speed) = args.speed.filter(|speed| !(speed.is_finite() && *speed > 0.0)) {
+        return Err(RecorderError::BadSpeed(speed));
     }
     os::install_termination_handler();
-    let mode = if args.salvage {
-        ReadMode::Salvage
-    } else {
-        ReadMode::Strict
-    };
-    let reader = RecordingReader::open(&args.input, mode)
-        .with_context(|| format!("{}: opening the recording", args.input.display()))?;
+    let reader = RecordingReader::open(&args.input, read_mode(args.salvage)).map_err(|source| {
+        RecorderError::Open {
+            path: args.input.clone(),
+            source,
+        }
+    })?;
     let ports = Ports::new(&args.robot, "astron-replay")?;
     let mut publishers = ReplayPorts::new(&ports)?;
     let mut reader = reader;
@@ -258,14 +279,17 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
         if os::termination_requested() {
             break;
         }
-        let message = message.with_context(|| format!("{}", args.input.display()))?;
+        let message = message.map_err(|source| RecorderError::Read {
+            path: args.input.clone(),
+            source,
+        })?;
         if !args.all_topics && !is_runtime_input(message.topic) {
             continue;
         }
         let first = *first_log.get_or_insert(message.log_time_ns);
         last_log = message.log_time_ns;
-        if !args.max {
-            let offset = ((message.log_time_ns - first) as f64 / args.speed) as u64;
+        if let Some(speed) = args.speed {
+            let offset = ((message.log_time_ns - first) as f64 / speed) as u64;
             os::sleep_until_ns(start + offset);
         }
         let mut payload = message.payload;
@@ -289,25 +313,21 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Exports a recording as JSON-encoded MCAP.
-pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
-    let mode = if args.salvage {
-        ReadMode::Salvage
-    } else {
-        ReadMode::Strict
-    };
-    let summary = export_json_with(&args.input, &args.output, mode)
-        .with_context(|| format!("exporting {} to {}", args.input.display(), args.output.display()))?;
+/// Exports the recording `input` as JSON-encoded MCAP to `output` (with `salvage`, the valid
+/// prefix of a damaged file).
+pub fn export(input: &Path, output: &Path, salvage: bool) -> Result<(), RecorderError> {
+    let summary =
+        export_json_with(input, output, read_mode(salvage)).map_err(|source| RecorderError::Export {
+            input: input.to_owned(),
+            output: output.to_owned(),
+            source,
+        })?;
     if let Some(damage) = summary.damage {
         eprintln!(
             "export: {}: valid prefix only, damage at {damage}",
-            args.input.display()
+            input.display()
         );
     }
-    eprintln!(
-        "export: {} message(s) → {}",
-        summary.messages,
-        args.output.display()
-    );
+    eprintln!("export: {} message(s) → {}", summary.messages, output.display());
     Ok(())
 }

@@ -27,35 +27,41 @@ use planner::knowledge::Knowledge;
 use planner::mpf::sensing::SensingModel;
 use planner::world::{World, WorldState};
 
+use crate::onboard::LoadError;
 use crate::platform::os;
 use crate::sim::laser::{Laser, LaserConfig, RangeNoise};
 use crate::sim::noise::XorShift64Star;
 use crate::sim::world::SimWorld;
-use crate::transport::{HriRequests, HriResults, Objects, Persons, Ports, Scan};
+use crate::transport::{HriRequests, HriResults, IpcError, Objects, Persons, Ports, Scan};
 
-/// Command-line options of `astron sim-world`.
-#[derive(Debug, clap::Args)]
-pub struct SimWorldArgs {
+/// How the simulated world runs (`astron sim-world`'s options).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimWorldOptions {
     /// Scenario file (JSON, DESIGN.md §4).
     pub scenario: PathBuf,
     /// Topic prefix.
-    #[arg(long, default_value = "robot")]
     pub robot: String,
     /// Seconds an action takes.
-    #[arg(long, default_value_t = 1.0)]
     pub action_delay: f64,
-    /// Make every action with this label fail (repeatable).
-    #[arg(long = "fail-action", value_name = "LABEL")]
+    /// Every action with one of these labels fails.
     pub fail_actions: Vec<String>,
     /// Seed of the sensor noise.
-    #[arg(long, default_value_t = 7)]
     pub seed: u64,
     /// Laser rate, Hz.
-    #[arg(long, default_value_t = 20.0)]
     pub scan_hz: f64,
     /// Person recognition rate, Hz (Table 4.3: 5 Hz).
-    #[arg(long, default_value_t = 5.0)]
     pub persons_hz: f64,
+}
+
+/// Why the simulated world process stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum SimWorldError {
+    /// The scenario or its knowledge was refused.
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    /// iceoryx2 failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
 }
 
 /// Farthest a person is recognised, metres.
@@ -219,9 +225,9 @@ impl SimulatedWorld {
 }
 
 /// Runs the simulated world until SIGINT / SIGTERM.
-pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
-    let scenario = planner::scenario::load_scenario(&args.scenario)?;
-    let knowledge = crate::onboard::knowledge_of(&scenario)?;
+pub fn run(args: &SimWorldOptions) -> Result<(), SimWorldError> {
+    let scenario = planner::scenario::load_scenario(&args.scenario).map_err(LoadError::from)?;
+    let knowledge = crate::onboard::knowledge_of(&scenario).map_err(LoadError::from)?;
     os::install_termination_handler();
     let ports = Ports::new(&args.robot, "astron-sim-world")?;
     let mut scan_out = ports.publisher::<Scan>()?;

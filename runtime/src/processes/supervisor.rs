@@ -17,61 +17,100 @@
 //!   the start, the executed trajectory and where each action ran;
 //! - exits 0 when the runtime reports the task done.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use anyhow::Context as _;
 use perception_bridge::wire::PoseFrame;
-use planner::geometry::{Point, Shape};
-use planner::world::World;
+use planner::scenario::ScenarioError;
 
-use crate::draw::{escape, object_fill, shape_element, Canvas};
+use crate::bundled;
 use crate::platform::os;
-use crate::transport::{Ports, Pose};
+use crate::transport::{IpcError, Ports, Pose};
 
 /// Restarts allowed per child before the demo gives up.
 pub const MAX_RESTARTS: u32 = 5;
 
-/// Command-line options of `astron demo`.
-#[derive(Debug, clap::Args)]
-pub struct DemoArgs {
-    /// Scenario (default: the bundled café, `fixtures/scenarios/astron-exp2.json`).
+/// How the demo runs (`astron demo`'s options).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemoOptions {
+    /// Scenario (`None`: the bundled café, [`bundled::CAFE_SCENARIO`], written to
+    /// `out/scenario.json`).
     pub scenario: Option<PathBuf>,
     /// Output folder for `run.mcap`, `run.svg`, `execution.json`, `runtime.toml`.
-    #[arg(long, default_value = "astron-demo")]
     pub out: PathBuf,
-    /// Topic prefix (default: `demo-<pid>`, so demos and tests do not meet).
-    #[arg(long)]
+    /// Topic prefix (`None`: `demo-<pid>`, so demos and tests do not meet).
     pub robot: Option<String>,
     /// Give up after this many seconds.
-    #[arg(long, default_value_t = 180.0)]
     pub timeout: f64,
-    /// Make every action with this label fail in the simulated world (repeatable).
-    #[arg(long = "fail-action", value_name = "LABEL")]
+    /// Every action with one of these labels fails in the simulated world.
     pub fail_actions: Vec<String>,
     /// Seconds the simulated executive takes per action.
-    #[arg(long, default_value_t = 1.0)]
     pub action_delay: f64,
     /// Simulated laser rate, Hz.
-    #[arg(long, default_value_t = 20.0)]
     pub scan_hz: f64,
     /// Simulated person recognition rate, Hz.
-    #[arg(long, default_value_t = 5.0)]
     pub persons_hz: f64,
-    /// Do not start the recorder (no `run.mcap`), to measure what recording costs.
-    #[arg(long)]
-    pub no_record: bool,
+    /// Start the recorder (`run.mcap`).
+    pub record: bool,
 }
 
-/// The bundled café scenario.
-pub fn default_scenario() -> PathBuf {
-    let relative = Path::new("fixtures/scenarios/astron-exp2.json");
-    if relative.exists() {
-        relative.to_path_buf()
-    } else {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(relative)
+/// Why the demo did not run to its end.
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    /// The scenario file does not exist.
+    #[error("{}: scenario not found", path.display())]
+    ScenarioNotFound {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The scenario was refused.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// A file or folder of the output could not be written.
+    #[error("writing {}", path.display())]
+    Output {
+        /// The file or folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The executable could not be found to start the children.
+    #[error("finding the astron executable")]
+    Executable(#[source] std::io::Error),
+    /// iceoryx2 failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// A child process could not be started.
+    #[error("starting {name}")]
+    Start {
+        /// The child.
+        name: &'static str,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A child crashed more often than [`MAX_RESTARTS`] allows.
+    #[error("{name} crashed {times} times")]
+    Crashed {
+        /// The child.
+        name: &'static str,
+        /// How often.
+        times: u32,
+    },
+    /// The task was not done in time.
+    #[error("the task was not done within {0} s")]
+    TimedOut(f64),
+    /// SIGINT or SIGTERM.
+    #[error("interrupted")]
+    Interrupted,
+}
+
+fn output_error(path: &Path) -> impl FnOnce(std::io::Error) -> DemoError + '_ {
+    move |source| DemoError::Output {
+        path: path.to_owned(),
+        source,
     }
 }
 
@@ -84,13 +123,14 @@ struct Supervised {
 }
 
 impl Supervised {
-    fn start(&mut self, executable: &Path) -> anyhow::Result<()> {
+    fn start(&mut self, executable: &Path) -> Result<(), DemoError> {
         let mut command = Command::new(executable);
         command.args(&self.arguments).stdin(Stdio::null());
         os::terminate_with_parent(&mut command);
-        let child = command
-            .spawn()
-            .with_context(|| format!("starting {}", self.name))?;
+        let child = command.spawn().map_err(|source| DemoError::Start {
+            name: self.name,
+            source,
+        })?;
         eprintln!("demo: {} started (pid {})", self.name, child.id());
         self.child = Some(child);
         Ok(())
@@ -123,14 +163,25 @@ fn describe(status: ExitStatus) -> String {
 }
 
 /// Runs the demo; returns whether the task was done.
-pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
-    let scenario_path = args.scenario.clone().unwrap_or_else(default_scenario);
+pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
+    std::fs::create_dir_all(&args.out).map_err(output_error(&args.out))?;
+    let out = args.out.canonicalize().map_err(output_error(&args.out))?;
+    let scenario_path = match &args.scenario {
+        Some(path) => path.clone(),
+        None => {
+            // Written out, so the children and a reader of the output folder see what ran.
+            let path = out.join("scenario.json");
+            std::fs::write(&path, bundled::CAFE_SCENARIO).map_err(output_error(&path))?;
+            path
+        }
+    };
     let scenario_path = scenario_path
         .canonicalize()
-        .with_context(|| format!("{}: scenario not found", scenario_path.display()))?;
+        .map_err(|source| DemoError::ScenarioNotFound {
+            path: scenario_path.clone(),
+            source,
+        })?;
     let world = planner::scenario::load_scenario(&scenario_path)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let out = args.out.canonicalize()?;
     let robot = args
         .robot
         .clone()
@@ -152,10 +203,11 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
             "# Written by `astron demo`.\nrobot = {robot:?}\nscenario = {:?}\nexit_when_done = true\n",
             scenario_path.display().to_string()
         ),
-    )?;
+    )
+    .map_err(output_error(&config_path))?;
     let report_path = out.join("execution.json");
     let _ = std::fs::remove_file(&report_path);
-    let executable = std::env::current_exe()?;
+    let executable = std::env::current_exe().map_err(DemoError::Executable)?;
     let start = world.robot.pose;
     let mut sim_arguments = vec![
         "sim-world".to_string(),
@@ -219,7 +271,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
             restarts: 0,
         },
     ];
-    if args.no_record {
+    if !args.record {
         children.retain(|child| child.name != "recorder");
     }
     for child in &mut children {
@@ -235,9 +287,9 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
         ..PoseFrame::default()
     };
     let mut done = false;
-    let outcome: anyhow::Result<()> = loop {
+    let outcome: Result<(), DemoError> = loop {
         std::thread::sleep(Duration::from_millis(50));
-        poses.drain(|pose| {
+        let drained = poses.drain(|pose| {
             if pose.validated().is_ok() {
                 last_pose = *pose;
                 let [x, y] = *trajectory.last().unwrap_or(&[f64::NAN, f64::NAN]);
@@ -245,12 +297,15 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
                     trajectory.push([pose.x, pose.y]);
                 }
             }
-        })?;
+        });
+        if let Err(error) = drained {
+            break Err(error.into());
+        }
         if os::termination_requested() {
-            break Err(anyhow::anyhow!("interrupted"));
+            break Err(DemoError::Interrupted);
         }
         if started.elapsed().as_secs_f64() > args.timeout {
-            break Err(anyhow::anyhow!("the task was not done within {} s", args.timeout));
+            break Err(DemoError::TimedOut(args.timeout));
         }
         let mut failure = None;
         for child in &mut children {
@@ -267,11 +322,10 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
             }
             eprintln!("demo: {} exited ({}); restarting", child.name, describe(status));
             if child.restarts == MAX_RESTARTS {
-                failure = Some(anyhow::anyhow!(
-                    "{} crashed {} times",
-                    child.name,
-                    MAX_RESTARTS + 1
-                ));
+                failure = Some(DemoError::Crashed {
+                    name: child.name,
+                    times: MAX_RESTARTS + 1,
+                });
                 break;
             }
             child.restarts += 1;
@@ -294,9 +348,10 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
         child.stop();
     }
     let executed = std::fs::read_to_string(&report_path).unwrap_or_default();
-    let svg = render_run(&world, &trajectory, &executed);
-    std::fs::write(out.join("run.svg"), svg)?;
-    let recording = if args.no_record {
+    let svg = crate::draw::run::render(&world, &trajectory, &executed);
+    let svg_path = out.join("run.svg");
+    std::fs::write(&svg_path, svg).map_err(output_error(&svg_path))?;
+    let recording = if !args.record {
         String::new()
     } else {
         format!("{}, ", out.join("run.mcap").display())
@@ -308,97 +363,4 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
     );
     outcome?;
     Ok(done)
-}
-
-/// The map, the objects at the start, the executed trajectory and the executed steps.
-pub fn render_run(world: &World, trajectory: &[[f64; 2]], execution_json: &str) -> String {
-    let canvas = Canvas::of(world);
-    let (width, height) = (canvas.width(), canvas.height());
-    let mut svg = String::new();
-    let _ = writeln!(
-        svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{:.0}" viewBox="0 0 {width:.0} {:.0}" font-family="sans-serif" font-size="14">"#,
-        height + 24.0,
-        height + 24.0
-    );
-    let _ = writeln!(svg, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let map = Shape::Rect {
-        length: world.map.max.x - world.map.min.x,
-        width: world.map.max.y - world.map.min.y,
-    };
-    let centre = Point::new(
-        0.5 * (world.map.min.x + world.map.max.x),
-        0.5 * (world.map.min.y + world.map.max.y),
-    );
-    let _ = writeln!(
-        svg,
-        "{}",
-        shape_element(
-            &canvas,
-            &map,
-            centre,
-            0.0,
-            r##"fill="#fafafa" stroke="#222" stroke-width="3""##
-        )
-    );
-    for wall in &world.walls {
-        let (wall_shape, pose) = wall.as_rect();
-        let _ = writeln!(
-            svg,
-            "{}",
-            shape_element(&canvas, &wall_shape, pose.position, pose.yaw, r##"fill="#555""##)
-        );
-    }
-    for (index, object) in world.objects.iter().enumerate() {
-        if let Some(object_shape) = &object.shape {
-            let style = format!(r##"fill="{}" stroke="#444""##, object_fill(world, index));
-            let _ = writeln!(
-                svg,
-                "{}",
-                shape_element(
-                    &canvas,
-                    object_shape,
-                    object.pose.position,
-                    object.pose.yaw,
-                    &style
-                )
-            );
-        }
-    }
-    if let Some(goal) = world.task.goal {
-        let _ = writeln!(
-            svg,
-            r##"<circle cx="{:.1}" cy="{:.1}" r="8" fill="none" stroke="#1a9850" stroke-width="3"/>"##,
-            canvas.x(goal.x),
-            canvas.y(goal.y)
-        );
-    }
-    let points: Vec<Point> = trajectory.iter().map(|p| Point::new(p[0], p[1])).collect();
-    let _ = writeln!(
-        svg,
-        r##"<polyline points="{}" fill="none" stroke="#d73027" stroke-width="3"/>"##,
-        canvas.polyline(&points)
-    );
-    let steps: Vec<String> = serde_json::from_str::<serde_json::Value>(execution_json)
-        .ok()
-        .and_then(|report| report.get("steps").cloned())
-        .and_then(|steps| steps.as_array().cloned())
-        .unwrap_or_default()
-        .iter()
-        .filter_map(|step| {
-            let label = step.get("label")?.as_str()?;
-            let outcome = step.get("outcome")?.as_str()?;
-            let target = step.get("target").and_then(|t| t.as_str()).unwrap_or("");
-            Some(format!("{label} {target} {outcome}").trim().replace("  ", " "))
-        })
-        .collect();
-    let _ = writeln!(
-        svg,
-        r#"<text x="6" y="{:.0}">{} · executed: {}</text>"#,
-        height + 18.0,
-        escape(&world.name),
-        escape(&steps.join(" → "))
-    );
-    svg.push_str("</svg>\n");
-    svg
 }

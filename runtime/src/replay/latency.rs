@@ -14,57 +14,68 @@
 //! before each deadline, SCHED_FIFO priority, locked memory. Judged on p99, max and counts,
 //! never a mean (DESIGN.md §7).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use perception_bridge::recording::ReadMode;
 use perception_bridge::wire::LatencySummary;
 use serde::Deserialize;
 
-use crate::config::{ConfigError, RuntimeConfig};
+use super::{replay, RecordingSource, ReplayError, ReplayOptions, ReplayPace};
+use crate::bundled;
+use crate::config::ConfigError;
 use crate::onboard::loop_stats::{summary, LoopStats};
-use crate::onboard::{self, ReplayPace};
+use crate::onboard::{self, LoadError};
 use crate::platform::os;
-use crate::replay::{replay, ReplayOptions};
-
-/// Command-line options of `astron bench`.
-#[derive(Debug, clap::Args)]
-pub struct BenchArgs {
-    /// What to measure.
-    #[command(subcommand)]
-    pub bench: Bench,
-}
-
-/// The benchmarks.
-#[derive(Debug, clap::Subcommand)]
-pub enum Bench {
-    /// The control loop against a recording at real-time pace; histograms and budgets.
-    Latency(LatencyArgs),
-}
-
-/// Command-line options of `astron bench latency`.
-#[derive(Debug, clap::Args)]
-pub struct LatencyArgs {
-    /// Budgets file (TOML).
-    #[arg(long, default_value = "fixtures/config/latency-budgets.toml")]
-    pub budgets: PathBuf,
-    /// Budget profile: `strict` (the issue's goals) or `ci` (loose, for a shared machine).
-    #[arg(long, value_enum, default_value_t = BudgetProfile::Strict)]
-    pub profile: BudgetProfile,
-    /// Runtime configuration (scenario, rates, limits).
-    #[arg(long, default_value = "fixtures/config/cafe-demo.toml")]
-    pub config: PathBuf,
-    /// Recording whose inputs feed the loop.
-    #[arg(long, default_value = "fixtures/recordings/cafe-demo.mcap")]
-    pub recording: PathBuf,
-}
 
 /// Which budget of the file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BudgetProfile {
     /// The goals of the onboard-runtime issue.
     Strict,
     /// Loose, for a shared CI machine.
     Ci,
+}
+
+impl BudgetProfile {
+    /// Its name in the budgets file.
+    pub fn name(self) -> &'static str {
+        match self {
+            BudgetProfile::Strict => "strict",
+            BudgetProfile::Ci => "ci",
+        }
+    }
+}
+
+/// The runtime a latency run measures: a config file (its scenario and knowledge), or the
+/// bundled café ([`crate::bundled`]).
+#[derive(Debug, Clone, Copy)]
+pub enum RuntimeSource<'a> {
+    /// A runtime config file.
+    File(&'a Path),
+    /// The bundled café config and scenario.
+    Bundled,
+}
+
+/// Why a latency run could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum LatencyError {
+    /// The runtime config, scenario or knowledge was refused.
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    /// The budgets file was refused.
+    #[error(transparent)]
+    Budgets(#[from] ConfigError),
+    /// A budget's run settings make the runtime config invalid.
+    #[error("budget overrides: {field}: {message}")]
+    Overrides {
+        /// The config field.
+        field: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+    /// The replay failed.
+    #[error(transparent)]
+    Replay(#[from] ReplayError),
 }
 
 /// The budgets file: one budget per profile.
@@ -107,6 +118,11 @@ impl LatencyBudgets {
     /// Reads `path`; unknown keys are errors naming their position.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         crate::config::load_toml(path)
+    }
+
+    /// The bundled budgets ([`bundled::LATENCY_BUDGETS`]).
+    pub fn bundled() -> Result<Self, ConfigError> {
+        crate::config::parse_toml(bundled::LATENCY_BUDGETS, Path::new(bundled::LATENCY_BUDGETS_NAME))
     }
 
     /// The budget of `profile`.
@@ -234,14 +250,23 @@ pub struct LatencyRun {
     pub recording_s: f64,
 }
 
-/// Runs the loop of `config_path` against `recording` at real-time pace, as `budget` says
+/// Runs the loop of `runtime` against `recording` at real-time pace, as `budget` says
 /// (duration, spin, priority, locked memory), in the calling thread.
-pub fn measure(config_path: &Path, recording: &Path, budget: &LatencyBudget) -> anyhow::Result<LatencyRun> {
-    let (mut config, template, knowledge) = onboard::load(config_path)?;
+pub fn measure(
+    runtime: RuntimeSource<'_>,
+    recording: RecordingSource<'_>,
+    budget: &LatencyBudget,
+) -> Result<LatencyRun, LatencyError> {
+    let (mut config, template, knowledge) = match runtime {
+        RuntimeSource::File(path) => onboard::load(path)?,
+        RuntimeSource::Bundled => bundled::cafe_runtime()?,
+    };
     config.control.spin_us = budget.spin_us;
     config.control.realtime_priority = budget.realtime_priority;
     config.control.lock_memory = budget.lock_memory;
-    validate(&config)?;
+    config
+        .validate()
+        .map_err(|(field, message)| LatencyError::Overrides { field, message })?;
     onboard::apply_realtime_settings(&config);
     let replayed = replay(
         &config,
@@ -260,12 +285,6 @@ pub fn measure(config_path: &Path, recording: &Path, budget: &LatencyBudget) -> 
         environment: Environment::now(),
         recording_s: replayed.recording_ns as f64 * 1e-9,
     })
-}
-
-fn validate(config: &RuntimeConfig) -> anyhow::Result<()> {
-    config
-        .validate()
-        .map_err(|(field, message)| anyhow::anyhow!("budget overrides: {field}: {message}"))
 }
 
 /// The report `astron bench latency` prints.
@@ -316,10 +335,7 @@ pub fn report(
         stats.overruns,
         stats.skipped_periods,
     );
-    let profile = match profile {
-        BudgetProfile::Strict => "strict",
-        BudgetProfile::Ci => "ci",
-    };
+    let profile = profile.name();
     if misses.is_empty() {
         text.push_str(&format!("budget {profile}: met\n"));
     } else {
@@ -328,21 +344,6 @@ pub fn report(
         }
     }
     text
-}
-
-/// `astron bench …`; returns whether the budget was met.
-pub fn run(args: &BenchArgs) -> anyhow::Result<bool> {
-    match &args.bench {
-        Bench::Latency(args) => {
-            os::install_termination_handler();
-            let budgets = LatencyBudgets::load(&args.budgets)?;
-            let budget = budgets.profile(args.profile);
-            let run = measure(&args.config, &args.recording, budget)?;
-            let misses = check(&run.stats, budget);
-            print!("{}", report(&run, args.profile, budget, &misses));
-            Ok(misses.is_empty())
-        }
-    }
 }
 
 #[cfg(test)]

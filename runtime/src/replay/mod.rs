@@ -44,14 +44,15 @@
 pub mod latency;
 
 use std::collections::VecDeque;
+use std::fmt;
 use std::fs::File;
 use std::io::{BufWriter, Read};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use anyhow::Context as _;
 use perception_bridge::recording::{
-    Payload, ReadMode, RecordedMessage, RecordingReader, RecordingWriter, WriterOptions,
+    Payload, ReadError, ReadMode, RecordedMessage, RecordingReader, RecordingWriter, WireMessage, WriteError,
+    WriterOptions,
 };
 use perception_bridge::wire::{
     CmdVel, Gaze, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus,
@@ -61,12 +62,98 @@ use planner::knowledge::Knowledge;
 use planner::world::World;
 
 use crate::config::RuntimeConfig;
+use crate::onboard::inputs::{is_runtime_input, InputError};
 use crate::onboard::worker::{InlinePlanner, WorkerHandle};
-use crate::onboard::{self, ControlLoop, LoopInputs, LoopOutputs, ReplayPace, RunArgs};
+use crate::onboard::{
+    self, ControlLoop, LoadError, LoopError, LoopInputs, LoopOutputs, OutputError, ReportError,
+};
 use crate::platform::clock::{Clock, PacedClock, VirtualClock};
 use crate::platform::os;
-use crate::processes::recorder::is_runtime_input;
-use crate::transport::IpcError;
+use crate::transport::{IpcError, Stamped};
+
+/// How a replay advances time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplayPace {
+    /// A virtual clock, one control period per tick, no sleeping; planning in the loop thread.
+    Virtual,
+    /// The recording's time base at wall-clock speed; planning in the worker thread.
+    Realtime,
+}
+
+/// A recording to replay: a file, or one in memory (the bundled café recording).
+#[derive(Debug, Clone, Copy)]
+pub enum RecordingSource<'a> {
+    /// An MCAP file.
+    File(&'a Path),
+    /// MCAP bytes, and the name to give them in messages.
+    Memory {
+        /// Where the bytes came from.
+        name: &'a str,
+        /// The recording.
+        bytes: &'a [u8],
+    },
+}
+
+impl fmt::Display for RecordingSource<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RecordingSource::File(path) => write!(f, "{}", path.display()),
+            RecordingSource::Memory { name, .. } => write!(f, "{name} (bundled)"),
+        }
+    }
+}
+
+/// Why a replay did not run to the end of its recording.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The config, scenario or knowledge was refused.
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    /// The recording could not be opened.
+    #[error("{recording}: opening the recording")]
+    Open {
+        /// The recording.
+        recording: String,
+        /// Why.
+        source: ReadError,
+    },
+    /// The recording is damaged (strict mode).
+    #[error("{recording}")]
+    Read {
+        /// The recording.
+        recording: String,
+        /// Where and how.
+        source: ReadError,
+    },
+    /// The recording holds no runtime input.
+    #[error("{0}: the recording has no runtime input (persons, scan, pose, objects, odom, hri/result)")]
+    NoInput(String),
+    /// The commands file could not be created.
+    #[error("creating {}", path.display())]
+    CreateCommands {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: WriteError,
+    },
+    /// Writing the commands failed.
+    #[error("writing the commands")]
+    WriteCommands(#[source] WriteError),
+    /// The loop stopped on an error.
+    #[error("{recording}")]
+    Loop {
+        /// The recording.
+        recording: String,
+        /// Why.
+        source: LoopError,
+    },
+    /// The worker thread could not be started.
+    #[error("starting the action-graph worker")]
+    Worker(#[source] std::io::Error),
+    /// The report could not be written.
+    #[error(transparent)]
+    Report(#[from] ReportError),
+}
 
 /// A recording's runtime inputs, released to the loop by log time.
 pub struct RecordedInputs<R: Read> {
@@ -89,9 +176,9 @@ pub struct RecordedInputs<R: Read> {
 }
 
 impl<R: Read> RecordedInputs<R> {
-    /// Reads up to the first runtime input of `reader`; fails on a damaged file (in strict
-    /// mode) or one without any runtime input.
-    pub fn new(reader: RecordingReader<R>) -> anyhow::Result<Self> {
+    /// Reads up to the first runtime input of `reader`; `None` for a recording without any
+    /// runtime input; fails on a damaged file (in strict mode).
+    pub fn new(reader: RecordingReader<R>) -> Result<Option<Self>, ReadError> {
         let mut inputs = Self {
             reader,
             next: None,
@@ -107,12 +194,11 @@ impl<R: Read> RecordedInputs<R> {
             released: 0,
         };
         inputs.read_next()?;
-        let first =
-            inputs.next.as_ref().map(|message| message.log_time_ns).context(
-                "the recording has no runtime input (persons, scan, pose, objects, odom, hri/result)",
-            )?;
+        let Some(first) = inputs.next.as_ref().map(|message| message.log_time_ns) else {
+            return Ok(None);
+        };
         inputs.first_log_ns = Some(first);
-        Ok(inputs)
+        Ok(Some(inputs))
     }
 
     /// Replays only the inputs logged in the first `seconds` of the recording.
@@ -140,7 +226,7 @@ impl<R: Read> RecordedInputs<R> {
         self.reader.damage().map(ToString::to_string)
     }
 
-    fn read_next(&mut self) -> anyhow::Result<()> {
+    fn read_next(&mut self) -> Result<(), ReadError> {
         self.next = None;
         for message in self.reader.by_ref() {
             let message = message?;
@@ -163,7 +249,7 @@ impl<R: Read> RecordedInputs<R> {
 }
 
 impl<R: Read> LoopInputs for RecordedInputs<R> {
-    fn advance_to(&mut self, now_ns: u64) -> anyhow::Result<bool> {
+    fn advance_to(&mut self, now_ns: u64) -> Result<bool, InputError> {
         let mut released_any = false;
         while let Some(message) = &self.next {
             if message.log_time_ns > now_ns || self.until_ns.is_some_and(|until| message.log_time_ns > until)
@@ -185,7 +271,7 @@ impl<R: Read> LoopInputs for RecordedInputs<R> {
                 Payload::HriResult(frame) => self.results.push_back(frame),
                 _ => {}
             }
-            self.read_next()?;
+            self.read_next().map_err(InputError::Recording)?;
         }
         let more_to_come = self
             .next
@@ -234,11 +320,15 @@ pub struct RecordedOutputs {
 
 impl RecordedOutputs {
     /// Outputs written to `path`, or only counted when `None`.
-    pub fn new(path: Option<&Path>) -> anyhow::Result<Self> {
+    pub fn new(path: Option<&Path>) -> Result<Self, ReplayError> {
         let writer = path
             .map(|path| {
-                RecordingWriter::create(path, WriterOptions::default())
-                    .with_context(|| format!("creating {}", path.display()))
+                RecordingWriter::create(path, WriterOptions::default()).map_err(|source| {
+                    ReplayError::CreateCommands {
+                        path: path.to_owned(),
+                        source,
+                    }
+                })
             })
             .transpose()?;
         Ok(Self {
@@ -249,40 +339,36 @@ impl RecordedOutputs {
     }
 
     /// Closes the file.
-    pub fn finish(self) -> anyhow::Result<()> {
+    pub fn finish(self) -> Result<(), WriteError> {
         if let Some(writer) = self.writer {
             writer.finish()?;
         }
         Ok(())
     }
 
-    fn write<M: perception_bridge::recording::WireMessage + crate::transport::Stamped>(
-        &mut self,
-        index: usize,
-        mut frame: M,
-    ) -> anyhow::Result<()> {
+    fn write<M: WireMessage + Stamped>(&mut self, index: usize, mut frame: M) -> Result<(), OutputError> {
         self.seq[index] += 1;
         frame.header_mut().seq = self.seq[index];
         if let Some(writer) = &mut self.writer {
-            let stamp = crate::transport::Stamped::header(&frame).stamp_ns;
-            writer.write(&frame, stamp).context("writing the commands")?;
+            let stamp = Stamped::header(&frame).stamp_ns;
+            writer.write(&frame, stamp).map_err(OutputError::Recording)?;
         }
         Ok(())
     }
 }
 
 impl LoopOutputs for RecordedOutputs {
-    fn cmd_vel(&mut self, command: CmdVel) -> anyhow::Result<()> {
+    fn cmd_vel(&mut self, command: CmdVel) -> Result<(), OutputError> {
         self.commands += 1;
         self.write(0, command)
     }
-    fn gaze(&mut self, gaze: Gaze) -> anyhow::Result<()> {
+    fn gaze(&mut self, gaze: Gaze) -> Result<(), OutputError> {
         self.write(1, gaze)
     }
-    fn hri_request(&mut self, request: HriRequest) -> anyhow::Result<()> {
+    fn hri_request(&mut self, request: HriRequest) -> Result<(), OutputError> {
         self.write(2, request)
     }
-    fn status(&mut self, _status: RuntimeStatus) -> anyhow::Result<()> {
+    fn status(&mut self, _status: RuntimeStatus) -> Result<(), OutputError> {
         Ok(())
     }
 }
@@ -321,23 +407,67 @@ pub fn replay(
     config: &RuntimeConfig,
     template: &World,
     knowledge: Arc<Knowledge>,
-    recording: &Path,
+    recording: RecordingSource<'_>,
     options: ReplayOptions<'_>,
-) -> anyhow::Result<Replayed> {
-    let reader = RecordingReader::open(recording, options.mode)
-        .with_context(|| format!("{}: opening the recording", recording.display()))?;
-    let mut inputs = RecordedInputs::new(reader).with_context(|| format!("{}", recording.display()))?;
+) -> Result<Replayed, ReplayError> {
+    match recording {
+        RecordingSource::File(path) => replay_from(
+            config,
+            template,
+            knowledge,
+            &recording.to_string(),
+            || RecordingReader::open(path, options.mode),
+            options,
+        ),
+        RecordingSource::Memory { bytes, .. } => replay_from(
+            config,
+            template,
+            knowledge,
+            &recording.to_string(),
+            || Ok(RecordingReader::from_bytes(bytes, options.mode)),
+            options,
+        ),
+    }
+}
+
+/// [`replay`] of the recording `open` reads from its start (it is read three times: for the
+/// first command, the first HRI request, and the inputs).
+fn replay_from<R: Read>(
+    config: &RuntimeConfig,
+    template: &World,
+    knowledge: Arc<Knowledge>,
+    name: &str,
+    open: impl Fn() -> Result<RecordingReader<R>, ReadError>,
+    options: ReplayOptions<'_>,
+) -> Result<Replayed, ReplayError> {
+    let open = || {
+        open().map_err(|source| ReplayError::Open {
+            recording: name.to_owned(),
+            source,
+        })
+    };
+    let read_error = |source| ReplayError::Read {
+        recording: name.to_owned(),
+        source,
+    };
+    let mut inputs = RecordedInputs::new(open()?)
+        .map_err(read_error)?
+        .ok_or_else(|| ReplayError::NoInput(name.to_owned()))?;
     if let Some(seconds) = options.duration_s {
         inputs.limit_to(seconds);
     }
     let mut outputs = RecordedOutputs::new(options.out_commands)?;
     let started = os::monotonic_ns();
     let period_ns = (1e9 / config.control.rate_hz) as u64;
-    let start = match recorded_loop_start(recording, options.mode, period_ns)? {
+    let start = match recorded_loop_start(open()?, period_ns).map_err(read_error)? {
         Some(start) => start,
         None => inputs.start_ns(),
     };
-    let first_request_id = recorded_first_request_id(recording, options.mode)?;
+    let first_request_id = recorded_first_request_id(open()?).map_err(read_error)?;
+    let loop_error = |source| ReplayError::Loop {
+        recording: name.to_owned(),
+        source,
+    };
     let mut control;
     match options.pace {
         ReplayPace::Virtual => {
@@ -349,23 +479,24 @@ pub fn replay(
             }
             control
                 .run(&mut clock, &mut inputs, &mut outputs, &mut planner)
-                .with_context(|| format!("{}", recording.display()))?;
+                .map_err(loop_error)?;
         }
         ReplayPace::Realtime => {
             let mut clock = PacedClock::starting_at(start);
-            let mut worker = WorkerHandle::spawn(template.clone(), knowledge.clone())?;
+            let mut worker =
+                WorkerHandle::spawn(template.clone(), knowledge.clone()).map_err(ReplayError::Worker)?;
             control = ControlLoop::new(config, template, knowledge, clock.now_ns());
             if let Some(id) = first_request_id {
                 control.set_next_request_id(id);
             }
             control
                 .run(&mut clock, &mut inputs, &mut outputs, &mut worker)
-                .with_context(|| format!("{}", recording.display()))?;
+                .map_err(loop_error)?;
         }
     }
     let wall_ns = os::monotonic_ns() - started;
     let commands = outputs.commands;
-    outputs.finish()?;
+    outputs.finish().map_err(ReplayError::WriteCommands)?;
     Ok(Replayed {
         control,
         frames: inputs.released(),
@@ -376,43 +507,53 @@ pub fn replay(
     })
 }
 
-/// Where the recorded runtime's loop started: one period before its first `base/cmd_vel`
-/// stamp (the loop stamps a command with its wake time), if the recording has commands.
 /// The id of the recording's first HRI request: the replayed run numbers its requests from
 /// it, so the recorded results answer them.
-fn recorded_first_request_id(recording: &Path, mode: ReadMode) -> anyhow::Result<Option<u64>> {
-    let reader = RecordingReader::open(recording, mode)
-        .with_context(|| format!("{}: opening the recording", recording.display()))?;
+fn recorded_first_request_id<R: Read>(reader: RecordingReader<R>) -> Result<Option<u64>, ReadError> {
     for message in reader {
-        let message = message.with_context(|| format!("{}", recording.display()))?;
-        if let Payload::HriRequest(request) = message.payload {
+        if let Payload::HriRequest(request) = message?.payload {
             return Ok(Some(request.request_id));
         }
     }
     Ok(None)
 }
 
-fn recorded_loop_start(recording: &Path, mode: ReadMode, period_ns: u64) -> anyhow::Result<Option<u64>> {
-    let reader = RecordingReader::open(recording, mode)
-        .with_context(|| format!("{}: opening the recording", recording.display()))?;
+/// Where the recorded runtime's loop started: one period before its first `base/cmd_vel`
+/// stamp (the loop stamps a command with its wake time), if the recording has commands.
+fn recorded_loop_start<R: Read>(
+    reader: RecordingReader<R>,
+    period_ns: u64,
+) -> Result<Option<u64>, ReadError> {
     for message in reader {
-        let message = message.with_context(|| format!("{}", recording.display()))?;
-        if let Payload::CmdVel(command) = message.payload {
+        if let Payload::CmdVel(command) = message?.payload {
             return Ok(Some(command.header.stamp_ns.saturating_sub(period_ns)));
         }
     }
     Ok(None)
 }
 
-/// `astron run --replay`: replays, logs how fast, writes the report; returns whether the task
-/// was done.
-pub fn run(args: &RunArgs, recording: &Path) -> anyhow::Result<bool> {
-    let (config, template, knowledge) = onboard::load(&args.config)?;
+/// How `astron run --replay` runs.
+#[derive(Debug, Clone, Copy)]
+pub struct ReplayRun<'a> {
+    /// Virtual (deterministic) or real-time pacing.
+    pub pace: ReplayPace,
+    /// Replay the valid prefix of a damaged recording instead of refusing it.
+    pub salvage: bool,
+    /// Where to write the commands produced.
+    pub out_commands: Option<&'a Path>,
+    /// Where to write the run report.
+    pub report: Option<&'a Path>,
+}
+
+/// `astron run --config C --replay IN`: replays, logs how fast, writes the report; returns
+/// whether the task was done.
+pub fn run(config_path: &Path, recording: &Path, how: ReplayRun<'_>) -> Result<bool, ReplayError> {
+    let (config, template, knowledge) = onboard::load(config_path)?;
     os::install_termination_handler();
-    if args.pace == ReplayPace::Realtime {
+    if how.pace == ReplayPace::Realtime {
         onboard::apply_realtime_settings(&config);
     }
-    let mode = if args.salvage {
+    let mode = if how.salvage {
         ReadMode::Salvage
     } else {
         ReadMode::Strict
@@ -421,11 +562,11 @@ pub fn run(args: &RunArgs, recording: &Path) -> anyhow::Result<bool> {
         &config,
         &template,
         knowledge,
-        recording,
+        RecordingSource::File(recording),
         ReplayOptions {
-            pace: args.pace,
+            pace: how.pace,
             mode,
-            out_commands: args.out_commands.as_deref(),
+            out_commands: how.out_commands,
             duration_s: None,
         },
     )?;
@@ -440,7 +581,7 @@ pub fn run(args: &RunArgs, recording: &Path) -> anyhow::Result<bool> {
         replayed.recording_ns as f64 / replayed.wall_ns.max(1) as f64,
         replayed.commands
     );
-    replayed.control.finish(args.report.as_deref())
+    Ok(replayed.control.finish(how.report)?)
 }
 
 #[cfg(test)]
@@ -465,7 +606,9 @@ mod tests {
             writer.write(&CmdVel::default(), log).unwrap();
         }
         let bytes = writer.finish().unwrap().into_inner();
-        let mut inputs = RecordedInputs::new(RecordingReader::from_bytes(&bytes, ReadMode::Strict)).unwrap();
+        let mut inputs = RecordedInputs::new(RecordingReader::from_bytes(&bytes, ReadMode::Strict))
+            .unwrap()
+            .unwrap();
         assert_eq!(inputs.start_ns(), 10);
         let mut seen = Vec::new();
         let mut take = |inputs: &mut RecordedInputs<&[u8]>, now| {

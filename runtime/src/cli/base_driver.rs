@@ -1,0 +1,60 @@
+//! `astron base-driver --sim [--config C] [--robot R] [--initial-pose x,y,yaw] [--command-timeout S]`.
+
+use std::path::PathBuf;
+
+use runtime::config::BaseDriverConfig;
+
+/// Command-line options of `astron base-driver`.
+#[derive(Debug, clap::Args)]
+pub struct BaseDriverArgs {
+    /// Simulate the wheels (the only back-end of this build).
+    #[arg(long)]
+    pub sim: bool,
+    /// Configuration file (TOML).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Topic prefix; overrides the file.
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Simulation start pose `x,y,yaw`; overrides the file.
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
+    pub initial_pose: Option<[f64; 3]>,
+    /// Stop when no fresh command for this long, seconds; overrides the file.
+    #[arg(long)]
+    pub command_timeout: Option<f64>,
+}
+
+/// Parses `x,y,yaw`.
+fn parse_pose(text: &str) -> Result<[f64; 3], String> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match values[..] {
+        [x, y, yaw] if values.iter().all(|v| v.is_finite()) => Ok([x, y, yaw]),
+        _ => Err("expected three finite numbers x,y,yaw".to_string()),
+    }
+}
+
+/// The file's configuration with the command line's overrides, then the driver until SIGINT /
+/// SIGTERM.
+pub fn run(args: &BaseDriverArgs) -> anyhow::Result<()> {
+    if !args.sim {
+        anyhow::bail!("this build has no hardware back-end for the base; run with --sim");
+    }
+    let mut config = match &args.config {
+        Some(path) => BaseDriverConfig::load(path)?,
+        None => BaseDriverConfig::default(),
+    };
+    if let Some(robot) = &args.robot {
+        config.robot.clone_from(robot);
+    }
+    if let Some(pose) = args.initial_pose {
+        config.initial_pose = pose;
+    }
+    if let Some(timeout) = args.command_timeout {
+        config.command_timeout = timeout;
+    }
+    runtime::processes::base_driver::run(config)?;
+    Ok(())
+}

@@ -1,0 +1,51 @@
+//! `astron demo [SCENARIO] [--out DIR]`: the whole stack in simulation, supervised.
+
+use std::path::PathBuf;
+
+use runtime::processes::supervisor::{self, DemoOptions};
+
+/// Command-line options of `astron demo`.
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    /// Scenario (default: the bundled café, `fixtures/scenarios/astron-exp2.json`).
+    pub scenario: Option<PathBuf>,
+    /// Output folder for `run.mcap`, `run.svg`, `execution.json`, `runtime.toml`.
+    #[arg(long, default_value = "astron-demo")]
+    pub out: PathBuf,
+    /// Topic prefix (default: `demo-<pid>`, so demos and tests do not meet).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Give up after this many seconds.
+    #[arg(long, default_value_t = 180.0)]
+    pub timeout: f64,
+    /// Make every action with this label fail in the simulated world (repeatable).
+    #[arg(long = "fail-action", value_name = "LABEL")]
+    pub fail_actions: Vec<String>,
+    /// Seconds the simulated executive takes per action.
+    #[arg(long, default_value_t = 1.0)]
+    pub action_delay: f64,
+    /// Simulated laser rate, Hz.
+    #[arg(long, default_value_t = 20.0)]
+    pub scan_hz: f64,
+    /// Simulated person recognition rate, Hz.
+    #[arg(long, default_value_t = 5.0)]
+    pub persons_hz: f64,
+    /// Do not start the recorder (no `run.mcap`), to measure what recording costs.
+    #[arg(long)]
+    pub no_record: bool,
+}
+
+/// Runs the demo; returns whether the task was done.
+pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
+    Ok(supervisor::run(&DemoOptions {
+        scenario: args.scenario.clone(),
+        out: args.out.clone(),
+        robot: args.robot.clone(),
+        timeout: args.timeout,
+        fail_actions: args.fail_actions.clone(),
+        action_delay: args.action_delay,
+        scan_hz: args.scan_hz,
+        persons_hz: args.persons_hz,
+        record: !args.no_record,
+    })?)
+}

@@ -1,0 +1,44 @@
+//! `astron sim-world SCENARIO`: the simulated world process.
+
+use std::path::PathBuf;
+
+use runtime::processes::sim_world::SimWorldOptions;
+
+/// Command-line options of `astron sim-world`.
+#[derive(Debug, clap::Args)]
+pub struct SimWorldArgs {
+    /// Scenario file (JSON, DESIGN.md §4).
+    pub scenario: PathBuf,
+    /// Topic prefix.
+    #[arg(long, default_value = "robot")]
+    pub robot: String,
+    /// Seconds an action takes.
+    #[arg(long, default_value_t = 1.0)]
+    pub action_delay: f64,
+    /// Make every action with this label fail (repeatable).
+    #[arg(long = "fail-action", value_name = "LABEL")]
+    pub fail_actions: Vec<String>,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Laser rate, Hz.
+    #[arg(long, default_value_t = 20.0)]
+    pub scan_hz: f64,
+    /// Person recognition rate, Hz (Table 4.3: 5 Hz).
+    #[arg(long, default_value_t = 5.0)]
+    pub persons_hz: f64,
+}
+
+/// Runs the simulated world until SIGINT / SIGTERM.
+pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
+    runtime::processes::sim_world::run(&SimWorldOptions {
+        scenario: args.scenario.clone(),
+        robot: args.robot.clone(),
+        action_delay: args.action_delay,
+        fail_actions: args.fail_actions.clone(),
+        seed: args.seed,
+        scan_hz: args.scan_hz,
+        persons_hz: args.persons_hz,
+    })?;
+    Ok(())
+}

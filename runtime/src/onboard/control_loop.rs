@@ -1,0 +1,399 @@
+//! [`ControlLoop`]: the tick, its stages in order, and the fixed-rate loop around it.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use controllers::limits::VelocityLimits;
+use controllers::math::Pose2;
+use controllers::safety::InputFreshness;
+use perception_bridge::wire::{CmdVel, Header, HriResult};
+use planner::knowledge::Knowledge;
+use planner::world::World;
+
+use super::executor::{Executor, ExecutorEvent, ExecutorParams, TickInput};
+use super::inputs::{rejected, BaseDriverChange, InputError, InputSlots, LoopInputs};
+use super::loop_stats::{summary, LoopStats};
+use super::outputs::{LoopOutputs, OutputError};
+use super::perception::Perception;
+use super::planning::Planning;
+use super::report::{log_event, RunReport};
+use super::status;
+use super::worker::PlanService;
+use crate::config::RuntimeConfig;
+use crate::platform::clock::Clock;
+use crate::platform::os;
+use crate::poses;
+
+/// Why the loop stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum LoopError {
+    /// An input could not be read.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// A command could not be sent.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+/// Why the run report could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("writing {}", path.display())]
+pub struct ReportError {
+    /// The file.
+    pub path: PathBuf,
+    /// Why.
+    pub source: std::io::Error,
+}
+
+/// The control loop's state from tick to tick: the latest good value of every input, the
+/// tracker, the planning stage, the executor, the statistics. [`ControlLoop::run`] drives it
+/// with any clock, inputs, outputs and planner, so the robot and a replay run the same tick
+/// code.
+pub struct ControlLoop {
+    config: RuntimeConfig,
+    template: World,
+    inputs: InputSlots,
+    perception: Perception,
+    planning: Planning,
+    executor: Executor,
+    report: RunReport,
+    stats: LoopStats,
+    period_ns: u64,
+    planning_every: u64,
+    start: u64,
+    next_status: u64,
+    done: bool,
+}
+
+impl ControlLoop {
+    /// A loop for `config` and the scenario `template`, starting at `start_ns` on its clock.
+    pub fn new(config: &RuntimeConfig, template: &World, knowledge: Arc<Knowledge>, start_ns: u64) -> Self {
+        let limits = VelocityLimits {
+            max_vx: config.limits.max_vx,
+            max_wz: config.limits.max_wz,
+            max_dt: 1.0 / config.control.rate_hz,
+            ..VelocityLimits::default()
+        };
+        let mut params = ExecutorParams::for_robot(template.robot.radius(), limits);
+        params.freshness = InputFreshness {
+            max_scan_age: config.timeouts.scan,
+            max_pose_age: config.timeouts.pose,
+        };
+        params.hri_timeout = config.timeouts.hri;
+        let mut executor = Executor::new(knowledge, params);
+        executor.set_next_request_id(start_ns);
+        // Approach tasks: no action graph; the potential field plans the path each planning
+        // tick from the people as recognised now.
+        let planning = Planning::new(template, config.replan.object_moved, &mut executor);
+        let period_ns = (1e9 / config.control.rate_hz) as u64;
+        let planning_every = (config.control.rate_hz / config.control.planning_rate_hz)
+            .round()
+            .max(1.0) as u64;
+        eprintln!(
+            "runtime: {} at {} Hz (planning {} Hz), robot {:?}",
+            template.name, config.control.rate_hz, config.control.planning_rate_hz, config.robot
+        );
+        Self {
+            config: config.clone(),
+            template: template.clone(),
+            inputs: InputSlots::new(),
+            perception: Perception::new(template),
+            planning,
+            executor,
+            report: RunReport::default(),
+            stats: LoopStats::new(),
+            period_ns,
+            planning_every,
+            start: start_ns,
+            next_status: start_ns,
+            done: false,
+        }
+    }
+
+    /// The id the next HRI request gets (a replay takes the recording's).
+    pub fn set_next_request_id(&mut self, id: u64) {
+        self.executor.set_next_request_id(id);
+    }
+
+    /// The loop statistics so far.
+    pub fn stats(&self) -> &LoopStats {
+        &self.stats
+    }
+
+    /// True once the task was done.
+    pub fn done(&self) -> bool {
+        self.done
+    }
+
+    /// The run report so far (`done`, `rejected` and `loop_stats` are filled in by
+    /// [`ControlLoop::finish`]).
+    pub fn report(&self) -> &RunReport {
+        &self.report
+    }
+
+    /// Ticks until the task is done (with `exit_when_done`), SIGINT / SIGTERM, or the end of
+    /// the inputs; then commands a stop.
+    pub fn run(
+        &mut self,
+        clock: &mut impl Clock,
+        inputs: &mut impl LoopInputs,
+        outputs: &mut impl LoopOutputs,
+        planner: &mut impl PlanService,
+    ) -> Result<(), LoopError> {
+        let result = self.run_ticks(clock, inputs, outputs, planner);
+        // Leave the base standing, on every way out, errors included.
+        let stop = outputs.cmd_vel(CmdVel {
+            header: Header {
+                stamp_ns: clock.now_ns(),
+                seq: 0,
+            },
+            vx: 0.0,
+            wz: 0.0,
+        });
+        result.and(stop.map_err(LoopError::from))
+    }
+
+    fn run_ticks(
+        &mut self,
+        clock: &mut impl Clock,
+        inputs: &mut impl LoopInputs,
+        outputs: &mut impl LoopOutputs,
+        planner: &mut impl PlanService,
+    ) -> Result<(), LoopError> {
+        let period_ns = self.period_ns;
+        let spin_ns = self.config.control.spin_us * 1000;
+        let mut deadline = self.start;
+        let mut previous_wake: Option<u64> = None;
+        while !os::termination_requested() {
+            deadline += period_ns;
+            clock.wait_until_ns(deadline, spin_ns);
+            let wake = clock.now_ns();
+            // The tick's own cost, on the wall clock whatever clock the loop runs on.
+            let work_started = os::monotonic_ns();
+            let wake_latency = wake.saturating_sub(deadline);
+            if wake_latency >= period_ns {
+                // Missed whole periods: skip them, stay on the period grid.
+                let skipped = wake_latency / period_ns;
+                self.stats.skipped_periods += skipped;
+                deadline += skipped * period_ns;
+            }
+            if !inputs.advance_to(wake)? {
+                break;
+            }
+
+            let planning_tick = self.tick(wake, inputs, outputs, planner)?;
+
+            let execution = os::monotonic_ns() - work_started;
+            let overrun = wake + execution > deadline + period_ns;
+            self.stats.record_tick(
+                previous_wake.map(|previous| wake - previous),
+                wake_latency,
+                execution,
+                overrun,
+                planning_tick,
+            );
+            previous_wake = Some(wake);
+
+            if wake >= self.next_status || self.done {
+                self.next_status = wake + os::NANOS_PER_SEC;
+                // Best effort: a status report that cannot be sent must not end the loop.
+                if let Err(error) = self.publish_status(wake, outputs) {
+                    eprintln!("runtime: status not published: {error}");
+                }
+            }
+            if self.done && self.config.exit_when_done {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// One tick at `wake`: inputs, perception, planning (on a planning tick), execution.
+    /// Returns whether it was a planning tick.
+    fn tick(
+        &mut self,
+        wake: u64,
+        inputs: &mut impl LoopInputs,
+        outputs: &mut impl LoopOutputs,
+        planner: &mut impl PlanService,
+    ) -> Result<bool, LoopError> {
+        let hri_result = self.take_inputs(wake, inputs)?;
+        let planning_tick = self.stats.ticks.is_multiple_of(self.planning_every);
+        if planning_tick {
+            let pose = self.inputs.pose.map(|(pose, _)| pose);
+            if let Some(gaze) = self.perception.planning_tick(wake, pose) {
+                outputs.gaze(gaze)?;
+            }
+            self.planning.tick(
+                wake,
+                &self.inputs,
+                self.perception.tracker(),
+                &mut self.executor,
+                planner,
+            );
+        }
+        self.execute(wake, hri_result, outputs, planner)?;
+        Ok(planning_tick)
+    }
+
+    /// Stages 1–2: every input drained and checked, person frames into the tracker, the base
+    /// driver's presence. Returns the result of the HRI request awaited, if it came.
+    fn take_inputs(
+        &mut self,
+        wake: u64,
+        inputs: &mut impl LoopInputs,
+    ) -> Result<Option<HriResult>, InputError> {
+        if let Some(change) = self.inputs.drain_state(inputs, wake)? {
+            self.on_base_driver(change);
+        }
+        let viewpoint = self
+            .inputs
+            .pose
+            .map_or(self.template.robot.pose.position, |(pose, _)| {
+                poses::point(pose.position)
+            });
+        self.perception.drain_persons(
+            inputs,
+            wake,
+            viewpoint,
+            &mut self.inputs.rejected[rejected::PERSONS],
+        )?;
+        let hri_result = self
+            .inputs
+            .drain_hri_result(inputs, self.executor.awaited_request_id())?;
+        let odom_timeout_ns = (self.config.timeouts.odom * 1e9) as u64;
+        if let Some(change) = self.inputs.base_presence(wake, odom_timeout_ns) {
+            self.on_base_driver(change);
+        }
+        Ok(hri_result)
+    }
+
+    fn on_base_driver(&mut self, change: BaseDriverChange) {
+        match change {
+            BaseDriverChange::Present => eprintln!("runtime: base driver present"),
+            BaseDriverChange::Missing => {
+                eprintln!(
+                    "runtime: base driver missing: no odometry for {} s",
+                    self.config.timeouts.odom
+                );
+                self.report.base_driver_losses += 1;
+            }
+            BaseDriverChange::Restarted => {
+                eprintln!("runtime: base driver restarted (odometry sequence reset)");
+                self.report.base_driver_losses += 1;
+            }
+        }
+    }
+
+    /// Stage 4: a finished plan adopted, one executor step, the command and any HRI request
+    /// published, a re-plan asked for after a failure, the events logged.
+    fn execute(
+        &mut self,
+        wake: u64,
+        hri_result: Option<HriResult>,
+        outputs: &mut impl LoopOutputs,
+        planner: &mut impl PlanService,
+    ) -> Result<(), OutputError> {
+        if let Some(response) = planner.poll() {
+            self.report.plans.push(response.planning_ms);
+            let cost = response
+                .result
+                .as_ref()
+                .ok()
+                .and_then(|r| r.best_plan())
+                .map(|p| p.cost);
+            eprintln!(
+                "runtime: plan {} ({:?}) in {:.1} ms, best cost {}",
+                response.id,
+                response.reason,
+                response.planning_ms,
+                cost.map_or("none".to_string(), |c| format!("{c:.2}"))
+            );
+            self.executor.adopt(response);
+        }
+        let (pose, pose_stamp) = self.inputs.pose.unwrap_or((Pose2::new(0.0, 0.0, 0.0), 0));
+        let (scan, scan_stamp) = self.inputs.laser_scan();
+        let output = self.executor.tick(&TickInput {
+            now_ns: wake,
+            pose_map_robot: pose,
+            pose_stamp_ns: pose_stamp,
+            scan,
+            scan_stamp_ns: scan_stamp,
+            hri_result,
+        });
+        outputs.cmd_vel(CmdVel {
+            header: Header {
+                stamp_ns: wake,
+                seq: 0,
+            },
+            vx: output.command.vx,
+            wz: output.command.wz,
+        })?;
+        if let Some(request) = output.request {
+            outputs.hri_request(request)?;
+        }
+        if output.replan {
+            self.planning
+                .request_after_failure(&self.inputs, &mut self.executor, planner);
+        }
+        let time = (wake - self.start) as f64 * 1e-9;
+        for event in output.events() {
+            log_event(event, &self.executor, time, &mut self.report);
+            self.done |= *event == ExecutorEvent::Done;
+        }
+        Ok(())
+    }
+
+    /// `runtime/status` and one log line.
+    fn publish_status(&mut self, wake: u64, outputs: &mut impl LoopOutputs) -> Result<(), OutputError> {
+        let tracker = self.perception.tracker();
+        outputs.status(status::runtime_status(
+            wake,
+            &self.stats,
+            &self.inputs.rejected,
+            &self.executor,
+            self.report.plans.len() as u64,
+            tracker,
+        ))?;
+        status::log_line(
+            (wake - self.start) as f64 * 1e-9,
+            wake,
+            &self.stats,
+            &self.inputs.rejected,
+            self.planning.approach(),
+            tracker,
+        );
+        Ok(())
+    }
+
+    /// Ends the run: logs the statistics, writes the report to `report_path` if given, and
+    /// returns whether the task was done.
+    pub fn finish(mut self, report_path: Option<&Path>) -> Result<bool, ReportError> {
+        self.report.done = self.done;
+        self.report.rejected = self.inputs.rejected;
+        self.report.final_pose = self.inputs.pose.map(|(pose, _)| poses::array(pose));
+        let end = self.inputs.pose.map_or(0, |(_, stamp)| stamp);
+        self.report.reliabilities = self
+            .perception
+            .tracker()
+            .tracks()
+            .map(|track| track.reliability_at(end))
+            .collect();
+        if let Some(task) = self.planning.approach() {
+            let field = summary(&task.field_ticks);
+            self.report.field_tick_us =
+                Some([field.p50_ns, field.p99_ns, field.max_ns].map(|ns| ns as f64 * 1e-3));
+        }
+        self.report.loop_stats = self.stats.log_line();
+        eprintln!("runtime: stopping; {}", self.report.loop_stats);
+        if let Some(path) = report_path {
+            // A report of numbers and strings always serialises.
+            let text = serde_json::to_string_pretty(&self.report).unwrap_or_default();
+            std::fs::write(path, text).map_err(|source| ReportError {
+                path: path.to_owned(),
+                source,
+            })?;
+        }
+        Ok(self.done)
+    }
+}

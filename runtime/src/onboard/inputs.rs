@@ -1,0 +1,373 @@
+//! Stage 1 of a tick: the inputs. [`LoopInputs`] is where frames come from (the iceoryx2
+//! subscribers on the robot, [`TopicInputs`]; a recording in replay,
+//! [`crate::replay::RecordedInputs`]); [`InputSlots`] holds the latest good value of every
+//! input between ticks.
+//!
+//! Every frame is checked: one with a non-finite or out-of-range number, or stamped in the
+//! future, is rejected and counted per topic, and the last good value is kept. Of the good
+//! ones the newest stamp wins, whichever publisher sent it. Nothing here allocates.
+
+use controllers::math::Pose2;
+use controllers::scan::LaserScan;
+use perception_bridge::recording::{ReadError, Topic as RecordedTopic};
+use perception_bridge::wire::{HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, ScanFrame};
+
+use crate::transport::{
+    HriResults, IpcError, Objects, Odom, Persons, Ports, Pose, Scan, Stamped, Subscriber,
+};
+
+/// Index of each input topic in the rejected-frame counters (`runtime/status`, the run report).
+pub mod rejected {
+    /// `perception/persons`.
+    pub const PERSONS: usize = 0;
+    /// `perception/scan`.
+    pub const SCAN: usize = 1;
+    /// `localization/pose`.
+    pub const POSE: usize = 2;
+    /// `perception/objects`.
+    pub const OBJECTS: usize = 3;
+    /// `base/odom`.
+    pub const ODOM: usize = 4;
+    /// `hri/result`.
+    pub const HRI: usize = 5;
+    /// How many counters there are.
+    pub const COUNT: usize = 6;
+}
+
+/// How far in the future a frame's stamp may lie and still be taken (clock reads in two
+/// processes of one machine are a few µs apart; 50 ms is generous).
+pub const FUTURE_STAMP_TOLERANCE_NS: u64 = 50_000_000;
+
+/// True for the topics the runtime consumes.
+pub fn is_runtime_input(topic: RecordedTopic) -> bool {
+    matches!(
+        topic,
+        RecordedTopic::Persons
+            | RecordedTopic::Scan
+            | RecordedTopic::Pose
+            | RecordedTopic::Objects
+            | RecordedTopic::Odometry
+            | RecordedTopic::HriResult
+    )
+}
+
+/// Why the inputs could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// An iceoryx2 subscriber failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The recording being replayed is damaged.
+    #[error("reading the recording")]
+    Recording(#[source] ReadError),
+}
+
+/// Where a tick's inputs come from: the iceoryx2 subscribers on the robot ([`TopicInputs`]),
+/// or a recording in replay ([`crate::replay::RecordedInputs`]). Each `drain_*` visits
+/// every frame waiting on its topic, oldest first, and returns how many there were.
+pub trait LoopInputs {
+    /// Makes the frames that arrived by `now_ns` available. False when no frame will ever come
+    /// again (the end of a recording), which ends the loop; live topics always say true.
+    fn advance_to(&mut self, now_ns: u64) -> Result<bool, InputError>;
+    /// `localization/pose`.
+    fn drain_pose(&mut self, visit: &mut dyn FnMut(&PoseFrame)) -> Result<usize, IpcError>;
+    /// `perception/scan`.
+    fn drain_scan(&mut self, visit: &mut dyn FnMut(&ScanFrame)) -> Result<usize, IpcError>;
+    /// `perception/persons`.
+    fn drain_persons(&mut self, visit: &mut dyn FnMut(&PersonsFrame)) -> Result<usize, IpcError>;
+    /// `perception/objects`.
+    fn drain_objects(&mut self, visit: &mut dyn FnMut(&ObjectsFrame)) -> Result<usize, IpcError>;
+    /// `base/odom`.
+    fn drain_odom(&mut self, visit: &mut dyn FnMut(&Odometry)) -> Result<usize, IpcError>;
+    /// `hri/result`.
+    fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError>;
+}
+
+/// The runtime's subscribers.
+pub struct TopicInputs {
+    pose: Subscriber<Pose>,
+    scan: Subscriber<Scan>,
+    persons: Subscriber<Persons>,
+    objects: Subscriber<Objects>,
+    odom: Subscriber<Odom>,
+    results: Subscriber<HriResults>,
+}
+
+impl TopicInputs {
+    /// Subscribes to every input topic on `ports`.
+    pub fn new(ports: &Ports) -> Result<Self, IpcError> {
+        Ok(Self {
+            pose: ports.subscriber()?,
+            scan: ports.subscriber()?,
+            persons: ports.subscriber()?,
+            objects: ports.subscriber()?,
+            odom: ports.subscriber()?,
+            results: ports.subscriber()?,
+        })
+    }
+}
+
+impl LoopInputs for TopicInputs {
+    fn advance_to(&mut self, _now_ns: u64) -> Result<bool, InputError> {
+        Ok(true)
+    }
+    fn drain_pose(&mut self, visit: &mut dyn FnMut(&PoseFrame)) -> Result<usize, IpcError> {
+        self.pose.drain(visit)
+    }
+    fn drain_scan(&mut self, visit: &mut dyn FnMut(&ScanFrame)) -> Result<usize, IpcError> {
+        self.scan.drain(visit)
+    }
+    fn drain_persons(&mut self, visit: &mut dyn FnMut(&PersonsFrame)) -> Result<usize, IpcError> {
+        self.persons.drain(visit)
+    }
+    fn drain_objects(&mut self, visit: &mut dyn FnMut(&ObjectsFrame)) -> Result<usize, IpcError> {
+        self.objects.drain(visit)
+    }
+    fn drain_odom(&mut self, visit: &mut dyn FnMut(&Odometry)) -> Result<usize, IpcError> {
+        self.odom.drain(visit)
+    }
+    fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError> {
+        self.results.drain(visit)
+    }
+}
+
+/// What changed about the base driver in a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BaseDriverChange {
+    /// Odometry arrives (again).
+    Present,
+    /// No odometry for the odometry timeout.
+    Missing,
+    /// The odometry's sequence started again from 1: the driver was restarted, however
+    /// quickly (faster than the odometry timeout, which then never trips).
+    Restarted,
+}
+
+/// The latest good value of every input, and the raw slots the subscribers copy into.
+pub struct InputSlots {
+    pose_raw: PoseFrame,
+    scan_raw: Box<ScanFrame>,
+    objects_raw: Box<ObjectsFrame>,
+    odom_raw: Odometry,
+    /// The latest good pose, map frame, and its stamp.
+    pub pose: Option<(Pose2, u64)>,
+    /// The latest good scan (meaningful once `scan_valid`).
+    pub scan: Box<ScanFrame>,
+    /// True once a good scan arrived.
+    pub scan_valid: bool,
+    /// The latest good semantic map (meaningful once `have_objects`).
+    pub objects: Box<ObjectsFrame>,
+    /// True once a good semantic map arrived.
+    pub have_objects: bool,
+    /// Loop time of the last good odometry.
+    odom_stamp: Option<u64>,
+    base_present: bool,
+    /// Rejected frames per topic, indexed by [`rejected`].
+    pub rejected: [u64; rejected::COUNT],
+}
+
+impl Default for InputSlots {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl InputSlots {
+    /// Empty slots: nothing received yet.
+    pub fn new() -> Self {
+        Self {
+            pose_raw: PoseFrame::default(),
+            scan_raw: Box::new(ScanFrame::default()),
+            objects_raw: Box::new(ObjectsFrame::default()),
+            odom_raw: Odometry::default(),
+            pose: None,
+            scan: Box::new(ScanFrame::default()),
+            scan_valid: false,
+            objects: Box::new(ObjectsFrame::default()),
+            have_objects: false,
+            odom_stamp: None,
+            base_present: false,
+            rejected: [0; rejected::COUNT],
+        }
+    }
+
+    /// Drains pose, scan, semantic map and odometry at loop time `wake`. Returns
+    /// [`BaseDriverChange::Restarted`] when the odometry says the driver was restarted.
+    pub fn drain_state(
+        &mut self,
+        inputs: &mut impl LoopInputs,
+        wake: u64,
+    ) -> Result<Option<BaseDriverChange>, IpcError> {
+        if take_newest(
+            |visit| inputs.drain_pose(visit),
+            &mut self.pose_raw,
+            |p| p.validated().is_ok(),
+            &mut self.rejected[rejected::POSE],
+            wake,
+        )? {
+            if let Ok((x, y, yaw)) = self.pose_raw.validated() {
+                self.pose = Some((Pose2::new(x, y, yaw), self.pose_raw.header.stamp_ns));
+            }
+        }
+        if take_newest(
+            |visit| inputs.drain_scan(visit),
+            &mut *self.scan_raw,
+            // A blind laser (too few returns) would read as free space: refused and counted.
+            |s| s.usable().is_ok(),
+            &mut self.rejected[rejected::SCAN],
+            wake,
+        )? {
+            *self.scan = *self.scan_raw;
+            self.scan_valid = true;
+        }
+        if take_newest(
+            |visit| inputs.drain_objects(visit),
+            &mut *self.objects_raw,
+            |o| o.validated().is_ok(),
+            &mut self.rejected[rejected::OBJECTS],
+            wake,
+        )? {
+            *self.objects = *self.objects_raw;
+            self.have_objects = true;
+        }
+        let previous_odom_seq = self.odom_raw.header.seq;
+        let mut change = None;
+        if take_newest(
+            |visit| inputs.drain_odom(visit),
+            &mut self.odom_raw,
+            |o| o.validated().is_ok(),
+            &mut self.rejected[rejected::ODOM],
+            wake,
+        )? {
+            // A new publisher numbers from 1 again.
+            if self.odom_raw.header.seq < previous_odom_seq {
+                change = Some(BaseDriverChange::Restarted);
+            }
+            self.odom_stamp = Some(wake);
+        }
+        Ok(change)
+    }
+
+    /// Drains `hri/result`, keeping only the result of the request `awaited` (a late one for a
+    /// request that already timed out must not overwrite it in the same tick).
+    pub fn drain_hri_result(
+        &mut self,
+        inputs: &mut impl LoopInputs,
+        awaited: Option<u64>,
+    ) -> Result<Option<HriResult>, IpcError> {
+        let mut pending = None;
+        let rejected = &mut self.rejected[rejected::HRI];
+        inputs.drain_hri_results(&mut |result: &HriResult| match result.validate() {
+            Ok(()) if Some(result.request_id) == awaited => pending = Some(*result),
+            Ok(()) => {}
+            Err(_) => *rejected += 1,
+        })?;
+        Ok(pending)
+    }
+
+    /// Whether the base driver appeared or went missing at `wake` (odometry within
+    /// `odom_timeout_ns`), when that changed.
+    pub fn base_presence(&mut self, wake: u64, odom_timeout_ns: u64) -> Option<BaseDriverChange> {
+        let odom_fresh = self
+            .odom_stamp
+            .is_some_and(|stamp| wake - stamp <= odom_timeout_ns);
+        if odom_fresh == self.base_present {
+            return None;
+        }
+        self.base_present = odom_fresh;
+        Some(if odom_fresh {
+            BaseDriverChange::Present
+        } else {
+            BaseDriverChange::Missing
+        })
+    }
+
+    /// The latest good scan (no beams before the first one) and its stamp (0 before it).
+    pub fn laser_scan(&self) -> (LaserScan<'_>, u64) {
+        let ranges: &[f32] = if self.scan_valid {
+            &self.scan.ranges[..self.scan.count as usize]
+        } else {
+            &[]
+        };
+        let scan = LaserScan {
+            angle_min: f64::from(self.scan.angle_min),
+            angle_increment: f64::from(self.scan.angle_increment),
+            range_min: f64::from(self.scan.range_min),
+            range_max: f64::from(self.scan.range_max),
+            ranges,
+        };
+        let stamp = if self.scan_valid {
+            self.scan.header.stamp_ns
+        } else {
+            0
+        };
+        (scan, stamp)
+    }
+}
+
+/// Drains a topic through `drain`, counting frames `valid` refuses in `rejected`, and copies
+/// the good frame with the newest stamp into `slot` if it is not older than what `slot` holds.
+/// Returns whether `slot` changed. Does not allocate.
+pub fn take_newest<P: Stamped>(
+    drain: impl FnOnce(&mut dyn FnMut(&P)) -> Result<usize, IpcError>,
+    slot: &mut P,
+    valid: impl Fn(&P) -> bool,
+    rejected: &mut u64,
+    now_ns: u64,
+) -> Result<bool, IpcError> {
+    let mut changed = false;
+    drain(&mut |frame| {
+        // A stamp from the future (another machine's clock, a recording replayed with its
+        // own stamps) would count as fresh until this clock catches up: rejected.
+        if !valid(frame) || frame.header().stamp_ns > now_ns + FUTURE_STAMP_TOLERANCE_NS {
+            *rejected += 1;
+        } else if frame.header().stamp_ns >= slot.header().stamp_ns {
+            *slot = *frame;
+            changed = true;
+        }
+    })?;
+    Ok(changed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use perception_bridge::wire::Header;
+
+    fn pose_at(stamp_ns: u64, x: f64) -> PoseFrame {
+        PoseFrame {
+            header: Header { stamp_ns, seq: 0 },
+            x,
+            ..PoseFrame::default()
+        }
+    }
+
+    #[test]
+    fn frames_from_the_future_and_bad_ones_are_counted_and_the_newest_good_one_wins() {
+        let now = 10_000_000_000;
+        let frames = [
+            pose_at(now - 20_000_000, 1.0),
+            pose_at(now + 3_600_000_000_000, 2.0), // a recording's clock, an hour ahead
+            pose_at(now - 10_000_000, 3.0),
+            PoseFrame {
+                y: f64::NAN,
+                ..pose_at(now - 5_000_000, 4.0)
+            },
+        ];
+        let mut slot = PoseFrame::default();
+        let mut rejected = 0;
+        let changed = take_newest(
+            |visit| {
+                frames.iter().for_each(visit);
+                Ok(frames.len())
+            },
+            &mut slot,
+            |p| p.validated().is_ok(),
+            &mut rejected,
+            now,
+        )
+        .unwrap();
+        assert!(changed);
+        assert_eq!((slot.x, rejected), (3.0, 2));
+    }
+}

@@ -1,0 +1,196 @@
+//! Stage 3 of a tick, at the planning rate (10 Hz, Table 4.3): what to plan.
+//!
+//! - An **action-graph task**: the semantic map is compared with the one last planned in; an
+//!   object that appeared, vanished or moved beyond `replan.object_moved` sends a new world
+//!   snapshot to the worker ([`PlanService`]). After an executor failure the loop asks for a
+//!   plan without the failed actions ([`Planning::request_after_failure`]).
+//! - An **approach task** (§4.6): the multimodal potential field is updated from the tracked
+//!   people, its minimum becomes the destination and the grid A* path to it goes to the
+//!   executor, every planning tick, in the loop thread (it does not allocate).
+
+use perception_bridge::tracking::{PersonTracker, MAX_TRACKS};
+use perception_bridge::wire::{ObjectWire, ObjectsFrame, WireName};
+use planner::mpf::approach::{ApproachParams, ApproachPlanner, DestinationKind};
+use planner::mpf::field::PersonEstimate;
+use planner::mpf::sensing::SensingModel;
+use planner::world::World;
+
+use super::executor::Executor;
+use super::inputs::InputSlots;
+use super::loop_stats::latency_histogram;
+use super::worker::{PlanRequest, PlanService, ReplanReason, MAX_EXCLUDED};
+use crate::platform::os;
+use crate::poses;
+
+/// True when `new` differs from `old` by an object that appeared, vanished or moved farther
+/// than `threshold` metres. Does not allocate.
+pub fn world_changed(old: &[ObjectWire], new: &[ObjectWire], threshold: f64) -> bool {
+    if old.len() != new.len() {
+        return true;
+    }
+    new.iter()
+        .any(|object| match old.iter().find(|o| o.id == object.id) {
+            None => true,
+            Some(before) => {
+                let (dx, dy) = (object.pose[0] - before.pose[0], object.pose[1] - before.pose[1]);
+                dx.hypot(dy) > threshold
+                    || object.relation != before.relation
+                    || object.shape_kind != before.shape_kind
+            }
+        })
+}
+
+/// An approach task's planner (§4.6) and its figures.
+pub struct ApproachTask {
+    /// The potential field, its minimum and the path search.
+    pub planner: ApproachPlanner,
+    /// The task's voice importance w_S (Table 4.2).
+    pub voice_importance: f64,
+    estimates: [PersonEstimate; MAX_TRACKS],
+    /// Time of each field update and path search, nanoseconds.
+    pub field_ticks: hdrhistogram::Histogram<u64>,
+    /// Planning ticks whose field or path could not be made.
+    pub failures: u64,
+}
+
+/// What the planning stage keeps from tick to tick.
+pub struct Planning {
+    approach: Option<ApproachTask>,
+    objects_planned: Box<ObjectsFrame>,
+    requested_first: bool,
+    next_request_id: u64,
+    object_moved: f64,
+}
+
+impl Planning {
+    /// The planning of the scenario `template`'s task. An approach task starts the executor
+    /// in approach mode; a field that cannot be made is reported and the task is not started.
+    pub fn new(template: &World, object_moved: f64, executor: &mut Executor) -> Self {
+        let approach = template.task.approach.as_ref().and_then(|task| {
+            match ApproachPlanner::for_world(
+                template,
+                &template.initial_state(),
+                ApproachParams::default(),
+                SensingModel::default(),
+            ) {
+                Ok(planner) => {
+                    executor.start_approach(template);
+                    Some(ApproachTask {
+                        planner,
+                        voice_importance: task.voice_importance,
+                        estimates: [PersonEstimate {
+                            pose_map_person: planner::geometry::Pose::new(0.0, 0.0, 0.0),
+                            reliability: 0.0,
+                        }; MAX_TRACKS],
+                        field_ticks: latency_histogram(),
+                        failures: 0,
+                    })
+                }
+                Err(error) => {
+                    eprintln!("runtime: approach planner: {error}");
+                    None
+                }
+            }
+        });
+        Self {
+            approach,
+            objects_planned: Box::new(ObjectsFrame::default()),
+            requested_first: false,
+            next_request_id: 1,
+            object_moved,
+        }
+    }
+
+    /// The approach task, if the task is one.
+    pub fn approach(&self) -> Option<&ApproachTask> {
+        self.approach.as_ref()
+    }
+
+    /// The planning tick at `wake`: re-plans the approach path, or asks the worker for a plan
+    /// when the world changed (or for the first one).
+    pub fn tick(
+        &mut self,
+        wake: u64,
+        inputs: &InputSlots,
+        tracker: &PersonTracker,
+        executor: &mut Executor,
+        planner: &mut impl PlanService,
+    ) {
+        let Some((pose, _)) = inputs.pose else {
+            return;
+        };
+        if let Some(task) = self.approach.as_mut() {
+            let started = os::monotonic_ns();
+            let count = tracker.estimates(wake, &mut task.estimates);
+            match task.planner.plan(
+                &task.estimates[..count],
+                task.voice_importance,
+                poses::point(pose.position),
+            ) {
+                Ok(plan) => {
+                    let recognised = plan.kind == DestinationKind::FieldMinimum;
+                    executor.update_approach(task.planner.path(), recognised);
+                }
+                Err(_) => task.failures += 1,
+            }
+            task.field_ticks
+                .saturating_record((os::monotonic_ns() - started).max(1));
+        } else if inputs.have_objects {
+            let changed = !self.requested_first
+                || world_changed(
+                    self.objects_planned.validated().unwrap_or(&[]),
+                    inputs.objects.validated().unwrap_or(&[]),
+                    self.object_moved,
+                );
+            if changed {
+                let reason = if self.requested_first {
+                    ReplanReason::WorldChanged
+                } else {
+                    ReplanReason::Start
+                };
+                self.request(planner, reason, inputs, executor.failed_labels());
+                *self.objects_planned = *inputs.objects;
+                self.requested_first = true;
+            }
+        }
+    }
+
+    /// After an action failed or the follower got stuck: a plan without the failed actions;
+    /// the executor ignores answers to older requests.
+    pub fn request_after_failure(
+        &mut self,
+        inputs: &InputSlots,
+        executor: &mut Executor,
+        planner: &mut impl PlanService,
+    ) {
+        if inputs.pose.is_some() {
+            executor.ignore_responses_before(self.next_request_id);
+            self.request(
+                planner,
+                ReplanReason::ExecutorFailure,
+                inputs,
+                executor.failed_labels(),
+            );
+        }
+    }
+
+    fn request(
+        &mut self,
+        planner: &mut impl PlanService,
+        reason: ReplanReason,
+        inputs: &InputSlots,
+        excluded: [WireName; MAX_EXCLUDED],
+    ) {
+        let Some((pose, _)) = inputs.pose else {
+            return;
+        };
+        planner.request(PlanRequest {
+            id: self.next_request_id,
+            reason,
+            objects: *inputs.objects,
+            pose_map_robot: poses::planner_pose(pose),
+            excluded,
+        });
+        self.next_request_id += 1;
+    }
+}

@@ -1,0 +1,91 @@
+//! `runtime/status` and the loop's log line, once a second: loop statistics, the executor's
+//! state and step, the destination, the tracked people's reliabilities.
+
+use std::io::Write as _;
+
+use perception_bridge::tracking::PersonTracker;
+use perception_bridge::wire::{executor_state, Header, RuntimeStatus, WireName, MAX_STATUS_PEOPLE};
+
+use super::executor::{Executor, ExecutorState};
+use super::inputs::rejected;
+use super::loop_stats::{summary, LoopStats};
+use super::planning::ApproachTask;
+
+/// The status frame at `wake`.
+pub fn runtime_status(
+    wake: u64,
+    stats: &LoopStats,
+    rejected: &[u64; rejected::COUNT],
+    executor: &Executor,
+    plans_received: u64,
+    tracker: &PersonTracker,
+) -> RuntimeStatus {
+    let mut status =
+        RuntimeStatus {
+            header: Header {
+                stamp_ns: wake,
+                seq: 0,
+            },
+            ticks: stats.ticks,
+            overruns: stats.overruns,
+            skipped_periods: stats.skipped_periods,
+            period: summary(&stats.period),
+            wake_latency: summary(&stats.wake_latency),
+            execution: summary(&stats.execution),
+            rejected: *rejected,
+            executor_state: match executor.state() {
+                ExecutorState::WaitingForPlan => executor_state::WAITING_FOR_PLAN,
+                ExecutorState::Executing => executor_state::EXECUTING,
+                ExecutorState::Done => executor_state::DONE,
+                ExecutorState::Unreachable => executor_state::UNREACHABLE,
+            },
+            plans_received,
+            destination: executor.destination().unwrap_or([f64::NAN; 2]).map(|v| {
+                if v.is_finite() {
+                    v
+                } else {
+                    0.0
+                }
+            }),
+            ..RuntimeStatus::default()
+        };
+    if let Some((index, label)) = executor.current_step() {
+        status.step_index = index as u32;
+        status.step_label = WireName::new(label).unwrap_or(WireName::EMPTY);
+    }
+    for (slot, track) in status.reliabilities.iter_mut().zip(tracker.tracks()) {
+        *slot = track.reliability_at(wake);
+        status.people += 1;
+    }
+    status.people = status.people.min(MAX_STATUS_PEOPLE as u32);
+    status
+}
+
+/// One log line: time since the start, the loop's histograms, the rejected frames, and for an
+/// approach task the field's timing and the reliabilities.
+pub fn log_line(
+    time: f64,
+    wake: u64,
+    stats: &LoopStats,
+    rejected: &[u64; rejected::COUNT],
+    approach: Option<&ApproachTask>,
+    tracker: &PersonTracker,
+) {
+    let mut stderr = std::io::stderr().lock();
+    let _ = write!(stderr, "runtime: t={time:.1}s {stats} | rejected {rejected:?}");
+    if let Some(task) = approach {
+        let field = summary(&task.field_ticks);
+        let _ = write!(
+            stderr,
+            " | field+A* {:.0}/{:.0}/{:.0} µs, {} failed",
+            field.p50_ns as f64 * 1e-3,
+            field.p99_ns as f64 * 1e-3,
+            field.max_ns as f64 * 1e-3,
+            task.failures
+        );
+        for track in tracker.tracks() {
+            let _ = write!(stderr, " r={:.2}", track.reliability_at(wake));
+        }
+    }
+    let _ = writeln!(stderr);
+}
