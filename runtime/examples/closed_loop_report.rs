@@ -1,17 +1,22 @@
-//! Closed-loop figures per fixture (BENCHMARKS.md, "Controllers: closed loop"): the best ASTRON
-//! plan's movement segments followed by the fuzzy-potential follower in the simulator, with a
-//! 1 081-beam laser at 20 Hz; and the simulation fixtures under `fixtures/sim/`.
+//! Closed-loop figures per fixture (BENCHMARKS.md, "Controllers: closed loop"): each café's
+//! task executed by the runtime's executor in the simulator (the worker's plan, the
+//! fuzzy-potential follower behind the freshness check and the safety stop, the actions carried
+//! out by the simulated executive), with a 1 081-beam laser at 20 Hz; and the simulation
+//! fixtures under `fixtures/sim/`.
 //!
 //! `cargo run --release -p runtime --example closed_loop_report`
 
 use std::path::Path;
 
 use anyhow::Context as _;
-use runtime::sim::closed_loop::{ClosedLoopConfig, FollowOutcome, RunMetrics};
-use runtime::sim::fixture::load_sim_fixture;
 use runtime::sim::laser::RangeNoise;
-use runtime::sim::run::run_plan;
-use runtime::sim::world::SimWorld;
+use runtime::sim::scene::SimScene;
+use support::closed_loop::{ClosedLoopConfig, FollowOutcome, RunMetrics};
+use support::fixture::load_sim_fixture;
+use support::run::run_plan;
+
+#[path = "../tests/support/mod.rs"]
+mod support;
 
 const CAFES: [&str; 5] = [
     "astron-exp2",
@@ -31,7 +36,7 @@ fn main() -> anyhow::Result<()> {
         for noise in [None, Some(RangeNoise { sigma: 0.01, seed: 1 })] {
             let mut config = ClosedLoopConfig::for_robot(world.robot.radius());
             config.laser.noise = noise;
-            let run = run_plan(&world, SimWorld::from_world(&world), config, 120.0)?;
+            let run = run_plan(&world, SimScene::from_world(&world), config, 120.0)?;
             report(name, noise, &run);
         }
     }
@@ -41,13 +46,13 @@ fn main() -> anyhow::Result<()> {
         let mut config = ClosedLoopConfig::for_robot(fixture.world.robot.radius());
         config.laser.noise = fixture.noise;
         config.stale = fixture.stale.clone();
-        let run = run_plan(&fixture.world, fixture.sim_world.clone(), config, 120.0)?;
+        let run = run_plan(&fixture.world, fixture.scene.clone(), config, 120.0)?;
         report(&format!("sim/{name}"), fixture.noise, &run);
     }
     Ok(())
 }
 
-fn report(name: &str, noise: Option<RangeNoise>, run: &runtime::sim::run::PlanRun) {
+fn report(name: &str, noise: Option<RangeNoise>, run: &support::run::PlanRun) {
     let metrics = RunMetrics::of(run.closed_loop.samples());
     let length: f64 = run
         .segments
@@ -71,6 +76,6 @@ fn report(name: &str, noise: Option<RangeNoise>, run: &runtime::sim::run::PlanRu
         metrics.min_clearance_to.as_deref().unwrap_or("border"),
         metrics.stopped_ticks,
         run.closed_loop.stuck_events().len(),
-        run.closed_loop.paths().len() - run.segments.len().min(run.closed_loop.paths().len()),
+        run.closed_loop.replans(),
     );
 }

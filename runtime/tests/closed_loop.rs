@@ -1,6 +1,7 @@
-//! Closed-loop tests of the controllers in the simulator (`runtime::sim`): the fuzzy-potential
-//! follower, the freshness check and the safety stop driving a unicycle base with a ray-cast
-//! laser, on the bundled cafés and the simulation fixtures.
+//! Closed-loop tests of the runtime's executor in the simulator (`support::closed_loop`): the
+//! executor's freshness check, fuzzy-potential follower, safety stop and action handling
+//! driving a unicycle base with a ray-cast laser (`runtime::sim`), on the bundled cafés and the
+//! simulation fixtures.
 //!
 //! Module map:
 //! - `cafes`: the best ASTRON plan's movement segments on `fixtures/scenarios/astron-*.json`;
@@ -10,19 +11,22 @@
 //! - `stale_inputs`: `fixtures/sim/stale-inputs.json`;
 //! - `person_steps_in`: `fixtures/sim/person-steps-in.json`;
 //! - `determinism`: the same seed gives the same record bit for bit;
-//! - `fixture_format`: a malformed simulation fixture names the file and the field.
+//! - `fixture_format`: a malformed simulation fixture names the file and the field;
+//! - `executor_in_the_loop`: the safety stop the rig relies on is the executor's own.
 //!
 //! Every run is a few hundred to a few thousand 50 ms ticks; no assertion reads a clock.
 
 use std::path::{Path, PathBuf};
 
+mod support;
+
 use controllers::follower::FollowerStatus;
 use controllers::limits::VelocityLimits;
 use controllers::safety::StopReason;
-use runtime::sim::closed_loop::{ClosedLoop, ClosedLoopConfig, FollowOutcome, Sample};
-use runtime::sim::fixture::{load_sim_fixture, SimFixture};
-use runtime::sim::run::{run_plan, PlanRun};
-use runtime::sim::world::SimWorld;
+use runtime::sim::scene::SimScene;
+use support::closed_loop::{ClosedLoop, ClosedLoopConfig, FollowOutcome, Sample};
+use support::fixture::{load_sim_fixture, SimFixture};
+use support::run::{run_plan, PlanRun};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -100,7 +104,7 @@ mod cafes {
 
     fn run(name: &str) -> PlanRun {
         let world = scenario(name);
-        run_plan(&world, SimWorld::from_world(&world), config_for(&world), 60.0).unwrap()
+        run_plan(&world, SimScene::from_world(&world), config_for(&world), 60.0).unwrap()
     }
 
     /// Every café's best plan is driven to its end: within tolerance of every segment's end,
@@ -114,15 +118,15 @@ mod cafes {
             let samples = run.closed_loop.samples();
             assert_never_touches(samples);
             let config = run.closed_loop.config();
-            assert_commands_within_limits(samples, &config.follower.limits, config.dt);
+            assert_commands_within_limits(samples, &config.executor.follower.limits, config.dt);
             // Within the follower's position tolerance of every segment's end.
             let goal_error = run.closed_loop.pose().position.distance(run.goal);
             assert!(
-                goal_error <= config.follower.position_tolerance + 0.01,
+                goal_error <= config.executor.follower.position_tolerance + 0.01,
                 "{name}: {goal_error}"
             );
             // Close to the planned path throughout.
-            let metrics = runtime::sim::closed_loop::RunMetrics::of(samples);
+            let metrics = support::closed_loop::RunMetrics::of(samples);
             assert!(metrics.max_tracking_error < 0.25, "{name}: {metrics:?}");
             assert!(metrics.mean_tracking_error < 0.08, "{name}: {metrics:?}");
         }
@@ -169,9 +173,20 @@ mod property {
     use controllers::math::{Pose2, Vec2};
     use planner::geometry::Shape;
     use proptest::prelude::*;
-    use runtime::sim::closed_loop::no_replan;
     use runtime::sim::laser::LaserConfig;
-    use runtime::sim::world::{Motion, SimObstacle};
+    use runtime::sim::scene::{Motion, SimObstacle};
+    use support::closed_loop::no_replan;
+
+    /// The 6 m × 6 m room as the executor knows it: its border and nothing else.
+    fn empty_room() -> planner::world::World {
+        planner::scenario::parse_scenario(
+            r#"{ "name": "room", "map": { "min": [0, 0], "max": [6, 6] }, "objects": [],
+                 "robot": { "footprint": { "circle": 0.22 }, "subsystems": ["mobile_base"], "pose": [0.6, 0.6, 0] },
+                 "task": { "goal": [5.4, 5.4] } }"#,
+            "room.json".as_ref(),
+        )
+        .unwrap()
+    }
 
     fn obstacle() -> impl Strategy<Value = (f64, f64, f64, f64, f64, bool)> {
         (
@@ -207,17 +222,17 @@ mod property {
                     motion: Motion::STATIC,
                 })
                 .collect();
-            let world = SimWorld { map_min: Vec2::new(0.0, 0.0), map_max: Vec2::new(6.0, 6.0), obstacles };
+            let world = SimScene { map_min: Vec2::new(0.0, 0.0), map_max: Vec2::new(6.0, 6.0), obstacles };
             // The robot must start clear of everything.
             prop_assume!(world.nearest_at(0.0, start).0 > 0.22 + 0.05);
             let mut path = vec![start];
             path.extend(waypoints.iter().map(|&(x, y)| Vec2::new(x, y)));
             let mut config = ClosedLoopConfig::for_robot(0.22);
             config.laser = LaserConfig::fan(541);
-            let limits = config.follower.limits;
+            let limits = config.executor.follower.limits;
             let dt = config.dt;
             let mut closed_loop = ClosedLoop::new(world, Pose2 { position: start, yaw: start_yaw }, config);
-            let outcome = closed_loop.follow(&path, None, 25.0, &mut no_replan).unwrap();
+            let outcome = closed_loop.follow(&empty_room(), &path, 25.0, &mut no_replan);
             let samples = closed_loop.samples();
             for sample in samples {
                 prop_assert!(sample.clearance > 0.0, "t = {:.2}: into {:?} ({outcome:?})", sample.time, sample.nearest);
@@ -236,7 +251,7 @@ mod u_trap {
     fn u_trap_reports_stuck_and_the_replan_hook_gets_out() {
         let fixture = sim_fixture("u-trap");
         let config = config_for(&fixture.world);
-        let run = run_plan(&fixture.world, fixture.sim_world.clone(), config, 120.0).unwrap();
+        let run = run_plan(&fixture.world, fixture.scene.clone(), config, 120.0).unwrap();
         let events = run.closed_loop.stuck_events();
         assert!(!events.is_empty(), "the U should trap the follower");
         // The first report comes from inside the U, with the subgoal near its bottom.
@@ -260,17 +275,15 @@ mod u_trap {
     fn without_a_replan_hook_the_trap_ends_the_run_stuck() {
         let fixture = sim_fixture("u-trap");
         let world = &fixture.world;
-        let segments = runtime::sim::plan::plan_movements(world).unwrap();
-        let start = runtime::sim::world::to_pose2(&world.robot.pose);
-        let mut closed_loop = ClosedLoop::new(fixture.sim_world.clone(), start, config_for(world));
-        let outcome = closed_loop
-            .follow(
-                &segments[0].path,
-                None,
-                60.0,
-                &mut runtime::sim::closed_loop::no_replan,
-            )
-            .unwrap();
+        let segments = support::plan::plan_movements(world).unwrap();
+        let start = runtime::poses::pose2(&world.robot.pose);
+        let mut closed_loop = ClosedLoop::new(fixture.scene.clone(), start, config_for(world));
+        let outcome = closed_loop.follow(
+            world,
+            &segments[0].path,
+            60.0,
+            &mut support::closed_loop::no_replan,
+        );
         assert!(matches!(outcome, FollowOutcome::Stuck { .. }), "{outcome:?}");
         // Stuck means standing still.
         assert_eq!(closed_loop.samples().last().unwrap().command.vx, 0.0);
@@ -302,24 +315,29 @@ mod goal_approach {
     #[test]
     fn goal_approach_stops_once_without_oscillation() {
         let world = scenario("controllers-open-room");
-        let start = runtime::sim::world::to_pose2(&world.robot.pose);
+        let start = runtime::poses::pose2(&world.robot.pose);
         let goal = Vec2::new(7.0, 2.7);
         let path = [start.position, Vec2::new(4.0, 2.5), goal];
         let config = config_for(&world);
-        let tolerance = config.follower.position_tolerance;
-        let mut closed_loop = ClosedLoop::new(SimWorld::from_world(&world), start, config);
-        let outcome = closed_loop
-            .follow(&path, None, 40.0, &mut runtime::sim::closed_loop::no_replan)
-            .unwrap();
+        let tolerance = config.executor.follower.position_tolerance;
+        let mut closed_loop = ClosedLoop::new(SimScene::from_world(&world), start, config);
+        let outcome = closed_loop.follow(&world, &path, 40.0, &mut support::closed_loop::no_replan);
         assert!(matches!(outcome, FollowOutcome::Arrived { .. }), "{outcome:?}");
-        // Stay 3 s at the goal: nothing moves again.
+        // Stay 3 s at the goal: nothing moves again. The executor holds the task done and the
+        // base still; the follower, whenever it still runs, says it has arrived.
         let arrived_ticks = closed_loop.samples().len();
         closed_loop.hold(3.0);
         let samples = closed_loop.samples();
         for sample in &samples[arrived_ticks..] {
             assert_eq!(sample.command, controllers::limits::VelocityCommand::ZERO);
-            assert_eq!(sample.follower.unwrap().status, FollowerStatus::Arrived);
+            assert!(sample
+                .follower
+                .is_none_or(|follower| follower.status == FollowerStatus::Arrived));
         }
+        assert_eq!(
+            closed_loop.executor().state(),
+            runtime::onboard::executor::ExecutorState::Done
+        );
         assert!(closed_loop.pose().position.distance(goal) <= tolerance + 1e-9);
         // Within 1 m of the goal: vx goes to zero once and stays there; no sign change of vx
         // (never backwards) and at most one of wz.
@@ -353,16 +371,16 @@ mod goal_approach {
 mod stale_inputs {
     use super::*;
     use controllers::safety::StaleInput;
-    use runtime::sim::closed_loop::StaleInputKind;
+    use support::closed_loop::StaleInputKind;
 
     #[test]
     fn stale_scan_or_pose_stops_the_robot() {
         let fixture = sim_fixture("stale-inputs");
         let mut config = config_for(&fixture.world);
         config.stale = fixture.stale.clone();
-        let max_age = config.freshness.max_scan_age;
-        assert_eq!(config.freshness.max_pose_age, max_age);
-        let run = run_plan(&fixture.world, fixture.sim_world.clone(), config, 60.0).unwrap();
+        let max_age = config.executor.freshness.max_scan_age;
+        assert_eq!(config.executor.freshness.max_pose_age, max_age);
+        let run = run_plan(&fixture.world, fixture.scene.clone(), config, 60.0).unwrap();
         let samples = run.closed_loop.samples();
         for window in &fixture.stale {
             // Once the frozen input is older than the limit (one tick of slack for the
@@ -402,14 +420,14 @@ mod person_steps_in {
     fn person_stepping_into_the_path_stops_the_robot() {
         let fixture = sim_fixture("person-steps-in");
         let person = fixture
-            .sim_world
+            .scene
             .obstacles
             .iter()
             .find(|o| o.name == "person")
             .unwrap()
             .clone();
         let config = config_for(&fixture.world);
-        let run = run_plan(&fixture.world, fixture.sim_world.clone(), config, 60.0).unwrap();
+        let run = run_plan(&fixture.world, fixture.scene.clone(), config, 60.0).unwrap();
         let samples = run.closed_loop.samples();
         // While the person walks in, the robot comes to a standstill in front of them.
         let walking = (person.motion.moving_from, person.motion.moving_until + 1.0);
@@ -448,7 +466,7 @@ mod determinism {
         let world = scenario("astron-exp3-robot3");
         let mut config = config_for(&world);
         config.laser.noise = Some(RangeNoise { sigma: 0.01, seed });
-        let run = run_plan(&world, SimWorld::from_world(&world), config, 60.0).unwrap();
+        let run = run_plan(&world, SimScene::from_world(&world), config, 60.0).unwrap();
         run.closed_loop.samples().to_vec()
     }
 
@@ -471,7 +489,7 @@ mod determinism {
 
 mod fixture_format {
     use super::*;
-    use runtime::sim::fixture::SimFixtureError;
+    use support::fixture::SimFixtureError;
 
     #[test]
     fn unknown_field_in_a_sim_fixture_names_file_and_field() {
@@ -505,5 +523,28 @@ mod fixture_format {
         let error = load_sim_fixture(&file).unwrap_err();
         assert!(error.to_string().contains("stale[0]"), "{error}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+mod executor_in_the_loop {
+    use super::*;
+
+    /// The rig ticks the runtime's `Executor`, not a copy of its chain: where a person steps
+    /// into the path, the follower still asks to drive and the executor's safety stop turns
+    /// that into a stop. Were the safety stop bypassed, no tick would show both.
+    #[test]
+    fn the_executors_safety_stop_overrides_the_follower() {
+        let fixture = sim_fixture("person-steps-in");
+        let config = config_for(&fixture.world);
+        let run = run_plan(&fixture.world, fixture.scene.clone(), config, 60.0).unwrap();
+        let overridden = run.closed_loop.samples().iter().find(|s| {
+            matches!(s.stop, Some(StopReason::ObstacleInStopZone { .. }))
+                && s.command == controllers::limits::VelocityCommand::ZERO
+                && s.follower.is_some_and(|follower| follower.command.vx > 0.0)
+        });
+        assert!(
+            overridden.is_some(),
+            "no tick where the safety stop replaced a driving command"
+        );
     }
 }

@@ -3,6 +3,8 @@
 //!
 //! Module map:
 //! - `demo_*`: `astron demo` on the bundled café (fixtures/scenarios/astron-exp2.json);
+//! - `installed_*`: the binary copied out of the build tree into an empty folder, as `cargo
+//!   install` leaves it: the demo and the latency bench on their bundled files;
 //! - `killed_*`, `restart_*`: SIGKILL of the base driver and of the runtime, stale shared
 //!   memory after a crash;
 //! - `silent_*`, `nan_*`, `a_blind_laser_*`: perception that stops, frames with non-finite
@@ -184,6 +186,51 @@ fn demo_reaches_the_goal_and_executes_the_planned_actions() {
     assert_eq!(executed_actions(&report), planned);
     let svg = std::fs::read_to_string(out.join("run.svg")).unwrap();
     assert!(svg.contains("<polyline") && svg.contains("speech2"));
+}
+
+/// `astron` on its own, in an empty folder with no source tree: `cargo install --path
+/// runtime` leaves exactly this (another profile aside).
+#[test]
+fn installed_binary_runs_the_bundled_demo_and_latency_bench_in_an_empty_folder() {
+    let folder = temp_dir("installed");
+    let binary = folder.join("bin/astron");
+    std::fs::create_dir_all(binary.parent().unwrap()).unwrap();
+    std::fs::copy(env!("CARGO_BIN_EXE_astron"), &binary).unwrap();
+    let work = folder.join("work");
+    std::fs::create_dir_all(&work).unwrap();
+
+    let mut command = Command::new(&binary);
+    command
+        .args(["demo", "--out", "out", "--robot"])
+        .arg(unique("installed"))
+        .current_dir(&work);
+    let (mut demo, _lines) = spawn_logged(command);
+    let report = finish_demo(&mut demo, &work.join("out"));
+    assert!(
+        !executed_actions(&report).is_empty(),
+        "the café task uses speech2"
+    );
+    let scenario = std::fs::read_to_string(work.join("out/scenario.json")).unwrap();
+    assert_eq!(
+        scenario,
+        std::fs::read_to_string(fixture("astron-exp2.json")).unwrap()
+    );
+
+    // The bench finds its config, recording and budgets in the binary. Whether this machine
+    // meets the budget is not the question here (exit 2 is a missed budget, 1 an error).
+    let bench = Command::new(&binary)
+        .args(["bench", "latency", "--profile", "ci"])
+        .current_dir(&work)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&bench.stdout);
+    assert!(
+        matches!(bench.status.code(), Some(0 | 2)),
+        "{}",
+        String::from_utf8_lossy(&bench.stderr)
+    );
+    assert!(text.contains("budget ci:") && text.contains("ticks"), "{text}");
+    let _ = std::fs::remove_dir_all(&folder);
 }
 
 #[test]

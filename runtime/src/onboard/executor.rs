@@ -1,7 +1,8 @@
 //! The executor: runs a plan's steps in order, one control tick at a time.
 //!
 //! - **Movement** steps go to the fuzzy-potential follower (controllers), behind the input
-//!   freshness check and the safety stop; arrival ends the step, `Stuck` asks for a re-plan.
+//!   freshness check and the safety stop; arrival ends the step once the robot stands (the
+//!   follower brakes within the acceleration limit first), `Stuck` asks for a re-plan.
 //! - **Actions** (speech, push, pick up, place, handover) become one `hri/request`; the step
 //!   ends with the matching `hri/result`, or fails after the HRI timeout.
 //! - **A failure** (an action failed or timed out) switches at once to the cheapest other
@@ -37,7 +38,7 @@ use planner::world::World;
 
 use crate::onboard::worker::{PlanResponse, MAX_EXCLUDED};
 use crate::poses;
-use crate::sim::world::SimWorld;
+use crate::sim::scene::SimScene;
 
 /// What the executor is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -374,7 +375,7 @@ impl Executor {
             self.plan = None;
             return;
         };
-        self.known_outline = SimWorld::from_world(&response.world).known_outline_points(0.0, 0.05);
+        self.known_outline = SimScene::from_world(&response.world).known_outline_points(0.0, 0.05);
         let requests = action_requests(&self.knowledge, &response.world, &plan.steps);
         self.plan = Some(ActivePlan {
             world: response.world,
@@ -459,6 +460,10 @@ impl Executor {
                     return output;
                 };
                 match status {
+                    // Arrived, but still braking: the step ends once the robot stands, so the
+                    // next step (an action, or the end of the task, whose command is a stop)
+                    // never starts at speed nor stops it faster than the acceleration limit.
+                    FollowerStatus::Arrived if output.command != VelocityCommand::ZERO => {}
                     FollowerStatus::Arrived => {
                         output.push(ExecutorEvent::Arrived { index: plan.index });
                         plan.index += 1;
@@ -560,7 +565,7 @@ impl Executor {
     /// Switches to approach mode (§4.6) for the map of `world`: no action plan; the path comes
     /// from the potential field each planning tick ([`Executor::update_approach`]).
     pub fn start_approach(&mut self, world: &World) {
-        self.known_outline = SimWorld::from_world(world).known_outline_points(0.0, 0.05);
+        self.known_outline = SimScene::from_world(world).known_outline_points(0.0, 0.05);
         self.plan = None;
         self.approach = Some(ApproachState {
             destination: None,
@@ -607,8 +612,11 @@ impl Executor {
             return;
         }
         match self.drive(input, now, output) {
-            Some(FollowerStatus::Arrived) if self.approach.is_some_and(|a| a.final_destination) => {
-                output.command = VelocityCommand::ZERO;
+            // Done once the robot stands (see the movement steps in `tick`).
+            Some(FollowerStatus::Arrived)
+                if self.approach.is_some_and(|a| a.final_destination)
+                    && output.command == VelocityCommand::ZERO =>
+            {
                 self.state = ExecutorState::Done;
                 output.push(ExecutorEvent::Arrived { index: 0 });
                 output.push(ExecutorEvent::Done);

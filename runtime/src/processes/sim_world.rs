@@ -31,7 +31,7 @@ use crate::onboard::LoadError;
 use crate::platform::os;
 use crate::sim::laser::{Laser, LaserConfig, RangeNoise};
 use crate::sim::noise::XorShift64Star;
-use crate::sim::world::SimWorld;
+use crate::sim::scene::SimScene;
 use crate::transport::{HriRequests, HriResults, IpcError, Objects, Persons, Ports, Scan};
 
 /// How the simulated world runs (`astron sim-world`'s options).
@@ -75,26 +75,26 @@ const JOINT_HEIGHTS: [f32; JOINTS] = [
 
 /// The world and what happens to it: the scenario, its current state, pending actions.
 #[derive(Debug, Clone)]
-pub struct SimulatedWorld {
+pub struct WorldSimulator {
     scenario: World,
     knowledge: Knowledge,
     state: WorldState,
     /// The scenario with the objects where the current state has them.
     current: World,
-    sim: SimWorld,
+    sim: SimScene,
     revision: u64,
     sensing: SensingModel,
     rng: XorShift64Star,
     fail_actions: Vec<String>,
 }
 
-impl SimulatedWorld {
+impl WorldSimulator {
     /// The scenario's world in its initial state.
     pub fn new(scenario: World, knowledge: Knowledge, seed: u64, fail_actions: Vec<String>) -> Self {
         let state = scenario.initial_state();
         let mut world = Self {
             current: scenario.clone(),
-            sim: SimWorld::from_world(&scenario),
+            sim: SimScene::from_world(&scenario),
             scenario,
             knowledge,
             state,
@@ -111,7 +111,7 @@ impl SimulatedWorld {
         let frame = self.objects(0);
         self.current = world_with_objects(&self.scenario, frame.validated().unwrap_or(&[]))
             .unwrap_or_else(|_| self.scenario.clone());
-        self.sim = SimWorld::from_world(&self.current);
+        self.sim = SimScene::from_world(&self.current);
     }
 
     /// The semantic map now.
@@ -125,8 +125,13 @@ impl SimulatedWorld {
         .unwrap_or_default()
     }
 
+    /// The scenario with the objects where they are now (as the semantic map says).
+    pub fn current(&self) -> &World {
+        &self.current
+    }
+
     /// The world as the sensors see it now.
-    pub fn sim_world(&self) -> &SimWorld {
+    pub fn scene(&self) -> &SimScene {
         &self.sim
     }
 
@@ -237,7 +242,7 @@ pub fn run(args: &SimWorldOptions) -> Result<(), SimWorldError> {
     let requests = ports.subscriber::<HriRequests>()?;
     let poses = ports.subscriber::<crate::transport::Pose>()?;
 
-    let mut world = SimulatedWorld::new(scenario.clone(), knowledge, args.seed, args.fail_actions.clone());
+    let mut world = WorldSimulator::new(scenario.clone(), knowledge, args.seed, args.fail_actions.clone());
     let mut laser = Laser::new(LaserConfig {
         noise: Some(RangeNoise {
             sigma: 0.01,
@@ -303,7 +308,7 @@ pub fn run(args: &SimWorldOptions) -> Result<(), SimWorldError> {
             next_objects = now + 1_000_000_000;
         }
         if now >= next_scan {
-            laser.measure(world.sim_world(), (now - start) as f64 * 1e-9, pose);
+            laser.measure(world.scene(), (now - start) as f64 * 1e-9, pose);
             let config = laser.config();
             let ranges = laser.ranges();
             let count = ranges.len().min(MAX_RANGES);
@@ -348,7 +353,7 @@ mod tests {
     fn an_allowed_action_changes_the_world_and_an_unknown_one_is_rejected() {
         let scenario = exp2();
         let knowledge = Knowledge::astron();
-        let mut world = SimulatedWorld::new(scenario.clone(), knowledge.clone(), 1, Vec::new());
+        let mut world = WorldSimulator::new(scenario.clone(), knowledge.clone(), 1, Vec::new());
         let instance = knowledge.instances(&scenario, &scenario.initial_state())[0].clone();
         let label = knowledge.actions[instance.action].label.clone();
         let target = scenario.objects[instance.target].id.clone();
@@ -367,7 +372,7 @@ mod tests {
         let instance = knowledge.instances(&scenario, &scenario.initial_state())[0].clone();
         let label = knowledge.actions[instance.action].label.clone();
         let target = scenario.objects[instance.target].id.clone();
-        let mut world = SimulatedWorld::new(scenario.clone(), knowledge, 1, vec![label.clone()]);
+        let mut world = WorldSimulator::new(scenario.clone(), knowledge, 1, vec![label.clone()]);
         assert_eq!(world.execute(&request(&label, &target)), outcome::FAILED);
         assert_eq!(world.state(), &scenario.initial_state());
     }
@@ -375,7 +380,7 @@ mod tests {
     #[test]
     fn persons_facing_the_camera_at_about_a_metre_are_seen_best() {
         let scenario = exp2();
-        let mut world = SimulatedWorld::new(scenario.clone(), Knowledge::astron(), 1, Vec::new());
+        let mut world = WorldSimulator::new(scenario.clone(), Knowledge::astron(), 1, Vec::new());
         let person = scenario.objects.iter().find(|o| o.label == "person").unwrap();
         let front = Pose2::new(
             person.pose.position.x + 1.1 * person.pose.yaw.cos(),

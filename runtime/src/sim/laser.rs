@@ -1,10 +1,10 @@
-//! The simulated planar laser: ray casting in the [`SimWorld`], optional seeded range noise.
+//! The simulated planar laser: ray casting in the [`SimScene`], optional seeded range noise.
 
 use controllers::math::Pose2;
 use controllers::scan::LaserScan;
 
 use super::noise::XorShift64Star;
-use super::world::SimWorld;
+use super::scene::SimScene;
 
 /// Gaussian range noise with a fixed seed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,7 +78,7 @@ impl Laser {
     }
 
     /// Measures from `pose` at `time`: true ranges plus noise, clamped into the valid range.
-    pub fn measure(&mut self, world: &SimWorld, time: f64, pose: Pose2) {
+    pub fn measure(&mut self, world: &SimScene, time: f64, pose: Pose2) {
         let config = self.config;
         world.cast_scan(
             time,

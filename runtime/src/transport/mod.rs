@@ -12,9 +12,11 @@
 use core::fmt;
 use core::marker::PhantomData;
 
-use iceoryx2::port::publisher::Publisher as IoxPublisher;
-use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::port::publisher::{Publisher as IoxPublisher, PublisherCreateError};
+use iceoryx2::port::subscriber::{Subscriber as IoxSubscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
 use perception_bridge::recording::Topic as RecordedTopic;
 use perception_bridge::wire::{
     CmdVel, Gaze, Header, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
@@ -113,11 +115,15 @@ fn history_of(topic: RecordedTopic) -> usize {
     usize::from(topic == RecordedTopic::Objects)
 }
 
-/// What failed while setting up or using iceoryx2.
+/// What failed while setting up or using iceoryx2. Setup failures carry iceoryx2's own error
+/// kind, so a caller can tell a full service (too many nodes or ports: retry later, or raise
+/// the limits) from settings that differ (processes of different builds share a robot name).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum IpcError {
+    /// The node name is not a valid iceoryx2 name.
+    NodeName(String),
     /// The node could not be created.
-    Node(String),
+    Node(NodeCreationFailure),
     /// A service name was not valid.
     ServiceName(String),
     /// The service could not be opened or created (settings differ, too many nodes).
@@ -125,14 +131,21 @@ pub enum IpcError {
         /// The service.
         service: String,
         /// iceoryx2's reason.
-        reason: String,
+        reason: PublishSubscribeOpenOrCreateError,
     },
-    /// A port could not be created (too many publishers or subscribers).
-    Port {
+    /// A publisher could not be created (too many publishers).
+    Publisher {
         /// The service.
         service: String,
         /// iceoryx2's reason.
-        reason: String,
+        reason: PublisherCreateError,
+    },
+    /// A subscriber could not be created (too many subscribers).
+    Subscriber {
+        /// The service.
+        service: String,
+        /// iceoryx2's reason.
+        reason: SubscriberCreateError,
     },
     /// A sample could not be loaned or sent.
     Send(&'static str),
@@ -143,10 +156,16 @@ pub enum IpcError {
 impl fmt::Display for IpcError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            IpcError::Node(reason) => write!(f, "creating the iceoryx2 node: {reason}"),
+            IpcError::NodeName(name) => write!(f, "{name:?} is not a valid iceoryx2 node name"),
+            IpcError::Node(reason) => write!(f, "creating the iceoryx2 node: {reason:?}"),
             IpcError::ServiceName(name) => write!(f, "{name:?} is not a valid iceoryx2 service name"),
-            IpcError::Service { service, reason } => write!(f, "opening service {service}: {reason}"),
-            IpcError::Port { service, reason } => write!(f, "creating a port on {service}: {reason}"),
+            IpcError::Service { service, reason } => write!(f, "opening service {service}: {reason:?}"),
+            IpcError::Publisher { service, reason } => {
+                write!(f, "creating a port on {service}: {reason:?}")
+            }
+            IpcError::Subscriber { service, reason } => {
+                write!(f, "creating a port on {service}: {reason:?}")
+            }
             IpcError::Send(topic) => write!(f, "sending on {topic} failed"),
             IpcError::Receive(topic) => write!(f, "receiving on {topic} failed"),
         }
@@ -181,7 +200,9 @@ impl Ports {
     ///
     /// Signal handling stays with the process ([`crate::platform::os::install_termination_handler`]).
     pub fn new(robot: &str, name: &str) -> Result<Self, IpcError> {
-        let node_name: NodeName = name.try_into().map_err(|e| IpcError::Node(format!("{e:?}")))?;
+        let node_name: NodeName = name
+            .try_into()
+            .map_err(|_| IpcError::NodeName(name.to_string()))?;
         // iceoryx2 removes dead nodes' resources when a node is created; count them first so
         // the process can say that it did.
         let mut dead = 0u64;
@@ -193,7 +214,7 @@ impl Ports {
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| IpcError::Node(format!("{e:?}")))?;
+            .map_err(IpcError::Node)?;
         // And again explicitly, should the global config have that switched off.
         let cleanup = node.try_cleanup_dead_nodes();
         Ok(Self {
@@ -239,10 +260,7 @@ impl Ports {
             .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| IpcError::Service {
-                service,
-                reason: format!("{e:?}"),
-            })
+            .map_err(|reason| IpcError::Service { service, reason })
     }
 
     /// A publisher on topic `T`.
@@ -251,9 +269,9 @@ impl Ports {
             .service::<T>()?
             .publisher_builder()
             .create()
-            .map_err(|e| IpcError::Port {
+            .map_err(|reason| IpcError::Publisher {
                 service: service_name(&self.robot, T::NAME),
-                reason: format!("{e:?}"),
+                reason,
             })?;
         Ok(Publisher {
             port,
@@ -268,9 +286,9 @@ impl Ports {
             .service::<T>()?
             .subscriber_builder()
             .create()
-            .map_err(|e| IpcError::Port {
+            .map_err(|reason| IpcError::Subscriber {
                 service: service_name(&self.robot, T::NAME),
-                reason: format!("{e:?}"),
+                reason,
             })?;
         Ok(Subscriber {
             port,

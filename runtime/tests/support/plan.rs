@@ -1,4 +1,5 @@
-//! The planner boundary of the simulator: the movement segments of a scenario's best plan.
+//! The movement segments of a scenario's best plan, to describe a run (how many movements, what
+//! the actions cleared, how long the planned path is).
 //!
 //! Uses only `methods::build(…, Method::ActionGraph, …)`, `plan(..).best_plan()` and
 //! `PlanStep::Movement { path, .. }`. Which objects the plan's actions cleared before a segment
@@ -14,7 +15,8 @@ use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
 use planner::world::World;
 
-use super::world::{to_vec2, SimWorld};
+use runtime::poses;
+use runtime::sim::scene::SimScene;
 
 /// One movement of a plan and the objects cleared before it (cumulative).
 #[derive(Debug, Clone, PartialEq)]
@@ -47,7 +49,7 @@ pub fn plan_movements(world: &World) -> Result<Vec<MovementSegment>, PlanMovemen
     )?;
     let result = graph.plan(&knowledge);
     let plan = result.best_plan().ok_or(PlanMovementsError::NoPlan)?;
-    let sim_world = SimWorld::from_world(world);
+    let scene = SimScene::from_world(world);
     let radius = world.robot.radius();
     let mut cleared: Vec<String> = Vec::new();
     let mut segments = Vec::new();
@@ -55,8 +57,8 @@ pub fn plan_movements(world: &World) -> Result<Vec<MovementSegment>, PlanMovemen
         let PlanStep::Movement { path, .. } = step else {
             continue;
         };
-        let path: Vec<Vec2> = path.iter().map(to_vec2).collect();
-        for obstacle in &sim_world.obstacles {
+        let path: Vec<Vec2> = path.iter().copied().map(poses::vec2).collect();
+        for obstacle in &scene.obstacles {
             if !cleared.contains(&obstacle.name)
                 && passes_through(&path, radius, |p| obstacle.distance_at(0.0, p))
             {

@@ -22,9 +22,10 @@ use planner::scenario::{load_scenario, ScenarioError};
 use planner::world::World;
 use serde::Deserialize;
 
+use runtime::sim::laser::RangeNoise;
+use runtime::sim::scene::{Motion, SimObstacle, SimScene};
+
 use super::closed_loop::{StaleInputKind, StaleWindow};
-use super::laser::RangeNoise;
-use super::world::{Motion, SimObstacle, SimWorld};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -89,7 +90,7 @@ pub struct SimFixture {
     /// The scenario, as the planner sees it.
     pub world: World,
     /// The simulated world: the scenario's obstacles plus the unknown ones.
-    pub sim_world: SimWorld,
+    pub scene: SimScene,
     /// Stale-input windows.
     pub stale: Vec<StaleWindow>,
     /// Range noise.
@@ -147,7 +148,7 @@ pub fn load_sim_fixture(path: &Path) -> Result<SimFixture, SimFixtureError> {
     };
     let scenario_path = path.parent().unwrap_or(Path::new(".")).join(&file.scenario);
     let world = load_scenario(&scenario_path)?;
-    let mut sim_world = SimWorld::from_world(&world);
+    let mut scene = SimScene::from_world(&world);
     for (index, obstacle) in file.obstacles.into_iter().enumerate() {
         let shape = match obstacle.shape {
             ShapeFile::Circle(radius) if radius > 0.0 && radius.is_finite() => Shape::Circle { radius },
@@ -175,7 +176,7 @@ pub fn load_sim_fixture(path: &Path) -> Result<SimFixture, SimFixtureError> {
             ));
         }
         let [vx, vy] = obstacle.velocity.unwrap_or([0.0, 0.0]);
-        sim_world.obstacles.push(SimObstacle {
+        scene.obstacles.push(SimObstacle {
             name: obstacle.id,
             shape,
             pose: Pose2::new(x, y, yaw),
@@ -219,7 +220,7 @@ pub fn load_sim_fixture(path: &Path) -> Result<SimFixture, SimFixtureError> {
     };
     Ok(SimFixture {
         world,
-        sim_world,
+        scene,
         stale,
         noise,
     })

@@ -1,29 +1,16 @@
-//! The simulated world: the scenario's walls and objects plus obstacles the planner does not
-//! know, some of which appear or move during a run; laser ray casting and clearance against it.
-//!
-//! This module is the simulator's one boundary to parry2d-f64 and to the planner's geometry
-//! types: shapes stay [`planner::geometry::Shape`], positions become [`controllers::math`]
-//! types here ([`to_vec2`]), and parry's glam vectors never leave this file.
+//! The simulated scene: what the sensors see — the scenario's walls and objects plus obstacles
+//! the planner does not know, some of which appear or move during a run; laser ray casting and
+//! clearance against it. Shapes stay [`planner::geometry::Shape`]; positions are
+//! [`controllers::math`] types ([`crate::poses`] converts).
 
 use controllers::math::{Pose2, Vec2};
 use parry2d_f64::math::{Pose as ParryPose, Vector as ParryVector};
 use parry2d_f64::query::{PointQuery, Ray, RayCast};
 use parry2d_f64::shape::{Ball, Cuboid};
-use planner::geometry::{Point, Shape};
+use planner::geometry::Shape;
 use planner::world::World;
 
-/// A planner point as a controllers vector.
-pub fn to_vec2(point: &Point) -> Vec2 {
-    Vec2::new(point.x, point.y)
-}
-
-/// A planner pose as a controllers pose.
-pub fn to_pose2(pose: &planner::geometry::Pose) -> Pose2 {
-    Pose2 {
-        position: to_vec2(&pose.position),
-        yaw: pose.yaw,
-    }
-}
+use crate::poses;
 
 /// When an obstacle exists and how it moves: present from `appears_at` (inclusive) to
 /// `vanishes_at` (exclusive), moving at `velocity` between `moving_from` and `moving_until`
@@ -121,7 +108,7 @@ impl SimObstacle {
 
 /// The map rectangle (its border is a wall) and every obstacle in it.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SimWorld {
+pub struct SimScene {
     /// Lower corner of the map, metres.
     pub map_min: Vec2,
     /// Upper corner of the map, metres.
@@ -130,7 +117,7 @@ pub struct SimWorld {
     pub obstacles: Vec<SimObstacle>,
 }
 
-impl SimWorld {
+impl SimScene {
     /// The scenario's map, walls and objects with a shape, all known and static.
     pub fn from_world(world: &World) -> Self {
         let mut obstacles = Vec::new();
@@ -139,7 +126,7 @@ impl SimWorld {
             obstacles.push(SimObstacle {
                 name: format!("wall {index}"),
                 shape,
-                pose: to_pose2(&pose),
+                pose: poses::pose2(&pose),
                 known: true,
                 motion: Motion::STATIC,
             });
@@ -149,15 +136,15 @@ impl SimWorld {
                 obstacles.push(SimObstacle {
                     name: object.id.clone(),
                     shape,
-                    pose: to_pose2(&object.pose),
+                    pose: poses::pose2(&object.pose),
                     known: true,
                     motion: Motion::STATIC,
                 });
             }
         }
         Self {
-            map_min: to_vec2(&world.map.min),
-            map_max: to_vec2(&world.map.max),
+            map_min: poses::vec2(world.map.min),
+            map_max: poses::vec2(world.map.max),
             obstacles,
         }
     }
@@ -294,8 +281,8 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    fn room_with(obstacles: Vec<SimObstacle>) -> SimWorld {
-        SimWorld {
+    fn room_with(obstacles: Vec<SimObstacle>) -> SimScene {
+        SimScene {
             map_min: Vec2::new(0.0, 0.0),
             map_max: Vec2::new(6.0, 4.0),
             obstacles,
