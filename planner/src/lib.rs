@@ -56,7 +56,9 @@ pub mod methods;
 pub mod movement;
 /// The multimodal potential field: approaching people, grid A*, action positions (chapter 4).
 pub mod mpf;
-/// An independent reference planner: true shortest paths for judging the movement graph's paths.
+/// Test rig (feature `testing`): an independent reference planner, true shortest paths for
+/// judging the movement graph's paths.
+#[cfg(any(test, feature = "testing"))]
 pub mod reference;
 /// Scenario files: strict parsing and validation into a [`world::World`].
 pub mod scenario;
@@ -64,7 +66,8 @@ pub mod scenario;
 pub mod scene;
 /// The sequential comparison methods `tamp` and `namo` (§3.5.2).
 pub mod sequential;
-/// Generated cafés for scaling benchmarks and property tests.
+/// Test rig (feature `testing`): generated cafés for scaling benchmarks and property tests.
+#[cfg(any(test, feature = "testing"))]
 pub mod synthetic;
 /// The world model: map, walls, objects, robot, task, and world states.
 pub mod world;
