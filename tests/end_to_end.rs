@@ -16,10 +16,11 @@
 
 use std::path::{Path, PathBuf};
 
-use planner::action_graph::{ActionGraphParams, PlanStep, PlanningResult};
+use planner::action_graph::ActionGraphParams;
 use planner::executability::check_plan;
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
+use planner::plan::{PlanStep, PlanningResult};
 use planner::scenario::load_scenario;
 use planner::world::World;
 
@@ -296,7 +297,7 @@ mod wdag_exp1 {
     use std::collections::{BTreeSet, VecDeque};
 
     use super::*;
-    use planner::action_graph::{collision_world, ActionGraph, NodeKind};
+    use planner::action_graph::{ActionGraph, NodeKind};
     use planner::world::{Placement, WorldState};
 
     fn world_and_knowledge() -> (World, Knowledge) {
@@ -387,8 +388,10 @@ mod wdag_exp1 {
         assert!(layer.edges.iter().any(|e| e.from == vacated || e.to == vacated));
         // The robot now stands where the chair stood; before the push it could not.
         let radius = world.robot.radius();
-        assert!(collision_world(&world, &layer.state).point_free(&place, radius));
-        assert!(!collision_world(&world, &world.initial_state()).point_free(&place, radius));
+        assert!(world.collision_world(&layer.state).point_free(&place, radius));
+        assert!(!world
+            .collision_world(&world.initial_state())
+            .point_free(&place, radius));
     }
 
     #[test]

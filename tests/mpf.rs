@@ -565,11 +565,12 @@ mod path_search {
 }
 
 mod table_4_6 {
-    use planner::action_graph::{ActionGraphParams, Plan, PlanStep};
+    use planner::action_graph::ActionGraphParams;
     use planner::executability::check_plan;
     use planner::knowledge::{Knowledge, Positions};
     use planner::methods::{self, Method};
     use planner::mpf::handover::{action_positions, ActionPositionParams};
+    use planner::plan::{Plan, PlanStep};
 
     use super::*;
 

@@ -9,8 +9,7 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use planner::action_graph::ActionGraph;
-use planner::action_graph::ActionGraphParams;
+use planner::action_graph::{ActionGraph, ActionGraphParams};
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
 use planner::scenario::load_scenario;

@@ -50,10 +50,11 @@ fn peak_bytes<T>(work: impl FnOnce() -> T) -> (T, usize) {
     (value, PEAK.load(Ordering::Relaxed).saturating_sub(base))
 }
 
-use planner::action_graph::{collision_world, ActionGraphParams, PlanStep};
+use planner::action_graph::ActionGraphParams;
 use planner::geometry::Point;
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
+use planner::plan::PlanStep;
 use planner::reference::{shortest_path, shortest_path_keeping, KeptClearance};
 use planner::scenario::load_scenario;
 use planner::synthetic::{cafe, wdag_cafe, CafeSpec};
@@ -122,7 +123,7 @@ fn path_quality(world: &World, pairs: usize, seed: u64) -> Vec<PairQuality> {
     let knowledge = Knowledge::astron();
     let params = ActionGraphParams::default();
     let margin = params.movement.clearance_margin;
-    let collision = collision_world(world, &world.initial_state());
+    let collision = world.collision_world(&world.initial_state());
     let radius = world.robot.radius();
     let mut state = seed | 1;
     let mut random = move || {

@@ -9,9 +9,10 @@
 //! [`ActionKnowledge::needs_line_of_sight`](crate::knowledge::ActionKnowledge::needs_line_of_sight)). The action's effect then changes the state. The plan
 //! must end at the goal position and in a state whose scene graph contains the goal scene.
 
-use crate::action_graph::{collision_world, line_of_sight_exceptions, Plan, PlanStep};
+use crate::action_graph::{goal_scene_holds, line_of_sight_exceptions, resolve_goal_facts};
 use crate::geometry::{ObstacleKey, Point};
 use crate::knowledge::Knowledge;
+use crate::plan::{Plan, PlanStep};
 use crate::world::{World, WorldState};
 
 /// Slack on the action distance and the goal position, metres.
@@ -109,7 +110,7 @@ pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<W
     for (step, plan_step) in plan.steps.iter().enumerate() {
         match plan_step {
             PlanStep::Movement { path, .. } => {
-                let collision = collision_world(world, &state);
+                let collision = world.collision_world(&state);
                 if path
                     .first()
                     .is_some_and(|p| (p - position).norm() > POSITION_TOLERANCE)
@@ -153,7 +154,7 @@ pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<W
                 if distance > action.reach(world, instance.target) + POSITION_TOLERANCE {
                     return Err(ExecutionFailure::TooFar { step, distance });
                 }
-                let collision = collision_world(world, &state);
+                let collision = world.collision_world(&state);
                 let ignored = line_of_sight_exceptions(&state, instance.target);
                 if action.needs_line_of_sight()
                     && !collision.line_of_sight(at, &target, |k| ignored.contains(&k))
@@ -170,8 +171,8 @@ pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<W
         }
     }
     // A goal scene that names nothing known cannot hold.
-    let scene_holds = crate::action_graph::resolve_goal_facts(world)
-        .map(|facts| facts.iter().all(|f| f.holds(world, &state)))
+    let scene_holds = resolve_goal_facts(world)
+        .map(|facts| goal_scene_holds(&facts, world, &state))
         .unwrap_or(false);
     if !scene_holds {
         return Err(ExecutionFailure::GoalMissed);

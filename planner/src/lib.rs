@@ -11,7 +11,7 @@
 //! Main types: [`world::World`] (a validated scenario), [`knowledge::Knowledge`] (what actions
 //! exist and what they need), [`movement::MovementGraph`] (places and moves from a generalized
 //! Voronoi diagram), [`action_graph::ActionGraph`] (the layers and action edges) with its
-//! [`action_graph::PlanningResult`], and [`methods::Method`] (the action graph and the
+//! [`plan::PlanningResult`], and [`methods::Method`] (the action graph and the
 //! comparison methods of Table 2.8).
 //!
 //! ```
@@ -56,6 +56,8 @@ pub mod methods;
 pub mod movement;
 /// The multimodal potential field: approaching people, grid A*, action positions (chapter 4).
 pub mod mpf;
+/// Plans, strategies, the best-strategy rule and string pulling.
+pub mod plan;
 /// Test rig (feature `testing`): an independent reference planner, true shortest paths for
 /// judging the movement graph's paths.
 #[cfg(any(test, feature = "testing"))]

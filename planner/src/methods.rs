@@ -11,12 +11,10 @@
 //!   already gone; the actions that would remove them are missing, so its plans are cheap and,
 //!   where they pass a removed object, not executable.
 
-use crate::action_graph::{
-    best_strategy, shorten_plan, ActionGraph, ActionGraphBuildError, ActionGraphParams, Plan, PlanStep,
-    PlanningResult,
-};
+use crate::action_graph::{ActionGraph, ActionGraphBuildError, ActionGraphParams};
 use crate::geometry::{Obstacle, ObstacleKey, Point};
-use crate::knowledge::{ActionInstance, Knowledge};
+use crate::knowledge::{ActionInstance, Change, Knowledge};
+use crate::plan::{best_strategy, shorten_plan, Plan, PlanStep, PlanningResult, Strategy};
 use crate::world::{ObjectIndex, World};
 
 /// A planning method.
@@ -216,7 +214,7 @@ impl MethodGraph {
             let plan = found
                 .as_ref()
                 .map(|plan| shorten_plan(&self.model, knowledge, plan, self.graph.clearance_margin));
-            let strategy = crate::action_graph::Strategy {
+            let strategy = Strategy {
                 layer: 0,
                 changes: plan
                     .as_ref()
@@ -314,7 +312,7 @@ impl MethodGraph {
 }
 
 /// The changes a plan's actions make, in order, replayed from the world's initial state.
-pub fn plan_changes(world: &World, knowledge: &Knowledge, plan: &Plan) -> Vec<crate::action_graph::Change> {
+pub fn plan_changes(world: &World, knowledge: &Knowledge, plan: &Plan) -> Vec<Change> {
     let mut state = world.initial_state();
     let mut changes = Vec::new();
     for step in &plan.steps {

@@ -15,12 +15,13 @@
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use crate::action_graph::{
-    collision_world, connect_new_nodes, layer_shortest_path, pull_string, push_node, resolve_goal_facts,
-    ActionGraphBuildError, ActionPositionFinder, GoalCondition, Layer, NodeKind, Plan, PlanStep,
+    goal_scene_holds, movement_route, resolve_goal_facts, ActionGraphBuildError, ActionPositionFinder,
+    GoalCondition,
 };
 use crate::geometry::{CollisionWorld, Obstacle, ObstacleKey, Point};
 use crate::knowledge::{ActionInstance, EffectOp, Knowledge};
 use crate::movement::{MovementGraph, MovementParams};
+use crate::plan::{pull_string, Plan, PlanStep};
 use crate::world::{ObjectIndex, Placement, World, WorldState};
 
 /// Most actions `tamp` tries in one sequence.
@@ -54,7 +55,7 @@ impl<'a> Motion<'a> {
         state: &WorldState,
     ) -> Result<&(MovementGraph, CollisionWorld), ActionGraphBuildError> {
         if !self.graphs.contains_key(state) {
-            let collision = collision_world(self.world, state);
+            let collision = self.world.collision_world(state);
             let graph = MovementGraph::build(&collision, self.radius, &self.params)?;
             self.graphs.insert(state.clone(), (graph, collision));
         }
@@ -78,29 +79,12 @@ impl<'a> Motion<'a> {
         let radius = self.radius;
         let clearance = self.params.clearance_margin.max(0.0);
         let (graph, collision) = self.graph(state)?;
-        let mut layer = Layer {
-            state: state.clone(),
-            changes: Vec::new(),
-            kinds: vec![NodeKind::Movement; graph.nodes.len()],
-            nodes: graph.nodes.clone(),
-            edges: graph.edges.clone(),
-            exits: Vec::new(),
-            goal: None,
-            goals: Vec::new(),
-            parent: None,
-            satisfies_goal: true,
-        };
-        let first_new = layer.nodes.len();
-        let source = push_node(&mut layer, from, NodeKind::Start);
-        let target = push_node(&mut layer, to, NodeKind::Goal);
         let result = if (to - from).norm() < 1e-9 {
             Some((0.0, vec![from]))
         } else if collision.segment_free(&from, &to, radius) {
             Some(((to - from).norm(), vec![from, to]))
         } else {
-            connect_new_nodes(collision, &mut layer, first_new, radius, None);
-            layer_shortest_path(&layer, source, target).map(|nodes| {
-                let points: Vec<Point> = nodes.iter().map(|&n| layer.nodes[n]).collect();
+            movement_route(graph, collision, radius, from, to).map(|points| {
                 let points = pull_string(collision, radius, clearance, &points);
                 (points.windows(2).map(|s| (s[1] - s[0]).norm()).sum(), points)
             })
@@ -190,10 +174,6 @@ impl Progress {
     }
 }
 
-fn goal_holds(world: &World, facts: &[GoalCondition], state: &WorldState) -> bool {
-    facts.iter().all(|f| f.holds(world, state))
-}
-
 /// Finishes a plan at the goal position (if the task has one) when the goal scene holds.
 fn finish(
     motion: &mut Motion<'_>,
@@ -201,7 +181,7 @@ fn finish(
     facts: &[GoalCondition],
     mut progress: Progress,
 ) -> Result<Option<Plan>, ActionGraphBuildError> {
-    if !goal_holds(world, facts, &progress.state) {
+    if !goal_scene_holds(facts, world, &progress.state) {
         return Ok(None);
     }
     if let Some(goal) = world.task.goal {
@@ -285,7 +265,7 @@ fn symbolic_sequence(
     let mut seen = BTreeSet::from([initial.clone()]);
     let mut queue = VecDeque::from([(initial, Vec::new())]);
     while let Some((state, sequence)) = queue.pop_front() {
-        if goal_holds(world, facts, &state) {
+        if goal_scene_holds(facts, world, &state) {
             return Some(sequence);
         }
         if seen.len() > cap {
@@ -357,7 +337,7 @@ pub fn namo(
         }
         progress.act(knowledge, &instance);
     }
-    if !goal_holds(world, &facts, &progress.state) {
+    if !goal_scene_holds(&facts, world, &progress.state) {
         return Ok(None);
     }
     if let Some(goal) = world.task.goal {

@@ -192,7 +192,6 @@ pub fn wdag_cafe(movable: usize, seed: u64) -> World {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::action_graph::collision_world;
 
     #[test]
     fn generated_cafe_has_requested_tables_and_free_start_and_goal() {
@@ -206,7 +205,7 @@ mod tests {
                 world.objects.iter().filter(|o| o.label == "table").count(),
                 tables
             );
-            let collision = collision_world(&world, &world.initial_state());
+            let collision = world.collision_world(&world.initial_state());
             let radius = world.robot.radius();
             assert!(collision.point_free(&world.robot.pose.position, radius));
             assert!(collision.point_free(&world.task.goal.unwrap(), radius));

@@ -28,9 +28,9 @@ use controllers::safety::{InputFreshness, SafetyStop, SafetyStopParams, StopReas
 use controllers::scan::LaserScan;
 use controllers::time::Stamp;
 use perception_bridge::wire::{outcome, Header, HriRequest, HriResult, WireName};
-use planner::action_graph::{collision_world, PlanStep, PlanningResult};
 use planner::geometry::Point;
 use planner::knowledge::Knowledge;
+use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 
 use crate::sim::world::SimWorld;
@@ -681,7 +681,7 @@ impl Executor {
             .map(|candidate| (candidate.cost, candidate.steps.as_slice()))
             .collect();
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let collisions = collision_world(&plan.world, &plan.world.initial_state());
+        let collisions = plan.world.collision_world(&plan.world.initial_state());
         let radius = plan.world.robot.radius();
         let here = Point::new(pose.position.x, pose.position.y);
         for (_, steps) in candidates {

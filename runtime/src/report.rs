@@ -3,10 +3,10 @@
 
 use std::fmt::Write as _;
 
-use planner::action_graph::{PlanStep, PlanningResult};
 use planner::executability::ExecutionFailure;
 use planner::geometry::Point;
 use planner::knowledge::Knowledge;
+use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 use serde::Serialize;
 

@@ -4,9 +4,10 @@
 
 use std::fmt::Write as _;
 
-use planner::action_graph::{ActionGraph, NodeKind, PlanStep, PlanningResult};
+use planner::action_graph::{ActionGraph, NodeKind};
 use planner::geometry::{Point, Shape};
 use planner::knowledge::Knowledge;
+use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 
 /// Pixels per metre.

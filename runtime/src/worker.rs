@@ -19,10 +19,11 @@ use std::time::Instant;
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
 use perception_bridge::convert::world_with_objects;
 use perception_bridge::wire::{ObjectsFrame, WireName};
-use planner::action_graph::{ActionGraphParams, PlanningResult};
+use planner::action_graph::ActionGraphParams;
 use planner::geometry::Pose;
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
+use planner::plan::PlanningResult;
 use planner::world::World;
 
 /// Why a plan is wanted.
@@ -311,7 +312,7 @@ mod tests {
             .steps
             .iter()
             .filter_map(|step| match step {
-                planner::action_graph::PlanStep::Action { instance, .. } => {
+                planner::plan::PlanStep::Action { instance, .. } => {
                     Some(knowledge.actions[instance.action].label.clone())
                 }
                 _ => None,
@@ -322,7 +323,7 @@ mod tests {
         let fallback = plan(&world, &knowledge, &first).result.unwrap();
         let plan = fallback.best_plan().expect("exp2 has a second strategy");
         assert!(plan.steps.iter().all(|step| match step {
-            planner::action_graph::PlanStep::Action { instance, .. } =>
+            planner::plan::PlanStep::Action { instance, .. } =>
                 knowledge.actions[instance.action].label != used[0],
             _ => true,
         }));

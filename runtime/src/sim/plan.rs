@@ -9,9 +9,10 @@
 //! only makes the run harder.
 
 use controllers::math::Vec2;
-use planner::action_graph::{ActionGraphBuildError, ActionGraphParams, PlanStep};
+use planner::action_graph::{ActionGraphBuildError, ActionGraphParams};
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
+use planner::plan::PlanStep;
 use planner::world::World;
 
 use super::world::{to_vec2, SimWorld};

@@ -1,0 +1,215 @@
+//! Building and planning on small corridors and rooms: layers, strategies, goal scenes.
+
+use std::path::Path;
+
+use super::*;
+use crate::executability::check_plan;
+use crate::geometry::Point;
+use crate::knowledge::Knowledge;
+use crate::plan::{PlanStep, PlanningResult, Strategy};
+use crate::scenario::parse_scenario;
+use crate::world::World;
+
+/// A 6 × 3 m room split at x = 2 (and, with `second`, at x = 4) by walls with a 0.8 m gap
+/// at y = 1.5, each gap blocked by a chair; the robot starts left, the goal is right.
+fn corridor(subsystems: &str, extra_robot: &str, second: bool, seated: bool) -> World {
+    let second_wall = if second {
+        r#", { "from": [4.0, 0.0], "to": [4.0, 1.1] }, { "from": [4.0, 1.9], "to": [4.0, 3.0] }"#
+    } else {
+        ""
+    };
+    let second_chair = if second {
+        r#", { "id": "chair2", "label": "chair", "pose": [4.0, 1.5, 0.0], "shape": { "rect": [0.45, 0.45] } }"#
+    } else {
+        ""
+    };
+    let person = if seated {
+        r#", { "id": "person1", "label": "person", "pose": [2.0, 1.5, 0.0], "shape": { "circle": 0.2 }, "seated_on": "chair1" }"#
+    } else {
+        ""
+    };
+    let text = format!(
+        r#"{{ "name": "corridor", "map": {{ "min": [0.0, 0.0], "max": [6.0, 3.0] }},
+  "walls": [ {{ "from": [2.0, 0.0], "to": [2.0, 1.1] }}, {{ "from": [2.0, 1.9], "to": [2.0, 3.0] }}{second_wall} ],
+  "objects": [ {{ "id": "chair1", "label": "chair", "pose": [2.0, 1.5, 0.0], "shape": {{ "rect": [0.45, 0.45] }} }}{second_chair}{person} ],
+  "robot": {{ "footprint": {{ "circle": 0.2 }}, "subsystems": [{subsystems}], "pose": [0.6, 1.5, 0.0]{extra_robot} }},
+  "task": {{ "goal": [5.4, 1.5] }} }}"#
+    );
+    parse_scenario(&text, Path::new("corridor.json")).unwrap()
+}
+
+fn plan(world: &World, knowledge: &Knowledge) -> (ActionGraph, PlanningResult) {
+    let graph = ActionGraph::build(world, knowledge, &ActionGraphParams::default()).unwrap();
+    let result = graph.plan();
+    (graph, result)
+}
+
+#[test]
+fn chair_in_the_only_gap_needs_manipulation() {
+    let world = corridor(r#""mobile_base", "manipulator""#, "", false, false);
+    let knowledge = Knowledge::astron();
+    let (graph, result) = plan(&world, &knowledge);
+    assert_eq!(graph.layers.len(), 2);
+    assert_eq!(result.strategies[0].cost, None, "the chair blocks the gap");
+    let cost = result.strategies[1].cost.expect("moving the chair opens the gap");
+    assert_eq!(result.best, Some(1));
+    let plan = result.best_plan().unwrap();
+    let labels: Vec<&str> = plan
+        .steps
+        .iter()
+        .map(|s| match s {
+            PlanStep::Movement { .. } => "movement",
+            PlanStep::Action { instance, .. } => knowledge.actions[instance.action].label.as_str(),
+        })
+        .collect();
+    assert_eq!(labels, ["movement", "manipulation", "movement"]);
+    let PlanStep::Action {
+        at,
+        cost: action_cost,
+        ..
+    } = plan.steps[1]
+    else {
+        unreachable!()
+    };
+    assert!(
+        ((at - Point::new(2.0, 1.5)).norm() - 1.0).abs() < 1e-9,
+        "eq. 2.3: d_m = 1.0 m from the chair"
+    );
+    assert_eq!(action_cost, 0.3);
+    assert!((plan.cost - cost).abs() < 1e-9);
+    assert!(
+        cost >= (5.4 - 0.6) + 0.3 - 1e-9,
+        "no plan is shorter than the straight line plus the action"
+    );
+    assert!(check_plan(&world, &knowledge, plan).is_ok());
+}
+
+#[test]
+fn seated_person_makes_chair_afford_nothing() {
+    let world = corridor(r#""mobile_base", "speaker", "manipulator""#, "", false, true);
+    let (graph, result) = plan(&world, &Knowledge::astron());
+    assert_eq!(
+        graph.layers.len(),
+        1,
+        "neither the seated person nor the occupied chair affords an action"
+    );
+    assert_eq!(result.best, None);
+}
+
+#[test]
+fn robot_actions_list_disables_afforded_action() {
+    let world = corridor(
+        r#""mobile_base", "manipulator""#,
+        r#", "actions": ["movement"]"#,
+        false,
+        false,
+    );
+    let (graph, _) = plan(&world, &Knowledge::astron());
+    assert_eq!(graph.layers.len(), 1);
+}
+
+#[test]
+fn holding_something_disables_manipulation() {
+    let mut world = corridor(r#""mobile_base", "manipulator""#, "", false, false);
+    world.robot.holding = Some(0);
+    let (graph, _) = plan(&world, &Knowledge::astron());
+    assert_eq!(graph.layers.len(), 1);
+}
+
+#[test]
+fn two_changes_in_series_merge_equal_states() {
+    let world = corridor(r#""mobile_base", "manipulator""#, "", true, false);
+    let mut knowledge = Knowledge::astron();
+    let (graph, result) = plan(&world, &knowledge);
+    assert_eq!(graph.layers.len(), 3, "one change at most: prior, chair1, chair2");
+    assert_eq!(result.best, None);
+
+    knowledge.max_changes = Some(2);
+    let (graph, result) = plan(&world, &knowledge);
+    // {}, {chair1}, {chair2}, {chair1, chair2}: the last reached in both orders, one layer.
+    assert_eq!(graph.layers.len(), 4);
+    let both: Vec<&Strategy> = result
+        .strategies
+        .iter()
+        .filter(|s| s.changes.len() == 2)
+        .collect();
+    assert_eq!(both.len(), 1);
+    assert!(both[0].cost.is_some());
+    assert_eq!(result.strategies.iter().filter(|s| s.cost.is_some()).count(), 1);
+    let best = &result.strategies[result.best.unwrap()];
+    assert_eq!(
+        best.changes.iter().map(|c| c.object).collect::<Vec<_>>(),
+        [0, 1],
+        "chair1 first, then chair2"
+    );
+    assert!(check_plan(&world, &knowledge, best.plan.as_ref().unwrap()).is_ok());
+}
+
+#[test]
+fn state_cap_gives_clear_error_not_hang() {
+    let world = crate::synthetic::wdag_cafe(12, 1);
+    let params = ActionGraphParams {
+        max_states: 80,
+        ..ActionGraphParams::default()
+    };
+    let error = ActionGraph::build(&world, &Knowledge::wdag(), &params).unwrap_err();
+    assert_eq!(error, ActionGraphBuildError::TooManyStates { cap: 80 });
+    assert!(error.to_string().contains("--max-states"), "{error}");
+    // The lazy search reaches the goal well inside the same cap.
+    let (graph, result) = ActionGraph::plan_lazy(&world, &Knowledge::wdag(), &params).unwrap();
+    assert!(graph.layers.len() <= 80);
+    assert!(result.best.is_some());
+}
+
+#[test]
+fn goal_scene_with_unknown_relation_or_name_fails() {
+    let mut world = corridor(r#""mobile_base", "manipulator""#, "", false, false);
+    world.task.goal_scene = vec![crate::world::GoalFact {
+        subject: "chair1".to_owned(),
+        relation: "under".to_owned(),
+        object: "table".to_owned(),
+    }];
+    let error = ActionGraph::build(&world, &Knowledge::wdag(), &ActionGraphParams::default()).unwrap_err();
+    assert_eq!(
+        error,
+        ActionGraphBuildError::UnknownGoalRelation {
+            index: 0,
+            relation: "under".to_owned()
+        }
+    );
+    world.task.goal_scene[0].relation = "in".to_owned();
+    world.task.goal_scene[0].object = "sofa".to_owned();
+    let error = ActionGraph::build(&world, &Knowledge::wdag(), &ActionGraphParams::default()).unwrap_err();
+    assert_eq!(
+        error,
+        ActionGraphBuildError::UnknownGoalName {
+            index: 0,
+            name: "sofa".to_owned()
+        }
+    );
+}
+
+#[test]
+fn goal_scene_alone_ends_where_the_action_made_it_true() {
+    // Push the chair under a table: the goal is the scene, not a place.
+    let text = r#"{ "name": "tuck", "map": { "min": [0.0, 0.0], "max": [5.0, 4.0] },
+  "objects": [ { "id": "table1", "label": "table", "pose": [2.5, 2.0, 0.0], "shape": { "rect": [0.8, 0.8] } },
+               { "id": "chair1", "label": "chair", "pose": [2.5, 1.4, 0.0], "shape": { "rect": [0.45, 0.45] } } ],
+  "robot": { "footprint": { "circle": 0.2 }, "subsystems": ["mobile_base", "manipulator"], "pose": [0.6, 0.6, 0.0] },
+  "task": { "goal_scene": [["chair1", "in", "table1"]] } }"#;
+    let world = parse_scenario(text, Path::new("tuck.json")).unwrap();
+    let knowledge = Knowledge::wdag();
+    let graph = ActionGraph::build(&world, &knowledge, &ActionGraphParams::default()).unwrap();
+    let result = graph.plan();
+    assert_eq!(
+        result.strategies.len(),
+        1,
+        "only the state with the chair tucked is a goal"
+    );
+    let plan = result.best_plan().unwrap();
+    let last = plan.steps.last().unwrap();
+    assert!(
+        matches!(last, PlanStep::Action { instance, .. } if knowledge.actions[instance.action].label == "push")
+    );
+    assert!(check_plan(&world, &knowledge, plan).is_ok());
+}
