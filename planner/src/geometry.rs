@@ -1,12 +1,16 @@
 //! Planar geometry: the math aliases the rest of the crate uses, object shapes, and the collision
 //! world that answers clearance queries for a circular robot footprint.
 //!
-//! This module is the one boundary to parry2d-f64 (glam vectors) and spade (its own point type);
-//! everything else in the crate speaks nalgebra through [`Point`] and [`Vector`].
+//! This module is the workspace's one boundary to parry2d-f64 (glam vectors): the planner's
+//! clearance, segment and line-of-sight queries, and the simulator's distance and ray queries
+//! ([`Shape::distance_at`], [`Shape::cast_ray_at`]) all go through it. Everything else speaks
+//! nalgebra through [`Point`] and [`Vector`]. Outline sampling ([`Shape::sample_outline`],
+//! [`sample_segment`], [`sample_border`]) gives the points the movement graph's Voronoi diagram
+//! and the follower's known obstacles are made from.
 
 use parry2d_f64::math::{Pose as ParryPose, Vector as ParryVector};
 use parry2d_f64::query;
-use parry2d_f64::query::PointQuery;
+use parry2d_f64::query::{PointQuery, Ray, RayCast};
 use parry2d_f64::shape::{Ball, Cuboid, Segment};
 
 /// A point in the map frame, metres.
@@ -59,8 +63,60 @@ impl Shape {
         }
     }
 
+    /// Distance from `point` to the outline of the shape placed at `pose`; 0 inside.
+    ///
+    /// ```
+    /// use planner::geometry::{Point, Pose, Shape};
+    /// let table = Shape::Rect { length: 1.0, width: 0.5 };
+    /// assert_eq!(table.distance_at(&Pose::new(0.0, 0.0, 0.0), &Point::new(0.1, 0.1)), 0.0);
+    /// ```
+    pub fn distance_at(&self, pose: &Pose, point: &Point) -> f64 {
+        let pose = parry_pose(pose);
+        let point = ParryVector::new(point.x, point.y);
+        match *self {
+            Shape::Circle { radius } => Ball::new(radius).distance_to_point(&pose, point, true),
+            Shape::Rect { length, width } => {
+                Cuboid::new(ParryVector::new(0.5 * length, 0.5 * width)).distance_to_point(&pose, point, true)
+            }
+        }
+    }
+
+    /// Distance along the ray from `origin` in the unit `direction` to the outline of the shape
+    /// placed at `pose`, up to `max_range`: `None` when the ray misses within that range, 0 when
+    /// `origin` is inside the shape.
+    ///
+    /// ```
+    /// use planner::geometry::{Point, Pose, Shape, Vector};
+    /// let post = Shape::Circle { radius: 0.5 };
+    /// let pose = Pose::new(3.0, 0.0, 0.0);
+    /// let hit = post.cast_ray_at(&pose, &Point::new(0.0, 0.0), &Vector::new(1.0, 0.0), 10.0);
+    /// assert_eq!(hit, Some(2.5));
+    /// ```
+    pub fn cast_ray_at(
+        &self,
+        pose: &Pose,
+        origin: &Point,
+        direction: &Vector,
+        max_range: f64,
+    ) -> Option<f64> {
+        let pose = parry_pose(pose);
+        let ray = Ray::new(
+            ParryVector::new(origin.x, origin.y),
+            ParryVector::new(direction.x, direction.y),
+        );
+        match *self {
+            Shape::Circle { radius } => Ball::new(radius).cast_ray(&pose, &ray, max_range, true),
+            Shape::Rect { length, width } => Cuboid::new(ParryVector::new(0.5 * length, 0.5 * width))
+                .cast_ray(&pose, &ray, max_range, true),
+        }
+    }
+
     /// Points on the outline of the shape placed at `pose`, no further apart than `spacing`.
     /// Corners of rectangles are always included, so the sampled outline never cuts a corner.
+    ///
+    /// A circle gives `max(8, ⌈τ·r / spacing⌉)` points from angle 0 counter-clockwise; a
+    /// rectangle its corners (+x, +y), (−x, +y), (−x, −y), (+x, −y) in the object's frame, each
+    /// edge sampled from its start by [`sample_segment`] without its end.
     pub fn sample_outline(&self, pose: &Pose, spacing: f64, out: &mut Vec<Point>) {
         match *self {
             Shape::Circle { radius } => {
@@ -104,6 +160,16 @@ pub fn sample_segment(from: Point, to: Point, spacing: f64, include_end: bool, o
     }
 }
 
+/// Points on the border of the map rectangle `map`, no further apart than `spacing`: its
+/// corners `min`, (max.x, min.y), `max`, (min.x, max.y) in that order, each side sampled from
+/// its start by [`sample_segment`] without its end.
+pub fn sample_border(map: &Aabb, spacing: f64, out: &mut Vec<Point>) {
+    let corners = map.corners();
+    for side in 0..4 {
+        sample_segment(corners[side], corners[(side + 1) % 4], spacing, false, out);
+    }
+}
+
 /// Axis-aligned bounding box.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aabb {
@@ -130,6 +196,16 @@ impl Aabb {
             min: pose.position - half,
             max: pose.position + half,
         }
+    }
+
+    /// The corners counter-clockwise from `min`: `min`, (max.x, min.y), `max`, (min.x, max.y).
+    pub fn corners(&self) -> [Point; 4] {
+        [
+            self.min,
+            Point::new(self.max.x, self.min.y),
+            self.max,
+            Point::new(self.min.x, self.max.y),
+        ]
     }
 
     /// The box around a segment.
@@ -196,22 +272,12 @@ impl Obstacle {
     }
 
     fn parry_pose(&self) -> ParryPose {
-        ParryPose::new(
-            ParryVector::new(self.pose.position.x, self.pose.position.y),
-            self.pose.yaw,
-        )
+        parry_pose(&self.pose)
     }
 
     /// Distance from `point` to the obstacle's outline; 0 inside it.
     pub fn distance_to_point(&self, point: &Point) -> f64 {
-        let pose = self.parry_pose();
-        let point = ParryVector::new(point.x, point.y);
-        match self.shape {
-            Shape::Circle { radius } => Ball::new(radius).distance_to_point(&pose, point, true),
-            Shape::Rect { length, width } => {
-                Cuboid::new(ParryVector::new(0.5 * length, 0.5 * width)).distance_to_point(&pose, point, true)
-            }
-        }
+        self.shape.distance_at(&self.pose, point)
     }
 
     /// Distance between the outlines of two obstacles; 0 when they touch or overlap.
@@ -251,6 +317,11 @@ impl Obstacle {
         // fallback keeps the answer conservative should that ever change.
         result.map(|d| d.distance).unwrap_or(0.0)
     }
+}
+
+/// A pose in parry's terms.
+fn parry_pose(pose: &Pose) -> ParryPose {
+    ParryPose::new(ParryVector::new(pose.position.x, pose.position.y), pose.yaw)
 }
 
 /// The static obstacles of one world state plus the map rectangle, answering clearance queries.
@@ -371,6 +442,115 @@ mod tests {
         // Passing 0.25 m from the box: a 0.2 m disc fits, a 0.3 m one does not.
         assert!(world.segment_free(&Point::new(0.5, 2.75), &Point::new(3.5, 2.75), 0.2));
         assert!(!world.segment_free(&Point::new(0.5, 2.75), &Point::new(3.5, 2.75), 0.3));
+    }
+
+    #[test]
+    fn ray_into_circle_hits_its_near_side() {
+        let post = Shape::Circle { radius: 0.5 };
+        let pose = Pose::new(3.0, 1.0, 0.4);
+        let origin = Point::new(0.0, 1.0);
+        assert_eq!(
+            post.cast_ray_at(&pose, &origin, &Vector::new(1.0, 0.0), 10.0),
+            Some(2.5)
+        );
+        assert_eq!(
+            post.cast_ray_at(&pose, &origin, &Vector::new(1.0, 0.0), 2.0),
+            None,
+            "beyond range"
+        );
+        assert_eq!(
+            post.cast_ray_at(&pose, &origin, &Vector::new(0.0, 1.0), 10.0),
+            None,
+            "misses"
+        );
+        let inside = Point::new(3.1, 1.0);
+        assert_eq!(
+            post.cast_ray_at(&pose, &inside, &Vector::new(1.0, 0.0), 10.0),
+            Some(0.0)
+        );
+    }
+
+    #[test]
+    fn ray_into_rotated_rect_hits_its_corner_side() {
+        // A 1 × 1 box turned 45°: its corner points at the origin, √½ from its centre.
+        let rect = Shape::Rect {
+            length: 1.0,
+            width: 1.0,
+        };
+        let pose = Pose::new(2.0, 0.0, std::f64::consts::FRAC_PI_4);
+        let hit = rect
+            .cast_ray_at(&pose, &Point::new(0.0, 0.0), &Vector::new(1.0, 0.0), 10.0)
+            .unwrap();
+        assert!(
+            (hit - (2.0 - std::f64::consts::FRAC_1_SQRT_2)).abs() < 1e-12,
+            "{hit}"
+        );
+    }
+
+    #[test]
+    fn distance_is_zero_inside_and_to_the_outline_outside() {
+        let rect = Shape::Rect {
+            length: 1.2,
+            width: 0.8,
+        };
+        let pose = Pose::new(1.0, 2.0, 0.0);
+        assert_eq!(rect.distance_at(&pose, &Point::new(1.3, 2.1)), 0.0);
+        assert!((rect.distance_at(&pose, &Point::new(2.0, 2.0)) - 0.4).abs() < 1e-12);
+        let disc = Shape::Circle { radius: 0.25 };
+        assert!((disc.distance_at(&pose, &Point::new(1.0, 3.0)) - 0.75).abs() < 1e-12);
+        let obstacle = Obstacle::new(ObstacleKey::Object(0), rect, pose);
+        let point = Point::new(0.1, 2.9);
+        assert_eq!(
+            obstacle.distance_to_point(&point),
+            rect.distance_at(&pose, &point)
+        );
+    }
+
+    #[test]
+    fn outline_point_counts_follow_the_spacing_rule() {
+        let mut points = Vec::new();
+        // τ · 0.5 / 0.1 = 31.4… → 32 points; a small circle still has 8.
+        Shape::Circle { radius: 0.5 }.sample_outline(&Pose::new(0.0, 0.0, 0.0), 0.1, &mut points);
+        assert_eq!(points.len(), 32);
+        assert_eq!(points[0], Point::new(0.5, 0.0), "from angle 0");
+        points.clear();
+        Shape::Circle { radius: 0.01 }.sample_outline(&Pose::new(0.0, 0.0, 0.0), 0.1, &mut points);
+        assert_eq!(points.len(), 8);
+        points.clear();
+        // Edges 1.0 and 0.45 at 0.1 m: 10 + 5 + 10 + 5 points, first the (+x, +y) corner.
+        let rect = Shape::Rect {
+            length: 1.0,
+            width: 0.45,
+        };
+        rect.sample_outline(&Pose::new(2.0, 1.0, 0.0), 0.1, &mut points);
+        assert_eq!(points.len(), 30);
+        assert_eq!(points[0], Point::new(2.5, 1.225));
+        assert_eq!(points[10], Point::new(1.5, 1.225));
+        points.clear();
+        let map = Aabb {
+            min: Point::new(0.0, 0.0),
+            max: Point::new(2.0, 1.0),
+        };
+        sample_border(&map, 0.5, &mut points);
+        assert_eq!(points.len(), 4 + 2 + 4 + 2);
+        assert_eq!(
+            [points[0], points[4], points[6], points[10]],
+            map.corners(),
+            "corners min, (max.x, min.y), max, (min.x, max.y)"
+        );
+        points.clear();
+        sample_segment(
+            Point::new(0.0, 0.0),
+            Point::new(0.0, 0.0),
+            0.1,
+            false,
+            &mut points,
+        );
+        assert_eq!(
+            points,
+            [Point::new(0.0, 0.0)],
+            "a zero-length segment is its start"
+        );
     }
 
     #[test]

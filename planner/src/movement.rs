@@ -305,8 +305,7 @@ impl MovementGraph {
 fn sample_world(world: &CollisionWorld, spacing: f64) -> Vec<Sample> {
     let mut points = Vec::new();
     let mut samples = Vec::new();
-    let (min, max) = (world.map.min, world.map.max);
-    let corners = [min, Point::new(max.x, min.y), max, Point::new(min.x, max.y)];
+    let corners = world.map.corners();
     for (side, from) in corners.iter().enumerate() {
         sample_segment(*from, corners[(side + 1) % 4], spacing, false, &mut points);
         samples.extend(points.drain(..).map(|p| Sample {

@@ -3,7 +3,7 @@
 
 use std::collections::BTreeSet;
 
-use crate::geometry::{Aabb, CollisionWorld, Obstacle, ObstacleKey, Point, Pose, Shape};
+use crate::geometry::{sample_border, Aabb, CollisionWorld, Obstacle, ObstacleKey, Point, Pose, Shape};
 
 /// Default wall thickness when a scenario wall does not give one, metres.
 pub const DEFAULT_WALL_THICKNESS: f64 = 0.1;
@@ -398,6 +398,40 @@ impl World {
         CollisionWorld::new(self.map, self.obstacles(state, |_| false))
     }
 
+    /// Points on every outline of the world in `state`, no further apart than `spacing`
+    /// (at least 1 mm): the map border ([`sample_border`]), then the walls as rectangles, then
+    /// the objects with a shape that stand somewhere in `state`, in file order, each by
+    /// [`Shape::sample_outline`]. The map as a follower's known obstacles.
+    pub fn outline_points(&self, state: &WorldState, spacing: f64) -> Vec<Point> {
+        let objects = self.objects.iter().enumerate().filter_map(|(i, object)| {
+            let shape = object.shape?;
+            Some((shape, self.placed_pose(i, state)?))
+        });
+        self.outline_points_of(objects, spacing)
+    }
+
+    /// [`World::outline_points`] for every object with a shape at its scenario pose, whatever
+    /// the state (a held or removed object included): the outline the runtime's executor gives
+    /// the follower today.
+    pub fn scenario_outline_points(&self, spacing: f64) -> Vec<Point> {
+        let objects = self
+            .objects
+            .iter()
+            .filter_map(|object| Some((object.shape?, object.pose)));
+        self.outline_points_of(objects, spacing)
+    }
+
+    fn outline_points_of(&self, objects: impl Iterator<Item = (Shape, Pose)>, spacing: f64) -> Vec<Point> {
+        let spacing = spacing.max(1e-3);
+        let mut points = Vec::new();
+        sample_border(&self.map, spacing, &mut points);
+        let walls = self.walls.iter().map(Wall::as_rect);
+        for (shape, pose) in walls.chain(objects) {
+            shape.sample_outline(&pose, spacing, &mut points);
+        }
+        points
+    }
+
     /// Name of the obstacle behind a key, for messages.
     pub fn obstacle_name(&self, key: ObstacleKey) -> String {
         match key {
@@ -405,5 +439,61 @@ impl World {
             ObstacleKey::Wall(i) => format!("wall {i}"),
             ObstacleKey::Object(i) => self.objects[i].id.clone(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::geometry::sample_border;
+    use crate::scenario::parse_scenario;
+
+    fn room_with_wall_and_chair() -> World {
+        let text = r#"{ "name": "outline", "map": { "min": [0.0, 0.0], "max": [2.0, 1.0] },
+  "walls": [ { "from": [0.5, 0.0], "to": [0.5, 0.4] } ],
+  "objects": [ { "id": "chair1", "label": "chair", "pose": [1.0, 0.6, 0.3], "shape": { "rect": [0.45, 0.45] } } ],
+  "robot": { "footprint": { "circle": 0.1 }, "subsystems": ["mobile_base"], "pose": [1.6, 0.3, 0.0] },
+  "task": { "goal": [1.8, 0.8] } }"#;
+        parse_scenario(text, Path::new("outline.json")).unwrap()
+    }
+
+    #[test]
+    fn outline_is_border_then_walls_then_placed_objects() {
+        let world = room_with_wall_and_chair();
+        let spacing = 0.1;
+        let mut expected = Vec::new();
+        sample_border(&world.map, spacing, &mut expected);
+        let border = expected.len();
+        assert_eq!(border, 20 + 10 + 20 + 10);
+        let (wall_shape, wall_pose) = world.walls[0].as_rect();
+        wall_shape.sample_outline(&wall_pose, spacing, &mut expected);
+        let without_chair = expected.len();
+        let chair = &world.objects[0];
+        chair
+            .shape
+            .unwrap()
+            .sample_outline(&chair.pose, spacing, &mut expected);
+        assert_eq!(
+            expected.len() - without_chair,
+            4 * 5,
+            "0.45 m edges at 0.1 m: 5 points each"
+        );
+
+        let state = world.initial_state();
+        assert_eq!(world.outline_points(&state, spacing), expected);
+        assert_eq!(world.scenario_outline_points(spacing), expected);
+
+        let mut removed = state.clone();
+        removed.placements[0] = Placement::Removed;
+        assert_eq!(world.outline_points(&removed, spacing), expected[..without_chair]);
+        // Today's behaviour keeps the scenario's objects whatever the state.
+        assert_eq!(world.scenario_outline_points(spacing).len(), expected.len());
+        // The spacing is at least 1 mm.
+        assert_eq!(
+            world.outline_points(&state, 0.0),
+            world.outline_points(&state, 1e-3)
+        );
     }
 }
