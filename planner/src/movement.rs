@@ -29,6 +29,7 @@
 
 use std::collections::{BTreeSet, HashMap};
 
+use petgraph::graph::{NodeIndex, UnGraph};
 use spade::{DelaunayTriangulation, HasPosition, Triangulation};
 
 use crate::geometry::{sample_segment, CollisionWorld, ObstacleKey, Point, Shape, Vector};
@@ -621,91 +622,27 @@ fn add_shortcuts(
     if narrow.is_empty() {
         return;
     }
-    let mut adjacency: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nodes.len()];
-    let link = |adjacency: &mut Vec<Vec<(usize, f64)>>, a: usize, b: usize| {
-        let length = (nodes[b] - nodes[a]).norm();
-        adjacency[a].push((b, length));
-        adjacency[b].push((a, length));
+    let mut graph: UnGraph<(), f64> = UnGraph::with_capacity(nodes.len(), edges.len() + narrow.len());
+    for _ in nodes {
+        graph.add_node(());
+    }
+    let link = |graph: &mut UnGraph<(), f64>, a: usize, b: usize| {
+        graph.add_edge(NodeIndex::new(a), NodeIndex::new(b), (nodes[b] - nodes[a]).norm());
     };
     for &(a, b) in edges.iter() {
-        link(&mut adjacency, a, b);
+        link(&mut graph, a, b);
     }
     let length = |&(a, b): &(usize, usize)| (nodes[b] - nodes[a]).norm();
     narrow.sort_by(|x, y| length(x).total_cmp(&length(y)).then(x.cmp(y)));
-    let mut search = BoundedSearch::new(nodes.len());
     for (a, b) in narrow {
         let limit = NARROW_DETOUR_FACTOR * length(&(a, b)) + NARROW_DETOUR_SLACK;
-        if !search.within(&adjacency, a, b, limit) && world.segment_free(&nodes[a], &nodes[b], radius) {
-            link(&mut adjacency, a, b);
+        let (from, to) = (NodeIndex::new(a), NodeIndex::new(b));
+        let detour = petgraph::algo::dijkstra(&graph, from, Some(to), |edge| *edge.weight());
+        let within = detour.get(&to).is_some_and(|&distance| distance <= limit);
+        if !within && world.segment_free(&nodes[a], &nodes[b], radius) {
+            link(&mut graph, a, b);
             edges.insert((a, b));
         }
-    }
-}
-
-/// Dijkstra from one node that gives up beyond a distance, reusing its buffers.
-struct BoundedSearch {
-    distance: Vec<f64>,
-    touched: Vec<usize>,
-    heap: std::collections::BinaryHeap<(std::cmp::Reverse<OrderedLength>, usize)>,
-}
-
-/// A finite path length ordered by `total_cmp`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct OrderedLength(f64);
-
-impl Eq for OrderedLength {}
-
-impl PartialOrd for OrderedLength {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for OrderedLength {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        self.0.total_cmp(&other.0)
-    }
-}
-
-impl BoundedSearch {
-    fn new(count: usize) -> Self {
-        Self {
-            distance: vec![f64::INFINITY; count],
-            touched: Vec::new(),
-            heap: std::collections::BinaryHeap::new(),
-        }
-    }
-
-    /// True when `to` is at most `limit` from `from` over `adjacency`.
-    fn within(&mut self, adjacency: &[Vec<(usize, f64)>], from: usize, to: usize, limit: f64) -> bool {
-        for &node in &self.touched {
-            self.distance[node] = f64::INFINITY;
-        }
-        self.touched.clear();
-        self.heap.clear();
-        self.distance[from] = 0.0;
-        self.touched.push(from);
-        self.heap.push((std::cmp::Reverse(OrderedLength(0.0)), from));
-        while let Some((std::cmp::Reverse(OrderedLength(distance)), node)) = self.heap.pop() {
-            if node == to {
-                return true;
-            }
-            if distance > self.distance[node] {
-                continue;
-            }
-            for &(next, length) in &adjacency[node] {
-                let candidate = distance + length;
-                if candidate <= limit && candidate < self.distance[next] {
-                    if self.distance[next].is_infinite() {
-                        self.touched.push(next);
-                    }
-                    self.distance[next] = candidate;
-                    self.heap
-                        .push((std::cmp::Reverse(OrderedLength(candidate)), next));
-                }
-            }
-        }
-        false
     }
 }
 
@@ -732,26 +669,14 @@ mod tests {
     }
 
     fn components(graph: &MovementGraph) -> usize {
-        let adjacency = graph.adjacency();
-        let mut seen = vec![false; graph.nodes.len()];
-        let mut count = 0;
-        for start in 0..graph.nodes.len() {
-            if seen[start] {
-                continue;
-            }
-            count += 1;
-            let mut stack = vec![start];
-            seen[start] = true;
-            while let Some(n) = stack.pop() {
-                for &(m, _) in &adjacency[n] {
-                    if !seen[m] {
-                        seen[m] = true;
-                        stack.push(m);
-                    }
-                }
-            }
+        let mut undirected: UnGraph<(), ()> = UnGraph::with_capacity(graph.nodes.len(), graph.edges.len());
+        for _ in &graph.nodes {
+            undirected.add_node(());
         }
-        count
+        for edge in &graph.edges {
+            undirected.add_edge(NodeIndex::new(edge.from), NodeIndex::new(edge.to), ());
+        }
+        petgraph::algo::connected_components(&undirected)
     }
 
     #[test]

@@ -22,6 +22,7 @@
 //! plans themselves, strategies and string pulling are [`crate::plan`]'s.
 
 mod build;
+mod dot;
 mod goal;
 mod positions;
 mod search;

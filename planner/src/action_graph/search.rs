@@ -4,6 +4,10 @@
 use std::cmp::Ordering;
 use std::collections::{BTreeMap, BinaryHeap};
 
+use petgraph::graph::{DiGraph, EdgeIndex, NodeIndex};
+use petgraph::visit::EdgeRef;
+use petgraph::Direction;
+
 use super::build::{connect_new_nodes, Builder};
 use super::{ActionGraph, ActionGraphBuildError, ActionGraphParams, Layer, NodeKind, NodeRef};
 use crate::geometry::{CollisionWorld, Point};
@@ -79,85 +83,194 @@ impl ActionGraph {
         Plan { steps, cost }
     }
 
-    /// Dijkstra from the start over all layers: one result per layer (strategy).
+    /// Dijkstra from the start over all layers (petgraph's, on [`ActionGraph::search_graph`]):
+    /// one result per layer (strategy) whose world state contains the goal scene.
     pub fn plan(&self) -> PlanningResult {
-        let offsets: Vec<usize> = self
-            .layers
-            .iter()
-            .scan(0, |offset, layer| {
-                let start = *offset;
-                *offset += layer.nodes.len();
-                Some(start)
-            })
-            .collect();
-        let total = self.node_count();
-        let id = |r: NodeRef| offsets[r.layer] + r.node;
-        let mut adjacency: Vec<Vec<(usize, f64, Link)>> = vec![Vec::new(); total];
-        for (layer_index, layer) in self.layers.iter().enumerate() {
-            let offset = offsets[layer_index];
-            for edge in &layer.edges {
-                adjacency[offset + edge.from].push((offset + edge.to, edge.cost, Link::Move));
-                adjacency[offset + edge.to].push((offset + edge.from, edge.cost, Link::Move));
-            }
-            for exit in &layer.exits {
-                adjacency[offset + exit.from].push((offset + exit.to, exit.cost, Link::Move));
-            }
-        }
-        for (index, edge) in self.action_edges.iter().enumerate() {
-            adjacency[id(edge.from)].push((id(edge.to), edge.cost, Link::Action(index)));
-        }
-        let (distance, predecessor) = dijkstra(&adjacency, id(self.start));
-
-        let locate = |global: usize| {
-            let layer = offsets.partition_point(|&o| o <= global) - 1;
-            NodeRef {
-                layer,
-                node: global - offsets[layer],
-            }
-        };
-        // One strategy per layer whose world state contains the goal scene; its goal is the
-        // cheapest of the layer's goal nodes (lowest index on ties).
-        let strategies: Vec<Strategy> = self
-            .layers
-            .iter()
-            .enumerate()
-            .filter(|(_, layer)| layer.satisfies_goal)
-            .map(|(layer_index, layer)| {
-                let goal = layer
-                    .goals
-                    .iter()
-                    .map(|&g| offsets[layer_index] + g)
-                    .filter(|&g| distance[g].is_finite())
-                    .min_by(|&a, &b| distance[a].total_cmp(&distance[b]).then(a.cmp(&b)));
-                let cost = goal.map(|g| distance[g]);
-                let plan = goal.map(|goal| self.extract_plan(goal, &predecessor, &locate));
-                Strategy {
-                    layer: layer_index,
-                    changes: layer.changes.clone(),
-                    cost,
-                    plan,
-                }
-            })
+        let graph = self.search_graph();
+        let start = NodeIndex::new(self.global_index(self.start));
+        let distance = distances(&graph, start, None, |hop| hop.cost);
+        let strategies: Vec<Strategy> = (0..self.layers.len())
+            .filter(|&layer| self.layers[layer].satisfies_goal)
+            .map(|layer| self.strategy(layer, &graph, &distance, start))
             .collect();
         let best = best_strategy(&strategies);
         PlanningResult { strategies, best }
     }
 
-    fn extract_plan(
-        &self,
-        goal: usize,
-        predecessor: &[Option<(usize, Link)>],
-        locate: &impl Fn(usize) -> NodeRef,
-    ) -> Plan {
-        let mut hops = Vec::new();
-        let mut current = goal;
-        while let Some((previous, link)) = predecessor[current] {
-            hops.push((locate(previous), locate(current), link));
-            current = previous;
+    /// The strategy of `layer`: its goal is the cheapest of the layer's goal nodes (lowest index
+    /// on ties), its plan the shortest path there.
+    fn strategy(&self, layer: usize, graph: &SearchGraph, distance: &[f64], start: NodeIndex) -> Strategy {
+        let offset = self.global_index(NodeRef { layer, node: 0 });
+        let goal = self.layers[layer]
+            .goals
+            .iter()
+            .map(|&g| offset + g)
+            .filter(|&g| distance[g].is_finite())
+            .min_by(|&a, &b| distance[a].total_cmp(&distance[b]).then(a.cmp(&b)));
+        let plan = goal.map(|goal| {
+            let hops: Vec<(NodeRef, NodeRef, Link)> =
+                shortest_path_edges(graph, distance, start, NodeIndex::new(goal), |hop| hop.cost)
+                    .into_iter()
+                    .map(|edge| {
+                        let (from, to) = graph.edge_endpoints(edge).unwrap_or((start, start));
+                        (graph[from], graph[to], graph[edge].link)
+                    })
+                    .collect();
+            self.plan_from_hops(&hops)
+        });
+        Strategy {
+            layer,
+            changes: self.layers[layer].changes.clone(),
+            cost: goal.map(|g| distance[g]),
+            plan,
         }
-        hops.reverse();
-        self.plan_from_hops(&hops)
     }
+
+    /// Index of `node` in [`ActionGraph::search_graph`]: the layers' nodes one after another.
+    fn global_index(&self, node: NodeRef) -> usize {
+        self.layers[..node.layer]
+            .iter()
+            .map(|l| l.nodes.len())
+            .sum::<usize>()
+            + node.node
+    }
+
+    /// All layers as one directed graph: node `i` is the `i`-th node counting through the layers
+    /// in order (weight: which layer and node), each movement edge both ways, each exit and
+    /// action edge one way.
+    pub(super) fn search_graph(&self) -> SearchGraph {
+        let mut graph = SearchGraph::with_capacity(self.node_count(), 2 * self.edge_count());
+        let mut offsets = Vec::with_capacity(self.layers.len());
+        for (layer_index, layer) in self.layers.iter().enumerate() {
+            offsets.push(graph.node_count());
+            for node in 0..layer.nodes.len() {
+                graph.add_node(NodeRef {
+                    layer: layer_index,
+                    node,
+                });
+            }
+        }
+        // Edges in the order the hand-written search's adjacency lists had them: per layer its
+        // movement edges (both ways), then its exits; then the action edges.
+        for (layer, offset) in self.layers.iter().zip(&offsets) {
+            add_layer_edges(&mut graph, layer, *offset, |cost| Hop {
+                cost,
+                link: Link::Move,
+            });
+        }
+        for (index, edge) in self.action_edges.iter().enumerate() {
+            graph.add_edge(
+                NodeIndex::new(offsets[edge.from.layer] + edge.from.node),
+                NodeIndex::new(offsets[edge.to.layer] + edge.to.node),
+                Hop {
+                    cost: edge.cost,
+                    link: Link::Action(index),
+                },
+            );
+        }
+        graph
+    }
+}
+
+/// The action graph as one petgraph (see [`ActionGraph::search_graph`]).
+pub(super) type SearchGraph = DiGraph<NodeRef, Hop>;
+
+/// An edge of the [`SearchGraph`]: a move within a layer or an action edge.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Hop {
+    /// Length of the move or the action's cost.
+    pub(super) cost: f64,
+    /// What the edge is.
+    pub(super) link: Link,
+}
+
+/// Adds `layer`'s movement edges (both ways) and exits to `graph`, its node `n` being graph node
+/// `offset + n`.
+fn add_layer_edges<N, E>(graph: &mut DiGraph<N, E>, layer: &Layer, offset: usize, weight: impl Fn(f64) -> E) {
+    let index = |node: usize| NodeIndex::new(offset + node);
+    for edge in &layer.edges {
+        graph.add_edge(index(edge.from), index(edge.to), weight(edge.cost));
+        graph.add_edge(index(edge.to), index(edge.from), weight(edge.cost));
+    }
+    for exit in &layer.exits {
+        graph.add_edge(index(exit.from), index(exit.to), weight(exit.cost));
+    }
+}
+
+/// Shortest distances from `source` by petgraph's Dijkstra, indexed by node (∞ where
+/// unreachable); with a `goal`, the search stops there and only distances up to the goal's are
+/// final. The scores are looked up node by node, so no hash-map order reaches a result.
+fn distances<N, E>(
+    graph: &DiGraph<N, E>,
+    source: NodeIndex,
+    goal: Option<NodeIndex>,
+    cost: impl Fn(&E) -> f64,
+) -> Vec<f64> {
+    let scores = petgraph::algo::dijkstra(graph, source, goal, |edge| cost(edge.weight()));
+    graph
+        .node_indices()
+        .map(|node| scores.get(&node).copied().unwrap_or(f64::INFINITY))
+        .collect()
+}
+
+/// The edges of a shortest path from `source` to `target` over `distance` (from [`distances`]),
+/// in path order; empty when `target` is `source` or unreachable.
+///
+/// petgraph's Dijkstra gives distances only, so the path is walked back from the target. Tie
+/// rule: the edge into a node comes from the in-neighbour that reaches it at its distance and is
+/// lowest by (distance, node index), then by edge index: the neighbour the hand-written Dijkstra
+/// this replaced settled first (equal costs popped the lower node first), so the plans are the
+/// same. With zero-cost edges the walk can meet a node twice; it then backs up and takes the next
+/// neighbour in that order, so it always ends at the source.
+fn shortest_path_edges<N, E>(
+    graph: &DiGraph<N, E>,
+    distance: &[f64],
+    source: NodeIndex,
+    target: NodeIndex,
+    cost: impl Fn(&E) -> f64,
+) -> Vec<EdgeIndex> {
+    if !distance[target.index()].is_finite() {
+        return Vec::new();
+    }
+    let reaching = |node: NodeIndex| {
+        let mut edges: Vec<(f64, usize, EdgeIndex, NodeIndex)> = graph
+            .edges_directed(node, Direction::Incoming)
+            .filter(|edge| distance[edge.source().index()] + cost(edge.weight()) == distance[node.index()])
+            .map(|edge| {
+                (
+                    distance[edge.source().index()],
+                    edge.source().index(),
+                    edge.id(),
+                    edge.source(),
+                )
+            })
+            .collect();
+        edges.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        edges
+    };
+    let mut on_path = vec![false; graph.node_count()];
+    on_path[target.index()] = true;
+    // Each frame: a node, its reaching edges, and the next one to try.
+    let mut stack = vec![(target, reaching(target), 0usize)];
+    let mut path = Vec::new();
+    while let Some((node, edges, next)) = stack.last_mut() {
+        if *node == source {
+            break;
+        }
+        let Some(&(_, _, edge, from)) = edges[*next..].iter().find(|e| !on_path[e.3.index()]) else {
+            on_path[node.index()] = false;
+            stack.pop();
+            path.pop();
+            continue;
+        };
+        *next = edges.iter().position(|e| e.2 == edge).unwrap_or(edges.len()) + 1;
+        on_path[from.index()] = true;
+        path.push(edge);
+        let reaching_from = reaching(from);
+        stack.push((from, reaching_from, 0));
+    }
+    path.reverse();
+    path
 }
 
 /// The state of [`ActionGraph::plan_lazy`]'s A*: per layer, grown as layers and nodes appear.
@@ -369,84 +482,30 @@ pub(crate) fn movement_route(
 }
 
 /// The shortest path over one layer's undirected edges and exits, node indices from `source`
-/// to `target`.
+/// to `target` (petgraph's Dijkstra, stopping at the target; ties as in
+/// [`shortest_path_edges`]).
 fn layer_shortest_path(layer: &Layer, source: usize, target: usize) -> Option<Vec<usize>> {
-    let mut adjacency: Vec<Vec<(usize, f64, Link)>> = vec![Vec::new(); layer.nodes.len()];
-    for edge in &layer.edges {
-        adjacency[edge.from].push((edge.to, edge.cost, Link::Move));
-        adjacency[edge.to].push((edge.from, edge.cost, Link::Move));
+    let mut graph: DiGraph<(), f64> = DiGraph::with_capacity(layer.nodes.len(), 2 * layer.edges.len());
+    for _ in 0..layer.nodes.len() {
+        graph.add_node(());
     }
-    for exit in &layer.exits {
-        adjacency[exit.from].push((exit.to, exit.cost, Link::Move));
-    }
-    let (distance, predecessor) = dijkstra(&adjacency, source);
-    if !distance[target].is_finite() {
+    add_layer_edges(&mut graph, layer, 0, |cost| cost);
+    let (source, target) = (NodeIndex::new(source), NodeIndex::new(target));
+    let distance = distances(&graph, source, Some(target), |&cost| cost);
+    if !distance[target.index()].is_finite() {
         return None;
     }
-    let mut nodes = vec![target];
-    while let Some((previous, _)) = predecessor[*nodes.last()?] {
-        nodes.push(previous);
+    let mut nodes = vec![source.index()];
+    for edge in shortest_path_edges(&graph, &distance, source, target, |&cost| cost) {
+        nodes.push(graph.edge_endpoints(edge)?.1.index());
     }
-    nodes.reverse();
     Some(nodes)
 }
 
+/// What an edge of the [`SearchGraph`] is: a move within a layer, or an action edge (index into
+/// [`ActionGraph::action_edges`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Link {
+pub(super) enum Link {
     Move,
     Action(usize),
-}
-
-#[derive(PartialEq)]
-struct Queued {
-    cost: f64,
-    node: usize,
-}
-
-impl Eq for Queued {}
-
-impl Ord for Queued {
-    fn cmp(&self, other: &Self) -> Ordering {
-        // Min-heap on cost; equal costs pop the lower node first, so ties are deterministic.
-        other
-            .cost
-            .total_cmp(&self.cost)
-            .then_with(|| other.node.cmp(&self.node))
-    }
-}
-
-impl PartialOrd for Queued {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-type Predecessors = Vec<Option<(usize, Link)>>;
-
-fn dijkstra(adjacency: &[Vec<(usize, f64, Link)>], source: usize) -> (Vec<f64>, Predecessors) {
-    let mut distance = vec![f64::INFINITY; adjacency.len()];
-    let mut predecessor = vec![None; adjacency.len()];
-    let mut heap = BinaryHeap::new();
-    distance[source] = 0.0;
-    heap.push(Queued {
-        cost: 0.0,
-        node: source,
-    });
-    while let Some(Queued { cost, node }) = heap.pop() {
-        if cost > distance[node] {
-            continue;
-        }
-        for &(next, step, link) in &adjacency[node] {
-            let candidate = cost + step;
-            if candidate < distance[next] {
-                distance[next] = candidate;
-                predecessor[next] = Some((node, link));
-                heap.push(Queued {
-                    cost: candidate,
-                    node: next,
-                });
-            }
-        }
-    }
-    (distance, predecessor)
 }
