@@ -3,9 +3,13 @@
 //!
 //! This module is the workspace's one boundary to parry2d-f64 (glam vectors): the planner's
 //! clearance, segment and line-of-sight queries, and the simulator's distance and ray queries
-//! ([`Shape::distance_at`], [`Shape::cast_ray_at`]) all go through it. Everything else speaks
-//! nalgebra through [`Point`] and [`Vector`]. Outline sampling ([`Shape::sample_outline`],
-//! [`sample_segment`], [`sample_border`]) gives the points the movement graph's Voronoi diagram
+//! ([`Shape::distance_at`](crate::geometry::Shape::distance_at),
+//! [`Shape::cast_ray_at`](crate::geometry::Shape::cast_ray_at)) all go through it. Everything
+//! else speaks nalgebra through [`Point`](crate::geometry::Point) and
+//! [`Vector`](crate::geometry::Vector). Outline sampling
+//! ([`sample_outline`](crate::geometry::Shape::sample_outline),
+//! [`sample_segment`](crate::geometry::sample_segment),
+//! [`sample_border`](crate::geometry::sample_border)) gives the points the movement graph's Voronoi diagram
 //! and the follower's known obstacles are made from.
 
 use parry2d_f64::math::{Pose as ParryPose, Vector as ParryVector};

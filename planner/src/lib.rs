@@ -10,9 +10,27 @@
 //!
 //! Main types: [`world::World`] (a validated scenario), [`knowledge::Knowledge`] (what actions
 //! exist and what they need), [`movement::MovementGraph`] (places and moves from a generalized
-//! Voronoi diagram), [`action_graph::ActionGraph`] (the layers and action edges) with its
-//! [`plan::PlanningResult`], and [`methods::Method`] (the action graph and the
-//! comparison methods of Table 2.8).
+//! Voronoi diagram), [`action_graph::ActionGraph`] (the layers and action edges), planned into a
+//! [`plan::PlanningResult`] (one [`plan::Strategy`] per layer, the best [`plan::Plan`]), and
+//! [`methods::Method`] (the action graph and the comparison methods of Table 2.8).
+//!
+//! How the modules stack (each uses only those above it):
+//!
+//! - foundations: [`geometry`] (math aliases, shapes, the collision world and every parry2d-f64
+//!   query), [`world`] (the world model and world states), [`scene`] (scene graphs),
+//!   [`knowledge`] (actions and their effects);
+//! - files: [`scenario`] (scenario files into a [`world::World`]; knowledge files are
+//!   [`knowledge::load_knowledge`]);
+//! - graphs and searches: [`movement`], [`action_graph`] (build, search, action positions, goal
+//!   scene, Graphviz), [`plan`] (plans, the best-strategy rule, string pulling), [`mpf`] (the
+//!   multimodal potential field and its grid A*);
+//! - methods and checks: [`sequential`] (`tamp`, `namo`), [`methods`] (`--method`),
+//!   [`executability`] (replaying a plan).
+//!
+//! The graph structures use petgraph where its algorithms fit: the action graph's Dijkstra
+//! ([`action_graph::ActionGraph::plan`]), the movement graph's detour check and Graphviz output
+//! ([`action_graph::ActionGraph::to_dot`]); the lazy search, which builds layers while it
+//! searches, and the MPF grid A* are hand-written.
 //!
 //! ```
 //! use planner::action_graph::{ActionGraph, ActionGraphParams};
@@ -39,14 +57,19 @@
 //!   order reaches a result, ties are broken by index (documented where they occur), and the
 //!   movement graph does not depend on the order of objects in the scenario;
 //! - degenerate geometry has a defined answer (a point outside the map has clearance 0, a
-//!   zero-length segment is a point), never NaN or a panic.
+//!   zero-length segment is a point), never NaN or a panic;
+//! - one boundary to parry2d-f64: only [`geometry`] names it, for the planner and for the
+//!   runtime's simulator alike;
+//! - test rigs stay out of the product: `reference` (an oracle) and `synthetic`
+//!   (generated cafés) exist only with the `testing` feature, which the crate's own benches,
+//!   examples and tests turn on.
 #![forbid(unsafe_code)]
 
-/// The multi-layer ASTRON action graph and Dijkstra over it (§2.3.4–§2.4).
+/// The multi-layer ASTRON action graph: build, search, action positions, goal scene (§2.3.4–§2.4, §3.3–§3.4).
 pub mod action_graph;
 /// Replaying a plan against the world, state by state (Table 2.8).
 pub mod executability;
-/// Math aliases, shapes, and the collision world (the one boundary to parry2d-f64).
+/// Math aliases, shapes, outline sampling, the collision world and every parry2d-f64 query.
 pub mod geometry;
 /// Prior knowledge of actions (Tables 2.1, 2.2, 2.5) and action instances.
 pub mod knowledge;
@@ -56,7 +79,7 @@ pub mod methods;
 pub mod movement;
 /// The multimodal potential field: approaching people, grid A*, action positions (chapter 4).
 pub mod mpf;
-/// Plans, strategies, the best-strategy rule and string pulling.
+/// Plans, strategies, the best-strategy rule and string pulling (what planning returns).
 pub mod plan;
 /// Test rig (feature `testing`): an independent reference planner, true shortest paths for
 /// judging the movement graph's paths.

@@ -21,8 +21,10 @@ impl ActionGraph {
     /// the open problem): an A* search over (layer, node) that builds a layer only when the
     /// search first takes an action into its world state, with the straight-line distance to a
     /// positional goal as heuristic (zero for a goal scene alone). Layers are made exactly as
-    /// [`ActionGraph::build`] makes them (see [`Builder`]), so the optimum is the same; the
-    /// result has the one strategy found. Returns the partial graph too.
+    /// [`ActionGraph::build`] makes them (see the builder in `action_graph/build.rs`), so the
+    /// optimum is the same; the result has the one strategy found. Returns the partial graph
+    /// too. Hand-written rather than petgraph's A*: it builds layers while it searches, and
+    /// petgraph's algorithms search a graph that stays as it is.
     pub fn plan_lazy(
         world: &World,
         knowledge: &Knowledge,
@@ -83,7 +85,7 @@ impl ActionGraph {
         Plan { steps, cost }
     }
 
-    /// Dijkstra from the start over all layers (petgraph's, on [`ActionGraph::search_graph`]):
+    /// Dijkstra from the start over all layers (petgraph's, on all layers as one `DiGraph`):
     /// one result per layer (strategy) whose world state contains the goal scene.
     pub fn plan(&self) -> PlanningResult {
         let graph = self.search_graph();
