@@ -6,30 +6,23 @@
 //! Run: `cargo bench -p planner --bench astron`. BENCHMARKS.md reports the figures and what
 //! each is compared against.
 
-use std::path::Path;
-
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use planner::action_graph::{ActionGraph, ActionGraphParams};
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
-use planner::scenario::load_scenario;
 use planner::synthetic::{cafe, wdag_cafe, CafeSpec};
 
-const FIXTURES: [&str; 5] = [
-    "astron-exp2",
-    "astron-exp3-robot1",
-    "astron-exp3-robot2",
-    "astron-exp3-robot3",
-    "astron-exp3-robot4",
-];
+#[path = "../tests/support/astron_fixtures.rs"]
+mod astron_fixtures;
+
+use astron_fixtures::{fixture, FIXTURES};
 
 fn fixtures(c: &mut Criterion) {
     let knowledge = Knowledge::astron();
     let params = ActionGraphParams::default();
     let mut build = c.benchmark_group("build");
     for name in FIXTURES {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../fixtures/scenarios/{name}.json"));
-        let world = load_scenario(&path).unwrap();
+        let world = fixture(name);
         build.bench_function(name, |b| {
             b.iter(|| methods::build(&world, &knowledge, Method::ActionGraph, &params).unwrap())
         });
@@ -37,8 +30,7 @@ fn fixtures(c: &mut Criterion) {
     build.finish();
     let mut plan = c.benchmark_group("plan");
     for name in FIXTURES {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../fixtures/scenarios/{name}.json"));
-        let world = load_scenario(&path).unwrap();
+        let world = fixture(name);
         let graph = methods::build(&world, &knowledge, Method::ActionGraph, &params).unwrap();
         plan.bench_function(name, |b| b.iter(|| graph.plan(&knowledge)));
     }
@@ -66,8 +58,7 @@ fn scaling(c: &mut Criterion) {
 fn wdag(c: &mut Criterion) {
     let knowledge = Knowledge::wdag();
     let params = ActionGraphParams::default();
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/scenarios/wdag-exp1.json");
-    let world = load_scenario(&path).unwrap();
+    let world = fixture("wdag-exp1");
     let mut group = c.benchmark_group("wdag");
     group.sample_size(20);
     group.bench_function("exp1_build", |b| {

@@ -10,7 +10,6 @@
 //! fixture timings in BENCHMARKS.md come from criterion (`cargo bench -p planner`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
@@ -56,26 +55,17 @@ use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
 use planner::plan::PlanStep;
 use planner::reference::{shortest_path, shortest_path_keeping, KeptClearance};
-use planner::scenario::load_scenario;
 use planner::synthetic::{cafe, wdag_cafe, CafeSpec};
 use planner::world::World;
 
-const FIXTURES: [&str; 5] = [
-    "astron-exp2",
-    "astron-exp3-robot1",
-    "astron-exp3-robot2",
-    "astron-exp3-robot3",
-    "astron-exp3-robot4",
-];
+#[path = "../tests/support/astron_fixtures.rs"]
+mod astron_fixtures;
+
+use astron_fixtures::{fixture, FIXTURES};
 
 fn median_ms(mut samples: Vec<f64>) -> f64 {
     samples.sort_by(f64::total_cmp);
     samples[samples.len() / 2]
-}
-
-fn fixture(name: &str) -> World {
-    load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../fixtures/scenarios/{name}.json")))
-        .unwrap()
 }
 
 fn sizes_and_times(world: &World, runs: usize) -> (usize, usize, usize, usize, f64, f64) {
