@@ -636,6 +636,10 @@ fn add_shortcuts(
     narrow.sort_by(|x, y| length(x).total_cmp(&length(y)).then(x.cmp(y)));
     for (a, b) in narrow {
         let limit = NARROW_DETOUR_FACTOR * length(&(a, b)) + NARROW_DETOUR_SLACK;
+        // petgraph's Dijkstra, stopping at `b` but not at the limit: callgrind counts 4.4 %
+        // (astron-exp2) and 6.9 % (astron-exp3-robot3) more instructions per action-graph
+        // build than the bounded hand-written search it replaced, below the 20 % that would
+        // justify keeping one. Same answer: `b` is within the limit exactly when its distance is.
         let (from, to) = (NodeIndex::new(a), NodeIndex::new(b));
         let detour = petgraph::algo::dijkstra(&graph, from, Some(to), |edge| *edge.weight());
         let within = detour.get(&to).is_some_and(|&distance| distance <= limit);
