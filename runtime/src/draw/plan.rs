@@ -3,8 +3,9 @@
 
 use std::fmt::Write as _;
 
-use planner::action_graph::{ActionGraph, NodeKind, PlanStep, PlanningResult};
+use planner::action_graph::{ActionGraph, NodeKind};
 use planner::knowledge::Knowledge;
+use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 
 use super::{escape, object_fill, shape_element, shorten_label, Canvas, MARGIN, SCALE};

@@ -31,14 +31,13 @@ use controllers::safety::{InputFreshness, SafetyStop, SafetyStopParams, StopReas
 use controllers::scan::LaserScan;
 use controllers::time::Stamp;
 use perception_bridge::wire::{outcome, Header, HriRequest, HriResult, WireName};
-use planner::action_graph::{collision_world, PlanStep, PlanningResult};
 use planner::geometry::Point;
 use planner::knowledge::Knowledge;
+use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 
 use crate::onboard::worker::{PlanResponse, MAX_EXCLUDED};
 use crate::poses;
-use crate::sim::scene::SimScene;
 
 /// What the executor is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -244,6 +243,20 @@ struct ApproachState {
     final_destination: bool,
 }
 
+/// Spacing of the map-outline points the follower takes as known obstacles, metres.
+const OUTLINE_SPACING: f64 = 0.05;
+
+/// The outline of `world`'s map border, walls and objects, as the follower's known obstacles:
+/// the laser sees 270°, and an obstacle just behind the robot would otherwise appear and
+/// disappear as it turns.
+fn known_outline(world: &World) -> Vec<Vec2> {
+    world
+        .scenario_outline_points(OUTLINE_SPACING)
+        .into_iter()
+        .map(poses::vec2)
+        .collect()
+}
+
 /// Largest number of map-outline points handed to the follower per tick.
 const MAX_KNOWN_POINTS: usize = 4096;
 
@@ -375,7 +388,7 @@ impl Executor {
             self.plan = None;
             return;
         };
-        self.known_outline = SimScene::from_world(&response.world).known_outline_points(0.0, 0.05);
+        self.known_outline = known_outline(&response.world);
         let requests = action_requests(&self.knowledge, &response.world, &plan.steps);
         self.plan = Some(ActivePlan {
             world: response.world,
@@ -565,7 +578,7 @@ impl Executor {
     /// Switches to approach mode (§4.6) for the map of `world`: no action plan; the path comes
     /// from the potential field each planning tick ([`Executor::update_approach`]).
     pub fn start_approach(&mut self, world: &World) {
-        self.known_outline = SimScene::from_world(world).known_outline_points(0.0, 0.05);
+        self.known_outline = known_outline(world);
         self.plan = None;
         self.approach = Some(ApproachState {
             destination: None,
@@ -703,7 +716,7 @@ impl Executor {
             .map(|candidate| (candidate.cost, candidate.steps.as_slice()))
             .collect();
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let collisions = collision_world(&plan.world, &plan.world.initial_state());
+        let collisions = plan.world.collision_world(&plan.world.initial_state());
         let radius = plan.world.robot.radius();
         let here = poses::point(pose.position);
         for (_, steps) in candidates {

@@ -1,7 +1,7 @@
 //! `astron sim-world SCENARIO`: the simulated world as its own process — what the robot's
 //! sensors and its HRI and manipulation executives would be on the real robot.
 //!
-//! - **Laser** (`perception/scan`, 20 Hz): ray cast (parry2d-f64, [`crate::sim::laser`]) from
+//! - **Laser** (`perception/scan`, 20 Hz): ray cast (`planner::geometry`, [`crate::sim::laser`]) from
 //!   the pose the base driver publishes, against the world in its current state.
 //! - **Persons** (`perception/persons`, 5 Hz): every person within camera range, 25 joints
 //!   whose confidences follow the image-sensing characteristic at the robot's camera pose

@@ -4,10 +4,7 @@
 //! [`controllers::math`] types ([`crate::poses`] converts).
 
 use controllers::math::{Pose2, Vec2};
-use parry2d_f64::math::{Pose as ParryPose, Vector as ParryVector};
-use parry2d_f64::query::{PointQuery, Ray, RayCast};
-use parry2d_f64::shape::{Ball, Cuboid};
-use planner::geometry::Shape;
+use planner::geometry::{Shape, Vector};
 use planner::world::World;
 
 use crate::poses;
@@ -73,36 +70,19 @@ impl SimObstacle {
         }
     }
 
-    fn parry_pose(&self, time: f64) -> ParryPose {
-        let pose = self.pose_at(time);
-        ParryPose::new(ParryVector::new(pose.position.x, pose.position.y), pose.yaw)
-    }
-
     /// Distance from `point` to the outline at `time`; 0 inside.
     pub fn distance_at(&self, time: f64, point: Vec2) -> f64 {
-        let pose = self.parry_pose(time);
-        let point = ParryVector::new(point.x, point.y);
-        match self.shape {
-            Shape::Circle { radius } => Ball::new(radius).distance_to_point(&pose, point, true),
-            Shape::Rect { length, width } => {
-                Cuboid::new(ParryVector::new(0.5 * length, 0.5 * width)).distance_to_point(&pose, point, true)
-            }
-        }
+        let pose = poses::planner_pose(self.pose_at(time));
+        self.shape.distance_at(&pose, &poses::point(point))
     }
 
     /// Distance along the ray from `origin` in unit `direction` to the outline at `time`, up to
     /// `max_range`; 0 when the origin is inside.
     pub fn cast_at(&self, time: f64, origin: Vec2, direction: Vec2, max_range: f64) -> Option<f64> {
-        let pose = self.parry_pose(time);
-        let ray = Ray::new(
-            ParryVector::new(origin.x, origin.y),
-            ParryVector::new(direction.x, direction.y),
-        );
-        match self.shape {
-            Shape::Circle { radius } => Ball::new(radius).cast_ray(&pose, &ray, max_range, true),
-            Shape::Rect { length, width } => Cuboid::new(ParryVector::new(0.5 * length, 0.5 * width))
-                .cast_ray(&pose, &ray, max_range, true),
-        }
+        let pose = poses::planner_pose(self.pose_at(time));
+        let direction = Vector::new(direction.x, direction.y);
+        self.shape
+            .cast_ray_at(&pose, &poses::point(origin), &direction, max_range)
     }
 }
 
@@ -147,50 +127,6 @@ impl SimScene {
             map_max: poses::vec2(world.map.max),
             obstacles,
         }
-    }
-
-    /// Points on the outlines of the **known** obstacles present at `time` and on the map
-    /// border, no further apart than `spacing`: the map as the follower's known obstacles.
-    pub fn known_outline_points(&self, time: f64, spacing: f64) -> Vec<Vec2> {
-        let spacing = spacing.max(1e-3);
-        let mut points = Vec::new();
-        let segment = |from: Vec2, to: Vec2, points: &mut Vec<Vec2>| {
-            let count = ((to - from).norm() / spacing).ceil().max(1.0) as usize;
-            for k in 0..count {
-                points.push(from + (to - from) * (k as f64 / count as f64));
-            }
-        };
-        let (min, max) = (self.map_min, self.map_max);
-        let corners = [min, Vec2::new(max.x, min.y), max, Vec2::new(min.x, max.y)];
-        for k in 0..4 {
-            segment(corners[k], corners[(k + 1) % 4], &mut points);
-        }
-        for obstacle in self.obstacles.iter().filter(|o| o.known && o.present(time)) {
-            let pose = obstacle.pose_at(time);
-            match obstacle.shape {
-                Shape::Circle { radius } => {
-                    let count = ((std::f64::consts::TAU * radius / spacing).ceil() as usize).max(8);
-                    for k in 0..count {
-                        let angle = std::f64::consts::TAU * k as f64 / count as f64;
-                        points.push(pose.position + Vec2::from_angle(angle) * radius);
-                    }
-                }
-                Shape::Rect { length, width } => {
-                    let (hx, hy) = (0.5 * length, 0.5 * width);
-                    let local = [
-                        Vec2::new(hx, hy),
-                        Vec2::new(-hx, hy),
-                        Vec2::new(-hx, -hy),
-                        Vec2::new(hx, -hy),
-                    ];
-                    let corners = local.map(|corner| pose.to_parent(corner));
-                    for k in 0..4 {
-                        segment(corners[k], corners[(k + 1) % 4], &mut points);
-                    }
-                }
-            }
-        }
-        points
     }
 
     /// Removes the obstacle named `name`; true when there was one.
@@ -240,7 +176,7 @@ impl SimScene {
     /// (robot frame), each capped at `max_range`, written into `ranges`.
     ///
     /// A beam is cast against an obstacle only when it passes within the obstacle's bounding
-    /// circle (two dot products), so the parry queries grow with what the laser sees.
+    /// circle (two dot products), so the ray casts grow with what the laser sees.
     pub fn cast_scan(
         &self,
         time: f64,
