@@ -346,6 +346,44 @@ impl PathPosition {
     };
 }
 
+/// Where the path is, seen from the robot, in one step (phase 1 of [`FuzzyPotentialFollower::step`]).
+#[derive(Debug, Clone, Copy)]
+struct StepTargets {
+    /// The subgoal, map frame.
+    subgoal_map: Vec2,
+    /// Distance from the robot to the subgoal, metres.
+    subgoal_distance: f64,
+    /// Direction of the subgoal, robot frame, radians.
+    subgoal_angle: f64,
+    /// The way left: to the subgoal, then along the path to its end, metres.
+    remaining: f64,
+    /// The exact path-point headings' targets, robot frame: the subgoal, the nearer points at
+    /// [`NEAR_POINT_FRACTIONS`], the pursuit point ([`PURSUIT_TARGET`]).
+    targets_robot: [Vec2; EXTRA_HEADINGS],
+}
+
+/// The fuzzy choice among the headings (phase 4).
+#[derive(Debug, Clone, Copy)]
+struct HeadingChoice {
+    /// Robot frame, radians.
+    heading: f64,
+    /// Combined membership.
+    membership: f64,
+    /// Membership plus hysteresis bonus: what the choice maximised.
+    score: f64,
+}
+
+/// Where to steer after the tracking decision (phase 5).
+#[derive(Debug, Clone, Copy)]
+struct Steering {
+    /// Robot frame, radians: the chosen heading, or the pursuit point's while tracking.
+    heading: f64,
+    /// The membership the forward speed scales with.
+    speed_membership: f64,
+    /// The footprint can drive straight to the pursuit point.
+    path_clear: bool,
+}
+
 /// The fuzzy-potential path follower. See the [module documentation](self) for the method.
 ///
 /// [`set_path`](Self::set_path) copies the path (and may allocate, once per plan);
@@ -592,6 +630,11 @@ impl FuzzyPotentialFollower {
     }
 
     /// One control step: the command for the robot at `input.pose_map_robot`.
+    ///
+    /// The phases, in order (see the [module documentation](self)): where the path is
+    /// ([`locate_targets`](Self::locate_targets)), how far each heading is free
+    /// ([`free_distances`](Self::free_distances)), arrival, the fuzzy heading choice, path
+    /// tracking in narrow passages, local-minimum detection, the wanted command, the limits.
     pub fn step(&mut self, input: &FollowerInput<'_>) -> Result<FollowerOutput, FollowerStepError> {
         if self.path.is_empty() {
             return Err(FollowerStepError::NoPath);
@@ -600,26 +643,53 @@ impl FuzzyPotentialFollower {
             return Err(FollowerStepError::NonFinitePose);
         }
         input.scan.validate().map_err(FollowerStepError::InvalidScan)?;
-        let params = self.params;
         let pose = input.pose_map_robot;
-        let robot_map = pose.position;
 
+        let targets = self.locate_targets(pose);
+        let (free, invalid_beams) = self.free_distances(input, &targets);
+        let free_ahead = free.hard[FORWARD_HEADING];
+        let heading_error_at_goal = self.update_arrival(&targets, pose.yaw);
+        let choice = self.choose_heading(&free, &targets, pose.yaw);
+        let steering = self.steer(&free, &targets, choice);
+        self.previous_heading_map = Some(steering.heading + pose.yaw);
+        self.detect_local_minimum(input.now, &targets, choice.membership);
+        let (wanted, status) = self.wanted_command(
+            &targets,
+            choice.membership,
+            steering,
+            heading_error_at_goal,
+            free_ahead,
+        );
+        let command = self.limiter.limit(wanted, input.velocity, input.now);
+        Ok(FollowerOutput {
+            command,
+            status,
+            subgoal_map: targets.subgoal_map,
+            heading: steering.heading,
+            membership: choice.membership,
+            free_ahead,
+            invalid_beams,
+        })
+    }
+
+    /// Phase 1, subgoal and targets: moves the subgoal and the projection for the robot at
+    /// `pose` and returns the subgoal and the exact path-point headings in the robot frame.
+    fn locate_targets(&mut self, pose: Pose2) -> StepTargets {
+        let robot_map = pose.position;
         self.advance_subgoal(robot_map);
         self.advance_projection(robot_map);
         // At most `subgoal_arc_limit` of path ahead of the robot's projection: a path that bends
         // round the end of a thin wall stays inside the 0.9 m circle and would otherwise put the
         // subgoal behind the wall.
-        let limit = self.projection.arc + params.subgoal_arc_limit;
+        let limit = self.projection.arc + self.params.subgoal_arc_limit;
         if self.subgoal.arc > limit {
             self.subgoal = self.position_at_arc(self.projection, limit);
         }
         let subgoal_map = self.point_at(self.subgoal);
         let subgoal_robot = pose.to_local(subgoal_map);
         let subgoal_distance = subgoal_robot.norm();
-        let subgoal_angle = subgoal_robot.angle();
         let remaining = (self.path_length() - self.subgoal.arc).max(0.0) + subgoal_distance;
 
-        // Obstacles: free distance of every heading and of the subgoal direction.
         // The subgoal and two path points between the robot's projection and the subgoal, at
         // NEAR_POINT_FRACTIONS of the way and the pursuit point: when the straight line to the
         // subgoal clips a corner (a gap barely wider than the robot, entered off-centre), a
@@ -630,16 +700,30 @@ impl FuzzyPotentialFollower {
             *target = pose.to_local(self.point_at(self.position_at_arc(self.projection, arc)));
         }
         let pursuit_arc = self.tracking_target_arc().min(self.subgoal.arc);
-        let pursuit_robot = pose.to_local(self.point_at(self.position_at_arc(self.projection, pursuit_arc)));
-        targets_robot[PURSUIT_TARGET] = pursuit_robot;
-        let directions = targets_robot.map(|target| {
+        targets_robot[PURSUIT_TARGET] =
+            pose.to_local(self.point_at(self.position_at_arc(self.projection, pursuit_arc)));
+        StepTargets {
+            subgoal_map,
+            subgoal_distance,
+            subgoal_angle: subgoal_robot.angle(),
+            remaining,
+            targets_robot,
+        }
+    }
+
+    /// Phase 2, free distances: of every candidate heading and of the exact path-point
+    /// headings, over the scan and the known obstacle points; and the count of invalid beams.
+    fn free_distances(&mut self, input: &FollowerInput<'_>, targets: &StepTargets) -> (FreeDistances, usize) {
+        let params = &self.params;
+        let pose = input.pose_map_robot;
+        let directions = targets.targets_robot.map(|target| {
             if target.norm_squared() > 1e-18 {
                 target * (1.0 / target.norm())
             } else {
                 Vec2::new(1.0, 0.0)
             }
         });
-        let fade = (remaining / params.margin_fade_distance.max(1e-6)).min(1.0);
+        let fade = (targets.remaining / params.margin_fade_distance.max(1e-6)).min(1.0);
         let mut free = FreeDistances::new(
             params.robot_radius + params.hard_margin,
             params.robot_radius + params.hard_margin.max(params.obstacle_margin * fade),
@@ -655,11 +739,19 @@ impl FuzzyPotentialFollower {
         for &point_map in input.known_obstacles_map {
             free.add_point_robot(&self.headings, pose.to_local(point_map));
         }
-        let free_ahead = free.hard[FORWARD_HEADING];
+        (free, invalid_beams)
+    }
 
-        // Arrival with hysteresis.
+    /// Phase 3, arrival with hysteresis: latches `arrived` and `aligned`; returns the heading
+    /// error to the goal heading, if the path has one.
+    fn update_arrival(&mut self, targets: &StepTargets, yaw: f64) -> Option<f64> {
+        let params = &self.params;
         let at_end = self.at_end(self.subgoal);
-        let goal_distance = if at_end { subgoal_distance } else { f64::INFINITY };
+        let goal_distance = if at_end {
+            targets.subgoal_distance
+        } else {
+            f64::INFINITY
+        };
         if self.arrived {
             if goal_distance > params.position_tolerance_exit {
                 self.arrived = false;
@@ -670,7 +762,7 @@ impl FuzzyPotentialFollower {
             self.arrived = true;
             self.aligned = false;
         }
-        let heading_error_at_goal = self.goal_heading.map(|heading| wrap_angle(heading - pose.yaw));
+        let heading_error_at_goal = self.goal_heading.map(|heading| wrap_angle(heading - yaw));
         if self.arrived {
             match heading_error_at_goal {
                 None => self.aligned = true,
@@ -683,44 +775,72 @@ impl FuzzyPotentialFollower {
                 Some(_) => {}
             }
         }
+        heading_error_at_goal
+    }
 
-        // Fuzzy combination and the heading choice.
+    /// Phase 4, the fuzzy combination: goal and obstacle memberships by minimum, the best score
+    /// (membership plus hysteresis bonus) wins; the exact path points first, then the bins.
+    fn choose_heading(&self, free: &FreeDistances, targets: &StepTargets, yaw: f64) -> HeadingChoice {
+        let best = self.choose_path_point(free, targets, yaw);
+        self.choose_bin(free, targets, yaw, best)
+    }
+
+    /// The exact path points: the subgoal (goal membership 1), then the nearer points (goal
+    /// membership NEAR_POINT_PREFERENCE[k]), each needing to be free as far as it is.
+    fn choose_path_point(&self, free: &FreeDistances, targets: &StepTargets, yaw: f64) -> HeadingChoice {
+        let params = &self.params;
         let soft_floor = params.soft_floor.clamp(0.0, 1.0);
         let obstacle_of = |hard: f64, soft: f64, needed: f64| {
             let needed = needed.min(params.clear_distance);
             obstacle_membership(hard, params.stop_distance, needed)
                 * (soft_floor + (1.0 - soft_floor) * obstacle_membership(soft, params.stop_distance, needed))
         };
-        let mut best_heading = subgoal_angle;
-        let mut best_membership = f64::NEG_INFINITY;
-        let mut best_score = f64::NEG_INFINITY;
-        // The exact path points first: the subgoal (goal membership 1), then the nearer points
-        // (goal membership NEAR_POINT_PREFERENCE[k]), each needing to be free as far as it is.
+        let mut best = HeadingChoice {
+            heading: targets.subgoal_angle,
+            membership: f64::NEG_INFINITY,
+            score: f64::NEG_INFINITY,
+        };
         for k in 0..EXTRA_HEADINGS {
             let preference = if k == 0 { 1.0 } else { NEAR_POINT_PREFERENCE[k - 1] };
-            let angle = targets_robot[k].angle();
-            let needed = targets_robot[k].norm();
+            let angle = targets.targets_robot[k].angle();
+            let needed = targets.targets_robot[k].norm();
             let membership = preference.min(obstacle_of(free.extra_hard[k], free.extra_soft[k], needed));
-            let score = membership + self.hysteresis_bonus(angle + pose.yaw);
-            if score > best_score {
-                best_score = score;
-                best_membership = membership;
-                best_heading = angle;
+            let score = membership + self.hysteresis_bonus(angle + yaw);
+            if score > best.score {
+                best = HeadingChoice {
+                    heading: angle,
+                    membership,
+                    score,
+                };
             }
         }
-        // The candidate bins: the same memberships as `obstacle_of` and `goal_membership`, with
-        // the ramp's divisor, the subgoal offset's wrap and the hysteresis reference taken out
-        // of the loop (72 bins a step).
-        let (ramp_lower, ramp_scale) =
-            obstacle_ramp(params.stop_distance, subgoal_distance.min(params.clear_distance));
+        best
+    }
+
+    /// The candidate bins, against the `best` of the path points: the same memberships as
+    /// `obstacle_membership` and `goal_membership`, with the ramp's divisor, the subgoal
+    /// offset's wrap and the hysteresis reference taken out of the loop (72 bins a step).
+    fn choose_bin(
+        &self,
+        free: &FreeDistances,
+        targets: &StepTargets,
+        yaw: f64,
+        mut best: HeadingChoice,
+    ) -> HeadingChoice {
+        let params = &self.params;
+        let soft_floor = params.soft_floor.clamp(0.0, 1.0);
+        let (ramp_lower, ramp_scale) = obstacle_ramp(
+            params.stop_distance,
+            targets.subgoal_distance.min(params.clear_distance),
+        );
         let ramp = |free: f64| ((free - ramp_lower) * ramp_scale).clamp(0.0, 1.0);
-        let previous_robot = self.previous_heading_map.map(|previous| previous - pose.yaw);
+        let previous_robot = self.previous_heading_map.map(|previous| previous - yaw);
         let bonus_reach = HEADING_STEP + 1e-9;
         let mut best_index = None;
         let mut best_offset = 0.0;
         for index in 0..HEADING_COUNT {
             let angle = heading_angle(index);
-            let offset = wrap_angle(angle - subgoal_angle).abs();
+            let offset = wrap_angle(angle - targets.subgoal_angle).abs();
             let goal = (1.0 - offset * core::f64::consts::FRAC_1_PI).clamp(0.0, 1.0);
             let obstacle =
                 ramp(free.hard[index]) * (soft_floor + (1.0 - soft_floor) * ramp(free.soft[index]));
@@ -733,24 +853,35 @@ impl FuzzyPotentialFollower {
             };
             let score = membership + bonus;
             let better =
-                score > best_score || (score == best_score && best_index.is_some() && offset < best_offset);
+                score > best.score || (score == best.score && best_index.is_some() && offset < best_offset);
             if better {
-                best_score = score;
-                best_membership = membership;
-                best_heading = angle;
+                best = HeadingChoice {
+                    heading: angle,
+                    membership,
+                    score,
+                };
                 best_index = Some(index);
                 best_offset = offset;
             }
         }
-        // Narrow passages: where no heading keeps the margin (every membership at or below
-        // `tracking_membership`, or `tracking_clear_path_membership` when the footprint can
-        // drive straight to the pursuit point), the planned path itself is the best guide, and
-        // the fuzzy choice of a straight line to a point 0.9 m ahead cuts the corners that lead
-        // into a gap barely wider than the robot. There the follower tracks the path by pure
-        // pursuit with a short look-ahead (`tracking_lookahead` of path beyond the robot's
-        // projection, not past the next bend until it is there) at a creep, the braking bound
-        // on the free distance straight ahead still applying. It leaves the mode when the best
-        // membership is 0.1 above the threshold.
+        best
+    }
+
+    /// Phase 5, tracking mode: switches path tracking on or off by the chosen membership and
+    /// returns where to steer and the membership the speed scales with.
+    ///
+    /// Narrow passages: where no heading keeps the margin (every membership at or below
+    /// `tracking_membership`, or `tracking_clear_path_membership` when the footprint can drive
+    /// straight to the pursuit point), the planned path itself is the best guide, and the fuzzy
+    /// choice of a straight line to a point 0.9 m ahead cuts the corners that lead into a gap
+    /// barely wider than the robot. There the follower tracks the path by pure pursuit with a
+    /// short look-ahead (`tracking_lookahead` of path beyond the robot's projection, not past
+    /// the next bend until it is there) at a creep, the braking bound on the free distance
+    /// straight ahead still applying. It leaves the mode when the best membership is 0.1 above
+    /// the threshold.
+    fn steer(&mut self, free: &FreeDistances, targets: &StepTargets, choice: HeadingChoice) -> Steering {
+        let params = &self.params;
+        let pursuit_robot = targets.targets_robot[PURSUIT_TARGET];
         let pursuit_distance = pursuit_robot.norm();
         let path_clear =
             free.extra_hard[PURSUIT_TARGET] >= pursuit_distance.min(params.clear_distance) - 1e-6;
@@ -761,42 +892,53 @@ impl FuzzyPotentialFollower {
         } else {
             params.tracking_membership
         };
-        if best_membership < threshold {
+        if choice.membership < threshold {
             self.tracking = true;
-        } else if best_membership > threshold + 0.1 {
+        } else if choice.membership > threshold + 0.1 {
             self.tracking = false;
         }
-        let mut speed_membership = best_membership;
         if self.tracking && !self.arrived && pursuit_robot.norm_squared() > 1e-12 {
-            best_heading = pursuit_robot.angle();
-            speed_membership = params.tracking_speed_fraction;
+            Steering {
+                heading: pursuit_robot.angle(),
+                speed_membership: self.params.tracking_speed_fraction,
+                path_clear,
+            }
+        } else {
+            Steering {
+                heading: choice.heading,
+                speed_membership: choice.membership,
+                path_clear,
+            }
         }
-        self.previous_heading_map = Some(best_heading + pose.yaw);
+    }
 
-        // Local minimum detection (not while arrived).
-        let progress = self.subgoal.arc - subgoal_distance;
+    /// Phase 6, local-minimum detection (not while arrived): no path progress for
+    /// `stuck_time`, or no heading with `min_membership` for `blocked_time`, latches `stuck`.
+    fn detect_local_minimum(&mut self, now: Stamp, targets: &StepTargets, membership: f64) {
+        let params = &self.params;
+        let progress = self.subgoal.arc - targets.subgoal_distance;
         if self.arrived {
             self.blocked_since = None;
         } else if self.stuck.is_none() {
             match self.best_progress_stamp {
                 Some(stamp) if progress <= self.best_progress + params.progress_epsilon => {
-                    if input.now.seconds_since(stamp) >= params.stuck_time {
+                    if now.seconds_since(stamp) >= params.stuck_time {
                         self.stuck = Some(FollowerStatus::Stuck {
-                            subgoal: subgoal_map,
+                            subgoal: targets.subgoal_map,
                             cause: StuckCause::NoProgress,
                         });
                     }
                 }
                 _ => {
                     self.best_progress = progress;
-                    self.best_progress_stamp = Some(input.now);
+                    self.best_progress_stamp = Some(now);
                 }
             }
-            if best_membership < params.min_membership {
-                let since = *self.blocked_since.get_or_insert(input.now);
-                if self.stuck.is_none() && input.now.seconds_since(since) >= params.blocked_time {
+            if membership < params.min_membership {
+                let since = *self.blocked_since.get_or_insert(now);
+                if self.stuck.is_none() && now.seconds_since(since) >= params.blocked_time {
                     self.stuck = Some(FollowerStatus::Stuck {
-                        subgoal: subgoal_map,
+                        subgoal: targets.subgoal_map,
                         cause: StuckCause::NoFreeHeading,
                     });
                 }
@@ -804,9 +946,21 @@ impl FuzzyPotentialFollower {
                 self.blocked_since = None;
             }
         }
+    }
 
-        // The wanted command.
-        let (wanted, status) = if let Some(stuck) = self.stuck {
+    /// Phase 7, the wanted command before the limits, and the status: a stop when stuck or
+    /// arrived (turning to the goal heading first), else turn towards the steered heading and
+    /// drive at the speed the membership, the alignment and the braking bounds allow.
+    fn wanted_command(
+        &self,
+        targets: &StepTargets,
+        membership: f64,
+        steering: Steering,
+        heading_error_at_goal: Option<f64>,
+        free_ahead: f64,
+    ) -> (VelocityCommand, FollowerStatus) {
+        let params = &self.params;
+        if let Some(stuck) = self.stuck {
             (VelocityCommand::ZERO, stuck)
         } else if self.arrived {
             match heading_error_at_goal {
@@ -816,22 +970,23 @@ impl FuzzyPotentialFollower {
                 ),
                 _ => (VelocityCommand::ZERO, FollowerStatus::Arrived),
             }
-        } else if best_membership < params.min_membership {
+        } else if membership < params.min_membership {
             (VelocityCommand::ZERO, FollowerStatus::Following)
         } else {
-            let error = best_heading;
+            let remaining = targets.remaining;
+            let error = steering.heading;
             let alignment = (1.0 - error.abs() / params.rotate_in_place_error.max(1e-6)).max(0.0);
             let braking = 2.0 * params.braking_decel.max(0.0);
             // The free distance kept in reserve; near the goal no more than the obstacle ramp
             // keeps for the remaining way (see `obstacle_ramp`), or a goal a few centimetres
             // from a table is never reached.
-            let reserve = if self.tracking && path_clear {
+            let reserve = if self.tracking && steering.path_clear {
                 params.tracking_stop_distance
             } else {
                 params.stop_distance
             };
             let reserve = reserve.min(obstacle_ramp(params.stop_distance, remaining).0);
-            let vx = (params.limits.max_vx * speed_membership * alignment)
+            let vx = (params.limits.max_vx * steering.speed_membership * alignment)
                 .min((braking * (free_ahead - reserve).max(0.0)).sqrt())
                 .min((braking * remaining).sqrt())
                 .min(params.approach_gain * remaining);
@@ -839,17 +994,7 @@ impl FuzzyPotentialFollower {
                 VelocityCommand::new(vx, params.turn_gain * error),
                 FollowerStatus::Following,
             )
-        };
-        let command = self.limiter.limit(wanted, input.velocity, input.now);
-        Ok(FollowerOutput {
-            command,
-            status,
-            subgoal_map,
-            heading: best_heading,
-            membership: best_membership,
-            free_ahead,
-            invalid_beams,
-        })
+        }
     }
 
     /// Arc length of the pursuit point while tracking: `tracking_lookahead` beyond the
@@ -947,19 +1092,30 @@ mod tests {
         [Vec2::new(0.0, 0.0), Vec2::new(5.0, 0.0)]
     }
 
+    /// A follower with the default parameters on `path`.
+    fn follower_on(path: &[Vec2], goal_heading: Option<f64>) -> FuzzyPotentialFollower {
+        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
+        follower.set_path(path, goal_heading).unwrap();
+        follower
+    }
+
+    /// One step at `pose` at `now` seconds, the base standing still.
+    fn step_at(
+        follower: &mut FuzzyPotentialFollower,
+        now: f64,
+        pose: Pose2,
+        scan: &ScanBuffer,
+    ) -> FollowerOutput {
+        follower
+            .step(&input(now, pose, VelocityCommand::ZERO, scan.scan()))
+            .unwrap()
+    }
+
     #[test]
     fn subgoal_is_farthest_path_point_within_radius() {
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&straight_path(), None).unwrap();
+        let mut follower = follower_on(&straight_path(), None);
         let scan = ScanBuffer::open(20.0);
-        let out = follower
-            .step(&input(
-                0.0,
-                Pose2::new(0.0, 0.3, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.3, 0.0), &scan);
         // 0.9 m circle around (0, 0.3) meets the x axis at sqrt(0.81 − 0.09).
         assert!((out.subgoal_map.x - 0.72f64.sqrt()).abs() < 1e-9);
         assert!(out.subgoal_map.y.abs() < 1e-12);
@@ -967,27 +1123,12 @@ mod tests {
 
     #[test]
     fn subgoal_never_moves_backwards() {
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&straight_path(), None).unwrap();
+        let mut follower = follower_on(&straight_path(), None);
         let scan = ScanBuffer::open(20.0);
-        let ahead = follower
-            .step(&input(
-                0.0,
-                Pose2::new(2.0, 0.0, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let ahead = step_at(&mut follower, 0.0, Pose2::new(2.0, 0.0, 0.0), &scan);
         assert!(ahead.subgoal_map.x > 2.8);
         // Robot pushed back to the start: the subgoal stays where it was.
-        let back = follower
-            .step(&input(
-                0.1,
-                Pose2::new(0.0, 0.0, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let back = step_at(&mut follower, 0.1, Pose2::new(0.0, 0.0, 0.0), &scan);
         assert_eq!(back.subgoal_map, ahead.subgoal_map);
     }
 
@@ -1000,73 +1141,34 @@ mod tests {
             Vec2::new(2.0, 0.6),
             Vec2::new(0.0, 0.6),
         ];
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&path, None).unwrap();
+        let mut follower = follower_on(&path, None);
         let scan = ScanBuffer::open(20.0);
-        let out = follower
-            .step(&input(
-                0.0,
-                Pose2::new(0.3, 0.0, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let out = step_at(&mut follower, 0.0, Pose2::new(0.3, 0.0, 0.0), &scan);
         // The return leg passes within 0.9 m, but the subgoal stays on the first leg.
         assert!((out.subgoal_map.x - 1.2).abs() < 1e-9 && out.subgoal_map.y.abs() < 1e-12);
     }
 
     #[test]
     fn subgoal_catches_up_after_a_detour() {
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&straight_path(), None).unwrap();
+        let mut follower = follower_on(&straight_path(), None);
         let scan = ScanBuffer::open(20.0);
-        follower
-            .step(&input(
-                0.0,
-                Pose2::new(0.0, 0.0, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        step_at(&mut follower, 0.0, Pose2::new(0.0, 0.0, 0.0), &scan);
         // The robot went round something and is now beside x = 2.2, 1 m off the path.
-        let out = follower
-            .step(&input(
-                0.1,
-                Pose2::new(2.2, 0.5, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let out = step_at(&mut follower, 0.1, Pose2::new(2.2, 0.5, 0.0), &scan);
         assert!((out.subgoal_map.x - (2.2 + 0.56f64.sqrt())).abs() < 1e-9);
     }
 
     #[test]
     fn obstacle_on_the_path_turns_the_heading_away() {
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&straight_path(), None).unwrap();
+        let mut follower = follower_on(&straight_path(), None);
         let mut scan = ScanBuffer::open(20.0);
-        let free_out = follower
-            .step(&input(
-                0.0,
-                Pose2::new(0.0, 0.0, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let free_out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.0, 0.0), &scan);
         assert!(free_out.heading.abs() < 1e-12);
         assert_eq!(free_out.membership, 1.0);
         // A post 0.6 m ahead, 10° wide.
         scan.set(-5..=5, 0.6);
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&straight_path(), None).unwrap();
-        let out = follower
-            .step(&input(
-                0.0,
-                Pose2::new(0.0, 0.0, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let mut follower = follower_on(&straight_path(), None);
+        let out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.0, 0.0), &scan);
         assert!(out.heading.abs() > 0.3, "heading {}", out.heading);
         assert!(out.membership < 1.0);
         assert!(out.free_ahead < 0.6);
@@ -1074,8 +1176,7 @@ mod tests {
 
     #[test]
     fn known_obstacle_points_repel_like_scan_points() {
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&straight_path(), None).unwrap();
+        let mut follower = follower_on(&straight_path(), None);
         let scan = ScanBuffer::open(20.0);
         let known = [Vec2::new(0.6, 0.0)];
         let mut step_input = input(0.0, Pose2::new(0.0, 0.0, 0.0), VelocityCommand::ZERO, scan.scan());
@@ -1087,18 +1188,10 @@ mod tests {
 
     #[test]
     fn large_heading_error_turns_in_place() {
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&straight_path(), None).unwrap();
+        let mut follower = follower_on(&straight_path(), None);
         let scan = ScanBuffer::open(20.0);
         // Facing +y while the path runs along +x: turn clockwise, no forward motion.
-        let out = follower
-            .step(&input(
-                0.0,
-                Pose2::new(0.0, 0.0, PI / 2.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.0, PI / 2.0), &scan);
         assert_eq!(out.command.vx, 0.0);
         assert!(out.command.wz < 0.0);
         assert_eq!(out.status, FollowerStatus::Following);
@@ -1132,72 +1225,36 @@ mod tests {
 
     #[test]
     fn arrival_latches_with_hysteresis_and_aligns_goal_heading() {
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower
-            .set_path(&[Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)], Some(PI / 2.0))
-            .unwrap();
+        let mut follower = follower_on(&[Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)], Some(PI / 2.0));
         let scan = ScanBuffer::open(20.0);
         // 8 cm short of the end, facing +x: arrived in position, turning to +y.
-        let turning = follower
-            .step(&input(
-                0.0,
-                Pose2::new(0.92, 0.0, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let turning = step_at(&mut follower, 0.0, Pose2::new(0.92, 0.0, 0.0), &scan);
         assert_eq!(turning.status, FollowerStatus::Following);
         assert_eq!(turning.command.vx, 0.0);
         assert!(turning.command.wz > 0.0);
         // Aligned: arrived.
-        let arrived = follower
-            .step(&input(
-                0.1,
-                Pose2::new(0.92, 0.0, PI / 2.0 - 0.05),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let arrived = step_at(&mut follower, 0.1, Pose2::new(0.92, 0.0, PI / 2.0 - 0.05), &scan);
         assert_eq!(arrived.status, FollowerStatus::Arrived);
         assert_eq!(arrived.command, VelocityCommand::ZERO);
         // Pushed 0.2 m away and turned by 0.2 rad: still inside both exit tolerances.
-        let nudged = follower
-            .step(&input(
-                0.2,
-                Pose2::new(0.8, 0.0, PI / 2.0 - 0.2),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let nudged = step_at(&mut follower, 0.2, Pose2::new(0.8, 0.0, PI / 2.0 - 0.2), &scan);
         assert_eq!(nudged.status, FollowerStatus::Arrived);
         // Pushed 0.3 m: follows again.
-        let pushed = follower
-            .step(&input(
-                0.3,
-                Pose2::new(0.7, 0.0, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let pushed = step_at(&mut follower, 0.3, Pose2::new(0.7, 0.0, 0.0), &scan);
         assert_eq!(pushed.status, FollowerStatus::Following);
         assert!(pushed.command.vx > 0.0);
     }
 
     #[test]
     fn enclosed_robot_reports_no_free_heading() {
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&straight_path(), None).unwrap();
+        let mut follower = follower_on(&straight_path(), None);
         let mut scan = ScanBuffer::open(20.0);
         scan.set(-180..=179, 0.3);
         let pose = Pose2::new(0.0, 0.0, 0.0);
-        let first = follower
-            .step(&input(0.0, pose, VelocityCommand::ZERO, scan.scan()))
-            .unwrap();
+        let first = step_at(&mut follower, 0.0, pose, &scan);
         assert_eq!(first.status, FollowerStatus::Following);
         assert_eq!(first.command, VelocityCommand::ZERO);
-        let later = follower
-            .step(&input(0.6, pose, VelocityCommand::ZERO, scan.scan()))
-            .unwrap();
+        let later = step_at(&mut follower, 0.6, pose, &scan);
         assert!(matches!(
             later.status,
             FollowerStatus::Stuck {
@@ -1217,9 +1274,7 @@ mod tests {
         let mut last = None;
         // The robot does not move, whatever is commanded (a wheel is blocked).
         for k in 0..=110 {
-            let out = follower
-                .step(&input(k as f64 * 0.05, pose, VelocityCommand::ZERO, scan.scan()))
-                .unwrap();
+            let out = step_at(&mut follower, k as f64 * 0.05, pose, &scan);
             if k as f64 * 0.05 < params.stuck_time - 1e-9 {
                 assert_eq!(out.status, FollowerStatus::Following, "step {k}");
             }
@@ -1238,9 +1293,7 @@ mod tests {
         follower
             .set_path(&[Vec2::new(1.0, 0.0), Vec2::new(1.0, 3.0)], None)
             .unwrap();
-        let out = follower
-            .step(&input(6.0, pose, VelocityCommand::ZERO, scan.scan()))
-            .unwrap();
+        let out = step_at(&mut follower, 6.0, pose, &scan);
         assert_eq!(out.status, FollowerStatus::Following);
     }
 
@@ -1289,17 +1342,9 @@ mod tests {
             Vec2::new(0.2, 0.6),
             Vec2::new(0.2, -0.2),
         ];
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&path, None).unwrap();
+        let mut follower = follower_on(&path, None);
         let scan = ScanBuffer::open(20.0);
-        let out = follower
-            .step(&input(
-                0.0,
-                Pose2::new(0.0, 0.0, PI / 2.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.0, PI / 2.0), &scan);
         // 1.2 m of path from the robot's projection (the start): on the way down, at y = 0.2,
         // not at the far end behind the wall.
         assert!(
@@ -1320,8 +1365,7 @@ mod tests {
                 scan.set(degree..=degree, range as f32);
             }
         }
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&straight_path(), None).unwrap();
+        let mut follower = follower_on(&straight_path(), None);
         // 3 cm left of the path, facing along it.
         let pose = Pose2::new(1.0, 0.03, 0.0);
         let mut velocity = VelocityCommand::ZERO;
@@ -1345,18 +1389,10 @@ mod tests {
     #[test]
     fn pursuit_point_waits_at_a_bend_until_the_robot_is_there() {
         let path = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0)];
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&path, None).unwrap();
+        let mut follower = follower_on(&path, None);
         let scan = ScanBuffer::open(20.0);
         let mut at = |x: f64, now: f64| {
-            follower
-                .step(&input(
-                    now,
-                    Pose2::new(x, 0.0, 0.0),
-                    VelocityCommand::ZERO,
-                    scan.scan(),
-                ))
-                .unwrap();
+            step_at(&mut follower, now, Pose2::new(x, 0.0, 0.0), &scan);
             follower.tracking_target_arc()
         };
         // 15 cm before the bend: the look-ahead (20 cm) stops at the vertex, no corner cut.
@@ -1369,10 +1405,7 @@ mod tests {
     fn goal_a_few_centimetres_from_a_wall_is_reached() {
         // The goal at x = 0.5, a wall across the path at x = 0.735: the footprint at the goal
         // keeps 1.5 cm. Driven straight, with the scan moving as the robot does.
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower
-            .set_path(&[Vec2::new(0.0, 0.0), Vec2::new(0.5, 0.0)], None)
-            .unwrap();
+        let mut follower = follower_on(&[Vec2::new(0.0, 0.0), Vec2::new(0.5, 0.0)], None);
         let (mut x, mut velocity) = (0.0, VelocityCommand::ZERO);
         let mut status = FollowerStatus::Following;
         for k in 0..200 {
@@ -1399,17 +1432,9 @@ mod tests {
 
     #[test]
     fn single_point_path_is_a_goal() {
-        let mut follower = FuzzyPotentialFollower::new(FollowerParams::default());
-        follower.set_path(&[Vec2::new(0.5, 0.0)], None).unwrap();
+        let mut follower = follower_on(&[Vec2::new(0.5, 0.0)], None);
         let scan = ScanBuffer::open(20.0);
-        let out = follower
-            .step(&input(
-                0.0,
-                Pose2::new(0.0, 0.0, 0.0),
-                VelocityCommand::ZERO,
-                scan.scan(),
-            ))
-            .unwrap();
+        let out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.0, 0.0), &scan);
         assert_eq!(out.subgoal_map, Vec2::new(0.5, 0.0));
         assert!(out.command.vx > 0.0);
     }
