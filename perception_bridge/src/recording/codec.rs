@@ -136,6 +136,25 @@ macro_rules! with_frame {
 }
 
 impl Payload {
+    /// Decodes one postcard message of `topic` (see [`WireMessage::decode`]).
+    pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Payload, DecodeError> {
+        fn decode_as<T: WireMessage>(bytes: &[u8]) -> Result<Payload, DecodeError> {
+            T::decode(bytes).map(T::into_payload)
+        }
+        match topic {
+            Topic::Persons => decode_as::<PersonsFrame>(bytes),
+            Topic::Scan => decode_as::<ScanFrame>(bytes),
+            Topic::Pose => decode_as::<PoseFrame>(bytes),
+            Topic::Objects => decode_as::<ObjectsFrame>(bytes),
+            Topic::CmdVel => decode_as::<CmdVel>(bytes),
+            Topic::Odometry => decode_as::<Odometry>(bytes),
+            Topic::HriRequest => decode_as::<HriRequest>(bytes),
+            Topic::HriResult => decode_as::<HriResult>(bytes),
+            Topic::Gaze => decode_as::<Gaze>(bytes),
+            Topic::Status => decode_as::<RuntimeStatus>(bytes),
+        }
+    }
+
     /// The topic of the frame.
     pub fn topic(&self) -> Topic {
         match self {
@@ -952,7 +971,11 @@ pub(crate) mod tests {
             assert_eq!(payload.topic(), topic);
             let mut bytes = vec![0xAA]; // encode appends
             payload.encode(&mut bytes).unwrap();
-            assert_eq!(topic.decode(&bytes[1..]).as_ref(), Ok(payload), "{topic}");
+            assert_eq!(
+                Payload::decode(topic, &bytes[1..]).as_ref(),
+                Ok(payload),
+                "{topic}"
+            );
         }
     }
 

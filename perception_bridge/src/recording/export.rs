@@ -10,11 +10,11 @@ use std::path::Path;
 use mcap::records::MessageHeader;
 use mcap::WriteOptions;
 
+use super::encoding::{JSON, JSON_SCHEMA, LIBRARY, PROFILE};
 use super::reader::{ReadError, ReadMode, RecordingReader};
 use super::schema::json_schema;
 use super::topic::Topic;
 use super::writer::WriteError;
-use super::{JSON, JSON_SCHEMA, LIBRARY, PROFILE};
 
 /// Why an export failed.
 #[derive(Debug)]

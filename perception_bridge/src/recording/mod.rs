@@ -42,6 +42,7 @@
 //! ```
 
 mod codec;
+mod encoding;
 mod export;
 mod reader;
 mod schema;
@@ -49,22 +50,11 @@ mod topic;
 mod writer;
 
 pub use codec::{DecodeError, EncodeError, Payload, WireMessage};
+pub use encoding::{JSON, JSON_SCHEMA, LIBRARY, POSTCARD, PROFILE};
 pub use export::{export_json, export_json_with, ExportError, ExportSummary};
 pub use reader::{CrcSection, ReadError, ReadMode, RecordedMessage, RecordingReader};
 pub use topic::Topic;
 pub use writer::{RecordingWriter, WriteError, WriterOptions, WriterStats};
-
-/// Message and schema encoding of a recording.
-pub const POSTCARD: &str = "postcard";
-/// Message encoding of an export.
-pub const JSON: &str = "json";
-/// Schema encoding of an export.
-pub const JSON_SCHEMA: &str = "jsonschema";
-/// MCAP header profile of recordings and exports.
-pub const PROFILE: &str = "astron";
-/// MCAP header library of recordings and exports. Without a version number, so a rebuild
-/// writes the same bytes; the schema names carry the format versions.
-pub const LIBRARY: &str = "astron perception_bridge";
 
 /// The postcard schema text (a recording's schema data) of `topic`.
 pub fn postcard_schema(topic: Topic) -> String {

@@ -19,8 +19,8 @@ use std::io::{self, BufReader, Read};
 use std::path::Path;
 
 use super::codec::{DecodeError, Payload};
+use super::encoding::POSTCARD;
 use super::topic::Topic;
-use super::POSTCARD;
 
 /// MCAP's magic, at both ends of a file.
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -786,7 +786,7 @@ impl<R: Read> RecordingReader<R> {
                         });
                     }
                 }
-                let payload = topic.decode(fields.rest()).map_err(|error| ReadError::Decode {
+                let payload = Payload::decode(topic, fields.rest()).map_err(|error| ReadError::Decode {
                     offset,
                     topic,
                     error,

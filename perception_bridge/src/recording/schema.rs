@@ -12,7 +12,7 @@ use crate::wire::{JOINTS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES, MAX_STATUS_PEOPL
 
 /// The shape of a value in an encoded record.
 #[derive(Debug)]
-pub(crate) enum Shape {
+enum Shape {
     /// Unsigned byte (postcard: one byte).
     U8,
     /// Unsigned 32-bit integer (postcard: varint).
@@ -45,10 +45,9 @@ const PERSON: Shape = Shape::Struct(&[
     ("joints", Shape::Array(&JOINT, JOINTS)),
 ]);
 
-pub(crate) static PERSONS: Shape =
-    Shape::Struct(&[("header", HEADER), ("persons", Shape::Seq(&PERSON, MAX_PERSONS))]);
+static PERSONS: Shape = Shape::Struct(&[("header", HEADER), ("persons", Shape::Seq(&PERSON, MAX_PERSONS))]);
 
-pub(crate) static SCAN: Shape = Shape::Struct(&[
+static SCAN: Shape = Shape::Struct(&[
     ("header", HEADER),
     ("angle_min", Shape::F32),
     ("angle_increment", Shape::F32),
@@ -57,7 +56,7 @@ pub(crate) static SCAN: Shape = Shape::Struct(&[
     ("ranges", Shape::Seq(&Shape::F32, MAX_RANGES)),
 ]);
 
-pub(crate) static POSE: Shape = Shape::Struct(&[
+static POSE: Shape = Shape::Struct(&[
     ("header", HEADER),
     ("x", Shape::F64),
     ("y", Shape::F64),
@@ -74,16 +73,15 @@ const OBJECT: Shape = Shape::Struct(&[
     ("relation_target", Shape::Name),
 ]);
 
-pub(crate) static OBJECTS: Shape = Shape::Struct(&[
+static OBJECTS: Shape = Shape::Struct(&[
     ("header", HEADER),
     ("revision", Shape::U64),
     ("objects", Shape::Seq(&OBJECT, MAX_OBJECTS)),
 ]);
 
-pub(crate) static CMD_VEL: Shape =
-    Shape::Struct(&[("header", HEADER), ("vx", Shape::F64), ("wz", Shape::F64)]);
+static CMD_VEL: Shape = Shape::Struct(&[("header", HEADER), ("vx", Shape::F64), ("wz", Shape::F64)]);
 
-pub(crate) static ODOMETRY: Shape = Shape::Struct(&[
+static ODOMETRY: Shape = Shape::Struct(&[
     ("header", HEADER),
     ("x", Shape::F64),
     ("y", Shape::F64),
@@ -94,7 +92,7 @@ pub(crate) static ODOMETRY: Shape = Shape::Struct(&[
     ("stale_stop", Shape::U8),
 ]);
 
-pub(crate) static HRI_REQUEST: Shape = Shape::Struct(&[
+static HRI_REQUEST: Shape = Shape::Struct(&[
     ("header", HEADER),
     ("request_id", Shape::U64),
     ("action", Shape::Name),
@@ -104,13 +102,13 @@ pub(crate) static HRI_REQUEST: Shape = Shape::Struct(&[
     ("destination", Shape::Name),
 ]);
 
-pub(crate) static HRI_RESULT: Shape = Shape::Struct(&[
+static HRI_RESULT: Shape = Shape::Struct(&[
     ("header", HEADER),
     ("request_id", Shape::U64),
     ("outcome", Shape::U8),
 ]);
 
-pub(crate) static GAZE: Shape = Shape::Struct(&[
+static GAZE: Shape = Shape::Struct(&[
     ("header", HEADER),
     ("pan", Shape::F64),
     ("point_map", Shape::Array(&Shape::F64, 2)),
@@ -122,7 +120,7 @@ const LATENCY: Shape = Shape::Struct(&[
     ("max_ns", Shape::U64),
 ]);
 
-pub(crate) static STATUS: Shape = Shape::Struct(&[
+static STATUS: Shape = Shape::Struct(&[
     ("header", HEADER),
     ("ticks", Shape::U64),
     ("overruns", Shape::U64),
@@ -139,6 +137,22 @@ pub(crate) static STATUS: Shape = Shape::Struct(&[
     ("reliabilities", Shape::Seq(&Shape::F64, MAX_STATUS_PEOPLE)),
 ]);
 
+/// The layout of `topic`'s encoded message, from which both schema texts are rendered.
+fn shape(topic: Topic) -> &'static Shape {
+    match topic {
+        Topic::Persons => &PERSONS,
+        Topic::Scan => &SCAN,
+        Topic::Pose => &POSE,
+        Topic::Objects => &OBJECTS,
+        Topic::CmdVel => &CMD_VEL,
+        Topic::Odometry => &ODOMETRY,
+        Topic::HriRequest => &HRI_REQUEST,
+        Topic::HriResult => &HRI_RESULT,
+        Topic::Gaze => &GAZE,
+        Topic::Status => &STATUS,
+    }
+}
+
 /// The data of a recording's schema record: a readable description of the postcard layout.
 pub(crate) fn postcard_schema(topic: Topic) -> String {
     let mut text = format!(
@@ -149,7 +163,7 @@ pub(crate) fn postcard_schema(topic: Topic) -> String {
          # struct: the fields in this order, no names.\n",
         topic.type_name()
     );
-    write_shape(&mut text, topic.shape(), 0);
+    write_shape(&mut text, shape(topic), 0);
     text.push('\n');
     text
 }
@@ -189,7 +203,7 @@ fn write_shape(text: &mut String, shape: &Shape, indent: usize) {
 
 /// The JSON schema (draft 2020-12) of the topic's messages in an export.
 pub(crate) fn json_schema(topic: Topic) -> Value {
-    let mut schema = json_shape(topic.shape());
+    let mut schema = json_shape(shape(topic));
     schema["$schema"] = json!("https://json-schema.org/draft/2020-12/schema");
     schema["title"] = json!(topic.type_name());
     schema["description"] = json!(format!(
@@ -283,7 +297,7 @@ mod tests {
             let mut encoded = Vec::new();
             payload.encode(&mut encoded).unwrap();
             let mut rest = &encoded[..];
-            assert_eq!(walk(payload.topic().shape(), &mut rest), Some(()));
+            assert_eq!(walk(shape(payload.topic()), &mut rest), Some(()));
             assert!(rest.is_empty(), "{}: bytes left", payload.topic());
         }
     }

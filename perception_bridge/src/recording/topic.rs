@@ -1,38 +1,35 @@
-//! The registry of recorded topics: each topic of DESIGN.md §3 with its wire type and schema.
+//! The registry of recorded topics: each topic of DESIGN.md §3 with its channel name and its
+//! wire type's name.
+//!
+//! A leaf of `recording`: the codec ([`Payload::decode`](super::Payload::decode)) and the
+//! schemas (`schema::shape`) dispatch on a topic; the topic knows neither.
 
 use core::fmt;
-
-use super::codec::{DecodeError, Payload, WireMessage};
-use super::schema::{self, Shape};
-use crate::wire::{
-    CmdVel, Gaze, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus,
-    ScanFrame,
-};
 
 /// One topic of DESIGN.md §3. A recording has one MCAP channel per topic, named by
 /// [`Topic::name`] (without the `astron/<robot>/` service prefix, so a recording made on one
 /// robot replays on another).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Topic {
-    /// `perception/persons`: [`PersonsFrame`].
+    /// `perception/persons`: [`PersonsFrame`](crate::wire::PersonsFrame).
     Persons,
-    /// `perception/scan`: [`ScanFrame`].
+    /// `perception/scan`: [`ScanFrame`](crate::wire::ScanFrame).
     Scan,
-    /// `localization/pose`: [`PoseFrame`].
+    /// `localization/pose`: [`PoseFrame`](crate::wire::PoseFrame).
     Pose,
-    /// `perception/objects`: [`ObjectsFrame`].
+    /// `perception/objects`: [`ObjectsFrame`](crate::wire::ObjectsFrame).
     Objects,
-    /// `base/cmd_vel`: [`CmdVel`].
+    /// `base/cmd_vel`: [`CmdVel`](crate::wire::CmdVel).
     CmdVel,
-    /// `base/odom`: [`Odometry`].
+    /// `base/odom`: [`Odometry`](crate::wire::Odometry).
     Odometry,
-    /// `hri/request`: [`HriRequest`].
+    /// `hri/request`: [`HriRequest`](crate::wire::HriRequest).
     HriRequest,
-    /// `hri/result`: [`HriResult`].
+    /// `hri/result`: [`HriResult`](crate::wire::HriResult).
     HriResult,
-    /// `camera/gaze`: [`Gaze`].
+    /// `camera/gaze`: [`Gaze`](crate::wire::Gaze).
     Gaze,
-    /// `runtime/status`: [`RuntimeStatus`].
+    /// `runtime/status`: [`RuntimeStatus`](crate::wire::RuntimeStatus).
     Status,
 }
 
@@ -96,38 +93,6 @@ impl Topic {
     pub fn from_name(name: &str) -> Option<Topic> {
         Topic::ALL.into_iter().find(|topic| topic.name() == name)
     }
-
-    /// Decodes one postcard message of this topic (see [`WireMessage::decode`]).
-    pub fn decode(self, bytes: &[u8]) -> Result<Payload, DecodeError> {
-        Ok(match self {
-            Topic::Persons => Payload::Persons(Box::new(PersonsFrame::decode(bytes)?)),
-            Topic::Scan => Payload::Scan(Box::new(ScanFrame::decode(bytes)?)),
-            Topic::Pose => Payload::Pose(PoseFrame::decode(bytes)?),
-            Topic::Objects => Payload::Objects(Box::new(ObjectsFrame::decode(bytes)?)),
-            Topic::CmdVel => Payload::CmdVel(CmdVel::decode(bytes)?),
-            Topic::Odometry => Payload::Odometry(Odometry::decode(bytes)?),
-            Topic::HriRequest => Payload::HriRequest(HriRequest::decode(bytes)?),
-            Topic::HriResult => Payload::HriResult(HriResult::decode(bytes)?),
-            Topic::Gaze => Payload::Gaze(Gaze::decode(bytes)?),
-            Topic::Status => Payload::Status(Box::new(RuntimeStatus::decode(bytes)?)),
-        })
-    }
-
-    /// The layout of the encoded message, from which both schema texts are rendered.
-    pub(crate) fn shape(self) -> &'static Shape {
-        match self {
-            Topic::Persons => &schema::PERSONS,
-            Topic::Scan => &schema::SCAN,
-            Topic::Pose => &schema::POSE,
-            Topic::Objects => &schema::OBJECTS,
-            Topic::CmdVel => &schema::CMD_VEL,
-            Topic::Odometry => &schema::ODOMETRY,
-            Topic::HriRequest => &schema::HRI_REQUEST,
-            Topic::HriResult => &schema::HRI_RESULT,
-            Topic::Gaze => &schema::GAZE,
-            Topic::Status => &schema::STATUS,
-        }
-    }
 }
 
 impl fmt::Display for Topic {
@@ -139,6 +104,10 @@ impl fmt::Display for Topic {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::wire::{
+        CmdVel, Gaze, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus,
+        ScanFrame,
+    };
 
     #[test]
     fn names_round_trip_and_indices_follow_all() {

@@ -9,9 +9,9 @@ use mcap::records::MessageHeader;
 use mcap::WriteOptions;
 
 use super::codec::{EncodeError, Payload, WireMessage};
+use super::encoding::{LIBRARY, POSTCARD, PROFILE};
 use super::schema::postcard_schema;
 use super::topic::Topic;
-use super::{LIBRARY, POSTCARD, PROFILE};
 use crate::wire::Header;
 
 /// When the writer closes a chunk. A closed chunk is written out and flushed, so it survives

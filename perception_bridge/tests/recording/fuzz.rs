@@ -81,7 +81,16 @@ fn check_decoded(topic: Topic, payload: &Payload) {
     assert_eq!(payload.topic(), topic);
     let mut again = Vec::new();
     payload.encode(&mut again).unwrap();
-    assert_eq!(&topic.decode(&again).unwrap(), payload);
+    assert_eq!(&Payload::decode(topic, &again).unwrap(), payload);
+}
+
+/// Decodes `bytes` as every topic; whatever decodes must be valid ([`check_decoded`]).
+fn decode_as_every_topic(bytes: &[u8]) {
+    for topic in Topic::ALL {
+        if let Ok(payload) = Payload::decode(topic, bytes) {
+            check_decoded(topic, &payload);
+        }
+    }
 }
 
 #[test]
@@ -89,11 +98,7 @@ fn decoders_never_panic_on_arbitrary_bytes() {
     let cases = 4_000;
     runner(cases)
         .run(&vec(any::<u8>(), 0..600), |bytes| {
-            for topic in Topic::ALL {
-                if let Ok(payload) = topic.decode(&bytes) {
-                    check_decoded(topic, &payload);
-                }
-            }
+            decode_as_every_topic(&bytes);
             Ok(())
         })
         .unwrap();
@@ -111,11 +116,7 @@ fn decoders_never_panic_on_mutated_encodings() {
         .run(&(0..Topic::COUNT, mutation(6)), |(index, mutation)| {
             let bytes = mutate(&encodings[index].1, &mutation);
             // Decode as every topic, not only its own: a wrong channel must not panic either.
-            for topic in Topic::ALL {
-                if let Ok(payload) = topic.decode(&bytes) {
-                    check_decoded(topic, &payload);
-                }
-            }
+            decode_as_every_topic(&bytes);
             Ok(())
         })
         .unwrap();
