@@ -297,8 +297,12 @@ pub const MAX_TABLES: usize = 64;
 #[derive(Debug, Clone)]
 pub struct PersonTracker {
     params: TrackerParams,
-    tables: [(Shape, Pose); MAX_TABLES],
-    table_count: usize,
+    /// The tables' outlines, in the order given (the first of equally near tables wins).
+    tables: heapless::Vec<(Shape, Pose), MAX_TABLES>,
+    /// Slots, not a list: a new track takes the first free slot, and the slot order is the
+    /// order of [`tracks`](Self::tracks) and [`estimates`](Self::estimates) and the
+    /// association's tie-break. A list that appends at its end and closes the gap a dropped
+    /// track leaves would change both.
     tracks: [Option<Track>; MAX_TRACKS],
     next_id: TrackId,
     rejected: RejectionCounts,
@@ -307,13 +311,12 @@ pub struct PersonTracker {
 impl PersonTracker {
     /// A tracker that knows the tables' outlines `tables` (the first [`MAX_TABLES`]).
     pub fn new(params: TrackerParams, tables: &[(Shape, Pose)]) -> Self {
-        let mut known = [(Shape::Circle { radius: 0.0 }, Pose::new(0.0, 0.0, 0.0)); MAX_TABLES];
-        let table_count = tables.len().min(MAX_TABLES);
-        known[..table_count].copy_from_slice(&tables[..table_count]);
+        let mut known = heapless::Vec::new();
+        // At most the capacity, so `extend` cannot overflow.
+        known.extend(tables.iter().copied().take(MAX_TABLES));
         Self {
             params,
             tables: known,
-            table_count,
             tracks: [None; MAX_TRACKS],
             next_id: 0,
             rejected: RejectionCounts::default(),
@@ -369,6 +372,7 @@ impl PersonTracker {
         results: &mut [Option<Result<TrackId, ObservationError>>],
     ) {
         const MAX_FRAME: usize = MAX_TRACKS;
+        // Indexed by the observation's place in the frame, as `results` is: arrays, not lists.
         let mut measurements: [Option<(u64, Measurement)>; MAX_FRAME] = [None; MAX_FRAME];
         let mut outcome: [Option<Result<TrackId, ObservationError>>; MAX_FRAME] = [None; MAX_FRAME];
         let count = observations.len().min(MAX_FRAME);
@@ -444,7 +448,8 @@ impl PersonTracker {
     }
 
     fn facing(&self, position: &Point, shoulder_yaw: Option<f64>, previous: f64) -> f64 {
-        let nearest = self.tables[..self.table_count]
+        let nearest = self
+            .tables
             .iter()
             .map(|(shape, pose)| nearest_outline_point(shape, pose, position))
             .map(|point| (point, (point - position).norm()))
@@ -563,22 +568,14 @@ mod tests {
         let mut negative = high;
         negative.joints[0].confidence = -0.1;
         let nobody = person(1.0, 0.0, 0.0, 0.0, 0);
-        assert_eq!(
-            tracker.observe(&nan, &viewpoint),
-            Err(ObservationError::NonFinite)
-        );
-        assert_eq!(
-            tracker.observe(&high, &viewpoint),
-            Err(ObservationError::ConfidenceOutOfRange)
-        );
-        assert_eq!(
-            tracker.observe(&negative, &viewpoint),
-            Err(ObservationError::ConfidenceOutOfRange)
-        );
-        assert_eq!(
-            tracker.observe(&nobody, &viewpoint),
-            Err(ObservationError::NoJoints)
-        );
+        for (observation, error) in [
+            (nan, ObservationError::NonFinite),
+            (high, ObservationError::ConfidenceOutOfRange),
+            (negative, ObservationError::ConfidenceOutOfRange),
+            (nobody, ObservationError::NoJoints),
+        ] {
+            assert_eq!(tracker.observe(&observation, &viewpoint), Err(error));
+        }
         let good = person(1.0, 0.0, 0.9, 0.9, 0);
         assert_eq!(
             tracker.observe(&good, &Point::new(f64::INFINITY, 0.0)),
