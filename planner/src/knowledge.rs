@@ -323,7 +323,7 @@ pub struct KnowledgeError {
 impl std::fmt::Display for KnowledgeError {
     /// `FILE:LINE:COLUMN: FIELD: message`, like scenario errors.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        crate::scenario::write_positioned(f, &self.file, self.line, self.column, &self.field, &self.kind)
+        crate::json_span::write_positioned(f, &self.file, self.line, self.column, &self.field, &self.kind)
     }
 }
 
@@ -483,7 +483,7 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
     };
     let mut deserializer = serde_json::Deserializer::from_str(text);
     let file: KnowledgeFile = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
-        let field = crate::scenario::serde_field(e.path());
+        let field = crate::json_span::serde_field(e.path());
         let inner = e.into_inner();
         let kind = if inner.is_syntax() || inner.is_eof() {
             KnowledgeErrorKind::Syntax(strip_position(&inner.to_string()))
@@ -493,7 +493,7 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
         error_at(
             field,
             kind,
-            Some(crate::scenario::serde_position(
+            Some(crate::json_span::serde_position(
                 text,
                 inner.line(),
                 inner.column(),
@@ -504,11 +504,11 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
         error_at(
             String::new(),
             KnowledgeErrorKind::Syntax(strip_position(&e.to_string())),
-            Some(crate::scenario::serde_position(text, e.line(), e.column())),
+            Some(crate::json_span::serde_position(text, e.line(), e.column())),
         )
     })?;
     let error = |field: String, kind: KnowledgeErrorKind| {
-        let position = crate::scenario::locate_field(text, &field);
+        let position = crate::json_span::locate_field(text, &field);
         error_at(field, kind, position)
     };
 

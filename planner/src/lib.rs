@@ -48,6 +48,8 @@ pub mod action_graph;
 pub mod executability;
 /// Math aliases, shapes, and the collision world (the one boundary to parry2d-f64).
 pub mod geometry;
+/// Where a value sits in JSON text: field paths, lines and columns for file-format errors.
+mod json_span;
 /// Prior knowledge of actions (Tables 2.1, 2.2, 2.5) and action instances.
 pub mod knowledge;
 /// `--method`: the action graph and the comparison methods (Table 2.8).

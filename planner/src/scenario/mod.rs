@@ -1,0 +1,287 @@
+//! Scenario files (DESIGN.md §4): strict parsing and validation into a [`World`].
+//!
+//! Parsing is strict: every object of the file rejects unknown fields, fixed-size arrays reject
+//! any other length, and a shape names exactly one of `rect` or `circle`. Validation then checks
+//! what the types cannot: finite numbers, positive sizes, unique ids, references that resolve, a
+//! robot and a goal inside the map, a goal outside every obstacle, and a robot footprint that
+//! starts clear of every obstacle.
+//!
+//! Every error names the file, the 1-based line and column of the offending value and its field
+//! path (`objects[2].pose`), so a person can fix the file without reading this code. Syntax and
+//! schema errors carry the position where serde_json noticed the problem (the closing quote of an
+//! unknown key, the closing brace of an object that misses a field). serde keeps no spans, so
+//! errors found after parsing are placed by a small scanner over the (by then known valid) JSON
+//! text at the start of the offending value, or of its nearest enclosing value present in the
+//! file. Columns count characters, not bytes.
+//!
+//! The file's schema is in `schema.rs` (serde types), the validation in `check.rs`; where a
+//! value is in the text comes from [`crate::json_span`], shared with the knowledge files.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::de::IgnoredAny;
+
+use crate::json_span::{offset_of_serde_position, position_of_offset, write_positioned, FieldPath};
+use crate::world::{ObjectIndex, Subsystem, World};
+
+mod check;
+mod schema;
+#[cfg(test)]
+mod tests;
+
+use check::Checker;
+use schema::ScenarioFile;
+
+/// Recognition reliability assumed for every person when a scenario's `approach` gives none.
+pub const DEFAULT_RELIABILITY: f64 = 0.8;
+
+/// Why a scenario file was rejected; the variant says what a caller can do about it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioErrorKind {
+    /// The file could not be read.
+    #[error("cannot read the file: {0}")]
+    Io(String),
+    /// The text is not well-formed JSON (serde_json's message).
+    #[error("malformed JSON: {0}")]
+    Syntax(String),
+    /// Well-formed JSON that does not fit the format: an unknown or missing field, a wrong type,
+    /// an array of the wrong length (serde's message).
+    #[error("{0}")]
+    Schema(String),
+    /// A number too large to be represented as a finite `f64`.
+    #[error("number is not finite")]
+    NotFinite,
+    /// A string or list that must not be empty is.
+    #[error("must not be empty")]
+    Empty,
+    /// Two objects share an id.
+    #[error("object id `{id}` is already used by objects[{first}]")]
+    DuplicateId {
+        /// The repeated id.
+        id: String,
+        /// Index of the first object with that id.
+        first: ObjectIndex,
+    },
+    /// A reference names no object of the scenario.
+    #[error("no object has id `{id}`")]
+    UnknownReference {
+        /// The id referred to.
+        id: String,
+    },
+    /// An object rests on itself, directly or through a chain of `on` or `seated_on`.
+    #[error("the reference to `{id}` leads back to this object")]
+    ReferenceCycle {
+        /// The id referred to.
+        id: String,
+    },
+    /// An object has no pose and stands on no other object to take one from.
+    #[error("object has no pose and is not placed `on` another object")]
+    MissingPose,
+    /// A length, width, radius or thickness is zero or negative.
+    #[error("size {value} must be positive")]
+    NonPositiveSize {
+        /// The size given.
+        value: f64,
+    },
+    /// The map's `min` corner is not below its `max` corner on both axes.
+    #[error(
+        "map min ({:.2}, {:.2}) must lie below max ({:.2}, {:.2}) on both axes",
+        .min[0], .min[1], .max[0], .max[1]
+    )]
+    EmptyMap {
+        /// Lower corner as given.
+        min: [f64; 2],
+        /// Upper corner as given.
+        max: [f64; 2],
+    },
+    /// A wall whose two ends coincide.
+    #[error("wall has zero length")]
+    ZeroLengthWall,
+    /// A position lies outside the map rectangle.
+    #[error("{what} ({:.2}, {:.2}) lies outside the map", .point[0], .point[1])]
+    OutsideMap {
+        /// What the position is (`goal`, `robot position`, `object position`, `wall end`).
+        what: &'static str,
+        /// The position, map frame.
+        point: [f64; 2],
+    },
+    /// The goal position lies inside an obstacle.
+    #[error("goal ({:.2}, {:.2}) lies inside {obstacle}", .point[0], .point[1])]
+    InsideObstacle {
+        /// The goal, map frame.
+        point: [f64; 2],
+        /// The obstacle: an object id, `wall N` (index into `walls`).
+        obstacle: String,
+    },
+    /// The robot's footprint disc at its start pose overlaps an obstacle or leaves the map.
+    #[error("the robot's footprint (a disc of radius {radius} m) at its start overlaps {obstacle}")]
+    FootprintCollides {
+        /// Radius of the footprint disc, metres.
+        radius: f64,
+        /// The obstacle: an object id, `wall N` (index into `walls`) or `the map border`.
+        obstacle: String,
+    },
+    /// A robot subsystem name that is not one of [`Subsystem::ALL`].
+    #[error("unknown subsystem `{name}`; expected one of {}", subsystem_names())]
+    UnknownSubsystem {
+        /// The name given.
+        name: String,
+    },
+    /// A value outside its allowed closed interval.
+    #[error("{value} lies outside [{min}, {max}]")]
+    OutOfRange {
+        /// The value given.
+        value: f64,
+        /// Smallest allowed value.
+        min: f64,
+        /// Largest allowed value.
+        max: f64,
+    },
+    /// The task names neither a goal, a goal scene nor people to approach.
+    #[error("the task needs at least one of `goal`, `goal_scene` or `approach`")]
+    EmptyTask,
+}
+
+/// The subsystem names a scenario may use, for messages.
+fn subsystem_names() -> String {
+    Subsystem::ALL.map(Subsystem::name).join(", ")
+}
+
+/// A rejected scenario file: where, which field, and why.
+///
+/// `Display` prints `FILE:LINE:COLUMN: FIELD: message` (without `FIELD: ` for the document root,
+/// and without `LINE:COLUMN` when the file could not be read).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioError {
+    /// The scenario file.
+    pub file: PathBuf,
+    /// 1-based line of the offending value; 0 when the file could not be read.
+    pub line: usize,
+    /// 1-based column (in characters) of the offending value; 0 when the file could not be read.
+    pub column: usize,
+    /// JSON path of the offending value, like `objects[2].pose`; empty for the document root.
+    pub field: String,
+    /// What is wrong.
+    pub kind: ScenarioErrorKind,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write_positioned(f, &self.file, self.line, self.column, &self.field, &self.kind)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// Reads and validates the scenario file at `path`.
+///
+/// A knowledge file the scenario names is resolved relative to the scenario's folder.
+pub fn load_scenario(path: &Path) -> Result<World, ScenarioError> {
+    let bytes = std::fs::read(path).map_err(|error| ScenarioError {
+        file: path.to_path_buf(),
+        line: 0,
+        column: 0,
+        field: String::new(),
+        kind: ScenarioErrorKind::Io(error.to_string()),
+    })?;
+    let text = String::from_utf8(bytes).map_err(|error| {
+        let valid = &error.as_bytes()[..error.utf8_error().valid_up_to()];
+        // The valid prefix is UTF-8 by definition, so this never falls back.
+        let valid = std::str::from_utf8(valid).unwrap_or_default();
+        let (line, column) = position_of_offset(valid, valid.len());
+        ScenarioError {
+            file: path.to_path_buf(),
+            line,
+            column,
+            field: String::new(),
+            kind: ScenarioErrorKind::Syntax("the file is not valid UTF-8".to_owned()),
+        }
+    })?;
+    parse_scenario(&text, path)
+}
+
+/// Parses and validates scenario text. `origin` is the file the text came from: errors name it,
+/// and a knowledge file path is resolved relative to its folder.
+///
+/// ```
+/// use planner::scenario::parse_scenario;
+///
+/// let text = r#"{
+///   "name": "corridor",
+///   "map": { "min": [0.0, 0.0], "max": [6.0, 2.0] },
+///   "objects": [ { "id": "table1", "label": "table", "pose": [3.0, 1.0, 0.0], "shape": { "rect": [1.2, 0.8] } } ],
+///   "robot": { "footprint": { "circle": 0.22 }, "subsystems": ["mobile_base"], "pose": [0.5, 1.0, 0.0] },
+///   "task": { "goal": [5.5, 1.0] }
+/// }"#;
+/// let world = parse_scenario(text, "corridor.json".as_ref()).unwrap();
+/// assert_eq!(world.objects[0].id, "table1");
+///
+/// let error = parse_scenario(&text.replace("[5.5, 1.0]", "[3.0, 1.0]"), "corridor.json".as_ref())
+///     .unwrap_err();
+/// assert_eq!(error.to_string(), "corridor.json:6:21: task.goal: goal (3.00, 1.00) lies inside table1");
+/// ```
+pub fn parse_scenario(text: &str, origin: &Path) -> Result<World, ScenarioError> {
+    let file = deserialize(text, origin)?;
+    Checker { text, origin }.world(&file)
+}
+
+fn deserialize(text: &str, origin: &Path) -> Result<ScenarioFile, ScenarioError> {
+    let mut deserializer = serde_json::Deserializer::from_str(text);
+    let file: ScenarioFile = serde_path_to_error::deserialize(&mut deserializer)
+        .map_err(|error| serde_error(text, origin, FieldPath::from_serde(error.path()), error.inner()))?;
+    deserializer
+        .end()
+        .map_err(|error| serde_error(text, origin, FieldPath::default(), &error))?;
+    Ok(file)
+}
+
+fn serde_error(text: &str, origin: &Path, field: FieldPath, error: &serde_json::Error) -> ScenarioError {
+    let offset = offset_of_serde_position(text, error.line(), error.column());
+    let mut position = position_of_offset(text, offset);
+    let message = error.to_string();
+    let suffix = format!(" at line {} column {}", error.line(), error.column());
+    let message = message.strip_suffix(&suffix).unwrap_or(&message).to_owned();
+    let kind = match error.classify() {
+        serde_json::error::Category::Data => ScenarioErrorKind::Schema(message),
+        serde_json::error::Category::Io => ScenarioErrorKind::Io(message),
+        serde_json::error::Category::Syntax | serde_json::error::Category::Eof => {
+            if let Some(start) = infinite_number_at(text, offset) {
+                position = position_of_offset(text, start);
+                ScenarioErrorKind::NotFinite
+            } else if serde_json::from_str::<IgnoredAny>(text).is_ok() {
+                // serde_json reports some shape mismatches of well-formed text as syntax.
+                ScenarioErrorKind::Schema(message)
+            } else {
+                ScenarioErrorKind::Syntax(message)
+            }
+        }
+    };
+    ScenarioError {
+        file: origin.to_path_buf(),
+        line: position.0,
+        column: position.1,
+        field: field.to_string(),
+        kind,
+    }
+}
+
+/// Start offset of the number literal around byte `offset` when it overflows `f64`: serde_json
+/// rejects such numbers ("number out of range") before any visitor sees them.
+fn infinite_number_at(text: &str, offset: usize) -> Option<usize> {
+    let bytes = text.as_bytes();
+    let is_number_byte = |b: &u8| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E');
+    if !bytes.get(offset).is_some_and(is_number_byte) {
+        return None;
+    }
+    let start = bytes[..offset]
+        .iter()
+        .rposition(|b| !is_number_byte(b))
+        .map_or(0, |i| i + 1);
+    let end = bytes[offset..]
+        .iter()
+        .position(|b| !is_number_byte(b))
+        .map_or(bytes.len(), |i| offset + i);
+    let value: f64 = text.get(start..end)?.parse().ok()?;
+    (!value.is_finite()).then_some(start)
+}

@@ -1,0 +1,508 @@
+//! Parsing and validation of scenario files: the DESIGN.md §4 example, and one test per kind
+//! of error with the line, column and field it names.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use crate::geometry::{Point, Pose, Shape};
+use crate::world::{GoalFact, KnowledgeChoice, Subsystem, World, DEFAULT_WALL_THICKNESS};
+
+use super::*;
+
+/// The example of DESIGN.md §4, verbatim.
+const CAFE: &str = r#"{
+  "name": "cafe-env3",
+  "map": { "min": [-3.0, -1.0], "max": [3.0, 7.0] },
+  "walls": [ { "from": [0.0, 2.0], "to": [1.5, 2.0] } ],
+  "objects": [
+    { "id": "table1",  "label": "table",  "pose": [0.0, 3.0, 0.0], "shape": { "rect": [1.2, 0.8] } },
+    { "id": "chair1",  "label": "chair",  "pose": [1.0, 3.0, 0.0], "shape": { "rect": [0.45, 0.45] } },
+    { "id": "person1", "label": "person", "pose": [1.0, 3.0, 3.14], "shape": { "circle": 0.25 }, "seated_on": "chair1" },
+    { "id": "bottle1", "label": "bottle", "on": "table1" }
+  ],
+  "robot": { "footprint": { "circle": 0.22 }, "subsystems": ["mobile_base", "speaker", "manipulator"],
+             "pose": [0.5, 0.0, 1.57], "holding": null },
+  "task": { "goal": [2.0, 6.0] }
+}"#;
+
+const ORIGIN: &str = "fixtures/scenarios/cafe.json";
+
+fn parse(text: &str) -> Result<World, ScenarioError> {
+    parse_scenario(text, Path::new(ORIGIN))
+}
+
+/// The cafe scenario with one replacement, which must apply exactly once.
+fn cafe_with(from: &str, to: &str) -> String {
+    assert_eq!(
+        CAFE.matches(from).count(),
+        1,
+        "`{from}` must occur once in the example"
+    );
+    CAFE.replace(from, to)
+}
+
+fn parse_error(text: &str) -> ScenarioError {
+    match parse(text) {
+        Ok(_) => panic!("the scenario should have been rejected"),
+        Err(error) => error,
+    }
+}
+
+fn assert_at(error: &ScenarioError, line: usize, column: usize, field: &str) {
+    assert_eq!(
+        (error.line, error.column, error.field.as_str()),
+        (line, column, field),
+        "{error}"
+    );
+    assert_eq!(error.file, Path::new(ORIGIN));
+}
+
+#[test]
+#[allow(clippy::approx_constant)] // 3.14 is the example file's yaw, not an attempt at π.
+fn design_example_loads_with_counts_and_poses_works() {
+    let world = parse(CAFE).unwrap();
+    assert_eq!(world.name, "cafe-env3");
+    assert_eq!(world.map.min, Point::new(-3.0, -1.0));
+    assert_eq!(world.map.max, Point::new(3.0, 7.0));
+    assert_eq!(world.walls.len(), 1);
+    assert_eq!(world.walls[0].thickness, DEFAULT_WALL_THICKNESS);
+    assert_eq!(world.objects.len(), 4);
+    assert_eq!(world.objects[0].pose, Pose::new(0.0, 3.0, 0.0));
+    assert_eq!(
+        world.objects[0].shape,
+        Some(Shape::Rect {
+            length: 1.2,
+            width: 0.8
+        })
+    );
+    assert_eq!(world.objects[2].pose, Pose::new(1.0, 3.0, 3.14));
+    assert_eq!(world.objects[2].shape, Some(Shape::Circle { radius: 0.25 }));
+    assert_eq!(world.objects[2].seated_on, Some(1));
+    assert_eq!(world.robot.subsystems.len(), 3);
+    assert!(world.robot.subsystems.contains(&Subsystem::Manipulator));
+    assert_eq!(world.robot.actions, None);
+    assert_eq!(world.robot.pose, Pose::new(0.5, 0.0, 1.57));
+    assert_eq!(world.robot.holding, None);
+    assert_eq!(world.task.goal, Some(Point::new(2.0, 6.0)));
+    assert!(world.task.goal_scene.is_empty());
+    assert_eq!(world.task.approach, None);
+    assert_eq!(world.knowledge, KnowledgeChoice::Astron);
+}
+
+#[test]
+fn bottle_on_table_without_pose_takes_table_pose_works() {
+    let world = parse(CAFE).unwrap();
+    let bottle = &world.objects[3];
+    assert_eq!(bottle.on, Some(0));
+    assert_eq!(bottle.pose, world.objects[0].pose);
+    assert_eq!(bottle.shape, None);
+}
+
+#[test]
+fn optional_fields_parse_into_world_works() {
+    let text = cafe_with(
+        r#""task": { "goal": [2.0, 6.0] }"#,
+        r#""task": { "goal_scene": [["bottle1", "on", "chair1"]],
+            "approach": { "people": ["person1"], "voice_importance": 0.9 } },
+  "knowledge": "../knowledge/cafe.json""#,
+    );
+    let text = text.replace(
+        r#""holding": null"#,
+        r#""holding": "bottle1", "actions": ["movement"]"#,
+    );
+    let world = parse(&text).unwrap();
+    assert_eq!(world.robot.holding, Some(3));
+    assert_eq!(world.robot.actions, Some(BTreeSet::from(["movement".to_owned()])));
+    assert!(world.robot.may_use("movement") && !world.robot.may_use("speech1"));
+    assert_eq!(world.task.goal, None);
+    assert_eq!(
+        world.task.goal_scene,
+        vec![GoalFact {
+            subject: "bottle1".to_owned(),
+            relation: "on".to_owned(),
+            object: "chair1".to_owned(),
+        }]
+    );
+    let approach = world.task.approach.unwrap();
+    assert_eq!(approach.people, vec![2]);
+    assert_eq!(approach.voice_importance, 0.9);
+    assert_eq!(approach.reliability, DEFAULT_RELIABILITY);
+    assert_eq!(
+        world.knowledge,
+        KnowledgeChoice::File(PathBuf::from("fixtures/scenarios/../knowledge/cafe.json"))
+    );
+}
+
+#[test]
+fn built_in_knowledge_names_parse_works() {
+    let text = cafe_with(
+        r#""name": "cafe-env3","#,
+        r#""name": "cafe-env3", "knowledge": "wdag","#,
+    );
+    assert_eq!(parse(&text).unwrap().knowledge, KnowledgeChoice::Wdag);
+    let text = cafe_with(
+        r#""name": "cafe-env3","#,
+        r#""name": "cafe-env3", "knowledge": "astron","#,
+    );
+    assert_eq!(parse(&text).unwrap().knowledge, KnowledgeChoice::Astron);
+}
+
+#[test]
+fn malformed_json_reports_line_and_column_fails() {
+    // The comma after the wall list is missing; serde_json notices at the next key.
+    let error = parse_error(&cafe_with(r#""to": [1.5, 2.0] } ],"#, r#""to": [1.5, 2.0] } ]"#));
+    assert!(matches!(&error.kind, ScenarioErrorKind::Syntax(m) if m == "expected `,` or `}`"));
+    assert_eq!((error.line, error.column), (5, 3));
+    assert_eq!(
+        error.to_string(),
+        "fixtures/scenarios/cafe.json:5:3: malformed JSON: expected `,` or `}`"
+    );
+}
+
+#[test]
+fn truncated_file_reports_end_fails() {
+    let error = parse_error("{\n  \"name\": \"x\",\n  ");
+    assert!(matches!(&error.kind, ScenarioErrorKind::Syntax(m) if m.starts_with("EOF")));
+    assert_eq!((error.line, error.column), (3, 2));
+}
+
+#[test]
+fn trailing_text_after_document_fails() {
+    let error = parse_error(&format!("{CAFE}\nx"));
+    assert!(matches!(&error.kind, ScenarioErrorKind::Syntax(m) if m == "trailing characters"));
+    assert_at(&error, 15, 1, "");
+}
+
+#[test]
+fn unknown_top_level_field_names_field_and_position_fails() {
+    let error = parse_error(&cafe_with(
+        r#""name": "cafe-env3","#,
+        r#""name": "cafe-env3", "colour": 1,"#,
+    ));
+    assert!(matches!(&error.kind, ScenarioErrorKind::Schema(m) if m.starts_with("unknown field `colour`")));
+    // serde_json points at the closing quote of the key.
+    assert_at(&error, 2, 31, "colour");
+}
+
+#[test]
+fn unknown_nested_field_names_field_and_position_fails() {
+    let error = parse_error(&cafe_with(
+        r#""label": "bottle", "on""#,
+        r#""label": "bottle", "colour": "green", "on""#,
+    ));
+    assert!(matches!(&error.kind, ScenarioErrorKind::Schema(m) if m.starts_with("unknown field `colour`")));
+    assert_at(&error, 9, 50, "objects[3].colour");
+
+    let error = parse_error(&cafe_with(r#"{ "circle": 0.22 }"#, r#"{ "square": 0.22 }"#));
+    assert!(matches!(&error.kind, ScenarioErrorKind::Schema(m) if m.starts_with("unknown field `square`")));
+    assert_at(&error, 11, 36, "robot.footprint.square");
+}
+
+#[test]
+fn missing_field_names_enclosing_object_fails() {
+    let error = parse_error(&cafe_with(r#""label": "bottle", "#, ""));
+    assert!(matches!(&error.kind, ScenarioErrorKind::Schema(m) if m == "missing field `label`"));
+    // serde_json notices at the closing brace of the object.
+    assert_at(&error, 9, 39, "objects[3]");
+}
+
+#[test]
+fn wrong_type_names_field_fails() {
+    let error = parse_error(&cafe_with("[0.5, 0.0, 1.57]", r#"[0.5, "0.0", 1.57]"#));
+    assert!(matches!(&error.kind, ScenarioErrorKind::Schema(m) if m.starts_with("invalid type: string")));
+    assert_at(&error, 12, 32, "robot.pose[1]");
+}
+
+#[test]
+fn pose_with_wrong_length_fails() {
+    let error = parse_error(&cafe_with("[0.5, 0.0, 1.57]", "[0.5, 0.0, 1.57, 2.0]"));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::Schema("invalid length 4, expected an array of 3 elements".to_owned())
+    );
+    assert_at(&error, 12, 42, "robot.pose");
+
+    let error = parse_error(&cafe_with("[0.5, 0.0, 1.57]", "[0.5, 0.0]"));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::Schema("invalid length 2, expected an array of 3 elements".to_owned())
+    );
+    assert_at(&error, 12, 31, "robot.pose");
+}
+
+#[test]
+fn shape_with_two_kinds_fails() {
+    let error = parse_error(&cafe_with(
+        r#"{ "circle": 0.22 }"#,
+        r#"{ "circle": 0.22, "rect": [1, 1] }"#,
+    ));
+    assert!(matches!(&error.kind, ScenarioErrorKind::Schema(m) if m.starts_with("a shape is either")));
+    assert_at(&error, 11, 27, "robot.footprint");
+}
+
+#[test]
+fn huge_exponent_is_not_finite_fails() {
+    let error = parse_error(&cafe_with("[0.0, 3.0, 0.0]", "[0.0, 3e999, 0.0]"));
+    assert_eq!(error.kind, ScenarioErrorKind::NotFinite);
+    assert_at(&error, 6, 57, "objects[0].pose[1]");
+}
+
+#[test]
+fn duplicate_id_names_second_object_fails() {
+    let error = parse_error(&cafe_with(r#""id": "chair1""#, r#""id": "table1""#));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::DuplicateId {
+            id: "table1".to_owned(),
+            first: 0
+        }
+    );
+    assert_at(&error, 7, 13, "objects[1].id");
+}
+
+#[test]
+fn unknown_reference_names_field_fails() {
+    let error = parse_error(&cafe_with(r#""seated_on": "chair1""#, r#""seated_on": "chair9""#));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::UnknownReference {
+            id: "chair9".to_owned()
+        }
+    );
+    assert_at(&error, 8, 111, "objects[2].seated_on");
+
+    let error = parse_error(&cafe_with(r#""holding": null"#, r#""holding": "cup1""#));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::UnknownReference {
+            id: "cup1".to_owned()
+        }
+    );
+    assert_at(&error, 12, 51, "robot.holding");
+
+    let error = parse_error(&cafe_with(
+        r#""goal": [2.0, 6.0]"#,
+        r#""approach": { "people": ["person1", "person2"], "voice_importance": 0.1 }"#,
+    ));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::UnknownReference {
+            id: "person2".to_owned()
+        }
+    );
+    assert_at(&error, 13, 49, "task.approach.people[1]");
+}
+
+#[test]
+fn object_on_itself_is_a_cycle_fails() {
+    let error = parse_error(&cafe_with(r#""on": "table1""#, r#""on": "bottle1""#));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::ReferenceCycle {
+            id: "bottle1".to_owned()
+        }
+    );
+    assert_at(&error, 9, 49, "objects[3].on");
+}
+
+#[test]
+fn object_without_pose_fails() {
+    let error = parse_error(&cafe_with(r#""pose": [1.0, 3.0, 0.0], "#, ""));
+    assert_eq!(error.kind, ScenarioErrorKind::MissingPose);
+    assert_at(&error, 7, 5, "objects[1]");
+}
+
+#[test]
+fn goal_inside_obstacle_names_obstacle_fails() {
+    let error = parse_error(&cafe_with("[2.0, 6.0]", "[0.3, 3.1]"));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::InsideObstacle {
+            point: [0.3, 3.1],
+            obstacle: "table1".to_owned()
+        }
+    );
+    assert_at(&error, 13, 21, "task.goal");
+
+    let error = parse_error(&cafe_with("[2.0, 6.0]", "[1.0, 2.0]"));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::InsideObstacle {
+            point: [1.0, 2.0],
+            obstacle: "wall 0".to_owned()
+        }
+    );
+}
+
+#[test]
+fn goal_outside_map_fails() {
+    let error = parse_error(&cafe_with("[2.0, 6.0]", "[9.0, 1.0]"));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::OutsideMap {
+            what: "goal",
+            point: [9.0, 1.0]
+        }
+    );
+    assert_eq!(
+        error.to_string(),
+        "fixtures/scenarios/cafe.json:13:21: task.goal: goal (9.00, 1.00) lies outside the map"
+    );
+}
+
+#[test]
+fn robot_outside_map_fails() {
+    let error = parse_error(&cafe_with("[0.5, 0.0, 1.57]", "[0.5, -2.0, 1.57]"));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::OutsideMap {
+            what: "robot position",
+            point: [0.5, -2.0]
+        }
+    );
+    assert_at(&error, 12, 22, "robot.pose");
+}
+
+#[test]
+fn unknown_subsystem_names_index_fails() {
+    let error = parse_error(&cafe_with(r#""manipulator"]"#, r#""manipulator", "jetpack"]"#));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::UnknownSubsystem {
+            name: "jetpack".to_owned()
+        }
+    );
+    assert_at(&error, 11, 103, "robot.subsystems[3]");
+}
+
+#[test]
+fn negative_size_names_dimension_fails() {
+    let error = parse_error(&cafe_with("[1.2, 0.8]", "[1.2, -0.8]"));
+    assert_eq!(error.kind, ScenarioErrorKind::NonPositiveSize { value: -0.8 });
+    assert_at(&error, 6, 93, "objects[0].shape.rect[1]");
+
+    let error = parse_error(&cafe_with(r#""circle": 0.22"#, r#""circle": 0"#));
+    assert_eq!(error.kind, ScenarioErrorKind::NonPositiveSize { value: 0.0 });
+    assert_at(&error, 11, 39, "robot.footprint.circle");
+
+    let error = parse_error(&cafe_with(
+        r#""to": [1.5, 2.0] }"#,
+        r#""to": [1.5, 2.0], "thickness": -1 }"#,
+    ));
+    assert_eq!(error.kind, ScenarioErrorKind::NonPositiveSize { value: -1.0 });
+    assert_at(&error, 4, 67, "walls[0].thickness");
+}
+
+#[test]
+fn zero_length_wall_fails() {
+    let error = parse_error(&cafe_with("[1.5, 2.0]", "[0.0, 2.0]"));
+    assert_eq!(error.kind, ScenarioErrorKind::ZeroLengthWall);
+    assert_at(&error, 4, 42, "walls[0].to");
+}
+
+#[test]
+fn empty_map_fails() {
+    let error = parse_error(&cafe_with("[3.0, 7.0]", "[3.0, -1.0]"));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::EmptyMap {
+            min: [-3.0, -1.0],
+            max: [3.0, -1.0]
+        }
+    );
+    assert_at(&error, 3, 40, "map.max");
+}
+
+#[test]
+fn footprint_overlapping_table_fails() {
+    // 0.5 m from the table's edge at y = 2.6 would be clear; 0.1 m is not.
+    let error = parse_error(&cafe_with("[0.5, 0.0, 1.57]", "[-0.5, 2.5, 1.57]"));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::FootprintCollides {
+            radius: 0.22,
+            obstacle: "table1".to_owned()
+        }
+    );
+    assert_at(&error, 12, 22, "robot.pose");
+    assert_eq!(
+        error.to_string(),
+        "fixtures/scenarios/cafe.json:12:22: robot.pose: the robot's footprint (a disc of radius \
+             0.22 m) at its start overlaps table1"
+    );
+    assert!(parse(&cafe_with("[0.5, 0.0, 1.57]", "[-0.5, 2.1, 1.57]")).is_ok());
+}
+
+#[test]
+fn footprint_leaving_map_fails() {
+    let error = parse_error(&cafe_with("[0.5, 0.0, 1.57]", "[0.5, -0.9, 1.57]"));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::FootprintCollides {
+            radius: 0.22,
+            obstacle: "the map border".to_owned()
+        }
+    );
+    assert_at(&error, 12, 22, "robot.pose");
+}
+
+#[test]
+fn footprint_over_held_object_works() {
+    // A bottle with a shape of its own, held by the robot and placed at the robot.
+    let text = cafe_with(
+        r#"{ "id": "bottle1", "label": "bottle", "on": "table1" }"#,
+        r#"{ "id": "bottle1", "label": "bottle", "pose": [0.5, 0.0, 0.0], "shape": { "circle": 0.04 } }"#,
+    );
+    let text = text.replace(r#""holding": null"#, r#""holding": "bottle1""#);
+    assert_eq!(parse(&text).unwrap().robot.holding, Some(3));
+    let error = parse_error(&text.replace(r#""holding": "bottle1""#, r#""holding": null"#));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::FootprintCollides {
+            radius: 0.22,
+            obstacle: "bottle1".to_owned()
+        }
+    );
+}
+
+#[test]
+fn voice_importance_outside_unit_interval_fails() {
+    let error = parse_error(&cafe_with(
+        r#""goal": [2.0, 6.0]"#,
+        r#""approach": { "people": ["person1"], "voice_importance": 1.5 }"#,
+    ));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::OutOfRange {
+            value: 1.5,
+            min: 0.0,
+            max: 1.0
+        }
+    );
+    assert_at(&error, 13, 70, "task.approach.voice_importance");
+}
+
+#[test]
+fn empty_task_fails() {
+    let error = parse_error(&cafe_with(r#"{ "goal": [2.0, 6.0] }"#, r#"{ "goal_scene": [] }"#));
+    assert_eq!(error.kind, ScenarioErrorKind::EmptyTask);
+    assert_at(&error, 13, 11, "task");
+}
+
+#[test]
+fn empty_id_fails() {
+    let error = parse_error(&cafe_with(r#""id": "bottle1""#, r#""id": """#));
+    assert_eq!(error.kind, ScenarioErrorKind::Empty);
+    assert_at(&error, 9, 13, "objects[3].id");
+}
+
+#[test]
+fn unreadable_file_reports_no_position_fails() {
+    let path = Path::new("fixtures/scenarios/does-not-exist.json");
+    let error = load_scenario(path).unwrap_err();
+    assert!(matches!(error.kind, ScenarioErrorKind::Io(_)));
+    assert_eq!((error.line, error.column, error.field.as_str()), (0, 0, ""));
+    assert!(error
+        .to_string()
+        .starts_with("fixtures/scenarios/does-not-exist.json: cannot read the file: "));
+}
