@@ -12,10 +12,10 @@ use crate::world::{
     ApproachTask, GoalFact, KnowledgeChoice, Object, ObjectIndex, Robot, Subsystem, Task, Wall, World,
 };
 
+use super::error::{ScenarioError, ScenarioErrorKind};
 use super::schema::{
     ApproachFile, Fixed, MapFile, ObjectFile, RobotFile, ScenarioFile, ShapeFile, TaskFile, WallFile,
 };
-use super::{ScenarioError, ScenarioErrorKind};
 
 /// Each object's own fields, by index, before the `on` chains are followed.
 struct ObjectPlacements {

@@ -10,7 +10,8 @@ use serde::{Deserialize, Deserializer};
 
 use crate::world::DEFAULT_WALL_THICKNESS;
 
-use super::DEFAULT_RELIABILITY;
+/// Recognition reliability assumed for every person when a scenario's `approach` gives none.
+pub const DEFAULT_RELIABILITY: f64 = 0.8;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
