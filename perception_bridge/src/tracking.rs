@@ -533,6 +533,13 @@ mod tests {
         PersonObservation { stamp_ns, joints }
     }
 
+    /// A tracker without tables that has seen `observation` from the origin, and its track.
+    fn tracking_one(observation: &PersonObservation) -> (PersonTracker, TrackId) {
+        let mut tracker = PersonTracker::new(TrackerParams::default(), &[]);
+        let id = tracker.observe(observation, &Point::origin()).unwrap();
+        (tracker, id)
+    }
+
     #[test]
     fn reliability_is_weighted_confidence_times_depth_factor() {
         let viewpoint = Point::new(0.0, 0.0);
@@ -596,10 +603,7 @@ mod tests {
 
     #[test]
     fn held_reliability_decays_as_sqrt_and_track_is_dropped_at_zero() {
-        let mut tracker = PersonTracker::new(TrackerParams::default(), &[]);
-        let id = tracker
-            .observe(&person(1.0, 0.0, 0.9, 0.9, 0), &Point::origin())
-            .unwrap();
+        let (mut tracker, id) = tracking_one(&person(1.0, 0.0, 0.9, 0.9, 0));
         let r0 = tracker.track(id).unwrap().held_reliability;
         for tenths in 0..5 {
             let t = tenths as f64 * 0.1;
@@ -615,10 +619,7 @@ mod tests {
 
     #[test]
     fn only_a_more_reliable_observation_replaces_the_held_one() {
-        let mut tracker = PersonTracker::new(TrackerParams::default(), &[]);
-        let id = tracker
-            .observe(&person(1.0, 0.0, 0.9, 0.9, 0), &Point::origin())
-            .unwrap();
+        let (mut tracker, id) = tracking_one(&person(1.0, 0.0, 0.9, 0.9, 0));
         let first = tracker.track(id).unwrap().held_reliability;
         // A weaker view 0.1 s later: held reliability keeps decaying from the first.
         tracker
@@ -641,10 +642,7 @@ mod tests {
 
     #[test]
     fn kalman_filter_settles_on_a_static_person() {
-        let mut tracker = PersonTracker::new(TrackerParams::default(), &[]);
-        let first = tracker
-            .observe(&person(2.0, 1.0, 0.9, 0.9, 0), &Point::origin())
-            .unwrap();
+        let (mut tracker, first) = tracking_one(&person(2.0, 1.0, 0.9, 0.9, 0));
         let single = tracker.track(first).unwrap().variance;
         let mut id = first;
         for k in 1..50u64 {
