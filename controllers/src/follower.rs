@@ -1099,6 +1099,11 @@ mod tests {
         follower
     }
 
+    /// The first step of a new follower on `path` at `pose`, in an open room.
+    fn first_step_on(path: &[Vec2], pose: Pose2) -> FollowerOutput {
+        step_at(&mut follower_on(path, None), 0.0, pose, &ScanBuffer::open(20.0))
+    }
+
     /// One step at `pose` at `now` seconds, the base standing still.
     fn step_at(
         follower: &mut FuzzyPotentialFollower,
@@ -1113,9 +1118,7 @@ mod tests {
 
     #[test]
     fn subgoal_is_farthest_path_point_within_radius() {
-        let mut follower = follower_on(&straight_path(), None);
-        let scan = ScanBuffer::open(20.0);
-        let out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.3, 0.0), &scan);
+        let out = first_step_on(&straight_path(), Pose2::new(0.0, 0.3, 0.0));
         // 0.9 m circle around (0, 0.3) meets the x axis at sqrt(0.81 − 0.09).
         assert!((out.subgoal_map.x - 0.72f64.sqrt()).abs() < 1e-9);
         assert!(out.subgoal_map.y.abs() < 1e-12);
@@ -1141,9 +1144,7 @@ mod tests {
             Vec2::new(2.0, 0.6),
             Vec2::new(0.0, 0.6),
         ];
-        let mut follower = follower_on(&path, None);
-        let scan = ScanBuffer::open(20.0);
-        let out = step_at(&mut follower, 0.0, Pose2::new(0.3, 0.0, 0.0), &scan);
+        let out = first_step_on(&path, Pose2::new(0.3, 0.0, 0.0));
         // The return leg passes within 0.9 m, but the subgoal stays on the first leg.
         assert!((out.subgoal_map.x - 1.2).abs() < 1e-9 && out.subgoal_map.y.abs() < 1e-12);
     }
@@ -1188,10 +1189,8 @@ mod tests {
 
     #[test]
     fn large_heading_error_turns_in_place() {
-        let mut follower = follower_on(&straight_path(), None);
-        let scan = ScanBuffer::open(20.0);
         // Facing +y while the path runs along +x: turn clockwise, no forward motion.
-        let out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.0, PI / 2.0), &scan);
+        let out = first_step_on(&straight_path(), Pose2::new(0.0, 0.0, PI / 2.0));
         assert_eq!(out.command.vx, 0.0);
         assert!(out.command.wz < 0.0);
         assert_eq!(out.status, FollowerStatus::Following);
@@ -1342,9 +1341,7 @@ mod tests {
             Vec2::new(0.2, 0.6),
             Vec2::new(0.2, -0.2),
         ];
-        let mut follower = follower_on(&path, None);
-        let scan = ScanBuffer::open(20.0);
-        let out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.0, PI / 2.0), &scan);
+        let out = first_step_on(&path, Pose2::new(0.0, 0.0, PI / 2.0));
         // 1.2 m of path from the robot's projection (the start): on the way down, at y = 0.2,
         // not at the far end behind the wall.
         assert!(
@@ -1432,9 +1429,7 @@ mod tests {
 
     #[test]
     fn single_point_path_is_a_goal() {
-        let mut follower = follower_on(&[Vec2::new(0.5, 0.0)], None);
-        let scan = ScanBuffer::open(20.0);
-        let out = step_at(&mut follower, 0.0, Pose2::new(0.0, 0.0, 0.0), &scan);
+        let out = first_step_on(&[Vec2::new(0.5, 0.0)], Pose2::new(0.0, 0.0, 0.0));
         assert_eq!(out.subgoal_map, Vec2::new(0.5, 0.0));
         assert!(out.command.vx > 0.0);
     }
