@@ -17,6 +17,9 @@ use super::schema::{
     ApproachFile, Fixed, MapFile, ObjectFile, RobotFile, ScenarioFile, ShapeFile, TaskFile, WallFile,
 };
 
+/// Each object's index by its id.
+type ObjectIds<'f> = BTreeMap<&'f str, ObjectIndex>;
+
 /// Each object's own fields, by index, before the `on` chains are followed.
 struct ObjectPlacements {
     poses: Vec<Option<Pose>>,
@@ -53,7 +56,7 @@ impl Checker<'_> {
             .map(|(i, wall)| self.wall(wall, &map, &root.key("walls").index(i)))
             .collect::<Result<Vec<_>, _>>()?;
         let objects = self.objects(&file.objects, &map, &root.key("objects"))?;
-        let ids: BTreeMap<&str, ObjectIndex> = objects
+        let ids: ObjectIds<'_> = objects
             .iter()
             .enumerate()
             .map(|(i, object)| (object.id.as_str(), i))
@@ -144,7 +147,7 @@ impl Checker<'_> {
     fn reference(
         &self,
         id: &str,
-        ids: &BTreeMap<&str, ObjectIndex>,
+        ids: &ObjectIds<'_>,
         field: &FieldPath,
     ) -> Result<ObjectIndex, ScenarioError> {
         ids.get(id)
@@ -219,8 +222,8 @@ impl Checker<'_> {
         &self,
         files: &'f [ObjectFile],
         field: &FieldPath,
-    ) -> Result<BTreeMap<&'f str, ObjectIndex>, ScenarioError> {
-        let mut ids: BTreeMap<&str, ObjectIndex> = BTreeMap::new();
+    ) -> Result<ObjectIds<'f>, ScenarioError> {
+        let mut ids = ObjectIds::new();
         for (i, file) in files.iter().enumerate() {
             let object_field = field.index(i);
             let id = self.not_empty(&file.id, &object_field.key("id"))?;
@@ -243,7 +246,7 @@ impl Checker<'_> {
         &self,
         files: &[ObjectFile],
         map: &Aabb,
-        ids: &BTreeMap<&str, ObjectIndex>,
+        ids: &ObjectIds<'_>,
         field: &FieldPath,
     ) -> Result<ObjectPlacements, ScenarioError> {
         let mut placed = ObjectPlacements {
@@ -357,7 +360,7 @@ impl Checker<'_> {
         &self,
         file: &RobotFile,
         map: &Aabb,
-        ids: &BTreeMap<&str, ObjectIndex>,
+        ids: &ObjectIds<'_>,
         field: &FieldPath,
     ) -> Result<Robot, ScenarioError> {
         let footprint = self.shape(&file.footprint, &field.key("footprint"))?;
@@ -399,7 +402,7 @@ impl Checker<'_> {
         &self,
         file: &TaskFile,
         map: &Aabb,
-        ids: &BTreeMap<&str, ObjectIndex>,
+        ids: &ObjectIds<'_>,
         field: &FieldPath,
     ) -> Result<Task, ScenarioError> {
         let goal = match &file.goal {
@@ -441,7 +444,7 @@ impl Checker<'_> {
     fn approach(
         &self,
         file: &ApproachFile,
-        ids: &BTreeMap<&str, ObjectIndex>,
+        ids: &ObjectIds<'_>,
         field: &FieldPath,
     ) -> Result<ApproachTask, ScenarioError> {
         let people_field = field.key("people");
