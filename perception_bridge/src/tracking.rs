@@ -297,8 +297,12 @@ pub const MAX_TABLES: usize = 64;
 #[derive(Debug, Clone)]
 pub struct PersonTracker {
     params: TrackerParams,
-    tables: [(Shape, Pose); MAX_TABLES],
-    table_count: usize,
+    /// The tables' outlines, in the order given (the first of equally near tables wins).
+    tables: heapless::Vec<(Shape, Pose), MAX_TABLES>,
+    /// Slots, not a list: a new track takes the first free slot, and the slot order is the
+    /// order of [`tracks`](Self::tracks) and [`estimates`](Self::estimates) and the
+    /// association's tie-break. A list that appends at its end and closes the gap a dropped
+    /// track leaves would change both.
     tracks: [Option<Track>; MAX_TRACKS],
     next_id: TrackId,
     rejected: RejectionCounts,
@@ -307,13 +311,12 @@ pub struct PersonTracker {
 impl PersonTracker {
     /// A tracker that knows the tables' outlines `tables` (the first [`MAX_TABLES`]).
     pub fn new(params: TrackerParams, tables: &[(Shape, Pose)]) -> Self {
-        let mut known = [(Shape::Circle { radius: 0.0 }, Pose::new(0.0, 0.0, 0.0)); MAX_TABLES];
-        let table_count = tables.len().min(MAX_TABLES);
-        known[..table_count].copy_from_slice(&tables[..table_count]);
+        let mut known = heapless::Vec::new();
+        // At most the capacity, so `extend` cannot overflow.
+        known.extend(tables.iter().copied().take(MAX_TABLES));
         Self {
             params,
             tables: known,
-            table_count,
             tracks: [None; MAX_TRACKS],
             next_id: 0,
             rejected: RejectionCounts::default(),
@@ -369,6 +372,7 @@ impl PersonTracker {
         results: &mut [Option<Result<TrackId, ObservationError>>],
     ) {
         const MAX_FRAME: usize = MAX_TRACKS;
+        // Indexed by the observation's place in the frame, as `results` is: arrays, not lists.
         let mut measurements: [Option<(u64, Measurement)>; MAX_FRAME] = [None; MAX_FRAME];
         let mut outcome: [Option<Result<TrackId, ObservationError>>; MAX_FRAME] = [None; MAX_FRAME];
         let count = observations.len().min(MAX_FRAME);
@@ -444,7 +448,8 @@ impl PersonTracker {
     }
 
     fn facing(&self, position: &Point, shoulder_yaw: Option<f64>, previous: f64) -> f64 {
-        let nearest = self.tables[..self.table_count]
+        let nearest = self
+            .tables
             .iter()
             .map(|(shape, pose)| nearest_outline_point(shape, pose, position))
             .map(|point| (point, (point - position).norm()))
@@ -528,6 +533,13 @@ mod tests {
         PersonObservation { stamp_ns, joints }
     }
 
+    /// A tracker without tables that has seen `observation` from the origin, and its track.
+    fn tracking_one(observation: &PersonObservation) -> (PersonTracker, TrackId) {
+        let mut tracker = PersonTracker::new(TrackerParams::default(), &[]);
+        let id = tracker.observe(observation, &Point::origin()).unwrap();
+        (tracker, id)
+    }
+
     #[test]
     fn reliability_is_weighted_confidence_times_depth_factor() {
         let viewpoint = Point::new(0.0, 0.0);
@@ -563,22 +575,14 @@ mod tests {
         let mut negative = high;
         negative.joints[0].confidence = -0.1;
         let nobody = person(1.0, 0.0, 0.0, 0.0, 0);
-        assert_eq!(
-            tracker.observe(&nan, &viewpoint),
-            Err(ObservationError::NonFinite)
-        );
-        assert_eq!(
-            tracker.observe(&high, &viewpoint),
-            Err(ObservationError::ConfidenceOutOfRange)
-        );
-        assert_eq!(
-            tracker.observe(&negative, &viewpoint),
-            Err(ObservationError::ConfidenceOutOfRange)
-        );
-        assert_eq!(
-            tracker.observe(&nobody, &viewpoint),
-            Err(ObservationError::NoJoints)
-        );
+        for (observation, error) in [
+            (nan, ObservationError::NonFinite),
+            (high, ObservationError::ConfidenceOutOfRange),
+            (negative, ObservationError::ConfidenceOutOfRange),
+            (nobody, ObservationError::NoJoints),
+        ] {
+            assert_eq!(tracker.observe(&observation, &viewpoint), Err(error));
+        }
         let good = person(1.0, 0.0, 0.9, 0.9, 0);
         assert_eq!(
             tracker.observe(&good, &Point::new(f64::INFINITY, 0.0)),
@@ -599,10 +603,7 @@ mod tests {
 
     #[test]
     fn held_reliability_decays_as_sqrt_and_track_is_dropped_at_zero() {
-        let mut tracker = PersonTracker::new(TrackerParams::default(), &[]);
-        let id = tracker
-            .observe(&person(1.0, 0.0, 0.9, 0.9, 0), &Point::origin())
-            .unwrap();
+        let (mut tracker, id) = tracking_one(&person(1.0, 0.0, 0.9, 0.9, 0));
         let r0 = tracker.track(id).unwrap().held_reliability;
         for tenths in 0..5 {
             let t = tenths as f64 * 0.1;
@@ -618,10 +619,7 @@ mod tests {
 
     #[test]
     fn only_a_more_reliable_observation_replaces_the_held_one() {
-        let mut tracker = PersonTracker::new(TrackerParams::default(), &[]);
-        let id = tracker
-            .observe(&person(1.0, 0.0, 0.9, 0.9, 0), &Point::origin())
-            .unwrap();
+        let (mut tracker, id) = tracking_one(&person(1.0, 0.0, 0.9, 0.9, 0));
         let first = tracker.track(id).unwrap().held_reliability;
         // A weaker view 0.1 s later: held reliability keeps decaying from the first.
         tracker
@@ -644,10 +642,7 @@ mod tests {
 
     #[test]
     fn kalman_filter_settles_on_a_static_person() {
-        let mut tracker = PersonTracker::new(TrackerParams::default(), &[]);
-        let first = tracker
-            .observe(&person(2.0, 1.0, 0.9, 0.9, 0), &Point::origin())
-            .unwrap();
+        let (mut tracker, first) = tracking_one(&person(2.0, 1.0, 0.9, 0.9, 0));
         let single = tracker.track(first).unwrap().variance;
         let mut id = first;
         for k in 1..50u64 {
