@@ -44,6 +44,14 @@ fn config_for(world: &planner::world::World) -> ClosedLoopConfig {
     ClosedLoopConfig::for_robot(world.robot.radius())
 }
 
+/// The task of `fixtures/sim/<name>.json` executed in its world, `max_time` seconds a step.
+fn run_fixture(name: &str, max_time: f64) -> (SimFixture, PlanRun) {
+    let fixture = sim_fixture(name);
+    let config = config_for(&fixture.world);
+    let run = run_plan(&fixture.world, fixture.scene.clone(), config, max_time).unwrap();
+    (fixture, run)
+}
+
 /// Every sent command within the velocity limits, and every change of it within the
 /// acceleration limits except where a stop replaced the follower's command.
 fn assert_commands_within_limits(samples: &[Sample], limits: &VelocityLimits, dt: f64) {
@@ -56,20 +64,17 @@ fn assert_commands_within_limits(samples: &[Sample], limits: &VelocityLimits, dt
             sample.time
         );
         if sample.stop.is_none() {
-            assert!(
-                (command.vx - previous.vx).abs() <= limits.max_ax * dt + 1e-9,
-                "t = {:.2}: vx jumped from {} to {}",
-                sample.time,
-                previous.vx,
-                command.vx
-            );
-            assert!(
-                (command.wz - previous.wz).abs() <= limits.max_aw * dt + 1e-9,
-                "t = {:.2}: wz jumped from {} to {}",
-                sample.time,
-                previous.wz,
-                command.wz
-            );
+            let changes = [
+                ("vx", previous.vx, command.vx, limits.max_ax),
+                ("wz", previous.wz, command.wz, limits.max_aw),
+            ];
+            for (axis, before, now, acceleration) in changes {
+                assert!(
+                    (now - before).abs() <= acceleration * dt + 1e-9,
+                    "t = {:.2}: {axis} jumped from {before} to {now}",
+                    sample.time
+                );
+            }
         }
         previous = command;
     }
@@ -249,9 +254,7 @@ mod u_trap {
 
     #[test]
     fn u_trap_reports_stuck_and_the_replan_hook_gets_out() {
-        let fixture = sim_fixture("u-trap");
-        let config = config_for(&fixture.world);
-        let run = run_plan(&fixture.world, fixture.scene.clone(), config, 120.0).unwrap();
+        let (_, run) = run_fixture("u-trap", 120.0);
         let events = run.closed_loop.stuck_events();
         assert!(!events.is_empty(), "the U should trap the follower");
         // The first report comes from inside the U, with the subgoal near its bottom.
@@ -418,7 +421,7 @@ mod person_steps_in {
 
     #[test]
     fn person_stepping_into_the_path_stops_the_robot() {
-        let fixture = sim_fixture("person-steps-in");
+        let (fixture, run) = run_fixture("person-steps-in", 60.0);
         let person = fixture
             .scene
             .obstacles
@@ -426,8 +429,6 @@ mod person_steps_in {
             .find(|o| o.name == "person")
             .unwrap()
             .clone();
-        let config = config_for(&fixture.world);
-        let run = run_plan(&fixture.world, fixture.scene.clone(), config, 60.0).unwrap();
         let samples = run.closed_loop.samples();
         // While the person walks in, the robot comes to a standstill in front of them.
         let walking = (person.motion.moving_from, person.motion.moving_until + 1.0);
@@ -534,9 +535,7 @@ mod executor_in_the_loop {
     /// that into a stop. Were the safety stop bypassed, no tick would show both.
     #[test]
     fn the_executors_safety_stop_overrides_the_follower() {
-        let fixture = sim_fixture("person-steps-in");
-        let config = config_for(&fixture.world);
-        let run = run_plan(&fixture.world, fixture.scene.clone(), config, 60.0).unwrap();
+        let (_, run) = run_fixture("person-steps-in", 60.0);
         let overridden = run.closed_loop.samples().iter().find(|s| {
             matches!(s.stop, Some(StopReason::ObstacleInStopZone { .. }))
                 && s.command == controllers::limits::VelocityCommand::ZERO

@@ -1,4 +1,4 @@
-//! `astron plan SCENARIO [--knowledge K] [--method M] [--lazy] [--max-states N] [--json] [--svg OUT]`:
+//! `astron plan SCENARIO [--knowledge K] [--method M] [--lazy] [--max-states N] [--json] [--svg OUT] [--dot OUT]`:
 //! builds the action graph and prints every strategy's cost and the best action sequence.
 
 use std::path::PathBuf;
@@ -36,6 +36,10 @@ pub struct PlanArgs {
     /// Also draw the map, the layers, every strategy and the plan to this SVG file.
     #[arg(long, value_name = "OUT")]
     pub svg: Option<PathBuf>,
+    /// Also write the action graph (one cluster per layer, action edges labelled) as Graphviz
+    /// to this file (`dot -Tsvg OUT`).
+    #[arg(long, value_name = "OUT")]
+    pub dot: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -112,6 +116,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
             out,
             &runtime::draw::plan::render(&world, &graph.graph, &result, &knowledge, &title),
         )?;
+    }
+    if let Some(out) = &args.dot {
+        super::write_file(out, &graph.graph.to_dot(&world, &knowledge))?;
     }
     Ok(if report.best.is_some() {
         Outcome::Reached

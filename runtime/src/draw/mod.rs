@@ -112,6 +112,29 @@ pub fn shape_element(canvas: &Canvas, shape: &Shape, position: Point, yaw: f64, 
     }
 }
 
+/// A line from `a` to `b` (map frame), styled by the group it is in.
+pub fn line_element(canvas: &Canvas, a: Point, b: Point) -> String {
+    format!(
+        r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}"/>"#,
+        canvas.x(a.x),
+        canvas.y(a.y),
+        canvas.x(b.x),
+        canvas.y(b.y)
+    )
+}
+
+/// Every wall of `world` as a rectangle with the attributes `style`, one element a line.
+pub fn walls(canvas: &Canvas, world: &World, style: &str) -> String {
+    world
+        .walls
+        .iter()
+        .map(|wall| {
+            let (shape, pose) = wall.as_rect();
+            shape_element(canvas, &shape, pose.position, pose.yaw, style) + "\n"
+        })
+        .collect()
+}
+
 /// The fill colour of object `index` by its label.
 pub fn object_fill(world: &World, index: usize) -> &'static str {
     let object = &world.objects[index];

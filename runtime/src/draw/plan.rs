@@ -8,7 +8,7 @@ use planner::knowledge::Knowledge;
 use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 
-use super::{escape, object_fill, shape_element, shorten_label, Canvas, MARGIN, SCALE};
+use super::{escape, line_element, object_fill, shape_element, shorten_label, walls, Canvas, MARGIN, SCALE};
 
 /// Width of the legend column, pixels.
 const LEGEND_WIDTH: f64 = 330.0;
@@ -43,14 +43,7 @@ pub fn render(
         (world.map.max.x - world.map.min.x) * SCALE,
         (world.map.max.y - world.map.min.y) * SCALE
     );
-    for wall in &world.walls {
-        let (shape, pose) = wall.as_rect();
-        let _ = writeln!(
-            svg,
-            "{}",
-            shape_element(&canvas, &shape, pose.position, pose.yaw, r##"fill="#333""##)
-        );
-    }
+    svg.push_str(&walls(&canvas, world, r##"fill="#333""##));
     for (index, object) in world.objects.iter().enumerate() {
         if let Some(shape) = object.shape {
             let style = format!(
@@ -91,14 +84,7 @@ pub fn render(
         let _ = writeln!(svg, r##"<g stroke="#b8b8b8" stroke-width="0.8">"##);
         for edge in &prior.edges {
             let (a, b) = (prior.nodes[edge.from], prior.nodes[edge.to]);
-            let _ = writeln!(
-                svg,
-                r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}"/>"#,
-                canvas.x(a.x),
-                canvas.y(a.y),
-                canvas.x(b.x),
-                canvas.y(b.y)
-            );
+            let _ = writeln!(svg, "{}", line_element(&canvas, a, b));
         }
         let _ = writeln!(svg, "</g>");
         for (node, kind) in prior.nodes.iter().zip(&prior.kinds) {
@@ -128,14 +114,7 @@ pub fn render(
                 .any(|&n| matches!(layer.kinds[n], NodeKind::Vacated(_)));
             if touches_vacated {
                 let (a, b) = (layer.nodes[edge.from], layer.nodes[edge.to]);
-                let _ = writeln!(
-                    svg,
-                    r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}"/>"#,
-                    canvas.x(a.x),
-                    canvas.y(a.y),
-                    canvas.x(b.x),
-                    canvas.y(b.y)
-                );
+                let _ = writeln!(svg, "{}", line_element(&canvas, a, b));
             }
         }
         let _ = writeln!(svg, "</g>");

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use planner::geometry::{Point, Shape};
 use planner::world::World;
 
-use super::{escape, object_fill, shape_element, Canvas};
+use super::{escape, object_fill, shape_element, walls, Canvas};
 
 /// The map, the objects at the start, the executed trajectory and the executed steps.
 pub fn render(world: &World, trajectory: &[[f64; 2]], execution_json: &str) -> String {
@@ -39,14 +39,7 @@ pub fn render(world: &World, trajectory: &[[f64; 2]], execution_json: &str) -> S
             r##"fill="#fafafa" stroke="#222" stroke-width="3""##
         )
     );
-    for wall in &world.walls {
-        let (wall_shape, pose) = wall.as_rect();
-        let _ = writeln!(
-            svg,
-            "{}",
-            shape_element(&canvas, &wall_shape, pose.position, pose.yaw, r##"fill="#555""##)
-        );
-    }
+    svg.push_str(&walls(&canvas, world, r##"fill="#555""##));
     for (index, object) in world.objects.iter().enumerate() {
         if let Some(object_shape) = &object.shape {
             let style = format!(r##"fill="{}" stroke="#444""##, object_fill(world, index));

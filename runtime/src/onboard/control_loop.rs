@@ -11,7 +11,7 @@ use planner::knowledge::Knowledge;
 use planner::world::World;
 
 use super::executor::{Executor, ExecutorEvent, ExecutorParams, TickInput};
-use super::inputs::{rejected, BaseDriverChange, InputError, InputSlots, LoopInputs};
+use super::inputs::{BaseDriverChange, InputError, InputSlots, InputTopic, LoopInputs};
 use super::loop_stats::{summary, LoopStats};
 use super::outputs::{LoopOutputs, OutputError};
 use super::perception::Perception;
@@ -256,7 +256,7 @@ impl ControlLoop {
             inputs,
             wake,
             viewpoint,
-            &mut self.inputs.rejected[rejected::PERSONS],
+            &mut self.inputs.rejected[InputTopic::Persons as usize],
         )?;
         let hri_result = self
             .inputs

@@ -16,21 +16,26 @@ use crate::transport::{
     HriResults, IpcError, Objects, Odom, Persons, Ports, Pose, Scan, Stamped, Subscriber,
 };
 
-/// Index of each input topic in the rejected-frame counters (`runtime/status`, the run report).
-pub mod rejected {
+/// The runtime's input topics, in the order of the rejected-frame counters (`runtime/status`,
+/// the run report): persons, scan, pose, objects, odometry, HRI results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputTopic {
     /// `perception/persons`.
-    pub const PERSONS: usize = 0;
+    Persons,
     /// `perception/scan`.
-    pub const SCAN: usize = 1;
+    Scan,
     /// `localization/pose`.
-    pub const POSE: usize = 2;
+    Pose,
     /// `perception/objects`.
-    pub const OBJECTS: usize = 3;
+    Objects,
     /// `base/odom`.
-    pub const ODOM: usize = 4;
+    Odom,
     /// `hri/result`.
-    pub const HRI: usize = 5;
-    /// How many counters there are.
+    Hri,
+}
+
+impl InputTopic {
+    /// How many there are: the length of the rejected-frame counters.
     pub const COUNT: usize = 6;
 }
 
@@ -162,8 +167,8 @@ pub struct InputSlots {
     /// Loop time of the last good odometry.
     odom_stamp: Option<u64>,
     base_present: bool,
-    /// Rejected frames per topic, indexed by [`rejected`].
-    pub rejected: [u64; rejected::COUNT],
+    /// Rejected frames per topic, indexed by [`InputTopic`].
+    pub rejected: [u64; InputTopic::COUNT],
 }
 
 impl Default for InputSlots {
@@ -187,7 +192,7 @@ impl InputSlots {
             have_objects: false,
             odom_stamp: None,
             base_present: false,
-            rejected: [0; rejected::COUNT],
+            rejected: [0; InputTopic::COUNT],
         }
     }
 
@@ -202,7 +207,7 @@ impl InputSlots {
             |visit| inputs.drain_pose(visit),
             &mut self.pose_raw,
             |p| p.validated().is_ok(),
-            &mut self.rejected[rejected::POSE],
+            &mut self.rejected[InputTopic::Pose as usize],
             wake,
         )? {
             if let Ok((x, y, yaw)) = self.pose_raw.validated() {
@@ -214,7 +219,7 @@ impl InputSlots {
             &mut *self.scan_raw,
             // A blind laser (too few returns) would read as free space: refused and counted.
             |s| s.usable().is_ok(),
-            &mut self.rejected[rejected::SCAN],
+            &mut self.rejected[InputTopic::Scan as usize],
             wake,
         )? {
             *self.scan = *self.scan_raw;
@@ -224,7 +229,7 @@ impl InputSlots {
             |visit| inputs.drain_objects(visit),
             &mut *self.objects_raw,
             |o| o.validated().is_ok(),
-            &mut self.rejected[rejected::OBJECTS],
+            &mut self.rejected[InputTopic::Objects as usize],
             wake,
         )? {
             *self.objects = *self.objects_raw;
@@ -236,7 +241,7 @@ impl InputSlots {
             |visit| inputs.drain_odom(visit),
             &mut self.odom_raw,
             |o| o.validated().is_ok(),
-            &mut self.rejected[rejected::ODOM],
+            &mut self.rejected[InputTopic::Odom as usize],
             wake,
         )? {
             // A new publisher numbers from 1 again.
@@ -256,7 +261,7 @@ impl InputSlots {
         awaited: Option<u64>,
     ) -> Result<Option<HriResult>, IpcError> {
         let mut pending = None;
-        let rejected = &mut self.rejected[rejected::HRI];
+        let rejected = &mut self.rejected[InputTopic::Hri as usize];
         inputs.drain_hri_results(&mut |result: &HriResult| match result.validate() {
             Ok(()) if Some(result.request_id) == awaited => pending = Some(*result),
             Ok(()) => {}

@@ -7,7 +7,7 @@ use perception_bridge::tracking::PersonTracker;
 use perception_bridge::wire::{executor_state, Header, RuntimeStatus, WireName, MAX_STATUS_PEOPLE};
 
 use super::executor::{Executor, ExecutorState};
-use super::inputs::rejected;
+use super::inputs::InputTopic;
 use super::loop_stats::{summary, LoopStats};
 use super::planning::ApproachTask;
 
@@ -15,7 +15,7 @@ use super::planning::ApproachTask;
 pub fn runtime_status(
     wake: u64,
     stats: &LoopStats,
-    rejected: &[u64; rejected::COUNT],
+    rejected: &[u64; InputTopic::COUNT],
     executor: &Executor,
     plans_received: u64,
     tracker: &PersonTracker,
@@ -67,7 +67,7 @@ pub fn log_line(
     time: f64,
     wake: u64,
     stats: &LoopStats,
-    rejected: &[u64; rejected::COUNT],
+    rejected: &[u64; InputTopic::COUNT],
     approach: Option<&ApproachTask>,
     tracker: &PersonTracker,
 ) {

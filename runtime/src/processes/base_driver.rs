@@ -17,6 +17,7 @@ use controllers::math::Pose2;
 use controllers::time::Stamp;
 use perception_bridge::wire::{CmdVel, Header, Odometry, PoseFrame};
 
+use super::ProcessError;
 use crate::config::BaseDriverConfig;
 use crate::platform::os;
 use crate::sim::kinematics::integrate;
@@ -143,20 +144,9 @@ impl BaseDriver {
     }
 }
 
-/// Why the driver process stopped with an error.
-#[derive(Debug, thiserror::Error)]
-pub enum BaseDriverError {
-    /// A configuration value the driver cannot run with.
-    #[error("{0}")]
-    Config(&'static str),
-    /// iceoryx2 failed.
-    #[error(transparent)]
-    Ipc(#[from] IpcError),
-}
-
 /// Runs the driver process with the simulated wheels until SIGINT / SIGTERM.
-pub fn run(config: BaseDriverConfig) -> Result<(), BaseDriverError> {
-    config.validate().map_err(BaseDriverError::Config)?;
+pub fn run(config: BaseDriverConfig) -> Result<(), ProcessError> {
+    config.validate().map_err(ProcessError::Config)?;
     os::install_termination_handler();
     let ports = Ports::new(&config.robot, "astron-base-driver")?;
     if ports.dead_nodes_cleaned() > 0 {

@@ -9,3 +9,20 @@ pub mod recorder;
 pub mod sim_world;
 /// `astron demo`: the supervisor of the simulated stack.
 pub mod supervisor;
+
+use crate::onboard::LoadError;
+use crate::transport::IpcError;
+
+/// Why the base driver or the simulated world stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    /// The scenario or its knowledge was refused.
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    /// A configuration value the process cannot run with.
+    #[error("{0}")]
+    Config(&'static str),
+    /// iceoryx2 failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}

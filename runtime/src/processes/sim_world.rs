@@ -27,12 +27,13 @@ use planner::knowledge::Knowledge;
 use planner::mpf::sensing::SensingModel;
 use planner::world::{World, WorldState};
 
+use super::ProcessError;
 use crate::onboard::LoadError;
 use crate::platform::os;
 use crate::sim::laser::{Laser, LaserConfig, RangeNoise};
 use crate::sim::noise::XorShift64Star;
 use crate::sim::scene::SimScene;
-use crate::transport::{HriRequests, HriResults, IpcError, Objects, Persons, Ports, Scan};
+use crate::transport::{HriRequests, HriResults, Objects, Persons, Ports, Scan};
 
 /// How the simulated world runs (`astron sim-world`'s options).
 #[derive(Debug, Clone, PartialEq)]
@@ -51,17 +52,6 @@ pub struct SimWorldOptions {
     pub scan_hz: f64,
     /// Person recognition rate, Hz (Table 4.3: 5 Hz).
     pub persons_hz: f64,
-}
-
-/// Why the simulated world process stopped with an error.
-#[derive(Debug, thiserror::Error)]
-pub enum SimWorldError {
-    /// The scenario or its knowledge was refused.
-    #[error(transparent)]
-    Load(#[from] LoadError),
-    /// iceoryx2 failed.
-    #[error(transparent)]
-    Ipc(#[from] IpcError),
 }
 
 /// Farthest a person is recognised, metres.
@@ -230,7 +220,7 @@ impl WorldSimulator {
 }
 
 /// Runs the simulated world until SIGINT / SIGTERM.
-pub fn run(args: &SimWorldOptions) -> Result<(), SimWorldError> {
+pub fn run(args: &SimWorldOptions) -> Result<(), ProcessError> {
     let scenario = planner::scenario::load_scenario(&args.scenario).map_err(LoadError::from)?;
     let knowledge = crate::onboard::knowledge_of(&scenario).map_err(LoadError::from)?;
     os::install_termination_handler();

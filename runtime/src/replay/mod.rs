@@ -59,7 +59,7 @@ use planner::world::World;
 use crate::config::RuntimeConfig;
 use crate::onboard::worker::{InlinePlanner, WorkerHandle};
 use crate::onboard::{self, ControlLoop, LoadError, LoopError, ReportError};
-use crate::platform::clock::{Clock, PacedClock, VirtualClock};
+use crate::platform::clock::{PacedClock, VirtualClock};
 use crate::platform::os;
 
 /// How a replay advances time.
@@ -241,32 +241,26 @@ fn replay_from<R: Read>(
         recording: name.to_owned(),
         source,
     };
-    let mut control;
-    match options.pace {
-        ReplayPace::Virtual => {
-            let mut clock = VirtualClock::starting_at(start);
-            let mut planner = InlinePlanner::new(template.clone(), knowledge.clone());
-            control = ControlLoop::new(config, template, knowledge, clock.now_ns());
-            if let Some(id) = first_request_id {
-                control.set_next_request_id(id);
-            }
-            control
-                .run(&mut clock, &mut inputs, &mut outputs, &mut planner)
-                .map_err(loop_error)?;
-        }
-        ReplayPace::Realtime => {
-            let mut clock = PacedClock::starting_at(start);
-            let mut worker =
-                WorkerHandle::spawn(template.clone(), knowledge.clone()).map_err(ReplayError::Worker)?;
-            control = ControlLoop::new(config, template, knowledge, clock.now_ns());
-            if let Some(id) = first_request_id {
-                control.set_next_request_id(id);
-            }
-            control
-                .run(&mut clock, &mut inputs, &mut outputs, &mut worker)
-                .map_err(loop_error)?;
-        }
+    // The same loop either way; only the clock and where plans are made differ.
+    let mut control = ControlLoop::new(config, template, knowledge.clone(), start);
+    if let Some(id) = first_request_id {
+        control.set_next_request_id(id);
     }
+    match options.pace {
+        ReplayPace::Virtual => control.run(
+            &mut VirtualClock::starting_at(start),
+            &mut inputs,
+            &mut outputs,
+            &mut InlinePlanner::new(template.clone(), knowledge),
+        ),
+        ReplayPace::Realtime => control.run(
+            &mut PacedClock::starting_at(start),
+            &mut inputs,
+            &mut outputs,
+            &mut WorkerHandle::spawn(template.clone(), knowledge).map_err(ReplayError::Worker)?,
+        ),
+    }
+    .map_err(loop_error)?;
     let wall_ns = os::monotonic_ns() - started;
     let commands = outputs.commands;
     outputs.finish().map_err(ReplayError::WriteCommands)?;
