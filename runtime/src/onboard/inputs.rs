@@ -12,6 +12,7 @@ use controllers::scan::LaserScan;
 use perception_bridge::recording::{ReadError, Topic as RecordedTopic};
 use perception_bridge::wire::{HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, ScanFrame};
 
+use crate::poses;
 use crate::transport::{
     HriResults, IpcError, Objects, Odom, Persons, Ports, Pose, Scan, Stamped, Subscriber,
 };
@@ -210,8 +211,8 @@ impl InputSlots {
             &mut self.rejected[InputTopic::Pose as usize],
             wake,
         )? {
-            if let Ok((x, y, yaw)) = self.pose_raw.validated() {
-                self.pose = Some((Pose2::new(x, y, yaw), self.pose_raw.header.stamp_ns));
+            if let Ok(pose) = poses::from_frame(&self.pose_raw) {
+                self.pose = Some((pose, self.pose_raw.header.stamp_ns));
             }
         }
         if take_newest(

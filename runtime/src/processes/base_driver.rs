@@ -15,11 +15,12 @@
 use controllers::limits::{VelocityCommand, VelocityLimiter, VelocityLimits};
 use controllers::math::Pose2;
 use controllers::time::Stamp;
-use perception_bridge::wire::{CmdVel, Header, Odometry, PoseFrame};
+use perception_bridge::wire::{CmdVel, Header, Odometry};
 
 use super::ProcessError;
 use crate::config::BaseDriverConfig;
 use crate::platform::os;
+use crate::poses;
 use crate::sim::kinematics::integrate;
 use crate::transport::{CmdVelTopic, IpcError, Odom, Ports, Pose, Publisher};
 
@@ -56,10 +57,9 @@ impl BaseDriver {
             max_aw: config.max_aw,
             max_dt: 1.0 / config.rate_hz,
         };
-        let [x, y, yaw] = config.initial_pose;
         Self {
             limiter: VelocityLimiter::new(limits),
-            pose: Pose2::new(x, y, yaw),
+            pose: poses::from_array(config.initial_pose),
             velocity: VelocityCommand::ZERO,
             last_command: None,
             state: CommandState::NeverCommanded,
@@ -200,15 +200,7 @@ fn publish_state(
 ) -> Result<(), IpcError> {
     odometry.publish(driver.odometry(now))?;
     let pose = driver.pose();
-    localization.publish(PoseFrame {
-        header: Header {
-            stamp_ns: now,
-            seq: 0,
-        },
-        x: pose.position.x,
-        y: pose.position.y,
-        yaw: pose.yaw,
-    })?;
+    localization.publish(poses::frame(pose, now))?;
     Ok(())
 }
 

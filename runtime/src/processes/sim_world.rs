@@ -19,10 +19,10 @@ use std::path::PathBuf;
 use controllers::math::Pose2;
 use perception_bridge::convert::{objects_frame, world_with_objects};
 use perception_bridge::wire::{
-    outcome, Header, HriRequest, HriResult, JointWire, ObjectsFrame, PersonsFrame, PoseFrame, ScanFrame,
-    JOINTS, MAX_PERSONS, MAX_RANGES,
+    outcome, Header, HriRequest, HriResult, JointWire, ObjectsFrame, PersonsFrame, ScanFrame, JOINTS,
+    MAX_PERSONS, MAX_RANGES,
 };
-use planner::geometry::{Point, Pose};
+use planner::geometry::Pose;
 use planner::knowledge::Knowledge;
 use planner::mpf::sensing::SensingModel;
 use planner::world::{World, WorldState};
@@ -30,6 +30,7 @@ use planner::world::{World, WorldState};
 use super::ProcessError;
 use crate::onboard::LoadError;
 use crate::platform::os;
+use crate::poses;
 use crate::sim::laser::{Laser, LaserConfig, RangeNoise};
 use crate::sim::noise::XorShift64Star;
 use crate::sim::scene::SimScene;
@@ -181,7 +182,7 @@ impl WorldSimulator {
             header: Header { stamp_ns, seq: 0 },
             ..PersonsFrame::default()
         };
-        let camera = Point::new(pose_map_robot.position.x, pose_map_robot.position.y);
+        let camera = poses::point(pose_map_robot.position);
         let mut count = 0;
         for (index, object) in self.current.objects.iter().enumerate() {
             if object.label != "person" || count == MAX_PERSONS {
@@ -242,12 +243,7 @@ pub fn run(args: &SimWorldOptions) -> Result<(), ProcessError> {
     });
     let start = os::monotonic_ns();
     let robot = scenario.robot.pose;
-    let mut pose_frame = PoseFrame {
-        x: robot.position.x,
-        y: robot.position.y,
-        yaw: robot.yaw,
-        ..PoseFrame::default()
-    };
+    let mut pose_frame = poses::frame(poses::pose2(&robot), 0);
     let tick_ns = 10_000_000; // 100 Hz scheduler; each output keeps its own rate
     let scan_period = (1e9 / args.scan_hz) as u64;
     let persons_period = (1e9 / args.persons_hz) as u64;
@@ -261,9 +257,8 @@ pub fn run(args: &SimWorldOptions) -> Result<(), ProcessError> {
         os::sleep_until_ns(deadline);
         let now = os::monotonic_ns();
         poses.latest(&mut pose_frame)?;
-        let pose = match pose_frame.validated() {
-            Ok((x, y, yaw)) => Pose2::new(x, y, yaw),
-            Err(_) => continue,
+        let Ok(pose) = poses::from_frame(&pose_frame) else {
+            continue;
         };
         requests.drain(|request| {
             pending.push((now + (args.action_delay * 1e9) as u64, *request));

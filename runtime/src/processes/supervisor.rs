@@ -21,11 +21,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use perception_bridge::wire::PoseFrame;
 use planner::scenario::ScenarioError;
 
 use crate::bundled;
 use crate::platform::os;
+use crate::poses;
 use crate::transport::{IpcError, Ports, Pose};
 
 /// Restarts allowed per child before the demo gives up.
@@ -280,12 +280,7 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
 
     let started = Instant::now();
     let mut trajectory: Vec<[f64; 2]> = vec![[start.position.x, start.position.y]];
-    let mut last_pose = PoseFrame {
-        x: start.position.x,
-        y: start.position.y,
-        yaw: start.yaw,
-        ..PoseFrame::default()
-    };
+    let mut last_pose = poses::frame(poses::pose2(&start), 0);
     let mut done = false;
     let outcome: Result<(), DemoError> = loop {
         std::thread::sleep(Duration::from_millis(50));
