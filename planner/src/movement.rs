@@ -30,6 +30,7 @@
 use std::collections::{BTreeSet, HashMap};
 
 use petgraph::graph::{NodeIndex, UnGraph};
+use petgraph::visit::EdgeRef as _;
 use spade::{DelaunayTriangulation, HasPosition, Triangulation};
 
 use crate::geometry::{sample_segment, CollisionWorld, ObstacleKey, Point, Shape, Vector};
@@ -634,19 +635,94 @@ fn add_shortcuts(
     }
     let length = |&(a, b): &(usize, usize)| (nodes[b] - nodes[a]).norm();
     narrow.sort_by(|x, y| length(x).total_cmp(&length(y)).then(x.cmp(y)));
+    let mut search = BoundedSearch::new(nodes.len());
     for (a, b) in narrow {
         let limit = NARROW_DETOUR_FACTOR * length(&(a, b)) + NARROW_DETOUR_SLACK;
-        // petgraph's Dijkstra, stopping at `b` but not at the limit: callgrind counts 4.4 %
-        // (astron-exp2) and 6.9 % (astron-exp3-robot3) more instructions per action-graph
-        // build than the bounded hand-written search it replaced, below the 20 % that would
-        // justify keeping one. Same answer: `b` is within the limit exactly when its distance is.
-        let (from, to) = (NodeIndex::new(a), NodeIndex::new(b));
-        let detour = petgraph::algo::dijkstra(&graph, from, Some(to), |edge| *edge.weight());
-        let within = detour.get(&to).is_some_and(|&distance| distance <= limit);
-        if !within && world.segment_free(&nodes[a], &nodes[b], radius) {
+        if !search.within(&graph, a, b, limit) && world.segment_free(&nodes[a], &nodes[b], radius) {
             link(&mut graph, a, b);
             edges.insert((a, b));
         }
+    }
+}
+
+/// Dijkstra from one node over a petgraph graph that gives up beyond a distance, reusing its
+/// buffers across queries.
+///
+/// Hand-written because petgraph's searches cannot stop at a distance bound and allocate their
+/// maps on every query: with `petgraph::algo::dijkstra` (stopping at the goal) the action-graph
+/// build took 4.72 / 4.20 / 4.81 ms on astron-exp2 / exp3-robot1 / exp3-robot3 against 4.29 /
+/// 3.60 / 4.29 ms with this search (+10 to +17 %; `algo::astar` with the straight-line bound:
+/// +6 to +9 %), `cargo bench -p planner --bench astron -- '^build/'` back to back on a quiet
+/// machine (BENCHMARKS.md). The shortcut candidates are many, and most are answered within a few
+/// nodes of the start.
+struct BoundedSearch {
+    distance: Vec<f64>,
+    touched: Vec<usize>,
+    heap: std::collections::BinaryHeap<(std::cmp::Reverse<OrderedLength>, usize)>,
+}
+
+/// A finite path length ordered by `total_cmp`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct OrderedLength(f64);
+
+impl Eq for OrderedLength {}
+
+impl PartialOrd for OrderedLength {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for OrderedLength {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+impl BoundedSearch {
+    fn new(count: usize) -> Self {
+        Self {
+            distance: vec![f64::INFINITY; count],
+            touched: Vec::new(),
+            heap: std::collections::BinaryHeap::new(),
+        }
+    }
+
+    /// True when `to` is at most `limit` from `from` over `graph` (edge weights are lengths).
+    fn within(&mut self, graph: &UnGraph<(), f64>, from: usize, to: usize, limit: f64) -> bool {
+        for &node in &self.touched {
+            self.distance[node] = f64::INFINITY;
+        }
+        self.touched.clear();
+        self.heap.clear();
+        self.distance[from] = 0.0;
+        self.touched.push(from);
+        self.heap.push((std::cmp::Reverse(OrderedLength(0.0)), from));
+        while let Some((std::cmp::Reverse(OrderedLength(distance)), node)) = self.heap.pop() {
+            if node == to {
+                return true;
+            }
+            if distance > self.distance[node] {
+                continue;
+            }
+            for edge in graph.edges(NodeIndex::new(node)) {
+                let next = if edge.source().index() == node {
+                    edge.target().index()
+                } else {
+                    edge.source().index()
+                };
+                let candidate = distance + *edge.weight();
+                if candidate <= limit && candidate < self.distance[next] {
+                    if self.distance[next].is_infinite() {
+                        self.touched.push(next);
+                    }
+                    self.distance[next] = candidate;
+                    self.heap
+                        .push((std::cmp::Reverse(OrderedLength(candidate)), next));
+                }
+            }
+        }
+        false
     }
 }
 
