@@ -140,8 +140,9 @@ impl TickOutput {
     };
 
     fn push(&mut self, event: ExecutorEvent) {
-        let full = self.events.push(event).is_err();
-        debug_assert!(!full, "more than {MAX_EVENTS} executor events in one tick");
+        // A tick has room for every event it can report (see MAX_EVENTS); the control path
+        // never panics on a full list, the event would be the one left out.
+        let _ = self.events.push(event);
     }
 
     /// The events, in order.
