@@ -187,18 +187,180 @@ impl Default for BaseDriverConfig {
 }
 
 impl BaseDriverConfig {
-    /// Reads a base-driver configuration file (same rules as [`RuntimeConfig::load`]).
+    /// Reads and validates a base-driver configuration file (same rules as
+    /// [`RuntimeConfig::load`]).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        load_toml(path)
+        let text = read_text(path)?;
+        let config: BaseDriverConfig = parse_toml(&text, path)?;
+        config.validate().map_err(|invalid| invalid.at(&text, path))?;
+        Ok(config)
     }
 
-    /// Checks the values the driver cannot run without; the error names the fields.
-    pub fn validate(&self) -> Result<(), &'static str> {
-        if self.rate_hz > 0.0 && self.command_timeout > 0.0 {
-            Ok(())
-        } else {
-            Err("rate_hz and command_timeout must be positive")
+    /// Checks every value against its documented range (see [`ranges`]).
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        check_robot_name(&self.robot, "robot")?;
+        ranges::BASE_RATE_HZ.check(self.rate_hz, "rate_hz")?;
+        ranges::COMMAND_TIMEOUT_S.check(self.command_timeout, "command_timeout")?;
+        // The watchdog looks once a period: a timeout shorter than two periods stops a base
+        // whose commands are on time.
+        if self.command_timeout < 2.0 / self.rate_hz {
+            return Err(InvalidValue::new(
+                "command_timeout",
+                format!(
+                    "{} s is shorter than two periods at rate_hz = {}",
+                    self.command_timeout, self.rate_hz
+                ),
+            ));
         }
+        ranges::MAX_VX.check(self.max_vx, "max_vx")?;
+        ranges::MAX_WZ.check(self.max_wz, "max_wz")?;
+        ranges::MAX_AX.check(self.max_ax, "max_ax")?;
+        ranges::MAX_AW.check(self.max_aw, "max_aw")?;
+        check_pose(self.initial_pose, "initial_pose")
+    }
+}
+
+/// The documented range of one configuration value or flag, inclusive at both ends.
+///
+/// A finite positive number is not enough for a safety value (DESIGN.md §7): a watchdog
+/// timeout of `1e308` disables the watchdog, a loop rate of `2e9` rounds the period to zero.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    /// Smallest allowed value.
+    pub min: f64,
+    /// Largest allowed value.
+    pub max: f64,
+    /// Unit, for the message.
+    pub unit: &'static str,
+}
+
+impl Range {
+    /// `value` if it is finite and within the range; otherwise an error naming `field`.
+    pub fn check(&self, value: f64, field: &'static str) -> Result<f64, InvalidValue> {
+        if value.is_finite() && (self.min..=self.max).contains(&value) {
+            Ok(value)
+        } else {
+            Err(InvalidValue::new(field, self.explain(value)))
+        }
+    }
+
+    /// Why `value` is out of this range, for a message.
+    pub fn explain(&self, value: f64) -> String {
+        format!("must be {} to {} {}, not {value}", self.min, self.max, self.unit)
+    }
+}
+
+/// The ranges of every number in the configuration files and on the command line.
+pub mod ranges {
+    use super::Range;
+
+    const fn range(min: f64, max: f64, unit: &'static str) -> Range {
+        Range { min, max, unit }
+    }
+
+    /// `control.rate_hz`: the loop sleeps to an absolute deadline; below 1 Hz the follower's
+    /// commands outlive the base driver's watchdog, above 1 kHz a period is shorter than a
+    /// tick's work.
+    pub const CONTROL_RATE_HZ: Range = range(1.0, 1000.0, "Hz");
+    /// `control.planning_rate_hz`; also at most `control.rate_hz`.
+    pub const PLANNING_RATE_HZ: Range = range(0.5, 100.0, "Hz");
+    /// `timeouts.pose`, `timeouts.scan`, `timeouts.odom`: the robot stops when its perception
+    /// is older than this, so the maximum is a safety limit.
+    pub const PERCEPTION_TIMEOUT_S: Range = range(0.01, 2.0, "s");
+    /// `timeouts.hri`: a person or an arm that does not answer within this has failed.
+    pub const HRI_TIMEOUT_S: Range = range(0.1, 600.0, "s");
+    /// `replan.object_moved`.
+    pub const OBJECT_MOVED_M: Range = range(0.01, 5.0, "m");
+    /// `limits.max_vx`, both files: a service robot among people.
+    pub const MAX_VX: Range = range(0.01, 1.5, "m/s");
+    /// `limits.max_wz`, both files.
+    pub const MAX_WZ: Range = range(0.01, 4.0, "rad/s");
+    /// Base driver `rate_hz`.
+    pub const BASE_RATE_HZ: Range = range(5.0, 1000.0, "Hz");
+    /// Base driver `command_timeout` (and `--command-timeout`): the watchdog. 2 s at 0.5 m/s
+    /// is a metre driven blind; more is not a watchdog.
+    pub const COMMAND_TIMEOUT_S: Range = range(0.01, 2.0, "s");
+    /// Base driver `max_ax`.
+    pub const MAX_AX: Range = range(0.01, 10.0, "m/s²");
+    /// Base driver `max_aw`.
+    pub const MAX_AW: Range = range(0.01, 20.0, "rad/s²");
+    /// A coordinate of a pose in the map frame.
+    pub const COORDINATE_M: Range = range(-1e5, 1e5, "m");
+    /// A yaw.
+    pub const YAW_RAD: Range = range(-100.0, 100.0, "rad");
+    /// `astron demo --timeout`.
+    pub const DEMO_TIMEOUT_S: Range = range(1.0, 86_400.0, "s");
+    /// `--action-delay` of the simulated HRI executive.
+    pub const ACTION_DELAY_S: Range = range(0.0, 60.0, "s");
+    /// `--scan-hz` of the simulated laser (DESIGN.md §3: 10–40 Hz on the robot).
+    pub const SCAN_HZ: Range = range(1.0, 100.0, "Hz");
+    /// `--persons-hz` of the simulated person recognition (Table 4.3: 5 Hz).
+    pub const PERSONS_HZ: Range = range(0.5, 50.0, "Hz");
+    /// `astron record --duration`.
+    pub const RECORD_DURATION_S: Range = range(0.01, 1e6, "s");
+    /// `astron replay --speed`.
+    pub const REPLAY_SPEED: Range = range(0.01, 1000.0, "× real time");
+}
+
+/// A value outside its range: the field (dotted TOML path, or a flag) and what is wrong.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct InvalidValue {
+    /// The field, as written in the file (`control.rate_hz`) or on the command line.
+    pub field: &'static str,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl InvalidValue {
+    fn new(field: &'static str, message: String) -> Self {
+        Self { field, message }
+    }
+
+    /// The error positioned at the field's value in the TOML `text` of `path` (the file's
+    /// start when the field is not written there, i.e. a default or an override is wrong).
+    pub fn at(&self, text: &str, path: &Path) -> ConfigError {
+        let (line, column) =
+            value_offset(text, self.field).map_or((1, 1), |offset| line_column(text, offset));
+        ConfigError {
+            file: path.display().to_string(),
+            line,
+            column,
+            message: self.to_string(),
+        }
+    }
+}
+
+/// The byte offset of the value of the dotted key `field` in the TOML `text`.
+fn value_offset(text: &str, field: &str) -> Option<usize> {
+    let document = toml::de::DeTable::parse(text).ok()?;
+    let mut keys = field.split('.');
+    let mut value = document.get_ref().get(keys.next()?)?;
+    for key in keys {
+        match value.get_ref() {
+            toml::de::DeValue::Table(table) => value = table.get(key)?,
+            _ => return None,
+        }
+    }
+    Some(value.span().start)
+}
+
+fn check_pose(pose: [f64; 3], field: &'static str) -> Result<(), InvalidValue> {
+    ranges::COORDINATE_M.check(pose[0], field)?;
+    ranges::COORDINATE_M.check(pose[1], field)?;
+    ranges::YAW_RAD.check(pose[2], field)?;
+    Ok(())
+}
+
+fn check_robot_name(robot: &str, field: &'static str) -> Result<(), InvalidValue> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.');
+    if !robot.is_empty() && robot.len() <= 64 && robot.chars().all(allowed) {
+        Ok(())
+    } else {
+        Err(InvalidValue::new(
+            field,
+            format!("must be 1 to 64 letters, digits, '-', '_' or '.', not {robot:?}"),
+        ))
     }
 }
 
@@ -251,56 +413,43 @@ impl RuntimeConfig {
             let folder = path.parent().unwrap_or(Path::new("."));
             config.scenario = folder.join(&config.scenario);
         }
-        config.validate().map_err(|(field, message)| {
-            let (line, column) = text
-                .find(field.rsplit('.').next().unwrap_or(field))
-                .map_or((1, 1), |offset| line_column(text, offset));
-            ConfigError {
-                file: path.display().to_string(),
-                line,
-                column,
-                message: format!("{field}: {message}"),
-            }
-        })?;
+        config.validate().map_err(|invalid| invalid.at(text, path))?;
         Ok(config)
     }
 
-    /// Checks value ranges; the error names the field.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let positive = |value: f64, field: &'static str| {
-            if value.is_finite() && value > 0.0 {
-                Ok(())
-            } else {
-                Err((field, format!("must be a positive number, not {value}")))
-            }
-        };
-        positive(self.control.rate_hz, "control.rate_hz")?;
-        positive(self.control.planning_rate_hz, "control.planning_rate_hz")?;
-        if self.control.planning_rate_hz > self.control.rate_hz {
-            return Err((
+    /// Checks every value against its documented range (see [`ranges`]) and the values
+    /// against each other.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        check_robot_name(&self.robot, "robot")?;
+        let control = &self.control;
+        ranges::CONTROL_RATE_HZ.check(control.rate_hz, "control.rate_hz")?;
+        ranges::PLANNING_RATE_HZ.check(control.planning_rate_hz, "control.planning_rate_hz")?;
+        if control.planning_rate_hz > control.rate_hz {
+            return Err(InvalidValue::new(
                 "control.planning_rate_hz",
                 "must not exceed control.rate_hz".to_string(),
             ));
         }
-        if !(0..=99).contains(&self.control.realtime_priority) {
-            return Err(("control.realtime_priority", "must be 0 to 99".to_string()));
-        }
-        if self.control.spin_us as f64 * 1e-6 >= 1.0 / self.control.rate_hz {
-            return Err(("control.spin_us", "must be shorter than one period".to_string()));
-        }
-        positive(self.timeouts.pose, "timeouts.pose")?;
-        positive(self.timeouts.scan, "timeouts.scan")?;
-        positive(self.timeouts.odom, "timeouts.odom")?;
-        positive(self.timeouts.hri, "timeouts.hri")?;
-        positive(self.replan.object_moved, "replan.object_moved")?;
-        positive(self.limits.max_vx, "limits.max_vx")?;
-        positive(self.limits.max_wz, "limits.max_wz")?;
-        if self.robot.is_empty() || self.robot.contains(['/', ' ']) {
-            return Err((
-                "robot",
-                "must be a non-empty name without '/' or spaces".to_string(),
+        if !(0..=99).contains(&control.realtime_priority) {
+            return Err(InvalidValue::new(
+                "control.realtime_priority",
+                "must be 0 to 99".to_string(),
             ));
         }
+        if control.spin_us as f64 * 1e-6 >= 1.0 / control.rate_hz {
+            return Err(InvalidValue::new(
+                "control.spin_us",
+                "must be shorter than one period".to_string(),
+            ));
+        }
+        let timeouts = &self.timeouts;
+        ranges::PERCEPTION_TIMEOUT_S.check(timeouts.pose, "timeouts.pose")?;
+        ranges::PERCEPTION_TIMEOUT_S.check(timeouts.scan, "timeouts.scan")?;
+        ranges::PERCEPTION_TIMEOUT_S.check(timeouts.odom, "timeouts.odom")?;
+        ranges::HRI_TIMEOUT_S.check(timeouts.hri, "timeouts.hri")?;
+        ranges::OBJECT_MOVED_M.check(self.replan.object_moved, "replan.object_moved")?;
+        ranges::MAX_VX.check(self.limits.max_vx, "limits.max_vx")?;
+        ranges::MAX_WZ.check(self.limits.max_wz, "limits.max_wz")?;
         Ok(())
     }
 }
@@ -360,8 +509,8 @@ mod tests {
     fn out_of_range_values_name_their_field() {
         let config =
             parse("scenario = \"a.json\"\n[control]\nrate_hz = 20.0\nplanning_rate_hz = 40.0\n").unwrap();
-        assert_eq!(config.validate().unwrap_err().0, "control.planning_rate_hz");
+        assert_eq!(config.validate().unwrap_err().field, "control.planning_rate_hz");
         let config = parse("scenario = \"a.json\"\n[timeouts]\npose = -1.0\n").unwrap();
-        assert_eq!(config.validate().unwrap_err().0, "timeouts.pose");
+        assert_eq!(config.validate().unwrap_err().field, "timeouts.pose");
     }
 }

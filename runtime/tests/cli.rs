@@ -9,6 +9,9 @@
 //! - `unreachable`: `fixtures/scenarios/astron-unreachable.json`: exit 2 and `best: null`.
 //! - `knowledge`: `--knowledge` with the documented file, a bad file, `wdag`, and a scenario that
 //!   names its knowledge file relative to itself.
+//! - `config_ranges`: every number of the runtime's and the base driver's TOML files and every
+//!   numeric flag, fed values outside its documented range (proptest): exit 1 naming the field,
+//!   never a panic.
 //! - `help`: `--help` on the binary and on `plan`.
 //! - `wdag`: `--method tamp/namo`, `--lazy` and `--max-states` on the WDAG fixtures.
 //! - `approach`: `astron approach` on the Table 4.2 fixtures (its own module map).
@@ -859,6 +862,197 @@ mod knowledge {
             "`{}` lacks `{expected}`",
             run.stderr
         );
+    }
+}
+
+mod config_ranges {
+    use super::*;
+    use proptest::prelude::*;
+    use runtime::config::{ranges, Range};
+
+    /// Where a value goes: a TOML file of `astron run` or `astron base-driver`, or a flag.
+    #[derive(Debug, Clone, Copy)]
+    enum Place {
+        /// `[section] key = value` in the runtime config.
+        RuntimeFile(&'static str, &'static str),
+        /// `key = value` in the base driver's config.
+        BaseDriverFile(&'static str),
+        /// `astron <subcommand…> --flag value`.
+        Flag(&'static [&'static str], &'static str),
+    }
+
+    /// Every number with a range, where it is written, and its range.
+    const FIELDS: &[(Place, Range)] = &[
+        (Place::RuntimeFile("control", "rate_hz"), ranges::CONTROL_RATE_HZ),
+        (
+            Place::RuntimeFile("control", "planning_rate_hz"),
+            ranges::PLANNING_RATE_HZ,
+        ),
+        (
+            Place::RuntimeFile("timeouts", "pose"),
+            ranges::PERCEPTION_TIMEOUT_S,
+        ),
+        (
+            Place::RuntimeFile("timeouts", "scan"),
+            ranges::PERCEPTION_TIMEOUT_S,
+        ),
+        (
+            Place::RuntimeFile("timeouts", "odom"),
+            ranges::PERCEPTION_TIMEOUT_S,
+        ),
+        (Place::RuntimeFile("timeouts", "hri"), ranges::HRI_TIMEOUT_S),
+        (
+            Place::RuntimeFile("replan", "object_moved"),
+            ranges::OBJECT_MOVED_M,
+        ),
+        (Place::RuntimeFile("limits", "max_vx"), ranges::MAX_VX),
+        (Place::RuntimeFile("limits", "max_wz"), ranges::MAX_WZ),
+        (Place::BaseDriverFile("rate_hz"), ranges::BASE_RATE_HZ),
+        (
+            Place::BaseDriverFile("command_timeout"),
+            ranges::COMMAND_TIMEOUT_S,
+        ),
+        (Place::BaseDriverFile("max_vx"), ranges::MAX_VX),
+        (Place::BaseDriverFile("max_wz"), ranges::MAX_WZ),
+        (Place::BaseDriverFile("max_ax"), ranges::MAX_AX),
+        (Place::BaseDriverFile("max_aw"), ranges::MAX_AW),
+        (Place::BaseDriverFile("initial_pose"), ranges::COORDINATE_M),
+        (
+            Place::Flag(&["base-driver", "--sim"], "--command-timeout"),
+            ranges::COMMAND_TIMEOUT_S,
+        ),
+        (
+            Place::Flag(&["base-driver", "--sim"], "--initial-pose"),
+            ranges::COORDINATE_M,
+        ),
+        (Place::Flag(&["demo"], "--timeout"), ranges::DEMO_TIMEOUT_S),
+        (Place::Flag(&["demo"], "--action-delay"), ranges::ACTION_DELAY_S),
+        (Place::Flag(&["demo"], "--scan-hz"), ranges::SCAN_HZ),
+        (Place::Flag(&["demo"], "--persons-hz"), ranges::PERSONS_HZ),
+        (
+            Place::Flag(&["sim-world", "fixtures/scenarios/astron-exp2.json"], "--scan-hz"),
+            ranges::SCAN_HZ,
+        ),
+        (
+            Place::Flag(&["record", "/nonexistent/run.mcap"], "--duration"),
+            ranges::RECORD_DURATION_S,
+        ),
+        (
+            Place::Flag(&["replay", "fixtures/recordings/cafe-demo.mcap"], "--speed"),
+            ranges::REPLAY_SPEED,
+        ),
+    ];
+
+    /// TOML's spelling of a float (`nan`, `inf`, and always a decimal point or an exponent).
+    fn toml_float(value: f64) -> String {
+        if value.is_nan() {
+            "nan".to_string()
+        } else if value.is_infinite() {
+            if value > 0.0 { "inf" } else { "-inf" }.to_string()
+        } else {
+            format!("{value:e}")
+        }
+    }
+
+    /// A value outside `range`: not finite, or below its minimum or above its maximum by a
+    /// factor from just over one to 1e300 (or by an absolute step when the bound is zero).
+    fn outside(range: Range) -> impl Strategy<Value = f64> {
+        let beyond = |bound: f64, sign: f64, exponent: f64| {
+            let step = 10f64.powf(exponent);
+            bound + sign * (bound.abs() * step).max(step)
+        };
+        prop_oneof![
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            (-6.0..300.0f64).prop_map(move |e| beyond(range.min, -1.0, e)),
+            (-6.0..300.0f64).prop_map(move |e| beyond(range.max, 1.0, e)),
+        ]
+        .prop_filter("outside the range", move |v| !(range.min..=range.max).contains(v))
+    }
+
+    fn run_with(place: Place, value: f64, folder: &Path) -> (Run, &'static str) {
+        match place {
+            Place::RuntimeFile(section, key) => {
+                // A low control rate needs a planning rate below it to be valid.
+                let planning = if key == "rate_hz" {
+                    "planning_rate_hz = 0.5\n"
+                } else {
+                    ""
+                };
+                let text = format!(
+                    "scenario = \"missing.json\"\n[{section}]\n{planning}{key} = {}\n",
+                    toml_float(value)
+                );
+                let path = folder.join("runtime.toml");
+                std::fs::write(&path, text).unwrap();
+                (astron(&["run", "--config", path.to_str().unwrap()]), key)
+            }
+            Place::BaseDriverFile(key) => {
+                let value = if key == "initial_pose" {
+                    format!("[{}, 0.0, 0.0]", toml_float(value))
+                } else {
+                    toml_float(value)
+                };
+                let path = folder.join("base-driver.toml");
+                std::fs::write(&path, format!("{key} = {value}\n")).unwrap();
+                (
+                    astron(&["base-driver", "--sim", "--config", path.to_str().unwrap()]),
+                    key,
+                )
+            }
+            Place::Flag(command, flag) => {
+                let value = if flag == "--initial-pose" {
+                    format!("0,{value},0")
+                } else {
+                    format!("{value}")
+                };
+                // `--flag=value`, so that a negative value is not read as a flag.
+                let argument = format!("{flag}={value}");
+                let mut args = command.to_vec();
+                args.push(&argument);
+                (astron(&args), flag)
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        #[test]
+        fn every_out_of_range_number_exits_1_naming_its_field_fails(
+            (index, value) in (0..FIELDS.len()).prop_flat_map(|i| (Just(i), outside(FIELDS[i].1))),
+        ) {
+            let (place, _) = FIELDS[index];
+            let folder = TempFolder::new(&format!("ranges-{index}"));
+            let (run, field) = run_with(place, value, &folder.0);
+            prop_assert_eq!(run.code, Some(1), "{:?} = {}: {}", place, value, run.stderr);
+            prop_assert!(run.stderr.contains(field), "{:?} = {}: {}", place, value, run.stderr);
+            prop_assert!(!run.stderr.contains("panicked"), "{}", run.stderr);
+        }
+    }
+
+    /// The ends of every range pass: the run goes on to the next check (the missing scenario).
+    #[test]
+    fn the_ends_of_every_runtime_range_are_accepted_works() {
+        let folder = TempFolder::new("ranges-ends");
+        for (place, range) in FIELDS {
+            let Place::RuntimeFile(..) = place else { continue };
+            for value in [range.min, range.max] {
+                // planning_rate_hz's maximum is above the default control rate.
+                let value = match place {
+                    Place::RuntimeFile("control", "planning_rate_hz") => value.min(20.0),
+                    _ => value,
+                };
+                let (run, _) = run_with(*place, value, &folder.0);
+                assert_eq!(run.code, Some(1), "{place:?} = {value}: {}", run.stderr);
+                assert!(
+                    run.stderr.contains("missing.json"),
+                    "{place:?} = {value}: {}",
+                    run.stderr
+                );
+            }
+        }
     }
 }
 

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use runtime::config::ranges;
 use runtime::config::BaseDriverConfig;
 
 /// Command-line options of `astron base-driver`.
@@ -20,7 +21,7 @@ pub struct BaseDriverArgs {
     #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
     pub initial_pose: Option<[f64; 3]>,
     /// Stop when no fresh command for this long, seconds; overrides the file.
-    #[arg(long)]
+    #[arg(long, value_parser = super::within(ranges::COMMAND_TIMEOUT_S))]
     pub command_timeout: Option<f64>,
 }
 
@@ -31,8 +32,19 @@ fn parse_pose(text: &str) -> Result<[f64; 3], String> {
         .map(|v| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
         .collect::<Result<_, _>>()?;
     match values[..] {
-        [x, y, yaw] if values.iter().all(|v| v.is_finite()) => Ok([x, y, yaw]),
-        _ => Err("expected three finite numbers x,y,yaw".to_string()),
+        [x, y, yaw] => {
+            for (value, range) in [
+                (x, ranges::COORDINATE_M),
+                (y, ranges::COORDINATE_M),
+                (yaw, ranges::YAW_RAD),
+            ] {
+                range
+                    .check(value, "--initial-pose")
+                    .map_err(|invalid| invalid.message)?;
+            }
+            Ok([x, y, yaw])
+        }
+        _ => Err("expected three numbers x,y,yaw".to_string()),
     }
 }
 

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use runtime::config::ranges;
 use runtime::processes::supervisor::{self, DemoOptions};
 
 /// Command-line options of `astron demo`.
@@ -16,19 +17,19 @@ pub struct DemoArgs {
     #[arg(long)]
     pub robot: Option<String>,
     /// Give up after this many seconds.
-    #[arg(long, default_value_t = 180.0)]
+    #[arg(long, default_value_t = 180.0, value_parser = super::within(ranges::DEMO_TIMEOUT_S))]
     pub timeout: f64,
     /// Make every action with this label fail in the simulated world (repeatable).
     #[arg(long = "fail-action", value_name = "LABEL")]
     pub fail_actions: Vec<String>,
     /// Seconds the simulated executive takes per action.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = super::within(ranges::ACTION_DELAY_S))]
     pub action_delay: f64,
     /// Simulated laser rate, Hz.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, value_parser = super::within(ranges::SCAN_HZ))]
     pub scan_hz: f64,
     /// Simulated person recognition rate, Hz.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = super::within(ranges::PERSONS_HZ))]
     pub persons_hz: f64,
     /// Do not start the recorder (no `run.mcap`), to measure what recording costs.
     #[arg(long)]

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 use planner::knowledge::{load_knowledge, Knowledge};
 use planner::world::{KnowledgeChoice, World};
+use runtime::config::Range;
 
 /// `astron approach`: the multimodal potential field of an approach task.
 pub mod approach;
@@ -26,6 +27,22 @@ pub mod recording;
 pub mod run;
 /// `astron sim-world`.
 pub mod sim_world;
+
+/// A clap value parser for a number within `range` ([`runtime::config::ranges`]): an
+/// out-of-range flag is a usage error (exit 1) that names the flag and the range.
+pub fn within(range: Range) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |text| {
+        let value: f64 = text
+            .trim()
+            .parse()
+            .map_err(|error| format!("{text:?}: {error}"))?;
+        if value.is_finite() && (range.min..=range.max).contains(&value) {
+            Ok(value)
+        } else {
+            Err(range.explain(value))
+        }
+    }
+}
 
 /// What a command ended with, for the exit code.
 pub enum Outcome {

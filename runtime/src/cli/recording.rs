@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use runtime::config::ranges;
 use runtime::processes::recorder::{self, RecordOptions, TopicReplayOptions};
 
 /// Command-line options of `astron record`.
@@ -13,7 +14,7 @@ pub struct RecordArgs {
     #[arg(long, default_value = "robot")]
     pub robot: String,
     /// Stop after this many seconds (default: until SIGINT / SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = super::within(ranges::RECORD_DURATION_S))]
     pub duration: Option<f64>,
 }
 
@@ -26,7 +27,7 @@ pub struct ReplayArgs {
     #[arg(long, default_value = "robot")]
     pub robot: String,
     /// Time scale: 2 replays twice as fast.
-    #[arg(long, default_value_t = 1.0, conflicts_with = "max")]
+    #[arg(long, default_value_t = 1.0, conflicts_with = "max", value_parser = super::within(ranges::REPLAY_SPEED))]
     pub speed: f64,
     /// As fast as possible, no pacing and no lock-step (for lock-step replay through the
     /// runtime, use `astron run --replay`).

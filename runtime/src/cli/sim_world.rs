@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use runtime::config::ranges;
 use runtime::processes::sim_world::SimWorldOptions;
 
 /// Command-line options of `astron sim-world`.
@@ -13,7 +14,7 @@ pub struct SimWorldArgs {
     #[arg(long, default_value = "robot")]
     pub robot: String,
     /// Seconds an action takes.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = super::within(ranges::ACTION_DELAY_S))]
     pub action_delay: f64,
     /// Make every action with this label fail (repeatable).
     #[arg(long = "fail-action", value_name = "LABEL")]
@@ -22,10 +23,10 @@ pub struct SimWorldArgs {
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
     /// Laser rate, Hz.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, value_parser = super::within(ranges::SCAN_HZ))]
     pub scan_hz: f64,
     /// Person recognition rate, Hz (Table 4.3: 5 Hz).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = super::within(ranges::PERSONS_HZ))]
     pub persons_hz: f64,
 }
 

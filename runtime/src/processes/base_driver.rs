@@ -146,7 +146,7 @@ impl BaseDriver {
 
 /// Runs the driver process with the simulated wheels until SIGINT / SIGTERM.
 pub fn run(config: BaseDriverConfig) -> Result<(), ProcessError> {
-    config.validate().map_err(ProcessError::Config)?;
+    config.validate()?;
     os::install_termination_handler();
     let ports = Ports::new(&config.robot, "astron-base-driver")?;
     if ports.dead_nodes_cleaned() > 0 {

@@ -20,8 +20,8 @@ pub enum ProcessError {
     #[error(transparent)]
     Load(#[from] LoadError),
     /// A configuration value the process cannot run with.
-    #[error("{0}")]
-    Config(&'static str),
+    #[error("configuration: {0}")]
+    Config(#[from] crate::config::InvalidValue),
     /// iceoryx2 failed.
     #[error(transparent)]
     Ipc(#[from] IpcError),

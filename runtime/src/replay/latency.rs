@@ -66,13 +66,8 @@ pub enum LatencyError {
     #[error(transparent)]
     Budgets(#[from] ConfigError),
     /// A budget's run settings make the runtime config invalid.
-    #[error("budget overrides: {field}: {message}")]
-    Overrides {
-        /// The config field.
-        field: &'static str,
-        /// What is wrong.
-        message: String,
-    },
+    #[error("budget overrides: {0}")]
+    Overrides(crate::config::InvalidValue),
     /// The replay failed.
     #[error(transparent)]
     Replay(#[from] ReplayError),
@@ -264,9 +259,7 @@ pub fn measure(
     config.control.spin_us = budget.spin_us;
     config.control.realtime_priority = budget.realtime_priority;
     config.control.lock_memory = budget.lock_memory;
-    config
-        .validate()
-        .map_err(|(field, message)| LatencyError::Overrides { field, message })?;
+    config.validate().map_err(LatencyError::Overrides)?;
     onboard::apply_realtime_settings(&config);
     let replayed = replay(
         &config,
