@@ -672,8 +672,24 @@ pub mod executor_state {
     pub const DONE: u8 = 2;
     /// Stopped: inputs stale or no plan reaches the goal.
     pub const STOPPED: u8 = 3;
-    /// No strategy reaches the goal.
+    /// No strategy reaches the goal (re-planning).
     pub const UNREACHABLE: u8 = 4;
+    /// The task failed; [`RuntimeStatus::failure`] says why.
+    pub const FAILED: u8 = 5;
+}
+
+/// Why a task failed ([`RuntimeStatus::failure`]).
+pub mod task_failure {
+    /// The task has not failed.
+    pub const NONE: u8 = 0;
+    /// No progress for the progress timeout.
+    pub const NO_PROGRESS: u8 = 1;
+    /// Re-planned too often without progress in between.
+    pub const REPLANNED_WITHOUT_PROGRESS: u8 = 2;
+    /// No strategy reached the goal for the progress timeout.
+    pub const UNREACHABLE: u8 = 3;
+    /// The task ran longer than its timeout.
+    pub const TASK_TIMEOUT: u8 = 4;
 }
 
 /// Latency summary of one histogram, nanoseconds.
@@ -712,8 +728,10 @@ pub struct RuntimeStatus {
     pub rejected: [u64; 6],
     /// One of [`executor_state`].
     pub executor_state: u8,
+    /// One of [`task_failure`] (what was padding before: old recordings read as `NONE`).
+    pub failure: u8,
     /// Padding, always 0.
-    pub reserved: [u8; 3],
+    pub reserved: [u8; 2],
     /// Index of the current step of the plan.
     pub step_index: u32,
     /// Label of the current step (`movement`, `speech2`).

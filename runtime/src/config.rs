@@ -24,7 +24,14 @@
 //! [limits]
 //! max_vx = 0.5
 //! max_wz = 1.2
+//!
+//! [task]                          # the progress check (runtime::onboard::progress)
+//! progress_timeout = 30.0         # seconds without getting closer: the task fails
+//! max_replans = 5                 # re-plans without progress in between: the task fails
+//! timeout = 600.0                 # seconds for the whole task
 //! ```
+//!
+//! Every number has a documented range ([`ranges`]), checked once at start-up.
 //!
 //! The base driver has its own file ([`BaseDriverConfig`], `deploy/base-driver.toml`).
 
@@ -54,6 +61,9 @@ pub struct RuntimeConfig {
     /// Velocity limits of the follower.
     #[serde(default)]
     pub limits: LimitsConfig,
+    /// When a task that makes no progress fails.
+    #[serde(default)]
+    pub task: TaskConfig,
     /// Stop the process with exit code 0 once the task is done (the demo uses this).
     #[serde(default)]
     pub exit_when_done: bool,
@@ -149,6 +159,28 @@ impl Default for LimitsConfig {
     }
 }
 
+/// When a task that makes no progress fails ([`crate::onboard::progress`]).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TaskConfig {
+    /// Seconds without progress after which the task fails.
+    pub progress_timeout: f64,
+    /// Re-plans without progress in between after which the task fails.
+    pub max_replans: u32,
+    /// Seconds the whole task may take.
+    pub timeout: f64,
+}
+
+impl Default for TaskConfig {
+    fn default() -> Self {
+        Self {
+            progress_timeout: 30.0,
+            max_replans: 5,
+            timeout: 600.0,
+        }
+    }
+}
+
 /// Configuration of the base driver (TOML, unknown keys are errors).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -159,6 +191,10 @@ pub struct BaseDriverConfig {
     pub rate_hz: f64,
     /// Stop when no fresh command for this long, seconds.
     pub command_timeout: f64,
+    /// The motor controller's own command timeout, seconds: a base whose driver process
+    /// stalls (SIGSTOP, a hung bus) stops after this long on its own. On hardware, set the
+    /// motor controller's watchdog to this value; the simulated base models it.
+    pub motor_timeout: f64,
     /// Own hard limits.
     pub max_vx: f64,
     /// Own hard limits.
@@ -177,6 +213,7 @@ impl Default for BaseDriverConfig {
             robot: "robot".to_string(),
             rate_hz: 50.0,
             command_timeout: 0.5,
+            motor_timeout: 0.1,
             max_vx: 0.6,
             max_wz: 1.5,
             max_ax: 1.5,
@@ -209,6 +246,18 @@ impl BaseDriverConfig {
                 format!(
                     "{} s is shorter than two periods at rate_hz = {}",
                     self.command_timeout, self.rate_hz
+                ),
+            ));
+        }
+        ranges::MOTOR_TIMEOUT_S.check(self.motor_timeout, "motor_timeout")?;
+        if self.motor_timeout < 2.0 / self.rate_hz || self.motor_timeout > self.command_timeout {
+            return Err(InvalidValue::new(
+                "motor_timeout",
+                format!(
+                    "{} s must be at least two periods ({} s) and at most command_timeout ({} s)",
+                    self.motor_timeout,
+                    2.0 / self.rate_hz,
+                    self.command_timeout
                 ),
             ));
         }
@@ -280,6 +329,8 @@ pub mod ranges {
     /// Base driver `command_timeout` (and `--command-timeout`): the watchdog. 2 s at 0.5 m/s
     /// is a metre driven blind; more is not a watchdog.
     pub const COMMAND_TIMEOUT_S: Range = range(0.01, 2.0, "s");
+    /// Base driver `motor_timeout`: the motor controller's own watchdog.
+    pub const MOTOR_TIMEOUT_S: Range = range(0.01, 0.5, "s");
     /// Base driver `max_ax`.
     pub const MAX_AX: Range = range(0.01, 10.0, "m/s²");
     /// Base driver `max_aw`.
@@ -288,6 +339,11 @@ pub mod ranges {
     pub const COORDINATE_M: Range = range(-1e5, 1e5, "m");
     /// A yaw.
     pub const YAW_RAD: Range = range(-100.0, 100.0, "rad");
+    /// `task.progress_timeout`: longer than a person takes to step aside, shorter than a
+    /// customer waits.
+    pub const PROGRESS_TIMEOUT_S: Range = range(1.0, 3600.0, "s");
+    /// `task.timeout`.
+    pub const TASK_TIMEOUT_S: Range = range(1.0, 86_400.0, "s");
     /// `astron demo --timeout`.
     pub const DEMO_TIMEOUT_S: Range = range(1.0, 86_400.0, "s");
     /// `--action-delay` of the simulated HRI executive.
@@ -450,6 +506,14 @@ impl RuntimeConfig {
         ranges::OBJECT_MOVED_M.check(self.replan.object_moved, "replan.object_moved")?;
         ranges::MAX_VX.check(self.limits.max_vx, "limits.max_vx")?;
         ranges::MAX_WZ.check(self.limits.max_wz, "limits.max_wz")?;
+        ranges::PROGRESS_TIMEOUT_S.check(self.task.progress_timeout, "task.progress_timeout")?;
+        ranges::TASK_TIMEOUT_S.check(self.task.timeout, "task.timeout")?;
+        if !(1..=100).contains(&self.task.max_replans) {
+            return Err(InvalidValue::new(
+                "task.max_replans",
+                "must be 1 to 100".to_string(),
+            ));
+        }
         Ok(())
     }
 }

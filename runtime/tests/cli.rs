@@ -907,6 +907,11 @@ mod config_ranges {
         ),
         (Place::RuntimeFile("limits", "max_vx"), ranges::MAX_VX),
         (Place::RuntimeFile("limits", "max_wz"), ranges::MAX_WZ),
+        (
+            Place::RuntimeFile("task", "progress_timeout"),
+            ranges::PROGRESS_TIMEOUT_S,
+        ),
+        (Place::RuntimeFile("task", "timeout"), ranges::TASK_TIMEOUT_S),
         (Place::BaseDriverFile("rate_hz"), ranges::BASE_RATE_HZ),
         (
             Place::BaseDriverFile("command_timeout"),

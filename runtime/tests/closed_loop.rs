@@ -292,6 +292,66 @@ mod u_trap {
         assert_eq!(closed_loop.samples().last().unwrap().command.vx, 0.0);
         assert_never_touches(closed_loop.samples());
     }
+
+    /// A re-planner that hands back the same path each time (as the live runtime did at a
+    /// door it could not pass): the executor's progress check ends the task with a reason
+    /// after `max_replans` re-plans without progress, instead of looping until a timeout.
+    #[test]
+    fn re_planning_the_same_path_fails_the_task_with_a_reason() {
+        use runtime::onboard::executor::ExecutorState;
+        use runtime::onboard::progress::TaskFailure;
+
+        let fixture = sim_fixture("u-trap");
+        let world = &fixture.world;
+        let segments = support::plan::plan_movements(world).unwrap();
+        let start = runtime::poses::pose2(&world.robot.pose);
+        let mut config = config_for(world);
+        config.max_replans = 1000;
+        // The count decides, not the time without progress (its own test below).
+        config.executor.progress.progress_timeout = 3000.0;
+        config.executor.progress.task_timeout = 3000.0;
+        let max_replans = config.executor.progress.max_replans as usize;
+        let mut closed_loop = ClosedLoop::new(fixture.scene.clone(), start, config);
+        let path = segments[0].path.clone();
+        let mut same_path = |_: &support::closed_loop::StuckEvent<'_>| Some(path.clone());
+        let outcome = closed_loop.follow(world, &segments[0].path, 600.0, &mut same_path);
+        assert_eq!(
+            outcome,
+            FollowOutcome::Failed(TaskFailure::ReplannedWithoutProgress),
+            "after {} re-plans",
+            closed_loop.replans()
+        );
+        assert_eq!(closed_loop.replans(), max_replans + 1);
+        assert_eq!(
+            closed_loop.executor().state(),
+            ExecutorState::Failed(TaskFailure::ReplannedWithoutProgress)
+        );
+        assert_eq!(closed_loop.samples().last().unwrap().command.vx, 0.0);
+        assert_never_touches(closed_loop.samples());
+    }
+
+    /// The same, judged by time: no progress for `progress_timeout` fails the task first
+    /// when the follower takes long to call itself stuck.
+    #[test]
+    fn standing_in_the_trap_fails_the_task_after_the_progress_timeout() {
+        use runtime::onboard::progress::TaskFailure;
+
+        let fixture = sim_fixture("u-trap");
+        let world = &fixture.world;
+        let segments = support::plan::plan_movements(world).unwrap();
+        let start = runtime::poses::pose2(&world.robot.pose);
+        let mut config = config_for(world);
+        config.max_replans = 1000;
+        config.executor.progress.max_replans = 100;
+        config.executor.progress.progress_timeout = 20.0;
+        let mut closed_loop = ClosedLoop::new(fixture.scene.clone(), start, config);
+        let path = segments[0].path.clone();
+        let mut same_path = |_: &support::closed_loop::StuckEvent<'_>| Some(path.clone());
+        let outcome = closed_loop.follow(world, &segments[0].path, 600.0, &mut same_path);
+        assert_eq!(outcome, FollowOutcome::Failed(TaskFailure::NoProgress));
+        // Failed within the timeout plus a tick of the last progress (well before 600 s).
+        assert!(closed_loop.time() < 120.0, "failed at {} s", closed_loop.time());
+    }
 }
 
 mod goal_approach {

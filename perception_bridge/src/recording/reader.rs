@@ -282,15 +282,10 @@ impl fmt::Display for ReadError {
     }
 }
 
-impl std::error::Error for ReadError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            ReadError::Io(error) => Some(error),
-            ReadError::Decode { error, .. } => Some(error),
-            _ => None,
-        }
-    }
-}
+/// The message of each variant already holds its cause's (the I/O error, the decode error),
+/// because most callers print an error with `{}`; a `source()` as well would make a printer
+/// that walks the chain (anyhow's `{:#}`) say it twice.
+impl std::error::Error for ReadError {}
 
 /// One recorded message.
 #[derive(Debug, Clone, PartialEq)]

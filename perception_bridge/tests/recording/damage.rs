@@ -209,6 +209,17 @@ fn an_unknown_schema_version_topic_or_encoding_is_an_error_naming_it() {
         ),
         "{error}"
     );
+    // Printed by walking its causes (as `anyhow`'s `{:#}` does), the cause is said once.
+    let ReadError::Decode { error: cause, .. } = &error else {
+        unreachable!()
+    };
+    let mut printed = error.to_string();
+    let mut source = std::error::Error::source(&error);
+    while let Some(next) = source {
+        printed += &format!(": {next}");
+        source = next.source();
+    }
+    assert_eq!(printed.matches(&cause.to_string()).count(), 1, "{printed}");
 }
 
 #[test]

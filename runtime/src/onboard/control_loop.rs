@@ -16,6 +16,7 @@ use super::loop_stats::{summary, LoopStats};
 use super::outputs::{LoopOutputs, OutputError};
 use super::perception::Perception;
 use super::planning::Planning;
+use super::progress::ProgressParams;
 use super::report::{log_event, RunReport};
 use super::status;
 use super::worker::PlanService;
@@ -63,6 +64,8 @@ pub struct ControlLoop {
     start: u64,
     next_status: u64,
     done: bool,
+    /// The task failed (the progress check); the run ends like a done one, exit 2.
+    failed: bool,
 }
 
 impl ControlLoop {
@@ -80,6 +83,11 @@ impl ControlLoop {
             max_pose_age: config.timeouts.pose,
         };
         params.hri_timeout = config.timeouts.hri;
+        params.progress = ProgressParams {
+            progress_timeout: config.task.progress_timeout,
+            max_replans: config.task.max_replans,
+            task_timeout: config.task.timeout,
+        };
         let mut executor = Executor::new(knowledge, params);
         executor.set_next_request_id(start_ns);
         // Approach tasks: no action graph; the potential field plans the path each planning
@@ -107,6 +115,7 @@ impl ControlLoop {
             start: start_ns,
             next_status: start_ns,
             done: false,
+            failed: false,
         }
     }
 
@@ -194,14 +203,14 @@ impl ControlLoop {
             );
             previous_wake = Some(wake);
 
-            if wake >= self.next_status || self.done {
+            if wake >= self.next_status || self.done || self.failed {
                 self.next_status = wake + os::NANOS_PER_SEC;
                 // Best effort: a status report that cannot be sent must not end the loop.
                 if let Err(error) = self.publish_status(wake, outputs) {
                     eprintln!("runtime: status not published: {error}");
                 }
             }
-            if self.done && self.config.exit_when_done {
+            if (self.done || self.failed) && self.config.exit_when_done {
                 break;
             }
         }
@@ -340,6 +349,7 @@ impl ControlLoop {
         for event in output.events() {
             log_event(event, &self.executor, time, &mut self.report);
             self.done |= *event == ExecutorEvent::Done;
+            self.failed |= matches!(event, ExecutorEvent::Failed(_));
         }
         Ok(())
     }

@@ -36,6 +36,7 @@ use planner::knowledge::Knowledge;
 use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 
+use crate::onboard::progress::{ProgressMonitor, ProgressParams, TaskFailure};
 use crate::onboard::worker::{PlanResponse, MAX_EXCLUDED};
 use crate::poses;
 
@@ -48,9 +49,16 @@ pub enum ExecutorState {
     Executing,
     /// Every step done.
     Done,
-    /// No strategy reaches the goal.
+    /// No strategy reaches the goal now; the executor asks for a new plan every
+    /// [`UNREACHABLE_RETRY_S`] until the progress check gives up.
     Unreachable,
+    /// The task failed (the progress check, [`crate::onboard::progress`]); final.
+    Failed(TaskFailure),
 }
+
+/// While no strategy reaches the goal, a new plan is asked for this often, seconds: people
+/// and chairs move, and a plan made a moment later may find a way.
+pub const UNREACHABLE_RETRY_S: f64 = 2.0;
 
 /// Something worth reporting that happened in a tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,6 +96,8 @@ pub enum ExecutorEvent {
     Stuck,
     /// Every step is done.
     Done,
+    /// The task failed; the robot stands.
+    Failed(TaskFailure),
 }
 
 /// One tick's inputs.
@@ -205,6 +215,8 @@ pub struct ExecutorParams {
     pub freshness: InputFreshness,
     /// HRI timeout, seconds.
     pub hri_timeout: f64,
+    /// When a task that makes no progress fails.
+    pub progress: ProgressParams,
 }
 
 impl ExecutorParams {
@@ -221,6 +233,7 @@ impl ExecutorParams {
             },
             freshness: InputFreshness::default(),
             hri_timeout: 10.0,
+            progress: ProgressParams::default(),
         }
         .with_limits(limits)
     }
@@ -258,6 +271,18 @@ fn known_outline(world: &World) -> Vec<Vec2> {
         .collect()
 }
 
+/// The length of `path` left from `position`: to the nearest vertex, then along the path.
+/// Does not allocate.
+fn remaining_length(path: &[Vec2], position: Vec2) -> f64 {
+    let nearest =
+        (0..path.len()).min_by(|&a, &b| path[a].distance(position).total_cmp(&path[b].distance(position)));
+    let Some(nearest) = nearest else {
+        return f64::INFINITY;
+    };
+    let along: f64 = path[nearest..].windows(2).map(|w| w[0].distance(w[1])).sum();
+    path[nearest].distance(position) + along
+}
+
 /// Largest number of map-outline points handed to the follower per tick.
 const MAX_KNOWN_POINTS: usize = 4096;
 
@@ -283,6 +308,10 @@ pub struct Executor {
     /// The outline points near the robot handed to the follower this tick.
     known_nearby: Box<heapless::Vec<Vec2, MAX_KNOWN_POINTS>>,
     sent: VelocityCommand,
+    progress: ProgressMonitor,
+    next_retry_ns: u64,
+    /// The time of the latest tick (plans are adopted between ticks).
+    last_tick_ns: u64,
 }
 
 impl Executor {
@@ -305,6 +334,9 @@ impl Executor {
             known_outline: Vec::new(),
             known_nearby: Box::default(),
             sent: VelocityCommand::ZERO,
+            progress: ProgressMonitor::new(params.progress),
+            next_retry_ns: 0,
+            last_tick_ns: 0,
         }
     }
 
@@ -379,6 +411,9 @@ impl Executor {
     }
 
     fn install(&mut self, response: PlanResponse) {
+        if matches!(self.state, ExecutorState::Failed(_)) {
+            return;
+        }
         let Ok(result) = response.result else {
             self.state = ExecutorState::Unreachable;
             self.plan = None;
@@ -405,6 +440,7 @@ impl Executor {
     /// One control tick.
     pub fn tick(&mut self, input: &TickInput<'_>) -> TickOutput {
         let mut output = TickOutput::IDLE;
+        self.last_tick_ns = input.now_ns;
         if let Some(result) = input.hri_result {
             self.on_result(&result, input.pose_map_robot, &mut output);
         }
@@ -418,6 +454,10 @@ impl Executor {
             if let Some(response) = self.pending.take().filter(|r| r.id >= self.min_response_id) {
                 self.install(response);
             }
+        }
+        if self.check_progress(input.now_ns, &mut output) {
+            self.sent = VelocityCommand::ZERO;
+            return output;
         }
         if self.state != ExecutorState::Executing {
             self.sent = VelocityCommand::ZERO;
@@ -462,6 +502,7 @@ impl Executor {
                         plan.started = false;
                         output.replan = true;
                         output.push(ExecutorEvent::Stuck);
+                        self.progress.replanned();
                         self.sent = VelocityCommand::ZERO;
                         return output;
                     }
@@ -482,6 +523,7 @@ impl Executor {
                         output.push(ExecutorEvent::Arrived { index: plan.index });
                         plan.index += 1;
                         plan.started = false;
+                        self.progress.progressed(input.now_ns);
                     }
                     FollowerStatus::Stuck { .. }
                         if plan
@@ -498,14 +540,19 @@ impl Executor {
                         output.push(ExecutorEvent::Arrived { index: plan.index });
                         plan.index += 1;
                         plan.started = false;
+                        self.progress.progressed(input.now_ns);
                     }
                     FollowerStatus::Stuck { .. } => {
                         output.push(ExecutorEvent::Stuck);
                         output.replan = true;
                         // Start the step again, so a repeated stuck is reported again.
                         plan.started = false;
+                        self.progress.replanned();
                     }
-                    FollowerStatus::Following => {}
+                    FollowerStatus::Following => {
+                        let remaining = remaining_length(&self.path, input.pose_map_robot.position);
+                        self.progress.observe(input.now_ns, remaining);
+                    }
                 }
             }
             PlanStep::Action { .. } => {
@@ -528,6 +575,39 @@ impl Executor {
         }
         self.sent = output.command;
         output
+    }
+
+    /// The progress check ([`crate::onboard::progress`]) at `now_ns`: true when the task has
+    /// just failed or had failed before (the tick then only stands). While nothing reaches
+    /// the goal, asks for a new plan every [`UNREACHABLE_RETRY_S`].
+    fn check_progress(&mut self, now_ns: u64, output: &mut TickOutput) -> bool {
+        match self.state {
+            ExecutorState::Failed(_) => return true,
+            ExecutorState::Done => return false,
+            _ => {}
+        }
+        if self.state != ExecutorState::WaitingForPlan {
+            // The task starts with its first plan (or the news that nothing reaches the goal).
+            self.progress.start(now_ns);
+        }
+        if self.awaiting.is_some() {
+            // The HRI timeout bounds this wait.
+            self.progress.progressed(now_ns);
+        }
+        let unreachable = self.state == ExecutorState::Unreachable;
+        if let Some(failure) = self.progress.check(now_ns, unreachable) {
+            self.state = ExecutorState::Failed(failure);
+            self.plan = None;
+            self.pending = None;
+            self.approach = None;
+            output.push(ExecutorEvent::Failed(failure));
+            return true;
+        }
+        if unreachable && now_ns >= self.next_retry_ns {
+            self.next_retry_ns = now_ns + (UNREACHABLE_RETRY_S * 1e9) as u64;
+            output.replan = true;
+        }
+        false
     }
 
     /// One follower step along `self.path` behind the safety stop; the follower's status, or
@@ -596,10 +676,11 @@ impl Executor {
     /// `final_destination` is false while nobody is recognised (the destination is the free
     /// place nearest the target table, §4.6.1): arriving there is not the end of the task,
     /// the robot waits for the people to be recognised.
-    pub fn update_approach(&mut self, path: &[Point], final_destination: bool) {
+    pub fn update_approach(&mut self, path: &[Point], final_destination: bool, now_ns: u64) {
         let Some(approach) = self.approach.as_mut() else {
             return;
         };
+        self.progress.start(now_ns);
         approach.final_destination = final_destination;
         let (Some(first), Some(last)) = (path.first(), path.last()) else {
             return;
@@ -637,10 +718,15 @@ impl Executor {
             }
             Some(FollowerStatus::Stuck { .. }) => {
                 output.push(ExecutorEvent::Stuck);
+                self.progress.replanned();
                 // The next potential-field path restarts the follower.
                 if let Some(approach) = self.approach.as_mut() {
                     approach.destination = None;
                 }
+            }
+            Some(FollowerStatus::Following) => {
+                let remaining = remaining_length(&self.path, input.pose_map_robot.position);
+                self.progress.observe(input.now_ns, remaining);
             }
             _ => {}
         }
@@ -662,6 +748,7 @@ impl Executor {
                 plan.index += 1;
                 plan.started = false;
             }
+            self.progress.progressed(self.last_tick_ns);
             output.push(ExecutorEvent::ActionSucceeded {
                 label: awaiting.request.action,
                 target: awaiting.request.target,

@@ -38,6 +38,7 @@
 //! | [`planning`] | 3 the approach field and path, or a world snapshot to the worker |
 //! | [`worker`] | the action-graph worker thread (or inline planning in replay) |
 //! | [`executor`] | 4 the plan's steps: follower, safety stop, actions, fallback |
+//! | [`progress`] | 4 the progress check that fails a task which stopped getting closer |
 //! | [`outputs`] | 5 commands, gaze, requests, status out |
 //! | [`status`], [`report`], [`loop_stats`] | `runtime/status`, the run report, the histograms |
 
@@ -55,6 +56,8 @@ pub mod outputs;
 pub mod perception;
 /// Stage 3: what to plan, at the planning rate.
 pub mod planning;
+/// The task's progress check: no progress, repeated re-plans, task timeout.
+pub mod progress;
 /// The run report and the executor's log lines.
 pub mod report;
 /// `runtime/status` and the loop's log line.

@@ -129,7 +129,7 @@ impl Planning {
             ) {
                 Ok(plan) => {
                     let recognised = plan.kind == DestinationKind::FieldMinimum;
-                    executor.update_approach(task.planner.path(), recognised);
+                    executor.update_approach(task.planner.path(), recognised, wake);
                 }
                 Err(_) => task.failures += 1,
             }

@@ -45,6 +45,9 @@ pub struct RunReport {
     /// Potential-field planning ticks (approach tasks): p50 / p99 / max, microseconds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub field_tick_us: Option<[f64; 3]>,
+    /// Why the task failed, when the progress check ended it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
 }
 
 /// Logs `event` (at `time` seconds since the loop started) and adds an executed step to
@@ -105,6 +108,10 @@ pub fn log_event(event: &ExecutorEvent, executor: &Executor, time: f64, report: 
                 target: Some(name(target)),
                 outcome: if *timed_out { "timed out" } else { "failed" }.to_string(),
             });
+        }
+        ExecutorEvent::Failed(failure) => {
+            eprintln!("runtime: t={time:.1}s task failed: {}", failure.reason());
+            report.failure = Some(failure.reason().to_string());
         }
         ExecutorEvent::Stuck => {
             let end = executor.destination().unwrap_or([f64::NAN; 2]);

@@ -4,12 +4,15 @@
 use std::io::Write as _;
 
 use perception_bridge::tracking::PersonTracker;
-use perception_bridge::wire::{executor_state, Header, RuntimeStatus, WireName, MAX_STATUS_PEOPLE};
+use perception_bridge::wire::{
+    executor_state, task_failure, Header, RuntimeStatus, WireName, MAX_STATUS_PEOPLE,
+};
 
 use super::executor::{Executor, ExecutorState};
 use super::inputs::InputTopic;
 use super::loop_stats::{summary, LoopStats};
 use super::planning::ApproachTask;
+use super::progress::TaskFailure;
 
 /// The status frame at `wake`.
 pub fn runtime_status(
@@ -38,6 +41,16 @@ pub fn runtime_status(
                 ExecutorState::Executing => executor_state::EXECUTING,
                 ExecutorState::Done => executor_state::DONE,
                 ExecutorState::Unreachable => executor_state::UNREACHABLE,
+                ExecutorState::Failed(_) => executor_state::FAILED,
+            },
+            failure: match executor.state() {
+                ExecutorState::Failed(failure) => match failure {
+                    TaskFailure::NoProgress => task_failure::NO_PROGRESS,
+                    TaskFailure::ReplannedWithoutProgress => task_failure::REPLANNED_WITHOUT_PROGRESS,
+                    TaskFailure::Unreachable => task_failure::UNREACHABLE,
+                    TaskFailure::TaskTimeout => task_failure::TASK_TIMEOUT,
+                },
+                _ => task_failure::NONE,
             },
             plans_received,
             destination: executor.destination().unwrap_or([f64::NAN; 2]).map(|v| {

@@ -7,6 +7,13 @@
 //! (stamps are `CLOCK_MONOTONIC`, shared by the processes of one machine), so a burst of old
 //! commands replayed late does not move the base either.
 //!
+//! A watchdog inside this process cannot stop the motors while the process itself is stalled
+//! (SIGSTOP, a page fault storm, a hung serial bus). A real base needs its motor controller's
+//! own command timeout set to `motor_timeout` (default 0.1 s): the controller stops the
+//! motors when the driver stops talking to it. The simulated base models that controller: a
+//! step longer than `motor_timeout` drives on for `motor_timeout` and then stands, so a stall
+//! is a stop, never a jump.
+//!
 //! With `--sim` the wheels are simulated: commands are integrated exactly (unicycle) into
 //! odometry, and the integrated pose is published as `localization/pose` (a perfect
 //! localization, which the simulator's laser and the runtime both use). This build has no
@@ -45,6 +52,7 @@ pub struct BaseDriver {
     last_command: Option<(u64, CmdVel)>,
     state: CommandState,
     rejected: u64,
+    stalls: u64,
 }
 
 impl BaseDriver {
@@ -64,6 +72,7 @@ impl BaseDriver {
             last_command: None,
             state: CommandState::NeverCommanded,
             rejected: 0,
+            stalls: 0,
             config,
         }
     }
@@ -82,6 +91,15 @@ impl BaseDriver {
 
     /// Advances the base by `dt` seconds at `now_ns`; returns the state of the watchdog.
     pub fn step(&mut self, now_ns: u64, dt: f64) -> CommandState {
+        let dt = if dt > self.config.motor_timeout {
+            // The motor controller's own timeout stopped the base during the stall.
+            self.pose = integrate(self.pose, self.velocity, self.config.motor_timeout);
+            self.velocity = VelocityCommand::ZERO;
+            self.stalls += 1;
+            0.0
+        } else {
+            dt
+        };
         let timeout_ns = (self.config.command_timeout * 1e9) as u64;
         let wanted = match self.last_command {
             Some((received_ns, command))
@@ -123,6 +141,11 @@ impl BaseDriver {
     /// Commands rejected for non-finite numbers.
     pub fn rejected(&self) -> u64 {
         self.rejected
+    }
+
+    /// Steps longer than `motor_timeout` (the process stalled), after which the base stood.
+    pub fn stalls(&self) -> u64 {
+        self.stalls
     }
 
     /// Odometry to publish.
@@ -173,7 +196,14 @@ pub fn run(config: BaseDriverConfig) -> Result<(), ProcessError> {
             deadline = now;
         }
         commands.drain(|command| driver.receive(command, now))?;
+        let stalls = driver.stalls();
         let next = driver.step(now, (now - previous) as f64 * 1e-9);
+        if driver.stalls() > stalls {
+            eprintln!(
+                "base-driver: stalled for {:.2} s; the base stood after motor_timeout",
+                (now - previous) as f64 * 1e-9
+            );
+        }
         previous = now;
         if next != state {
             match next {
@@ -186,8 +216,9 @@ pub fn run(config: BaseDriverConfig) -> Result<(), ProcessError> {
         publish_state(&driver, now, &mut odometry, &mut localization)?;
     }
     eprintln!(
-        "base-driver: stopping ({} command(s) rejected)",
-        driver.rejected()
+        "base-driver: stopping ({} command(s) rejected, {} stall(s) longer than motor_timeout)",
+        driver.rejected(),
+        driver.stalls()
     );
     Ok(())
 }
@@ -251,6 +282,30 @@ mod tests {
         assert_eq!(driver.rejected(), 2);
         assert_eq!(driver.step(now + 40 * MS, 0.02), CommandState::Stale);
         assert_eq!(driver.velocity(), VelocityCommand::ZERO);
+    }
+
+    #[test]
+    fn a_stall_is_a_stop_not_a_jump() {
+        let mut driver = BaseDriver::new(BaseDriverConfig::default());
+        let mut now = 1_000 * MS;
+        for _ in 0..50 {
+            driver.receive(&command(now, 0.5), now);
+            now += 20 * MS;
+            driver.step(now, 0.02);
+        }
+        let before = driver.pose().position;
+        // SIGSTOP for 3 s; the runtime kept publishing, its newest command is fresh.
+        now += 3_000 * MS;
+        driver.receive(&command(now, 0.5), now);
+        driver.step(now, 3.0);
+        let moved = driver.pose().position.distance(before);
+        // At most motor_timeout at the last speed (0.05 m), not 3 s of it (1.5 m).
+        assert!(moved <= 0.5 * 0.1 + 1e-9, "moved {moved} m");
+        assert_eq!(driver.stalls(), 1);
+        assert!(
+            driver.velocity().vx <= 1.5 * 0.02 + 1e-9,
+            "ramps up again from a stop"
+        );
     }
 
     #[test]

@@ -15,7 +15,8 @@
 //!   child also gets SIGTERM when the supervisor itself dies (`PR_SET_PDEATHSIG`);
 //! - follows the robot's pose, and at the end writes `DIR/run.svg`: the map, the objects at
 //!   the start, the executed trajectory and where each action ran;
-//! - exits 0 when the runtime reports the task done.
+//! - exits 0 when the runtime reports the task done, 2 when the runtime gave the task up
+//!   (its progress check, exit code [`TASK_NOT_DONE`]) or the demo's timeout passed.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -27,6 +28,9 @@ use crate::bundled;
 use crate::platform::os;
 use crate::poses;
 use crate::transport::{IpcError, Ports, Pose};
+
+/// The exit code of `astron run` (and of `astron` generally) for a task not done.
+pub const TASK_NOT_DONE: i32 = 2;
 
 /// Restarts allowed per child before the demo gives up.
 pub const MAX_RESTARTS: u32 = 5;
@@ -99,9 +103,6 @@ pub enum DemoError {
         /// How often.
         times: u32,
     },
-    /// The task was not done in time.
-    #[error("the task was not done within {0} s")]
-    TimedOut(f64),
     /// SIGINT or SIGTERM.
     #[error("interrupted")]
     Interrupted,
@@ -282,6 +283,7 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
     let mut trajectory: Vec<[f64; 2]> = vec![[start.position.x, start.position.y]];
     let mut last_pose = poses::frame(poses::pose2(&start), 0);
     let mut done = false;
+    let mut task_failed = false;
     let outcome: Result<(), DemoError> = loop {
         std::thread::sleep(Duration::from_millis(50));
         let drained = poses.drain(|pose| {
@@ -300,7 +302,9 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
             break Err(DemoError::Interrupted);
         }
         if started.elapsed().as_secs_f64() > args.timeout {
-            break Err(DemoError::TimedOut(args.timeout));
+            // Not done in time is an outcome (exit 2), like a task that failed.
+            eprintln!("demo: the task was not done within {} s", args.timeout);
+            break Ok(());
         }
         let mut failure = None;
         for child in &mut children {
@@ -313,6 +317,12 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
             child.child = None;
             if child.name == "runtime" && status.success() {
                 done = true;
+                continue;
+            }
+            if child.name == "runtime" && status.code() == Some(TASK_NOT_DONE) {
+                // The runtime gave the task up with a reason (its log says which): over.
+                eprintln!("demo: the runtime ended the task without doing it");
+                task_failed = true;
                 continue;
             }
             eprintln!("demo: {} exited ({}); restarting", child.name, describe(status));
@@ -335,7 +345,7 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
         if let Some(error) = failure {
             break Err(error);
         }
-        if done {
+        if done || task_failed {
             break Ok(());
         }
     };

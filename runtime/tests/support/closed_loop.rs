@@ -32,6 +32,7 @@ use planner::knowledge::Knowledge;
 use planner::plan::{Plan, PlanStep, PlanningResult, Strategy};
 use planner::world::World;
 use runtime::onboard::executor::{Executor, ExecutorEvent, ExecutorParams, ExecutorState, TickInput};
+use runtime::onboard::progress::TaskFailure;
 use runtime::onboard::worker::{self, PlanRequest, PlanResponse, ReplanReason, MAX_EXCLUDED};
 use runtime::poses;
 use runtime::processes::sim_world::WorldSimulator;
@@ -157,6 +158,8 @@ pub enum FollowOutcome {
     Timeout,
     /// The executor has no plan that reaches the goal.
     Unreachable,
+    /// The executor's progress check failed the task.
+    Failed(TaskFailure),
 }
 
 /// A re-plan hook that never re-plans.
@@ -212,6 +215,8 @@ enum TickEvent {
     ActionEnded(bool),
     /// Every step is done.
     Done,
+    /// The executor's progress check failed the task.
+    Failed(TaskFailure),
 }
 
 impl ClosedLoop {
@@ -458,6 +463,7 @@ impl ClosedLoop {
                         arrived_at: last_arrival.unwrap_or(time),
                     }
                 }
+                TickEvent::Failed(failure) => return FollowOutcome::Failed(failure),
                 TickEvent::ActionEnded(succeeded) => {
                     if succeeded {
                         // The semantic map changed: plan again from here, as the runtime does.
@@ -589,6 +595,7 @@ impl ClosedLoop {
                 ExecutorEvent::ActionSucceeded { .. } => event = Some(TickEvent::ActionEnded(true)),
                 ExecutorEvent::ActionFailed { .. } => event = Some(TickEvent::ActionEnded(false)),
                 ExecutorEvent::Done => event = Some(TickEvent::Done),
+                ExecutorEvent::Failed(failure) => event = Some(TickEvent::Failed(failure)),
             }
         }
         let radius = self.config.executor.follower.robot_radius;
