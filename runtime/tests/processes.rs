@@ -5,8 +5,8 @@
 //! - `demo_*`: `astron demo` on the bundled café (fixtures/scenarios/astron-exp2.json);
 //! - `installed_*`: the binary copied out of the build tree into an empty folder, as `cargo
 //!   install` leaves it: the demo and the latency bench on their bundled files;
-//! - `killed_*`, `restart_*`: SIGKILL of the base driver and of the runtime, stale shared
-//!   memory after a crash;
+//! - `killed_*`, `restart_*`, `stalled_*`: SIGKILL of the base driver and of the runtime,
+//!   stale shared memory after a crash, a base driver frozen by SIGSTOP;
 //! - `silent_*`, `nan_*`, `a_blind_laser_*`: perception that stops, frames with non-finite
 //!   numbers, a laser whose beams all read "no return".
 //!
@@ -309,6 +309,60 @@ fn killed_base_driver_is_reported_restarted_and_the_robot_resumes() {
     );
     let report = finish_demo(&mut demo, &out);
     assert!(report["base_driver_losses"].as_u64().unwrap() >= 1);
+}
+
+/// A base driver frozen for 3 s (SIGSTOP) while the robot drives: the simulated base stands
+/// after its motor controller's timeout instead of jumping the whole stall at the last speed
+/// (it jumped 1.40 m, into a person), and the task is still done.
+#[test]
+fn stalled_base_driver_stops_the_base_and_the_task_is_still_done() {
+    let out = temp_dir("stallbase");
+    let (mut demo, lines) = spawn_demo(&fixture("astron-exp2.json"), &out, &[]);
+    let started = wait_for_line(&lines, "demo: base-driver started", Duration::from_secs(60));
+    wait_for_line(&lines, "step 0: movement", Duration::from_secs(120));
+    std::thread::sleep(Duration::from_millis(1500));
+    let base = pid_in(&started);
+    signal(base, "-STOP");
+    std::thread::sleep(Duration::from_secs(3));
+    signal(base, "-CONT");
+    let stalled = wait_for_line(&lines, "base-driver: stalled for", Duration::from_secs(30));
+    assert!(stalled.contains("the base stood"), "{stalled}");
+    finish_demo(&mut demo, &out);
+    // No pose jumps: consecutive recorded poses at most 0.6 m/s × (their stamps' gap or one
+    // 20 ms base period) + the motor timeout's drift apart.
+    let reader = perception_bridge::recording::RecordingReader::open(
+        &out.join("run.mcap"),
+        perception_bridge::recording::ReadMode::Strict,
+    )
+    .unwrap();
+    let mut previous: Option<PoseFrame> = None;
+    let mut largest_step: f64 = 0.0;
+    for message in reader {
+        let perception_bridge::recording::Payload::Pose(pose) = message.unwrap().payload else {
+            continue;
+        };
+        if let Some(before) = previous {
+            let step = (pose.x - before.x).hypot(pose.y - before.y);
+            let dt = pose.header.stamp_ns.saturating_sub(before.header.stamp_ns) as f64 * 1e-9;
+            largest_step = largest_step.max(step - 0.6 * dt.min(0.02));
+        }
+        previous = Some(pose);
+    }
+    assert!(previous.is_some(), "no poses recorded");
+    assert!(
+        largest_step <= 0.6 * 0.1 + 1e-6,
+        "a pose jumped {largest_step} m beyond one period's drive"
+    );
+}
+
+/// A demo whose task is not done in time exits 2 ("task not done"), not 1 ("bad input").
+#[test]
+fn demo_timeout_exits_2() {
+    let out = temp_dir("demotimeout");
+    let (mut demo, lines) = spawn_demo(&fixture("astron-exp2.json"), &out, &["--timeout", "2"]);
+    let status = wait_exit(&mut demo, Duration::from_secs(60));
+    assert_eq!(status.code(), Some(2), "{status}");
+    wait_for_line(&lines, "not done within 2 s", Duration::from_secs(5));
 }
 
 /// sim-world, base-driver and runtime started by hand on `robot`, config in `dir`.
