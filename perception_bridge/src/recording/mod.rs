@@ -8,8 +8,13 @@
 //! frame's stamp. `fixtures/recordings/README.md` describes the layout for other tools.
 //!
 //! - [`RecordingWriter`] writes frames as they arrive, closing and flushing a chunk every
-//!   1 MiB or 1 s of receive time, so a recorder killed mid-run leaves a file readable up to
-//!   its last closed chunk. Memory is bounded by one chunk.
+//!   1 MiB or 1 s of receive time. After each closed chunk the file ends with a data end record
+//!   and a footer (a *seal*, overwritten by the next chunk), so a recorder killed mid-run leaves
+//!   a complete MCAP of every closed chunk that any MCAP reader reads. It never overwrites a
+//!   recording unless asked to ([`RecordingWriter::create_unused`] goes on in `run.1.mcap`).
+//!   Memory is bounded by two copies of a chunk.
+//! - [`SequenceGaps`] counts the frames lost between a publisher and the recorder from the
+//!   sequence numbers in their headers.
 //! - [`RecordingReader`] hands the messages back in log-time order, decoded and validated. A
 //!   damaged file (cut off, a CRC mismatch, a malformed record) is an error naming the byte
 //!   offset ([`ReadMode::Strict`]) or the end of the valid prefix ([`ReadMode::Salvage`]); a
@@ -44,17 +49,22 @@
 mod codec;
 mod encoding;
 mod export;
+mod gaps;
 mod reader;
 mod schema;
+mod seal;
 mod topic;
 mod writer;
 
 pub use codec::{DecodeError, EncodeError, Payload, WireMessage};
 pub use encoding::{JSON, JSON_SCHEMA, LIBRARY, POSTCARD, PROFILE};
 pub use export::{export_json, export_json_with, ExportError, ExportSummary};
-pub use reader::{CrcSection, ReadError, ReadMode, RecordedMessage, RecordingReader};
+pub use gaps::{SequenceGaps, SequenceStep, MAX_PUBLISHERS_PER_TOPIC};
+pub use reader::{CrcSection, ReadError, ReadMode, RecordedMessage, RecordedMetadata, RecordingReader};
 pub use topic::Topic;
-pub use writer::{RecordingWriter, WriteError, WriterOptions, WriterStats};
+pub use writer::{
+    continuation_path, RecordingWriter, WriteError, WriterOptions, WriterStats, MAX_CONTINUATIONS,
+};
 
 /// The postcard schema text (a recording's schema data) of `topic`.
 pub fn postcard_schema(topic: Topic) -> String {

@@ -33,6 +33,7 @@ mod opcode {
     pub const CHANNEL: u8 = 0x04;
     pub const MESSAGE: u8 = 0x05;
     pub const CHUNK: u8 = 0x06;
+    pub const METADATA: u8 = 0x0C;
     pub const DATA_END: u8 = 0x0F;
 }
 
@@ -309,6 +310,19 @@ pub struct RecordedMessage {
     pub payload: Payload,
 }
 
+/// One metadata record of a recording (MCAP metadata: a name and string pairs); the recorder
+/// writes `astron.recording` when it starts and `astron.recorder` when it stops
+/// (`fixtures/recordings/README.md`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RecordedMetadata {
+    /// The record's name.
+    pub name: String,
+    /// Its entries.
+    pub entries: BTreeMap<String, String>,
+    /// Byte offset of the record in the file.
+    pub offset: u64,
+}
+
 /// Where the reader is in the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Stage {
@@ -429,6 +443,7 @@ pub struct RecordingReader<R: Read> {
     last_log_time_ns: Option<u64>,
     summary_start: u64,
     damage: Option<ReadError>,
+    metadata: Vec<RecordedMetadata>,
 }
 
 impl RecordingReader<BufReader<File>> {
@@ -469,6 +484,7 @@ impl<R: Read> RecordingReader<R> {
             last_log_time_ns: None,
             summary_start: 0,
             damage: None,
+            metadata: Vec::new(),
         }
     }
 
@@ -480,6 +496,12 @@ impl<R: Read> RecordingReader<R> {
     /// [`RecordingReader::damage`], moved out.
     pub fn take_damage(&mut self) -> Option<ReadError> {
         self.damage.take()
+    }
+
+    /// The metadata records read so far, in file order (all of them once the messages are
+    /// exhausted).
+    pub fn metadata(&self) -> &[RecordedMetadata] {
+        &self.metadata
     }
 
     /// Whether the whole file was read and checked, footer and end magic included.
@@ -499,6 +521,7 @@ impl<R: Read> RecordingReader<R> {
             let (op, offset) = self.read_record()?;
             match op {
                 opcode::CHUNK => self.open_chunk(offset)?,
+                opcode::METADATA => self.read_metadata(offset)?,
                 opcode::SCHEMA | opcode::CHANNEL | opcode::MESSAGE => {
                     let body = std::mem::take(&mut self.body);
                     let message = self.inner_record(op, offset, &body);
@@ -523,7 +546,7 @@ impl<R: Read> RecordingReader<R> {
                         what: "footer before the data end record",
                     })
                 }
-                // Message indexes, attachments, metadata, records of later MCAP versions.
+                // Message indexes, attachments, records of later MCAP versions.
                 _ => {}
             }
         }
@@ -652,6 +675,30 @@ impl<R: Read> RecordingReader<R> {
         self.chunk.records.extend_from_slice(records);
         self.chunk.offset = offset + RECORD_HEADER_BYTES + records_start as u64;
         self.chunk.position = 0;
+        Ok(())
+    }
+
+    /// Keeps the metadata record in `self.body`.
+    fn read_metadata(&mut self, offset: u64) -> Result<(), ReadError> {
+        let malformed = |what| ReadError::Malformed { offset, what };
+        let mut fields = Fields::new(&self.body);
+        let (Some(name), Some(pairs)) = (fields.string(), fields.bytes32()) else {
+            return Err(malformed("metadata record does not fit its length"));
+        };
+        let name = name.to_owned();
+        let mut pairs = Fields::new(pairs);
+        let mut entries = BTreeMap::new();
+        while pairs.position < pairs.bytes.len() {
+            let (Some(key), Some(value)) = (pairs.string(), pairs.string()) else {
+                return Err(malformed("metadata entries do not fit their length"));
+            };
+            entries.insert(key.to_owned(), value.to_owned());
+        }
+        self.metadata.push(RecordedMetadata {
+            name,
+            entries,
+            offset,
+        });
         Ok(())
     }
 

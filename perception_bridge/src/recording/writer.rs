@@ -1,21 +1,28 @@
-//! The recording writer: wire frames in, an MCAP file out, flushed chunk by chunk.
+//! The recording writer: wire frames in, an MCAP file out, flushed chunk by chunk, a complete
+//! MCAP file after every closed chunk.
 
 use core::fmt;
-use std::fs::File;
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Seek, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use mcap::records::MessageHeader;
+use mcap::records::{MessageHeader, Metadata};
 use mcap::WriteOptions;
 
 use super::codec::{EncodeError, Payload, WireMessage};
 use super::encoding::{LIBRARY, POSTCARD, PROFILE};
 use super::schema::postcard_schema;
+use super::seal::SealedOutput;
 use super::topic::Topic;
 use crate::wire::Header;
 
-/// When the writer closes a chunk. A closed chunk is written out and flushed, so it survives
-/// the recorder being killed; an open one does not.
+/// Continuation files [`RecordingWriter::create_unused`] tries before it gives up.
+pub const MAX_CONTINUATIONS: u32 = 9_999;
+
+/// When the writer closes a chunk. A closed chunk is written out, followed by a seal that makes
+/// the file a complete MCAP (`seal`), and flushed, so it survives the recorder being killed; an
+/// open one does not.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct WriterOptions {
     /// Close the chunk once its messages take this many bytes.
@@ -57,6 +64,11 @@ pub enum WriteError {
     },
     /// Writing the file failed; the file is readable up to its last closed chunk.
     Io(io::Error),
+    /// The file to create exists, and this writer never overwrites one (see
+    /// [`RecordingWriter::create_new`]).
+    Exists(PathBuf),
+    /// `OUT`, `OUT.1`, … up to [`MAX_CONTINUATIONS`] all exist.
+    NoFreeName(PathBuf),
     /// The MCAP writer failed; the file is readable up to its last closed chunk.
     Mcap(mcap::McapError),
 }
@@ -74,6 +86,14 @@ impl fmt::Display for WriteError {
                 "{topic}: receive time {receive_ns} ns is before the previous one, {previous_ns} ns"
             ),
             WriteError::Io(error) => write!(f, "writing the recording: {error}"),
+            WriteError::Exists(path) => {
+                write!(f, "{} exists; a recording is never overwritten", path.display())
+            }
+            WriteError::NoFreeName(path) => write!(
+                f,
+                "{} and its continuations up to number {MAX_CONTINUATIONS} all exist",
+                path.display()
+            ),
             WriteError::Mcap(error) => write!(f, "writing the recording: {error}"),
         }
     }
@@ -85,7 +105,9 @@ impl std::error::Error for WriteError {
             WriteError::Encode { error, .. } => Some(error),
             WriteError::Io(error) => Some(error),
             WriteError::Mcap(error) => Some(error),
-            WriteError::ReceiveTimeWentBack { .. } => None,
+            WriteError::ReceiveTimeWentBack { .. } | WriteError::Exists(_) | WriteError::NoFreeName(_) => {
+                None
+            }
         }
     }
 }
@@ -123,9 +145,12 @@ struct OpenChunk {
 /// Writes a recording: one MCAP channel per topic, postcard messages, log time = receive time,
 /// publish time = the frame's stamp.
 ///
-/// Memory is bounded by one chunk (the MCAP writer buffers the open chunk and writes it whole
-/// when it closes) plus one chunk index per closed chunk. The same frames with the same receive
-/// times give the same bytes, whatever the machine.
+/// Memory is bounded by two copies of one chunk (the MCAP writer buffers the open chunk, and the
+/// output holds the closed one until it is written with its seal) plus one chunk index per
+/// closed chunk. The same frames with the same receive times give the same bytes, whatever the
+/// machine. After every closed chunk the file is a complete MCAP without a summary (a data end
+/// record and a footer follow the chunk); [`RecordingWriter::finish`] writes the summary over
+/// that ending.
 ///
 /// ```
 /// use std::io::Cursor;
@@ -140,7 +165,7 @@ struct OpenChunk {
 /// # Ok::<(), perception_bridge::recording::WriteError>(())
 /// ```
 pub struct RecordingWriter<W: Write + Seek> {
-    mcap: mcap::Writer<W>,
+    mcap: mcap::Writer<SealedOutput<W>>,
     options: WriterOptions,
     /// MCAP channel id of each topic, once its first message was written.
     channels: [Option<u16>; Topic::COUNT],
@@ -151,11 +176,65 @@ pub struct RecordingWriter<W: Write + Seek> {
 }
 
 impl RecordingWriter<BufWriter<File>> {
-    /// Creates (or truncates) the file at `path` and writes the MCAP header.
+    /// Creates the file at `path`, **truncating** one that exists, and writes the MCAP header.
+    /// For outputs that are remade on purpose (replayed commands); a recorder uses
+    /// [`RecordingWriter::create_new`] or [`RecordingWriter::create_unused`].
     pub fn create(path: &Path, options: WriterOptions) -> Result<Self, WriteError> {
         let file = File::create(path)?;
         Self::new(BufWriter::with_capacity(1 << 16, file), options)
     }
+
+    /// Creates the file at `path` and writes the MCAP header; [`WriteError::Exists`] if there
+    /// is a file there already (checked and created in one step, `O_EXCL`).
+    pub fn create_new(path: &Path, options: WriterOptions) -> Result<Self, WriteError> {
+        let file = match OpenOptions::new().write(true).create_new(true).open(path) {
+            Ok(file) => file,
+            Err(error) if error.kind() == io::ErrorKind::AlreadyExists => {
+                return Err(WriteError::Exists(path.to_owned()))
+            }
+            Err(error) => return Err(WriteError::Io(error)),
+        };
+        Self::new(BufWriter::with_capacity(1 << 16, file), options)
+    }
+
+    /// Creates `path`, or, if it exists, the first of its continuations
+    /// ([`continuation_path`]: `run.mcap` → `run.1.mcap`, `run.2.mcap`, …) that does not;
+    /// returns the writer and the file it writes. Nothing is ever overwritten: a recorder
+    /// restarted with the same output goes on in a new file.
+    pub fn create_unused(path: &Path, options: WriterOptions) -> Result<(Self, PathBuf), WriteError> {
+        for number in 0..=MAX_CONTINUATIONS {
+            let candidate = continuation_path(path, number);
+            match Self::create_new(&candidate, options) {
+                Ok(writer) => return Ok((writer, candidate)),
+                Err(WriteError::Exists(_)) => {}
+                Err(error) => return Err(error),
+            }
+        }
+        Err(WriteError::NoFreeName(path.to_owned()))
+    }
+}
+
+/// The `number`th continuation of `path`: the number goes before the extension
+/// (`run.mcap`, 2 → `run.2.mcap`; `run` → `run.2`); 0 is `path` itself.
+///
+/// ```
+/// use std::path::Path;
+/// use perception_bridge::recording::continuation_path;
+///
+/// assert_eq!(continuation_path(Path::new("out/run.mcap"), 0), Path::new("out/run.mcap"));
+/// assert_eq!(continuation_path(Path::new("out/run.mcap"), 1), Path::new("out/run.1.mcap"));
+/// assert_eq!(continuation_path(Path::new("out/run"), 2), Path::new("out/run.2"));
+/// ```
+pub fn continuation_path(path: &Path, number: u32) -> PathBuf {
+    if number == 0 {
+        return path.to_owned();
+    }
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    let name = match path.extension() {
+        Some(extension) => format!("{stem}.{number}.{}", extension.to_string_lossy()),
+        None => format!("{stem}.{number}"),
+    };
+    path.with_file_name(name)
 }
 
 impl<W: Write + Seek> RecordingWriter<W> {
@@ -166,13 +245,16 @@ impl<W: Write + Seek> RecordingWriter<W> {
             .library(LIBRARY)
             .compression(None)
             // Chunks close when this writer says so (`flush`), never mid-way by the MCAP
-            // writer's own size rule, so every closed chunk is also flushed to the output.
+            // writer's own size rule, so every closed chunk is also flushed (and sealed).
             .chunk_size(None)
-            // Buffer the open chunk and write it whole: the output is only ever appended to,
-            // and a killed recorder leaves no half-patched chunk header.
+            // Buffer the open chunk and write it whole: a killed recorder leaves no
+            // half-patched chunk header, and the output only ever writes at its end.
             .disable_seeking(true);
+        let mut mcap = mcap_options.create(SealedOutput::new(output))?;
+        // Sealed at once: a recorder killed before its first chunk leaves an empty, valid file.
+        mcap.flush()?;
         Ok(Self {
-            mcap: mcap_options.create(output)?,
+            mcap,
             options,
             channels: [None; Topic::COUNT],
             scratch: Vec::with_capacity(16 << 10),
@@ -221,6 +303,25 @@ impl<W: Write + Seek> RecordingWriter<W> {
         Ok(())
     }
 
+    /// Writes a metadata record `name` with `entries` (MCAP metadata: string keys and values)
+    /// after the chunks so far; closes the open chunk first. Readers find it in the data
+    /// section and, once the writer finishes, through the summary's metadata index.
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), WriteError> {
+        if self.chunk.take().is_some() {
+            self.stats.chunks += 1;
+        }
+        self.mcap.write_metadata(&Metadata {
+            name: name.to_owned(),
+            metadata: entries,
+        })?;
+        self.mcap.flush()?;
+        Ok(())
+    }
+
     /// Closes the open chunk (if any) and flushes the output.
     pub fn flush(&mut self) -> Result<(), WriteError> {
         self.mcap.flush()?;
@@ -242,7 +343,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
             self.stats.chunks += 1;
         }
         self.mcap.finish()?;
-        let mut output = self.mcap.into_inner();
+        let mut output = self.mcap.into_inner().into_inner()?;
         output.flush()?;
         Ok(output)
     }

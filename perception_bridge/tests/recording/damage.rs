@@ -1,63 +1,19 @@
-//! Damaged and foreign files: a killed writer, truncation, corruption, unknown schemas.
+//! Damaged and foreign files: truncation, corruption, unknown schemas.
 
 use std::collections::BTreeMap;
 use std::io::Cursor;
 
 use perception_bridge::recording::{
-    CrcSection, ReadError, ReadMode, RecordedMessage, RecordingReader, RecordingWriter, Topic, WriterOptions,
-    POSTCARD,
+    CrcSection, ReadError, ReadMode, RecordedMessage, RecordingReader, Topic, WriterOptions, POSTCARD,
 };
 
-use crate::support::{robot_stream, small_chunks, temp_path, write};
+use crate::support::{robot_stream, small_chunks, write};
 
 /// All messages (strict) or the salvaged prefix and the damage.
 fn read(bytes: &[u8], mode: ReadMode) -> (Result<Vec<RecordedMessage>, ReadError>, Option<ReadError>) {
     let mut reader = RecordingReader::from_bytes(bytes, mode);
     let messages = reader.by_ref().collect::<Result<Vec<_>, _>>();
     (messages, reader.take_damage())
-}
-
-#[test]
-fn a_killed_writer_leaves_a_file_readable_up_to_its_last_chunk() {
-    let frames = robot_stream(3.5, 720);
-    let path = temp_path("killed.mcap");
-    let mut writer = RecordingWriter::create(&path, WriterOptions::default()).unwrap();
-    let mut messages_in_closed_chunks = 0;
-    for (index, (payload, receive_ns)) in frames.iter().enumerate() {
-        let closed = writer.stats().chunks;
-        writer.write_payload(payload, *receive_ns).unwrap();
-        if writer.stats().chunks > closed {
-            // Closed by time, before this frame (1 MiB is far more than a second here).
-            messages_in_closed_chunks = index;
-        }
-    }
-    assert_eq!(writer.stats().chunks, 3, "one chunk per second of receive time");
-    // Killed: no finish, no drop, the last chunk and the file buffer never written.
-    std::mem::forget(writer);
-
-    let bytes = std::fs::read(&path).unwrap();
-    let (salvaged, damage) = read(&bytes, ReadMode::Salvage);
-    let salvaged = salvaged.unwrap();
-    assert_eq!(salvaged.len(), messages_in_closed_chunks);
-    for (message, (payload, _)) in salvaged.iter().zip(&frames) {
-        assert_eq!(&message.payload, payload);
-    }
-    let last_receive_ns = salvaged.last().unwrap().log_time_ns;
-    assert!(last_receive_ns >= frames[0].1 + 2_900_000_000);
-    let damage = damage.unwrap();
-    assert!(matches!(
-        damage,
-        ReadError::Unfinished { .. } | ReadError::Truncated { .. }
-    ));
-
-    let (strict, _) = read(&bytes, ReadMode::Strict);
-    let error = strict.unwrap_err();
-    assert!(error.is_damage());
-    assert_eq!(error.offset(), damage.offset());
-    assert!(error
-        .to_string()
-        .starts_with(&format!("byte {}:", error.offset().unwrap())));
-    std::fs::remove_file(path).unwrap();
 }
 
 #[test]
