@@ -107,7 +107,47 @@ topics! {
 const MAX_PUBLISHERS: usize = 4;
 const MAX_SUBSCRIBERS: usize = 8;
 const MAX_NODES: usize = 24;
+/// Samples a subscriber holds between two drains; the newest wins, so more would only be
+/// drained and dropped. The recorder's subscribers hold more ([`recorder_buffer_of`]).
 const SUBSCRIBER_BUFFER: usize = 8;
+
+/// The stall the recorder rides out without losing a frame (a recorder descheduled, swapped
+/// out, stopped with SIGSTOP, blocked on a slow disk), in milliseconds, at each topic's
+/// [`recorded_rate_hz`].
+pub const RECORDER_STALL_MS: u32 = 1_000;
+
+/// The highest rate of `topic` the recorder's buffers are sized for, Hz: DESIGN.md §3 and the
+/// default configs (scan up to 40 Hz; pose and odometry at the base driver's 50 Hz; cmd_vel and
+/// gaze at the 20 Hz control rate; status up to 10 Hz; persons 5 Hz); topics sent on change or
+/// on demand are taken as 5 Hz.
+pub const fn recorded_rate_hz(topic: RecordedTopic) -> u32 {
+    match topic {
+        RecordedTopic::Scan => 40,
+        RecordedTopic::Pose | RecordedTopic::Odometry => 50,
+        RecordedTopic::CmdVel | RecordedTopic::Gaze => 20,
+        RecordedTopic::Status => 10,
+        RecordedTopic::Persons
+        | RecordedTopic::Objects
+        | RecordedTopic::HriRequest
+        | RecordedTopic::HriResult => 5,
+    }
+}
+
+/// Samples the recorder's subscriber of `topic` holds: [`RECORDER_STALL_MS`] at
+/// [`recorded_rate_hz`] plus a quarter (a publisher's jitter, the recorder's 2 ms poll), plus
+/// one, and never fewer than any subscriber's 8: scan 51, pose and odometry 64, cmd_vel and
+/// gaze 26, status 14, the others 8. It is the service's largest subscriber buffer too, and
+/// iceoryx2 sizes every publisher's shared memory for 8 subscribers of that size: about
+/// 3.5 MiB for a scan publisher (8 KiB samples), well under 100 KiB for pose, odometry,
+/// commands and gaze.
+pub const fn recorder_buffer_of(topic: RecordedTopic) -> usize {
+    let samples = (recorded_rate_hz(topic) * RECORDER_STALL_MS * 5 / 4).div_ceil(1_000) as usize + 1;
+    if samples > SUBSCRIBER_BUFFER {
+        samples
+    } else {
+        SUBSCRIBER_BUFFER
+    }
+}
 /// The semantic map is sent on change only: a late subscriber gets the last one. No other
 /// topic keeps history — a restarted executive must not receive the last `hri/request` again,
 /// nor a restarted base driver an old `cmd_vel`.
@@ -257,7 +297,7 @@ impl Ports {
             .max_subscribers(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
             .history_size(history_of(T::RECORDED))
-            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .subscriber_max_buffer_size(recorder_buffer_of(T::RECORDED))
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|reason| IpcError::Service { service, reason })
@@ -280,11 +320,22 @@ impl Ports {
         })
     }
 
-    /// A subscriber on topic `T`.
+    /// A subscriber on topic `T` that holds 8 samples between drains (older ones are dropped).
     pub fn subscriber<T: Topic>(&self) -> Result<Subscriber<T>, IpcError> {
+        self.subscriber_holding::<T>(SUBSCRIBER_BUFFER)
+    }
+
+    /// The recorder's subscriber on topic `T`: it holds [`recorder_buffer_of`] samples, so a
+    /// stall of [`RECORDER_STALL_MS`] loses nothing.
+    pub fn recorder_subscriber<T: Topic>(&self) -> Result<Subscriber<T>, IpcError> {
+        self.subscriber_holding::<T>(recorder_buffer_of(T::RECORDED))
+    }
+
+    fn subscriber_holding<T: Topic>(&self, buffer: usize) -> Result<Subscriber<T>, IpcError> {
         let port = self
             .service::<T>()?
             .subscriber_builder()
+            .buffer_size(buffer)
             .create()
             .map_err(|reason| IpcError::Subscriber {
                 service: service_name(&self.robot, T::NAME),
@@ -349,9 +400,16 @@ impl<T: Topic> Subscriber<T> {
 
     /// Calls `visit` on every waiting sample, in order, reading it in place in shared memory.
     pub fn drain(&self, mut visit: impl FnMut(&T::Payload)) -> Result<usize, IpcError> {
+        self.drain_with_publisher(|_, payload| visit(payload))
+    }
+
+    /// [`Subscriber::drain`], with the id of each sample's publisher (unique among the
+    /// publishers alive at once; a restarted process has a new one), so that a receiver can
+    /// follow each publisher's sequence numbers.
+    pub fn drain_with_publisher(&self, mut visit: impl FnMut(u128, &T::Payload)) -> Result<usize, IpcError> {
         let mut received = 0;
         while let Some(sample) = self.port.receive().map_err(|_| IpcError::Receive(T::NAME))? {
-            visit(&sample);
+            visit(sample.header().publisher_id().value(), &sample);
             received += 1;
         }
         Ok(received)
@@ -389,6 +447,41 @@ mod tests {
         assert_eq!((slot.x, slot.header.seq), (3.0, 3));
         assert_eq!(subscriber.latest(&mut slot).unwrap(), 0);
         assert_eq!(slot.x, 3.0);
+    }
+
+    #[test]
+    fn recorder_buffers_hold_the_documented_stall_at_each_topics_rate() {
+        // The numbers the docs (here and in processes::recorder) state.
+        let buffers = RecordedTopic::ALL.map(recorder_buffer_of);
+        assert_eq!(buffers, [8, 51, 64, 8, 26, 64, 8, 8, 26, 14]);
+        for topic in RecordedTopic::ALL {
+            let frames_in_a_stall =
+                (recorded_rate_hz(topic) * RECORDER_STALL_MS).div_ceil(1_000) as usize + 1;
+            assert!(recorder_buffer_of(topic) >= frames_in_a_stall, "{topic}");
+        }
+    }
+
+    #[test]
+    fn the_recorders_subscriber_keeps_its_buffer_of_scans_where_others_keep_eight() {
+        let robot = unique_robot("buffers");
+        let ports = Ports::new(&robot, "buffer-test").unwrap();
+        let recorder = ports.recorder_subscriber::<Scan>().unwrap();
+        let runtime = ports.subscriber::<Scan>().unwrap();
+        let mut publisher = ports.publisher::<Scan>().unwrap();
+        let buffer = recorder_buffer_of(RecordedTopic::Scan) as u64;
+        let published = buffer + 5;
+        for _ in 0..published {
+            publisher.publish(ScanFrame::default()).unwrap();
+        }
+        let mut recorded = Vec::new();
+        recorder
+            .drain_with_publisher(|_, scan| recorded.push(scan.header.seq))
+            .unwrap();
+        // Full: the oldest were dropped, the newest `buffer` kept in order.
+        assert_eq!(recorded, (published - buffer + 1..=published).collect::<Vec<_>>());
+        let mut slot = ScanFrame::default();
+        assert_eq!(runtime.latest(&mut slot).unwrap(), SUBSCRIBER_BUFFER);
+        assert_eq!(slot.header.seq, published);
     }
 
     #[test]
