@@ -38,6 +38,8 @@ enum Command {
     Replay(cli::recording::ReplayArgs),
     /// Recording → JSON-encoded MCAP for general viewers.
     Export(cli::recording::ExportArgs),
+    /// An unfinished recording (killed recorder) → a finished one with summary and indexes.
+    Recover(cli::recording::RecoverArgs),
     /// Measurements against budgets (exit 2 when a budget is missed).
     Bench(cli::bench::BenchArgs),
 }
@@ -63,6 +65,7 @@ fn main() -> ExitCode {
         Command::Record(args) => cli::recording::record(&args).map(ran),
         Command::Replay(args) => cli::recording::replay(&args).map(ran),
         Command::Export(args) => cli::recording::export(&args).map(ran),
+        Command::Recover(args) => cli::recording::recover(&args).map(ran),
         Command::Bench(args) => cli::bench::run(&args).map(done),
     };
     match result {

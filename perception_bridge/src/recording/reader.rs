@@ -444,6 +444,8 @@ pub struct RecordingReader<R: Read> {
     summary_start: u64,
     damage: Option<ReadError>,
     metadata: Vec<RecordedMetadata>,
+    /// Whether the footer points at a summary.
+    has_summary: bool,
 }
 
 impl RecordingReader<BufReader<File>> {
@@ -485,6 +487,7 @@ impl<R: Read> RecordingReader<R> {
             summary_start: 0,
             damage: None,
             metadata: Vec::new(),
+            has_summary: false,
         }
     }
 
@@ -502,6 +505,13 @@ impl<R: Read> RecordingReader<R> {
     /// exhausted).
     pub fn metadata(&self) -> &[RecordedMetadata] {
         &self.metadata
+    }
+
+    /// Whether the file has a summary section: once [`RecordingReader::is_complete`], `false`
+    /// means a file that ends with the seal a recorder leaves after each chunk (it was killed)
+    /// rather than with the summary it writes when it stops.
+    pub fn has_summary(&self) -> bool {
+        self.has_summary
     }
 
     /// Whether the whole file was read and checked, footer and end magic included.
@@ -889,6 +899,7 @@ impl<R: Read> RecordingReader<R> {
             self.crc.update(&self.body[..16]);
             break (offset, summary_start, summary_crc);
         };
+        self.has_summary = summary_start != 0;
         if summary_start != 0 {
             if summary_start != self.summary_start {
                 return Err(ReadError::Malformed {

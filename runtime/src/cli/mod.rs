@@ -20,7 +20,7 @@ pub mod demo;
 pub mod plan;
 /// `astron plan`'s report: JSON (DESIGN.md §5) and text.
 pub mod plan_report;
-/// `astron record`, `replay`, `export`.
+/// `astron record`, `replay`, `export`, `recover`.
 pub mod recording;
 /// `astron run`, live or against a recording.
 pub mod run;

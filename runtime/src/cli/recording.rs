@@ -1,4 +1,5 @@
-//! `astron record OUT`, `astron replay IN [--speed X | --max]` and `astron export IN OUT`.
+//! `astron record OUT`, `astron replay IN [--speed X | --max]`, `astron export IN OUT` and
+//! `astron recover IN OUT`.
 
 use std::path::PathBuf;
 
@@ -7,7 +8,8 @@ use runtime::processes::recorder::{self, RecordOptions, TopicReplayOptions};
 /// Command-line options of `astron record`.
 #[derive(Debug, clap::Args)]
 pub struct RecordArgs {
-    /// Output file (MCAP).
+    /// Output file (MCAP). Never overwritten: if it exists, the recording goes to the first of
+    /// OUT.1.mcap, OUT.2.mcap, … that does not (the number before the extension).
     pub output: PathBuf,
     /// Topic prefix.
     #[arg(long, default_value = "robot")]
@@ -15,6 +17,18 @@ pub struct RecordArgs {
     /// Stop after this many seconds (default: until SIGINT / SIGTERM).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Truncate OUT if it exists instead of continuing in a new file.
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+/// Command-line options of `astron recover`.
+#[derive(Debug, clap::Args)]
+pub struct RecoverArgs {
+    /// A recording whose recorder did not finish (killed, crashed, cut off).
+    pub input: PathBuf,
+    /// The finished recording to write (summary, indexes); must not exist.
+    pub output: PathBuf,
 }
 
 /// Command-line options of `astron replay`.
@@ -63,7 +77,26 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
         output: args.output.clone(),
         robot: args.robot.clone(),
         duration: args.duration,
+        overwrite: args.overwrite,
     })?;
+    Ok(())
+}
+
+/// Rewrites an unfinished recording into a finished one.
+pub fn recover(args: &RecoverArgs) -> anyhow::Result<()> {
+    let summary = recorder::recover(&args.input, &args.output)?;
+    let input = args.input.display();
+    match (&summary.damage, summary.input_was_finished) {
+        (Some(damage), _) => eprintln!("recover: {input}: intact up to {damage}"),
+        (None, true) => eprintln!("recover: {input} was finished already; copied"),
+        (None, false) => eprintln!("recover: {input} ends after its last chunk, without a summary"),
+    }
+    eprintln!(
+        "recover: {} message(s) and {} metadata record(s) → {}",
+        summary.messages,
+        summary.metadata,
+        args.output.display()
+    );
     Ok(())
 }
 

@@ -1,9 +1,26 @@
-//! `astron record`, `astron replay` and `astron export`: the processes around the recording
-//! files of [`perception_bridge::recording`].
+//! `astron record`, `astron replay`, `astron export` and `astron recover`: the processes around
+//! the recording files of [`perception_bridge::recording`].
 //!
 //! - **record** subscribes to every topic of DESIGN.md §3 and writes each sample with its
-//!   receive time (log time) and its stamp (publish time); chunks are flushed every second
-//!   or MiB, so a recorder killed mid-run leaves a file readable up to its last chunk.
+//!   receive time (log time) and its stamp (publish time).
+//!   - *Never truncates*: if `OUT` exists (a restarted recorder, a second run into the same
+//!     folder) it goes on in `OUT.1.mcap`, then `OUT.2.mcap`, … (the number before the
+//!     extension), and says so; `--overwrite` truncates `OUT` instead.
+//!   - *Survives a kill*: a chunk is closed every second or MiB and the file is then a
+//!     complete MCAP (a seal after the chunk), so `kill -9` loses at most the last second and
+//!     leaves a file every MCAP reader reads; `astron recover` adds the summary.
+//!   - *Rides out a stall of [`RECORDER_STALL_MS`] (1 s)*: each subscriber holds
+//!     [`recorder_buffer_of`] samples — a second at the topic's highest rate
+//!     ([`recorded_rate_hz`]: scan 40 Hz → 51 samples, pose and odometry 50 Hz → 64, cmd_vel
+//!     and gaze 20 Hz → 26, status 10 Hz → 14, persons, objects and HRI 5 Hz → 8) plus a quarter —
+//!     so a recorder that is descheduled, swapped out or SIGSTOPped for up to a second loses
+//!     nothing. Beyond that iceoryx2 drops the oldest samples.
+//!   - *Counts what it lost*: every publisher numbers its frames (`header.seq`), so a gap in a
+//!     publisher's numbers is frames that never reached the recorder ([`SequenceGaps`]). Losses
+//!     are reported on stderr as they happen (at most one line a second), in the final line
+//!     (`… 411 lost (perception/scan 120, …)`; "nothing lost" only when nothing was) and in the
+//!     file's `astron.recorder` metadata record. Frames that fail validation are refused and
+//!     counted apart.
 //! - **replay** publishes a recording back into the same topics, at the recorded timing
 //!   scaled by `--speed`, or with `--max` as fast as it can. By default only what the runtime
 //!   consumes is replayed (persons, scan, pose, objects, odometry, HRI results), so the
@@ -15,31 +32,39 @@
 //!   and takes every frame in the tick its log time falls in, so nothing is dropped and no
 //!   handshake over the topics is needed.
 //! - **export** writes a JSON-encoded MCAP with JSON schemas for general viewers.
+//! - **recover** rewrites a recording that did not finish (a killed recorder's sealed file, or
+//!   one cut off inside a chunk) into a finished one with a summary and indexes: every message
+//!   of every intact chunk, the metadata records, and an `astron.recover` record saying where
+//!   the input ended.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use perception_bridge::recording::{
-    export_json_with, ExportError, Payload, ReadError, ReadMode, RecordingReader, RecordingWriter,
-    WireMessage, WriteError, WriterOptions,
+    continuation_path, export_json_with, ExportError, Payload, ReadError, ReadMode, RecordingReader,
+    RecordingWriter, SequenceGaps, SequenceStep, Topic as RecordedTopic, WireMessage, WriteError,
+    WriterOptions,
 };
 
 use crate::onboard::inputs::is_runtime_input;
 use crate::platform::os;
 use crate::transport::{
-    CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, Objects, Odom, Persons, Ports, Pose,
-    Publisher, Scan, Status, Subscriber, Topic,
+    recorded_rate_hz, recorder_buffer_of, CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, Objects,
+    Odom, Persons, Ports, Pose, Publisher, Scan, Status, Subscriber, Topic, RECORDER_STALL_MS,
 };
 
 /// What `astron record` records.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordOptions {
-    /// Output file (MCAP).
+    /// Output file (MCAP); if it exists, the first free continuation (`OUT.1.mcap`, …).
     pub output: PathBuf,
     /// Topic prefix.
     pub robot: String,
     /// Stop after this many seconds (`None`: until SIGINT / SIGTERM).
     pub duration: Option<f64>,
+    /// Truncate `output` if it exists instead of continuing in a new file.
+    pub overwrite: bool,
 }
 
 /// How `astron replay` publishes a recording.
@@ -59,7 +84,7 @@ pub struct TopicReplayOptions {
     pub keep_stamps: bool,
 }
 
-/// Why recording, replaying or exporting stopped.
+/// Why recording, replaying, exporting or recovering stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum RecorderError {
     /// iceoryx2 failed.
@@ -95,6 +120,9 @@ pub enum RecorderError {
     /// The replay speed is not a positive number.
     #[error("--speed must be a positive number, not {0}")]
     BadSpeed(f64),
+    /// The recording duration is not a positive number of seconds.
+    #[error("--duration must be a positive number of seconds, not {0}")]
+    BadDuration(f64),
     /// The export failed.
     #[error("exporting {} to {}", input.display(), output.display())]
     Export {
@@ -115,20 +143,141 @@ fn read_mode(salvage: bool) -> ReadMode {
     }
 }
 
-fn record_from<T: Topic>(
+/// Losses are reported on stderr at most this often.
+const LOSS_REPORT_INTERVAL_NS: u64 = 1_000_000_000;
+
+/// What the recorder counted, per topic ([`RecordedTopic::index`]).
+#[derive(Debug, Default)]
+struct Tally {
+    gaps: SequenceGaps,
+    refused: [u64; RecordedTopic::COUNT],
+    /// Lost since the last loss report.
+    unreported: [u64; RecordedTopic::COUNT],
+    last_report_ns: u64,
+}
+
+impl Tally {
+    fn lost(&self) -> u64 {
+        self.gaps.total_lost()
+    }
+
+    fn refused(&self) -> u64 {
+        self.refused.iter().sum()
+    }
+
+    /// `perception/scan 120, localization/pose 291` for the topics where `count` is not 0.
+    fn by_topic(count: impl Fn(RecordedTopic) -> u64) -> String {
+        let parts: Vec<String> = RecordedTopic::ALL
+            .iter()
+            .filter(|topic| count(**topic) > 0)
+            .map(|topic| format!("{topic} {}", count(*topic)))
+            .collect();
+        parts.join(", ")
+    }
+
+    /// Prints the losses since the last report, if there are any and the last report is a
+    /// second old.
+    fn report_losses(&mut self, now_ns: u64) {
+        let new: u64 = self.unreported.iter().sum();
+        if new == 0 || now_ns.saturating_sub(self.last_report_ns) < LOSS_REPORT_INTERVAL_NS {
+            return;
+        }
+        let unreported = self.unreported;
+        eprintln!(
+            "record: {new} message(s) lost ({}; sequence gaps: a stall longer than the buffers \
+             hold, {RECORDER_STALL_MS} ms at the design rates); {} lost in all",
+            Self::by_topic(|topic| unreported[topic.index()]),
+            self.lost()
+        );
+        self.unreported = [0; RecordedTopic::COUNT];
+        self.last_report_ns = now_ns;
+    }
+
+    /// The `astron.recorder` metadata record.
+    fn metadata(&self, messages: u64, chunks: u64) -> BTreeMap<String, String> {
+        let mut entries = BTreeMap::from([
+            ("messages".to_string(), messages.to_string()),
+            ("chunks".to_string(), chunks.to_string()),
+            ("lost".to_string(), self.lost().to_string()),
+            ("refused".to_string(), self.refused().to_string()),
+            ("stall_ms".to_string(), RECORDER_STALL_MS.to_string()),
+        ]);
+        for topic in RecordedTopic::ALL {
+            let lost = self.gaps.lost(topic);
+            if lost > 0 {
+                entries.insert(format!("lost.{topic}"), lost.to_string());
+            }
+            let refused = self.refused[topic.index()];
+            if refused > 0 {
+                entries.insert(format!("refused.{topic}"), refused.to_string());
+            }
+            let went_back = self.gaps.went_back(topic);
+            if went_back > 0 {
+                entries.insert(format!("sequence_went_back.{topic}"), went_back.to_string());
+            }
+            entries.insert(
+                format!("buffer.{topic}"),
+                format!(
+                    "{} samples ({} Hz)",
+                    recorder_buffer_of(topic),
+                    recorded_rate_hz(topic)
+                ),
+            );
+        }
+        entries
+    }
+
+    /// "411 lost (perception/scan 120, …), 2 refused", or "nothing lost or refused": never a
+    /// "0 refused" that reads as if nothing went missing.
+    fn summary(&self) -> String {
+        let lost = match self.lost() {
+            0 => None,
+            lost => Some(format!(
+                "{lost} lost ({})",
+                Self::by_topic(|topic| self.gaps.lost(topic))
+            )),
+        };
+        let refused = match self.refused() {
+            0 => None,
+            refused => Some(format!(
+                "{refused} refused ({})",
+                Self::by_topic(|topic| self.refused[topic.index()])
+            )),
+        };
+        match (lost, refused) {
+            (None, None) => "nothing lost or refused".to_string(),
+            (Some(lost), None) => lost,
+            (None, Some(refused)) => format!("nothing lost, {refused}"),
+            (Some(lost), Some(refused)) => format!("{lost}, {refused}"),
+        }
+    }
+}
+
+fn record_from<T: Topic, W: std::io::Write + std::io::Seek>(
     subscriber: &Subscriber<T>,
-    writer: &mut RecordingWriter<std::io::BufWriter<std::fs::File>>,
-    refused: &mut u64,
+    writer: &mut RecordingWriter<W>,
+    tally: &mut Tally,
 ) -> Result<(), RecorderError>
 where
     T::Payload: WireMessage,
 {
     let mut failure = None;
-    subscriber.drain(|sample| match writer.write(sample, os::monotonic_ns()) {
-        Ok(()) => {}
-        // A frame with bad numbers or a clock step is left out and counted; the file is intact.
-        Err(WriteError::Encode { .. } | WriteError::ReceiveTimeWentBack { .. }) => *refused += 1,
-        Err(error) => failure = Some(error),
+    subscriber.drain_with_publisher(|publisher, sample| {
+        if failure.is_some() {
+            return;
+        }
+        let seq = WireMessage::header(sample).seq;
+        if let SequenceStep::Gap { lost, .. } = tally.gaps.observe(T::RECORDED, publisher, seq) {
+            tally.unreported[T::RECORDED.index()] += lost;
+        }
+        match writer.write(sample, os::monotonic_ns()) {
+            Ok(()) => {}
+            // A frame with bad numbers or a clock step is left out and counted; the file is intact.
+            Err(WriteError::Encode { .. } | WriteError::ReceiveTimeWentBack { .. }) => {
+                tally.refused[T::RECORDED.index()] += 1;
+            }
+            Err(error) => failure = Some(error),
+        }
     })?;
     match failure {
         Some(error) => Err(RecorderError::Write(error)),
@@ -136,55 +285,123 @@ where
     }
 }
 
+/// The recorder's subscriber of every topic.
+struct RecordPorts {
+    persons: Subscriber<Persons>,
+    scan: Subscriber<Scan>,
+    pose: Subscriber<Pose>,
+    objects: Subscriber<Objects>,
+    commands: Subscriber<CmdVelTopic>,
+    odom: Subscriber<Odom>,
+    requests: Subscriber<HriRequests>,
+    results: Subscriber<HriResults>,
+    gaze: Subscriber<GazeTopic>,
+    status: Subscriber<Status>,
+}
+
+impl RecordPorts {
+    fn new(ports: &Ports) -> Result<Self, IpcError> {
+        Ok(Self {
+            persons: ports.recorder_subscriber()?,
+            scan: ports.recorder_subscriber()?,
+            pose: ports.recorder_subscriber()?,
+            objects: ports.recorder_subscriber()?,
+            commands: ports.recorder_subscriber()?,
+            odom: ports.recorder_subscriber()?,
+            requests: ports.recorder_subscriber()?,
+            results: ports.recorder_subscriber()?,
+            gaze: ports.recorder_subscriber()?,
+            status: ports.recorder_subscriber()?,
+        })
+    }
+
+    /// Writes everything waiting on every topic.
+    fn drain<W: std::io::Write + std::io::Seek>(
+        &self,
+        writer: &mut RecordingWriter<W>,
+        tally: &mut Tally,
+    ) -> Result<(), RecorderError> {
+        record_from(&self.persons, writer, tally)?;
+        record_from(&self.scan, writer, tally)?;
+        record_from(&self.pose, writer, tally)?;
+        record_from(&self.objects, writer, tally)?;
+        record_from(&self.commands, writer, tally)?;
+        record_from(&self.odom, writer, tally)?;
+        record_from(&self.requests, writer, tally)?;
+        record_from(&self.results, writer, tally)?;
+        record_from(&self.gaze, writer, tally)?;
+        record_from(&self.status, writer, tally)
+    }
+}
+
 /// Records every topic until SIGINT / SIGTERM or `--duration`.
 pub fn record(args: &RecordOptions) -> Result<(), RecorderError> {
+    if let Some(seconds) = args
+        .duration
+        .filter(|seconds| !(seconds.is_finite() && *seconds > 0.0))
+    {
+        return Err(RecorderError::BadDuration(seconds));
+    }
     os::install_termination_handler();
     let ports = Ports::new(&args.robot, "astron-record")?;
-    let persons = ports.subscriber::<Persons>()?;
-    let scan = ports.subscriber::<Scan>()?;
-    let pose = ports.subscriber::<Pose>()?;
-    let objects = ports.subscriber::<Objects>()?;
-    let commands = ports.subscriber::<CmdVelTopic>()?;
-    let odom = ports.subscriber::<Odom>()?;
-    let requests = ports.subscriber::<HriRequests>()?;
-    let results = ports.subscriber::<HriResults>()?;
-    let gaze = ports.subscriber::<GazeTopic>()?;
-    let status = ports.subscriber::<Status>()?;
-    let mut writer = RecordingWriter::create(&args.output, WriterOptions::default()).map_err(|source| {
-        RecorderError::Create {
-            path: args.output.clone(),
-            source,
-        }
+    let subscribers = RecordPorts::new(&ports)?;
+    let created = if args.overwrite {
+        RecordingWriter::create(&args.output, WriterOptions::default())
+            .map(|writer| (writer, args.output.clone()))
+    } else {
+        RecordingWriter::create_unused(&args.output, WriterOptions::default())
+    };
+    let (mut writer, output) = created.map_err(|source| RecorderError::Create {
+        path: args.output.clone(),
+        source,
     })?;
+    let mut recording = BTreeMap::from([("robot".to_string(), args.robot.clone())]);
+    if output != args.output {
+        // The file before this one: the previous continuation, or OUT itself.
+        let number = (1..).find(|number| continuation_path(&args.output, *number) == output);
+        let previous = number.map_or(args.output.clone(), |number| {
+            continuation_path(&args.output, number - 1)
+        });
+        let name = |path: &Path| {
+            path.file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned()
+        };
+        recording.insert("continues".to_string(), name(&previous));
+        eprintln!(
+            "record: {} exists; continuing in {} (never overwritten; --overwrite truncates)",
+            previous.display(),
+            output.display()
+        );
+    }
+    writer.write_metadata("astron.recording", recording)?;
     let start = os::monotonic_ns();
     let until = args.duration.map(|seconds| start + (seconds * 1e9) as u64);
-    let mut refused = 0;
-    eprintln!("record: writing {}", args.output.display());
+    let mut tally = Tally::default();
+    eprintln!("record: writing {}", output.display());
     while !os::termination_requested() && until.is_none_or(|until| os::monotonic_ns() < until) {
         // 2 ms polling: receive times within 2 ms, at a small CPU share (BENCHMARKS.md).
         std::thread::sleep(Duration::from_millis(2));
-        record_from(&persons, &mut writer, &mut refused)?;
-        record_from(&scan, &mut writer, &mut refused)?;
-        record_from(&pose, &mut writer, &mut refused)?;
-        record_from(&objects, &mut writer, &mut refused)?;
-        record_from(&commands, &mut writer, &mut refused)?;
-        record_from(&odom, &mut writer, &mut refused)?;
-        record_from(&requests, &mut writer, &mut refused)?;
-        record_from(&results, &mut writer, &mut refused)?;
-        record_from(&gaze, &mut writer, &mut refused)?;
-        record_from(&status, &mut writer, &mut refused)?;
-        writer.flush_if_due(os::monotonic_ns())?;
+        subscribers.drain(&mut writer, &mut tally)?;
+        let now_ns = os::monotonic_ns();
+        writer.flush_if_due(now_ns)?;
+        tally.report_losses(now_ns);
     }
+    // What arrived since the last poll; the final line below reports every loss.
+    subscribers.drain(&mut writer, &mut tally)?;
+    writer.flush()?;
     let stats = writer.stats();
+    writer.write_metadata("astron.recorder", tally.metadata(stats.messages, stats.chunks))?;
     writer.finish()?;
     let seconds = (os::monotonic_ns() - start) as f64 * 1e-9;
     let cpu_seconds = os::process_cpu_ns() as f64 * 1e-9;
     eprintln!(
-        "record: {} message(s) in {} chunk(s), {} refused, {}; cpu {:.2} s in {:.1} s ({:.1} % of a core)",
+        "record: {} message(s) in {} chunk(s), {}, {}; cpu {:.2} s in {:.1} s ({:.1} % of a core)",
         stats.messages,
         stats.chunks,
-        refused,
-        args.output.display(),
+        tally.summary(),
+        output.display(),
         cpu_seconds,
         seconds,
         100.0 * cpu_seconds / seconds.max(1e-9)
@@ -330,4 +547,110 @@ pub fn export(input: &Path, output: &Path, salvage: bool) -> Result<(), Recorder
     }
     eprintln!("export: {} message(s) → {}", summary.messages, output.display());
     Ok(())
+}
+
+/// What `astron recover` did.
+#[derive(Debug)]
+pub struct RecoverSummary {
+    /// Messages copied.
+    pub messages: u64,
+    /// Metadata records copied.
+    pub metadata: usize,
+    /// Whether the input was a finished recording already (with its summary).
+    pub input_was_finished: bool,
+    /// Where the input's intact part ended, if it was damaged.
+    pub damage: Option<ReadError>,
+}
+
+/// Rewrites the recording `input` into a finished one at `output` (which must not exist): every
+/// message of its intact chunks with their times, its metadata records, and an
+/// `astron.recover` record naming the input and where it ended.
+pub fn recover(input: &Path, output: &Path) -> Result<RecoverSummary, RecorderError> {
+    let mut reader =
+        RecordingReader::open(input, ReadMode::Salvage).map_err(|source| RecorderError::Open {
+            path: input.to_owned(),
+            source,
+        })?;
+    let mut writer = RecordingWriter::create_new(output, WriterOptions::default()).map_err(|source| {
+        RecorderError::Create {
+            path: output.to_owned(),
+            source,
+        }
+    })?;
+    let mut copied_metadata = 0;
+    let mut messages = 0u64;
+    loop {
+        let message = reader.next();
+        // Metadata records come between chunks; copy each where it was, before what follows.
+        for record in &reader.metadata()[copied_metadata..] {
+            writer.write_metadata(&record.name, record.entries.clone())?;
+        }
+        copied_metadata = reader.metadata().len();
+        let Some(message) = message else {
+            break;
+        };
+        let message = message.map_err(|source| RecorderError::Read {
+            path: input.to_owned(),
+            source,
+        })?;
+        // The writer takes the publish time and sequence from the payload's header, as the
+        // recorder did, and the log time is the recorded one.
+        writer.write_payload(&message.payload, message.log_time_ns)?;
+        messages += 1;
+    }
+    let input_was_finished = reader.is_complete() && reader.has_summary();
+    let damage = reader.take_damage();
+    let name = input
+        .file_name()
+        .unwrap_or_default()
+        .to_string_lossy()
+        .into_owned();
+    let ended = match &damage {
+        Some(damage) => format!("damaged: {damage}"),
+        None if input_was_finished => "finished, with a summary".to_string(),
+        None => "sealed after its last chunk, without a summary".to_string(),
+    };
+    writer.write_metadata(
+        "astron.recover",
+        BTreeMap::from([
+            ("input".to_string(), name),
+            ("input_ended".to_string(), ended),
+            ("messages".to_string(), messages.to_string()),
+        ]),
+    )?;
+    writer.finish()?;
+    Ok(RecoverSummary {
+        messages,
+        metadata: copied_metadata,
+        input_was_finished,
+        damage,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_summary_names_losses_and_never_reads_0_refused() {
+        let mut tally = Tally::default();
+        assert_eq!(tally.summary(), "nothing lost or refused");
+        for seq in [1, 2, 5] {
+            tally.gaps.observe(RecordedTopic::Scan, 1, seq);
+        }
+        assert_eq!(tally.summary(), "2 lost (perception/scan 2)");
+        tally.refused[RecordedTopic::Pose.index()] = 3;
+        assert_eq!(
+            tally.summary(),
+            "2 lost (perception/scan 2), 3 refused (localization/pose 3)"
+        );
+        let mut clean = Tally::default();
+        clean.refused[RecordedTopic::Pose.index()] = 1;
+        assert_eq!(clean.summary(), "nothing lost, 1 refused (localization/pose 1)");
+        let entries = tally.metadata(10, 1);
+        assert_eq!(entries["lost"], "2");
+        assert_eq!(entries["lost.perception/scan"], "2");
+        assert_eq!(entries["refused.localization/pose"], "3");
+        assert_eq!(entries["buffer.perception/scan"], "51 samples (40 Hz)");
+    }
 }

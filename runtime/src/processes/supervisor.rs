@@ -5,8 +5,9 @@
 //! - removes stale iceoryx2 resources of dead nodes before anything starts (its own node does
 //!   so when created), so a demo after a crash starts clean;
 //! - writes the runtime's config (`DIR/runtime.toml`) and starts `astron sim-world`,
-//!   `astron base-driver --sim`, `astron run` and `astron record DIR/run.mcap` as child
-//!   processes of its own executable;
+//!   `astron base-driver --sim`, `astron run` and `astron record DIR/run.mcap --overwrite` as
+//!   child processes of its own executable (a restarted recorder goes on in `DIR/run.1.mcap`,
+//!   …, without `--overwrite`);
 //! - reaps its children (`try_wait` every 50 ms — an unreaped child stays a zombie and its
 //!   iceoryx2 node never shows as dead), restarts one that crashed (the base driver from the
 //!   last pose it published, as a real base stays where it stopped), up to
@@ -242,6 +243,10 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
                 out.join("run.mcap").display().to_string(),
                 "--robot".to_string(),
                 robot.clone(),
+                // The demo owns its output folder; a restarted recorder must not truncate what
+                // its predecessor wrote, so the restart below drops this and goes on in
+                // run.1.mcap, run.2.mcap, ….
+                "--overwrite".to_string(),
             ],
             child: None,
             restarts: 0,
@@ -326,6 +331,9 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
             child.restarts += 1;
             if child.name == "base-driver" {
                 child.arguments = base_arguments([last_pose.x, last_pose.y, last_pose.yaw]);
+            }
+            if child.name == "recorder" {
+                child.arguments.retain(|argument| argument != "--overwrite");
             }
             if let Err(error) = child.start(&executable) {
                 failure = Some(error);
