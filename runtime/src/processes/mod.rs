@@ -3,7 +3,7 @@
 
 /// `astron base-driver`: watchdog, limits, simulated wheels.
 pub mod base_driver;
-/// `astron record`, `replay`, `export`.
+/// `astron record`, `replay`, `export`, `recover`.
 pub mod recorder;
 /// `astron sim-world`: the simulated world process.
 pub mod sim_world;
