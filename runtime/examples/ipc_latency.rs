@@ -11,7 +11,7 @@ use hdrhistogram::Histogram;
 use iceoryx2::prelude::*;
 use perception_bridge::wire::{Header, PoseFrame, ScanFrame};
 use runtime::platform::os;
-use runtime::transport::{Ports, Pose, Scan};
+use runtime::transport::{IpcRoot, Ports, Pose, Scan};
 
 fn event_service(ports: &Ports) -> iceoryx2::service::port_factory::event::PortFactory<ipc::Service> {
     let name: ServiceName = format!("astron/{}/bench/pose_ready", ports.robot())
@@ -27,7 +27,7 @@ fn event_service(ports: &Ports) -> iceoryx2::service::port_factory::event::PortF
 }
 
 fn publisher(robot: &str, samples: u64) {
-    let ports = Ports::new(robot, "bench-publisher").unwrap();
+    let ports = Ports::new(&IpcRoot::resolve(None).unwrap(), robot, "bench-publisher").unwrap();
     let mut poses = ports.publisher::<Pose>().unwrap();
     let notifier = event_service(&ports).notifier_builder().create().unwrap();
     // Wait for the subscriber to connect (it says so by publishing on the scan topic).
@@ -72,7 +72,7 @@ fn main() {
     }
     let samples: u64 = arguments.get(1).map_or(10_000, |s| s.parse().unwrap());
     let robot = format!("bench{}", std::process::id());
-    let ports = Ports::new(&robot, "bench-subscriber").unwrap();
+    let ports = Ports::new(&IpcRoot::resolve(None).unwrap(), &robot, "bench-subscriber").unwrap();
     let poses = ports.subscriber::<Pose>().unwrap();
     let listener = event_service(&ports).listener_builder().create().unwrap();
     let mut ready = ports.publisher::<Scan>().unwrap();
@@ -103,13 +103,13 @@ fn main() {
 
     // Frame age at use: 40 Hz scans published by a thread, a 20 Hz loop takes the newest.
     let robot_age = format!("age{}", std::process::id());
-    let age_ports = Ports::new(&robot_age, "bench-loop").unwrap();
+    let age_ports = Ports::new(&IpcRoot::resolve(None).unwrap(), &robot_age, "bench-loop").unwrap();
     let scans = age_ports.subscriber::<Scan>().unwrap();
     let sender_robot = robot_age.clone();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let stop_sender = stop.clone();
     let sender = std::thread::spawn(move || {
-        let ports = Ports::new(&sender_robot, "bench-laser").unwrap();
+        let ports = Ports::new(&IpcRoot::resolve(None).unwrap(), &sender_robot, "bench-laser").unwrap();
         let mut out = ports.publisher::<Scan>().unwrap();
         let mut deadline = os::monotonic_ns();
         while !stop_sender.load(std::sync::atomic::Ordering::Relaxed) {

@@ -21,10 +21,16 @@ use std::sync::mpsc::{channel, Receiver};
 use std::time::{Duration, Instant};
 
 use perception_bridge::wire::{CmdVel, Odometry, PoseFrame, RuntimeStatus, ScanFrame};
-use runtime::transport::{CmdVelTopic, Odom, Ports, Pose, Scan, Status};
+use runtime::transport::{CmdVelTopic, IpcRoot, Odom, Ports, Pose, Scan, Status};
 
 fn astron() -> Command {
     Command::new(env!("CARGO_BIN_EXE_astron"))
+}
+
+/// The IPC root the spawned processes use by default (this user's), so the test's own nodes
+/// meet them.
+fn ipc_root() -> IpcRoot {
+    IpcRoot::resolve(None).unwrap()
 }
 
 fn fixture(name: &str) -> PathBuf {
@@ -370,7 +376,7 @@ fn wait_until_driving(odom: &runtime::transport::Subscriber<Odom>, timeout: Dura
 fn killed_runtime_lets_the_base_stop_within_the_command_timeout() {
     let robot = unique("killrt");
     let dir = temp_dir("killrt");
-    let ports = Ports::new(&robot, "test-observer").unwrap();
+    let ports = Ports::new(&ipc_root(), &robot, "test-observer").unwrap();
     let odom = ports.subscriber::<Odom>().unwrap();
     let commands = ports.subscriber::<CmdVelTopic>().unwrap();
     let (_world, _base, (mut runtime, _lines)) = start_stack(&robot, &dir);
@@ -421,7 +427,7 @@ fn restart_after_a_crash_cleans_the_stale_resources_and_works() {
     }
     let (_second, lines) = base();
     wait_for_line(&lines, "simulated base ready", Duration::from_secs(30));
-    let ports = Ports::new(&robot, "test-observer").unwrap();
+    let ports = Ports::new(&ipc_root(), &robot, "test-observer").unwrap();
     let poses = ports.subscriber::<Pose>().unwrap();
     let mut pose = PoseFrame::default();
     let until = Instant::now() + Duration::from_secs(10);
@@ -435,7 +441,7 @@ fn restart_after_a_crash_cleans_the_stale_resources_and_works() {
 fn silent_perception_stops_the_robot_and_it_resumes_when_frames_return() {
     let robot = unique("silent");
     let dir = temp_dir("silent");
-    let ports = Ports::new(&robot, "test-observer").unwrap();
+    let ports = Ports::new(&ipc_root(), &robot, "test-observer").unwrap();
     let odom = ports.subscriber::<Odom>().unwrap();
     let (world, _base, (_runtime, _lines)) = start_stack(&robot, &dir);
     wait_until_driving(&odom, Duration::from_secs(120));
@@ -461,7 +467,7 @@ fn silent_perception_stops_the_robot_and_it_resumes_when_frames_return() {
 fn a_blind_laser_is_refused_and_the_robot_stops() {
     let robot = unique("blind");
     let dir = temp_dir("blind");
-    let ports = Ports::new(&robot, "test-blind-laser").unwrap();
+    let ports = Ports::new(&ipc_root(), &robot, "test-blind-laser").unwrap();
     let odom = ports.subscriber::<Odom>().unwrap();
     let status_in = ports.subscriber::<Status>().unwrap();
     let mut scans_out = ports.publisher::<Scan>().unwrap();
@@ -508,7 +514,7 @@ fn a_blind_laser_is_refused_and_the_robot_stops() {
 fn nan_frames_are_rejected_and_counted_and_the_loop_keeps_running() {
     let robot = unique("nan");
     let dir = temp_dir("nan");
-    let ports = Ports::new(&robot, "test-injector").unwrap();
+    let ports = Ports::new(&ipc_root(), &robot, "test-injector").unwrap();
     let status_in = ports.subscriber::<Status>().unwrap();
     let mut poses_out = ports.publisher::<Pose>().unwrap();
     let (_world, _base, (_runtime, lines)) = start_stack(&robot, &dir);

@@ -24,7 +24,7 @@ use planner::knowledge::Knowledge;
 use runtime::onboard::executor::{Executor, ExecutorParams, TickInput};
 use runtime::onboard::loop_stats::LoopStats;
 use runtime::onboard::worker::{plan, PlanRequest, ReplanReason, MAX_EXCLUDED};
-use runtime::transport::{CmdVelTopic, Ports, Pose, Scan};
+use runtime::transport::{CmdVelTopic, IpcRoot, Ports, Pose, Scan};
 
 struct CountingAllocator;
 
@@ -79,7 +79,7 @@ fn a_control_tick_allocates_nothing_after_warm_up() {
     assert!(executor.adopt(response));
 
     let robot = format!("zeroalloc{}", std::process::id());
-    let ports = Ports::new(&robot, "zero-alloc").unwrap();
+    let ports = Ports::new(&IpcRoot::resolve(None).unwrap(), &robot, "zero-alloc").unwrap();
     let mut scan_out = ports.publisher::<Scan>().unwrap();
     let scan_in = ports.subscriber::<Scan>().unwrap();
     let mut pose_out = ports.publisher::<Pose>().unwrap();

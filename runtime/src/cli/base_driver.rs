@@ -22,6 +22,9 @@ pub struct BaseDriverArgs {
     /// Stop when no fresh command for this long, seconds; overrides the file.
     #[arg(long)]
     pub command_timeout: Option<f64>,
+    /// The iceoryx2 root.
+    #[command(flatten)]
+    pub ipc: super::IpcArgs,
 }
 
 /// Parses `x,y,yaw`.
@@ -55,6 +58,6 @@ pub fn run(args: &BaseDriverArgs) -> anyhow::Result<()> {
     if let Some(timeout) = args.command_timeout {
         config.command_timeout = timeout;
     }
-    runtime::processes::base_driver::run(config)?;
+    runtime::processes::base_driver::run(config, &args.ipc.open()?)?;
     Ok(())
 }

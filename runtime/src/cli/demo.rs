@@ -33,19 +33,26 @@ pub struct DemoArgs {
     /// Do not start the recorder (no `run.mcap`), to measure what recording costs.
     #[arg(long)]
     pub no_record: bool,
+    /// The iceoryx2 root, passed on to every child.
+    #[command(flatten)]
+    pub ipc: super::IpcArgs,
 }
 
 /// Runs the demo; returns whether the task was done.
 pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
-    Ok(supervisor::run(&DemoOptions {
-        scenario: args.scenario.clone(),
-        out: args.out.clone(),
-        robot: args.robot.clone(),
-        timeout: args.timeout,
-        fail_actions: args.fail_actions.clone(),
-        action_delay: args.action_delay,
-        scan_hz: args.scan_hz,
-        persons_hz: args.persons_hz,
-        record: !args.no_record,
-    })?)
+    let ipc = args.ipc.open()?;
+    Ok(supervisor::run(
+        &DemoOptions {
+            scenario: args.scenario.clone(),
+            out: args.out.clone(),
+            robot: args.robot.clone(),
+            timeout: args.timeout,
+            fail_actions: args.fail_actions.clone(),
+            action_delay: args.action_delay,
+            scan_hz: args.scan_hz,
+            persons_hz: args.persons_hz,
+            record: !args.no_record,
+        },
+        &ipc,
+    )?)
 }

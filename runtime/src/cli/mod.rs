@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 use planner::knowledge::{load_knowledge, Knowledge};
 use planner::world::{KnowledgeChoice, World};
+use runtime::transport::IpcRoot;
 
 /// `astron approach`: the multimodal potential field of an approach task.
 pub mod approach;
@@ -26,6 +27,23 @@ pub mod recording;
 pub mod run;
 /// `astron sim-world`.
 pub mod sim_world;
+
+/// Where the stack's iceoryx2 state lives: an option of every subcommand that opens iceoryx2.
+#[derive(Debug, Clone, clap::Args)]
+pub struct IpcArgs {
+    /// The stack's iceoryx2 root folder; every process of one stack must name the same
+    /// (default: systemd's $RUNTIME_DIRECTORY, else /tmp/astron-<uid>). Created with mode 0700
+    /// when missing; refused when it belongs to another user or others can write it.
+    #[arg(long, value_name = "DIR")]
+    pub ipc_root: Option<PathBuf>,
+}
+
+impl IpcArgs {
+    /// The root, checked.
+    pub fn open(&self) -> anyhow::Result<IpcRoot> {
+        Ok(IpcRoot::resolve(self.ipc_root.as_deref())?)
+    }
+}
 
 /// What a command ended with, for the exit code.
 pub enum Outcome {

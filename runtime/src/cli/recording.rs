@@ -15,6 +15,9 @@ pub struct RecordArgs {
     /// Stop after this many seconds (default: until SIGINT / SIGTERM).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// The iceoryx2 root.
+    #[command(flatten)]
+    pub ipc: super::IpcArgs,
 }
 
 /// Command-line options of `astron replay`.
@@ -43,6 +46,14 @@ pub struct ReplayArgs {
     /// recording machine's monotonic clock and would read as fresh, or as from the future.
     #[arg(long)]
     pub keep_stamps: bool,
+    /// Publish even into topics that live processes already publish (by default the replay
+    /// refuses, naming them: replayed frames would mix with a running stack's). The base
+    /// driver still ignores replayed commands; it obeys only its runtime.
+    #[arg(long)]
+    pub force: bool,
+    /// The iceoryx2 root.
+    #[command(flatten)]
+    pub ipc: super::IpcArgs,
 }
 
 /// Command-line options of `astron export`.
@@ -59,24 +70,31 @@ pub struct ExportArgs {
 
 /// Records every topic until SIGINT / SIGTERM or `--duration`.
 pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
-    recorder::record(&RecordOptions {
-        output: args.output.clone(),
-        robot: args.robot.clone(),
-        duration: args.duration,
-    })?;
+    recorder::record(
+        &RecordOptions {
+            output: args.output.clone(),
+            robot: args.robot.clone(),
+            duration: args.duration,
+        },
+        &args.ipc.open()?,
+    )?;
     Ok(())
 }
 
 /// Replays a recording into the topics.
 pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
-    recorder::replay(&TopicReplayOptions {
-        input: args.input.clone(),
-        robot: args.robot.clone(),
-        speed: (!args.max).then_some(args.speed),
-        salvage: args.salvage,
-        all_topics: args.all_topics,
-        keep_stamps: args.keep_stamps,
-    })?;
+    recorder::replay(
+        &TopicReplayOptions {
+            input: args.input.clone(),
+            robot: args.robot.clone(),
+            speed: (!args.max).then_some(args.speed),
+            salvage: args.salvage,
+            all_topics: args.all_topics,
+            keep_stamps: args.keep_stamps,
+            force: args.force,
+        },
+        &args.ipc.open()?,
+    )?;
     Ok(())
 }
 

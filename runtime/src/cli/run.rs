@@ -31,6 +31,9 @@ pub struct RunArgs {
     /// Replay mode: replay the valid prefix of a damaged recording instead of refusing it.
     #[arg(long, requires = "replay")]
     pub salvage: bool,
+    /// The iceoryx2 root (not used with --replay, which opens no port).
+    #[command(flatten)]
+    pub ipc: super::IpcArgs,
 }
 
 /// How a replay advances time.
@@ -47,7 +50,7 @@ pub enum PaceArg {
 pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
     let report = args.report.as_deref();
     let Some(recording) = &args.replay else {
-        return Ok(runtime::onboard::run(&args.config, report)?);
+        return Ok(runtime::onboard::run(&args.config, report, &args.ipc.open()?)?);
     };
     let pace = match args.pace {
         PaceArg::Virtual => ReplayPace::Virtual,

@@ -27,18 +27,25 @@ pub struct SimWorldArgs {
     /// Person recognition rate, Hz (Table 4.3: 5 Hz).
     #[arg(long, default_value_t = 5.0)]
     pub persons_hz: f64,
+    /// The iceoryx2 root.
+    #[command(flatten)]
+    pub ipc: super::IpcArgs,
 }
 
 /// Runs the simulated world until SIGINT / SIGTERM.
 pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
-    runtime::processes::sim_world::run(&SimWorldOptions {
-        scenario: args.scenario.clone(),
-        robot: args.robot.clone(),
-        action_delay: args.action_delay,
-        fail_actions: args.fail_actions.clone(),
-        seed: args.seed,
-        scan_hz: args.scan_hz,
-        persons_hz: args.persons_hz,
-    })?;
+    let ipc = args.ipc.open()?;
+    runtime::processes::sim_world::run(
+        &SimWorldOptions {
+            scenario: args.scenario.clone(),
+            robot: args.robot.clone(),
+            action_delay: args.action_delay,
+            fail_actions: args.fail_actions.clone(),
+            seed: args.seed,
+            scan_hz: args.scan_hz,
+            persons_hz: args.persons_hz,
+        },
+        &ipc,
+    )?;
     Ok(())
 }

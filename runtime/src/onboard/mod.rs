@@ -77,7 +77,7 @@ pub use worker::PlanService;
 use crate::config::{ConfigError, RuntimeConfig};
 use crate::platform::clock::{Clock, MonotonicClock};
 use crate::platform::os;
-use crate::transport::{IpcError, Ports};
+use crate::transport::{IpcError, IpcRoot, Ports, Role};
 use worker::WorkerHandle;
 
 /// Why the config, its scenario or the scenario's knowledge was refused. (The planner's
@@ -176,13 +176,14 @@ pub fn apply_realtime_settings(config: &RuntimeConfig) {
 
 /// Runs the onboard runtime of `config_path` on the robot's topics until the task is done
 /// (with `exit_when_done`) or SIGINT / SIGTERM; writes the run report to `report_path` if
-/// given; returns whether the task was done.
-pub fn run(config_path: &Path, report_path: Option<&Path>) -> Result<bool, RunError> {
+/// given; returns whether the task was done. Refused while another live runtime serves the
+/// same robot under `ipc` ([`Role::Runtime`]).
+pub fn run(config_path: &Path, report_path: Option<&Path>, ipc: &IpcRoot) -> Result<bool, RunError> {
     let (config, template, knowledge) = load(config_path)?;
     os::install_termination_handler();
     apply_realtime_settings(&config);
 
-    let ports = Ports::new(&config.robot, "astron-runtime")?;
+    let ports = Ports::for_role(ipc, &config.robot, Role::Runtime)?;
     if ports.dead_nodes_cleaned() > 0 {
         eprintln!(
             "runtime: removed the resources of {} dead node(s)",

@@ -134,6 +134,12 @@ pub fn lock_memory() -> Result<(), OsError> {
     }
 }
 
+/// The effective user id: the owner iceoryx2's files get, and the one the IPC root must have.
+pub fn effective_uid() -> u32 {
+    // SAFETY: geteuid takes no arguments and cannot fail.
+    unsafe { libc::geteuid() }
+}
+
 /// CPU time used by this process so far (user + system), nanoseconds.
 pub fn process_cpu_ns() -> u64 {
     let mut now = libc::timespec {

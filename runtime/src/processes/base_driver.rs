@@ -5,7 +5,9 @@
 //! `command_timeout` seconds — whatever else has failed, a runtime that crashed or hangs
 //! cannot leave the robot driving. "Fresh" means both received recently and stamped recently
 //! (stamps are `CLOCK_MONOTONIC`, shared by the processes of one machine), so a burst of old
-//! commands replayed late does not move the base either.
+//! commands replayed late does not move the base either. It takes commands only from the
+//! robot's runtime (the publisher of node `astron/<robot>/runtime`, re-paired when a restarted
+//! runtime replaces it); any other publisher's commands are ignored, counted and logged once.
 //!
 //! With `--sim` the wheels are simulated: commands are integrated exactly (unicycle) into
 //! odometry, and the integrated pose is published as `localization/pose` (a perfect
@@ -22,7 +24,7 @@ use crate::config::BaseDriverConfig;
 use crate::platform::os;
 use crate::poses;
 use crate::sim::kinematics::integrate;
-use crate::transport::{CmdVelTopic, IpcError, Odom, Ports, Pose, Publisher};
+use crate::transport::{CmdVelTopic, IpcError, IpcRoot, Odom, PairedPublisher, Ports, Pose, Publisher, Role};
 
 /// Whether the base is moving on commands or held by the watchdog.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -144,11 +146,13 @@ impl BaseDriver {
     }
 }
 
-/// Runs the driver process with the simulated wheels until SIGINT / SIGTERM.
-pub fn run(config: BaseDriverConfig) -> Result<(), ProcessError> {
+/// Runs the driver process with the simulated wheels until SIGINT / SIGTERM. Refused while
+/// another live base driver serves the same robot under `ipc`; obeys only the `cmd_vel` of the
+/// robot's runtime ([`PairedPublisher`]: not a replay's, a tool's or a second stack's).
+pub fn run(config: BaseDriverConfig, ipc: &IpcRoot) -> Result<(), ProcessError> {
     config.validate().map_err(ProcessError::Config)?;
     os::install_termination_handler();
-    let ports = Ports::new(&config.robot, "astron-base-driver")?;
+    let ports = Ports::for_role(ipc, &config.robot, Role::BaseDriver)?;
     if ports.dead_nodes_cleaned() > 0 {
         eprintln!(
             "base-driver: removed the resources of {} dead node(s)",
@@ -159,6 +163,7 @@ pub fn run(config: BaseDriverConfig) -> Result<(), ProcessError> {
     let mut odometry = ports.publisher::<Odom>()?;
     let mut localization = ports.publisher::<Pose>()?;
     let period_ns = (1e9 / config.rate_hz) as u64;
+    let mut runtime_only = PairedPublisher::new(Role::Runtime.node_name(&config.robot));
     let mut driver = BaseDriver::new(config);
     let mut state = CommandState::NeverCommanded;
     let mut deadline = os::monotonic_ns();
@@ -172,7 +177,10 @@ pub fn run(config: BaseDriverConfig) -> Result<(), ProcessError> {
             // Fell behind (machine suspended, debugger): resume from now, do not catch up.
             deadline = now;
         }
-        commands.drain(|command| driver.receive(command, now))?;
+        commands.drain_paired(&mut runtime_only, |command| driver.receive(command, now))?;
+        for news in runtime_only.take_news() {
+            eprintln!("base-driver: {news}");
+        }
         let next = driver.step(now, (now - previous) as f64 * 1e-9);
         previous = now;
         if next != state {
@@ -186,8 +194,9 @@ pub fn run(config: BaseDriverConfig) -> Result<(), ProcessError> {
         publish_state(&driver, now, &mut odometry, &mut localization)?;
     }
     eprintln!(
-        "base-driver: stopping ({} command(s) rejected)",
-        driver.rejected()
+        "base-driver: stopping ({} command(s) rejected, {} from publishers other than the runtime)",
+        driver.rejected(),
+        runtime_only.refused()
     );
     Ok(())
 }

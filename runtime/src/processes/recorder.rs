@@ -7,7 +7,8 @@
 //! - **replay** publishes a recording back into the same topics, at the recorded timing
 //!   scaled by `--speed`, or with `--max` as fast as it can. By default only what the runtime
 //!   consumes is replayed (persons, scan, pose, objects, odometry, HRI results), so the
-//!   runtime under test produces its own commands; `--all-topics` replays everything.
+//!   runtime under test produces its own commands; `--all-topics` replays everything. A topic
+//!   that a live process already publishes (a running stack) is refused unless `--force`.
 //!   `--max` is not lock-step: it does not wait for a consumer, so a subscriber that polls at
 //!   its own rate sees at most its buffer (8 samples per topic) of what was published since
 //!   its last poll, the oldest dropped. Lock-step replay through the runtime is
@@ -27,8 +28,8 @@ use perception_bridge::recording::{
 use crate::onboard::inputs::is_runtime_input;
 use crate::platform::os;
 use crate::transport::{
-    CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, Objects, Odom, Persons, Ports, Pose,
-    Publisher, Scan, Status, Subscriber, Topic,
+    CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, IpcRoot, Objects, Odom, Persons, Ports, Pose,
+    Publisher, Role, Scan, Status, Subscriber, Topic, TopicInUse,
 };
 
 /// What `astron record` records.
@@ -57,6 +58,8 @@ pub struct TopicReplayOptions {
     pub all_topics: bool,
     /// Publish the recorded stamps unchanged instead of moving them onto this machine's clock.
     pub keep_stamps: bool,
+    /// Publish even into topics that live processes already publish.
+    pub force: bool,
 }
 
 /// Why recording, replaying or exporting stopped.
@@ -92,6 +95,9 @@ pub enum RecorderError {
         /// Where and how.
         source: ReadError,
     },
+    /// Topics the replay would publish already have live publishers (a running stack).
+    #[error("refusing to replay into a live stack: {}; stop those processes, replay under another --robot, or pass --force", list(.0))]
+    TopicsInUse(Vec<TopicInUse>),
     /// The replay speed is not a positive number.
     #[error("--speed must be a positive number, not {0}")]
     BadSpeed(f64),
@@ -105,6 +111,14 @@ pub enum RecorderError {
         /// Why.
         source: ExportError,
     },
+}
+
+fn list(topics: &[TopicInUse]) -> String {
+    topics
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 fn read_mode(salvage: bool) -> ReadMode {
@@ -136,10 +150,11 @@ where
     }
 }
 
-/// Records every topic until SIGINT / SIGTERM or `--duration`.
-pub fn record(args: &RecordOptions) -> Result<(), RecorderError> {
+/// Records every topic until SIGINT / SIGTERM or `--duration`; refused while another live
+/// recorder records the same robot under `ipc`.
+pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> {
     os::install_termination_handler();
-    let ports = Ports::new(&args.robot, "astron-record")?;
+    let ports = Ports::for_role(ipc, &args.robot, Role::Recorder)?;
     let persons = ports.subscriber::<Persons>()?;
     let scan = ports.subscriber::<Scan>()?;
     let pose = ports.subscriber::<Pose>()?;
@@ -256,8 +271,34 @@ fn payload_stamp(payload: &mut Payload) -> &mut u64 {
     }
 }
 
-/// Replays a recording into the topics.
-pub fn replay(args: &TopicReplayOptions) -> Result<(), RecorderError> {
+/// The topics a replay would publish (`all_topics`: every one, else the runtime's inputs) that
+/// live publishers already feed.
+fn topics_in_use(ports: &Ports, all_topics: bool) -> Result<Vec<TopicInUse>, IpcError> {
+    fn check<T: Topic>(ports: &Ports, all_topics: bool, found: &mut Vec<TopicInUse>) -> Result<(), IpcError> {
+        if all_topics || is_runtime_input(T::RECORDED) {
+            found.extend(ports.topic_in_use::<T>()?);
+        }
+        Ok(())
+    }
+    let mut found = Vec::new();
+    check::<Persons>(ports, all_topics, &mut found)?;
+    check::<Scan>(ports, all_topics, &mut found)?;
+    check::<Pose>(ports, all_topics, &mut found)?;
+    check::<Objects>(ports, all_topics, &mut found)?;
+    check::<CmdVelTopic>(ports, all_topics, &mut found)?;
+    check::<Odom>(ports, all_topics, &mut found)?;
+    check::<HriRequests>(ports, all_topics, &mut found)?;
+    check::<HriResults>(ports, all_topics, &mut found)?;
+    check::<GazeTopic>(ports, all_topics, &mut found)?;
+    check::<Status>(ports, all_topics, &mut found)?;
+    Ok(found)
+}
+
+/// Replays a recording into the topics under `ipc`. Refused, unless `force`, when a topic it
+/// would publish already has a live publisher: a sensor process, a base driver or a runtime,
+/// whose frames the replayed ones would mix with. (Even forced, the base driver ignores
+/// replayed `cmd_vel`: it obeys only its runtime.)
+pub fn replay(args: &TopicReplayOptions, ipc: &IpcRoot) -> Result<(), RecorderError> {
     if let Some(speed) = args.speed.filter(|speed| !(speed.is_finite() && *speed > 0.0)) {
         return Err(RecorderError::BadSpeed(speed));
     }
@@ -268,7 +309,14 @@ pub fn replay(args: &TopicReplayOptions) -> Result<(), RecorderError> {
             source,
         }
     })?;
-    let ports = Ports::new(&args.robot, "astron-replay")?;
+    let ports = Ports::new(ipc, &args.robot, &format!("astron/{}/replay", args.robot))?;
+    // Before its own publishers exist, or it would find itself.
+    if !args.force {
+        let in_use = topics_in_use(&ports, args.all_topics)?;
+        if !in_use.is_empty() {
+            return Err(RecorderError::TopicsInUse(in_use));
+        }
+    }
     let mut publishers = ReplayPorts::new(&ports)?;
     let mut reader = reader;
     let start = os::monotonic_ns();

@@ -34,7 +34,7 @@ use crate::poses;
 use crate::sim::laser::{Laser, LaserConfig, RangeNoise};
 use crate::sim::noise::XorShift64Star;
 use crate::sim::scene::SimScene;
-use crate::transport::{HriRequests, HriResults, Objects, Persons, Ports, Scan};
+use crate::transport::{HriRequests, HriResults, IpcRoot, Objects, Persons, Ports, Role, Scan};
 
 /// How the simulated world runs (`astron sim-world`'s options).
 #[derive(Debug, Clone, PartialEq)]
@@ -220,12 +220,13 @@ impl WorldSimulator {
     }
 }
 
-/// Runs the simulated world until SIGINT / SIGTERM.
-pub fn run(args: &SimWorldOptions) -> Result<(), ProcessError> {
+/// Runs the simulated world until SIGINT / SIGTERM; refused while another live simulated world
+/// serves the same robot under `ipc`.
+pub fn run(args: &SimWorldOptions, ipc: &IpcRoot) -> Result<(), ProcessError> {
     let scenario = planner::scenario::load_scenario(&args.scenario).map_err(LoadError::from)?;
     let knowledge = crate::onboard::knowledge_of(&scenario).map_err(LoadError::from)?;
     os::install_termination_handler();
-    let ports = Ports::new(&args.robot, "astron-sim-world")?;
+    let ports = Ports::for_role(ipc, &args.robot, Role::SimWorld)?;
     let mut scan_out = ports.publisher::<Scan>()?;
     let mut persons_out = ports.publisher::<Persons>()?;
     let mut objects_out = ports.publisher::<Objects>()?;

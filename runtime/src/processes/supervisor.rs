@@ -2,8 +2,12 @@
 //! process, under a supervisor.
 //!
 //! The supervisor
+//! - holds the robot's `demo` role and refuses to start while any role its children take
+//!   (runtime, base driver, simulated world, recorder) is held by a live process: two stacks
+//!   under one robot name would drive one base and mix their recordings;
 //! - removes stale iceoryx2 resources of dead nodes before anything starts (its own node does
 //!   so when created), so a demo after a crash starts clean;
+//! - passes its IPC root to every child (`--ipc-root`), so they all meet under it;
 //! - writes the runtime's config (`DIR/runtime.toml`) and starts `astron sim-world`,
 //!   `astron base-driver --sim`, `astron run` and `astron record DIR/run.mcap` as child
 //!   processes of its own executable;
@@ -26,7 +30,7 @@ use planner::scenario::ScenarioError;
 use crate::bundled;
 use crate::platform::os;
 use crate::poses;
-use crate::transport::{IpcError, Ports, Pose};
+use crate::transport::{roles, IpcError, IpcRoot, Ports, Pose, Role};
 
 /// Restarts allowed per child before the demo gives up.
 pub const MAX_RESTARTS: u32 = 5;
@@ -123,9 +127,15 @@ struct Supervised {
 }
 
 impl Supervised {
-    fn start(&mut self, executable: &Path) -> Result<(), DemoError> {
+    /// Starts the child under the IPC root `ipc` (explicitly: a child must not work it out
+    /// again from an environment that might differ).
+    fn start(&mut self, executable: &Path, ipc: &Path) -> Result<(), DemoError> {
         let mut command = Command::new(executable);
-        command.args(&self.arguments).stdin(Stdio::null());
+        command
+            .args(&self.arguments)
+            .arg("--ipc-root")
+            .arg(ipc)
+            .stdin(Stdio::null());
         os::terminate_with_parent(&mut command);
         let child = command.spawn().map_err(|source| DemoError::Start {
             name: self.name,
@@ -162,8 +172,8 @@ fn describe(status: ExitStatus) -> String {
     }
 }
 
-/// Runs the demo; returns whether the task was done.
-pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
+/// Runs the demo under the IPC root `ipc`; returns whether the task was done.
+pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     std::fs::create_dir_all(&args.out).map_err(output_error(&args.out))?;
     let out = args.out.canonicalize().map_err(output_error(&args.out))?;
     let scenario_path = match &args.scenario {
@@ -187,7 +197,15 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
         .clone()
         .unwrap_or_else(|| format!("demo-{}", std::process::id()));
     os::install_termination_handler();
-    let ports = Ports::new(&robot, "astron-demo")?;
+    let ports = Ports::for_role(ipc, &robot, Role::Demo)?;
+    // A child refused its role would only crash and be restarted until the demo gives up.
+    let mut child_roles = vec![Role::SimWorld, Role::BaseDriver, Role::Runtime];
+    if args.record {
+        child_roles.push(Role::Recorder);
+    }
+    for role in child_roles {
+        roles::probe(ipc, &robot, role)?;
+    }
     if ports.dead_nodes_cleaned() > 0 {
         eprintln!(
             "demo: removed the resources of {} dead node(s)",
@@ -275,7 +293,7 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
         children.retain(|child| child.name != "recorder");
     }
     for child in &mut children {
-        child.start(&executable)?;
+        child.start(&executable, ipc.path())?;
     }
 
     let started = Instant::now();
@@ -327,7 +345,7 @@ pub fn run(args: &DemoOptions) -> Result<bool, DemoError> {
             if child.name == "base-driver" {
                 child.arguments = base_arguments([last_pose.x, last_pose.y, last_pose.yaw]);
             }
-            if let Err(error) = child.start(&executable) {
+            if let Err(error) = child.start(&executable, ipc.path()) {
                 failure = Some(error);
                 break;
             }

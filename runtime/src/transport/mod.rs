@@ -7,21 +7,44 @@
 //!   removes the stale resources of dead nodes when it starts, so a restart after a crash
 //!   works;
 //! - [`Publisher`] numbers its payloads (`header.seq`); [`Subscriber::latest`] drains the
-//!   queue and keeps the newest sample (latest value wins, DESIGN.md §2).
+//!   queue and keeps the newest sample (latest value wins, DESIGN.md §2);
+//! - [`IpcRoot`] ([`root`]): the folder and shared-memory prefix of one stack, checked to be
+//!   ours, and the explicit iceoryx2 config every node uses (no config file is read);
+//! - [`Role`] ([`roles`]): one live process per role and robot ([`Ports::for_role`]);
+//! - [`PairedPublisher`] ([`pairing`]): a subscriber that obeys one publisher only (the base
+//!   driver takes `cmd_vel` from its runtime alone).
 
 use core::fmt;
 use core::marker::PhantomData;
 
-use iceoryx2::node::NodeCreationFailure;
+use std::path::PathBuf;
+
+use iceoryx2::identifiers::UniquePublisherId;
+use iceoryx2::node::{NodeCreationFailure, NodeView as _};
 use iceoryx2::port::publisher::{Publisher as IoxPublisher, PublisherCreateError};
 use iceoryx2::port::subscriber::{Subscriber as IoxSubscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubService;
 use perception_bridge::recording::Topic as RecordedTopic;
 use perception_bridge::wire::{
     CmdVel, Gaze, Header, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
     RuntimeStatus, ScanFrame,
 };
+
+/// Accepting samples from one publisher only.
+pub mod pairing;
+/// One live process per role and robot.
+pub mod roles;
+/// The stack's iceoryx2 root: our folder, our prefix, our config.
+pub mod root;
+
+pub use pairing::{PairedPublisher, PairingNews};
+pub use roles::{Role, RoleClaim, RoleHolder, RoleTaken};
+pub use root::{IpcRoot, IpcRootError};
+
+/// The publisher a sample came from (iceoryx2's sample header).
+pub type PublisherId = UniquePublisherId;
 
 /// A payload that starts with a [`Header`].
 pub trait Stamped: Copy + fmt::Debug + ZeroCopySend + 'static {
@@ -117,13 +140,33 @@ fn history_of(topic: RecordedTopic) -> usize {
 
 /// What failed while setting up or using iceoryx2. Setup failures carry iceoryx2's own error
 /// kind, so a caller can tell a full service (too many nodes or ports: retry later, or raise
-/// the limits) from settings that differ (processes of different builds share a robot name).
+/// the limits) from settings that differ (processes of different builds share a robot name),
+/// and a role another live process holds (stop it, or use another robot name) from both.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum IpcError {
-    /// The node name is not a valid iceoryx2 name.
+    /// The IPC root was refused (not ours, writable by others, squatted shared memory).
+    Root(IpcRootError),
+    /// The robot name cannot name files and nodes.
+    RobotName(String),
+    /// The node name is not a valid iceoryx2 node name.
     NodeName(String),
     /// The node could not be created.
-    Node(NodeCreationFailure),
+    Node {
+        /// The IPC root the node was created under.
+        root: PathBuf,
+        /// iceoryx2's reason.
+        reason: NodeCreationFailure,
+    },
+    /// Another live process holds this role for this robot (boxed: errors travel through
+    /// every port call's `Result`).
+    RoleTaken(Box<RoleTaken>),
+    /// A role's lock file could not be opened or locked.
+    RoleLock {
+        /// The lock file.
+        path: PathBuf,
+        /// The operating system's reason.
+        reason: String,
+    },
     /// A service name was not valid.
     ServiceName(String),
     /// The service could not be opened or created (settings differ, too many nodes).
@@ -156,8 +199,43 @@ pub enum IpcError {
 impl fmt::Display for IpcError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            IpcError::Root(error) => write!(f, "{error}"),
+            IpcError::RobotName(name) => write!(
+                f,
+                "robot name {name:?}: use 1 to 64 letters, digits, '.', '_' or '-', not starting with '.'"
+            ),
             IpcError::NodeName(name) => write!(f, "{name:?} is not a valid iceoryx2 node name"),
-            IpcError::Node(reason) => write!(f, "creating the iceoryx2 node: {reason:?}"),
+            IpcError::Node { root, reason } => {
+                write!(
+                    f,
+                    "creating the iceoryx2 node under {}: {reason:?}",
+                    root.display()
+                )?;
+                if matches!(
+                    reason,
+                    NodeCreationFailure::InsufficientPermissions | NodeCreationFailure::InternalError
+                ) {
+                    write!(f, "; {}", describe_access(root))?;
+                }
+                Ok(())
+            }
+            IpcError::RoleTaken(taken) => {
+                let RoleTaken {
+                    robot,
+                    role,
+                    root,
+                    holder,
+                } = taken.as_ref();
+                write!(
+                    f,
+                    "robot {robot:?} already has a live {role}: {holder}, under {}. One robot, one stack: \
+                 stop that process first, or give this stack another robot name",
+                    root.display()
+                )
+            }
+            IpcError::RoleLock { path, reason } => {
+                write!(f, "locking {}: {reason}", path.display())
+            }
             IpcError::ServiceName(name) => write!(f, "{name:?} is not a valid iceoryx2 service name"),
             IpcError::Service { service, reason } => write!(f, "opening service {service}: {reason:?}"),
             IpcError::Publisher { service, reason } => {
@@ -174,54 +252,171 @@ impl fmt::Display for IpcError {
 
 impl std::error::Error for IpcError {}
 
+impl From<IpcRootError> for IpcError {
+    fn from(error: IpcRootError) -> Self {
+        IpcError::Root(error)
+    }
+}
+
+/// Who owns `root` and its folders for nodes and services, against who we are: what a failed
+/// node creation usually comes down to (iceoryx2 itself only says `InternalError`).
+fn describe_access(root: &std::path::Path) -> String {
+    use std::os::unix::fs::MetadataExt as _;
+    let user = crate::platform::os::effective_uid();
+    for folder in [root.to_owned(), root.join("nodes"), root.join("services")] {
+        if let Ok(metadata) = std::fs::symlink_metadata(&folder) {
+            if metadata.uid() != user || metadata.mode() & 0o200 == 0 {
+                return format!(
+                    "{} belongs to uid {} (mode {:04o}) and this process runs as uid {user}: run as its \
+                     owner, or use a root of your own with --ipc-root DIR",
+                    folder.display(),
+                    metadata.uid(),
+                    metadata.mode() & 0o7777
+                );
+            }
+        }
+    }
+    format!(
+        "{} and its nodes/ and services/ folders belong to this user (uid {user}); is /dev/shm full \
+         or not writable?",
+        root.display()
+    )
+}
+
 /// `astron/<robot>/<topic>`.
 pub fn service_name(robot: &str, topic: &str) -> String {
     format!("astron/{robot}/{topic}")
 }
 
-/// One iceoryx2 node and the robot prefix its ports use.
+/// The process behind a port: its node's name, pid and executable.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PortOwner {
+    /// The node's name.
+    pub node: String,
+    /// The node's process.
+    pub pid: u32,
+    /// The process's executable.
+    pub executable: String,
+}
+
+impl fmt::Display for PortOwner {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "node {} (pid {}, {})", self.node, self.pid, self.executable)
+    }
+}
+
+/// A topic that live publishers already feed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TopicInUse {
+    /// The service, `astron/<robot>/<topic>`.
+    pub service: String,
+    /// Who publishes on it (`None`: a publisher whose node could not be identified).
+    pub publishers: Vec<Option<PortOwner>>,
+}
+
+impl fmt::Display for TopicInUse {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} is published by ", self.service)?;
+        for (index, owner) in self.publishers.iter().enumerate() {
+            if index > 0 {
+                f.write_str(", ")?;
+            }
+            match owner {
+                Some(owner) => write!(f, "{owner}")?,
+                None => f.write_str("an unidentified node")?,
+            }
+        }
+        Ok(())
+    }
+}
+
+type Service<T> = PubSubService<ipc::Service, <T as Topic>::Payload, ()>;
+
+/// The live node of `node_id` among the nodes of `service`.
+fn owner_of_node<T: Topic>(
+    service: &Service<T>,
+    node_id: &iceoryx2::identifiers::UniqueNodeId,
+) -> Option<PortOwner> {
+    let mut owner = None;
+    let _ = service.nodes(|state| {
+        if let NodeState::Alive(view) = &state {
+            if view.id() == node_id {
+                owner = view.details().as_ref().map(|details| PortOwner {
+                    node: details.name().as_str().to_string(),
+                    pid: details.process_id().value() as u32,
+                    executable: details.executable().to_string(),
+                });
+                return CallbackProgression::Stop;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    owner
+}
+
+/// One iceoryx2 node and the robot prefix its ports use; for a role's process, the held role.
 pub struct Ports {
     node: Node<ipc::Service>,
     robot: String,
     dead_nodes_cleaned: u64,
+    claim: Option<RoleClaim>,
 }
 
 impl fmt::Debug for Ports {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Ports")
             .field("robot", &self.robot)
+            .field("role", &self.claim.as_ref().map(RoleClaim::role))
             .finish_non_exhaustive()
     }
 }
 
 impl Ports {
-    /// A node named `name` for the robot `robot`; first removes what dead nodes left in shared
-    /// memory (a process killed with SIGKILL cannot clean up after itself).
+    /// A node named `name` for the robot `robot` under `root`, holding no role (tools, tests,
+    /// observers); first removes what dead nodes left in shared memory (a process killed with
+    /// SIGKILL cannot clean up after itself).
     ///
     /// Signal handling stays with the process ([`crate::platform::os::install_termination_handler`]).
-    pub fn new(robot: &str, name: &str) -> Result<Self, IpcError> {
+    pub fn new(root: &IpcRoot, robot: &str, name: &str) -> Result<Self, IpcError> {
+        roles::check_robot_name(robot)?;
         let node_name: NodeName = name
             .try_into()
             .map_err(|_| IpcError::NodeName(name.to_string()))?;
         // iceoryx2 removes dead nodes' resources when a node is created; count them first so
         // the process can say that it did.
         let mut dead = 0u64;
-        let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        let _ = Node::<ipc::Service>::list(root.config(), |state| {
             dead += u64::from(matches!(state, NodeState::Dead(_)));
             CallbackProgression::Continue
         });
         let node = NodeBuilder::new()
             .name(&node_name)
+            .config(root.config())
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(IpcError::Node)?;
-        // And again explicitly, should the global config have that switched off.
+            .map_err(|reason| IpcError::Node {
+                root: root.path().to_owned(),
+                reason,
+            })?;
+        root.tighten_shared_memory();
+        // And again explicitly, should the config have that switched off.
         let cleanup = node.try_cleanup_dead_nodes();
         Ok(Self {
             node,
             robot: robot.to_string(),
             dead_nodes_cleaned: dead.max(cleanup.cleanups),
+            claim: None,
         })
+    }
+
+    /// The ports of the process that holds `role` for `robot`: takes the role (refused with
+    /// [`IpcError::RoleTaken`] while another live process holds it), then creates the node
+    /// [`Role::node_name`]. The role is held until these ports are dropped or the process ends.
+    pub fn for_role(root: &IpcRoot, robot: &str, role: Role) -> Result<Self, IpcError> {
+        let claim = roles::claim(root, robot, role)?;
+        let mut ports = Self::new(root, robot, &role.node_name(robot))?;
+        ports.claim = Some(claim);
+        Ok(ports)
     }
 
     /// Dead nodes whose resources this node removed when it started.
@@ -239,12 +434,7 @@ impl Ports {
         &self.robot
     }
 
-    fn service<T: Topic>(
-        &self,
-    ) -> Result<
-        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T::Payload, ()>,
-        IpcError,
-    > {
+    fn service<T: Topic>(&self) -> Result<Service<T>, IpcError> {
         let service = service_name(&self.robot, T::NAME);
         let name: ServiceName = service
             .as_str()
@@ -261,6 +451,27 @@ impl Ports {
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|reason| IpcError::Service { service, reason })
+    }
+
+    /// The live publishers on topic `T` (dead nodes' ports were removed when this node was
+    /// created); `None` when there are none.
+    pub fn topic_in_use<T: Topic>(&self) -> Result<Option<TopicInUse>, IpcError> {
+        let service = self.service::<T>()?;
+        let mut nodes = Vec::new();
+        service.dynamic_config().list_publishers(|details| {
+            nodes.push(details.node_id);
+            CallbackProgression::Continue
+        });
+        if nodes.is_empty() {
+            return Ok(None);
+        }
+        Ok(Some(TopicInUse {
+            service: service_name(&self.robot, T::NAME),
+            publishers: nodes
+                .iter()
+                .map(|node| owner_of_node::<T>(&service, node))
+                .collect(),
+        }))
     }
 
     /// A publisher on topic `T`.
@@ -282,8 +493,8 @@ impl Ports {
 
     /// A subscriber on topic `T`.
     pub fn subscriber<T: Topic>(&self) -> Result<Subscriber<T>, IpcError> {
-        let port = self
-            .service::<T>()?
+        let service = self.service::<T>()?;
+        let port = service
             .subscriber_builder()
             .create()
             .map_err(|reason| IpcError::Subscriber {
@@ -292,6 +503,7 @@ impl Ports {
             })?;
         Ok(Subscriber {
             port,
+            service,
             topic: PhantomData,
         })
     }
@@ -327,11 +539,17 @@ impl<T: Topic> Publisher<T> {
             .map_err(|_| IpcError::Send(T::NAME))?;
         Ok(())
     }
+
+    /// This publisher's id, as its samples' headers carry it.
+    pub fn id(&self) -> PublisherId {
+        self.port.id()
+    }
 }
 
 /// A subscriber.
 pub struct Subscriber<T: Topic> {
     port: IoxSubscriber<ipc::Service, T::Payload, ()>,
+    service: Service<T>,
     topic: PhantomData<T>,
 }
 
@@ -356,6 +574,45 @@ impl<T: Topic> Subscriber<T> {
         }
         Ok(received)
     }
+
+    /// Calls `visit` on every waiting sample from the publisher `gate` is paired with, and
+    /// counts the others in `gate`; returns how many samples were waiting. Allocates only when
+    /// a publisher not seen before shows up (to look up its node).
+    pub fn drain_paired(
+        &self,
+        gate: &mut PairedPublisher,
+        mut visit: impl FnMut(&T::Payload),
+    ) -> Result<usize, IpcError> {
+        let mut received = 0;
+        while let Some(sample) = self.port.receive().map_err(|_| IpcError::Receive(T::NAME))? {
+            let origin = sample.header().publisher_id();
+            let accepted = gate.judge(origin, |id| self.publisher_owner(id), |id| self.is_connected(id));
+            if accepted {
+                visit(&sample);
+            }
+            received += 1;
+        }
+        Ok(received)
+    }
+
+    /// The live node behind publisher `id` of this topic, if it is still connected.
+    fn publisher_owner(&self, id: PublisherId) -> Option<PortOwner> {
+        let mut node = None;
+        self.service.dynamic_config().list_publishers(|details| {
+            if details.publisher_id == id {
+                node = Some(details.node_id);
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        });
+        owner_of_node::<T>(&self.service, &node?)
+    }
+
+    /// Whether publisher `id` is still connected to this topic and its node alive (a killed
+    /// node's ports stay listed until the next node to start cleans them up).
+    fn is_connected(&self, id: PublisherId) -> bool {
+        self.publisher_owner(id).is_some()
+    }
 }
 
 #[cfg(test)]
@@ -370,10 +627,14 @@ mod tests {
         )
     }
 
+    fn root() -> IpcRoot {
+        IpcRoot::resolve(None).unwrap()
+    }
+
     #[test]
     fn a_published_pose_arrives_numbered_and_the_newest_wins() {
         let robot = unique_robot("ipc");
-        let ports = Ports::new(&robot, "ipc-test").unwrap();
+        let ports = Ports::new(&root(), &robot, "ipc-test").unwrap();
         let mut publisher = ports.publisher::<Pose>().unwrap();
         let subscriber = ports.subscriber::<Pose>().unwrap();
         for x in [1.0, 2.0, 3.0] {
@@ -394,13 +655,13 @@ mod tests {
     #[test]
     fn a_second_node_in_another_thread_sees_the_same_topic() {
         let robot = unique_robot("threads");
-        let ports = Ports::new(&robot, "main").unwrap();
+        let ports = Ports::new(&root(), &robot, "main").unwrap();
         let subscriber = ports.subscriber::<CmdVelTopic>().unwrap();
         let robot_clone = robot.clone();
         let (sent, wait_for_sent) = std::sync::mpsc::channel();
         let (read, wait_for_read) = std::sync::mpsc::channel::<()>();
         let peer = std::thread::spawn(move || {
-            let ports = Ports::new(&robot_clone, "other").unwrap();
+            let ports = Ports::new(&root(), &robot_clone, "other").unwrap();
             let mut publisher = ports.publisher::<CmdVelTopic>().unwrap();
             publisher
                 .publish(CmdVel {
@@ -417,5 +678,99 @@ mod tests {
         read.send(()).unwrap();
         peer.join().unwrap();
         assert_eq!(slot.vx, 0.25);
+    }
+
+    #[test]
+    fn a_paired_subscriber_takes_only_the_runtime_s_samples() {
+        let root = root();
+        let robot = unique_robot("paired");
+        let driver = Ports::new(&root, &robot, "driver").unwrap();
+        let commands = driver.subscriber::<CmdVelTopic>().unwrap();
+        let tool = Ports::new(&root, &robot, "tool").unwrap();
+        let mut foreign = tool.publisher::<CmdVelTopic>().unwrap();
+        let runtime = Ports::for_role(&root, &robot, Role::Runtime).unwrap();
+        let mut own = runtime.publisher::<CmdVelTopic>().unwrap();
+        let command = |vx| CmdVel {
+            vx,
+            ..CmdVel::default()
+        };
+        foreign.publish(command(9.0)).unwrap();
+        own.publish(command(0.1)).unwrap();
+        foreign.publish(command(9.0)).unwrap();
+        own.publish(command(0.2)).unwrap();
+        let mut gate = PairedPublisher::new(Role::Runtime.node_name(&robot));
+        let mut obeyed = Vec::new();
+        assert_eq!(
+            commands.drain_paired(&mut gate, |c| obeyed.push(c.vx)).unwrap(),
+            4
+        );
+        assert_eq!(obeyed, [0.1, 0.2]);
+        assert_eq!(gate.refused(), 2);
+        let news: Vec<_> = gate.take_news().map(|news| news.to_string()).collect();
+        assert_eq!(news.len(), 2, "{news:?}");
+        assert!(news[0].contains("node tool"), "{news:?}");
+        assert!(news[1].contains(&Role::Runtime.node_name(&robot)), "{news:?}");
+        assert!(
+            news[1].contains(&format!("pid {}", std::process::id())),
+            "{news:?}"
+        );
+    }
+
+    #[test]
+    fn live_publishers_of_a_topic_are_named() {
+        let root = root();
+        let robot = unique_robot("inuse");
+        let observer = Ports::new(&root, &robot, "observer").unwrap();
+        assert_eq!(observer.topic_in_use::<Scan>().unwrap(), None);
+        let sensor = Ports::for_role(&root, &robot, Role::SimWorld).unwrap();
+        let publisher = sensor.publisher::<Scan>().unwrap();
+        let in_use = observer.topic_in_use::<Scan>().unwrap().unwrap();
+        assert_eq!(in_use.service, service_name(&robot, Scan::NAME));
+        let owner = in_use.publishers[0].as_ref().unwrap();
+        assert_eq!(owner.node, Role::SimWorld.node_name(&robot));
+        assert_eq!(owner.pid, std::process::id());
+        drop(publisher);
+        assert_eq!(observer.topic_in_use::<Scan>().unwrap(), None);
+    }
+
+    #[test]
+    fn a_node_leaves_no_shared_memory_that_others_may_touch() {
+        use std::os::unix::fs::MetadataExt as _;
+        let dir = std::env::temp_dir().join(format!("astron-shm-mode-{}", unique_robot("m")));
+        let root = IpcRoot::open(&dir).unwrap();
+        let ports = Ports::new(&root, "shm-mode", "probe").unwrap();
+        let _publisher = ports.publisher::<Pose>().unwrap();
+        let ours: Vec<_> = std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .filter(|entry| {
+                entry
+                    .file_name()
+                    .to_string_lossy()
+                    .starts_with(root.shared_memory_prefix())
+            })
+            .map(|entry| (entry.file_name(), entry.metadata().unwrap().mode() & 0o777))
+            .collect();
+        assert!(ours.len() >= 2, "{ours:?}");
+        assert!(ours.iter().all(|(_, mode)| mode & 0o077 == 0), "{ours:?}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_role_is_held_as_long_as_its_ports() {
+        let root = root();
+        let robot = unique_robot("role");
+        let first = Ports::for_role(&root, &robot, Role::BaseDriver).unwrap();
+        let error = Ports::for_role(&root, &robot, Role::BaseDriver).unwrap_err();
+        let message = error.to_string();
+        assert!(
+            message.contains(&format!(
+                "robot {robot:?} already has a live base-driver: pid {}",
+                std::process::id()
+            )) && message.contains(&format!("node astron/{robot}/base-driver")),
+            "{message}"
+        );
+        drop(first);
+        Ports::for_role(&root, &robot, Role::BaseDriver).unwrap();
     }
 }
