@@ -30,7 +30,7 @@ use perception_bridge::recording::{Payload, ReadMode, RecordingReader, Topic};
 use perception_bridge::wire::{Header, ScanFrame};
 use planner::geometry::Point;
 use planner::world::World;
-use runtime::transport::{Ports, Scan};
+use runtime::transport::{IpcRoot, Ports, Scan};
 
 /// Tasks in the sequence (the issue asks for at least 20).
 const TASKS: usize = 20;
@@ -159,7 +159,11 @@ fn write_scenario(task: usize, rng: &mut Rng, folder: &Path) -> PathBuf {
 
 /// Publishes scan frames with NaN ranges for 2 s as a second scan publisher.
 fn flood_scan(robot: &str) {
-    let Ok(ports) = Ports::new(robot, "chaos-flood") else {
+    // The demo's iceoryx2 root is the default one, as here.
+    let Ok(root) = IpcRoot::resolve(None) else {
+        return;
+    };
+    let Ok(ports) = Ports::new(&root, robot, "chaos-flood") else {
         return;
     };
     let Ok(mut scans) = ports.publisher::<Scan>() else {

@@ -200,7 +200,12 @@ fn a_restarted_recorder_continues_in_a_new_file_and_never_truncates() {
     let dir = temp_dir("restart");
     let robot = unique("restart");
     let out = dir.join("run.mcap");
-    let ports = Ports::new(&robot, "test-publisher").unwrap();
+    let ports = Ports::new(
+        &runtime::transport::IpcRoot::resolve(None).unwrap(),
+        &robot,
+        "test-publisher",
+    )
+    .unwrap();
 
     let (first, _lines, _) = start_recorder(&out, &robot, &[]);
     let mut publisher = ports.publisher::<Pose>().unwrap();
@@ -253,7 +258,12 @@ fn a_gap_in_a_publishers_numbers_is_counted_as_lost() {
     let dir = temp_dir("gap");
     let robot = unique("gap");
     let out = dir.join("gap.mcap");
-    let ports = Ports::new(&robot, "test-publisher").unwrap();
+    let ports = Ports::new(
+        &runtime::transport::IpcRoot::resolve(None).unwrap(),
+        &robot,
+        "test-publisher",
+    )
+    .unwrap();
     let (recorder, lines, _) = start_recorder(&out, &robot, &[]);
     let mut publisher = ports.publisher::<Pose>().unwrap();
     for seq in [1, 2, 5] {
@@ -300,7 +310,12 @@ fn a_stall_shorter_than_documented_loses_nothing_and_a_longer_one_is_counted_exa
     let dir = temp_dir("stall");
     let robot = unique("stall");
     let out = dir.join("stall.mcap");
-    let ports = Ports::new(&robot, "test-publisher").unwrap();
+    let ports = Ports::new(
+        &runtime::transport::IpcRoot::resolve(None).unwrap(),
+        &robot,
+        "test-publisher",
+    )
+    .unwrap();
     let (recorder, lines, _) = start_recorder(&out, &robot, &[]);
     let mut publisher = ports.publisher::<Scan>().unwrap();
     let frame = scan();
@@ -428,7 +443,12 @@ fn a_killed_recorder_leaves_a_file_pythons_mcap_reads_and_recover_makes_it_index
     let dir = temp_dir("interop");
     let robot = unique("interop");
     let out = dir.join("run.mcap");
-    let ports = Ports::new(&robot, "test-publisher").unwrap();
+    let ports = Ports::new(
+        &runtime::transport::IpcRoot::resolve(None).unwrap(),
+        &robot,
+        "test-publisher",
+    )
+    .unwrap();
     let (recorder, _lines, _) = start_recorder(&out, &robot, &[]);
     let mut poses = ports.publisher::<Pose>().unwrap();
     let mut scans = ports.publisher::<Scan>().unwrap();

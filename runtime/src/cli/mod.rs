@@ -8,6 +8,7 @@ use anyhow::Context as _;
 use planner::knowledge::{load_knowledge, Knowledge};
 use planner::world::{KnowledgeChoice, World};
 use runtime::config::Range;
+use runtime::transport::IpcRoot;
 
 /// `astron approach`: the multimodal potential field of an approach task.
 pub mod approach;
@@ -41,6 +42,23 @@ pub fn within(range: Range) -> impl Fn(&str) -> Result<f64, String> + Clone + Se
         } else {
             Err(range.explain(value))
         }
+    }
+}
+
+/// Where the stack's iceoryx2 state lives: an option of every subcommand that opens iceoryx2.
+#[derive(Debug, Clone, clap::Args)]
+pub struct IpcArgs {
+    /// The stack's iceoryx2 root folder; every process of one stack must name the same
+    /// (default: systemd's $RUNTIME_DIRECTORY, else /tmp/astron-<uid>). Created with mode 0700
+    /// when missing; refused when it belongs to another user or others can write it.
+    #[arg(long, value_name = "DIR")]
+    pub ipc_root: Option<PathBuf>,
+}
+
+impl IpcArgs {
+    /// The root, checked.
+    pub fn open(&self) -> anyhow::Result<IpcRoot> {
+        Ok(IpcRoot::resolve(self.ipc_root.as_deref())?)
     }
 }
 

@@ -21,6 +21,9 @@ pub struct RecordArgs {
     /// Truncate OUT if it exists instead of continuing in a new file.
     #[arg(long)]
     pub overwrite: bool,
+    /// The iceoryx2 root.
+    #[command(flatten)]
+    pub ipc: super::IpcArgs,
 }
 
 /// Command-line options of `astron recover`.
@@ -58,6 +61,14 @@ pub struct ReplayArgs {
     /// recording machine's monotonic clock and would read as fresh, or as from the future.
     #[arg(long)]
     pub keep_stamps: bool,
+    /// Publish even into topics that live processes already publish (by default the replay
+    /// refuses, naming them: replayed frames would mix with a running stack's). The base
+    /// driver still ignores replayed commands; it obeys only its runtime.
+    #[arg(long)]
+    pub force: bool,
+    /// The iceoryx2 root.
+    #[command(flatten)]
+    pub ipc: super::IpcArgs,
 }
 
 /// Command-line options of `astron export`.
@@ -74,12 +85,15 @@ pub struct ExportArgs {
 
 /// Records every topic until SIGINT / SIGTERM or `--duration`.
 pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
-    recorder::record(&RecordOptions {
-        output: args.output.clone(),
-        robot: args.robot.clone(),
-        duration: args.duration,
-        overwrite: args.overwrite,
-    })?;
+    recorder::record(
+        &RecordOptions {
+            output: args.output.clone(),
+            robot: args.robot.clone(),
+            duration: args.duration,
+            overwrite: args.overwrite,
+        },
+        &args.ipc.open()?,
+    )?;
     Ok(())
 }
 
@@ -103,14 +117,18 @@ pub fn recover(args: &RecoverArgs) -> anyhow::Result<()> {
 
 /// Replays a recording into the topics.
 pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
-    recorder::replay(&TopicReplayOptions {
-        input: args.input.clone(),
-        robot: args.robot.clone(),
-        speed: (!args.max).then_some(args.speed),
-        salvage: args.salvage,
-        all_topics: args.all_topics,
-        keep_stamps: args.keep_stamps,
-    })?;
+    recorder::replay(
+        &TopicReplayOptions {
+            input: args.input.clone(),
+            robot: args.robot.clone(),
+            speed: (!args.max).then_some(args.speed),
+            salvage: args.salvage,
+            all_topics: args.all_topics,
+            keep_stamps: args.keep_stamps,
+            force: args.force,
+        },
+        &args.ipc.open()?,
+    )?;
     Ok(())
 }
 
