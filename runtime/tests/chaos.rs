@@ -13,8 +13,9 @@
 //! - **the base stops when commands stop**: wherever the recorded `cmd_vel` pauses for longer
 //!   than the base driver's watchdog, every odometry stamped later than the last command plus
 //!   0.5 s + one 20 ms base period reports zero velocity;
-//! - **the recording's losses are counted**: per file and topic, the sequence gaps between
-//!   recorded messages (reported in the figures).
+//! - **nothing is lost silently**: every file its recorder finished reports its losses (the
+//!   `astron.recorder` metadata), and reports some wherever the recorded sequence numbers have
+//!   a gap; a file a killed recorder left is still read (its complete chunks).
 //!
 //! The figures (tasks, faults by kind, outcomes) are printed at the end; BENCHMARKS.md has a
 //! run of them. Run alone: `cargo test -p runtime --test chaos -- --nocapture`.
@@ -191,7 +192,7 @@ fn flood_scan(robot: &str) {
 
 /// The recorded messages of every file the recorder wrote into `folder` (a killed recorder
 /// leaves a file without a footer; its complete chunks are read).
-fn recordings(folder: &Path) -> Vec<(PathBuf, Vec<perception_bridge::recording::RecordedMessage>)> {
+fn recordings(folder: &Path) -> Vec<Recorded> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(folder)
         .unwrap()
         .filter_map(Result::ok)
@@ -207,9 +208,23 @@ fn recordings(folder: &Path) -> Vec<(PathBuf, Vec<perception_bridge::recording::
         .map(|path| {
             let mut reader = RecordingReader::open(&path, ReadMode::Salvage).unwrap();
             let messages = reader.by_ref().collect::<Result<Vec<_>, _>>().unwrap();
-            (path, messages)
+            let lost = reader
+                .metadata()
+                .iter()
+                .find(|record| record.name == "astron.recorder")
+                .and_then(|record| record.entries.get("lost"))
+                .map(|lost| lost.parse::<u64>().unwrap());
+            Recorded { path, messages, lost }
         })
         .collect()
+}
+
+/// One file the recorder wrote.
+struct Recorded {
+    path: PathBuf,
+    messages: Vec<perception_bridge::recording::RecordedMessage>,
+    /// What the recorder reported lost (its final metadata; none when it was killed).
+    lost: Option<u64>,
 }
 
 /// The footprint's clearance at each recorded pose against what no action moves.
@@ -240,24 +255,34 @@ fn command_pauses(messages: &[perception_bridge::recording::RecordedMessage]) ->
         .collect()
 }
 
-/// Per topic: messages recorded, and the sequence numbers missing between them.
-fn sequence_account(
-    messages: &[perception_bridge::recording::RecordedMessage],
-) -> BTreeMap<Topic, (u64, u64)> {
-    let mut last: BTreeMap<Topic, u32> = BTreeMap::new();
-    let mut account: BTreeMap<Topic, (u64, u64)> = BTreeMap::new();
+/// Messages recorded, and the sequence numbers missing between them. A topic may have several
+/// publishers at once (the flood beside the simulated laser) and a restarted publisher counts
+/// from 1 again: each message continues the stream whose last number is the largest below its
+/// own within [`STREAM_JUMP`], or starts a stream.
+fn sequence_account(messages: &[perception_bridge::recording::RecordedMessage]) -> (u64, u64) {
+    let mut streams: BTreeMap<Topic, Vec<u32>> = BTreeMap::new();
+    let mut missing = 0;
     for message in messages {
-        let entry = account.entry(message.topic).or_default();
-        entry.0 += 1;
-        if let Some(previous) = last.insert(message.topic, message.sequence) {
-            // A restarted publisher starts again at 1: a new span, not a gap.
-            if message.sequence > previous {
-                entry.1 += u64::from(message.sequence - previous - 1);
+        let last = streams.entry(message.topic).or_default();
+        let sequence = message.sequence;
+        let continued = last
+            .iter_mut()
+            .filter(|previous| **previous < sequence && sequence - **previous <= STREAM_JUMP)
+            .max_by_key(|previous| **previous);
+        match continued {
+            Some(previous) => {
+                missing += u64::from(sequence - *previous - 1);
+                *previous = sequence;
             }
+            None => last.push(sequence),
         }
     }
-    account
+    (messages.len() as u64, missing)
 }
+
+/// Largest forward jump of one publisher's sequence that is a gap, not another publisher: a
+/// second of the fastest topic at ten times its rate.
+const STREAM_JUMP: u32 = 400;
 
 #[derive(Debug, Default)]
 struct Figures {
@@ -268,6 +293,8 @@ struct Figures {
     odometry_checked: usize,
     recorded: u64,
     missing: u64,
+    reported_lost: u64,
+    unfinished_files: usize,
     min_clearance: f64,
 }
 
@@ -378,7 +405,7 @@ fn the_stack_survives_a_seeded_fault_schedule_over_twenty_tasks() {
 
         // No collision, the base stops when commands stop, the recording accounts for itself.
         let world = planner::scenario::load_scenario(&scenario).unwrap();
-        for (path, messages) in recordings(&folder.join("out")) {
+        for Recorded { path, messages, lost } in recordings(&folder.join("out")) {
             let poses: Vec<[f64; 2]> = messages
                 .iter()
                 .filter_map(|m| match &m.payload {
@@ -415,9 +442,20 @@ fn the_stack_survives_a_seeded_fault_schedule_over_twenty_tasks() {
                 }
             }
 
-            for (recorded, missing) in sequence_account(&messages).into_values() {
-                figures.recorded += recorded;
-                figures.missing += missing;
+            // Nothing lost silently: a file its recorder finished reports its losses, and
+            // reports some whenever the file shows a gap.
+            let (recorded, missing) = sequence_account(&messages);
+            figures.recorded += recorded;
+            figures.missing += missing;
+            if let Some(lost) = lost {
+                figures.reported_lost += lost;
+                assert!(
+                    missing == 0 || lost > 0,
+                    "task {task}: {}: {missing} frame(s) missing by sequence, none reported lost",
+                    path.display()
+                );
+            } else {
+                figures.unfinished_files += 1;
             }
         }
         let _ = std::fs::remove_dir_all(&folder);
@@ -433,8 +471,14 @@ fn the_stack_survives_a_seeded_fault_schedule_over_twenty_tasks() {
         eprintln!("chaos:   failed ({reason}): {count}");
     }
     eprintln!(
-        "chaos:   command pauses checked {}, odometry frames in them {}; messages recorded {}, missing by sequence {}; least clearance {:.3} m",
-        figures.pauses_checked, figures.odometry_checked, figures.recorded, figures.missing, figures.min_clearance
+        "chaos:   command pauses checked {}, odometry frames in them {}; messages recorded {}, missing by sequence {}, reported lost by the recorder {} (files a killed recorder left: {}); least clearance {:.3} m",
+        figures.pauses_checked,
+        figures.odometry_checked,
+        figures.recorded,
+        figures.missing,
+        figures.reported_lost,
+        figures.unfinished_files,
+        figures.min_clearance
     );
     let faults: usize = figures.faults.values().sum();
     assert!(faults >= TASKS, "{faults} faults over {TASKS} tasks");
