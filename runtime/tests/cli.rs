@@ -509,7 +509,7 @@ mod invalid_input {
         reason: &'static str,
     }
 
-    const CASES: [InvalidCase; 8] = [
+    const CASES: [InvalidCase; 9] = [
         InvalidCase {
             file: "unknown-field",
             // The closing quote of the unknown key.
@@ -568,6 +568,13 @@ mod invalid_input {
             column: 125,
             field: Some("robot.holding"),
             reason: "no object has id `bottle9`",
+        },
+        InvalidCase {
+            file: "unknown-goal-name",
+            line: 9,
+            column: 45,
+            field: Some("task.goal_scene[0][2]"),
+            reason: "`sofa` names no object id, label, robot or subsystem",
         },
     ];
 

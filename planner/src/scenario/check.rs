@@ -1,11 +1,12 @@
 //! Validation of a parsed scenario file into a [`World`]: finite numbers, positive sizes, unique
-//! ids, references that resolve, a robot and a goal inside the map, a goal outside every
-//! obstacle, and a robot footprint that starts clear of every obstacle. Every error is placed
-//! in the file's text ([`crate::json_span`]).
+//! ids, references that resolve, goal-scene facts whose relation and names are known, a robot and
+//! a goal inside the map, a goal outside every obstacle, and a robot footprint that starts clear
+//! of every obstacle. Every error is placed in the file's text ([`crate::json_span`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
+use crate::action_graph::{resolve_goal_facts, ActionGraphBuildError};
 use crate::geometry::{Aabb, ObstacleKey, Point, Pose, Shape};
 use crate::json_span::{locate_nearest, FieldPath};
 use crate::world::{
@@ -73,6 +74,7 @@ impl Checker<'_> {
             task,
             knowledge,
         };
+        self.goal_scene_resolves(&world, &file.task, &root.key("task").key("goal_scene"))?;
         self.goal_clear(&world, &root.key("task").key("goal"))?;
         self.footprint_clear(&world, &root.key("robot").key("pose"))?;
         Ok(world)
@@ -478,6 +480,37 @@ impl Checker<'_> {
                 KnowledgeChoice::File(folder.join(path))
             }
         })
+    }
+
+    /// Every goal-scene fact names a known relation and, on both ends, an object id, a label of
+    /// some object, `robot` or one of the robot's subsystems. The action graph resolves the
+    /// facts the same way ([`resolve_goal_facts`]); checking here places the error on the word.
+    fn goal_scene_resolves(
+        &self,
+        world: &World,
+        file: &TaskFile,
+        field: &FieldPath,
+    ) -> Result<(), ScenarioError> {
+        let facts = file.goal_scene.as_deref().unwrap_or_default();
+        match resolve_goal_facts(world) {
+            Ok(_) => Ok(()),
+            Err(ActionGraphBuildError::UnknownGoalRelation { index, relation }) => {
+                let kind = ScenarioErrorKind::UnknownGoalRelation { relation };
+                Err(self.error(&field.index(index).index(1), kind))
+            }
+            Err(ActionGraphBuildError::UnknownGoalName { index, name }) => {
+                // The subject is resolved before the object, so the first part that carries the
+                // name is the one rejected.
+                let part = facts
+                    .get(index)
+                    .and_then(|fact| fact.0.iter().position(|word| *word == name))
+                    .unwrap_or(0);
+                let kind = ScenarioErrorKind::UnknownGoalName { name };
+                Err(self.error(&field.index(index).index(part), kind))
+            }
+            // Resolving names returns no other error.
+            Err(_) => Ok(()),
+        }
     }
 
     /// The goal must not lie inside a wall or an object's shape (an object the robot holds

@@ -4,6 +4,7 @@ use std::fmt;
 use std::path::PathBuf;
 
 use crate::json_span::write_positioned;
+use crate::scene::Relation;
 use crate::world::{ObjectIndex, Subsystem};
 
 /// Why a scenario file was rejected; the variant says what a caller can do about it.
@@ -108,6 +109,19 @@ pub enum ScenarioErrorKind {
         /// Largest allowed value.
         max: f64,
     },
+    /// A goal-scene fact names a relation that does not exist.
+    #[error("unknown relation `{relation}` (known: {})", relation_names())]
+    UnknownGoalRelation {
+        /// The relation named.
+        relation: String,
+    },
+    /// A goal-scene fact names something that is neither an object id, a label, the robot nor one
+    /// of the robot's subsystems.
+    #[error("`{name}` names no object id, label, robot or subsystem of the scenario")]
+    UnknownGoalName {
+        /// The name given.
+        name: String,
+    },
     /// The task names neither a goal, a goal scene nor people to approach.
     #[error("the task needs at least one of `goal`, `goal_scene` or `approach`")]
     EmptyTask,
@@ -116,6 +130,11 @@ pub enum ScenarioErrorKind {
 /// The subsystem names a scenario may use, for messages.
 fn subsystem_names() -> String {
     Subsystem::ALL.map(Subsystem::name).join(", ")
+}
+
+/// The relation names a goal scene may use, for messages.
+fn relation_names() -> String {
+    Relation::ALL.map(Relation::name).join(", ")
 }
 
 /// A rejected scenario file: where, which field, and why.

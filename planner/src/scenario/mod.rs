@@ -2,9 +2,9 @@
 //!
 //! Parsing is strict: every object of the file rejects unknown fields, fixed-size arrays reject
 //! any other length, and a shape names exactly one of `rect` or `circle`. Validation then checks
-//! what the types cannot: finite numbers, positive sizes, unique ids, references that resolve, a
-//! robot and a goal inside the map, a goal outside every obstacle, and a robot footprint that
-//! starts clear of every obstacle.
+//! what the types cannot: finite numbers, positive sizes, unique ids, references that resolve,
+//! goal-scene facts whose relation and names are known, a robot and a goal inside the map, a goal
+//! outside every obstacle, and a robot footprint that starts clear of every obstacle.
 //!
 //! Every error names the file, the 1-based line and column of the offending value and its field
 //! path (`objects[2].pose`), so a person can fix the file without reading this code. Syntax and

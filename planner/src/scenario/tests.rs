@@ -506,3 +506,65 @@ fn unreadable_file_reports_no_position_fails() {
         .to_string()
         .starts_with("fixtures/scenarios/does-not-exist.json: cannot read the file: "));
 }
+
+#[test]
+fn unknown_goal_scene_name_names_word_fails() {
+    // `sofa` is neither an id nor a label of the café; the object end of the first fact.
+    let error = parse_error(&cafe_with(
+        r#""goal": [2.0, 6.0]"#,
+        r#""goal_scene": [["bottle1", "on", "table1"], ["chair1", "in", "sofa"]]"#,
+    ));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::UnknownGoalName {
+            name: "sofa".to_owned()
+        }
+    );
+    assert_at(&error, 13, 74, "task.goal_scene[1][2]");
+    assert_eq!(
+        error.to_string(),
+        "fixtures/scenarios/cafe.json:13:74: task.goal_scene[1][2]: \
+         `sofa` names no object id, label, robot or subsystem of the scenario"
+    );
+
+    // A subsystem the robot lacks is unknown too; the subject end.
+    let error = parse_error(&cafe_with(
+        r#""goal": [2.0, 6.0]"#,
+        r#""goal_scene": [["camera", "held", "bottle"]]"#,
+    ));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::UnknownGoalName {
+            name: "camera".to_owned()
+        }
+    );
+    assert_at(&error, 13, 29, "task.goal_scene[0][0]");
+}
+
+#[test]
+fn unknown_goal_scene_relation_names_word_fails() {
+    let error = parse_error(&cafe_with(
+        r#""goal": [2.0, 6.0]"#,
+        r#""goal_scene": [["chair1", "under", "table"]]"#,
+    ));
+    assert_eq!(
+        error.kind,
+        ScenarioErrorKind::UnknownGoalRelation {
+            relation: "under".to_owned()
+        }
+    );
+    assert_at(&error, 13, 39, "task.goal_scene[0][1]");
+    assert!(error
+        .to_string()
+        .ends_with("unknown relation `under` (known: beside, around, in, on, held, free, holds)"));
+}
+
+#[test]
+fn goal_scene_by_id_label_robot_and_subsystem_works() {
+    let world = parse(&cafe_with(
+        r#""goal": [2.0, 6.0]"#,
+        r#""goal_scene": [["bottle1", "on", "table"], ["manipulator", "free", "manipulator"], ["robot", "beside", "chair1"]]"#,
+    ))
+    .unwrap();
+    assert_eq!(world.task.goal_scene.len(), 3);
+}
