@@ -59,6 +59,14 @@ pub enum Shape {
 }
 
 impl Shape {
+    /// Length of the outline, metres: what [`Shape::sample_outline`] samples.
+    pub fn perimeter(&self) -> f64 {
+        match *self {
+            Shape::Circle { radius } => std::f64::consts::TAU * radius,
+            Shape::Rect { length, width } => 2.0 * (length + width),
+        }
+    }
+
     /// Radius of the smallest disc centred on the pose that contains the shape.
     pub fn circumradius(&self) -> f64 {
         match *self {

@@ -20,7 +20,8 @@
 //!   query), [`world`] (the world model and world states), [`scene`] (scene graphs),
 //!   [`knowledge`] (actions and their effects);
 //! - files: [`scenario`] (scenario files into a [`world::World`]; knowledge files are
-//!   [`knowledge::load_knowledge`]);
+//!   [`knowledge::load_knowledge`]), both read by [`input_file::read_limited`] and bounded by
+//!   [`limits`];
 //! - graphs and searches: [`movement`], [`action_graph`] (build, search, action positions, goal
 //!   scene, Graphviz), [`plan`] (plans, the best-strategy rule, string pulling), [`mpf`] (the
 //!   multimodal potential field and its grid A*);
@@ -52,7 +53,10 @@
 //! ```
 //!
 //! Invariants:
-//! - pure: no threads, clocks, or files except the explicit `load_*` functions;
+//! - pure: no threads, clocks, or files except the explicit `load_*` functions (and the
+//!   [`input_file::read_limited`] they share);
+//! - bounded: every loaded file's size, extent and counts have a named limit ([`limits`]), so
+//!   no input of a few bytes makes the planner allocate without bound;
 //! - deterministic: the same input gives the same output bit for bit; no hash-map iteration
 //!   order reaches a result, ties are broken by index (documented where they occur), and the
 //!   movement graph does not depend on the order of objects in the scenario;
@@ -71,10 +75,14 @@ pub mod action_graph;
 pub mod executability;
 /// Math aliases, shapes, outline sampling, the collision world and every parry2d-f64 query.
 pub mod geometry;
+/// Reading an input file with a size limit, refusing FIFOs, devices and directories unopened.
+pub mod input_file;
 /// Where a value sits in JSON text: field paths, lines and columns for file-format errors.
 mod json_span;
 /// Prior knowledge of actions (Tables 2.1, 2.2, 2.5) and action instances.
 pub mod knowledge;
+/// The size limits of every file the planner loads: bytes, map extent, counts, sizes.
+pub mod limits;
 /// `--method`: the action graph and the comparison methods (Table 2.8).
 pub mod methods;
 /// The movement graph from a generalized Voronoi diagram (§2.3.2).

@@ -4,8 +4,9 @@
 //! Module map:
 //! - `plan_json`: the `plan --json` contract on every bundled fixture, and the comparison methods.
 //! - `plan_text_and_svg`: the human-readable report, the `--svg` drawing and the `--dot` graph.
-//! - `invalid_input`: every fixture under `fixtures/scenarios/invalid/` and a missing file: exit 1,
-//!   nothing on stdout, the message names the file, the position and the field.
+//! - `invalid_input`: every fixture under `fixtures/scenarios/invalid/`, a missing file, a FIFO, a
+//!   device and a directory: exit 1, nothing on stdout, the message names the file, the position
+//!   and the field.
 //! - `unreachable`: `fixtures/scenarios/astron-unreachable.json`: exit 2 and `best: null`.
 //! - `knowledge`: `--knowledge` with the documented file, a bad file, `wdag`, and a scenario that
 //!   names its knowledge file relative to itself.
@@ -653,6 +654,62 @@ mod invalid_input {
             "{}",
             run.stderr
         );
+    }
+
+    /// `astron ARGS`, killed (and the test failed) when it has not ended after a generous
+    /// `limit`: for inputs that would block a careless reader forever.
+    fn astron_ending_within(args: &[&str], limit: std::time::Duration) -> Run {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_astron"))
+            .args(args)
+            .current_dir(workspace_root())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("the astron binary runs");
+        let started = std::time::Instant::now();
+        while child.try_wait().unwrap().is_none() {
+            if started.elapsed() > limit {
+                child.kill().unwrap();
+                child.wait().unwrap();
+                panic!("astron {args:?} did not end within {limit:?}");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let output = child.wait_with_output().unwrap();
+        Run {
+            code: output.status.code(),
+            stdout: String::from_utf8(output.stdout).unwrap(),
+            stderr: String::from_utf8(output.stderr).unwrap(),
+        }
+    }
+
+    #[test]
+    fn fifo_device_and_directory_scenarios_are_refused_fails() {
+        let folder = TempFolder::new("fifo");
+        let fifo = folder.0.join("scenario.json");
+        assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+        let fifo = fifo.to_str().unwrap().to_owned();
+        let knowledge_fifo = format!("{}/knowledge.json", folder.0.display());
+        assert!(Command::new("mkfifo")
+            .arg(&knowledge_fifo)
+            .status()
+            .unwrap()
+            .success());
+        let cases = [
+            (vec!["plan", fifo.as_str()], format!("astron: {fifo}: cannot read the file: it is a FIFO (named pipe), not a regular file")),
+            (vec!["plan", "/dev/zero", "--json"], "astron: /dev/zero: cannot read the file: it is a character device, not a regular file".to_owned()),
+            (vec!["plan", "fixtures/scenarios"], "astron: fixtures/scenarios: cannot read the file: it is a directory, not a regular file".to_owned()),
+            (
+                vec!["plan", "fixtures/scenarios/astron-exp2.json", "--knowledge", knowledge_fifo.as_str()],
+                format!("astron: {knowledge_fifo}: cannot read the file: it is a FIFO (named pipe), not a regular file"),
+            ),
+        ];
+        for (args, expected) in cases {
+            let run = astron_ending_within(&args, std::time::Duration::from_secs(60));
+            assert_eq!(run.code, Some(1), "{args:?}: {run:?}");
+            assert!(run.stdout.is_empty(), "{args:?}: {}", run.stdout);
+            assert_eq!(run.stderr.trim_end(), expected, "{args:?}");
+        }
     }
 
     #[test]

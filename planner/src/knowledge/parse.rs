@@ -4,7 +4,12 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
+use crate::input_file::{read_limited, InputFileError};
 use crate::json_span::{locate_field, serde_field, serde_position, write_positioned};
+use crate::limits::{
+    MAX_ACTIONS, MAX_ACTION_COST, MAX_ACTION_DISTANCE, MAX_ACTION_POSITIONS, MAX_KNOWLEDGE_BYTES,
+    MAX_PATTERN_NODES,
+};
 use crate::mpf::expression::{Expression, ExpressionError};
 use crate::mpf::handover::DEFAULT_ACTION_POSITION_THRESHOLD;
 use crate::mpf::sensing::ImageCharacteristic;
@@ -43,9 +48,21 @@ impl std::error::Error for KnowledgeError {}
 /// What is wrong with a knowledge file.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum KnowledgeErrorKind {
-    /// The file could not be read.
-    #[error("cannot read the file: {0}")]
-    Io(String),
+    /// The file could not be read: missing, not a regular file, or larger than
+    /// [`MAX_KNOWLEDGE_BYTES`].
+    #[error(transparent)]
+    File(#[from] InputFileError),
+    /// A list has more entries than its limit ([`crate::limits`]); placed at the first entry
+    /// past it.
+    #[error("more than {max} {what} (planner::limits::{constant})")]
+    TooMany {
+        /// What is counted (`actions`, `pattern nodes`).
+        what: &'static str,
+        /// The limit.
+        max: usize,
+        /// The limit's name in [`crate::limits`].
+        constant: &'static str,
+    },
     /// The text is not JSON.
     #[error("malformed JSON: {0}")]
     Syntax(String),
@@ -78,14 +95,21 @@ pub enum KnowledgeErrorKind {
     Expression(#[from] ExpressionError),
 }
 
-/// Reads a knowledge file (format: `fixtures/knowledge/README.md`).
+/// Reads a knowledge file (format: `fixtures/knowledge/README.md`): a regular file of at most
+/// [`MAX_KNOWLEDGE_BYTES`] ([`read_limited`]: a FIFO or a device is refused unopened).
 pub fn load_knowledge(path: &Path) -> Result<Knowledge, KnowledgeError> {
-    let text = std::fs::read_to_string(path).map_err(|e| KnowledgeError {
+    let unread = |kind| KnowledgeError {
         file: path.to_owned(),
         line: 0,
         column: 0,
         field: String::new(),
-        kind: KnowledgeErrorKind::Io(e.to_string()),
+        kind,
+    };
+    let bytes = read_limited(path, MAX_KNOWLEDGE_BYTES).map_err(|e| unread(KnowledgeErrorKind::File(e)))?;
+    let text = String::from_utf8(bytes).map_err(|_| {
+        unread(KnowledgeErrorKind::Syntax(
+            "the file is not valid UTF-8".to_owned(),
+        ))
     })?;
     parse_knowledge(&text, path)
 }
@@ -103,6 +127,14 @@ pub fn parse_knowledge(text: &str, origin: &Path) -> Result<Knowledge, Knowledge
         .chain(file.labels)
         .collect();
     let parser = Parser { text, origin, labels };
+    if file.actions.len() > MAX_ACTIONS {
+        let kind = KnowledgeErrorKind::TooMany {
+            what: "actions",
+            max: MAX_ACTIONS,
+            constant: "MAX_ACTIONS",
+        };
+        return Err(parser.error(format!("actions[{MAX_ACTIONS}]"), kind));
+    }
     let mut actions = Vec::with_capacity(file.actions.len());
     let mut action_labels = BTreeSet::new();
     for (i, action) in file.actions.into_iter().enumerate() {
@@ -206,10 +238,10 @@ impl Parser<'_> {
             pattern,
             target,
             effects,
-            distance: self.non_negative(action.distance, at(i, "distance"))?,
+            distance: self.bounded(action.distance, MAX_ACTION_DISTANCE, at(i, "distance"))?,
             measured_from,
             positions,
-            cost: self.non_negative(action.cost, at(i, "cost"))?,
+            cost: self.bounded(action.cost, MAX_ACTION_COST, at(i, "cost"))?,
             action_model,
             blocks_except,
         })
@@ -232,6 +264,14 @@ impl Parser<'_> {
     /// The precondition pattern: its nodes, then edges, absent edges and distance constraints
     /// over the nodes' variables.
     fn pattern(&self, i: usize, file: &PatternFile) -> Result<Pattern, KnowledgeError> {
+        if file.nodes.len() > MAX_PATTERN_NODES {
+            let kind = KnowledgeErrorKind::TooMany {
+                what: "pattern nodes",
+                max: MAX_PATTERN_NODES,
+                constant: "MAX_PATTERN_NODES",
+            };
+            return Err(self.error(at(i, "pattern.nodes"), kind));
+        }
         let mut pattern_nodes = Vec::new();
         for (name, word) in &file.nodes {
             pattern_nodes.push((
@@ -456,6 +496,14 @@ impl Parser<'_> {
                     KnowledgeErrorKind::InvalidNumber("at least one action position".to_owned()),
                 ));
             }
+            Some(PositionsFile::Circle { circle }) if circle > MAX_ACTION_POSITIONS => {
+                return Err(self.error(
+                    at(i, "positions.circle"),
+                    KnowledgeErrorKind::InvalidNumber(format!(
+                        "{circle} action positions, more than {MAX_ACTION_POSITIONS} (planner::limits::MAX_ACTION_POSITIONS)"
+                    )),
+                ));
+            }
             Some(PositionsFile::Circle { circle }) => Positions::Circle(circle),
         })
     }
@@ -495,15 +543,21 @@ impl Parser<'_> {
         }))
     }
 
-    fn non_negative(&self, value: f64, field: String) -> Result<f64, KnowledgeError> {
-        if value.is_finite() && value >= 0.0 {
-            Ok(value)
-        } else {
-            Err(self.error(
+    /// A finite number in `[0, max]`.
+    fn bounded(&self, value: f64, max: f64, field: String) -> Result<f64, KnowledgeError> {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(self.error(
                 field,
                 KnowledgeErrorKind::InvalidNumber(format!("{value} is not a finite non-negative number")),
-            ))
+            ));
         }
+        if value > max {
+            return Err(self.error(
+                field,
+                KnowledgeErrorKind::InvalidNumber(format!("{value} is more than the limit of {max}")),
+            ));
+        }
+        Ok(value)
     }
 
     /// The built-in image characteristic, or the file's expression in `d` and `theta`.
@@ -691,5 +745,143 @@ mod tests {
         .unwrap_err();
         assert_eq!(error.field, "actions[0].pattern.distances[0].within");
         assert!(matches!(error.kind, KnowledgeErrorKind::InvalidNumber(_)));
+    }
+
+    #[test]
+    fn more_actions_than_the_limit_fails() {
+        let action = |i: usize| {
+            format!(
+                r#"{{ "label": "a{i}", "pattern": {{ "nodes": {{ "p": "person" }} }}, "target": "p", "effects": [ {{ "remove": "p" }} ] }}"#
+            )
+        };
+        let text = |count: usize| {
+            let actions: Vec<String> = (0..count).map(action).collect();
+            format!("{{ \"actions\": [\n{}\n] }}", actions.join(",\n"))
+        };
+        assert!(parse_knowledge(&text(MAX_ACTIONS), Path::new("k.json")).is_ok());
+        let error = parse_knowledge(&text(MAX_ACTIONS + 1), Path::new("k.json")).unwrap_err();
+        assert_eq!(
+            error.kind,
+            KnowledgeErrorKind::TooMany {
+                what: "actions",
+                max: MAX_ACTIONS,
+                constant: "MAX_ACTIONS"
+            }
+        );
+        assert_eq!(error.field, "actions[64]");
+        assert_eq!((error.line, error.column), (2 + MAX_ACTIONS, 1));
+    }
+
+    #[test]
+    fn pattern_with_too_many_nodes_fails() {
+        let nodes: Vec<String> = (0..=MAX_PATTERN_NODES)
+            .map(|i| format!(r#""c{i}": "chair""#))
+            .collect();
+        let error = one_action(&format!(
+            r#""pattern": {{ "nodes": {{ {} }} }}, "target": "c0", "effects": [ {{ "remove": "c0" }} ]"#,
+            nodes.join(", ")
+        ))
+        .unwrap_err();
+        assert!(
+            matches!(
+                error.kind,
+                KnowledgeErrorKind::TooMany {
+                    what: "pattern nodes",
+                    max: 8,
+                    ..
+                }
+            ),
+            "{error}"
+        );
+        assert_eq!(error.field, "actions[0].pattern.nodes");
+    }
+
+    #[test]
+    fn too_many_positions_or_too_large_numbers_fail() {
+        let remove =
+            r#""pattern": { "nodes": { "p": "person" } }, "target": "p", "effects": [ { "remove": "p" } ]"#;
+        let error = one_action(&format!(r#"{remove}, "positions": {{ "circle": 1000000000 }}"#)).unwrap_err();
+        assert_eq!(error.field, "actions[0].positions.circle");
+        assert!(
+            matches!(error.kind, KnowledgeErrorKind::InvalidNumber(ref m) if m.contains("MAX_ACTION_POSITIONS")),
+            "{error}"
+        );
+        let circle = format!(r#"{remove}, "positions": {{ "circle": {MAX_ACTION_POSITIONS} }}"#);
+        assert!(one_action(&circle).is_ok());
+
+        let text = |distance: &str, cost: &str| {
+            format!(
+                r#"{{ "actions": [ {{ "label": "a", {remove}, "distance": {distance}, "cost": {cost} }} ] }}"#
+            )
+        };
+        let error = parse_knowledge(&text("20.5", "0.3"), Path::new("k.json")).unwrap_err();
+        assert_eq!(error.field, "actions[0].distance");
+        assert_eq!(
+            error.kind,
+            KnowledgeErrorKind::InvalidNumber("20.5 is more than the limit of 20".to_owned())
+        );
+        let error = parse_knowledge(&text("0.5", "1e300"), Path::new("k.json")).unwrap_err();
+        assert_eq!(error.field, "actions[0].cost");
+        // A number past f64's range is refused by the JSON reader itself, with its position.
+        let error = parse_knowledge(&text("0.5", "1e999"), Path::new("k.json")).unwrap_err();
+        assert!(
+            matches!(
+                error.kind,
+                KnowledgeErrorKind::Syntax(_) | KnowledgeErrorKind::Schema(_)
+            ),
+            "{error}"
+        );
+        assert!(error.line > 0 && error.column > 0);
+    }
+
+    #[test]
+    fn knowledge_file_limits_and_fifo_fail() {
+        use crate::input_file::{FileKind, InputFileError};
+        use crate::limits::MAX_KNOWLEDGE_BYTES;
+
+        let folder = std::env::temp_dir().join(format!("planner-knowledge-limits-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&folder);
+        std::fs::create_dir_all(&folder).unwrap();
+        let large = folder.join("large.json");
+        let mut text = "{ \"actions\": [] }".to_owned();
+        text.push_str(&" ".repeat(MAX_KNOWLEDGE_BYTES as usize + 1 - text.len()));
+        std::fs::write(&large, &text).unwrap();
+        let error = load_knowledge(&large).unwrap_err();
+        assert_eq!(
+            error.kind,
+            KnowledgeErrorKind::File(InputFileError::TooLarge {
+                size: MAX_KNOWLEDGE_BYTES + 1,
+                max: MAX_KNOWLEDGE_BYTES
+            })
+        );
+        assert_eq!((error.line, error.column), (0, 0));
+        text.pop();
+        std::fs::write(&large, &text).unwrap();
+        assert!(load_knowledge(&large).is_ok());
+
+        #[cfg(unix)]
+        {
+            let fifo = folder.join("fifo.json");
+            assert!(std::process::Command::new("mkfifo")
+                .arg(&fifo)
+                .status()
+                .unwrap()
+                .success());
+            let (sender, receiver) = std::sync::mpsc::channel();
+            std::thread::spawn(move || sender.send(load_knowledge(&fifo).map(|_| ())).unwrap());
+            let result = receiver
+                .recv_timeout(std::time::Duration::from_secs(30))
+                .expect("load_knowledge blocked on a FIFO");
+            assert_eq!(
+                result.unwrap_err().kind,
+                KnowledgeErrorKind::File(InputFileError::NotRegularFile(FileKind::Fifo))
+            );
+            let error = load_knowledge(Path::new("/dev/zero")).unwrap_err();
+            assert_eq!(
+                error.kind,
+                KnowledgeErrorKind::File(InputFileError::NotRegularFile(FileKind::CharacterDevice))
+            );
+        }
+        let _ = std::fs::remove_dir_all(&folder);
     }
 }

@@ -9,6 +9,10 @@ use std::path::Path;
 use crate::action_graph::{resolve_goal_facts, ActionGraphBuildError};
 use crate::geometry::{Aabb, ObstacleKey, Point, Pose, Shape};
 use crate::json_span::{locate_nearest, FieldPath};
+use crate::limits::{
+    MAX_COORDINATE, MAX_GOAL_FACTS, MAX_MAP_AREA, MAX_MAP_SIDE, MAX_OBJECTS, MAX_OUTLINE_LENGTH, MAX_SIZE,
+    MAX_WALLS, MIN_SIZE,
+};
 use crate::world::{
     ApproachTask, GoalFact, KnowledgeChoice, Object, ObjectIndex, Robot, Subsystem, Task, Wall, World,
 };
@@ -49,6 +53,27 @@ impl Checker<'_> {
 
     pub(super) fn world(&self, file: &ScenarioFile) -> Result<World, ScenarioError> {
         let root = FieldPath::default();
+        // Counts first: every later check is at least linear in them.
+        self.at_most(
+            file.walls.len(),
+            MAX_WALLS,
+            ("walls", "MAX_WALLS"),
+            &root.key("walls"),
+        )?;
+        self.at_most(
+            file.objects.len(),
+            MAX_OBJECTS,
+            ("objects", "MAX_OBJECTS"),
+            &root.key("objects"),
+        )?;
+        let goal_facts = file.task.goal_scene.as_ref().map_or(0, Vec::len);
+        let goal_scene_field = root.key("task").key("goal_scene");
+        self.at_most(
+            goal_facts,
+            MAX_GOAL_FACTS,
+            ("goal-scene facts", "MAX_GOAL_FACTS"),
+            &goal_scene_field,
+        )?;
         let map = self.map(&file.map, &root.key("map"))?;
         let walls = file
             .walls
@@ -57,6 +82,7 @@ impl Checker<'_> {
             .map(|(i, wall)| self.wall(wall, &map, &root.key("walls").index(i)))
             .collect::<Result<Vec<_>, _>>()?;
         let objects = self.objects(&file.objects, &map, &root.key("objects"))?;
+        self.outlines_short_enough(&map, &walls, &objects, &root)?;
         let ids: ObjectIds<'_> = objects
             .iter()
             .enumerate()
@@ -74,7 +100,7 @@ impl Checker<'_> {
             task,
             knowledge,
         };
-        self.goal_scene_resolves(&world, &file.task, &root.key("task").key("goal_scene"))?;
+        self.goal_scene_resolves(&world, &file.task, &goal_scene_field)?;
         self.goal_clear(&world, &root.key("task").key("goal"))?;
         self.footprint_clear(&world, &root.key("robot").key("pose"))?;
         Ok(world)
@@ -97,12 +123,36 @@ impl Checker<'_> {
         Ok(Pose::new(values.0[0], values.0[1], values.0[2]))
     }
 
-    fn positive(&self, value: f64, field: &FieldPath) -> Result<f64, ScenarioError> {
+    /// A list of `count` entries has at most `max`; the error sits on the first entry past it.
+    fn at_most(
+        &self,
+        count: usize,
+        max: usize,
+        (what, constant): (&'static str, &'static str),
+        field: &FieldPath,
+    ) -> Result<(), ScenarioError> {
+        if count > max {
+            let kind = ScenarioErrorKind::TooMany { what, max, constant };
+            return Err(self.error(&field.index(max), kind));
+        }
+        Ok(())
+    }
+
+    /// A size: finite, positive, and within [`MIN_SIZE`, `MAX_SIZE`].
+    fn size(&self, value: f64, field: &FieldPath) -> Result<f64, ScenarioError> {
         if !value.is_finite() {
             return Err(self.error(field, ScenarioErrorKind::NotFinite));
         }
         if value <= 0.0 {
             return Err(self.error(field, ScenarioErrorKind::NonPositiveSize { value }));
+        }
+        if !(MIN_SIZE..=MAX_SIZE).contains(&value) {
+            let kind = ScenarioErrorKind::OutOfRange {
+                value,
+                min: MIN_SIZE,
+                max: MAX_SIZE,
+            };
+            return Err(self.error(field, kind));
         }
         Ok(value)
     }
@@ -157,15 +207,34 @@ impl Checker<'_> {
             .ok_or_else(|| self.error(field, ScenarioErrorKind::UnknownReference { id: id.to_owned() }))
     }
 
+    /// The map rectangle: corners within [`MAX_COORDINATE`] of the origin, `min` below `max`,
+    /// sides up to [`MAX_MAP_SIDE`] and area up to [`MAX_MAP_AREA`].
     fn map(&self, file: &MapFile, field: &FieldPath) -> Result<Aabb, ScenarioError> {
         let min = self.point(&file.min, &field.key("min"))?;
         let max = self.point(&file.max, &field.key("max"))?;
+        for (name, corner) in [("min", &file.min), ("max", &file.max)] {
+            if let Some(i) = corner.0.iter().position(|c| c.abs() > MAX_COORDINATE) {
+                let kind = ScenarioErrorKind::OutOfRange {
+                    value: corner.0[i],
+                    min: -MAX_COORDINATE,
+                    max: MAX_COORDINATE,
+                };
+                return Err(self.error(&field.key(name).index(i), kind));
+            }
+        }
         if !(min.x < max.x && min.y < max.y) {
             let kind = ScenarioErrorKind::EmptyMap {
                 min: file.min.0,
                 max: file.max.0,
             };
             return Err(self.error(&field.key("max"), kind));
+        }
+        let (width, height) = (max.x - min.x, max.y - min.y);
+        if width.max(height) > MAX_MAP_SIDE || width * height > MAX_MAP_AREA {
+            return Err(self.error(
+                &field.key("max"),
+                ScenarioErrorKind::MapTooLarge { width, height },
+            ));
         }
         Ok(Aabb { min, max })
     }
@@ -178,8 +247,36 @@ impl Checker<'_> {
         if (to - from).norm() <= 0.0 {
             return Err(self.error(&field.key("to"), ScenarioErrorKind::ZeroLengthWall));
         }
-        let thickness = self.positive(file.thickness, &field.key("thickness"))?;
+        let thickness = self.size(file.thickness, &field.key("thickness"))?;
         Ok(Wall { from, to, thickness })
+    }
+
+    /// The map border, the walls and the objects' shapes, in that order, are at most
+    /// [`MAX_OUTLINE_LENGTH`] long together; the error names the first outline past it.
+    fn outlines_short_enough(
+        &self,
+        map: &Aabb,
+        walls: &[Wall],
+        objects: &[Object],
+        root: &FieldPath,
+    ) -> Result<(), ScenarioError> {
+        let extent = map.max - map.min;
+        let mut total = 2.0 * (extent.x + extent.y);
+        let wall_outlines = walls
+            .iter()
+            .enumerate()
+            .map(|(i, wall)| (root.key("walls").index(i), wall.as_rect().0.perimeter()));
+        let object_outlines = objects.iter().enumerate().filter_map(|(i, object)| {
+            let shape = object.shape?;
+            Some((root.key("objects").index(i).key("shape"), shape.perimeter()))
+        });
+        for (field, length) in wall_outlines.chain(object_outlines) {
+            total += length;
+            if total > MAX_OUTLINE_LENGTH {
+                return Err(self.error(&field, ScenarioErrorKind::OutlinesTooLong { total }));
+            }
+        }
+        Ok(())
     }
 
     fn shape(&self, file: &ShapeFile, field: &FieldPath) -> Result<Shape, ScenarioError> {
@@ -188,12 +285,12 @@ impl Checker<'_> {
                 let rect_field = field.key("rect");
                 self.finite(&rect.0, &rect_field)?;
                 Ok(Shape::Rect {
-                    length: self.positive(rect.0[0], &rect_field.index(0))?,
-                    width: self.positive(rect.0[1], &rect_field.index(1))?,
+                    length: self.size(rect.0[0], &rect_field.index(0))?,
+                    width: self.size(rect.0[1], &rect_field.index(1))?,
                 })
             }
             (None, Some(radius)) => Ok(Shape::Circle {
-                radius: self.positive(radius, &field.key("circle"))?,
+                radius: self.size(radius, &field.key("circle"))?,
             }),
             _ => Err(self.error(
                 field,

@@ -3,6 +3,7 @@
 use std::fmt;
 use std::path::PathBuf;
 
+use crate::input_file::InputFileError;
 use crate::json_span::write_positioned;
 use crate::scene::Relation;
 use crate::world::{ObjectIndex, Subsystem};
@@ -10,7 +11,11 @@ use crate::world::{ObjectIndex, Subsystem};
 /// Why a scenario file was rejected; the variant says what a caller can do about it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScenarioErrorKind {
-    /// The file could not be read.
+    /// The file could not be read: missing, not a regular file, or larger than
+    /// [`MAX_SCENARIO_BYTES`](crate::limits::MAX_SCENARIO_BYTES).
+    #[error(transparent)]
+    File(#[from] InputFileError),
+    /// serde_json could not read its input (not raised for text already in memory).
     #[error("cannot read the file: {0}")]
     Io(String),
     /// The text is not well-formed JSON (serde_json's message).
@@ -121,6 +126,40 @@ pub enum ScenarioErrorKind {
     UnknownGoalName {
         /// The name given.
         name: String,
+    },
+    /// A list has more entries than its limit ([`crate::limits`]); placed at the first entry
+    /// past it.
+    #[error("more than {max} {what} (planner::limits::{constant})")]
+    TooMany {
+        /// What is counted (`objects`, `walls`, `goal-scene facts`).
+        what: &'static str,
+        /// The limit.
+        max: usize,
+        /// The limit's name in [`crate::limits`].
+        constant: &'static str,
+    },
+    /// The map rectangle is larger than [`MAX_MAP_SIDE`](crate::limits::MAX_MAP_SIDE) on a side
+    /// or [`MAX_MAP_AREA`](crate::limits::MAX_MAP_AREA) in area.
+    #[error(
+        "the map is {width} m × {height} m; at most {} m a side and {} m² in all",
+        crate::limits::MAX_MAP_SIDE,
+        crate::limits::MAX_MAP_AREA
+    )]
+    MapTooLarge {
+        /// Extent along x, metres.
+        width: f64,
+        /// Extent along y, metres.
+        height: f64,
+    },
+    /// The outlines of the map, the walls and the objects up to this one are longer than
+    /// [`MAX_OUTLINE_LENGTH`](crate::limits::MAX_OUTLINE_LENGTH) together.
+    #[error(
+        "the outlines of the map, the walls and the objects so far are {total:.1} m long, more than {} m",
+        crate::limits::MAX_OUTLINE_LENGTH
+    )]
+    OutlinesTooLong {
+        /// The total length with this outline, metres.
+        total: f64,
     },
     /// The task names neither a goal, a goal scene nor people to approach.
     #[error("the task needs at least one of `goal`, `goal_scene` or `approach`")]

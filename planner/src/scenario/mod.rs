@@ -6,6 +6,10 @@
 //! goal-scene facts whose relation and names are known, a robot and a goal inside the map, a goal
 //! outside every obstacle, and a robot footprint that starts clear of every obstacle.
 //!
+//! Every size is bounded ([`crate::limits`]): the file's bytes, the map's coordinates, sides and
+//! area, the counts of walls, objects and goal facts, each size, and the total length of
+//! outlines the movement graph samples.
+//!
 //! Every error names the file, the 1-based line and column of the offending value and its field
 //! path (`objects[2].pose`), so a person can fix the file without reading this code. Syntax and
 //! schema errors carry the position where serde_json noticed the problem (the closing quote of an
@@ -23,7 +27,9 @@ use std::path::Path;
 
 use serde::de::IgnoredAny;
 
+use crate::input_file::read_limited;
 use crate::json_span::{offset_of_serde_position, position_of_offset, FieldPath};
+use crate::limits::MAX_SCENARIO_BYTES;
 use crate::world::World;
 
 mod check;
@@ -38,16 +44,17 @@ pub use schema::DEFAULT_RELIABILITY;
 use check::Checker;
 use schema::ScenarioFile;
 
-/// Reads and validates the scenario file at `path`.
+/// Reads and validates the scenario file at `path`: a regular file of at most
+/// [`MAX_SCENARIO_BYTES`] ([`read_limited`]: a FIFO or a device is refused unopened).
 ///
 /// A knowledge file the scenario names is resolved relative to the scenario's folder.
 pub fn load_scenario(path: &Path) -> Result<World, ScenarioError> {
-    let bytes = std::fs::read(path).map_err(|error| ScenarioError {
+    let bytes = read_limited(path, MAX_SCENARIO_BYTES).map_err(|error| ScenarioError {
         file: path.to_path_buf(),
         line: 0,
         column: 0,
         field: String::new(),
-        kind: ScenarioErrorKind::Io(error.to_string()),
+        kind: ScenarioErrorKind::File(error),
     })?;
     let text = String::from_utf8(bytes).map_err(|error| {
         let valid = &error.as_bytes()[..error.utf8_error().valid_up_to()];

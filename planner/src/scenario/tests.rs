@@ -500,7 +500,13 @@ fn empty_id_fails() {
 fn unreadable_file_reports_no_position_fails() {
     let path = Path::new("fixtures/scenarios/does-not-exist.json");
     let error = load_scenario(path).unwrap_err();
-    assert!(matches!(error.kind, ScenarioErrorKind::Io(_)));
+    assert!(
+        matches!(
+            error.kind,
+            ScenarioErrorKind::File(crate::input_file::InputFileError::Io { .. })
+        ),
+        "{error}"
+    );
     assert_eq!((error.line, error.column, error.field.as_str()), (0, 0, ""));
     assert!(error
         .to_string()
@@ -567,4 +573,300 @@ fn goal_scene_by_id_label_robot_and_subsystem_works() {
     ))
     .unwrap();
     assert_eq!(world.task.goal_scene.len(), 3);
+}
+
+mod limits {
+    //! One test per limit of `crate::limits` that a scenario can exceed, each naming the field.
+
+    use std::process::Command;
+    use std::sync::mpsc;
+    use std::time::Duration;
+
+    use super::*;
+    use crate::input_file::{FileKind, InputFileError};
+    use crate::limits::{
+        MAX_COORDINATE, MAX_GOAL_FACTS, MAX_MAP_SIDE, MAX_OBJECTS, MAX_SCENARIO_BYTES, MAX_SIZE, MAX_WALLS,
+        MIN_SIZE,
+    };
+
+    /// A fresh folder under the system's temporary folder, removed on drop.
+    struct Folder(PathBuf);
+
+    impl Folder {
+        fn new(name: &str) -> Self {
+            let path = std::env::temp_dir().join(format!("planner-scenario-{name}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&path);
+            std::fs::create_dir_all(&path).unwrap();
+            Self(path)
+        }
+    }
+
+    impl Drop for Folder {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    fn file_error(path: &Path) -> InputFileError {
+        match load_scenario(path) {
+            Err(ScenarioError {
+                kind: ScenarioErrorKind::File(error),
+                line: 0,
+                column: 0,
+                ..
+            }) => error,
+            other => panic!("expected a file error without position, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn file_over_the_byte_limit_is_refused_unparsed_fails() {
+        let folder = Folder::new("large");
+        let path = folder.0.join("large.json");
+        // Valid JSON padded with spaces past the limit: refused by size, not parsed.
+        let mut text = CAFE.to_owned();
+        text.push_str(&" ".repeat(MAX_SCENARIO_BYTES as usize + 1 - CAFE.len()));
+        std::fs::write(&path, &text).unwrap();
+        assert_eq!(
+            file_error(&path),
+            InputFileError::TooLarge {
+                size: MAX_SCENARIO_BYTES + 1,
+                max: MAX_SCENARIO_BYTES
+            }
+        );
+        // One byte less is read and parsed.
+        text.pop();
+        std::fs::write(&path, &text).unwrap();
+        assert_eq!(load_scenario(&path).unwrap().name, "cafe-env3");
+    }
+
+    #[test]
+    fn directory_and_device_are_refused_fails() {
+        let folder = Folder::new("directory");
+        assert_eq!(
+            file_error(&folder.0),
+            InputFileError::NotRegularFile(FileKind::Directory)
+        );
+        #[cfg(unix)]
+        assert_eq!(
+            file_error(Path::new("/dev/zero")),
+            InputFileError::NotRegularFile(FileKind::CharacterDevice)
+        );
+    }
+
+    /// A FIFO without a writer: the loader answers at once. It runs on a thread so that a
+    /// regression fails here instead of hanging the suite.
+    #[cfg(unix)]
+    #[test]
+    fn fifo_is_refused_promptly_fails() {
+        let folder = Folder::new("fifo");
+        let path = folder.0.join("scenario.json");
+        assert!(Command::new("mkfifo").arg(&path).status().unwrap().success());
+        let (sender, receiver) = mpsc::channel();
+        std::thread::spawn(move || sender.send(load_scenario(&path).map(|world| world.name)).unwrap());
+        let result = receiver
+            .recv_timeout(Duration::from_secs(30))
+            .expect("load_scenario blocked on a FIFO");
+        let error = result.unwrap_err();
+        assert_eq!(
+            error.kind,
+            ScenarioErrorKind::File(InputFileError::NotRegularFile(FileKind::Fifo))
+        );
+        assert!(
+            error.to_string().ends_with(
+                "scenario.json: cannot read the file: it is a FIFO (named pipe), not a regular file"
+            ),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn map_far_from_the_origin_fails() {
+        let error = parse_error(&cafe_with(r#""min": [-3.0, -1.0]"#, r#""min": [-3.0, -1e6]"#));
+        assert_eq!(
+            error.kind,
+            ScenarioErrorKind::OutOfRange {
+                value: -1e6,
+                min: -MAX_COORDINATE,
+                max: MAX_COORDINATE
+            }
+        );
+        assert_at(&error, 3, 26, "map.min[1]");
+    }
+
+    #[test]
+    fn map_too_long_or_too_large_fails() {
+        // The issue's 6 m × 2·10⁹ m map is far from the origin; a long thin one within reach.
+        let error = parse_error(&cafe_with(r#""max": [3.0, 7.0]"#, r#""max": [3.0, 1500.0]"#));
+        assert_eq!(
+            error.kind,
+            ScenarioErrorKind::MapTooLarge {
+                width: 6.0,
+                height: 1501.0
+            }
+        );
+        assert_at(&error, 3, 40, "map.max");
+        assert_eq!(
+            error.to_string(),
+            "fixtures/scenarios/cafe.json:3:40: map.max: the map is 6 m × 1501 m; at most 1000 m a side and 40000 m² in all"
+        );
+        const { assert!(1501.0 > MAX_MAP_SIDE) };
+        // 300 m × 300 m: each side allowed, the area not.
+        let error = parse_error(&cafe_with(r#""max": [3.0, 7.0]"#, r#""max": [297.0, 299.0]"#));
+        assert!(
+            matches!(error.kind, ScenarioErrorKind::MapTooLarge { .. }),
+            "{error}"
+        );
+        assert!(parse(&cafe_with(r#""max": [3.0, 7.0]"#, r#""max": [190.0, 190.0]"#)).is_ok());
+    }
+
+    #[test]
+    fn pillar_larger_than_any_map_fails() {
+        let error = parse_error(&cafe_with(r#""rect": [1.2, 0.8]"#, r#""circle": 4.3e9"#));
+        assert_eq!(
+            error.kind,
+            ScenarioErrorKind::OutOfRange {
+                value: 4.3e9,
+                min: MIN_SIZE,
+                max: MAX_SIZE
+            }
+        );
+        assert_at(&error, 6, 89, "objects[0].shape.circle");
+        assert!(
+            error
+                .to_string()
+                .ends_with("4300000000 lies outside [0.001, 1000]"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn size_below_the_resolution_fails() {
+        let error = parse_error(&cafe_with("[0.45, 0.45]", "[0.45, 0.0001]"));
+        assert_eq!(
+            error.kind,
+            ScenarioErrorKind::OutOfRange {
+                value: 0.0001,
+                min: MIN_SIZE,
+                max: MAX_SIZE
+            }
+        );
+        assert_eq!(error.field, "objects[1].shape.rect[1]");
+    }
+
+    /// The café with `objects` (JSON array members) in place of its objects.
+    fn cafe_with_objects(objects: &str) -> String {
+        let start = CAFE.find("  \"objects\": [").unwrap();
+        let end = CAFE.find("  \"robot\"").unwrap();
+        format!(
+            "{}  \"objects\": [\n{objects}\n  ],\n{}",
+            &CAFE[..start],
+            &CAFE[end..]
+        )
+    }
+
+    fn small_objects(count: usize) -> String {
+        (0..count)
+            .map(|i| {
+                format!(
+                    r#"    {{ "id": "box{i}", "label": "box", "pose": [{:.2}, 6.9, 0.0], "shape": {{ "circle": 0.001 }} }}"#,
+                    -2.9 + 0.002 * i as f64
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(",\n")
+    }
+
+    #[test]
+    fn more_objects_than_the_limit_fails() {
+        let error = parse_error(&cafe_with_objects(&small_objects(MAX_OBJECTS + 1)));
+        assert_eq!(
+            error.kind,
+            ScenarioErrorKind::TooMany {
+                what: "objects",
+                max: MAX_OBJECTS,
+                constant: "MAX_OBJECTS"
+            }
+        );
+        assert_at(&error, 6 + MAX_OBJECTS, 5, "objects[2000]");
+        assert!(error
+            .to_string()
+            .ends_with("more than 2000 objects (planner::limits::MAX_OBJECTS)"));
+        assert_eq!(
+            parse(&cafe_with_objects(&small_objects(MAX_OBJECTS)))
+                .unwrap()
+                .objects
+                .len(),
+            MAX_OBJECTS
+        );
+    }
+
+    #[test]
+    fn more_walls_than_the_limit_fails() {
+        let walls = (0..=MAX_WALLS)
+            .map(|_| r#"{ "from": [-2.0, 5.0], "to": [-1.0, 5.0] }"#)
+            .collect::<Vec<_>>()
+            .join(", ");
+        let error = parse_error(&cafe_with(
+            r#"[ { "from": [0.0, 2.0], "to": [1.5, 2.0] } ]"#,
+            &format!("[ {walls} ]"),
+        ));
+        assert!(
+            matches!(
+                error.kind,
+                ScenarioErrorKind::TooMany {
+                    what: "walls",
+                    max: MAX_WALLS,
+                    ..
+                }
+            ),
+            "{error}"
+        );
+        assert_eq!(error.field, "walls[2000]");
+    }
+
+    #[test]
+    fn outlines_longer_than_the_limit_fail() {
+        // A 190 m × 190 m room (760 m of border) with discs of 190 m radius, 1194 m of outline
+        // each: the 17th passes 20 000 m.
+        let discs = (0..17)
+            .map(|i| {
+                format!(
+                    r#"    {{ "id": "disc{i}", "label": "disc", "pose": [100.0, 100.0, 0.0], "shape": {{ "circle": 190.0 }} }}"#
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(",\n");
+        let text = cafe_with_objects(&discs).replace(r#""max": [3.0, 7.0]"#, r#""max": [187.0, 189.0]"#);
+        let error = parse_error(&text);
+        let ScenarioErrorKind::OutlinesTooLong { total } = error.kind else {
+            panic!("{error}");
+        };
+        assert!(total > 20_000.0 && total < 20_000.0 + 1194.0 + 1.0, "{total}");
+        assert_eq!(error.field, "objects[16].shape");
+        assert!(error.to_string().contains("more than 20000 m"), "{error}");
+    }
+
+    #[test]
+    fn more_goal_facts_than_the_limit_fails() {
+        let facts = (0..=MAX_GOAL_FACTS)
+            .map(|_| r#"["bottle1", "on", "table1"]"#)
+            .collect::<Vec<_>>()
+            .join(", ");
+        let error = parse_error(&cafe_with(
+            r#""goal": [2.0, 6.0]"#,
+            &format!(r#""goal_scene": [{facts}]"#),
+        ));
+        assert!(
+            matches!(
+                error.kind,
+                ScenarioErrorKind::TooMany {
+                    what: "goal-scene facts",
+                    ..
+                }
+            ),
+            "{error}"
+        );
+        assert_eq!(error.field, "task.goal_scene[64]");
+    }
 }
