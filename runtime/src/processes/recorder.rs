@@ -42,9 +42,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use perception_bridge::recording::{
-    continuation_path, export_json_with, ExportError, Payload, ReadError, ReadMode, RecordingReader,
-    RecordingWriter, SequenceGaps, SequenceStep, Topic as RecordedTopic, WireMessage, WriteError,
-    WriterOptions,
+    export_json_with, ExportError, Payload, ReadError, ReadMode, RecordingReader, RecordingWriter,
+    SequenceGaps, SequenceStep, Topic as RecordedTopic, WireMessage, WriteError, WriterOptions,
 };
 
 use crate::onboard::inputs::is_runtime_input;
@@ -357,21 +356,14 @@ pub fn record(args: &RecordOptions) -> Result<(), RecorderError> {
     })?;
     let mut recording = BTreeMap::from([("robot".to_string(), args.robot.clone())]);
     if output != args.output {
-        // The file before this one: the previous continuation, or OUT itself.
-        let number = (1..).find(|number| continuation_path(&args.output, *number) == output);
-        let previous = number.map_or(args.output.clone(), |number| {
-            continuation_path(&args.output, number - 1)
-        });
-        let name = |path: &Path| {
-            path.file_name()
-                .unwrap_or_default()
-                .to_string_lossy()
-                .into_owned()
-        };
-        recording.insert("continues".to_string(), name(&previous));
+        // All the recorder knows is that OUT was taken (by its own predecessor, killed or
+        // restarted, or by an earlier run into the same folder): it names OUT, not a guess at
+        // which file came last.
+        let requested = args.output.file_name().unwrap_or_default().to_string_lossy();
+        recording.insert("continues".to_string(), requested.into_owned());
         eprintln!(
             "record: {} exists; continuing in {} (never overwritten; --overwrite truncates)",
-            previous.display(),
+            args.output.display(),
             output.display()
         );
     }
