@@ -55,6 +55,18 @@ fn default_root() -> IpcRoot {
     IpcRoot::resolve(None).unwrap()
 }
 
+/// Removes what this test's own root left in `/dev/shm` under any user's prefix for it
+/// (`astron<uid>_<hash>_`): iceoryx2 keeps its node counter there for good.
+fn remove_shared_memory_of(prefix: &str) {
+    let tail = &prefix[prefix.find('_').unwrap()..];
+    for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with("astron") && name.contains(tail) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 /// A child that is killed when the test ends, whatever happens.
 struct Process(Child);
 
@@ -437,7 +449,7 @@ fn non_owner_learns_which_folder_belongs_to_whom() {
     let dir = temp_dir("owner");
     std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
     let root = dir.join("root");
-    IpcRoot::open(&root).unwrap();
+    let prefix = IpcRoot::open(&root).unwrap().shared_memory_prefix().to_string();
     Ports::new(&IpcRoot::open(&root).unwrap(), &unique("owner"), "root-made").unwrap();
     std::os::unix::fs::chown(&root, Some(65534), Some(65534)).unwrap();
     let (code, stderr) = run_to_end(
@@ -447,6 +459,7 @@ fn non_owner_learns_which_folder_belongs_to_whom() {
             .uid(65534)
             .gid(65534),
     );
+    remove_shared_memory_of(&prefix);
     assert_eq!(code, Some(1));
     assert!(
         stderr.contains(&format!("creating the iceoryx2 node under {}", root.display()))
@@ -503,7 +516,7 @@ fn root_given_to_the_demo_is_where_all_its_children_meet() {
     let root_path = dir.join("ipc");
     let robot = unique("dr");
     let out = dir.join("out");
-    let (_demo, lines) = spawn_logged({
+    let (demo, lines) = spawn_logged({
         let mut command = astron();
         command
             .arg("demo")
@@ -547,6 +560,15 @@ fn root_given_to_the_demo_is_where_all_its_children_meet() {
     }
     let error = Ports::for_role(&root, &robot, Role::BaseDriver).unwrap_err();
     assert!(matches!(error, IpcError::RoleTaken(_)), "{error}");
+    // The demo's children get SIGTERM when it dies; once they are gone, tidy up.
+    drop((demo, observer, status));
+    for role in [Role::SimWorld, Role::BaseDriver, Role::Runtime, Role::Recorder] {
+        let until = Instant::now() + Duration::from_secs(10);
+        while roles::probe(&root, &robot, role).is_err() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    remove_shared_memory_of(root.shared_memory_prefix());
 }
 
 #[test]

@@ -739,7 +739,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("astron-shm-mode-{}", unique_robot("m")));
         let root = IpcRoot::open(&dir).unwrap();
         let ports = Ports::new(&root, "shm-mode", "probe").unwrap();
-        let _publisher = ports.publisher::<Pose>().unwrap();
+        let publisher = ports.publisher::<Pose>().unwrap();
         let ours: Vec<_> = std::fs::read_dir("/dev/shm")
             .unwrap()
             .flatten()
@@ -753,6 +753,11 @@ mod tests {
             .collect();
         assert!(ours.len() >= 2, "{ours:?}");
         assert!(ours.iter().all(|(_, mode)| mode & 0o077 == 0), "{ours:?}");
+        drop((publisher, ports));
+        // iceoryx2 keeps the node counter for good; this root is the test's own.
+        for (name, _) in ours {
+            let _ = std::fs::remove_file(std::path::Path::new("/dev/shm").join(name));
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 
