@@ -120,10 +120,7 @@ impl From<io::Error> for InputFileError {
 /// assert_eq!(error, InputFileError::NotRegularFile(FileKind::Directory));
 /// ```
 pub fn read_limited(path: &Path, max_bytes: u64) -> Result<Vec<u8>, InputFileError> {
-    check_metadata(&std::fs::metadata(path)?, max_bytes)?;
-    let file = open_without_blocking(path)?;
-    let metadata = file.metadata()?;
-    check_metadata(&metadata, max_bytes)?;
+    let (file, metadata) = open_checked(path, max_bytes)?;
     // The reported size is a hint only (files under /proc report 0).
     let mut bytes = Vec::with_capacity(metadata.len().min(max_bytes) as usize);
     file.take(max_bytes.saturating_add(1)).read_to_end(&mut bytes)?;
@@ -135,6 +132,22 @@ pub fn read_limited(path: &Path, max_bytes: u64) -> Result<Vec<u8>, InputFileErr
         });
     }
     Ok(bytes)
+}
+
+/// The regular file at `path`, opened for reading, if it has at most `max_bytes`: for a file
+/// read as a stream (a recording) rather than whole. Never blocks on a FIFO or a device.
+pub fn open_regular(path: &Path, max_bytes: u64) -> Result<File, InputFileError> {
+    open_checked(path, max_bytes).map(|(file, _)| file)
+}
+
+/// Checks the path's metadata, opens it without blocking, and checks the open file's (the
+/// path may have been replaced in between).
+fn open_checked(path: &Path, max_bytes: u64) -> Result<(File, Metadata), InputFileError> {
+    check_metadata(&std::fs::metadata(path)?, max_bytes)?;
+    let file = open_without_blocking(path)?;
+    let metadata = file.metadata()?;
+    check_metadata(&metadata, max_bytes)?;
+    Ok((file, metadata))
 }
 
 /// A regular file no larger than `max_bytes`.

@@ -523,14 +523,21 @@ pub fn load_toml<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, ConfigE
     parse_toml(&read_text(path)?, path)
 }
 
-/// The file's text; an I/O error names the file.
+/// The largest configuration file read, bytes: a config is a page of TOML.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// The file's text: a regular file of at most [`MAX_CONFIG_BYTES`] in UTF-8 (a FIFO or a
+/// device is refused, never waited on); an error names the file.
 fn read_text(path: &Path) -> Result<String, ConfigError> {
-    std::fs::read_to_string(path).map_err(|error| ConfigError {
+    let refused = |message: String| ConfigError {
         file: path.display().to_string(),
         line: 0,
         column: 0,
-        message: error.to_string(),
-    })
+        message,
+    };
+    let bytes = planner::input_file::read_limited(path, MAX_CONFIG_BYTES)
+        .map_err(|error| refused(error.to_string()))?;
+    String::from_utf8(bytes).map_err(|error| refused(format!("not UTF-8: {error}")))
 }
 
 #[cfg(test)]

@@ -1101,6 +1101,27 @@ mod config_ranges {
         }
     }
 
+    /// A FIFO as the config or a device as the recording is refused at once, naming the
+    /// file, instead of blocking every command or reading until memory runs out.
+    #[test]
+    fn a_fifo_config_and_a_device_recording_are_refused_fails() {
+        let folder = TempFolder::new("fifo");
+        let fifo = folder.0.join("runtime.toml");
+        let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+        assert!(made.success());
+        let run = astron(&["run", "--config", fifo.to_str().unwrap()]);
+        assert_eq!(run.code, Some(1), "{}", run.stderr);
+        assert!(
+            run.stderr.contains("runtime.toml") && run.stderr.contains("FIFO"),
+            "{}",
+            run.stderr
+        );
+        let out = folder.0.join("out.mcap");
+        let run = astron(&["export", "/dev/zero", out.to_str().unwrap()]);
+        assert_eq!(run.code, Some(1), "{}", run.stderr);
+        assert!(run.stderr.contains("not a regular file"), "{}", run.stderr);
+    }
+
     /// The ends of every range pass: the run goes on to the next check (the missing scenario).
     #[test]
     fn the_ends_of_every_runtime_range_are_accepted_works() {

@@ -443,10 +443,21 @@ pub struct RecordingReader<R: Read> {
     has_summary: bool,
 }
 
+/// The largest recording [`RecordingReader::open`] opens, bytes (64 GiB: a day of the café
+/// demo's topics is about 1 GiB).
+pub const MAX_RECORDING_BYTES: u64 = 64 << 30;
+
 impl RecordingReader<BufReader<File>> {
-    /// Opens the recording at `path`.
+    /// Opens the recording at `path`: a regular file of at most [`MAX_RECORDING_BYTES`] (a
+    /// FIFO, a device or a directory is refused at once instead of blocking or reading forever).
     pub fn open(path: &Path, mode: ReadMode) -> Result<Self, ReadError> {
-        let file = File::open(path).map_err(ReadError::Io)?;
+        let file = planner::input_file::open_regular(path, MAX_RECORDING_BYTES).map_err(|error| {
+            let kind = match &error {
+                planner::input_file::InputFileError::Io { kind, .. } => *kind,
+                _ => io::ErrorKind::InvalidInput,
+            };
+            ReadError::Io(io::Error::new(kind, error.to_string()))
+        })?;
         let len = file.metadata().map_err(ReadError::Io)?.len();
         let mut reader = Self::new(BufReader::with_capacity(1 << 16, file), mode);
         reader.input_len = Some(len);
