@@ -177,8 +177,43 @@ pub struct FollowerParams {
     /// creep speed the robot brakes within 2 cm, and the full reserve would stop it in every
     /// gap that is only a little wider than itself.
     pub tracking_stop_distance: f64,
+    /// Largest growth of the hard and soft discs when neighbouring beams are merged into one
+    /// point, metres ([`FreeDistances::with_merge_tolerance`]): merging saves work on near
+    /// obstacles, and the growth makes the footprint look larger, so it stays a small part of
+    /// the narrowest passage's side clearance ([`for_passages`](Self::for_passages)).
+    pub merge_tolerance: f64,
     /// Hard velocity and acceleration limits.
     pub limits: VelocityLimits,
+}
+
+/// Part of a passage's side clearance the merging of beams may take
+/// ([`FollowerParams::merge_tolerance`]).
+pub const MERGE_SHARE_OF_PASSAGE_CLEARANCE: f64 = 0.15;
+
+impl FollowerParams {
+    /// The defaults for a robot of `robot_radius` that is to drive every passage at least
+    /// `2 · (robot_radius + passage_clearance)` wide, the narrowest the planner plans through
+    /// (the planner's `movement::PASSAGE_CLEARANCE`).
+    ///
+    /// In such a passage the follower has `passage_clearance` on either side for tracking
+    /// error, range noise and its own conservatism. Its hard disc is the footprint itself
+    /// (`hard_margin` 0: any margin would be taken from that allowance) and the merging of
+    /// beams grows it by at most [`MERGE_SHARE_OF_PASSAGE_CLEARANCE`] of the clearance (3 mm
+    /// at 2 cm). The soft margin keeps its 10 cm: where a passage cannot give it, the follower
+    /// tracks the planned path instead (module docs, "Narrow passages").
+    pub fn for_passages(robot_radius: f64, passage_clearance: f64) -> Self {
+        let passage_clearance = if passage_clearance > 0.0 {
+            passage_clearance
+        } else {
+            0.0
+        };
+        Self {
+            robot_radius,
+            hard_margin: 0.0,
+            merge_tolerance: MERGE_SHARE_OF_PASSAGE_CLEARANCE * passage_clearance,
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for FollowerParams {
@@ -213,6 +248,7 @@ impl Default for FollowerParams {
             tracking_speed_fraction: 0.3,
             tracking_vertex_capture: 0.03,
             tracking_stop_distance: 0.04,
+            merge_tolerance: crate::membership::MERGE_TOLERANCE,
             limits: VelocityLimits::default(),
         }
     }
@@ -729,7 +765,8 @@ impl FuzzyPotentialFollower {
             params.robot_radius + params.hard_margin.max(params.obstacle_margin * fade),
             params.clear_distance,
             directions,
-        );
+        )
+        .with_merge_tolerance(params.merge_tolerance);
         let cached = self.beam_directions.update(&input.scan);
         let invalid_beams = free.add_scan_cached(
             &self.headings,

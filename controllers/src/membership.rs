@@ -150,9 +150,12 @@ impl BeamDirections {
     }
 }
 
-/// Largest growth of the disc radius allowed when merging neighbouring beams, metres (see
-/// [`FreeDistances::add_scan`]).
-pub const MERGE_TOLERANCE: f64 = 0.01;
+/// Largest growth of the disc radius allowed when merging neighbouring beams by default, metres
+/// (see [`FreeDistances::add_scan`] and [`FreeDistances::with_merge_tolerance`]). The growth
+/// makes the hard disc look larger than the footprint, so it must stay a small part of the side
+/// clearance of the narrowest passage the robot is to drive (2 cm, see
+/// `FollowerParams::for_passages`); at 1 cm it stopped the robot in 0.50 m doors.
+pub const MERGE_TOLERANCE: f64 = 0.003;
 
 /// Number of extra exact headings evaluated besides the candidate bins (the follower's
 /// subgoal direction and the directions of two nearer path points).
@@ -176,6 +179,7 @@ pub struct FreeDistances {
     hard_radius: f64,
     soft_radius: f64,
     horizon: f64,
+    merge_tolerance: f64,
 }
 
 /// One obstacle point against both discs.
@@ -267,7 +271,15 @@ impl FreeDistances {
             hard_radius,
             soft_radius: soft_radius.max(hard_radius),
             horizon,
+            merge_tolerance: MERGE_TOLERANCE,
         }
+    }
+
+    /// The same with neighbouring beams merged while the discs grow by at most `tolerance`
+    /// metres instead of [`MERGE_TOLERANCE`] (negative or NaN: no merging).
+    pub fn with_merge_tolerance(mut self, tolerance: f64) -> Self {
+        self.merge_tolerance = if tolerance >= 0.0 { tolerance } else { 0.0 };
+        self
     }
 
     /// Range beyond which a point cannot shorten any free distance, metres.
@@ -338,14 +350,17 @@ impl FreeDistances {
         }
     }
 
-    /// Adds every valid beam of `scan`; returns the number of invalid beams.
+    /// Adds every beam of `scan` at its corroborated range
+    /// ([`LaserScan::corroborated_range`]: a near range counts where neighbouring beams agree,
+    /// not on one beam's noise); returns the number of beams whose own range is invalid.
     ///
     /// Neighbouring beams are merged, conservatively, before they touch the headings: a run of
     /// beams spanning `extent` radians whose nearest range is `r` becomes one point at range `r`
     /// on the run's bisector, with both discs grown by `r · extent / 2` (every beam of the run
     /// lies within that distance of a point at least as near on its own bearing, and a nearer
     /// point on the same bearing blocks at least what the farther one does). Runs grow while
-    /// that growth stays within [`MERGE_TOLERANCE`], so near points, which touch many headings
+    /// that growth stays within the merge tolerance ([`MERGE_TOLERANCE`] unless
+    /// [`with_merge_tolerance`](Self::with_merge_tolerance) set another), so near points, which touch many headings
     /// each, are merged most. The free distances are never longer than those of the unmerged
     /// beams, and never shorter than those of discs grown by twice the tolerance.
     pub fn add_scan(&mut self, headings: &HeadingSet, scan: &LaserScan<'_>) -> usize {
@@ -378,14 +393,15 @@ impl FreeDistances {
         // computed) once, when it is added, instead of a rotation per beam.
         let mut open = false;
         let (mut first, mut last, mut nearest) = (0usize, 0usize, 0.0f64);
-        for (beam, &range) in scan.ranges.iter().enumerate() {
+        for beam in 0..scan.ranges.len() {
+            let range = scan.corroborated_range(beam);
             if !(range >= range_min && range <= near) {
                 continue;
             }
             let range = f64::from(range);
             if open {
                 let merged = nearest.min(range);
-                if merged * (beam - first) as f64 * step * 0.5 <= MERGE_TOLERANCE {
+                if merged * (beam - first) as f64 * step * 0.5 <= self.merge_tolerance {
                     last = beam;
                     nearest = merged;
                     continue;
@@ -526,8 +542,10 @@ mod tests {
         ];
         let mut by_scan = FreeDistances::new(0.22, 0.27, 1.5, extra);
         assert_eq!(by_scan.add_scan(&headings, &scan), 1);
+        // The scan path reads each beam at its corroborated range (the median of five).
         let mut by_point = FreeDistances::new(0.22, 0.27, 1.5, extra);
-        for (beam, &range) in ranges.iter().enumerate() {
+        for beam in 0..ranges.len() {
+            let range = scan.corroborated_range(beam);
             if range.is_finite() {
                 let angle = -1.0 + 0.25 * beam as f64;
                 by_point.add_point_robot(&headings, Vec2::from_angle(angle) * f64::from(range));

@@ -68,9 +68,14 @@ impl fmt::Display for StopReason {
 /// Replaces a command by a stop when it would drive the footprint into a scan point.
 ///
 /// The stop zone is the robot's disc swept along its forward axis by
-/// `stop_margin + vx² / (2 · braking_decel)`: a capsule, so an obstacle alongside the robot
-/// (a wall it passes at a few centimetres) does not stop it, while one ahead inside the
-/// stopping distance does. Turning in place never moves a circular footprint, so a command with
+/// `stop_margin + vx² / (2 · braking_decel)`, ahead of the disc's centre only: a point beside or
+/// behind the centre moves away as the robot drives forward. So an obstacle alongside the robot
+/// (a wall it passes at a few centimetres, the sides of a passage) does not stop it, while one
+/// ahead inside the stopping distance does. Ranges are read as their neighbours corroborate
+/// them ([`LaserScan::corroborated_range`]): in a passage 2 cm wider than the robot on each side
+/// the laser's noise (σ ≈ 1 cm) put single beams of its sides inside the footprint in almost
+/// every scan. The zone's radius is the footprint's, never more: a wider zone would stop the
+/// robot in the narrowest passages the planner plans through (2 cm per side). Turning in place never moves a circular footprint, so a command with
 /// `vx = 0` passes whatever the scan shows. The stop is immediate (no deceleration ramp): the
 /// base's own braking is the physical limit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,12 +113,14 @@ impl SafetyStop {
         let length = self.stop_distance(command.vx);
         let radius_squared = radius * radius;
         let mut hit: Option<(usize, f64)> = None;
-        scan.for_each_point(length + radius, |beam, range, point| {
-            if hit.is_some() {
+        scan.for_each_corroborated_point(length + radius, |beam, range, point| {
+            // Driving forward only moves the footprint away from a point beside or behind its
+            // centre: a wall alongside, noise and all, must not stop the robot in a passage.
+            if hit.is_some() || point.x <= 0.0 {
                 return;
             }
             // Distance from the point to the segment from the centre to `length` ahead.
-            let along = point.x.clamp(0.0, length);
+            let along = point.x.min(length);
             let dx = point.x - along;
             if dx * dx + point.y * point.y < radius_squared {
                 hit = Some((beam, range));
@@ -201,10 +208,12 @@ impl InputFreshness {
 mod tests {
     use super::*;
 
-    /// A 361-beam scan over the full circle with every beam at `range` except beam `beam`.
+    /// A 360-beam scan over the full circle with every beam at 10 m except beams `beam - 1` to
+    /// `beam + 1` at `range`: an obstacle three beams wide, as wide as the corroborated ranges
+    /// need to see it.
     fn scan_with(ranges: &mut [f32; 360], beam: usize, range: f32) -> LaserScan<'_> {
         ranges.fill(10.0);
-        ranges[beam] = range;
+        ranges[beam - 1..=beam + 1].fill(range);
         LaserScan {
             angle_min: -core::f64::consts::PI,
             angle_increment: core::f64::consts::TAU / 360.0,
@@ -224,7 +233,7 @@ mod tests {
         // 0.30 m ahead: inside 0.22 + 0.10 at standstill speed.
         let scan = scan_with(&mut ranges, AHEAD, 0.30);
         let err = stop.check(&scan, VelocityCommand::new(0.05, 0.0)).unwrap_err();
-        assert!(matches!(err, StopReason::ObstacleInStopZone { beam: AHEAD, .. }));
+        assert!(matches!(err, StopReason::ObstacleInStopZone { beam, .. } if beam.abs_diff(AHEAD) <= 1));
         // Turning in place is allowed.
         assert_eq!(stop.check(&scan, VelocityCommand::new(0.0, 1.0)), Ok(()));
     }
@@ -248,6 +257,45 @@ mod tests {
         assert_eq!(stop.check(&scan, VelocityCommand::new(0.5, 0.0)), Ok(()));
         let (command, reason) = stop.apply(&scan, VelocityCommand::new(0.5, 0.3));
         assert_eq!((command, reason), (VelocityCommand::new(0.5, 0.3), None));
+    }
+
+    #[test]
+    fn point_beside_or_behind_the_centre_does_not_stop_forward_motion() {
+        let stop = SafetyStop::new(SafetyStopParams::default());
+        let mut ranges = [0.0; 360];
+        // Inside the footprint, 0.20 m to the left and a little behind (a passage's side read short by the noise):
+        // driving forward moves away from it.
+        let scan = scan_with(&mut ranges, LEFT + 2, 0.20);
+        assert_eq!(stop.check(&scan, VelocityCommand::new(0.3, 0.0)), Ok(()));
+        // Behind and to the left.
+        let scan = scan_with(&mut ranges, LEFT + 30, 0.20);
+        assert_eq!(stop.check(&scan, VelocityCommand::new(0.3, 0.0)), Ok(()));
+        // Ahead and to the left, inside the footprint's sweep: a stop.
+        let scan = scan_with(&mut ranges, LEFT - 30, 0.20);
+        assert!(stop.check(&scan, VelocityCommand::new(0.3, 0.0)).is_err());
+    }
+
+    #[test]
+    fn one_short_beam_is_noise_three_are_an_obstacle() {
+        let stop = SafetyStop::new(SafetyStopParams::default());
+        let mut ranges = [10.0f32; 360];
+        fn scan(ranges: &[f32; 360]) -> LaserScan<'_> {
+            LaserScan {
+                angle_min: -core::f64::consts::PI,
+                angle_increment: core::f64::consts::TAU / 360.0,
+                range_min: 0.02,
+                range_max: 20.0,
+                ranges,
+            }
+        }
+        let forward = VelocityCommand::new(0.2, 0.0);
+        // Two beams straight ahead read 0.25 m: fewer than three of five, not an obstacle.
+        ranges[AHEAD] = 0.25;
+        ranges[AHEAD + 2] = 0.25;
+        assert_eq!(stop.check(&scan(&ranges), forward), Ok(()));
+        // A third one between them: something is there.
+        ranges[AHEAD + 1] = 0.25;
+        assert!(stop.check(&scan(&ranges), forward).is_err());
     }
 
     #[test]

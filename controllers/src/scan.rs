@@ -4,6 +4,10 @@ use core::fmt;
 
 use crate::math::Vec2;
 
+/// Beams whose median is a beam's [`LaserScan::corroborated_range`]: the beam and two on either
+/// side.
+pub const CORROBORATION_WINDOW: usize = 5;
+
 /// A planar laser scan, borrowed: beam `i` points at `angle_min + i · angle_increment` radians
 /// in the robot frame (x forward, y left) and measured `ranges[i]` metres from the robot's
 /// centre. A laser mounted off-centre is converted by its driver (or the runtime) before the
@@ -76,6 +80,50 @@ impl LaserScan<'_> {
         range.is_finite() && range >= self.range_min && range <= self.range_max
     }
 
+    /// The range of beam `index` as its neighbours corroborate it: the median of the
+    /// [`CORROBORATION_WINDOW`] beams centred on it, an invalid range counting as nothing seen
+    /// (+∞) and a beam missing beyond either end of the scan as the beam itself; +∞ when fewer
+    /// than half of them see something.
+    ///
+    /// A range reads nearer than the truth only where at least three of five neighbouring
+    /// beams agree, so the noise of single beams (σ ≈ 1 cm for a Hokuyo UTM-30LX) no longer
+    /// makes the sides of a passage look a few centimetres nearer in every scan: with Gaussian
+    /// noise the median of five falls 2σ short about as often as one beam falls 3.7σ short.
+    /// What it gives up: an obstacle that fewer than three beams hit (narrower than two beam
+    /// spacings, 4 mm at 0.5 m for 0.25° beams) is not seen.
+    ///
+    /// # Panics
+    ///
+    /// When `index` is not a beam of the scan.
+    pub fn corroborated_range(&self, index: usize) -> f32 {
+        const HALF: usize = CORROBORATION_WINDOW / 2;
+        let value = |beam: usize| {
+            let range = self.ranges[beam];
+            if self.is_valid_range(range) {
+                range
+            } else {
+                f32::INFINITY
+            }
+        };
+        let own = value(index);
+        let mut window = [own; CORROBORATION_WINDOW];
+        for (slot, offset) in window.iter_mut().zip(0..CORROBORATION_WINDOW) {
+            let beam = (index + offset).checked_sub(HALF);
+            if let Some(beam) = beam.filter(|&beam| beam < self.ranges.len()) {
+                *slot = value(beam);
+            }
+        }
+        // Insertion sort of five: no allocation, a handful of comparisons.
+        for i in 1..CORROBORATION_WINDOW {
+            let mut j = i;
+            while j > 0 && window[j - 1] > window[j] {
+                window.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        window[HALF]
+    }
+
     /// Calls `visit(beam index, range, point_robot)` for every valid beam whose range is at
     /// most `max_range`, in beam order, and returns how many beams were invalid.
     ///
@@ -94,6 +142,32 @@ impl LaserScan<'_> {
                 if range <= max_range {
                     visit(index, range, direction * range);
                 }
+            }
+            direction = direction.rotated_by(step_sin, step_cos);
+        }
+        invalid
+    }
+}
+
+impl LaserScan<'_> {
+    /// As [`for_each_point`](Self::for_each_point) with each beam's
+    /// [`corroborated_range`](Self::corroborated_range); returns how many beams were invalid
+    /// (by their own range).
+    pub fn for_each_corroborated_point(
+        &self,
+        max_range: f64,
+        mut visit: impl FnMut(usize, f64, Vec2),
+    ) -> usize {
+        let (step_sin, step_cos) = self.angle_increment.sin_cos();
+        let mut direction = Vec2::from_angle(self.angle_min);
+        let mut invalid = 0;
+        for index in 0..self.ranges.len() {
+            if !self.is_valid_range(self.ranges[index]) {
+                invalid += 1;
+            }
+            let range = f64::from(self.corroborated_range(index));
+            if range <= max_range {
+                visit(index, range, direction * range);
             }
             direction = direction.rotated_by(step_sin, step_cos);
         }
@@ -131,6 +205,39 @@ mod tests {
         assert!(seen[0].1.distance(Vec2::new(0.0, -1.0)) < 1e-12);
         assert_eq!(seen[1].0, 2);
         assert!(seen[1].1.distance(Vec2::new(0.0, 2.0)) < 1e-12);
+    }
+
+    #[test]
+    fn corroborated_range_is_the_median_of_five_beams() {
+        let ranges = [
+            1.0,
+            1.0,
+            0.5,
+            1.0,
+            1.0,
+            0.4,
+            0.4,
+            0.4,
+            f32::NAN,
+            f32::NAN,
+            f32::NAN,
+            2.0,
+        ];
+        let scan = scan(&ranges);
+        // One short beam among its neighbours is noise.
+        assert_eq!(scan.corroborated_range(2), 1.0);
+        // Three of five agree: the nearer range holds, and reaches the neighbours too.
+        assert_eq!(scan.corroborated_range(6), 0.4);
+        assert_eq!(scan.corroborated_range(3), 1.0);
+        assert_eq!(scan.corroborated_range(5), 0.4);
+        // Invalid beams see nothing: three of five without a return is no return.
+        assert_eq!(scan.corroborated_range(9), f32::INFINITY);
+        // At the ends the beam stands in for the missing neighbours.
+        assert_eq!(scan.corroborated_range(0), 1.0);
+        assert_eq!(scan.corroborated_range(11), 2.0);
+        let mut count = 0;
+        let invalid = scan.for_each_corroborated_point(5.0, |_, _, _| count += 1);
+        assert_eq!((invalid, count), (3, 9));
     }
 
     #[test]
