@@ -114,7 +114,12 @@ fn path_quality(world: &World, pairs: usize, seed: u64) -> Vec<PairQuality> {
     let params = ActionGraphParams::default();
     let margin = params.movement.clearance_margin;
     let collision = world.collision_world(&world.initial_state());
-    let radius = world.robot.radius();
+    // The planner leads only through passages that leave `passage_clearance` beside the robot
+    // (DESIGN.md §7): the reference follows the same rule, a disc that much larger, and the
+    // margin beyond it that the paths keep where there is room.
+    let passage = params.movement.passage_clearance.max(0.0);
+    let radius = world.robot.radius() + passage;
+    let margin = (margin - passage).max(0.0);
     let mut state = seed | 1;
     let mut random = move || {
         state ^= state << 13;
@@ -335,8 +340,8 @@ fn main() {
 
     println!("\n## Path quality: plan length / reference shortest length (navigation only)\n");
     println!(
-        "Radius: reference inflated by the robot radius only. Fair: inflated by radius + clearance \
-         margin ({} m), radius only for the pairs where start or goal is within the margin of an obstacle or the \
+        "Radius: reference inflated by the robot radius plus the passage clearance (the planner's rule, \
+         DESIGN.md §7) only. Fair: inflated by radius + clearance margin ({} m), radius only for the pairs where start or goal is within the margin of an obstacle or the \
          margin path leaves the radius path's route (\"fallback\": end within margin / route too narrow).\n",
         ActionGraphParams::default().movement.clearance_margin
     );

@@ -16,13 +16,19 @@
 //!    clearance margin, and, where they are merely collision-free, only to join parts of the
 //!    graph that would otherwise stay apart or be joined by a long detour only.
 //!
+//! **Passage clearance** ([`MovementParams::passage_clearance`], default [`PASSAGE_CLEARANCE`]):
+//! the graph is built for a disc of `radius + passage_clearance`, so a passage is in it only if
+//! it is at least `2 · (radius + passage_clearance)` wide: the narrowest gap the follower drives
+//! through reliably (DESIGN.md §7, "plan only what the follower can drive"). The runtime derives
+//! the follower's and the safety stop's parameters from the same constant.
+//!
 //! **Clearance margin** ([`MovementParams::clearance_margin`]): the diagram itself needs only
-//! the robot radius, so every passage the robot fits through stays in the graph, and in a
-//! passage narrower than the robot plus twice the margin the diagram's edge is its centre line,
-//! the most clearance there is. Everything that pulls paths towards obstacles (tangent nodes,
-//! merged chains, shortcuts, and the string pulling of a plan) keeps `radius + margin` where the
-//! space allows it. So the margin changes where paths run and how long they are, never which
-//! places are reachable.
+//! the passage clearance, so every passage the robot drives through stays in the graph, and in
+//! a passage narrower than the robot plus twice the margin the diagram's edge is its centre
+//! line, the most clearance there is. Everything that pulls paths towards obstacles (tangent
+//! nodes, merged chains, shortcuts, and the string pulling of a plan) keeps `radius + margin`
+//! (at least the passage clearance) where the space allows it. So the margin changes where paths
+//! run and how long they are, never which places are reachable.
 //!
 //! Edge cost is Euclidean length. The result depends only on the input order of obstacles and
 //! spade's deterministic triangulation: same input, same graph.
@@ -35,16 +41,39 @@ use spade::{DelaunayTriangulation, HasPosition, Triangulation};
 
 use crate::geometry::{sample_segment, CollisionWorld, ObstacleKey, Point, Shape, Vector};
 
+/// Side clearance beyond the robot radius that a passage must give for the movement graph to
+/// lead through it, metres: a passage is planned only if it is at least
+/// `2 · (radius + PASSAGE_CLEARANCE)` wide (0.478 m for a 0.22 m robot).
+///
+/// The value is what the runtime's executor drives reliably, measured in the closed-loop rig
+/// (`cargo run --release -p runtime --example passage_report`, BENCHMARKS.md "Controllers:
+/// narrow passages"): a door in a wall and a gap between two cabinets, approached straight and
+/// at 30° and 60°, without noise and with the demo's laser noise (σ = 1 cm) over five seeds,
+/// planned with this clearance, were driven in every run from `2 · (r + c) + 1 mm` to 0.60 m
+/// with c = 0.019 and 0.020 m; with 0.015 m the 0.471 m and 0.491 m passages stopped the robot
+/// (range noise on sides 1.5 cm away, and paths that may run 1.5 cm from one side). 0.019
+/// rather than 0.020 m keeps exp3's aisles, exactly 2 cm per side for its 0.44 m robots,
+/// plannable beyond rounding. The executor's follower takes its passage parameters from this
+/// value too (`runtime::onboard::executor::ExecutorParams::for_robot`). It is below the
+/// default clearance margin, so the string pulling of a plan, which keeps the margin, keeps it
+/// too.
+pub const PASSAGE_CLEARANCE: f64 = 0.019;
+
 /// Parameters of the movement graph construction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MovementParams {
+    /// Side clearance beyond the robot radius a passage must give, metres: the graph is built
+    /// for a disc of `radius + passage_clearance` (see [`PASSAGE_CLEARANCE`], the default).
+    /// Negative values count as 0.
+    pub passage_clearance: f64,
     /// Largest distance between two outline samples, metres. Smaller is closer to the exact
     /// generalized Voronoi diagram and slower.
     pub sample_spacing: f64,
     /// Voronoi vertices closer than this are one node, metres (regular sampling produces many
     /// co-circular samples and so zero-length Voronoi edges).
     pub merge_distance: f64,
-    /// Extra clearance of tangent nodes beyond the robot radius, metres; `None` leaves them out.
+    /// Extra clearance of tangent nodes beyond the robot radius, metres (at least the passage
+    /// clearance); `None` leaves them out.
     ///
     /// The generalized Voronoi diagram keeps the largest clearance, so its paths bend far from
     /// the obstacles they pass. Tangent nodes stand just outside each obstacle inflated by the
@@ -65,6 +94,7 @@ pub struct MovementParams {
 impl Default for MovementParams {
     fn default() -> Self {
         Self {
+            passage_clearance: PASSAGE_CLEARANCE,
             sample_spacing: 0.05,
             merge_distance: 0.005,
             tangent_margin: Some(0.02),
@@ -244,7 +274,8 @@ impl NodeTriangulation {
 }
 
 impl MovementGraph {
-    /// Builds the movement graph of `world` for a disc robot of `radius`.
+    /// Builds the movement graph of `world` for a disc robot of `radius`: every node and edge
+    /// keeps `radius + params.passage_clearance` from every obstacle.
     ///
     /// ```
     /// use planner::geometry::{Aabb, CollisionWorld, Point};
@@ -271,11 +302,17 @@ impl MovementGraph {
         {
             return Err(MovementBuildError::NonFiniteSample);
         }
-        let clearance = params.clearance_margin.max(0.0);
+        // The graph is the one of a disc `passage_clearance` larger than the robot; the margin
+        // still shapes paths to `radius + clearance_margin` where that is more.
+        let passage = params.passage_clearance.max(0.0);
+        let radius = radius + passage;
+        let clearance = (params.clearance_margin - passage).max(0.0);
         let (nodes, edges) = voronoi_skeleton(world, radius, params, samples);
         let (mut nodes, mut edges) = merge_chains(world, radius, clearance, &nodes, &edges);
         if let Some(margin) = params.tangent_margin {
-            add_tangent_nodes(world, radius, margin.max(0.0), clearance, &mut nodes);
+            // Offsets from the robot radius as before, but never inside the larger disc.
+            let margin = (margin.max(0.0) - passage).max(0.0);
+            add_tangent_nodes(world, radius, margin, clearance, &mut nodes);
         }
         add_shortcuts(world, radius, clearance, &nodes, &mut edges);
         let mut graph = MovementGraph {
@@ -844,10 +881,67 @@ mod tests {
         }
     }
 
+    /// A wall across a 4 m × 2 m room at x = 2 with a gap of `width` centred at y = 1.
+    fn wall_with_gap(width: f64) -> CollisionWorld {
+        let half = 0.5 - 0.25 * width;
+        let post = |y: f64, key: usize| {
+            Obstacle::new(
+                ObstacleKey::Object(key),
+                Shape::Rect {
+                    length: 0.1,
+                    width: 2.0 * half,
+                },
+                Pose::new(2.0, y, 0.0),
+            )
+        };
+        CollisionWorld::new(
+            Aabb {
+                min: Point::new(0.0, 0.0),
+                max: Point::new(4.0, 2.0),
+            },
+            vec![post(half, 0), post(2.0 - half, 1)],
+        )
+    }
+
+    #[test]
+    fn a_passage_narrower_than_the_passage_clearance_allows_is_not_in_the_graph() {
+        let params = MovementParams::default();
+        let (radius, clearance) = (0.22, params.passage_clearance);
+        assert_eq!(clearance, PASSAGE_CLEARANCE);
+        let narrowest = 2.0 * (radius + clearance);
+        // 1 mm wider than the narrowest: through, keeping `radius + clearance` everywhere.
+        let world = wall_with_gap(narrowest + 0.001);
+        let graph = MovementGraph::build(&world, radius, &params).unwrap();
+        assert_eq!(components(&graph), 1);
+        for edge in &graph.edges {
+            let (a, b) = (graph.nodes[edge.from], graph.nodes[edge.to]);
+            assert!(world.segment_free(&a, &b, radius + clearance), "{a:?}–{b:?}");
+        }
+        // 1 mm narrower: the robot fits, but the follower is not asked to drive it.
+        let world = wall_with_gap(narrowest - 0.001);
+        assert_eq!(
+            components(&MovementGraph::build(&world, radius, &params).unwrap()),
+            2
+        );
+        let fits_only = MovementParams {
+            passage_clearance: 0.0,
+            ..params
+        };
+        assert_eq!(
+            components(&MovementGraph::build(&world, radius, &fits_only).unwrap()),
+            1
+        );
+    }
+
     #[test]
     fn clearance_margin_does_not_send_the_robot_round_a_gap_it_fits_through() {
-        // A wall across the room at x = 3 with a 0.48 m gap at y = 1.5 (too narrow for the
-        // margin) and a wide way round its top end, more than a metre longer.
+        // A wall across the room at x = 3 with a gap at y = 1.5 a centimetre wider than the
+        // passage clearance asks (too narrow for the margin) and a wide way round its top end,
+        // more than a metre longer. (In a door of exactly `2 · (radius + passage_clearance)`
+        // the 5 cm outline samples put the Voronoi vertices up to about 5 mm off the centre
+        // line, where the larger disc does not fit: the planner accepts doors from a few
+        // millimetres wider on.)
+        let half = 0.22 + PASSAGE_CLEARANCE + 0.005;
         let wall = |y_from: f64, y_to: f64, key: usize| {
             Obstacle::new(
                 ObstacleKey::Object(key),
@@ -863,7 +957,7 @@ mod tests {
                 min: Point::new(0.0, 0.0),
                 max: Point::new(6.0, 3.0),
             },
-            vec![wall(0.0, 1.26, 0), wall(1.74, 2.3, 1)],
+            vec![wall(0.0, 1.5 - half, 0), wall(1.5 + half, 2.3, 1)],
         );
         let graph = MovementGraph::build(&world, 0.22, &MovementParams::default()).unwrap();
         let nearest = |target: Point| {

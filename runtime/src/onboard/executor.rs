@@ -208,13 +208,13 @@ pub struct ExecutorParams {
 }
 
 impl ExecutorParams {
-    /// Defaults for a robot of `radius` with `limits`.
+    /// Defaults for a robot of `radius` with `limits`, driving every passage the planner plans
+    /// through: the follower's passage parameters come from the planner's
+    /// [`PASSAGE_CLEARANCE`](planner::movement::PASSAGE_CLEARANCE); the safety stop's zone is the
+    /// footprint.
     pub fn for_robot(radius: f64, limits: VelocityLimits) -> Self {
         Self {
-            follower: FollowerParams {
-                robot_radius: radius,
-                ..FollowerParams::default()
-            },
+            follower: FollowerParams::for_passages(radius, planner::movement::PASSAGE_CLEARANCE),
             safety: SafetyStopParams {
                 robot_radius: radius,
                 ..SafetyStopParams::default()
