@@ -12,7 +12,10 @@
 //! - `person_steps_in`: `fixtures/sim/person-steps-in.json`;
 //! - `determinism`: the same seed gives the same record bit for bit;
 //! - `fixture_format`: a malformed simulation fixture names the file and the field;
-//! - `executor_in_the_loop`: the safety stop the rig relies on is the executor's own.
+//! - `executor_in_the_loop`: the safety stop the rig relies on is the executor's own;
+//! - `narrow_passages`: `fixtures/scenarios/passage-{door,objects}.json`, the narrowest passage
+//!   the planner accepts (`2 · (r + PASSAGE_CLEARANCE) + 1 mm`) driven with laser noise, one a
+//!   millimetre narrower than it is not planned through.
 //!
 //! Every run is a few hundred to a few thousand 50 ms ticks; no assertion reads a clock.
 
@@ -545,5 +548,85 @@ mod executor_in_the_loop {
             overridden.is_some(),
             "no tick where the safety stop replaced a driving command"
         );
+    }
+}
+
+mod narrow_passages {
+    use super::*;
+    use planner::movement::PASSAGE_CLEARANCE;
+    use runtime::sim::laser::RangeNoise;
+    use support::passage::{drive_passage, passage_world, PassageKind};
+
+    /// The narrowest passage the planner plans through, plus a millimetre.
+    fn narrowest_planned(radius: f64) -> f64 {
+        2.0 * (radius + PASSAGE_CLEARANCE) + 0.001
+    }
+
+    /// The free width between the two obstacles of a passage fixture, read off its geometry.
+    fn passage_width(world: &planner::world::World) -> f64 {
+        let collision = world.collision_world(&world.initial_state());
+        let [x, y] = support::passage::PASSAGE_CENTRE;
+        let centre = planner::geometry::Point::new(x, y);
+        // Both sides are equally far from the centre: twice the clearance there.
+        2.0 * collision
+            .obstacles
+            .iter()
+            .map(|obstacle| obstacle.distance_to_point(&centre))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The fixtures are the narrowest passage the planner accepts, approached at 60°: the
+    /// worker plans through each, and the runtime's executor (follower and safety stop as
+    /// `astron run` builds them) drives it to the goal without touching anything, with the
+    /// demo's laser noise, over three seeds and without a re-plan hook. With the follower's
+    /// and safety stop's parameters before the passage clearance (single beams read at face
+    /// value, a 1 cm merge growth, the sides beside the robot in the stop zone) the robot
+    /// stopped in 0.48–0.50 m passages and reported `NoProgress`.
+    #[test]
+    fn the_narrowest_passage_the_planner_accepts_is_driven_to_the_goal() {
+        for name in ["passage-door", "passage-objects"] {
+            let world = scenario(name);
+            let radius = world.robot.radius();
+            assert!(
+                (passage_width(&world) - narrowest_planned(radius)).abs() < 1e-6,
+                "{name} is {} m wide, the narrowest planned passage {} m: regenerate it",
+                passage_width(&world),
+                narrowest_planned(radius)
+            );
+            for seed in 1..=3 {
+                let mut config = config_for(&world);
+                config.laser.noise = Some(RangeNoise { sigma: 0.01, seed });
+                let run = drive_passage(&world, config, 60.0);
+                assert!(
+                    matches!(run.outcome, FollowOutcome::Arrived { .. }),
+                    "{name}, seed {seed}: {run:?}"
+                );
+                assert!(run.min_clearance > 0.0, "{name}, seed {seed}: {run:?}");
+            }
+        }
+    }
+
+    /// A millimetre narrower than the passage clearance allows, the robot would still fit, but
+    /// the planner does not lead through (the passage is the only way: unreachable), as the
+    /// runtime's worker plans it.
+    #[test]
+    fn a_passage_a_millimetre_narrower_is_not_planned_through() {
+        let radius = 0.22;
+        for kind in PassageKind::ALL {
+            for approach in [0.0f64, 60.0] {
+                let narrower = narrowest_planned(radius) - 0.002;
+                let world = passage_world(kind, narrower, approach.to_radians(), radius).unwrap();
+                assert!(narrower > 2.0 * radius);
+                let run = drive_passage(&world, config_for(&world), 10.0);
+                assert_eq!(run.outcome, FollowOutcome::Unreachable, "{kind:?} at {approach}°");
+                let planned = passage_world(kind, narrower + 0.002, approach.to_radians(), radius).unwrap();
+                let run = drive_passage(&planned, config_for(&planned), 60.0);
+                assert!(
+                    matches!(run.outcome, FollowOutcome::Arrived { .. }),
+                    "{kind:?} at {approach}°, {:.3} m: {run:?}",
+                    narrower + 0.002
+                );
+            }
+        }
     }
 }

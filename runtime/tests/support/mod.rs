@@ -8,13 +8,16 @@
 //! - [`replan`]: the hook's re-planner, the planner's grid A* (`planner::mpf::astar`);
 //! - [`run`]: a scenario's task executed end to end, with the hook;
 //! - [`plan`]: the movement segments of a scenario's best plan, to describe a run;
-//! - [`fixture`]: `fixtures/sim/*.json`, a scenario plus unknown obstacles, stale windows, noise.
+//! - [`fixture`]: `fixtures/sim/*.json`, a scenario plus unknown obstacles, stale windows, noise;
+//! - [`passage`]: a door or a gap between objects of a given width, approached at an angle,
+//!   driven without a re-plan hook (`fixtures/scenarios/passage-*.json`, the passage report).
 
 // Each test binary and the example use a different part of the support.
 #![allow(dead_code)]
 
 pub mod closed_loop;
 pub mod fixture;
+pub mod passage;
 pub mod plan;
 pub mod replan;
 pub mod run;
