@@ -25,7 +25,7 @@ const RADIUS: f64 = 0.22;
 
 fn main() -> anyhow::Result<()> {
     let mut seeds = 5u64;
-    let mut clearances = vec![0.0, 0.01, 0.015, 0.02, 0.025, 0.03];
+    let mut clearances = vec![0.0, 0.01, 0.015, 0.019, 0.02, 0.025, 0.03];
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
