@@ -14,7 +14,7 @@
 use crate::action_graph::{ActionGraph, ActionGraphBuildError, ActionGraphParams};
 use crate::geometry::{Obstacle, ObstacleKey, Point};
 use crate::knowledge::{ActionInstance, Change, Knowledge};
-use crate::plan::{best_strategy, shorten_plan, Plan, PlanStep, PlanningResult, Strategy};
+use crate::plan::{best_candidate, shorten_plan, Plan, PlanStep, PlanningResult, Strategy};
 use crate::world::{ObjectIndex, World};
 
 /// A planning method.
@@ -78,6 +78,8 @@ pub struct MethodGraph {
     sequential: Option<Option<Plan>>,
     /// Lazy action graph: the result its search found while building.
     lazy: Option<PlanningResult>,
+    /// [`ActionGraphParams::strategy_window`] of the build: which strategies compete as driven.
+    strategy_window: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -104,6 +106,7 @@ pub fn build(
                 crossings: Vec::new(),
                 sequential: None,
                 lazy: Some(result),
+                strategy_window: params.strategy_window,
             })
         }
         Method::ActionGraph => Ok(MethodGraph {
@@ -113,6 +116,7 @@ pub fn build(
             crossings: Vec::new(),
             sequential: None,
             lazy: None,
+            strategy_window: params.strategy_window,
         }),
         Method::Tamp | Method::Namo => {
             let plan = if method == Method::Tamp {
@@ -127,6 +131,7 @@ pub fn build(
                 crossings: Vec::new(),
                 sequential: Some(plan),
                 lazy: None,
+                strategy_window: params.strategy_window,
             })
         }
         Method::PosteriorOnly => {
@@ -144,6 +149,7 @@ pub fn build(
                 crossings: Vec::new(),
                 sequential: None,
                 lazy: None,
+                strategy_window: params.strategy_window,
             })
         }
         Method::PriorOnly => {
@@ -201,6 +207,7 @@ pub fn build(
                 crossings,
                 sequential: None,
                 lazy: None,
+                strategy_window: params.strategy_window,
             })
         }
     }
@@ -208,7 +215,10 @@ pub fn build(
 
 impl MethodGraph {
     /// Plans on the graph: one result per strategy, each plan shortened
-    /// ([`shorten_plan`]) and costed as driven.
+    /// ([`shorten_plan`]) and costed as driven. The best is the strategy cheapest to drive
+    /// among those within [`ActionGraphParams::strategy_window`] of the graph's optimum
+    /// ([`best_candidate`]; remaining ties: fewer changes, then the lower world state, so eager
+    /// and lazy construction, which number layers differently, agree).
     pub fn plan(&self, knowledge: &Knowledge) -> PlanningResult {
         if let Some(found) = &self.sequential {
             let plan = found
@@ -233,6 +243,7 @@ impl MethodGraph {
             Some(found) => found.clone(),
             None => self.graph.plan(),
         };
+        let graph_costs: Vec<Option<f64>> = result.strategies.iter().map(|s| s.cost).collect();
         for strategy in &mut result.strategies {
             if let Some(mut plan) = strategy.plan.take() {
                 if self.method == Method::PriorOnly {
@@ -246,7 +257,11 @@ impl MethodGraph {
                 strategy.plan = Some(plan);
             }
         }
-        result.best = best_strategy(&result.strategies);
+        // Eager and lazy construction number layers differently; the world state does not.
+        let layers = &self.graph.layers;
+        result.best = best_candidate(&result.strategies, &graph_costs, self.strategy_window, |a, b| {
+            layers[a.layer].state.cmp(&layers[b.layer].state)
+        });
         result
     }
 

@@ -94,6 +94,47 @@ pub fn best_strategy(strategies: &[Strategy]) -> Option<usize> {
         .map(|(i, _, _)| i)
 }
 
+/// The largest action-graph cost of a strategy that competes for the best plan when the
+/// cheapest costs `optimum` and the window is `window` metres
+/// ([`ActionGraphParams::strategy_window`](crate::action_graph::ActionGraphParams::strategy_window)):
+/// `optimum + window`, and ties within [`COST_EPSILON`] of it. Eager and lazy construction both
+/// use this one rule.
+pub fn candidate_bound(optimum: f64, window: f64) -> f64 {
+    let window = if window > 0.0 { window } else { 0.0 };
+    optimum + window + COST_EPSILON
+}
+
+/// The best strategy as driven: among the candidates (action-graph cost `graph_costs[i]` within
+/// [`candidate_bound`] of the cheapest), the lowest cost (`strategies[i].cost`, the driven
+/// one), then the fewest changes, then the lowest `order` (a rule that does not depend on the
+/// order in which the graph was built, such as the world state).
+pub fn best_candidate(
+    strategies: &[Strategy],
+    graph_costs: &[Option<f64>],
+    window: f64,
+    order: impl Fn(&Strategy, &Strategy) -> std::cmp::Ordering,
+) -> Option<usize> {
+    let optimum = graph_costs.iter().flatten().copied().reduce(f64::min)?;
+    let bound = candidate_bound(optimum, window);
+    strategies
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| graph_costs.get(*i).copied().flatten().is_some_and(|c| c <= bound))
+        .filter_map(|(i, s)| s.cost.map(|c| (i, c, s)))
+        .min_by(|a, b| {
+            if (a.1 - b.1).abs() > COST_EPSILON {
+                a.1.total_cmp(&b.1)
+            } else {
+                a.2.changes
+                    .len()
+                    .cmp(&b.2.changes.len())
+                    .then_with(|| order(a.2, b.2))
+                    .then(a.0.cmp(&b.0))
+            }
+        })
+        .map(|(i, _, _)| i)
+}
+
 /// Greedy string pulling: from each kept point, the farthest later point that a disc of
 /// `radius + clearance` reaches in a collision-free straight line, else the next point. The
 /// pulled path keeps the margin wherever the points' own path did and never comes closer to an

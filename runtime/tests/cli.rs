@@ -969,12 +969,37 @@ mod wdag {
         }
     }
 
+    /// `--lazy` reports the plan the eager build reports, from fewer layers, with the
+    /// strategies it found: those within the strategy window of the optimum.
     #[test]
-    fn lazy_reports_one_strategy_with_the_eager_cost_works() {
+    fn lazy_reports_the_eager_plan_from_fewer_layers_works() {
+        for name in
+            REACHABLE_FIXTURES
+                .iter()
+                .copied()
+                .chain(["wdag-exp1", "wdag-exp2-1", "wdag-exp2-2", "mpf-4.6"])
+        {
+            let eager = plan_json(&scenario_path(name), &[], 0);
+            let lazy = plan_json(&scenario_path(name), &["--lazy"], 0);
+            assert_eq!(
+                field(&lazy, "best")["cost"],
+                field(&eager, "best")["cost"],
+                "{name}"
+            );
+            assert_eq!(
+                field(&lazy, "best")["actions"],
+                field(&eager, "best")["actions"],
+                "{name}"
+            );
+            assert!(
+                field(&lazy, "layers").as_u64() <= field(&eager, "layers").as_u64(),
+                "{name}"
+            );
+            let found = array(&lazy, "strategies").len();
+            assert!((1..=array(&eager, "strategies").len()).contains(&found), "{name}");
+        }
         let eager = plan_json(&scenario_path("wdag-exp1"), &[], 0);
         let lazy = plan_json(&scenario_path("wdag-exp1"), &["--lazy"], 0);
-        assert_eq!(field(&lazy, "strategies").as_array().unwrap().len(), 1);
-        assert_eq!(field(&lazy, "best")["cost"], field(&eager, "best")["cost"]);
         assert!(field(&lazy, "layers").as_u64() < field(&eager, "layers").as_u64());
     }
 

@@ -50,7 +50,7 @@ impl ActionGraph {
 /// (at the nearest free point); plus the layer's own action positions, joined by collision-free
 /// Delaunay edges. Action-result nodes are added as actions reach the layer; they only have
 /// edges out. So the paths within a layer, and the optimal cost, do not depend on the order of
-/// construction, and lazy construction finds the same optimum as eager construction.
+/// construction, and lazy construction finds each layer's cost as eager construction does.
 pub(super) struct Builder<'a> {
     world: &'a World,
     knowledge: &'a Knowledge,

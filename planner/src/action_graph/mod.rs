@@ -141,6 +141,10 @@ pub enum ActionGraphBuildError {
     },
 }
 
+/// Default of [`ActionGraphParams::strategy_window`], metres: a near-tie in the graph, within
+/// which the shorter drive decides (on generated cafés the drive differs by up to 0.2 m there).
+pub const DEFAULT_STRATEGY_WINDOW: f64 = 0.1;
+
 /// Parameters of the action graph.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActionGraphParams {
@@ -151,6 +155,16 @@ pub struct ActionGraphParams {
     pub max_states: usize,
     /// Build layers only as the search reaches them ([`ActionGraph::plan_lazy`]).
     pub lazy: bool,
+    /// Which strategies compete for the best plan, metres: those whose action-graph cost is at
+    /// most this much above the cheapest ([`crate::plan::candidate_bound`]). Among them the
+    /// best is the one cheapest as driven, after string pulling
+    /// ([`crate::methods::MethodGraph::plan`]): string pulling can make a strategy that is a
+    /// little dearer in the graph the cheaper one to drive. The lazy search keeps searching
+    /// until it has found every candidate, so eager and lazy construction choose the same plan;
+    /// a wider window costs the lazy search more layers (the default stays below the built-in
+    /// actions' cost of 0.3, so no world state with one more action than the optimum's joins
+    /// for the window alone). Negative or NaN counts as 0.
+    pub strategy_window: f64,
 }
 
 impl Default for ActionGraphParams {
@@ -159,6 +173,7 @@ impl Default for ActionGraphParams {
             movement: MovementParams::default(),
             max_states: 4096,
             lazy: false,
+            strategy_window: DEFAULT_STRATEGY_WINDOW,
         }
     }
 }

@@ -2,7 +2,7 @@
 //! that builds layers as it reaches them, and shortest routes within one layer.
 
 use std::cmp::Ordering;
-use std::collections::{BTreeMap, BinaryHeap};
+use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
 
 use petgraph::graph::{DiGraph, EdgeIndex, NodeIndex};
 use petgraph::visit::EdgeRef;
@@ -13,7 +13,7 @@ use super::{ActionGraph, ActionGraphBuildError, ActionGraphParams, Layer, NodeKi
 use crate::geometry::{CollisionWorld, Point};
 use crate::knowledge::Knowledge;
 use crate::movement::MovementGraph;
-use crate::plan::{best_strategy, Plan, PlanStep, PlanningResult, Strategy};
+use crate::plan::{best_strategy, candidate_bound, Plan, PlanStep, PlanningResult, Strategy};
 use crate::world::{World, WorldState};
 
 impl ActionGraph {
@@ -21,10 +21,18 @@ impl ActionGraph {
     /// the open problem): an A* search over (layer, node) that builds a layer only when the
     /// search first takes an action into its world state, with the straight-line distance to a
     /// positional goal as heuristic (zero for a goal scene alone). Layers are made exactly as
-    /// [`ActionGraph::build`] makes them (see the builder in `action_graph/build.rs`), so the
-    /// optimum is the same; the result has the one strategy found. Returns the partial graph
-    /// too. Hand-written rather than petgraph's A*: it builds layers while it searches, and
-    /// petgraph's algorithms search a graph that stays as it is.
+    /// [`ActionGraph::build`] makes them (see the builder in `action_graph/build.rs`), so each
+    /// layer's cost is the same as there.
+    ///
+    /// The search does not stop at the first goal: string pulling can make a strategy that is a
+    /// little dearer in the graph the cheaper one to drive, and the best plan is chosen as driven
+    /// among every strategy within [`ActionGraphParams::strategy_window`] of the optimum. So it
+    /// goes on until the next node's estimate passes [`candidate_bound`] of the first goal's
+    /// cost, and returns one strategy per goal layer found, cheapest first: every candidate that
+    /// the eager build would have (the heuristic is consistent, so each layer's first goal popped
+    /// is at its optimal cost). Returns the partial graph too. Hand-written rather than
+    /// petgraph's A*: it builds layers while it searches, and petgraph's algorithms search a
+    /// graph that stays as it is.
     pub fn plan_lazy(
         world: &World,
         knowledge: &Knowledge,
@@ -32,18 +40,18 @@ impl ActionGraph {
     ) -> Result<(ActionGraph, PlanningResult), ActionGraphBuildError> {
         let mut builder = Builder::new(world, knowledge, params)?;
         let mut search = LazySearch::new(&builder, world.task.goal);
-        let found = search.run(&mut builder)?;
+        let found = search.run(&mut builder, params.strategy_window)?;
         let graph = builder.finish();
         let strategies: Vec<Strategy> = found
+            .into_iter()
             .map(|(goal, cost)| Strategy {
                 layer: goal.layer,
                 changes: graph.layers[goal.layer].changes.clone(),
                 cost: Some(cost),
                 plan: Some(graph.plan_from_hops(&search.hops_to(goal))),
             })
-            .into_iter()
             .collect();
-        let best = (!strategies.is_empty()).then_some(0);
+        let best = best_strategy(&strategies);
         Ok((graph, PlanningResult { strategies, best }))
     }
 
@@ -315,21 +323,38 @@ impl LazySearch {
         self.goal_position.map_or(0.0, |goal| (goal - point).norm())
     }
 
-    /// Pops nodes until a goal: the goal node and its cost, `None` when none is reachable.
-    fn run(&mut self, builder: &mut Builder<'_>) -> Result<Option<(NodeRef, f64)>, ActionGraphBuildError> {
-        while let Some(LazyQueued { cost, node, .. }) = self.heap.pop() {
+    /// Pops nodes until the next estimate passes [`candidate_bound`] of the first goal's cost:
+    /// each goal layer's first goal node popped and its cost, in the order found (cheapest
+    /// first); empty when no goal is reachable.
+    fn run(
+        &mut self,
+        builder: &mut Builder<'_>,
+        window: f64,
+    ) -> Result<Vec<(NodeRef, f64)>, ActionGraphBuildError> {
+        let mut found: Vec<(NodeRef, f64)> = Vec::new();
+        let mut found_layers = BTreeSet::new();
+        let mut bound = f64::INFINITY;
+        while let Some(LazyQueued { estimate, cost, node }) = self.heap.pop() {
+            // The heap pops estimates in order, so nothing left can reach a goal within the bound.
+            if estimate > bound {
+                break;
+            }
             if cost > self.distance[node.layer][node.node] {
                 continue;
             }
-            if is_goal(builder.graph(), node) {
-                return Ok(Some((node, cost)));
+            if is_goal(builder.graph(), node) && found_layers.insert(node.layer) {
+                if found.is_empty() {
+                    bound = candidate_bound(cost, window);
+                }
+                found.push((node, cost));
             }
+            // Goal nodes are expanded too: a path to another layer's goal may pass through them.
             let relaxations = self.expand(builder, node, cost)?;
             for (next, candidate, link) in relaxations {
                 self.relax(builder.graph(), node, next, candidate, link);
             }
         }
-        Ok(None)
+        Ok(found)
     }
 
     /// The moves out of `node` and, at a pending action position, its action (the action's

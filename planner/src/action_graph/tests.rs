@@ -213,3 +213,101 @@ fn goal_scene_alone_ends_where_the_action_made_it_true() {
     );
     assert!(check_plan(&world, &knowledge, plan).is_ok());
 }
+
+mod lazy_against_eager {
+    //! `--lazy` chooses the plan the eager build chooses (the best as driven among the
+    //! candidates of [`ActionGraphParams::strategy_window`]), on generated cafés with chairs,
+    //! seated and standing people, and free pushable chairs, with both built-in knowledges.
+
+    use super::*;
+    use crate::methods::{self, Method};
+    use crate::synthetic::{cafe, wdag_cafe, CafeSpec};
+
+    /// The best plan's cost as driven, eager and lazy; `None` when the eager build reaches the
+    /// state cap (the comparison needs every layer).
+    fn eager_and_lazy(world: &World, knowledge: &Knowledge) -> Option<(Option<f64>, Option<f64>)> {
+        let eager_params = ActionGraphParams::default();
+        let eager = match methods::build(world, knowledge, Method::ActionGraph, &eager_params) {
+            Err(ActionGraphBuildError::TooManyStates { .. }) => return None,
+            other => other.unwrap(),
+        };
+        let lazy_params = ActionGraphParams {
+            lazy: true,
+            ..eager_params
+        };
+        let lazy = methods::build(world, knowledge, Method::ActionGraph, &lazy_params).unwrap();
+        assert!(lazy.graph.layers.len() <= eager.graph.layers.len());
+        let cost = |graph: &methods::MethodGraph| graph.plan(knowledge).best_plan().map(|p| p.cost);
+        Some((cost(&eager), cost(&lazy)))
+    }
+
+    fn assert_same_cost(
+        costs: Option<(Option<f64>, Option<f64>)>,
+    ) -> Result<(), proptest::test_runner::TestCaseError> {
+        let Some((eager, lazy)) = costs else {
+            return Ok(());
+        };
+        match (eager, lazy) {
+            (Some(e), Some(l)) => proptest::prop_assert!((e - l).abs() <= 1e-9, "eager {e} lazy {l}"),
+            (e, l) => proptest::prop_assert_eq!(e, l),
+        }
+        Ok(())
+    }
+
+    /// Eight tables, seed 16: the strategy cheapest to drive is 6 cm dearer in the graph than the
+    /// graph's optimum and drives 15 cm shorter; a search that stops at its first goal misses it.
+    #[test]
+    fn lazy_construction_finds_the_strategy_cheaper_to_drive_works() {
+        let world = cafe(&CafeSpec {
+            tables: 8,
+            seed: 16,
+            interactive: true,
+        });
+        let knowledge = Knowledge::astron();
+        let (eager, lazy) = eager_and_lazy(&world, &knowledge).unwrap();
+        let (eager, lazy) = (eager.unwrap(), lazy.unwrap());
+        assert!((eager - lazy).abs() <= 1e-9, "eager {eager} lazy {lazy}");
+        // The case matters: the plan chosen as driven is not the graph's optimum.
+        let built = methods::build(
+            &world,
+            &knowledge,
+            Method::ActionGraph,
+            &ActionGraphParams::default(),
+        )
+        .unwrap();
+        let driven = built.plan(&knowledge);
+        let in_graph = built.graph.plan();
+        let state = |result: &PlanningResult| {
+            &built.graph.layers[result.strategies[result.best.unwrap()].layer].state
+        };
+        assert_ne!(state(&driven), state(&in_graph));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn lazy_construction_chooses_the_eager_plan_on_cafes_works(
+            tables in 1usize..=10,
+            seed in 1u64..10_000,
+            wdag in proptest::bool::ANY,
+        ) {
+            // The WDAG's world states grow exponentially with the objects: small cafés only.
+            let tables = if wdag { tables.min(3) } else { tables };
+            let world = cafe(&CafeSpec { tables, seed, interactive: true });
+            let knowledge = if wdag { Knowledge::wdag() } else { Knowledge::astron() };
+            assert_same_cost(eager_and_lazy(&world, &knowledge))?;
+        }
+
+        #[test]
+        fn lazy_construction_chooses_the_eager_plan_with_free_chairs_works(
+            movable in 1usize..=7,
+            seed in 1u64..10_000,
+            wdag in proptest::bool::ANY,
+        ) {
+            let world = wdag_cafe(movable, seed);
+            let knowledge = if wdag { Knowledge::wdag() } else { Knowledge::astron() };
+            assert_same_cost(eager_and_lazy(&world, &knowledge))?;
+        }
+    }
+}

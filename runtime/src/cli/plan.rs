@@ -26,8 +26,8 @@ pub struct PlanArgs {
     /// Print the JSON report instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Build layers only as the search reaches them (action graph; reports the one strategy
-    /// found).
+    /// Build layers only as the search reaches them (action graph; the same plan as without,
+    /// reporting only the strategies the search found: those that compete for the best).
     #[arg(long)]
     pub lazy: bool,
     /// Most world states to build before giving up.
