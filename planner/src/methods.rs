@@ -96,9 +96,24 @@ pub fn build(
     method: Method,
     params: &ActionGraphParams,
 ) -> Result<MethodGraph, ActionGraphBuildError> {
+    build_cancellable(world, knowledge, method, params, &|| false)
+}
+
+/// [`build`] that asks `cancelled` before each layer of an action graph
+/// ([`ActionGraph::build_cancellable`]): how a caller with a clock imposes a deadline.
+pub fn build_cancellable(
+    world: &World,
+    knowledge: &Knowledge,
+    method: Method,
+    params: &ActionGraphParams,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<MethodGraph, ActionGraphBuildError> {
+    let build = |world: &World, knowledge: &Knowledge| {
+        ActionGraph::build_cancellable(world, knowledge, params, cancelled)
+    };
     match method {
         Method::ActionGraph if params.lazy => {
-            let (graph, result) = ActionGraph::plan_lazy(world, knowledge, params)?;
+            let (graph, result) = ActionGraph::plan_lazy_cancellable(world, knowledge, params, cancelled)?;
             Ok(MethodGraph {
                 method,
                 graph,
@@ -111,7 +126,7 @@ pub fn build(
         }
         Method::ActionGraph => Ok(MethodGraph {
             method,
-            graph: ActionGraph::build(world, knowledge, params)?,
+            graph: build(world, knowledge)?,
             model: world.clone(),
             crossings: Vec::new(),
             sequential: None,
@@ -126,7 +141,7 @@ pub fn build(
             };
             Ok(MethodGraph {
                 method,
-                graph: ActionGraph::build(world, &no_actions(knowledge), params)?,
+                graph: build(world, &no_actions(knowledge))?,
                 model: world.clone(),
                 crossings: Vec::new(),
                 sequential: Some(plan),
@@ -144,7 +159,7 @@ pub fn build(
             let relaxed = without_objects(world, &cleared);
             Ok(MethodGraph {
                 method,
-                graph: ActionGraph::build(&relaxed, &no_actions(knowledge), params)?,
+                graph: build(&relaxed, &no_actions(knowledge))?,
                 model: relaxed,
                 crossings: Vec::new(),
                 sequential: None,
@@ -169,7 +184,7 @@ pub fn build(
             }
             let objects: Vec<ObjectIndex> = interactable.iter().map(|(o, _)| *o).collect();
             let relaxed = without_objects(world, &objects);
-            let mut graph = ActionGraph::build(&relaxed, &no_actions(knowledge), params)?;
+            let mut graph = build(&relaxed, &no_actions(knowledge))?;
             let radius = graph.radius;
             let obstacles: Vec<(Obstacle, ActionInstance)> = interactable
                 .iter()

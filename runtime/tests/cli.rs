@@ -11,7 +11,8 @@
 //! - `knowledge`: `--knowledge` with the documented file, a bad file, `wdag`, and a scenario that
 //!   names its knowledge file relative to itself.
 //! - `help`: `--help` on the binary and on `plan`.
-//! - `wdag`: `--method tamp/namo`, `--lazy` and `--max-states` on the WDAG fixtures.
+//! - `wdag`: `--method tamp/namo`, `--lazy`, `--max-states` and the work budget on the WDAG
+//!   fixtures and a generated café of 200 free chairs.
 //! - `approach`: `astron approach` on the Table 4.2 fixtures (its own module map).
 //!
 //! Exit codes (runtime/src/main.rs): 0 success, 1 bad input, 2 no strategy reaches the goal.
@@ -1001,6 +1002,30 @@ mod wdag {
         let eager = plan_json(&scenario_path("wdag-exp1"), &[], 0);
         let lazy = plan_json(&scenario_path("wdag-exp1"), &["--lazy"], 0);
         assert!(field(&lazy, "layers").as_u64() < field(&eager, "layers").as_u64());
+    }
+
+    /// `fixtures/scenarios/cafe-200-chairs-wdag.json` (`planner::synthetic::wdag_cafe(200, 1)`):
+    /// 2^200 world states. The default work budget refuses it after a few layers, exit 1.
+    #[test]
+    fn two_hundred_free_chairs_are_over_budget_fails() {
+        let path = scenario_path("cafe-200-chairs-wdag");
+        let run = astron(&["plan", &path, "--json"]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        assert!(run.stdout.is_empty(), "{}", run.stdout);
+        let expected = format!(
+            "astron: {path}: building the action graph: over budget: the action graph would have more than 1000000 nodes"
+        );
+        assert!(run.stderr.starts_with(&expected), "{}", run.stderr);
+        assert!(
+            run.stderr
+                .contains("raise --max-nodes or --max-states, or limit the actions"),
+            "{}",
+            run.stderr
+        );
+        // A smaller edge budget names edges instead.
+        let run = astron(&["plan", &path, "--max-edges", "1000"]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        assert!(run.stderr.contains("more than 1000 edges"), "{}", run.stderr);
     }
 
     #[test]

@@ -27,7 +27,22 @@ impl ActionGraph {
         knowledge: &Knowledge,
         params: &ActionGraphParams,
     ) -> Result<Self, ActionGraphBuildError> {
-        let mut builder = Builder::new(world, knowledge, params)?;
+        Self::build_cancellable(world, knowledge, params, &|| false)
+    }
+
+    /// [`ActionGraph::build`] that asks `cancelled` before each world state's layer and stops
+    /// with [`ActionGraphBuildError::Cancelled`] when it says so. The planner stays pure: a
+    /// caller with a clock (the runtime's worker) imposes a deadline through it, for example
+    /// `&|| Instant::now() > deadline`. The prior layer's movement graph is built before the
+    /// first check.
+    pub fn build_cancellable(
+        world: &World,
+        knowledge: &Knowledge,
+        params: &ActionGraphParams,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<Self, ActionGraphBuildError> {
+        let mut builder = Builder::new(world, knowledge, params, cancelled)?;
+        builder.foresee_states()?;
         let mut frontier = VecDeque::from([0usize]);
         while let Some(layer) = frontier.pop_front() {
             let pending = builder.take_pending(layer);
@@ -70,6 +85,15 @@ pub(super) struct Builder<'a> {
     collisions: Vec<CollisionWorld>,
     /// Per layer: the triangulation of its settled nodes.
     triangulations: BTreeMap<usize, NodeTriangulation>,
+    /// Nodes and edges over all layers so far, for the work budget.
+    nodes_built: usize,
+    edges_built: usize,
+    /// Asked before each new layer ([`ActionGraph::build_cancellable`]).
+    cancelled: &'a dyn Fn() -> bool,
+    /// Eager build only: world states the pending actions of built layers lead to, not built
+    /// yet. Each will get a layer of at least the prior layer's nodes, so the budget can be
+    /// refused long before the memory is spent ([`Builder::foresee_states`]).
+    foreseen: Option<BTreeSet<WorldState>>,
 }
 
 impl<'a> Builder<'a> {
@@ -77,6 +101,7 @@ impl<'a> Builder<'a> {
         world: &'a World,
         knowledge: &'a Knowledge,
         params: &'a ActionGraphParams,
+        cancelled: &'a dyn Fn() -> bool,
     ) -> Result<Self, ActionGraphBuildError> {
         let radius = world.robot.radius();
         let goal_facts = resolve_goal_facts(world)?;
@@ -107,6 +132,10 @@ impl<'a> Builder<'a> {
             collisions: Vec::new(),
             pending: Vec::new(),
             triangulations: BTreeMap::new(),
+            nodes_built: 0,
+            edges_built: 0,
+            cancelled,
+            foreseen: None,
         };
         builder.layer_for(initial, Vec::new(), None)?;
         Ok(builder)
@@ -149,6 +178,13 @@ impl<'a> Builder<'a> {
                 cap: self.params.max_states,
             });
         }
+        if (self.cancelled)() {
+            return Err(ActionGraphBuildError::Cancelled {
+                states: self.graph.layers.len(),
+            });
+        }
+        // Every layer starts as a copy of the prior one: refuse it before paying for it.
+        self.within_budget(self.base.nodes.len(), self.base.edges.len())?;
         let (world, radius) = (self.world, self.radius);
         let collision = world.collision_world(&state);
         let mut layer = self.base.clone();
@@ -179,7 +215,9 @@ impl<'a> Builder<'a> {
             Some(&self.base_triangulation),
         );
         let positions = connected_positions(&layer, positions);
-        Ok(self.add_layer(state, layer, positions, triangulation, collision))
+        let index = self.add_layer(state, layer, positions, triangulation, collision);
+        self.foresee_from(index)?;
+        Ok(index)
     }
 
     /// Stores a finished layer with its bookkeeping; returns its index.
@@ -192,6 +230,11 @@ impl<'a> Builder<'a> {
         collision: CollisionWorld,
     ) -> usize {
         let index = self.graph.layers.len();
+        if let Some(foreseen) = &mut self.foreseen {
+            foreseen.remove(&state);
+        }
+        self.nodes_built += layer.nodes.len();
+        self.edges_built += layer.edges.len();
         self.settled.push(layer.nodes.len());
         self.pending.push(positions);
         self.graph.layers.push(layer);
@@ -218,6 +261,8 @@ impl<'a> Builder<'a> {
             .chain(made)
             .collect();
         let target = self.layer_for(state, changes, Some(layer))?;
+        // The action-result node, its exits (a handful) and the action edge.
+        self.within_budget(1, 1)?;
         let position = self.graph.layers[layer].nodes[node];
         let arrival = self.add_arrival(target, position, instance_id);
         let to = NodeRef {
@@ -259,11 +304,69 @@ impl<'a> Builder<'a> {
                 self.radius,
             ));
         }
+        self.nodes_built += 1;
+        self.edges_built += targets.len() + 1;
         for to in targets {
             let cost = (layer.nodes[to] - position).norm();
             layer.exits.push(Edge { from: node, to, cost });
         }
         node
+    }
+
+    /// Eager build: from now on, every new layer's pending actions are applied to find the
+    /// world states they lead to, and the build stops as soon as the layers built and foreseen
+    /// would pass [`ActionGraphParams::max_states`] or, at the prior layer's node count each,
+    /// [`ActionGraphParams::max_nodes`]. A knowledge whose states multiply is refused after a
+    /// few layers instead of after the memory is spent. (The lazy search builds only what it
+    /// reaches, so it has nothing to foresee.)
+    fn foresee_states(&mut self) -> Result<(), ActionGraphBuildError> {
+        self.foreseen = Some(BTreeSet::new());
+        for layer in 0..self.graph.layers.len() {
+            self.foresee_from(layer)?;
+        }
+        Ok(())
+    }
+
+    /// Adds the states `layer`'s pending actions lead to and checks the foreseen totals.
+    fn foresee_from(&mut self, layer: usize) -> Result<(), ActionGraphBuildError> {
+        let Some(foreseen) = &mut self.foreseen else {
+            return Ok(());
+        };
+        let instances: BTreeSet<usize> = self.pending[layer].iter().map(|&(_, i)| i).collect();
+        let state = &self.graph.layers[layer].state;
+        for instance in instances {
+            let (next, _) = self.knowledge.apply(&self.graph.instances[instance], state);
+            if !self.layer_of_state.contains_key(&next) {
+                foreseen.insert(next);
+            }
+        }
+        let states = self.graph.layers.len() + foreseen.len();
+        if states > self.params.max_states {
+            return Err(ActionGraphBuildError::TooManyStates {
+                cap: self.params.max_states,
+            });
+        }
+        let nodes = foreseen.len().saturating_mul(self.base.nodes.len());
+        self.within_budget(nodes, 0)
+    }
+
+    /// [`ActionGraphBuildError::OverBudget`] when `nodes` and `edges` more would pass the
+    /// work budget.
+    fn within_budget(&self, nodes: usize, edges: usize) -> Result<(), ActionGraphBuildError> {
+        let over = |built: usize, more: usize, limit: usize| built.saturating_add(more) > limit;
+        let resource = if over(self.nodes_built, nodes, self.params.max_nodes) {
+            ("nodes", self.params.max_nodes)
+        } else if over(self.edges_built, edges, self.params.max_edges) {
+            ("edges", self.params.max_edges)
+        } else {
+            return Ok(());
+        };
+        Err(ActionGraphBuildError::OverBudget {
+            resource: resource.0,
+            limit: resource.1,
+            states: self.graph.layers.len(),
+            foreseen: self.foreseen.as_ref().map_or(0, BTreeSet::len),
+        })
     }
 
     /// Goal nodes: the goal position where the task has one, else the action-result nodes where

@@ -122,6 +122,28 @@ pub enum ActionGraphBuildError {
         /// The cap.
         cap: usize,
     },
+    /// The graph would grow past its work budget ([`ActionGraphParams::max_nodes`],
+    /// [`ActionGraphParams::max_edges`]) before its world states run out.
+    #[error(
+        "over budget: the action graph would have more than {limit} {resource} ({states} world states built, \
+         {foreseen} more reachable so far); raise --max-{resource} or --max-states, or limit the actions"
+    )]
+    OverBudget {
+        /// What ran out: `nodes` or `edges`.
+        resource: &'static str,
+        /// The budget.
+        limit: usize,
+        /// The world states built when it ran out.
+        states: usize,
+        /// The world states known to be reachable but not built yet (eager build only).
+        foreseen: usize,
+    },
+    /// The caller's cancellation check said stop ([`ActionGraph::build_cancellable`]).
+    #[error("cancelled after {states} world states")]
+    Cancelled {
+        /// The world states built until then.
+        states: usize,
+    },
     /// A goal-scene fact names a relation that does not exist.
     #[error("goal_scene[{index}]: unknown relation `{relation}` (known: beside, around, in, on, held, free, holds)")]
     UnknownGoalRelation {
@@ -141,6 +163,15 @@ pub enum ActionGraphBuildError {
     },
 }
 
+/// Default of [`ActionGraphParams::max_nodes`], about 0.6 GB of graph: far above every bundled
+/// scenario (`wdag-exp1`, 64 world states, has 5 312 nodes) and above a café of 200 chairs
+/// with the ASTRON knowledge (201 layers, 465 471 nodes); the same café with the WDAG knowledge
+/// is refused after three layers (BENCHMARKS.md, "Work budget").
+pub const DEFAULT_MAX_NODES: usize = 1_000_000;
+/// Default of [`ActionGraphParams::max_edges`] (`wdag-exp1` has 21 244 edges, the 200-chair
+/// café with the ASTRON knowledge 1 066 875).
+pub const DEFAULT_MAX_EDGES: usize = 2_500_000;
+
 /// Default of [`ActionGraphParams::strategy_window`], metres: a near-tie in the graph, within
 /// which the shorter drive decides (on generated cafés the drive differs by up to 0.2 m there).
 pub const DEFAULT_STRATEGY_WINDOW: f64 = 0.1;
@@ -153,6 +184,15 @@ pub struct ActionGraphParams {
     /// Most world states (layers) to build before giving up with
     /// [`ActionGraphBuildError::TooManyStates`]: never a hang or an out-of-memory.
     pub max_states: usize,
+    /// Work budget: most nodes over all layers ([`ActionGraphBuildError::OverBudget`]). A
+    /// layer costs about as many nodes as the prior layer has, so large worlds reach this long
+    /// before [`max_states`](Self::max_states): memory and build time grow with the nodes, not
+    /// the states. Checked before each layer is made (with the prior layer's node count as
+    /// the estimate) and as nodes are added; deterministic, no clock.
+    pub max_nodes: usize,
+    /// Work budget: most movement, exit and action edges over all layers, checked like
+    /// [`max_nodes`](Self::max_nodes).
+    pub max_edges: usize,
     /// Build layers only as the search reaches them ([`ActionGraph::plan_lazy`]).
     pub lazy: bool,
     /// Which strategies compete for the best plan, metres: those whose action-graph cost is at
@@ -172,6 +212,8 @@ impl Default for ActionGraphParams {
         Self {
             movement: MovementParams::default(),
             max_states: 4096,
+            max_nodes: DEFAULT_MAX_NODES,
+            max_edges: DEFAULT_MAX_EDGES,
             lazy: false,
             strategy_window: DEFAULT_STRATEGY_WINDOW,
         }

@@ -38,7 +38,18 @@ impl ActionGraph {
         knowledge: &Knowledge,
         params: &ActionGraphParams,
     ) -> Result<(ActionGraph, PlanningResult), ActionGraphBuildError> {
-        let mut builder = Builder::new(world, knowledge, params)?;
+        Self::plan_lazy_cancellable(world, knowledge, params, &|| false)
+    }
+
+    /// [`ActionGraph::plan_lazy`] with a cancellation check before each new layer, as in
+    /// [`ActionGraph::build_cancellable`].
+    pub fn plan_lazy_cancellable(
+        world: &World,
+        knowledge: &Knowledge,
+        params: &ActionGraphParams,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<(ActionGraph, PlanningResult), ActionGraphBuildError> {
+        let mut builder = Builder::new(world, knowledge, params, cancelled)?;
         let mut search = LazySearch::new(&builder, world.task.goal);
         let found = search.run(&mut builder, params.strategy_window)?;
         let graph = builder.finish();

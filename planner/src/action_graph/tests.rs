@@ -311,3 +311,106 @@ mod lazy_against_eager {
         }
     }
 }
+
+mod budget {
+    //! The work budget (nodes, edges) and the cancellation check stop a build early, with a
+    //! typed error, before the memory is spent; the defaults change no plan.
+
+    use std::cell::Cell;
+
+    use super::*;
+    use crate::synthetic::wdag_cafe;
+
+    #[test]
+    fn eager_build_foresees_multiplying_states_and_stops_early_fails() {
+        // 40 free chairs: 2^40 world states. The prior layer alone foresees 40 successors.
+        let world = wdag_cafe(40, 1);
+        let prior = ActionGraph::build(
+            &world,
+            &Knowledge::wdag(),
+            &ActionGraphParams {
+                max_states: 1,
+                ..ActionGraphParams::default()
+            },
+        );
+        assert_eq!(
+            prior.unwrap_err(),
+            ActionGraphBuildError::TooManyStates { cap: 1 }
+        );
+        let params = ActionGraphParams {
+            max_nodes: 50_000,
+            ..ActionGraphParams::default()
+        };
+        let error = ActionGraph::build(&world, &Knowledge::wdag(), &params).unwrap_err();
+        let ActionGraphBuildError::OverBudget {
+            resource,
+            limit,
+            states,
+            foreseen,
+        } = error
+        else {
+            panic!("{error}");
+        };
+        assert_eq!((resource, limit), ("nodes", 50_000));
+        assert!(
+            states <= 3 && foreseen >= 40,
+            "{states} built, {foreseen} foreseen"
+        );
+        let message = error.to_string();
+        assert!(
+            message.starts_with("over budget: the action graph would have more than 50000 nodes"),
+            "{message}"
+        );
+        assert!(message.contains("--max-nodes"), "{message}");
+    }
+
+    #[test]
+    fn lazy_search_stops_at_the_node_and_edge_budget_fails() {
+        let world = wdag_cafe(12, 1);
+        let knowledge = Knowledge::wdag();
+        let unbounded = ActionGraph::plan_lazy(&world, &knowledge, &ActionGraphParams::default())
+            .unwrap()
+            .0;
+        for (max_nodes, max_edges, resource) in [
+            (unbounded.node_count() / 2, usize::MAX, "nodes"),
+            (usize::MAX, unbounded.edge_count() / 2, "edges"),
+        ] {
+            let params = ActionGraphParams {
+                max_nodes,
+                max_edges,
+                ..ActionGraphParams::default()
+            };
+            let error = ActionGraph::plan_lazy(&world, &knowledge, &params).unwrap_err();
+            assert!(
+                matches!(error, ActionGraphBuildError::OverBudget { resource: r, .. } if r == resource),
+                "{error}"
+            );
+        }
+    }
+
+    #[test]
+    fn cancellation_check_stops_before_the_next_layer_fails() {
+        let world = wdag_cafe(8, 1);
+        let asked = Cell::new(0usize);
+        let cancelled = || {
+            asked.set(asked.get() + 1);
+            asked.get() > 5
+        };
+        let error = ActionGraph::build_cancellable(
+            &world,
+            &Knowledge::wdag(),
+            &ActionGraphParams::default(),
+            &cancelled,
+        )
+        .unwrap_err();
+        assert_eq!(error, ActionGraphBuildError::Cancelled { states: 5 });
+        let error = ActionGraph::plan_lazy_cancellable(
+            &world,
+            &Knowledge::wdag(),
+            &ActionGraphParams::default(),
+            &|| true,
+        )
+        .unwrap_err();
+        assert_eq!(error, ActionGraphBuildError::Cancelled { states: 0 });
+    }
+}

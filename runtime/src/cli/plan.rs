@@ -1,4 +1,5 @@
-//! `astron plan SCENARIO [--knowledge K] [--method M] [--lazy] [--max-states N] [--json] [--svg OUT] [--dot OUT]`:
+//! `astron plan SCENARIO [--knowledge K] [--method M] [--lazy] [--max-states N] [--max-nodes N]
+//! [--max-edges N] [--json] [--svg OUT] [--dot OUT]`:
 //! builds the action graph and prints every strategy's cost and the best action sequence.
 
 use std::path::PathBuf;
@@ -33,6 +34,13 @@ pub struct PlanArgs {
     /// Most world states to build before giving up.
     #[arg(long, value_name = "N", default_value_t = 4096)]
     pub max_states: usize,
+    /// Work budget: most nodes over all layers before giving up (memory and build time grow
+    /// with them).
+    #[arg(long, value_name = "N", default_value_t = planner::action_graph::DEFAULT_MAX_NODES)]
+    pub max_nodes: usize,
+    /// Work budget: most edges over all layers before giving up.
+    #[arg(long, value_name = "N", default_value_t = planner::action_graph::DEFAULT_MAX_EDGES)]
+    pub max_edges: usize,
     /// Also draw the map, the layers, every strategy and the plan to this SVG file.
     #[arg(long, value_name = "OUT")]
     pub svg: Option<PathBuf>,
@@ -78,6 +86,8 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let params = ActionGraphParams {
         lazy: args.lazy,
         max_states: args.max_states,
+        max_nodes: args.max_nodes,
+        max_edges: args.max_edges,
         ..ActionGraphParams::default()
     };
     let graph = methods::build(&world, &knowledge, method, &params)
