@@ -14,7 +14,7 @@
 use crate::action_graph::{ActionGraph, ActionGraphBuildError, ActionGraphParams};
 use crate::geometry::{Obstacle, ObstacleKey, Point};
 use crate::knowledge::{ActionInstance, Change, Knowledge};
-use crate::plan::{best_strategy, shorten_plan, Plan, PlanStep, PlanningResult, Strategy};
+use crate::plan::{best_candidate, shorten_plan, Plan, PlanStep, PlanningResult, Strategy};
 use crate::world::{ObjectIndex, World};
 
 /// A planning method.
@@ -78,6 +78,8 @@ pub struct MethodGraph {
     sequential: Option<Option<Plan>>,
     /// Lazy action graph: the result its search found while building.
     lazy: Option<PlanningResult>,
+    /// [`ActionGraphParams::strategy_window`] of the build: which strategies compete as driven.
+    strategy_window: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -94,9 +96,24 @@ pub fn build(
     method: Method,
     params: &ActionGraphParams,
 ) -> Result<MethodGraph, ActionGraphBuildError> {
+    build_cancellable(world, knowledge, method, params, &|| false)
+}
+
+/// [`build`] that asks `cancelled` before each layer of an action graph
+/// ([`ActionGraph::build_cancellable`]): how a caller with a clock imposes a deadline.
+pub fn build_cancellable(
+    world: &World,
+    knowledge: &Knowledge,
+    method: Method,
+    params: &ActionGraphParams,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<MethodGraph, ActionGraphBuildError> {
+    let build = |world: &World, knowledge: &Knowledge| {
+        ActionGraph::build_cancellable(world, knowledge, params, cancelled)
+    };
     match method {
         Method::ActionGraph if params.lazy => {
-            let (graph, result) = ActionGraph::plan_lazy(world, knowledge, params)?;
+            let (graph, result) = ActionGraph::plan_lazy_cancellable(world, knowledge, params, cancelled)?;
             Ok(MethodGraph {
                 method,
                 graph,
@@ -104,15 +121,17 @@ pub fn build(
                 crossings: Vec::new(),
                 sequential: None,
                 lazy: Some(result),
+                strategy_window: params.strategy_window,
             })
         }
         Method::ActionGraph => Ok(MethodGraph {
             method,
-            graph: ActionGraph::build(world, knowledge, params)?,
+            graph: build(world, knowledge)?,
             model: world.clone(),
             crossings: Vec::new(),
             sequential: None,
             lazy: None,
+            strategy_window: params.strategy_window,
         }),
         Method::Tamp | Method::Namo => {
             let plan = if method == Method::Tamp {
@@ -122,11 +141,12 @@ pub fn build(
             };
             Ok(MethodGraph {
                 method,
-                graph: ActionGraph::build(world, &no_actions(knowledge), params)?,
+                graph: build(world, &no_actions(knowledge))?,
                 model: world.clone(),
                 crossings: Vec::new(),
                 sequential: Some(plan),
                 lazy: None,
+                strategy_window: params.strategy_window,
             })
         }
         Method::PosteriorOnly => {
@@ -139,11 +159,12 @@ pub fn build(
             let relaxed = without_objects(world, &cleared);
             Ok(MethodGraph {
                 method,
-                graph: ActionGraph::build(&relaxed, &no_actions(knowledge), params)?,
+                graph: build(&relaxed, &no_actions(knowledge))?,
                 model: relaxed,
                 crossings: Vec::new(),
                 sequential: None,
                 lazy: None,
+                strategy_window: params.strategy_window,
             })
         }
         Method::PriorOnly => {
@@ -163,7 +184,7 @@ pub fn build(
             }
             let objects: Vec<ObjectIndex> = interactable.iter().map(|(o, _)| *o).collect();
             let relaxed = without_objects(world, &objects);
-            let mut graph = ActionGraph::build(&relaxed, &no_actions(knowledge), params)?;
+            let mut graph = build(&relaxed, &no_actions(knowledge))?;
             let radius = graph.radius;
             let obstacles: Vec<(Obstacle, ActionInstance)> = interactable
                 .iter()
@@ -201,6 +222,7 @@ pub fn build(
                 crossings,
                 sequential: None,
                 lazy: None,
+                strategy_window: params.strategy_window,
             })
         }
     }
@@ -208,7 +230,10 @@ pub fn build(
 
 impl MethodGraph {
     /// Plans on the graph: one result per strategy, each plan shortened
-    /// ([`shorten_plan`]) and costed as driven.
+    /// ([`shorten_plan`]) and costed as driven. The best is the strategy cheapest to drive
+    /// among those within [`ActionGraphParams::strategy_window`] of the graph's optimum
+    /// ([`best_candidate`]; remaining ties: fewer changes, then the lower world state, so eager
+    /// and lazy construction, which number layers differently, agree).
     pub fn plan(&self, knowledge: &Knowledge) -> PlanningResult {
         if let Some(found) = &self.sequential {
             let plan = found
@@ -233,6 +258,7 @@ impl MethodGraph {
             Some(found) => found.clone(),
             None => self.graph.plan(),
         };
+        let graph_costs: Vec<Option<f64>> = result.strategies.iter().map(|s| s.cost).collect();
         for strategy in &mut result.strategies {
             if let Some(mut plan) = strategy.plan.take() {
                 if self.method == Method::PriorOnly {
@@ -246,7 +272,11 @@ impl MethodGraph {
                 strategy.plan = Some(plan);
             }
         }
-        result.best = best_strategy(&result.strategies);
+        // Eager and lazy construction number layers differently; the world state does not.
+        let layers = &self.graph.layers;
+        result.best = best_candidate(&result.strategies, &graph_costs, self.strategy_window, |a, b| {
+            layers[a.layer].state.cmp(&layers[b.layer].state)
+        });
         result
     }
 

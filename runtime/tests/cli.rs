@@ -14,7 +14,8 @@
 //!   numeric flag, fed values outside its documented range (proptest): exit 1 naming the field,
 //!   never a panic.
 //! - `help`: `--help` on the binary and on `plan`.
-//! - `wdag`: `--method tamp/namo`, `--lazy` and `--max-states` on the WDAG fixtures.
+//! - `wdag`: `--method tamp/namo`, `--lazy`, `--max-states` and the work budget on the WDAG
+//!   fixtures and a generated café of 200 free chairs.
 //! - `approach`: `astron approach` on the Table 4.2 fixtures (its own module map).
 //!
 //! Exit codes (runtime/src/main.rs): 0 success, 1 bad input, 2 no strategy reaches the goal.
@@ -1189,13 +1190,62 @@ mod wdag {
         }
     }
 
+    /// `--lazy` reports the plan the eager build reports, from fewer layers, with the
+    /// strategies it found: those within the strategy window of the optimum.
     #[test]
-    fn lazy_reports_one_strategy_with_the_eager_cost_works() {
+    fn lazy_reports_the_eager_plan_from_fewer_layers_works() {
+        for name in
+            REACHABLE_FIXTURES
+                .iter()
+                .copied()
+                .chain(["wdag-exp1", "wdag-exp2-1", "wdag-exp2-2", "mpf-4.6"])
+        {
+            let eager = plan_json(&scenario_path(name), &[], 0);
+            let lazy = plan_json(&scenario_path(name), &["--lazy"], 0);
+            assert_eq!(
+                field(&lazy, "best")["cost"],
+                field(&eager, "best")["cost"],
+                "{name}"
+            );
+            assert_eq!(
+                field(&lazy, "best")["actions"],
+                field(&eager, "best")["actions"],
+                "{name}"
+            );
+            assert!(
+                field(&lazy, "layers").as_u64() <= field(&eager, "layers").as_u64(),
+                "{name}"
+            );
+            let found = array(&lazy, "strategies").len();
+            assert!((1..=array(&eager, "strategies").len()).contains(&found), "{name}");
+        }
         let eager = plan_json(&scenario_path("wdag-exp1"), &[], 0);
         let lazy = plan_json(&scenario_path("wdag-exp1"), &["--lazy"], 0);
-        assert_eq!(field(&lazy, "strategies").as_array().unwrap().len(), 1);
-        assert_eq!(field(&lazy, "best")["cost"], field(&eager, "best")["cost"]);
         assert!(field(&lazy, "layers").as_u64() < field(&eager, "layers").as_u64());
+    }
+
+    /// `fixtures/scenarios/cafe-200-chairs-wdag.json` (`planner::synthetic::wdag_cafe(200, 1)`):
+    /// 2^200 world states. The default work budget refuses it after a few layers, exit 1.
+    #[test]
+    fn two_hundred_free_chairs_are_over_budget_fails() {
+        let path = scenario_path("cafe-200-chairs-wdag");
+        let run = astron(&["plan", &path, "--json"]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        assert!(run.stdout.is_empty(), "{}", run.stdout);
+        let expected = format!(
+            "astron: {path}: building the action graph: over budget: the action graph would have more than 1000000 nodes"
+        );
+        assert!(run.stderr.starts_with(&expected), "{}", run.stderr);
+        assert!(
+            run.stderr
+                .contains("raise --max-nodes or --max-states, or limit the actions"),
+            "{}",
+            run.stderr
+        );
+        // A smaller edge budget names edges instead.
+        let run = astron(&["plan", &path, "--max-edges", "1000"]);
+        assert_eq!(run.code, Some(1), "{run:?}");
+        assert!(run.stderr.contains("more than 1000 edges"), "{}", run.stderr);
     }
 
     #[test]

@@ -213,3 +213,204 @@ fn goal_scene_alone_ends_where_the_action_made_it_true() {
     );
     assert!(check_plan(&world, &knowledge, plan).is_ok());
 }
+
+mod lazy_against_eager {
+    //! `--lazy` chooses the plan the eager build chooses (the best as driven among the
+    //! candidates of [`ActionGraphParams::strategy_window`]), on generated cafés with chairs,
+    //! seated and standing people, and free pushable chairs, with both built-in knowledges.
+
+    use super::*;
+    use crate::methods::{self, Method};
+    use crate::synthetic::{cafe, wdag_cafe, CafeSpec};
+
+    /// The best plan's cost as driven, eager and lazy; `None` when the eager build reaches the
+    /// state cap (the comparison needs every layer).
+    fn eager_and_lazy(world: &World, knowledge: &Knowledge) -> Option<(Option<f64>, Option<f64>)> {
+        let eager_params = ActionGraphParams::default();
+        let eager = match methods::build(world, knowledge, Method::ActionGraph, &eager_params) {
+            Err(ActionGraphBuildError::TooManyStates { .. }) => return None,
+            other => other.unwrap(),
+        };
+        let lazy_params = ActionGraphParams {
+            lazy: true,
+            ..eager_params
+        };
+        let lazy = methods::build(world, knowledge, Method::ActionGraph, &lazy_params).unwrap();
+        assert!(lazy.graph.layers.len() <= eager.graph.layers.len());
+        let cost = |graph: &methods::MethodGraph| graph.plan(knowledge).best_plan().map(|p| p.cost);
+        Some((cost(&eager), cost(&lazy)))
+    }
+
+    fn assert_same_cost(
+        costs: Option<(Option<f64>, Option<f64>)>,
+    ) -> Result<(), proptest::test_runner::TestCaseError> {
+        let Some((eager, lazy)) = costs else {
+            return Ok(());
+        };
+        match (eager, lazy) {
+            (Some(e), Some(l)) => proptest::prop_assert!((e - l).abs() <= 1e-9, "eager {e} lazy {l}"),
+            (e, l) => proptest::prop_assert_eq!(e, l),
+        }
+        Ok(())
+    }
+
+    /// Eight tables, seed 16: the strategy cheapest to drive is 6 cm dearer in the graph than the
+    /// graph's optimum and drives 15 cm shorter; a search that stops at its first goal misses it.
+    #[test]
+    fn lazy_construction_finds_the_strategy_cheaper_to_drive_works() {
+        let world = cafe(&CafeSpec {
+            tables: 8,
+            seed: 16,
+            interactive: true,
+        });
+        let knowledge = Knowledge::astron();
+        let (eager, lazy) = eager_and_lazy(&world, &knowledge).unwrap();
+        let (eager, lazy) = (eager.unwrap(), lazy.unwrap());
+        assert!((eager - lazy).abs() <= 1e-9, "eager {eager} lazy {lazy}");
+        // The case matters: the plan chosen as driven is not the graph's optimum.
+        let built = methods::build(
+            &world,
+            &knowledge,
+            Method::ActionGraph,
+            &ActionGraphParams::default(),
+        )
+        .unwrap();
+        let driven = built.plan(&knowledge);
+        let in_graph = built.graph.plan();
+        let state = |result: &PlanningResult| {
+            &built.graph.layers[result.strategies[result.best.unwrap()].layer].state
+        };
+        assert_ne!(state(&driven), state(&in_graph));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn lazy_construction_chooses_the_eager_plan_on_cafes_works(
+            tables in 1usize..=10,
+            seed in 1u64..10_000,
+            wdag in proptest::bool::ANY,
+        ) {
+            // The WDAG's world states grow exponentially with the objects: small cafés only.
+            let tables = if wdag { tables.min(3) } else { tables };
+            let world = cafe(&CafeSpec { tables, seed, interactive: true });
+            let knowledge = if wdag { Knowledge::wdag() } else { Knowledge::astron() };
+            assert_same_cost(eager_and_lazy(&world, &knowledge))?;
+        }
+
+        #[test]
+        fn lazy_construction_chooses_the_eager_plan_with_free_chairs_works(
+            movable in 1usize..=7,
+            seed in 1u64..10_000,
+            wdag in proptest::bool::ANY,
+        ) {
+            let world = wdag_cafe(movable, seed);
+            let knowledge = if wdag { Knowledge::wdag() } else { Knowledge::astron() };
+            assert_same_cost(eager_and_lazy(&world, &knowledge))?;
+        }
+    }
+}
+
+mod budget {
+    //! The work budget (nodes, edges) and the cancellation check stop a build early, with a
+    //! typed error, before the memory is spent; the defaults change no plan.
+
+    use std::cell::Cell;
+
+    use super::*;
+    use crate::synthetic::wdag_cafe;
+
+    #[test]
+    fn eager_build_foresees_multiplying_states_and_stops_early_fails() {
+        // 40 free chairs: 2^40 world states. The prior layer alone foresees 40 successors.
+        let world = wdag_cafe(40, 1);
+        let prior = ActionGraph::build(
+            &world,
+            &Knowledge::wdag(),
+            &ActionGraphParams {
+                max_states: 1,
+                ..ActionGraphParams::default()
+            },
+        );
+        assert_eq!(
+            prior.unwrap_err(),
+            ActionGraphBuildError::TooManyStates { cap: 1 }
+        );
+        let params = ActionGraphParams {
+            max_nodes: 50_000,
+            ..ActionGraphParams::default()
+        };
+        let error = ActionGraph::build(&world, &Knowledge::wdag(), &params).unwrap_err();
+        let ActionGraphBuildError::OverBudget {
+            resource,
+            limit,
+            states,
+            foreseen,
+        } = error
+        else {
+            panic!("{error}");
+        };
+        assert_eq!((resource, limit), ("nodes", 50_000));
+        assert!(
+            states <= 3 && foreseen >= 40,
+            "{states} built, {foreseen} foreseen"
+        );
+        let message = error.to_string();
+        assert!(
+            message.starts_with("over budget: the action graph would have more than 50000 nodes"),
+            "{message}"
+        );
+        assert!(message.contains("--max-nodes"), "{message}");
+    }
+
+    #[test]
+    fn lazy_search_stops_at_the_node_and_edge_budget_fails() {
+        let world = wdag_cafe(12, 1);
+        let knowledge = Knowledge::wdag();
+        let unbounded = ActionGraph::plan_lazy(&world, &knowledge, &ActionGraphParams::default())
+            .unwrap()
+            .0;
+        for (max_nodes, max_edges, resource) in [
+            (unbounded.node_count() / 2, usize::MAX, "nodes"),
+            (usize::MAX, unbounded.edge_count() / 2, "edges"),
+        ] {
+            let params = ActionGraphParams {
+                max_nodes,
+                max_edges,
+                ..ActionGraphParams::default()
+            };
+            let error = ActionGraph::plan_lazy(&world, &knowledge, &params).unwrap_err();
+            assert!(
+                matches!(error, ActionGraphBuildError::OverBudget { resource: r, .. } if r == resource),
+                "{error}"
+            );
+        }
+    }
+
+    #[test]
+    fn cancellation_check_stops_before_the_next_layer_fails() {
+        let world = wdag_cafe(8, 1);
+        let asked = Cell::new(0usize);
+        let cancelled = || {
+            asked.set(asked.get() + 1);
+            asked.get() > 5
+        };
+        let error = ActionGraph::build_cancellable(
+            &world,
+            &Knowledge::wdag(),
+            &ActionGraphParams::default(),
+            &cancelled,
+        )
+        .unwrap_err();
+        assert_eq!(error, ActionGraphBuildError::Cancelled { states: 5 });
+        let error = ActionGraph::plan_lazy_cancellable(
+            &world,
+            &Knowledge::wdag(),
+            &ActionGraphParams::default(),
+            &|| true,
+        )
+        .unwrap_err();
+        assert_eq!(error, ActionGraphBuildError::Cancelled { states: 0 });
+    }
+}
