@@ -311,12 +311,14 @@ impl ControlLoop {
                 .ok()
                 .and_then(|r| r.best_plan())
                 .map(|p| p.cost);
+            let best = match (&response.result, cost) {
+                (Err(failure), _) => format!("failed: {failure}"),
+                (Ok(_), Some(cost)) => format!("best cost {cost:.2}"),
+                (Ok(_), None) => "best cost none".to_string(),
+            };
             eprintln!(
-                "runtime: plan {} ({:?}) in {:.1} ms, best cost {}",
-                response.id,
-                response.reason,
-                response.planning_ms,
-                cost.map_or("none".to_string(), |c| format!("{c:.2}"))
+                "runtime: plan {} ({:?}) in {:.1} ms, {best}",
+                response.id, response.reason, response.planning_ms,
             );
             self.executor.adopt(response);
         }

@@ -225,6 +225,12 @@ impl Drop for WorkerHandle {
     }
 }
 
+/// The worker's planning time budget: a build still running after this is given up ("over
+/// budget") and the executor treats the goal as unreachable for now (it re-plans every 2 s
+/// and its progress check ends the task). Far beyond any bundled fixture's build (≤ 0.1 s),
+/// so replays stay deterministic.
+pub const PLANNING_BUDGET: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// Builds and plans `request` in the world `template` with its objects replaced.
 pub fn plan(template: &World, knowledge: &Knowledge, request: &PlanRequest) -> PlanResponse {
     let started = Instant::now();
@@ -251,11 +257,15 @@ pub fn plan(template: &World, knowledge: &Knowledge, request: &PlanRequest) -> P
                         .collect();
                     world.robot.actions = Some(allowed);
                 }
-                methods::build(
+                // The planner is pure; the deadline is ours. Over it, or over the planner's
+                // own node and edge budget, the answer is an `OverBudget` failure.
+                let over_time = || started.elapsed() > PLANNING_BUDGET;
+                methods::build_cancellable(
                     &world,
                     knowledge,
                     Method::ActionGraph,
                     &ActionGraphParams::default(),
+                    &over_time,
                 )
                 .map(|graph| graph.plan(knowledge))
                 .map_err(PlanFailure::Build)
