@@ -296,28 +296,41 @@ mod u_trap {
         assert_never_touches(closed_loop.samples());
     }
 
-    /// A re-planner that hands back the same path each time (as the live runtime did at a
-    /// door it could not pass): the executor's progress check ends the task with a reason
-    /// after `max_replans` re-plans without progress, instead of looping until a timeout.
-    #[test]
-    fn re_planning_the_same_path_fails_the_task_with_a_reason() {
-        use runtime::onboard::executor::ExecutorState;
-        use runtime::onboard::progress::TaskFailure;
-
+    /// The U-trap's first movement followed with a re-planner that hands back the same path
+    /// each time, with `progress` as the executor's progress check.
+    fn trap_with_the_same_path(
+        progress: runtime::onboard::progress::ProgressParams,
+    ) -> (ClosedLoop, FollowOutcome) {
         let fixture = sim_fixture("u-trap");
         let world = &fixture.world;
         let segments = support::plan::plan_movements(world).unwrap();
         let start = runtime::poses::pose2(&world.robot.pose);
         let mut config = config_for(world);
         config.max_replans = 1000;
-        // The count decides, not the time without progress (its own test below).
-        config.executor.progress.progress_timeout = 3000.0;
-        config.executor.progress.task_timeout = 3000.0;
-        let max_replans = config.executor.progress.max_replans as usize;
+        config.executor.progress = progress;
         let mut closed_loop = ClosedLoop::new(fixture.scene.clone(), start, config);
         let path = segments[0].path.clone();
         let mut same_path = |_: &support::closed_loop::StuckEvent<'_>| Some(path.clone());
         let outcome = closed_loop.follow(world, &segments[0].path, 600.0, &mut same_path);
+        (closed_loop, outcome)
+    }
+
+    /// A re-planner that hands back the same path each time (as the live runtime did at a
+    /// door it could not pass): the executor's progress check ends the task with a reason
+    /// after `max_replans` re-plans without progress, instead of looping until a timeout.
+    #[test]
+    fn re_planning_the_same_path_fails_the_task_with_a_reason() {
+        use runtime::onboard::executor::ExecutorState;
+        use runtime::onboard::progress::{ProgressParams, TaskFailure};
+
+        // The count decides, not the time without progress (its own test below).
+        let progress = ProgressParams {
+            progress_timeout: 3000.0,
+            task_timeout: 3000.0,
+            ..ProgressParams::default()
+        };
+        let max_replans = progress.max_replans as usize;
+        let (closed_loop, outcome) = trap_with_the_same_path(progress);
         assert_eq!(
             outcome,
             FollowOutcome::Failed(TaskFailure::ReplannedWithoutProgress),
@@ -337,20 +350,13 @@ mod u_trap {
     /// when the follower takes long to call itself stuck.
     #[test]
     fn standing_in_the_trap_fails_the_task_after_the_progress_timeout() {
-        use runtime::onboard::progress::TaskFailure;
+        use runtime::onboard::progress::{ProgressParams, TaskFailure};
 
-        let fixture = sim_fixture("u-trap");
-        let world = &fixture.world;
-        let segments = support::plan::plan_movements(world).unwrap();
-        let start = runtime::poses::pose2(&world.robot.pose);
-        let mut config = config_for(world);
-        config.max_replans = 1000;
-        config.executor.progress.max_replans = 100;
-        config.executor.progress.progress_timeout = 20.0;
-        let mut closed_loop = ClosedLoop::new(fixture.scene.clone(), start, config);
-        let path = segments[0].path.clone();
-        let mut same_path = |_: &support::closed_loop::StuckEvent<'_>| Some(path.clone());
-        let outcome = closed_loop.follow(world, &segments[0].path, 600.0, &mut same_path);
+        let (closed_loop, outcome) = trap_with_the_same_path(ProgressParams {
+            max_replans: 100,
+            progress_timeout: 20.0,
+            ..ProgressParams::default()
+        });
         assert_eq!(outcome, FollowOutcome::Failed(TaskFailure::NoProgress));
         // Failed within the timeout plus a tick of the last progress (well before 600 s).
         assert!(closed_loop.time() < 120.0, "failed at {} s", closed_loop.time());
