@@ -393,10 +393,9 @@ impl FreeDistances {
         // computed) once, when it is added, instead of a rotation per beam.
         let mut open = false;
         let (mut first, mut last, mut nearest) = (0usize, 0usize, 0.0f64);
-        for beam in 0..scan.ranges.len() {
-            let range = scan.corroborated_range(beam);
-            if !(range >= range_min && range <= near) {
-                continue;
+        scan.for_each_corroborated(near, |beam, range| {
+            if range < range_min {
+                return;
             }
             let range = f64::from(range);
             if open {
@@ -404,13 +403,13 @@ impl FreeDistances {
                 if merged * (beam - first) as f64 * step * 0.5 <= self.merge_tolerance {
                     last = beam;
                     nearest = merged;
-                    continue;
+                    return;
                 }
                 self.add_run(headings, directions, scan, (first, last), nearest);
             }
             open = true;
             (first, last, nearest) = (beam, beam, range);
-        }
+        });
         if open {
             self.add_run(headings, directions, scan, (first, last), nearest);
         }

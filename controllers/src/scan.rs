@@ -124,6 +124,79 @@ impl LaserScan<'_> {
         window[HALF]
     }
 
+    /// [`corroborated_range`](Self::corroborated_range) when it is at most `max_range`, else
+    /// `None`; cheaper where most beams reach farther (the median is at most `max_range` exactly
+    /// when at least three of the five beams are, which is counted first).
+    ///
+    /// # Panics
+    ///
+    /// When `index` is not a beam of the scan.
+    #[inline]
+    pub fn corroborated_range_within(&self, index: usize, max_range: f32) -> Option<f32> {
+        const HALF: usize = CORROBORATION_WINDOW / 2;
+        let from = index.saturating_sub(HALF);
+        let to = (index + HALF).min(self.ranges.len() - 1);
+        let own = self.ranges[index];
+        // A missing neighbour stands for the beam itself.
+        let missing = CORROBORATION_WINDOW - (to - from + 1);
+        let near = |range: f32| usize::from(range <= max_range && self.is_valid_range(range));
+        let count: usize =
+            self.ranges[from..=to].iter().map(|&r| near(r)).sum::<usize>() + missing * near(own);
+        if count * 2 > CORROBORATION_WINDOW {
+            Some(self.corroborated_range(index))
+        } else {
+            None
+        }
+    }
+
+    /// Calls `visit(beam index, corroborated range)` for every beam whose
+    /// [`corroborated_range`](Self::corroborated_range) is at most `max_range`, in beam order.
+    ///
+    /// One pass with a sliding count of the beams within `max_range`: the median is at most
+    /// `max_range` exactly when three of the five are, so the five are only sorted for beams
+    /// where that holds (a few near ones in a café scan; computing every median cost 15 µs a
+    /// 1 081-beam scan).
+    pub fn for_each_corroborated(&self, max_range: f32, mut visit: impl FnMut(usize, f32)) {
+        const HALF: usize = CORROBORATION_WINDOW / 2;
+        let count = self.ranges.len();
+        if count < CORROBORATION_WINDOW {
+            for index in 0..count {
+                if let Some(range) = self.corroborated_range_within(index, max_range) {
+                    visit(index, range);
+                }
+            }
+            return;
+        }
+        let near = |beam: usize| {
+            let range = self.ranges[beam];
+            u8::from(range <= max_range && self.is_valid_range(range))
+        };
+        for index in 0..HALF {
+            if let Some(range) = self.corroborated_range_within(index, max_range) {
+                visit(index, range);
+            }
+        }
+        // Bits 0–4: beams index + 2 down to index − 2 are within `max_range`.
+        let mut window: u8 = 0;
+        for beam in 0..CORROBORATION_WINDOW - 1 {
+            window = (window << 1) | near(beam);
+        }
+        for index in HALF..count - HALF {
+            window = ((window << 1) | near(index + HALF)) & 0b1_1111;
+            if window.count_ones() as usize * 2 > CORROBORATION_WINDOW {
+                let range = self.corroborated_range(index);
+                if range <= max_range {
+                    visit(index, range);
+                }
+            }
+        }
+        for index in count - HALF..count {
+            if let Some(range) = self.corroborated_range_within(index, max_range) {
+                visit(index, range);
+            }
+        }
+    }
+
     /// Calls `visit(beam index, range, point_robot)` for every valid beam whose range is at
     /// most `max_range`, in beam order, and returns how many beams were invalid.
     ///
@@ -158,19 +231,18 @@ impl LaserScan<'_> {
         max_range: f64,
         mut visit: impl FnMut(usize, f64, Vec2),
     ) -> usize {
-        let (step_sin, step_cos) = self.angle_increment.sin_cos();
-        let mut direction = Vec2::from_angle(self.angle_min);
-        let mut invalid = 0;
-        for index in 0..self.ranges.len() {
-            if !self.is_valid_range(self.ranges[index]) {
-                invalid += 1;
-            }
-            let range = f64::from(self.corroborated_range(index));
+        let invalid = self
+            .ranges
+            .iter()
+            .filter(|&&range| !self.is_valid_range(range))
+            .count();
+        self.for_each_corroborated(max_range as f32, |index, range| {
+            let range = f64::from(range);
             if range <= max_range {
-                visit(index, range, direction * range);
+                let angle = self.angle_min + index as f64 * self.angle_increment;
+                visit(index, range, Vec2::from_angle(angle) * range);
             }
-            direction = direction.rotated_by(step_sin, step_cos);
-        }
+        });
         invalid
     }
 }
