@@ -23,7 +23,7 @@
 //!    `ramp(hard) · (soft_floor + (1 − soft_floor) · ramp(soft))`. The closer the obstacle, the
 //!    lower the membership; a heading the footprint cannot take is refused, one that only
 //!    violates the margin is kept at `soft_floor` (0.3), so the robot keeps its margin where it
-//!    can and creeps through gaps the planner found only a centimetre wider than itself. Within
+//!    can and creeps through the narrowest passages the planner plans (`FollowerParams::for_passages`). Within
 //!    `margin_fade_distance` of the goal the margin shrinks to 0, so a goal closer than the margin
 //!    to an obstacle (an action position beside a table) can still be reached.
 //! 4. **Combination** by minimum; the heading with the highest membership wins. Ties go to the
