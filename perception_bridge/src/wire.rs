@@ -619,7 +619,17 @@ pub mod outcome {
     pub const FAILED: u8 = 2;
     /// The executive refused the request (unknown action or object).
     pub const REJECTED: u8 = 3;
+    /// The runtime cancelled the request ([`CANCEL_ACTION`](super::CANCEL_ACTION)) and the
+    /// executive stopped it; the world is as the executive left it (a cancelled push may have
+    /// moved the chair part of the way).
+    pub const CANCELLED: u8 = 4;
 }
+
+/// The action label of a cancellation on `hri/request`: the request whose `request_id` it
+/// carries is to be stopped now (the runtime sends it when a task is preempted or cancelled
+/// while an action runs, or the action timed out). The executive answers the cancelled
+/// request with [`outcome::CANCELLED`], or not at all when it had already finished it.
+pub const CANCEL_ACTION: &str = "cancel";
 
 /// `hri/result`: the outcome of one request.
 #[repr(C)]
@@ -639,7 +649,7 @@ pub struct HriResult {
 impl HriResult {
     /// Checks the outcome code.
     pub fn validate(&self) -> Result<(), WireError> {
-        if (outcome::SUCCEEDED..=outcome::REJECTED).contains(&self.outcome) {
+        if (outcome::SUCCEEDED..=outcome::CANCELLED).contains(&self.outcome) {
             Ok(())
         } else {
             Err(WireError::UnknownCode {
@@ -676,6 +686,19 @@ pub mod executor_state {
     pub const UNREACHABLE: u8 = 4;
     /// The task failed; [`RuntimeStatus::failure`] says why.
     pub const FAILED: u8 = 5;
+    /// No task: the robot stands and waits for one on `task/request`.
+    pub const IDLE: u8 = 6;
+}
+
+/// Bits of [`RuntimeStatus::silent`]: the inputs that have not arrived for their silence
+/// timeout (`timeouts.silence` of the runtime config).
+pub mod silent_input {
+    /// `perception/scan`.
+    pub const SCAN: u8 = 1;
+    /// `localization/pose`.
+    pub const POSE: u8 = 2;
+    /// `base/odom`.
+    pub const ODOM: u8 = 4;
 }
 
 /// Why a task failed ([`RuntimeStatus::failure`]).
@@ -730,8 +753,10 @@ pub struct RuntimeStatus {
     pub executor_state: u8,
     /// One of [`task_failure`] (what was padding before: old recordings read as `NONE`).
     pub failure: u8,
+    /// The silent inputs, bits of [`silent_input`] (padding before: old recordings read 0).
+    pub silent: u8,
     /// Padding, always 0.
-    pub reserved: [u8; 2],
+    pub reserved: [u8; 1],
     /// Index of the current step of the plan.
     pub step_index: u32,
     /// Label of the current step (`movement`, `speech2`).
@@ -746,6 +771,306 @@ pub struct RuntimeStatus {
     pub reserved2: u32,
     /// Recognition reliability of each tracked person now.
     pub reliabilities: [f64; MAX_STATUS_PEOPLE],
+}
+
+/// Most goal-scene facts in one task request.
+pub const MAX_TASK_FACTS: usize = 8;
+/// Most people in one approach task request.
+pub const MAX_TASK_PEOPLE: usize = 8;
+/// Bytes of a fixed-capacity text (a task's reason or strategy), UTF-8, NUL-padded.
+pub const TEXT_BYTES: usize = 128;
+
+/// A fixed-capacity UTF-8 text, NUL-padded: a short human-readable sentence.
+#[repr(C)]
+#[derive(Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[type_name("astron.WireText.v1")]
+pub struct WireText {
+    /// The bytes; unused ones are 0.
+    pub bytes: [u8; TEXT_BYTES],
+}
+
+impl Default for WireText {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
+impl WireText {
+    /// The empty text.
+    pub const EMPTY: WireText = WireText {
+        bytes: [0; TEXT_BYTES],
+    };
+
+    /// `text`, cut at a character boundary to fit [`TEXT_BYTES`] (NUL characters become
+    /// spaces).
+    pub fn new(text: &str) -> Self {
+        let mut end = text.len().min(TEXT_BYTES);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let mut bytes = [0; TEXT_BYTES];
+        for (slot, byte) in bytes.iter_mut().zip(text[..end].bytes()) {
+            *slot = if byte == 0 { b' ' } else { byte };
+        }
+        Self { bytes }
+    }
+
+    /// The text, checked: UTF-8 followed only by NUL padding.
+    pub fn validated(&self, field: &'static str) -> Result<&str, WireError> {
+        let len = self.bytes.iter().position(|&b| b == 0).unwrap_or(TEXT_BYTES);
+        if self.bytes[len..].iter().any(|&b| b != 0) {
+            return Err(WireError::BadName { field });
+        }
+        core::str::from_utf8(&self.bytes[..len]).map_err(|_| WireError::BadName { field })
+    }
+}
+
+impl fmt::Debug for WireText {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.validated("text") {
+            Ok(text) => write!(f, "{text:?}"),
+            Err(_) => write!(f, "{:?}", &self.bytes[..]),
+        }
+    }
+}
+
+/// Kinds of [`TaskRequest::kind`].
+pub mod task_kind {
+    /// Go to a pose: [`TaskRequest::goal`], tolerances.
+    pub const GOTO: u8 = 1;
+    /// Reach a goal scene: [`TaskRequest::facts`].
+    pub const SCENE: u8 = 2;
+    /// Approach people (§4.6): [`TaskRequest::people`], [`TaskRequest::voice_importance`].
+    pub const APPROACH: u8 = 3;
+    /// Cancel the running task.
+    pub const CANCEL: u8 = 4;
+
+    /// The kind's name, as `astron task` spells it.
+    pub fn name(kind: u8) -> &'static str {
+        match kind {
+            GOTO => "goto",
+            SCENE => "scene",
+            APPROACH => "approach",
+            CANCEL => "cancel",
+            _ => "unknown",
+        }
+    }
+}
+
+/// One goal-scene fact of a task: `subject relation object` (ids or labels, as a scenario's
+/// `goal_scene`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("astron.FactWire.v1")]
+pub struct FactWire {
+    /// Object id or label.
+    pub subject: WireName,
+    /// Relation (`on`, `holds`).
+    pub relation: WireName,
+    /// Object id or label.
+    pub object: WireName,
+}
+
+/// `task/request`: a task for the runtime, or the cancellation of the running one. A new
+/// task preempts the running one.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.TaskRequest.v1")]
+pub struct TaskRequest {
+    /// Stamp of the request.
+    pub header: Header,
+    /// The sender's id of the task, not 0; every status names it.
+    pub id: u64,
+    /// One of [`task_kind`].
+    pub kind: u8,
+    /// 1 when `goal[2]` (the yaw) is to be reached, else 0.
+    pub has_yaw: u8,
+    /// Facts used in `facts`.
+    pub fact_count: u8,
+    /// People used in `people`.
+    pub people_count: u8,
+    /// Padding, always 0.
+    pub reserved: [u8; 4],
+    /// `goto`: x, y, yaw, map frame.
+    pub goal: [f64; 3],
+    /// `goto`: how far from `goal` the robot may stop, metres (≥ 0).
+    pub tolerance: f64,
+    /// `goto`: how far from the yaw it may end, radians (≥ 0).
+    pub yaw_tolerance: f64,
+    /// `scene`: the facts that must hold.
+    pub facts: [FactWire; MAX_TASK_FACTS],
+    /// `approach`: the people, by id.
+    pub people: [WireName; MAX_TASK_PEOPLE],
+    /// `approach`: voice importance w_S in [0, 1] (Table 4.2).
+    pub voice_importance: f64,
+}
+
+/// Largest goal tolerance a task may ask for, metres: beyond it "reached" says little.
+pub const MAX_TASK_TOLERANCE: f64 = 5.0;
+
+impl TaskRequest {
+    /// Checks the id, the kind and the numbers and names the kind uses.
+    pub fn validate(&self) -> Result<(), WireError> {
+        if self.id == 0 {
+            return Err(WireError::OutOfRange { field: "task.id" });
+        }
+        match self.kind {
+            task_kind::GOTO => {
+                for value in self.goal {
+                    finite64(value, "task.goal")?;
+                }
+                for (value, field) in [
+                    (self.tolerance, "task.tolerance"),
+                    (self.yaw_tolerance, "task.yaw_tolerance"),
+                ] {
+                    finite64(value, field)?;
+                    if !(0.0..=MAX_TASK_TOLERANCE).contains(&value) {
+                        return Err(WireError::OutOfRange { field });
+                    }
+                }
+                if self.has_yaw > 1 {
+                    return Err(WireError::UnknownCode {
+                        field: "task.has_yaw",
+                    });
+                }
+            }
+            task_kind::SCENE => {
+                let count = count(u32::from(self.fact_count), MAX_TASK_FACTS, "task.fact_count")?;
+                if count == 0 {
+                    return Err(WireError::OutOfRange {
+                        field: "task.fact_count",
+                    });
+                }
+                for fact in &self.facts[..count] {
+                    for (name, field) in [
+                        (&fact.subject, "task.facts.subject"),
+                        (&fact.relation, "task.facts.relation"),
+                        (&fact.object, "task.facts.object"),
+                    ] {
+                        if name.validated(field)?.is_empty() {
+                            return Err(WireError::BadName { field });
+                        }
+                    }
+                }
+            }
+            task_kind::APPROACH => {
+                let count = count(u32::from(self.people_count), MAX_TASK_PEOPLE, "task.people_count")?;
+                if count == 0 {
+                    return Err(WireError::OutOfRange {
+                        field: "task.people_count",
+                    });
+                }
+                for person in &self.people[..count] {
+                    if person.validated("task.people")?.is_empty() {
+                        return Err(WireError::BadName { field: "task.people" });
+                    }
+                }
+                finite64(self.voice_importance, "task.voice_importance")?;
+                if !(0.0..=1.0).contains(&self.voice_importance) {
+                    return Err(WireError::OutOfRange {
+                        field: "task.voice_importance",
+                    });
+                }
+            }
+            task_kind::CANCEL => {}
+            _ => return Err(WireError::UnknownCode { field: "task.kind" }),
+        }
+        Ok(())
+    }
+}
+
+/// States of [`TaskStatus::state`].
+pub mod task_state {
+    /// No task: the robot stands and waits (the status then names no task, `task_id` 0).
+    pub const IDLE: u8 = 0;
+    /// The request is well-formed and its names are known; it starts at the next tick.
+    pub const ACCEPTED: u8 = 1;
+    /// Refused: [`TaskStatus::reason`] says why (malformed, unknown object, goal outside the
+    /// map, no strategy reaches it, inputs silent). Final.
+    pub const REJECTED: u8 = 2;
+    /// Running: the step, its label, the remaining cost, the strategy.
+    pub const ACTIVE: u8 = 3;
+    /// Done. Final.
+    pub const SUCCEEDED: u8 = 4;
+    /// Given up: [`TaskStatus::reason`] says why. Final.
+    pub const FAILED: u8 = 5;
+    /// Ended by a cancel request. Final.
+    pub const CANCELLED: u8 = 6;
+    /// Replaced by a newer task. Final.
+    pub const PREEMPTED: u8 = 7;
+
+    /// The state's name, as `astron task` prints it.
+    pub fn name(state: u8) -> &'static str {
+        match state {
+            IDLE => "idle",
+            ACCEPTED => "accepted",
+            REJECTED => "rejected",
+            ACTIVE => "active",
+            SUCCEEDED => "succeeded",
+            FAILED => "failed",
+            CANCELLED => "cancelled",
+            PREEMPTED => "preempted",
+            _ => "unknown",
+        }
+    }
+
+    /// True for a state a task never leaves.
+    pub fn is_final(state: u8) -> bool {
+        matches!(state, REJECTED | SUCCEEDED | FAILED | CANCELLED | PREEMPTED)
+    }
+}
+
+/// `task/status`: what became of a task, on every change and once a second.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("astron.TaskStatus.v1")]
+pub struct TaskStatus {
+    /// Stamp of the report.
+    pub header: Header,
+    /// The task's id (0 with [`task_state::IDLE`]).
+    pub task_id: u64,
+    /// One of [`task_state`].
+    pub state: u8,
+    /// The task's [`task_kind`].
+    pub kind: u8,
+    /// Padding, always 0.
+    pub reserved: [u8; 2],
+    /// Index of the current step of the plan (`active`).
+    pub step_index: u32,
+    /// Label of the current step (`movement`, `speech2`).
+    pub step_label: WireName,
+    /// Cost of the plan's steps not yet done; -1 when unknown (no plan yet).
+    pub remaining_cost: f64,
+    /// The strategy being executed: its environment changes (`chair2 removed`), or
+    /// `no changes`.
+    pub strategy: WireText,
+    /// Why it was rejected or failed; empty otherwise.
+    pub reason: WireText,
+}
+
+impl TaskStatus {
+    /// Checks the state, the kind and the texts.
+    pub fn validate(&self) -> Result<(), WireError> {
+        if self.state > task_state::PREEMPTED {
+            return Err(WireError::UnknownCode {
+                field: "task_status.state",
+            });
+        }
+        if self.kind > task_kind::CANCEL {
+            return Err(WireError::UnknownCode {
+                field: "task_status.kind",
+            });
+        }
+        self.step_label.validated("task_status.step_label")?;
+        self.strategy.validated("task_status.strategy")?;
+        self.reason.validated("task_status.reason")?;
+        if !self.remaining_cost.is_finite() {
+            return Err(WireError::NonFinite {
+                field: "task_status.remaining_cost",
+            });
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -858,6 +1183,85 @@ mod tests {
             message.contains("scan.ranges") && message.contains("5 %"),
             "{message}"
         );
+    }
+
+    #[test]
+    fn task_requests_check_what_their_kind_uses() {
+        let mut goto = TaskRequest {
+            id: 7,
+            kind: task_kind::GOTO,
+            goal: [1.0, 2.0, 0.0],
+            tolerance: 0.3,
+            ..TaskRequest::default()
+        };
+        assert!(goto.validate().is_ok());
+        goto.goal[1] = f64::NAN;
+        assert_eq!(goto.validate().unwrap_err().field(), "task.goal");
+        goto.goal[1] = 2.0;
+        goto.tolerance = -0.1;
+        assert_eq!(goto.validate().unwrap_err().field(), "task.tolerance");
+        goto.tolerance = 0.3;
+        goto.id = 0;
+        assert_eq!(goto.validate().unwrap_err().field(), "task.id");
+
+        let mut scene = TaskRequest {
+            id: 8,
+            kind: task_kind::SCENE,
+            fact_count: 1,
+            ..TaskRequest::default()
+        };
+        assert_eq!(
+            scene.validate().unwrap_err().field(),
+            "task.facts.subject",
+            "empty names"
+        );
+        scene.facts[0] = FactWire {
+            subject: WireName::new("bottle1").unwrap(),
+            relation: WireName::new("on").unwrap(),
+            object: WireName::new("table2").unwrap(),
+        };
+        assert!(scene.validate().is_ok());
+        scene.fact_count = MAX_TASK_FACTS as u8 + 1;
+        assert_eq!(scene.validate().unwrap_err().field(), "task.fact_count");
+
+        let mut approach = TaskRequest {
+            id: 9,
+            kind: task_kind::APPROACH,
+            people_count: 1,
+            voice_importance: 1.5,
+            ..TaskRequest::default()
+        };
+        approach.people[0] = WireName::new("person1").unwrap();
+        assert_eq!(approach.validate().unwrap_err().field(), "task.voice_importance");
+        approach.voice_importance = 0.5;
+        assert!(approach.validate().is_ok());
+        approach.kind = 42;
+        assert_eq!(approach.validate().unwrap_err().field(), "task.kind");
+    }
+
+    #[test]
+    fn wire_text_cuts_at_a_character_boundary_and_statuses_check_codes() {
+        let long = "é".repeat(TEXT_BYTES);
+        let text = WireText::new(&long);
+        let read = text.validated("reason").unwrap();
+        assert!(read.len() <= TEXT_BYTES && read.chars().all(|c| c == 'é'));
+        assert_eq!(
+            WireText::new("no strategy").validated("r").unwrap(),
+            "no strategy"
+        );
+        let mut status = TaskStatus {
+            task_id: 3,
+            state: task_state::FAILED,
+            kind: task_kind::GOTO,
+            reason: WireText::new("no progress for 30 s"),
+            ..TaskStatus::default()
+        };
+        assert!(status.validate().is_ok());
+        status.state = 99;
+        assert_eq!(status.validate().unwrap_err().field(), "task_status.state");
+        status.state = task_state::ACTIVE;
+        status.remaining_cost = f64::INFINITY;
+        assert!(status.validate().is_err());
     }
 
     #[test]

@@ -16,9 +16,10 @@ use serde::{Deserialize, Serialize};
 
 use super::topic::Topic;
 use crate::wire::{
-    CmdVel, Gaze, Header, HriRequest, HriResult, JointWire, LatencySummary, ObjectWire, ObjectsFrame,
-    Odometry, PersonWire, PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, WireError, WireName, JOINTS,
-    MAX_OBJECTS, MAX_PERSONS, MAX_RANGES, MAX_STATUS_PEOPLE,
+    CmdVel, FactWire, Gaze, Header, HriRequest, HriResult, JointWire, LatencySummary, ObjectWire,
+    ObjectsFrame, Odometry, PersonWire, PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, TaskRequest,
+    TaskStatus, WireError, WireName, WireText, JOINTS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES,
+    MAX_STATUS_PEOPLE, MAX_TASK_FACTS, MAX_TASK_PEOPLE, TEXT_BYTES,
 };
 
 /// Why a frame could not be encoded.
@@ -115,6 +116,10 @@ pub enum Payload {
     Gaze(Gaze),
     /// `runtime/status`.
     Status(Box<RuntimeStatus>),
+    /// `task/request`.
+    TaskRequest(Box<TaskRequest>),
+    /// `task/status`.
+    TaskStatus(Box<TaskStatus>),
 }
 
 /// Calls `$body` with `$frame` bound to the payload's frame, whatever its type.
@@ -131,6 +136,8 @@ macro_rules! with_frame {
             Payload::HriResult($frame) => $body,
             Payload::Gaze($frame) => $body,
             Payload::Status($frame) => $body,
+            Payload::TaskRequest($frame) => $body,
+            Payload::TaskStatus($frame) => $body,
         }
     };
 }
@@ -152,6 +159,8 @@ impl Payload {
             Topic::HriResult => decode_as::<HriResult>(bytes),
             Topic::Gaze => decode_as::<Gaze>(bytes),
             Topic::Status => decode_as::<RuntimeStatus>(bytes),
+            Topic::TaskRequest => decode_as::<TaskRequest>(bytes),
+            Topic::TaskStatus => decode_as::<TaskStatus>(bytes),
         }
     }
 
@@ -168,6 +177,8 @@ impl Payload {
             Payload::HriResult(_) => Topic::HriResult,
             Payload::Gaze(_) => Topic::Gaze,
             Payload::Status(_) => Topic::Status,
+            Payload::TaskRequest(_) => Topic::TaskRequest,
+            Payload::TaskStatus(_) => Topic::TaskStatus,
         }
     }
 
@@ -273,6 +284,8 @@ wire_message!(HriRequest, HriRequest, HriRequest);
 wire_message!(HriResult, HriResult, HriResult);
 wire_message!(Gaze, Gaze, Gaze);
 wire_message!(RuntimeStatus, Status, Status, boxed);
+wire_message!(TaskRequest, TaskRequest, TaskRequest, boxed);
+wire_message!(TaskStatus, TaskStatus, TaskStatus, boxed);
 
 // ---- records ------------------------------------------------------------------------------
 // Field order is the encoding: keep it equal to the shapes in `schema.rs` (a test checks).
@@ -708,6 +721,163 @@ impl HasRecord for Gaze {
     }
 }
 
+fn text_of<'a>(text: &'a WireText, field: &'static str) -> Result<Cow<'a, str>, EncodeError> {
+    text.validated(field)
+        .map(Cow::Borrowed)
+        .map_err(EncodeError::Invalid)
+}
+
+#[derive(Serialize, Deserialize)]
+struct FactRecord<'a> {
+    #[serde(borrow)]
+    subject: Cow<'a, str>,
+    #[serde(borrow)]
+    relation: Cow<'a, str>,
+    #[serde(borrow)]
+    object: Cow<'a, str>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct TaskRequestRecord<'a> {
+    header: HeaderRecord,
+    id: u64,
+    kind: u8,
+    has_yaw: u8,
+    goal: [f64; 3],
+    tolerance: f64,
+    yaw_tolerance: f64,
+    #[serde(borrow)]
+    facts: Vec<FactRecord<'a>>,
+    #[serde(borrow)]
+    people: Vec<Cow<'a, str>>,
+    voice_importance: f64,
+}
+
+// Only well-formed requests are recorded (a malformed one is refused by the runtime, which
+// counts it; the recorder counts it as not encodable), so a replay refuses nothing new.
+impl HasRecord for TaskRequest {
+    type Record<'a> = TaskRequestRecord<'a>;
+
+    fn to_record(&self) -> Result<TaskRequestRecord<'_>, EncodeError> {
+        self.validate().map_err(EncodeError::Invalid)?;
+        let facts = (self.fact_count as usize).min(MAX_TASK_FACTS);
+        let people = (self.people_count as usize).min(MAX_TASK_PEOPLE);
+        Ok(TaskRequestRecord {
+            header: self.header.into(),
+            id: self.id,
+            kind: self.kind,
+            has_yaw: self.has_yaw,
+            goal: self.goal,
+            tolerance: self.tolerance,
+            yaw_tolerance: self.yaw_tolerance,
+            facts: self.facts[..facts]
+                .iter()
+                .map(|fact| {
+                    Ok(FactRecord {
+                        subject: name_of(&fact.subject, "task.facts.subject")?,
+                        relation: name_of(&fact.relation, "task.facts.relation")?,
+                        object: name_of(&fact.object, "task.facts.object")?,
+                    })
+                })
+                .collect::<Result<_, EncodeError>>()?,
+            people: self.people[..people]
+                .iter()
+                .map(|person| name_of(person, "task.people"))
+                .collect::<Result<_, EncodeError>>()?,
+            voice_importance: self.voice_importance,
+        })
+    }
+
+    fn from_record(record: TaskRequestRecord<'_>) -> Result<Self, DecodeError> {
+        within(record.facts.len(), MAX_TASK_FACTS, "task.fact_count")?;
+        within(record.people.len(), MAX_TASK_PEOPLE, "task.people_count")?;
+        let mut frame = TaskRequest {
+            header: record.header.into(),
+            id: record.id,
+            kind: record.kind,
+            has_yaw: record.has_yaw,
+            fact_count: record.facts.len() as u8,
+            people_count: record.people.len() as u8,
+            goal: record.goal,
+            tolerance: record.tolerance,
+            yaw_tolerance: record.yaw_tolerance,
+            voice_importance: record.voice_importance,
+            ..TaskRequest::default()
+        };
+        for (slot, fact) in frame.facts.iter_mut().zip(&record.facts) {
+            *slot = FactWire {
+                subject: wire_name(&fact.subject, "task.facts.subject")?,
+                relation: wire_name(&fact.relation, "task.facts.relation")?,
+                object: wire_name(&fact.object, "task.facts.object")?,
+            };
+        }
+        for (slot, person) in frame.people.iter_mut().zip(&record.people) {
+            *slot = wire_name(person, "task.people")?;
+        }
+        frame.validate()?;
+        Ok(frame)
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct TaskStatusRecord<'a> {
+    header: HeaderRecord,
+    task_id: u64,
+    state: u8,
+    kind: u8,
+    step_index: u32,
+    #[serde(borrow)]
+    step_label: Cow<'a, str>,
+    remaining_cost: f64,
+    #[serde(borrow)]
+    strategy: Cow<'a, str>,
+    #[serde(borrow)]
+    reason: Cow<'a, str>,
+}
+
+impl HasRecord for TaskStatus {
+    type Record<'a> = TaskStatusRecord<'a>;
+
+    fn to_record(&self) -> Result<TaskStatusRecord<'_>, EncodeError> {
+        self.validate().map_err(EncodeError::Invalid)?;
+        Ok(TaskStatusRecord {
+            header: self.header.into(),
+            task_id: self.task_id,
+            state: self.state,
+            kind: self.kind,
+            step_index: self.step_index,
+            step_label: name_of(&self.step_label, "task_status.step_label")?,
+            remaining_cost: self.remaining_cost,
+            strategy: text_of(&self.strategy, "task_status.strategy")?,
+            reason: text_of(&self.reason, "task_status.reason")?,
+        })
+    }
+
+    fn from_record(record: TaskStatusRecord<'_>) -> Result<Self, DecodeError> {
+        let text = |value: &str, field| {
+            if value.len() > TEXT_BYTES || value.contains('\0') {
+                Err(DecodeError::Invalid(WireError::BadName { field }))
+            } else {
+                Ok(WireText::new(value))
+            }
+        };
+        let frame = TaskStatus {
+            header: record.header.into(),
+            task_id: record.task_id,
+            state: record.state,
+            kind: record.kind,
+            reserved: [0; 2],
+            step_index: record.step_index,
+            step_label: wire_name(&record.step_label, "task_status.step_label")?,
+            remaining_cost: record.remaining_cost,
+            strategy: text(&record.strategy, "task_status.strategy")?,
+            reason: text(&record.reason, "task_status.reason")?,
+        };
+        frame.validate()?;
+        Ok(frame)
+    }
+}
+
 #[derive(Serialize, Deserialize)]
 struct LatencyRecord {
     p50_ns: u64,
@@ -913,6 +1083,34 @@ pub(crate) mod tests {
             ..RuntimeStatus::default()
         };
         status.reliabilities[..2].copy_from_slice(&[0.8, 0.41]);
+        let mut scene = TaskRequest {
+            header: header(10),
+            id: 41,
+            kind: crate::wire::task_kind::SCENE,
+            fact_count: 2,
+            ..TaskRequest::default()
+        };
+        scene.facts[0] = FactWire {
+            subject: name("bottle1"),
+            relation: name("on"),
+            object: name("table4"),
+        };
+        scene.facts[1] = FactWire {
+            subject: name("person4"),
+            relation: name("holds"),
+            object: name("bottle"),
+        };
+        let task_status = TaskStatus {
+            header: header(12),
+            task_id: 41,
+            state: crate::wire::task_state::ACTIVE,
+            kind: crate::wire::task_kind::SCENE,
+            step_index: 1,
+            step_label: name("pick_up"),
+            remaining_cost: 4.25,
+            strategy: WireText::new("bottle1 on table4"),
+            ..TaskStatus::default()
+        };
         vec![
             Payload::Persons(Box::new(persons)),
             Payload::Scan(Box::new(scan)),
@@ -960,7 +1158,45 @@ pub(crate) mod tests {
                 point_map: [1.0, 3.0],
             }),
             Payload::Status(Box::new(status)),
+            Payload::TaskRequest(Box::new(scene)),
+            Payload::TaskStatus(Box::new(task_status)),
         ]
+    }
+
+    #[test]
+    fn every_task_kind_round_trips_through_postcard() {
+        let mut approach = TaskRequest {
+            header: header(11),
+            id: 42,
+            kind: crate::wire::task_kind::APPROACH,
+            people_count: 1,
+            voice_importance: 0.9,
+            ..TaskRequest::default()
+        };
+        approach.people[0] = name("person4");
+        let goto = TaskRequest {
+            header: header(13),
+            id: 40,
+            kind: crate::wire::task_kind::GOTO,
+            has_yaw: 1,
+            goal: [2.0, 6.0, 1.57],
+            tolerance: 0.3,
+            yaw_tolerance: 0.2,
+            ..TaskRequest::default()
+        };
+        for request in [approach, goto] {
+            let payload = Payload::TaskRequest(Box::new(request));
+            let mut bytes = Vec::new();
+            payload.encode(&mut bytes).unwrap();
+            assert_eq!(Payload::decode(Topic::TaskRequest, &bytes), Ok(payload));
+        }
+        let bad = TaskRequest {
+            goal: [f64::NAN, 0.0, 0.0],
+            ..goto
+        };
+        assert!(Payload::TaskRequest(Box::new(bad))
+            .encode(&mut Vec::new())
+            .is_err());
     }
 
     #[test]

@@ -35,6 +35,12 @@ mod opcode {
     pub const CHUNK: u8 = 0x06;
     pub const METADATA: u8 = 0x0C;
     pub const DATA_END: u8 = 0x0F;
+
+    /// True for the opcodes MCAP version 0 defines (header 0x01 to data end 0x0F) and the
+    /// private range (0x80 and up), which a reader skips.
+    pub fn is_defined(op: u8) -> bool {
+        (HEADER..=DATA_END).contains(&op) || op >= 0x80
+    }
 }
 
 /// Opcode and record length.
@@ -562,7 +568,16 @@ impl<R: Read> RecordingReader<R> {
                         what: "footer before the data end record",
                     })
                 }
-                // Message indexes, attachments, records of later MCAP versions.
+                // In salvage, a record of an opcode no MCAP version defines is a damaged opcode
+                // byte: the record it hides (a chunk, perhaps with channel definitions) is
+                // lost, and the messages after it are not a prefix of the recording any more.
+                op if self.mode == ReadMode::Salvage && !opcode::is_defined(op) => {
+                    return Err(ReadError::Malformed {
+                        offset,
+                        what: "a record of an undefined opcode",
+                    })
+                }
+                // Message indexes, attachments, private records.
                 _ => {}
             }
         }

@@ -8,7 +8,10 @@
 use serde_json::{json, Map, Value};
 
 use super::topic::Topic;
-use crate::wire::{JOINTS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES, MAX_STATUS_PEOPLE, NAME_BYTES};
+use crate::wire::{
+    JOINTS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES, MAX_STATUS_PEOPLE, MAX_TASK_FACTS, MAX_TASK_PEOPLE,
+    NAME_BYTES, TEXT_BYTES,
+};
 
 /// The shape of a value in an encoded record.
 #[derive(Debug)]
@@ -25,6 +28,8 @@ enum Shape {
     F64,
     /// UTF-8 name of at most `NAME_BYTES` bytes (postcard: varint length + bytes).
     Name,
+    /// UTF-8 text of at most `TEXT_BYTES` bytes (postcard: varint length + bytes).
+    Text,
     /// Exactly `N` items (postcard: no count).
     Array(&'static Shape, usize),
     /// At most `N` items (postcard: varint count + items).
@@ -137,6 +142,37 @@ static STATUS: Shape = Shape::Struct(&[
     ("reliabilities", Shape::Seq(&Shape::F64, MAX_STATUS_PEOPLE)),
 ]);
 
+const FACT: Shape = Shape::Struct(&[
+    ("subject", Shape::Name),
+    ("relation", Shape::Name),
+    ("object", Shape::Name),
+]);
+
+static TASK_REQUEST: Shape = Shape::Struct(&[
+    ("header", HEADER),
+    ("id", Shape::U64),
+    ("kind", Shape::U8),
+    ("has_yaw", Shape::U8),
+    ("goal", Shape::Array(&Shape::F64, 3)),
+    ("tolerance", Shape::F64),
+    ("yaw_tolerance", Shape::F64),
+    ("facts", Shape::Seq(&FACT, MAX_TASK_FACTS)),
+    ("people", Shape::Seq(&Shape::Name, MAX_TASK_PEOPLE)),
+    ("voice_importance", Shape::F64),
+]);
+
+static TASK_STATUS: Shape = Shape::Struct(&[
+    ("header", HEADER),
+    ("task_id", Shape::U64),
+    ("state", Shape::U8),
+    ("kind", Shape::U8),
+    ("step_index", Shape::U32),
+    ("step_label", Shape::Name),
+    ("remaining_cost", Shape::F64),
+    ("strategy", Shape::Text),
+    ("reason", Shape::Text),
+]);
+
 /// The layout of `topic`'s encoded message, from which both schema texts are rendered.
 fn shape(topic: Topic) -> &'static Shape {
     match topic {
@@ -150,6 +186,8 @@ fn shape(topic: Topic) -> &'static Shape {
         Topic::HriResult => &HRI_RESULT,
         Topic::Gaze => &GAZE,
         Topic::Status => &STATUS,
+        Topic::TaskRequest => &TASK_REQUEST,
+        Topic::TaskStatus => &TASK_STATUS,
     }
 }
 
@@ -175,7 +213,7 @@ fn write_shape(text: &mut String, shape: &Shape, indent: usize) {
         Shape::U64 => text.push_str("u64"),
         Shape::F32 => text.push_str("f32"),
         Shape::F64 => text.push_str("f64"),
-        Shape::Name => text.push_str("string"),
+        Shape::Name | Shape::Text => text.push_str("string"),
         Shape::Array(item, count) => {
             text.push('[');
             write_shape(text, item, indent);
@@ -221,6 +259,7 @@ fn json_shape(shape: &Shape) -> Value {
         Shape::U64 => json!({ "type": "integer", "minimum": 0 }),
         Shape::F32 | Shape::F64 => json!({ "type": ["number", "null"] }),
         Shape::Name => json!({ "type": "string", "maxLength": NAME_BYTES }),
+        Shape::Text => json!({ "type": "string", "maxLength": TEXT_BYTES }),
         Shape::Array(item, count) => json!({
             "type": "array", "items": json_shape(item), "minItems": count, "maxItems": count
         }),
@@ -276,10 +315,15 @@ mod tests {
             Shape::U64 => varint(bytes, 10).map(drop),
             Shape::F32 => take(bytes, 4).map(drop),
             Shape::F64 => take(bytes, 8).map(drop),
-            Shape::Name => {
+            Shape::Name | Shape::Text => {
                 let len = varint(bytes, 5)? as usize;
                 let text = core::str::from_utf8(take(bytes, len)?).ok()?;
-                (text.len() <= NAME_BYTES).then_some(())
+                let max = if matches!(shape, Shape::Name) {
+                    NAME_BYTES
+                } else {
+                    TEXT_BYTES
+                };
+                (text.len() <= max).then_some(())
             }
             Shape::Array(item, count) => (0..*count).try_for_each(|_| walk(item, bytes)),
             Shape::Seq(item, max) => {

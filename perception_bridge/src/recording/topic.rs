@@ -31,11 +31,15 @@ pub enum Topic {
     Gaze,
     /// `runtime/status`: [`RuntimeStatus`](crate::wire::RuntimeStatus).
     Status,
+    /// `task/request`: [`TaskRequest`](crate::wire::TaskRequest).
+    TaskRequest,
+    /// `task/status`: [`TaskStatus`](crate::wire::TaskStatus).
+    TaskStatus,
 }
 
 impl Topic {
     /// Number of topics.
-    pub const COUNT: usize = 10;
+    pub const COUNT: usize = 12;
 
     /// Every topic, in DESIGN.md §3 order (also the order of [`Topic::index`]).
     pub const ALL: [Topic; Topic::COUNT] = [
@@ -49,6 +53,8 @@ impl Topic {
         Topic::HriResult,
         Topic::Gaze,
         Topic::Status,
+        Topic::TaskRequest,
+        Topic::TaskStatus,
     ];
 
     /// Position in [`Topic::ALL`], for per-topic arrays.
@@ -69,6 +75,8 @@ impl Topic {
             Topic::HriResult => "hri/result",
             Topic::Gaze => "camera/gaze",
             Topic::Status => "runtime/status",
+            Topic::TaskRequest => "task/request",
+            Topic::TaskStatus => "task/status",
         }
     }
 
@@ -86,6 +94,8 @@ impl Topic {
             Topic::HriResult => "astron.HriResult.v1",
             Topic::Gaze => "astron.Gaze.v1",
             Topic::Status => "astron.RuntimeStatus.v1",
+            Topic::TaskRequest => "astron.TaskRequest.v1",
+            Topic::TaskStatus => "astron.TaskStatus.v1",
         }
     }
 
@@ -106,7 +116,7 @@ mod tests {
     use super::*;
     use crate::wire::{
         CmdVel, Gaze, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus,
-        ScanFrame,
+        ScanFrame, TaskRequest, TaskStatus,
     };
 
     #[test]
@@ -140,6 +150,8 @@ mod tests {
             name::<HriResult>(),
             name::<Gaze>(),
             name::<RuntimeStatus>(),
+            name::<TaskRequest>(),
+            name::<TaskStatus>(),
         ];
         for (topic, declared) in Topic::ALL.into_iter().zip(declared) {
             assert_eq!(topic.type_name(), declared, "{topic}");

@@ -5,8 +5,9 @@ use std::path::PathBuf;
 
 use perception_bridge::recording::{Payload, RecordingWriter, WriterOptions};
 use perception_bridge::wire::{
-    outcome, shape_kind, CmdVel, Gaze, Header, HriRequest, HriResult, ObjectWire, ObjectsFrame, Odometry,
-    PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, WireName,
+    outcome, shape_kind, task_kind, task_state, CmdVel, Gaze, Header, HriRequest, HriResult, ObjectWire,
+    ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
+    WireName, WireText,
 };
 
 /// One received frame: the payload and its receive time.
@@ -195,6 +196,37 @@ pub fn robot_stream(seconds: f64, beams: usize) -> Vec<Received> {
             outcome: outcome::SUCCEEDED,
             ..HriResult::default()
         }),
+    );
+    push(
+        &mut frames,
+        &mut random,
+        Payload::TaskRequest(Box::new(TaskRequest {
+            header: Header {
+                stamp_ns: start + end / 4,
+                seq: 1,
+            },
+            id: 5,
+            kind: task_kind::GOTO,
+            goal: [2.0, 6.0, 0.0],
+            tolerance: 0.3,
+            ..TaskRequest::default()
+        })),
+    );
+    push(
+        &mut frames,
+        &mut random,
+        Payload::TaskStatus(Box::new(TaskStatus {
+            header: Header {
+                stamp_ns: start + end / 4 + 1_000_000,
+                seq: 1,
+            },
+            task_id: 5,
+            state: task_state::ACCEPTED,
+            kind: task_kind::GOTO,
+            remaining_cost: -1.0,
+            strategy: WireText::EMPTY,
+            ..TaskStatus::default()
+        })),
     );
     // Stable: frames received at the same time keep the order they were made in.
     frames.sort_by_key(|(_, receive_ns)| *receive_ns);

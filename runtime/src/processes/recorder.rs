@@ -51,7 +51,7 @@ use crate::onboard::inputs::is_runtime_input;
 use crate::platform::os;
 use crate::transport::{
     recorded_rate_hz, recorder_buffer_of, CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, IpcRoot,
-    Objects, Odom, Persons, Ports, Pose, Publisher, Role, Scan, Status, Subscriber, Topic, TopicInUse,
+    Objects, Odom, Persons, Ports, Pose, Publisher, Role, Scan, Status, Subscriber, TaskRequests, TaskStatusTopic, Topic, TopicInUse,
     RECORDER_STALL_MS,
 };
 
@@ -311,6 +311,8 @@ struct RecordPorts {
     results: Subscriber<HriResults>,
     gaze: Subscriber<GazeTopic>,
     status: Subscriber<Status>,
+    task_requests: Subscriber<TaskRequests>,
+    task_status: Subscriber<TaskStatusTopic>,
 }
 
 impl RecordPorts {
@@ -326,6 +328,8 @@ impl RecordPorts {
             results: ports.recorder_subscriber()?,
             gaze: ports.recorder_subscriber()?,
             status: ports.recorder_subscriber()?,
+            task_requests: ports.recorder_subscriber()?,
+            task_status: ports.recorder_subscriber()?,
         })
     }
 
@@ -344,7 +348,9 @@ impl RecordPorts {
         record_from(&self.requests, writer, tally)?;
         record_from(&self.results, writer, tally)?;
         record_from(&self.gaze, writer, tally)?;
-        record_from(&self.status, writer, tally)
+        record_from(&self.status, writer, tally)?;
+        record_from(&self.task_requests, writer, tally)?;
+        record_from(&self.task_status, writer, tally)
     }
 }
 
@@ -429,6 +435,8 @@ struct ReplayPorts {
     results: Publisher<HriResults>,
     gaze: Publisher<GazeTopic>,
     status: Publisher<Status>,
+    task_requests: Publisher<TaskRequests>,
+    task_status: Publisher<TaskStatusTopic>,
 }
 
 impl ReplayPorts {
@@ -444,6 +452,8 @@ impl ReplayPorts {
             results: ports.publisher()?,
             gaze: ports.publisher()?,
             status: ports.publisher()?,
+            task_requests: ports.publisher()?,
+            task_status: ports.publisher()?,
         })
     }
 
@@ -460,6 +470,8 @@ impl ReplayPorts {
             Payload::HriResult(frame) => self.results.publish_verbatim(*frame)?,
             Payload::Gaze(frame) => self.gaze.publish_verbatim(*frame)?,
             Payload::Status(frame) => self.status.publish_verbatim(**frame)?,
+            Payload::TaskRequest(frame) => self.task_requests.publish_verbatim(**frame)?,
+            Payload::TaskStatus(frame) => self.task_status.publish_verbatim(**frame)?,
         }
         Ok(())
     }
@@ -478,6 +490,8 @@ fn payload_stamp(payload: &mut Payload) -> &mut u64 {
         Payload::HriResult(frame) => &mut frame.header.stamp_ns,
         Payload::Gaze(frame) => &mut frame.header.stamp_ns,
         Payload::Status(frame) => &mut frame.header.stamp_ns,
+        Payload::TaskRequest(frame) => &mut frame.header.stamp_ns,
+        Payload::TaskStatus(frame) => &mut frame.header.stamp_ns,
     }
 }
 
@@ -501,6 +515,8 @@ fn topics_in_use(ports: &Ports, all_topics: bool) -> Result<Vec<TopicInUse>, Ipc
     check::<HriResults>(ports, all_topics, &mut found)?;
     check::<GazeTopic>(ports, all_topics, &mut found)?;
     check::<Status>(ports, all_topics, &mut found)?;
+    check::<TaskRequests>(ports, all_topics, &mut found)?;
+    check::<TaskStatusTopic>(ports, all_topics, &mut found)?;
     Ok(found)
 }
 

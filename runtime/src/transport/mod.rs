@@ -29,7 +29,7 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubSer
 use perception_bridge::recording::Topic as RecordedTopic;
 use perception_bridge::wire::{
     CmdVel, Gaze, Header, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
-    RuntimeStatus, ScanFrame,
+    RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
 };
 
 /// Accepting samples from one publisher only.
@@ -76,7 +76,9 @@ stamped!(
     HriRequest,
     HriResult,
     Gaze,
-    RuntimeStatus
+    RuntimeStatus,
+    TaskRequest,
+    TaskStatus
 );
 
 /// A topic: its name below `astron/<robot>/` and its wire type.
@@ -124,6 +126,10 @@ topics! {
     GazeTopic = Gaze => Gaze;
     /// Loop statistics and executor state.
     Status = Status => RuntimeStatus;
+    /// Tasks for the runtime, and cancellations.
+    TaskRequests = TaskRequest => TaskRequest;
+    /// What became of each task.
+    TaskStatusTopic = TaskStatus => TaskStatus;
 }
 
 /// Quality of service of every topic; the same in every process.
@@ -149,7 +155,10 @@ pub const fn recorded_rate_hz(topic: RecordedTopic) -> u32 {
         RecordedTopic::Pose | RecordedTopic::Odometry => 50,
         RecordedTopic::CmdVel | RecordedTopic::Gaze => 20,
         RecordedTopic::Status => 10,
+        // A task request flood is refused at the runtime; the recorder keeps 1 s of 5 Hz.
         RecordedTopic::Persons
+        | RecordedTopic::TaskRequest
+        | RecordedTopic::TaskStatus
         | RecordedTopic::Objects
         | RecordedTopic::HriRequest
         | RecordedTopic::HriResult => 5,
@@ -714,7 +723,7 @@ mod tests {
     fn recorder_buffers_hold_the_documented_stall_at_each_topics_rate() {
         // The numbers the docs (here and in processes::recorder) state.
         let buffers = RecordedTopic::ALL.map(recorder_buffer_of);
-        assert_eq!(buffers, [8, 51, 64, 8, 26, 64, 8, 8, 26, 14]);
+        assert_eq!(buffers, [8, 51, 64, 8, 26, 64, 8, 8, 26, 14, 8, 8]);
         for topic in RecordedTopic::ALL {
             let frames_in_a_stall =
                 (recorded_rate_hz(topic) * RECORDER_STALL_MS).div_ceil(1_000) as usize + 1;
