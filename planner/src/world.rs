@@ -165,6 +165,14 @@ pub struct Task {
     pub approach: Option<ApproachTask>,
 }
 
+impl Task {
+    /// True when the task asks for nothing (a scenario without `task`: `astron run` then
+    /// waits for tasks on `task/request`).
+    pub fn is_empty(&self) -> bool {
+        self.goal.is_none() && self.goal_scene.is_empty() && self.approach.is_none()
+    }
+}
+
 /// Which action knowledge a scenario asks for.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub enum KnowledgeChoice {

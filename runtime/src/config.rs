@@ -17,6 +17,7 @@
 //! scan = 0.5
 //! odom = 0.5
 //! hri = 10.0
+//! silence = 2.0                   # scan, pose or odometry missing this long: reported, no task starts
 //!
 //! [replan]
 //! object_moved = 0.10             # metres an object must move to trigger a re-plan
@@ -29,6 +30,7 @@
 //! progress_timeout = 30.0         # seconds without getting closer: the task fails
 //! max_replans = 5                 # re-plans without progress in between: the task fails
 //! timeout = 600.0                 # seconds for the whole task
+//! from_scenario = true            # start the scenario's task, if it has one; else wait on task/request
 //! ```
 //!
 //! Every number has a documented range ([`ranges`]), checked once at start-up.
@@ -113,6 +115,9 @@ pub struct TimeoutConfig {
     pub odom: f64,
     /// An HRI request without a result after this long has failed.
     pub hri: f64,
+    /// Scan, pose or odometry not received for this long is reported (once, and in
+    /// `runtime/status`), and a task request is rejected while it lasts.
+    pub silence: f64,
 }
 
 impl Default for TimeoutConfig {
@@ -122,6 +127,7 @@ impl Default for TimeoutConfig {
             scan: 0.5,
             odom: 0.5,
             hri: 10.0,
+            silence: 2.0,
         }
     }
 }
@@ -169,6 +175,9 @@ pub struct TaskConfig {
     pub max_replans: u32,
     /// Seconds the whole task may take.
     pub timeout: f64,
+    /// Start the scenario's task at start-up, if the scenario has one. Without it (or with
+    /// `false`) the runtime stands, `idle`, until a task arrives on `task/request`.
+    pub from_scenario: bool,
 }
 
 impl Default for TaskConfig {
@@ -177,6 +186,7 @@ impl Default for TaskConfig {
             progress_timeout: 30.0,
             max_replans: 5,
             timeout: 600.0,
+            from_scenario: true,
         }
     }
 }
@@ -318,6 +328,8 @@ pub mod ranges {
     pub const PERCEPTION_TIMEOUT_S: Range = range(0.01, 2.0, "s");
     /// `timeouts.hri`: a person or an arm that does not answer within this has failed.
     pub const HRI_TIMEOUT_S: Range = range(0.1, 600.0, "s");
+    /// `timeouts.silence`: longer than any input's period, short enough to notice a dead driver.
+    pub const SILENCE_TIMEOUT_S: Range = range(0.1, 60.0, "s");
     /// `replan.object_moved`.
     pub const OBJECT_MOVED_M: Range = range(0.01, 5.0, "m");
     /// `limits.max_vx`, both files: a service robot among people.
@@ -503,6 +515,7 @@ impl RuntimeConfig {
         ranges::PERCEPTION_TIMEOUT_S.check(timeouts.scan, "timeouts.scan")?;
         ranges::PERCEPTION_TIMEOUT_S.check(timeouts.odom, "timeouts.odom")?;
         ranges::HRI_TIMEOUT_S.check(timeouts.hri, "timeouts.hri")?;
+        ranges::SILENCE_TIMEOUT_S.check(timeouts.silence, "timeouts.silence")?;
         ranges::OBJECT_MOVED_M.check(self.replan.object_moved, "replan.object_moved")?;
         ranges::MAX_VX.check(self.limits.max_vx, "limits.max_vx")?;
         ranges::MAX_WZ.check(self.limits.max_wz, "limits.max_wz")?;

@@ -537,7 +537,7 @@ mod invalid_input {
             line: 9,
             column: 1,
             field: None,
-            reason: "missing field `task`",
+            reason: "missing field `robot`",
         },
         InvalidCase {
             file: "goal-inside-obstacle",

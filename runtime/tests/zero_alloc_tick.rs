@@ -70,6 +70,7 @@ fn a_control_tick_allocates_nothing_after_warm_up() {
             objects: objects_frame(&world, &world.initial_state(), Header::default(), 1).unwrap(),
             pose_map_robot: start,
             excluded: [WireName::EMPTY; MAX_EXCLUDED],
+            task: None,
         },
     );
     let mut executor = Executor::new(

@@ -66,7 +66,11 @@ impl Checker<'_> {
             ("objects", "MAX_OBJECTS"),
             &root.key("objects"),
         )?;
-        let goal_facts = file.task.goal_scene.as_ref().map_or(0, Vec::len);
+        let goal_facts = file
+            .task
+            .as_ref()
+            .and_then(|task| task.goal_scene.as_ref())
+            .map_or(0, Vec::len);
         let goal_scene_field = root.key("task").key("goal_scene");
         self.at_most(
             goal_facts,
@@ -89,7 +93,10 @@ impl Checker<'_> {
             .map(|(i, object)| (object.id.as_str(), i))
             .collect();
         let robot = self.robot(&file.robot, &map, &ids, &root.key("robot"))?;
-        let task = self.task(&file.task, &map, &ids, &root.key("task"))?;
+        let task = match &file.task {
+            Some(task) => self.task(task, &map, &ids, &root.key("task"))?,
+            None => Task::default(),
+        };
         let knowledge = self.knowledge(file.knowledge.as_deref(), &root.key("knowledge"))?;
         let world = World {
             name: file.name.clone(),
@@ -100,7 +107,9 @@ impl Checker<'_> {
             task,
             knowledge,
         };
-        self.goal_scene_resolves(&world, &file.task, &goal_scene_field)?;
+        if let Some(task) = &file.task {
+            self.goal_scene_resolves(&world, task, &goal_scene_field)?;
+        }
         self.goal_clear(&world, &root.key("task").key("goal"))?;
         self.footprint_clear(&world, &root.key("robot").key("pose"))?;
         Ok(world)

@@ -23,7 +23,8 @@ pub(super) struct ScenarioFile {
     #[serde(default)]
     pub(super) objects: Vec<ObjectFile>,
     pub(super) robot: RobotFile,
-    pub(super) task: TaskFile,
+    /// Optional: `astron run` takes tasks from `task/request` (DESIGN.md §4).
+    pub(super) task: Option<TaskFile>,
     pub(super) knowledge: Option<String>,
 }
 

@@ -79,6 +79,13 @@ impl From<MethodArg> for Method {
 /// Builds the action graph, prints the report, draws it if asked.
 pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let world = planner::scenario::load_scenario(&args.scenario)?;
+    if world.task.is_empty() {
+        anyhow::bail!(
+            "{}: task: missing; `astron plan` needs a goal or a goal_scene (only `astron run` takes \
+             its tasks from task/request)",
+            args.scenario.display()
+        );
+    }
     let knowledge = super::resolve_knowledge(&world, args.knowledge.as_deref())?;
     let method = Method::from(args.method);
 

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use controllers::limits::VelocityLimits;
 use controllers::math::Pose2;
 use controllers::safety::InputFreshness;
-use perception_bridge::wire::{CmdVel, Header, HriResult};
+use perception_bridge::wire::{silent_input, CmdVel, Header, HriResult, TaskRequest};
 use planner::knowledge::Knowledge;
 use planner::world::World;
 
@@ -19,6 +19,7 @@ use super::planning::Planning;
 use super::progress::ProgressParams;
 use super::report::{log_event, RunReport};
 use super::status;
+use super::tasks::{self, Decision, Progress, RequestCheck, Tasks, MAX_REQUESTS_PER_TICK};
 use super::worker::PlanService;
 use crate::config::RuntimeConfig;
 use crate::platform::clock::Clock;
@@ -66,6 +67,14 @@ pub struct ControlLoop {
     done: bool,
     /// The task failed (the progress check); the run ends like a done one, exit 2.
     failed: bool,
+    tasks: Tasks,
+    /// This tick's task requests (at most [`MAX_REQUESTS_PER_TICK`]), the ids of the flood
+    /// beyond them, and the flood's size.
+    task_requests: heapless::Vec<TaskRequest, MAX_REQUESTS_PER_TICK>,
+    flooded: heapless::Vec<u64, 32>,
+    flood_total: u64,
+    /// The silent inputs ([`silent_input`] bits), as last reported.
+    silent: u8,
 }
 
 impl ControlLoop {
@@ -90,16 +99,33 @@ impl ControlLoop {
         };
         let mut executor = Executor::new(knowledge, params);
         executor.set_next_request_id(start_ns);
-        // Approach tasks: no action graph; the potential field plans the path each planning
-        // tick from the people as recognised now.
-        let planning = Planning::new(template, config.replan.object_moved, &mut executor);
+        let mut planning = Planning::new(config.replan.object_moved);
+        let mut tasks = Tasks::new();
+        if config.task.from_scenario && !template.task.is_empty() {
+            // The scenario's task is task 0. Approach tasks have no action graph: the potential
+            // field plans the path each planning tick from the people as recognised now.
+            let first_plan = planning.next_request_id();
+            if planning.start(template, None, &mut executor) {
+                tasks.start(start_ns, 0, tasks::scenario_kind(&template.task), first_plan);
+            }
+        } else {
+            let _ = executor.reset(start_ns);
+        }
         let period_ns = (1e9 / config.control.rate_hz) as u64;
         let planning_every = (config.control.rate_hz / config.control.planning_rate_hz)
             .round()
             .max(1.0) as u64;
         eprintln!(
-            "runtime: {} at {} Hz (planning {} Hz), robot {:?}",
-            template.name, config.control.rate_hz, config.control.planning_rate_hz, config.robot
+            "runtime: {} at {} Hz (planning {} Hz), robot {:?}, {}",
+            template.name,
+            config.control.rate_hz,
+            config.control.planning_rate_hz,
+            config.robot,
+            if tasks.current_id().is_some() {
+                "the scenario's task"
+            } else {
+                "waiting for tasks on task/request"
+            }
         );
         Self {
             config: config.clone(),
@@ -116,6 +142,11 @@ impl ControlLoop {
             next_status: start_ns,
             done: false,
             failed: false,
+            tasks,
+            task_requests: heapless::Vec::new(),
+            flooded: heapless::Vec::new(),
+            flood_total: 0,
+            silent: 0,
         }
     }
 
@@ -132,6 +163,11 @@ impl ControlLoop {
     /// True once the task was done.
     pub fn done(&self) -> bool {
         self.done
+    }
+
+    /// Task requests counted by outcome.
+    pub fn task_counts(&self) -> tasks::TaskCounts {
+        self.tasks.counts
     }
 
     /// The run report so far (`done`, `rejected` and `loop_stats` are filled in by
@@ -227,6 +263,8 @@ impl ControlLoop {
         planner: &mut impl PlanService,
     ) -> Result<bool, LoopError> {
         let hri_result = self.take_inputs(wake, inputs)?;
+        self.observe_silence(wake);
+        self.take_tasks(wake, outputs)?;
         let planning_tick = self.stats.ticks.is_multiple_of(self.planning_every);
         if planning_tick {
             let pose = self.inputs.pose.map(|(pose, _)| pose);
@@ -242,7 +280,123 @@ impl ControlLoop {
             );
         }
         self.execute(wake, hri_result, outputs, planner)?;
+        let progress = Progress {
+            step: self.executor.current_step(),
+            remaining_cost: self.executor.remaining_cost(),
+            strategy: self.executor.strategy(),
+        };
+        self.tasks
+            .flush(wake, progress, |status| outputs.task_status(status))?;
         Ok(planning_tick)
+    }
+
+    /// The inputs silent for `timeouts.silence` at `wake`: reported once when that changes,
+    /// shown in `runtime/status`, and no task starts while any is.
+    fn observe_silence(&mut self, wake: u64) {
+        let limit = (self.config.timeouts.silence * 1e9) as u64;
+        let silent_since = |stamp: Option<u64>| match stamp {
+            Some(stamp) => wake.saturating_sub(stamp) > limit,
+            None => wake.saturating_sub(self.start) > limit,
+        };
+        let (_, scan_stamp) = self.inputs.laser_scan();
+        let mut silent = 0;
+        if silent_since(self.inputs.scan_valid.then_some(scan_stamp)) {
+            silent |= silent_input::SCAN;
+        }
+        if silent_since(self.inputs.pose.map(|(_, stamp)| stamp)) {
+            silent |= silent_input::POSE;
+        }
+        if silent_since(self.inputs.odom_stamp()) {
+            silent |= silent_input::ODOM;
+        }
+        if silent != self.silent {
+            let mut text = String::new();
+            silent_names(silent, &mut text);
+            let mut back = String::new();
+            silent_names(self.silent & !silent, &mut back);
+            if !text.is_empty() {
+                eprintln!(
+                    "runtime: silent: {text} (nothing for {} s; no task starts)",
+                    self.config.timeouts.silence
+                );
+            }
+            if !back.is_empty() {
+                eprintln!("runtime: arriving again: {back}");
+            }
+            self.silent = silent;
+        }
+    }
+
+    /// Stage 1 for tasks: this tick's requests checked; a good one preempts the running task
+    /// (a running HRI action is cancelled) and starts, a cancel ends it.
+    fn take_tasks(&mut self, wake: u64, outputs: &mut impl LoopOutputs) -> Result<(), OutputError> {
+        if self.task_requests.is_empty() && self.flood_total == 0 {
+            return Ok(());
+        }
+        let mut silent = String::new();
+        silent_names(
+            self.silent & (silent_input::SCAN | silent_input::POSE),
+            &mut silent,
+        );
+        let objects = self
+            .inputs
+            .have_objects
+            .then(|| self.inputs.objects.validated().ok())
+            .flatten();
+        let check = RequestCheck {
+            template: &self.template,
+            objects,
+            silent: (!silent.is_empty()).then_some(silent.as_str()),
+        };
+        let requests = std::mem::take(&mut self.task_requests);
+        let decision = self
+            .tasks
+            .take(wake, &requests, &self.flooded, self.flood_total, &check);
+        self.flooded.clear();
+        self.flood_total = 0;
+        let Some((request, decision)) = decision else {
+            return Ok(());
+        };
+        if let Some(cancel) = self.executor.reset(wake) {
+            eprintln!(
+                "runtime: cancelling the running action (request {})",
+                cancel.request_id
+            );
+            outputs.hri_request(cancel)?;
+        }
+        self.planning.stop();
+        self.done = false;
+        self.failed = false;
+        match decision {
+            Decision::Cancel => {
+                eprintln!("runtime: task {:?} cancelled", self.tasks.current_id());
+                self.tasks.cancel(wake, request.id);
+            }
+            Decision::Start(world) => {
+                let first_plan = self.planning.next_request_id();
+                if self.planning.start(&world, Some(request), &mut self.executor) {
+                    eprintln!(
+                        "runtime: task {} ({}) started",
+                        request.id,
+                        perception_bridge::wire::task_kind::name(request.kind)
+                    );
+                    self.tasks.start(wake, request.id, request.kind, first_plan);
+                } else {
+                    self.tasks.start(wake, request.id, request.kind, first_plan);
+                    self.tasks.failed(wake, "the approach field could not be made");
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Ends the running task after its first plan reached nothing: the robot stands.
+    fn reject_running(&mut self, wake: u64, outputs: &mut impl LoopOutputs) -> Result<(), OutputError> {
+        if let Some(cancel) = self.executor.reset(wake) {
+            outputs.hri_request(cancel)?;
+        }
+        self.planning.stop();
+        Ok(())
     }
 
     /// Stages 1–2: every input drained and checked, person frames into the tracker, the base
@@ -270,6 +424,14 @@ impl ControlLoop {
         let hri_result = self
             .inputs
             .drain_hri_result(inputs, self.executor.awaited_request_id())?;
+        let (requests, flooded, flood_total) =
+            (&mut self.task_requests, &mut self.flooded, &mut self.flood_total);
+        inputs.drain_task_requests(&mut |request: &TaskRequest| {
+            if let Err(request) = requests.push(*request) {
+                *flood_total += 1;
+                let _ = flooded.push(request.id);
+            }
+        })?;
         let odom_timeout_ns = (self.config.timeouts.odom * 1e9) as u64;
         if let Some(change) = self.inputs.base_presence(wake, odom_timeout_ns) {
             self.on_base_driver(change);
@@ -320,7 +482,16 @@ impl ControlLoop {
                 "runtime: plan {} ({:?}) in {:.1} ms, {best}",
                 response.id, response.reason, response.planning_ms,
             );
-            self.executor.adopt(response);
+            let why = match &response.result {
+                Err(failure) => failure.to_string(),
+                Ok(_) => "no strategy reaches the goal".to_string(),
+            };
+            if self.tasks.on_plan(wake, response.id, cost.is_some(), &why) {
+                eprintln!("runtime: task rejected: {why}");
+                self.reject_running(wake, outputs)?;
+            } else {
+                self.executor.adopt(response);
+            }
         }
         let (pose, pose_stamp) = self.inputs.pose.unwrap_or((Pose2::new(0.0, 0.0, 0.0), 0));
         let (scan, scan_stamp) = self.inputs.laser_scan();
@@ -350,8 +521,19 @@ impl ControlLoop {
         let time = (wake - self.start) as f64 * 1e-9;
         for event in output.events() {
             log_event(event, &self.executor, time, &mut self.report);
-            self.done |= *event == ExecutorEvent::Done;
-            self.failed |= matches!(event, ExecutorEvent::Failed(_));
+            match event {
+                ExecutorEvent::Done => {
+                    self.done = true;
+                    self.tasks.succeeded(wake);
+                    self.planning.stop();
+                }
+                ExecutorEvent::Failed(failure) => {
+                    self.failed = true;
+                    self.tasks.failed(wake, failure.reason());
+                    self.planning.stop();
+                }
+                _ => {}
+            }
         }
         Ok(())
     }
@@ -366,6 +548,7 @@ impl ControlLoop {
             &self.executor,
             self.report.plans.len() as u64,
             tracker,
+            self.silent,
         ))?;
         status::log_line(
             (wake - self.start) as f64 * 1e-9,
@@ -407,5 +590,21 @@ impl ControlLoop {
             })?;
         }
         Ok(self.done)
+    }
+}
+
+/// Appends the names of the `silent` inputs (`scan, pose`) to `text`.
+fn silent_names(silent: u8, text: &mut String) {
+    for (bit, name) in [
+        (silent_input::SCAN, "scan"),
+        (silent_input::POSE, "pose"),
+        (silent_input::ODOM, "odometry"),
+    ] {
+        if silent & bit != 0 {
+            if !text.is_empty() {
+                text.push_str(", ");
+            }
+            text.push_str(name);
+        }
     }
 }

@@ -30,7 +30,7 @@ use controllers::math::{Pose2, Vec2};
 use controllers::safety::{InputFreshness, SafetyStop, SafetyStopParams, StopReason};
 use controllers::scan::LaserScan;
 use controllers::time::Stamp;
-use perception_bridge::wire::{outcome, Header, HriRequest, HriResult, WireName};
+use perception_bridge::wire::{outcome, Header, HriRequest, HriResult, WireName, CANCEL_ACTION};
 use planner::geometry::Point;
 use planner::knowledge::Knowledge;
 use planner::plan::{PlanStep, PlanningResult};
@@ -43,6 +43,8 @@ use crate::poses;
 /// What the executor is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ExecutorState {
+    /// No task: the robot stands ([`Executor::reset`]).
+    Idle,
     /// No plan yet.
     WaitingForPlan,
     /// Executing.
@@ -165,11 +167,26 @@ impl TickOutput {
 struct ActivePlan {
     world: World,
     result: PlanningResult,
+    /// The strategy being executed: its changes, described (`chair2 removed`).
+    strategy: String,
     steps: Vec<PlanStep>,
     /// The request of each action step (made when the plan is installed, not in a tick).
     requests: Vec<Option<HriRequest>>,
     index: usize,
     started: bool,
+}
+
+/// A strategy's changes as `astron plan` names them (`chair2 removed, bottle1 on table4`), or
+/// `no changes`.
+fn describe_changes(changes: &[planner::knowledge::Change], world: &World) -> String {
+    if changes.is_empty() {
+        return "no changes".to_string();
+    }
+    changes
+        .iter()
+        .map(|change| change.describe(world))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The `hri/request` of each action step of `steps` (id and stamp are filled in when sent).
@@ -345,6 +362,46 @@ impl Executor {
         self.state
     }
 
+    /// Ends whatever the executor was doing (a task preempted or cancelled): no plan, no
+    /// approach, no awaited action, no failed labels, a fresh progress check; the robot is
+    /// commanded to stand from the next tick. Returns the cancellation of the HRI action that
+    /// was running, to publish on `hri/request` ([`CANCEL_ACTION`]), so an arm does not go on
+    /// moving while the base leaves. Allocates nothing.
+    pub fn reset(&mut self, now_ns: u64) -> Option<HriRequest> {
+        let cancel = self.awaiting.take().map(|awaiting| HriRequest {
+            header: Header {
+                stamp_ns: now_ns,
+                seq: 0,
+            },
+            action: WireName::new(CANCEL_ACTION).unwrap_or(WireName::EMPTY),
+            ..awaiting.request
+        });
+        self.plan = None;
+        self.pending = None;
+        self.approach = None;
+        self.failed.clear();
+        self.progress = ProgressMonitor::new(self.params.progress);
+        self.next_retry_ns = 0;
+        self.state = ExecutorState::Idle;
+        cancel
+    }
+
+    /// Starts a new task that plans through the worker: waits for its first plan.
+    pub fn start_task(&mut self) {
+        self.state = ExecutorState::WaitingForPlan;
+    }
+
+    /// The cost of the plan's steps not yet done (the current one whole), if there is a plan.
+    pub fn remaining_cost(&self) -> Option<f64> {
+        let plan = self.plan.as_ref()?;
+        Some(plan.steps.iter().skip(plan.index).map(PlanStep::cost).sum())
+    }
+
+    /// The strategy being executed (`chair2 removed`, `no changes`), if there is a plan.
+    pub fn strategy(&self) -> Option<&str> {
+        self.plan.as_ref().map(|plan| plan.strategy.as_str())
+    }
+
     /// The id the next HRI request gets. The loop sets it from its start time, so ids are
     /// unique per run (a result the executive still holds for an earlier run's request never
     /// matches), and a replay sets it from the recording, so recorded results answer it.
@@ -411,7 +468,7 @@ impl Executor {
     }
 
     fn install(&mut self, response: PlanResponse) {
-        if matches!(self.state, ExecutorState::Failed(_)) {
+        if matches!(self.state, ExecutorState::Failed(_) | ExecutorState::Idle) {
             return;
         }
         let Ok(result) = response.result else {
@@ -426,9 +483,14 @@ impl Executor {
         };
         self.known_outline = known_outline(&response.world);
         let requests = action_requests(&self.knowledge, &response.world, &plan.steps);
+        let strategy = result
+            .best
+            .map(|best| describe_changes(&result.strategies[best].changes, &response.world))
+            .unwrap_or_default();
         self.plan = Some(ActivePlan {
             world: response.world,
             result,
+            strategy,
             steps: plan.steps,
             requests,
             index: 0,
@@ -583,7 +645,7 @@ impl Executor {
     fn check_progress(&mut self, now_ns: u64, output: &mut TickOutput) -> bool {
         match self.state {
             ExecutorState::Failed(_) => return true,
-            ExecutorState::Done => return false,
+            ExecutorState::Done | ExecutorState::Idle => return false,
             _ => {}
         }
         if self.state != ExecutorState::WaitingForPlan {

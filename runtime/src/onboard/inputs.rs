@@ -10,11 +10,13 @@
 use controllers::math::Pose2;
 use controllers::scan::LaserScan;
 use perception_bridge::recording::{ReadError, Topic as RecordedTopic};
-use perception_bridge::wire::{HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, ScanFrame};
+use perception_bridge::wire::{
+    HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, ScanFrame, TaskRequest,
+};
 
 use crate::poses;
 use crate::transport::{
-    HriResults, IpcError, Objects, Odom, Persons, Ports, Pose, Scan, Stamped, Subscriber,
+    HriResults, IpcError, Objects, Odom, Persons, Ports, Pose, Scan, Stamped, Subscriber, TaskRequests,
 };
 
 /// The runtime's input topics, in the order of the rejected-frame counters (`runtime/status`,
@@ -54,6 +56,7 @@ pub fn is_runtime_input(topic: RecordedTopic) -> bool {
             | RecordedTopic::Objects
             | RecordedTopic::Odometry
             | RecordedTopic::HriResult
+            | RecordedTopic::TaskRequest
     )
 }
 
@@ -87,6 +90,10 @@ pub trait LoopInputs {
     fn drain_odom(&mut self, visit: &mut dyn FnMut(&Odometry)) -> Result<usize, IpcError>;
     /// `hri/result`.
     fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError>;
+    /// `task/request` (none by default: a rig without tasks).
+    fn drain_task_requests(&mut self, _visit: &mut dyn FnMut(&TaskRequest)) -> Result<usize, IpcError> {
+        Ok(0)
+    }
 }
 
 /// The runtime's subscribers.
@@ -97,6 +104,7 @@ pub struct TopicInputs {
     objects: Subscriber<Objects>,
     odom: Subscriber<Odom>,
     results: Subscriber<HriResults>,
+    tasks: Subscriber<TaskRequests>,
 }
 
 impl TopicInputs {
@@ -109,6 +117,7 @@ impl TopicInputs {
             objects: ports.subscriber()?,
             odom: ports.subscriber()?,
             results: ports.subscriber()?,
+            tasks: ports.subscriber()?,
         })
     }
 }
@@ -134,6 +143,9 @@ impl LoopInputs for TopicInputs {
     }
     fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError> {
         self.results.drain(visit)
+    }
+    fn drain_task_requests(&mut self, visit: &mut dyn FnMut(&TaskRequest)) -> Result<usize, IpcError> {
+        self.tasks.drain(visit)
     }
 }
 
@@ -286,6 +298,11 @@ impl InputSlots {
         } else {
             BaseDriverChange::Missing
         })
+    }
+
+    /// Loop time of the last good odometry, if any came.
+    pub fn odom_stamp(&self) -> Option<u64> {
+        self.odom_stamp
     }
 
     /// The latest good scan (no beams before the first one) and its stamp (0 before it).

@@ -39,6 +39,7 @@
 //! | [`worker`] | the action-graph worker thread (or inline planning in replay) |
 //! | [`executor`] | 4 the plan's steps: follower, safety stop, actions, fallback |
 //! | [`progress`] | 4 the progress check that fails a task which stopped getting closer |
+//! | [`tasks`] | 1, 5 task requests checked and started or refused; `task/status` |
 //! | [`outputs`] | 5 commands, gaze, requests, status out |
 //! | [`status`], [`report`], [`loop_stats`] | `runtime/status`, the run report, the histograms |
 
@@ -62,6 +63,8 @@ pub mod progress;
 pub mod report;
 /// `runtime/status` and the loop's log line.
 pub mod status;
+/// Tasks while the robot runs: `task/request` in, `task/status` out.
+pub mod tasks;
 /// The action-graph worker thread.
 pub mod worker;
 

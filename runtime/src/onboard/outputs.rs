@@ -2,9 +2,11 @@
 //! ([`TopicOutputs`]), a recording in replay ([`crate::replay::RecordedOutputs`]).
 
 use perception_bridge::recording::WriteError;
-use perception_bridge::wire::{CmdVel, Gaze, HriRequest, RuntimeStatus};
+use perception_bridge::wire::{CmdVel, Gaze, HriRequest, RuntimeStatus, TaskStatus};
 
-use crate::transport::{CmdVelTopic, GazeTopic, HriRequests, IpcError, Ports, Publisher, Status};
+use crate::transport::{
+    CmdVelTopic, GazeTopic, HriRequests, IpcError, Ports, Publisher, Status, TaskStatusTopic,
+};
 
 /// Why an output could not be sent.
 #[derive(Debug, thiserror::Error)]
@@ -28,6 +30,10 @@ pub trait LoopOutputs {
     fn hri_request(&mut self, request: HriRequest) -> Result<(), OutputError>;
     /// `runtime/status`.
     fn status(&mut self, status: RuntimeStatus) -> Result<(), OutputError>;
+    /// `task/status` (dropped by default: a rig without tasks).
+    fn task_status(&mut self, _status: TaskStatus) -> Result<(), OutputError> {
+        Ok(())
+    }
 }
 
 /// The runtime's publishers.
@@ -36,6 +42,7 @@ pub struct TopicOutputs {
     gaze: Publisher<GazeTopic>,
     status: Publisher<Status>,
     requests: Publisher<HriRequests>,
+    tasks: Publisher<TaskStatusTopic>,
 }
 
 impl TopicOutputs {
@@ -46,6 +53,7 @@ impl TopicOutputs {
             gaze: ports.publisher()?,
             status: ports.publisher()?,
             requests: ports.publisher()?,
+            tasks: ports.publisher()?,
         })
     }
 }
@@ -65,6 +73,10 @@ impl LoopOutputs for TopicOutputs {
     }
     fn status(&mut self, status: RuntimeStatus) -> Result<(), OutputError> {
         self.status.publish(status)?;
+        Ok(())
+    }
+    fn task_status(&mut self, status: TaskStatus) -> Result<(), OutputError> {
+        self.tasks.publish(status)?;
         Ok(())
     }
 }

@@ -9,7 +9,7 @@
 //!   executor, every planning tick, in the loop thread (it does not allocate).
 
 use perception_bridge::tracking::{PersonTracker, MAX_TRACKS};
-use perception_bridge::wire::{ObjectWire, ObjectsFrame, WireName};
+use perception_bridge::wire::{ObjectWire, ObjectsFrame, TaskRequest, WireName};
 use planner::mpf::approach::{ApproachParams, ApproachPlanner, DestinationKind};
 use planner::mpf::field::PersonEstimate;
 use planner::mpf::sensing::SensingModel;
@@ -55,6 +55,10 @@ pub struct ApproachTask {
 
 /// What the planning stage keeps from tick to tick.
 pub struct Planning {
+    /// True while a task runs (planning ticks do nothing without one).
+    active: bool,
+    /// The running task as requested; `None` for the scenario's own task.
+    task: Option<TaskRequest>,
     approach: Option<ApproachTask>,
     objects_planned: Box<ObjectsFrame>,
     requested_first: bool,
@@ -63,19 +67,38 @@ pub struct Planning {
 }
 
 impl Planning {
-    /// The planning of the scenario `template`'s task. An approach task starts the executor
-    /// in approach mode; a field that cannot be made is reported and the task is not started.
-    pub fn new(template: &World, object_moved: f64, executor: &mut Executor) -> Self {
-        let approach = template.task.approach.as_ref().and_then(|task| {
+    /// No task yet: planning ticks do nothing until [`Planning::start`].
+    pub fn new(object_moved: f64) -> Self {
+        Self {
+            active: false,
+            task: None,
+            approach: None,
+            objects_planned: Box::new(ObjectsFrame::default()),
+            requested_first: false,
+            next_request_id: 1,
+            object_moved,
+        }
+    }
+
+    /// Starts planning for the task of `world` (`request`: as it arrived on `task/request`;
+    /// `None`: the scenario's own task). An approach task starts the executor in approach mode
+    /// (a field that cannot be made is reported, and the task is not started: false); any
+    /// other waits for its first plan from the worker, asked for at the next planning tick.
+    /// Plans for older requests are ignored from now on.
+    pub fn start(&mut self, world: &World, request: Option<TaskRequest>, executor: &mut Executor) -> bool {
+        self.stop();
+        self.approach = None;
+        executor.ignore_responses_before(self.next_request_id);
+        if let Some(task) = world.task.approach.as_ref() {
             match ApproachPlanner::for_world(
-                template,
-                &template.initial_state(),
+                world,
+                &world.initial_state(),
                 ApproachParams::default(),
                 SensingModel::default(),
             ) {
                 Ok(planner) => {
-                    executor.start_approach(template);
-                    Some(ApproachTask {
+                    executor.start_approach(world);
+                    self.approach = Some(ApproachTask {
                         planner,
                         voice_importance: task.voice_importance,
                         estimates: [PersonEstimate {
@@ -84,21 +107,32 @@ impl Planning {
                         }; MAX_TRACKS],
                         field_ticks: latency_histogram(),
                         failures: 0,
-                    })
+                    });
                 }
                 Err(error) => {
                     eprintln!("runtime: approach planner: {error}");
-                    None
+                    return false;
                 }
             }
-        });
-        Self {
-            approach,
-            objects_planned: Box::new(ObjectsFrame::default()),
-            requested_first: false,
-            next_request_id: 1,
-            object_moved,
+        } else {
+            executor.start_task();
         }
+        self.active = true;
+        self.task = request;
+        true
+    }
+
+    /// Stops planning: no task runs.
+    pub fn stop(&mut self) {
+        self.active = false;
+        self.task = None;
+        // The approach task's figures stay for the report until the next task starts.
+        self.requested_first = false;
+    }
+
+    /// The id the next plan request gets.
+    pub fn next_request_id(&self) -> u64 {
+        self.next_request_id
     }
 
     /// The approach task, if the task is one.
@@ -119,6 +153,9 @@ impl Planning {
         let Some((pose, _)) = inputs.pose else {
             return;
         };
+        if !self.active {
+            return;
+        }
         if let Some(task) = self.approach.as_mut() {
             let started = os::monotonic_ns();
             let count = tracker.estimates(wake, &mut task.estimates);
@@ -163,7 +200,7 @@ impl Planning {
         executor: &mut Executor,
         planner: &mut impl PlanService,
     ) {
-        if inputs.pose.is_some() {
+        if inputs.pose.is_some() && self.active && self.approach.is_none() {
             executor.ignore_responses_before(self.next_request_id);
             self.request(
                 planner,
@@ -190,6 +227,7 @@ impl Planning {
             objects: *inputs.objects,
             pose_map_robot: poses::planner_pose(pose),
             excluded,
+            task: self.task,
         });
         self.next_request_id += 1;
     }

@@ -22,6 +22,7 @@ pub fn runtime_status(
     executor: &Executor,
     plans_received: u64,
     tracker: &PersonTracker,
+    silent: u8,
 ) -> RuntimeStatus {
     let mut status =
         RuntimeStatus {
@@ -37,6 +38,7 @@ pub fn runtime_status(
             execution: summary(&stats.execution),
             rejected: *rejected,
             executor_state: match executor.state() {
+                ExecutorState::Idle => executor_state::IDLE,
                 ExecutorState::WaitingForPlan => executor_state::WAITING_FOR_PLAN,
                 ExecutorState::Executing => executor_state::EXECUTING,
                 ExecutorState::Done => executor_state::DONE,
@@ -53,6 +55,7 @@ pub fn runtime_status(
                 _ => task_failure::NONE,
             },
             plans_received,
+            silent,
             destination: executor.destination().unwrap_or([f64::NAN; 2]).map(|v| {
                 if v.is_finite() {
                     v

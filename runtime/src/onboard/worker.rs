@@ -18,7 +18,7 @@ use std::time::Instant;
 
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
 use perception_bridge::convert::{world_with_objects, ConvertError};
-use perception_bridge::wire::{ObjectsFrame, WireError, WireName};
+use perception_bridge::wire::{ObjectsFrame, TaskRequest, WireError, WireName};
 use planner::action_graph::{ActionGraphBuildError, ActionGraphParams};
 use planner::geometry::Pose;
 use planner::knowledge::Knowledge;
@@ -53,6 +53,8 @@ pub struct PlanRequest {
     pub pose_map_robot: Pose,
     /// Action labels not to plan with (they failed in this run).
     pub excluded: [WireName; MAX_EXCLUDED],
+    /// The task as it arrived on `task/request`; `None`: the scenario's own task.
+    pub task: Option<TaskRequest>,
 }
 
 /// Why a request gave no plan. The executor holds still on any of them; the kinds say
@@ -72,6 +74,9 @@ pub enum PlanFailure {
     /// The planner panicked; planning goes on with the next request.
     #[error("the planner panicked")]
     Panicked,
+    /// The task no longer fits the world as perceived (an object it names vanished).
+    #[error("task: {0}")]
+    Task(String),
 }
 
 /// A finished plan.
@@ -239,9 +244,15 @@ pub fn plan(template: &World, knowledge: &Knowledge, request: &PlanRequest) -> P
         Err(error) => Err(PlanFailure::Objects(error)),
         Ok(objects) => match world_with_objects(template, objects) {
             Err(error) => Err(PlanFailure::World(error)),
-            Ok(perceived) => {
+            Ok(perceived) => 'planned: {
                 world = perceived;
                 world.robot.pose = request.pose_map_robot;
+                if let Some(task) = &request.task {
+                    match crate::onboard::tasks::planner_task(task, &world) {
+                        Ok(task) => world.task = task,
+                        Err(reason) => break 'planned Err(PlanFailure::Task(reason)),
+                    }
+                }
                 let excluded: Vec<&str> = request
                     .excluded
                     .iter()
@@ -295,6 +306,7 @@ mod tests {
             objects: objects_frame(world, &world.initial_state(), Header::default(), 1).unwrap(),
             pose_map_robot: world.robot.pose,
             excluded: [WireName::EMPTY; MAX_EXCLUDED],
+            task: None,
         }
     }
 

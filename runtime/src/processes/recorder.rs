@@ -51,8 +51,8 @@ use crate::onboard::inputs::is_runtime_input;
 use crate::platform::os;
 use crate::transport::{
     recorded_rate_hz, recorder_buffer_of, CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, IpcRoot,
-    Objects, Odom, Persons, Ports, Pose, Publisher, Role, Scan, Status, Subscriber, TaskRequests, TaskStatusTopic, Topic, TopicInUse,
-    RECORDER_STALL_MS,
+    Objects, Odom, Persons, Ports, Pose, Publisher, Role, Scan, Status, Subscriber, TaskRequests,
+    TaskStatusTopic, Topic, TopicInUse, RECORDER_STALL_MS,
 };
 
 /// What `astron record` records.

@@ -12,7 +12,7 @@ use perception_bridge::recording::{
 };
 use perception_bridge::wire::{
     CmdVel, Gaze, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus,
-    ScanFrame,
+    ScanFrame, TaskRequest, TaskStatus,
 };
 
 use super::ReplayError;
@@ -37,6 +37,7 @@ pub struct RecordedInputs<R: Read> {
     objects: VecDeque<Box<ObjectsFrame>>,
     odom: VecDeque<Odometry>,
     results: VecDeque<HriResult>,
+    tasks: VecDeque<Box<TaskRequest>>,
     released: u64,
 }
 
@@ -56,6 +57,7 @@ impl<R: Read> RecordedInputs<R> {
             objects: VecDeque::new(),
             odom: VecDeque::new(),
             results: VecDeque::new(),
+            tasks: VecDeque::new(),
             released: 0,
         };
         inputs.read_next()?;
@@ -110,6 +112,7 @@ impl<R: Read> RecordedInputs<R> {
             && self.objects.is_empty()
             && self.odom.is_empty()
             && self.results.is_empty()
+            && self.tasks.is_empty()
     }
 }
 
@@ -134,6 +137,7 @@ impl<R: Read> LoopInputs for RecordedInputs<R> {
                 Payload::Objects(frame) => self.objects.push_back(frame),
                 Payload::Odometry(frame) => self.odom.push_back(frame),
                 Payload::HriResult(frame) => self.results.push_back(frame),
+                Payload::TaskRequest(frame) => self.tasks.push_back(frame),
                 _ => {}
             }
             self.read_next().map_err(InputError::Recording)?;
@@ -164,6 +168,9 @@ impl<R: Read> LoopInputs for RecordedInputs<R> {
     fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError> {
         Ok(drain_queue(&mut self.results, |frame| visit(frame)))
     }
+    fn drain_task_requests(&mut self, visit: &mut dyn FnMut(&TaskRequest)) -> Result<usize, IpcError> {
+        Ok(drain_queue(&mut self.tasks, |frame| visit(frame)))
+    }
 }
 
 fn drain_queue<T>(queue: &mut VecDeque<T>, mut visit: impl FnMut(&T)) -> usize {
@@ -178,7 +185,7 @@ fn drain_queue<T>(queue: &mut VecDeque<T>, mut visit: impl FnMut(&T)) -> usize {
 /// numbers them, with log time = stamp = loop time.
 pub struct RecordedOutputs {
     writer: Option<RecordingWriter<BufWriter<File>>>,
-    seq: [u64; 3],
+    seq: [u64; 4],
     /// `base/cmd_vel` frames produced.
     pub commands: u64,
 }
@@ -198,7 +205,7 @@ impl RecordedOutputs {
             .transpose()?;
         Ok(Self {
             writer,
-            seq: [0; 3],
+            seq: [0; 4],
             commands: 0,
         })
     }
@@ -235,6 +242,9 @@ impl LoopOutputs for RecordedOutputs {
     }
     fn status(&mut self, _status: RuntimeStatus) -> Result<(), OutputError> {
         Ok(())
+    }
+    fn task_status(&mut self, status: TaskStatus) -> Result<(), OutputError> {
+        self.write(3, status)
     }
 }
 

@@ -352,6 +352,7 @@ impl ClosedLoop {
             objects: surroundings.simulated.objects(self.now_ns()),
             pose_map_robot: poses::planner_pose(self.pose),
             excluded: [WireName::EMPTY; MAX_EXCLUDED],
+            task: None,
         };
         let response = worker::plan(&template, &surroundings.knowledge, &request);
         self.adopt_response(response);
