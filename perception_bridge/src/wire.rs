@@ -889,9 +889,12 @@ pub struct TaskRequest {
     pub fact_count: u8,
     /// People used in `people`.
     pub people_count: u8,
+    /// `scene`: 1 when the robot is also to end at `goal` (x, y), as a scenario's task with
+    /// both `goal` and `goal_scene`; else 0.
+    pub has_position: u8,
     /// Padding, always 0.
-    pub reserved: [u8; 4],
-    /// `goto`: x, y, yaw, map frame.
+    pub reserved: [u8; 3],
+    /// `goto` (and `scene` with `has_position`): x, y, yaw, map frame.
     pub goal: [f64; 3],
     /// `goto`: how far from `goal` the robot may stop, metres (≥ 0).
     pub tolerance: f64,
@@ -935,6 +938,14 @@ impl TaskRequest {
                 }
             }
             task_kind::SCENE => {
+                if self.has_position > 1 {
+                    return Err(WireError::UnknownCode {
+                        field: "task.has_position",
+                    });
+                }
+                for value in self.goal {
+                    finite64(value, "task.goal")?;
+                }
                 let count = count(u32::from(self.fact_count), MAX_TASK_FACTS, "task.fact_count")?;
                 if count == 0 {
                     return Err(WireError::OutOfRange {

@@ -328,6 +328,12 @@ pub mod ranges {
     pub const PERCEPTION_TIMEOUT_S: Range = range(0.01, 2.0, "s");
     /// `timeouts.hri`: a person or an arm that does not answer within this has failed.
     pub const HRI_TIMEOUT_S: Range = range(0.1, 600.0, "s");
+    /// A task's goal tolerance (`astron task goto --tolerance`), as `task/request` allows.
+    pub const GOAL_TOLERANCE_M: Range = range(0.0, 5.0, "m");
+    /// A task's yaw tolerance (`astron task goto --yaw-tolerance`).
+    pub const YAW_TOLERANCE_RAD: Range = range(0.0, 5.0, "rad");
+    /// A weight or probability.
+    pub const UNIT: Range = range(0.0, 1.0, "");
     /// `timeouts.silence`: longer than any input's period, short enough to notice a dead driver.
     pub const SILENCE_TIMEOUT_S: Range = range(0.1, 60.0, "s");
     /// `replan.object_moved`.

@@ -42,6 +42,8 @@ enum Command {
     Recover(cli::recording::RecoverArgs),
     /// Measurements against budgets (exit 2 when a budget is missed).
     Bench(cli::bench::BenchArgs),
+    /// Give the running runtime a task, cancel it, or follow its status.
+    Task(cli::task::TaskArgs),
 }
 
 fn main() -> ExitCode {
@@ -67,6 +69,7 @@ fn main() -> ExitCode {
         Command::Export(args) => cli::recording::export(&args).map(ran),
         Command::Recover(args) => cli::recording::recover(&args).map(ran),
         Command::Bench(args) => cli::bench::run(&args).map(done),
+        Command::Task(args) => cli::task::run(&args),
     };
     match result {
         Ok(Outcome::Reached) => ExitCode::SUCCESS,

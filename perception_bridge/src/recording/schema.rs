@@ -153,6 +153,7 @@ static TASK_REQUEST: Shape = Shape::Struct(&[
     ("id", Shape::U64),
     ("kind", Shape::U8),
     ("has_yaw", Shape::U8),
+    ("has_position", Shape::U8),
     ("goal", Shape::Array(&Shape::F64, 3)),
     ("tolerance", Shape::F64),
     ("yaw_tolerance", Shape::F64),

@@ -28,6 +28,8 @@ pub mod recording;
 pub mod run;
 /// `astron sim-world`.
 pub mod sim_world;
+/// `astron task`.
+pub mod task;
 
 /// A clap value parser for a number within `range` ([`runtime::config::ranges`]): an
 /// out-of-range flag is a usage error (exit 1) that names the flag and the range.

@@ -511,6 +511,9 @@ impl ControlLoop {
             vx: output.command.vx,
             wz: output.command.wz,
         })?;
+        if let Some(cancel) = output.cancel {
+            outputs.hri_request(cancel)?;
+        }
         if let Some(request) = output.request {
             outputs.hri_request(request)?;
         }

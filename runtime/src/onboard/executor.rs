@@ -131,6 +131,9 @@ pub struct TickOutput {
     pub follower: Option<FollowerOutput>,
     /// A request to publish on `hri/request`.
     pub request: Option<HriRequest>,
+    /// The cancellation of an action that timed out, to publish on `hri/request` before
+    /// `request` (the executive must not go on with it while the robot does something else).
+    pub cancel: Option<HriRequest>,
     /// What happened, in order.
     pub events: heapless::Vec<ExecutorEvent, MAX_EVENTS>,
     /// True when the worker should re-plan (after a failure or when stuck).
@@ -147,6 +150,7 @@ impl TickOutput {
         stop: None,
         follower: None,
         request: None,
+        cancel: None,
         events: heapless::Vec::new(),
         replan: false,
     };
@@ -174,6 +178,18 @@ struct ActivePlan {
     requests: Vec<Option<HriRequest>>,
     index: usize,
     started: bool,
+}
+
+/// The `hri/request` that cancels `request` ([`CANCEL_ACTION`], the same request id).
+fn cancellation(request: &HriRequest, now_ns: u64) -> HriRequest {
+    HriRequest {
+        header: Header {
+            stamp_ns: now_ns,
+            seq: 0,
+        },
+        action: WireName::new(CANCEL_ACTION).unwrap_or(WireName::EMPTY),
+        ..*request
+    }
 }
 
 /// A strategy's changes as `astron plan` names them (`chair2 removed, bottle1 on table4`), or
@@ -368,14 +384,10 @@ impl Executor {
     /// was running, to publish on `hri/request` ([`CANCEL_ACTION`]), so an arm does not go on
     /// moving while the base leaves. Allocates nothing.
     pub fn reset(&mut self, now_ns: u64) -> Option<HriRequest> {
-        let cancel = self.awaiting.take().map(|awaiting| HriRequest {
-            header: Header {
-                stamp_ns: now_ns,
-                seq: 0,
-            },
-            action: WireName::new(CANCEL_ACTION).unwrap_or(WireName::EMPTY),
-            ..awaiting.request
-        });
+        let cancel = self
+            .awaiting
+            .take()
+            .map(|awaiting| cancellation(&awaiting.request, now_ns));
         self.plan = None;
         self.pending = None;
         self.approach = None;
@@ -508,6 +520,7 @@ impl Executor {
         }
         if let Some(awaiting) = self.awaiting {
             if input.now_ns > awaiting.deadline_ns {
+                output.cancel = Some(cancellation(&awaiting.request, input.now_ns));
                 self.awaiting = None;
                 self.fail(&awaiting.request, true, input.pose_map_robot, &mut output);
             }

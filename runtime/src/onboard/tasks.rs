@@ -370,18 +370,11 @@ impl RequestCheck<'_> {
 pub fn planner_task(request: &TaskRequest, world: &World) -> Result<Task, Rejection> {
     let mut task = Task::default();
     match request.kind {
-        task_kind::GOTO => {
-            let goal = Point::new(request.goal[0], request.goal[1]);
-            let map = &world.map;
-            if goal.x < map.min.x || goal.x > map.max.x || goal.y < map.min.y || goal.y > map.max.y {
-                return Err(format!(
-                    "goal ({:.2}, {:.2}) outside the map ({:.2}, {:.2})–({:.2}, {:.2})",
-                    goal.x, goal.y, map.min.x, map.min.y, map.max.x, map.max.y
-                ));
-            }
-            task.goal = Some(goal);
-        }
+        task_kind::GOTO => task.goal = Some(inside_map(request, world)?),
         task_kind::SCENE => {
+            if request.has_position == 1 {
+                task.goal = Some(inside_map(request, world)?);
+            }
             let count = usize::from(request.fact_count);
             for fact in &request.facts[..count] {
                 let name = |name: &WireName| name.validated("task.facts").unwrap_or_default().to_string();
@@ -421,6 +414,68 @@ pub fn planner_task(request: &TaskRequest, world: &World) -> Result<Task, Reject
     }
     Ok(task)
 }
+
+/// The request's goal position, if it lies inside the map.
+fn inside_map(request: &TaskRequest, world: &World) -> Result<Point, Rejection> {
+    let goal = Point::new(request.goal[0], request.goal[1]);
+    let map = &world.map;
+    if goal.x < map.min.x || goal.x > map.max.x || goal.y < map.min.y || goal.y > map.max.y {
+        return Err(format!(
+            "goal ({:.2}, {:.2}) outside the map ({:.2}, {:.2})–({:.2}, {:.2})",
+            goal.x, goal.y, map.min.x, map.min.y, map.max.x, map.max.y
+        ));
+    }
+    Ok(goal)
+}
+
+/// The request that asks for the scenario `world`'s task (the demo sends it), with `id` 0
+/// (the sender numbers it). `None` when the scenario has no task, or names more facts or
+/// people than a request holds.
+pub fn request_for(world: &World) -> Option<TaskRequest> {
+    let task = &world.task;
+    let name = |text: &str| WireName::new(text);
+    let mut request = TaskRequest {
+        tolerance: DEFAULT_GOAL_TOLERANCE,
+        ..TaskRequest::default()
+    };
+    if let Some(goal) = task.goal {
+        request.goal = [goal.x, goal.y, 0.0];
+    }
+    if let Some(approach) = &task.approach {
+        request.kind = task_kind::APPROACH;
+        request.voice_importance = approach.voice_importance;
+        if approach.people.len() > request.people.len() {
+            return None;
+        }
+        for (slot, &person) in request.people.iter_mut().zip(&approach.people) {
+            *slot = name(&world.objects[person].id)?;
+        }
+        request.people_count = approach.people.len() as u8;
+    } else if !task.goal_scene.is_empty() {
+        request.kind = task_kind::SCENE;
+        request.has_position = u8::from(task.goal.is_some());
+        if task.goal_scene.len() > request.facts.len() {
+            return None;
+        }
+        for (slot, fact) in request.facts.iter_mut().zip(&task.goal_scene) {
+            *slot = perception_bridge::wire::FactWire {
+                subject: name(&fact.subject)?,
+                relation: name(&fact.relation)?,
+                object: name(&fact.object)?,
+            };
+        }
+        request.fact_count = task.goal_scene.len() as u8;
+    } else if task.goal.is_some() {
+        request.kind = task_kind::GOTO;
+    } else {
+        return None;
+    }
+    Some(request)
+}
+
+/// The goal tolerance of a go-to request that names none, metres (the dissertation's
+/// nearest-node rule allows about this much).
+pub const DEFAULT_GOAL_TOLERANCE: f64 = 0.3;
 
 /// The kind of the scenario's task, as a request would name it.
 pub fn scenario_kind(task: &Task) -> u8 {
@@ -541,6 +596,40 @@ mod tests {
         assert_eq!(got[5].1, "idle");
         assert_eq!(tasks.counts.rejected, 5);
         assert_eq!(tasks.counts.malformed, 1);
+    }
+
+    #[test]
+    fn the_scenario_task_as_a_request_plans_the_same_task() {
+        let world = cafe();
+        for task in [
+            Task {
+                goal: Some(Point::new(5.0, 3.0)),
+                ..Task::default()
+            },
+            Task {
+                goal: Some(Point::new(5.0, 3.0)),
+                goal_scene: vec![GoalFact {
+                    subject: "bottle1".into(),
+                    relation: "on".into(),
+                    object: "table1".into(),
+                }],
+                approach: None,
+            },
+            Task {
+                approach: Some(ApproachTask {
+                    people: vec![1],
+                    voice_importance: 0.9,
+                    reliability: planner::scenario::DEFAULT_RELIABILITY,
+                }),
+                ..Task::default()
+            },
+        ] {
+            let mut scenario = world.clone();
+            scenario.task = task.clone();
+            let mut request = request_for(&scenario).unwrap();
+            request.id = 1;
+            assert_eq!(planner_task(&request, &world).unwrap(), task);
+        }
     }
 
     #[test]

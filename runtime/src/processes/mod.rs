@@ -9,6 +9,8 @@ pub mod recorder;
 pub mod sim_world;
 /// `astron demo`: the supervisor of the simulated stack.
 pub mod supervisor;
+/// `astron task`: sends tasks to a running runtime and follows them.
+pub mod task_client;
 
 use crate::onboard::LoadError;
 use crate::transport::IpcError;

@@ -12,15 +12,17 @@
 //!   action the knowledge allows in the current state succeeds after `action_delay` seconds
 //!   and its effect is applied to the world (a person asked to let the robot through steps
 //!   out of the way, a chair is pushed in); anything else is rejected. `--fail-action L`
-//!   makes every action labelled `L` fail, to exercise the runtime's fallback.
+//!   makes every action labelled `L` fail, to exercise the runtime's fallback. A `cancel`
+//!   request ([`CANCEL_ACTION`]) for an action still under way stops it: it never takes
+//!   effect, and its result is `cancelled`.
 
 use std::path::PathBuf;
 
 use controllers::math::Pose2;
 use perception_bridge::convert::{objects_frame, world_with_objects};
 use perception_bridge::wire::{
-    outcome, Header, HriRequest, HriResult, JointWire, ObjectsFrame, PersonsFrame, ScanFrame, JOINTS,
-    MAX_PERSONS, MAX_RANGES,
+    outcome, Header, HriRequest, HriResult, JointWire, ObjectsFrame, PersonsFrame, ScanFrame, CANCEL_ACTION,
+    JOINTS, MAX_PERSONS, MAX_RANGES,
 };
 use planner::geometry::Pose;
 use planner::knowledge::Knowledge;
@@ -261,9 +263,37 @@ pub fn run(args: &SimWorldOptions, ipc: &IpcRoot) -> Result<(), ProcessError> {
         let Ok(pose) = poses::from_frame(&pose_frame) else {
             continue;
         };
+        let mut cancelled: Vec<HriRequest> = Vec::new();
         requests.drain(|request| {
-            pending.push((now + (args.action_delay * 1e9) as u64, *request));
+            if request.action.validated("action") == Ok(CANCEL_ACTION) {
+                // The runtime stopped this action (its task was preempted or cancelled): it
+                // never takes effect, and its result says so.
+                if let Some(index) = pending
+                    .iter()
+                    .position(|(_, p)| p.request_id == request.request_id)
+                {
+                    cancelled.push(pending.remove(index).1);
+                }
+            } else {
+                pending.push((now + (args.action_delay * 1e9) as u64, *request));
+            }
         })?;
+        for request in cancelled {
+            eprintln!(
+                "sim-world: {} on {} → cancelled",
+                request.action.validated("action").unwrap_or("?"),
+                request.target.validated("target").unwrap_or("?"),
+            );
+            results_out.publish(HriResult {
+                header: Header {
+                    stamp_ns: now,
+                    seq: 0,
+                },
+                request_id: request.request_id,
+                outcome: outcome::CANCELLED,
+                reserved: [0; 7],
+            })?;
+        }
         let mut changed = false;
         while let Some(index) = pending.iter().position(|(due, _)| *due <= now) {
             let (_, request) = pending.remove(index);

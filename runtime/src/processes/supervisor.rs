@@ -18,10 +18,14 @@
 //!   [`MAX_RESTARTS`] times each;
 //! - stops every child on exit, on Ctrl-C or SIGTERM (SIGTERM, then SIGKILL after 2 s); a
 //!   child also gets SIGTERM when the supervisor itself dies (`PR_SET_PDEATHSIG`);
+//! - gives the runtime the scenario's task through `task/request`, as an operator would with
+//!   `astron task` (the runtime itself starts idle), and follows it on `task/status`; sends it
+//!   again when nothing is heard of it for [`task_client::ANSWER_TIMEOUT`] (the runtime was not
+//!   listening yet, or crashed and was restarted idle);
 //! - follows the robot's pose, and at the end writes `DIR/run.svg`: the map, the objects at
 //!   the start, the executed trajectory and where each action ran;
-//! - exits 0 when the runtime reports the task done, 2 when the runtime gave the task up
-//!   (its progress check, exit code [`TASK_NOT_DONE`]) or the demo's timeout passed.
+//! - exits 0 when the task succeeded, 2 when it ended otherwise (rejected, failed: the
+//!   runtime's progress check) or the demo's timeout passed.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -30,8 +34,10 @@ use std::time::{Duration, Instant};
 use planner::scenario::ScenarioError;
 
 use crate::bundled;
+use crate::onboard::tasks;
 use crate::platform::os;
 use crate::poses;
+use crate::processes::task_client::{self, TaskClient, TaskClientError};
 use crate::transport::{roles, IpcError, IpcRoot, Ports, Pose, Role};
 
 /// The exit code of `astron run` (and of `astron` generally) for a task not done.
@@ -111,6 +117,12 @@ pub enum DemoError {
     /// SIGINT or SIGTERM.
     #[error("interrupted")]
     Interrupted,
+    /// The scenario has no task a request can carry.
+    #[error("{}: task: the demo needs a task (a goal, a goal scene of at most 8 facts, or at most 8 people to approach)", .0.display())]
+    NoTask(PathBuf),
+    /// The task could not be sent or followed.
+    #[error(transparent)]
+    Task(#[from] TaskClientError),
 }
 
 fn output_error(path: &Path) -> impl FnOnce(std::io::Error) -> DemoError + '_ {
@@ -194,6 +206,7 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
             source,
         })?;
     let world = planner::scenario::load_scenario(&scenario_path)?;
+    let request = tasks::request_for(&world).ok_or_else(|| DemoError::NoTask(scenario_path.clone()))?;
     let robot = args
         .robot
         .clone()
@@ -220,7 +233,8 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     std::fs::write(
         &config_path,
         format!(
-            "# Written by `astron demo`.\nrobot = {robot:?}\nscenario = {:?}\nexit_when_done = true\n",
+            "# Written by `astron demo`: the task comes on task/request.\nrobot = {robot:?}\n\
+             scenario = {:?}\n\n[task]\nfrom_scenario = false\n",
             scenario_path.display().to_string()
         ),
     )
@@ -302,11 +316,14 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         child.start(&executable, ipc.path())?;
     }
 
+    let mut client = TaskClient::new(ipc, &robot)?;
+    // The task as sent: its id, and when anything was last heard of it.
+    let mut sent: Option<(u64, Instant)> = None;
+    let mut last_state = None;
     let started = Instant::now();
     let mut trajectory: Vec<[f64; 2]> = vec![[start.position.x, start.position.y]];
     let mut last_pose = poses::frame(poses::pose2(&start), 0);
     let mut done = false;
-    let mut task_failed = false;
     let outcome: Result<(), DemoError> = loop {
         std::thread::sleep(Duration::from_millis(50));
         let drained = poses.drain(|pose| {
@@ -329,6 +346,43 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
             eprintln!("demo: the task was not done within {} s", args.timeout);
             break Ok(());
         }
+        // Until the runtime answers, the request goes again every half second (a runtime not
+        // yet subscribed never sees it); after that, silence means the runtime is gone.
+        let patience = if last_state.is_none() {
+            Duration::from_millis(500)
+        } else {
+            task_client::ANSWER_TIMEOUT
+        };
+        match sent {
+            Some((id, heard)) if heard.elapsed() <= patience => {
+                let mut latest = heard;
+                let finished = client.poll(id, |status| {
+                    latest = Instant::now();
+                    if last_state != Some(status.state) {
+                        last_state = Some(status.state);
+                        eprintln!("demo: {}", task_client::describe(status));
+                    }
+                });
+                match finished {
+                    Err(error) => break Err(error.into()),
+                    Ok(Some(status)) => {
+                        done = status.state == perception_bridge::wire::task_state::SUCCEEDED;
+                        break Ok(());
+                    }
+                    Ok(None) => sent = Some((id, latest)),
+                }
+            }
+            _ => {
+                if sent.is_some() && last_state.is_some() {
+                    eprintln!("demo: nothing heard of the task; sending it again");
+                }
+                last_state = None;
+                match client.send(request) {
+                    Ok(id) => sent = Some((id, Instant::now())),
+                    Err(error) => break Err(error.into()),
+                }
+            }
+        }
         let mut failure = None;
         for child in &mut children {
             let Some(process) = child.child.as_mut() else {
@@ -338,16 +392,7 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
                 continue;
             };
             child.child = None;
-            if child.name == "runtime" && status.success() {
-                done = true;
-                continue;
-            }
-            if child.name == "runtime" && status.code() == Some(TASK_NOT_DONE) {
-                // The runtime gave the task up with a reason (its log says which): over.
-                eprintln!("demo: the runtime ended the task without doing it");
-                task_failed = true;
-                continue;
-            }
+            // The runtime does not exit on its own (no `exit_when_done`): any exit is a crash.
             eprintln!("demo: {} exited ({}); restarting", child.name, describe(status));
             if child.restarts == MAX_RESTARTS {
                 failure = Some(DemoError::Crashed {
@@ -370,9 +415,6 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         }
         if let Some(error) = failure {
             break Err(error);
-        }
-        if done || task_failed {
-            break Ok(());
         }
     };
     for child in children.iter_mut().rev() {

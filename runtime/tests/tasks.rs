@@ -1,0 +1,276 @@
+//! Tasks given while the stack runs, through the real `astron task` client: two in a row, a
+//! preemption during an action (the action is cancelled in the simulated executive), a
+//! cancellation midway, and requests that are refused with their reason while the running task
+//! goes on.
+//!
+//! The stack is started by hand (sim-world, base-driver, `astron run` with
+//! `task.from_scenario = false`), so the runtime starts idle, as on a robot waiting for work.
+//! Time limits are generous deadlines for a loaded CI machine, not performance claims.
+
+use std::io::{BufRead as _, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::mpsc::{channel, Receiver};
+use std::time::{Duration, Instant};
+
+fn astron() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_astron"))
+}
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../fixtures/scenarios")
+        .join(name)
+}
+
+fn unique(tag: &str) -> String {
+    format!(
+        "t{tag}{}x{}",
+        std::process::id(),
+        runtime::platform::os::monotonic_ns() % 1_000_000_007
+    )
+}
+
+/// A child that is killed when the test ends, whatever happens.
+struct Process(Child);
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `command` with one of its streams (stderr, or stdout with `stdout`) read line by
+/// line into a channel (and echoed).
+fn spawn_lines(mut command: Command, stdout: bool) -> (Process, Receiver<String>) {
+    if stdout {
+        command.stdout(Stdio::piped()).stderr(Stdio::inherit());
+    } else {
+        command.stderr(Stdio::piped()).stdout(Stdio::null());
+    }
+    let mut child = command.spawn().unwrap();
+    let stream: Box<dyn std::io::Read + Send> = if stdout {
+        Box::new(child.stdout.take().unwrap())
+    } else {
+        Box::new(child.stderr.take().unwrap())
+    };
+    let (lines, received) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stream).lines().map_while(Result::ok) {
+            eprintln!("{line}");
+            if lines.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    (Process(child), received)
+}
+
+fn wait_for_line(lines: &Receiver<String>, needle: &str, timeout: Duration) -> String {
+    let until = Instant::now() + timeout;
+    while let Some(left) = until.checked_duration_since(Instant::now()) {
+        match lines.recv_timeout(left) {
+            Ok(line) if line.contains(needle) => return line,
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    panic!("no line with {needle:?} within {timeout:?}");
+}
+
+fn wait_exit(process: &mut Process, timeout: Duration) -> std::process::ExitStatus {
+    let until = Instant::now() + timeout;
+    loop {
+        if let Some(status) = process.0.try_wait().unwrap() {
+            return status;
+        }
+        assert!(Instant::now() < until, "process did not exit within {timeout:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `astron task --robot ROBOT ARGS…`, run to its end.
+fn task(robot: &str, arguments: &[&str]) -> Output {
+    let output = astron()
+        .args(["task", "--robot", robot])
+        .args(arguments)
+        .output()
+        .unwrap();
+    eprintln!(
+        "astron task {arguments:?}: {}\n{}{}",
+        output.status,
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// `astron task … --wait` in the background, its status lines on a channel.
+fn task_in_background(robot: &str, arguments: &[&str]) -> (Process, Receiver<String>) {
+    let mut command = astron();
+    command.args(["task", "--robot", robot]).args(arguments);
+    spawn_lines(command, true)
+}
+
+struct Stack {
+    _world: Process,
+    world_lines: Receiver<String>,
+    _base: Process,
+    runtime: Process,
+    runtime_lines: Receiver<String>,
+}
+
+/// The café stack on `robot`, the runtime idle (no task from the scenario); the simulated
+/// executive takes `action_delay` seconds per action.
+fn idle_stack(robot: &str, action_delay: f64) -> Stack {
+    let scenario = fixture("astron-exp2.json");
+    let dir = std::env::temp_dir().join(format!("astron-{}", unique("tasks")));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("runtime.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "robot = {robot:?}\nscenario = {:?}\n\n[task]\nfrom_scenario = false\n",
+            scenario.display().to_string()
+        ),
+    )
+    .unwrap();
+    let (world, world_lines) = spawn_lines(
+        {
+            let mut command = astron();
+            command.arg("sim-world").arg(&scenario).args([
+                "--robot",
+                robot,
+                "--action-delay",
+                &action_delay.to_string(),
+            ]);
+            command
+        },
+        false,
+    );
+    let pose = planner::scenario::load_scenario(&scenario).unwrap().robot.pose;
+    let base = Process(
+        astron()
+            .args(["base-driver", "--sim", "--robot", robot])
+            .arg(format!(
+                "--initial-pose={},{},{}",
+                pose.position.x, pose.position.y, pose.yaw
+            ))
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let (runtime, runtime_lines) = spawn_lines(
+        {
+            let mut command = astron();
+            command.arg("run").arg("--config").arg(&config);
+            command
+        },
+        false,
+    );
+    wait_for_line(
+        &runtime_lines,
+        "waiting for tasks on task/request",
+        Duration::from_secs(60),
+    );
+    Stack {
+        _world: world,
+        world_lines,
+        _base: base,
+        runtime,
+        runtime_lines,
+    }
+}
+
+#[test]
+fn tasks_given_while_running_two_in_a_row_a_preemption_a_cancellation_and_refusals() {
+    let robot = unique("tasks");
+    let mut stack = idle_stack(&robot, 4.0);
+
+    // Idle: nothing to do, and it says so.
+    let status = task(&robot, &["status"]);
+    assert!(status.status.success());
+    assert!(stdout(&status).contains("idle"), "{}", stdout(&status));
+
+    // Refused with the reason; exit 2.
+    let outside = task(&robot, &["goto", "9", "9"]);
+    assert_eq!(outside.status.code(), Some(2));
+    assert!(stdout(&outside).contains("rejected: goal (9.00, 9.00) outside the map"));
+    let table = task(&robot, &["approach", "table1"]);
+    assert_eq!(table.status.code(), Some(2));
+    assert!(stdout(&table).contains("table1 is a table, not a person"));
+    let unknown = task(&robot, &["scene", "bottle9 on table2"]);
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(
+        stdout(&unknown).contains("rejected: goal scene"),
+        "{}",
+        stdout(&unknown)
+    );
+
+    // Two tasks in a row.
+    for goal in [["3.0", "2.2"], ["1.6", "1.5"]] {
+        let reached = task(&robot, &["goto", goal[0], goal[1], "--wait"]);
+        assert!(reached.status.success(), "goto {goal:?}");
+        let lines = stdout(&reached);
+        assert!(
+            lines.contains("accepted") && lines.contains("succeeded"),
+            "{lines}"
+        );
+    }
+
+    // Preempted during its action: the scenario's goal needs speech2 on person2, which the
+    // executive takes 4 s for; a new task replaces it and the action is cancelled.
+    let (mut first, first_lines) = task_in_background(&robot, &["goto", "1.1", "6.2", "--wait"]);
+    wait_for_line(&first_lines, "accepted", Duration::from_secs(20));
+    wait_for_line(&stack.runtime_lines, ": speech2", Duration::from_secs(90));
+    let second = task(&robot, &["goto", "3.0", "1.2", "--wait"]);
+    assert!(second.status.success(), "the preempting task succeeds");
+    wait_for_line(&first_lines, "preempted", Duration::from_secs(5));
+    assert_eq!(wait_exit(&mut first, Duration::from_secs(10)).code(), Some(2));
+    wait_for_line(
+        &stack.world_lines,
+        "speech2 on person2 → cancelled",
+        Duration::from_secs(5),
+    );
+
+    // Cancelled midway: while it drives.
+    let (mut third, third_lines) = task_in_background(&robot, &["goto", "1.1", "6.2", "--wait"]);
+    wait_for_line(&third_lines, "active", Duration::from_secs(20));
+    std::thread::sleep(Duration::from_millis(500));
+    let cancel = task(&robot, &["cancel"]);
+    assert!(cancel.status.success(), "the cancel is accepted");
+    wait_for_line(&third_lines, "cancelled", Duration::from_secs(5));
+    assert_eq!(wait_exit(&mut third, Duration::from_secs(10)).code(), Some(2));
+    // Nothing runs now: a second cancel is refused.
+    let nothing = task(&robot, &["cancel", "--wait"]);
+    assert_eq!(nothing.status.code(), Some(2));
+    assert!(stdout(&nothing).contains("no task is running"));
+
+    // The runtime is still there and idle.
+    assert!(stack.runtime.0.try_wait().unwrap().is_none());
+    let status = task(&robot, &["status"]);
+    assert!(stdout(&status).contains("idle"), "{}", stdout(&status));
+}
+
+#[test]
+fn a_task_client_without_a_runtime_says_so_and_exits_1() {
+    let robot = unique("nobody");
+    let output = task(&robot, &["goto", "1", "1"]);
+    assert_eq!(output.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("no runtime answered") && stderr.contains(&robot),
+        "{stderr}"
+    );
+    let malformed = task(&robot, &["goto", "nan", "1"]);
+    assert_eq!(
+        malformed.status.code(),
+        Some(1),
+        "bad input is refused before sending"
+    );
+}
