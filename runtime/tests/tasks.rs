@@ -274,3 +274,88 @@ fn a_task_client_without_a_runtime_says_so_and_exits_1() {
         "bad input is refused before sending"
     );
 }
+
+/// The task round trip on the live stack, measured (BENCHMARKS.md "Tasks"): `task/request`
+/// published → `accepted` received, and, for a request that preempts a driving robot,
+/// published → the first zero `cmd_vel` received. Ignored in the suite (it takes minutes and
+/// judges nothing); run with
+/// `cargo test --release -p runtime --test tasks -- --ignored --nocapture round_trip`.
+#[test]
+#[ignore = "a measurement; prints its figures"]
+fn round_trip_of_task_requests_and_preemption_measured() {
+    use perception_bridge::wire::{task_state, CmdVel, TaskRequest, TaskStatus};
+    use runtime::processes::task_client;
+    use runtime::transport::{CmdVelTopic, IpcRoot, Ports, TaskRequests, TaskStatusTopic};
+
+    let robot = unique("rtt");
+    let _stack = idle_stack(&robot, 1.0);
+    let ports = Ports::new(&IpcRoot::resolve(None).unwrap(), &robot, "test-rtt").unwrap();
+    let mut requests = ports.publisher::<TaskRequests>().unwrap();
+    let statuses = ports.subscriber::<TaskStatusTopic>().unwrap();
+    let commands = ports.subscriber::<CmdVelTopic>().unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let now = runtime::platform::os::monotonic_ns;
+    let count: usize = std::env::var("ASTRON_RTT_COUNT")
+        .ok()
+        .and_then(|text| text.parse().ok())
+        .unwrap_or(100);
+    let (mut accepted, mut stopped) = (Vec::new(), Vec::new());
+    let goals = [[3.0, 2.4], [3.0, 1.0]];
+    for index in 0..count {
+        let goal = goals[index % 2];
+        let request = TaskRequest {
+            id: 1000 + index as u64,
+            ..task_client::goto(goal[0], goal[1], None, 0.3, 0.2)
+        };
+        let _ = commands.drain(|_| {});
+        let sent = now();
+        requests.publish(request).unwrap();
+        let (mut got_accepted, mut got_stop) = (None, None);
+        let until = Instant::now() + Duration::from_secs(5);
+        while (got_accepted.is_none() || (index > 0 && got_stop.is_none())) && Instant::now() < until {
+            statuses
+                .drain(|status: &TaskStatus| {
+                    if status.task_id == request.id && status.state == task_state::ACCEPTED {
+                        got_accepted.get_or_insert(now() - sent);
+                    }
+                })
+                .unwrap();
+            commands
+                .drain(|command: &CmdVel| {
+                    if command.vx == 0.0 && command.wz == 0.0 {
+                        got_stop.get_or_insert(now() - sent);
+                    }
+                })
+                .unwrap();
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        accepted.push(got_accepted.expect("accepted within 5 s"));
+        if index > 0 {
+            stopped.push(got_stop.expect("a stop within 5 s"));
+        }
+        // Let it drive before the next request preempts it.
+        let until = Instant::now() + Duration::from_secs(10);
+        let mut driving = false;
+        while !driving && Instant::now() < until {
+            commands
+                .drain(|command: &CmdVel| driving |= command.vx > 0.05)
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert!(driving, "the robot drives toward {goal:?}");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let summary = |name: &str, values: &mut Vec<u64>| {
+        values.sort_unstable();
+        let at = |q: f64| values[((values.len() as f64 * q).ceil() as usize).clamp(1, values.len()) - 1];
+        println!(
+            "{name}: n {} p50 {:.2} ms p99 {:.2} ms max {:.2} ms",
+            values.len(),
+            at(0.5) as f64 * 1e-6,
+            at(0.99) as f64 * 1e-6,
+            values[values.len() - 1] as f64 * 1e-6
+        );
+    };
+    summary("task/request → accepted", &mut accepted);
+    summary("preempting task/request → cmd_vel stop", &mut stopped);
+}

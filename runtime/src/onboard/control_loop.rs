@@ -19,7 +19,7 @@ use super::planning::Planning;
 use super::progress::ProgressParams;
 use super::report::{log_event, RunReport};
 use super::status;
-use super::tasks::{self, Decision, Progress, RequestCheck, Tasks, MAX_REQUESTS_PER_TICK};
+use super::tasks::{self, silent_names, Decision, Progress, RequestCheck, Tasks, MAX_REQUESTS_PER_TICK};
 use super::worker::PlanService;
 use crate::config::RuntimeConfig;
 use crate::platform::clock::Clock;
@@ -75,6 +75,8 @@ pub struct ControlLoop {
     flood_total: u64,
     /// The silent inputs ([`silent_input`] bits), as last reported.
     silent: u8,
+    /// This tick's task requests were answered already (the task desk).
+    requests_answered: bool,
 }
 
 impl ControlLoop {
@@ -147,6 +149,7 @@ impl ControlLoop {
             flooded: heapless::Vec::new(),
             flood_total: 0,
             silent: 0,
+            requests_answered: false,
         }
     }
 
@@ -168,6 +171,15 @@ impl ControlLoop {
     /// Task requests counted by outcome.
     pub fn task_counts(&self) -> tasks::TaskCounts {
         self.tasks.counts
+    }
+
+    /// Adds the requests the task desk refused (they never reached the loop) to the counts.
+    pub fn add_refused(&mut self, refused: tasks::TaskCounts) {
+        let counts = &mut self.tasks.counts;
+        counts.received += refused.received;
+        counts.rejected += refused.rejected;
+        counts.malformed += refused.malformed;
+        counts.flooded += refused.flooded;
     }
 
     /// The run report so far (`done`, `rejected` and `loop_stats` are filled in by
@@ -264,6 +276,8 @@ impl ControlLoop {
     ) -> Result<bool, LoopError> {
         let hri_result = self.take_inputs(wake, inputs)?;
         self.observe_silence(wake);
+        inputs.set_silent(self.silent);
+        self.requests_answered = inputs.task_requests_answered();
         self.take_tasks(wake, outputs)?;
         let planning_tick = self.stats.ticks.is_multiple_of(self.planning_every);
         if planning_tick {
@@ -349,9 +363,14 @@ impl ControlLoop {
             silent: (!silent.is_empty()).then_some(silent.as_str()),
         };
         let requests = std::mem::take(&mut self.task_requests);
-        let decision = self
-            .tasks
-            .take(wake, &requests, &self.flooded, self.flood_total, &check);
+        let decision = self.tasks.take(
+            wake,
+            &requests,
+            &self.flooded,
+            self.flood_total,
+            &check,
+            self.requests_answered,
+        );
         self.flooded.clear();
         self.flood_total = 0;
         let Some((request, decision)) = decision else {
@@ -583,6 +602,7 @@ impl ControlLoop {
                 Some([field.p50_ns, field.p99_ns, field.max_ns].map(|ns| ns as f64 * 1e-3));
         }
         self.report.loop_stats = self.stats.log_line();
+        self.report.tasks = self.tasks.counts;
         eprintln!("runtime: stopping; {}", self.report.loop_stats);
         if let Some(path) = report_path {
             // A report of numbers and strings always serialises.
@@ -593,21 +613,5 @@ impl ControlLoop {
             })?;
         }
         Ok(self.done)
-    }
-}
-
-/// Appends the names of the `silent` inputs (`scan, pose`) to `text`.
-fn silent_names(silent: u8, text: &mut String) {
-    for (bit, name) in [
-        (silent_input::SCAN, "scan"),
-        (silent_input::POSE, "pose"),
-        (silent_input::ODOM, "odometry"),
-    ] {
-        if silent & bit != 0 {
-            if !text.is_empty() {
-                text.push_str(", ");
-            }
-            text.push_str(name);
-        }
     }
 }

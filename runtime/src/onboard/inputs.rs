@@ -94,6 +94,21 @@ pub trait LoopInputs {
     fn drain_task_requests(&mut self, _visit: &mut dyn FnMut(&TaskRequest)) -> Result<usize, IpcError> {
         Ok(0)
     }
+    /// True when the requests [`LoopInputs::drain_task_requests`] hands out were answered
+    /// (`accepted`) already, by the [task desk](crate::onboard::tasks::desk).
+    fn task_requests_answered(&self) -> bool {
+        false
+    }
+    /// The inputs silent now ([`perception_bridge::wire::silent_input`] bits), for a task desk.
+    fn set_silent(&mut self, _silent: u8) {}
+}
+
+/// Where `task/request` comes from on the robot.
+enum TaskSource {
+    /// The topic itself: the loop answers at its tick.
+    Topic(Subscriber<TaskRequests>),
+    /// The task desk thread, which has answered already.
+    Desk(crate::onboard::tasks::desk::DeskHandle),
 }
 
 /// The runtime's subscribers.
@@ -104,7 +119,7 @@ pub struct TopicInputs {
     objects: Subscriber<Objects>,
     odom: Subscriber<Odom>,
     results: Subscriber<HriResults>,
-    tasks: Subscriber<TaskRequests>,
+    tasks: TaskSource,
 }
 
 impl TopicInputs {
@@ -117,8 +132,22 @@ impl TopicInputs {
             objects: ports.subscriber()?,
             odom: ports.subscriber()?,
             results: ports.subscriber()?,
-            tasks: ports.subscriber()?,
+            tasks: TaskSource::Topic(ports.subscriber()?),
         })
+    }
+
+    /// Takes task requests from `desk` instead of the topic (answered as they arrive).
+    pub fn with_desk(mut self, desk: crate::onboard::tasks::desk::DeskHandle) -> Self {
+        self.tasks = TaskSource::Desk(desk);
+        self
+    }
+
+    /// The requests the task desk refused, if one answers.
+    pub fn desk_counts(&self) -> Option<crate::onboard::tasks::TaskCounts> {
+        match &self.tasks {
+            TaskSource::Desk(desk) => Some(desk.counts()),
+            TaskSource::Topic(_) => None,
+        }
     }
 }
 
@@ -145,7 +174,18 @@ impl LoopInputs for TopicInputs {
         self.results.drain(visit)
     }
     fn drain_task_requests(&mut self, visit: &mut dyn FnMut(&TaskRequest)) -> Result<usize, IpcError> {
-        self.tasks.drain(visit)
+        match &self.tasks {
+            TaskSource::Topic(subscriber) => subscriber.drain(visit),
+            TaskSource::Desk(desk) => Ok(desk.drain(visit)),
+        }
+    }
+    fn task_requests_answered(&self) -> bool {
+        matches!(self.tasks, TaskSource::Desk(_))
+    }
+    fn set_silent(&mut self, silent: u8) {
+        if let TaskSource::Desk(desk) = &self.tasks {
+            desk.set_silent(silent);
+        }
     }
 }
 

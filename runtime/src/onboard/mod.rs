@@ -133,6 +133,9 @@ pub enum RunError {
     /// The worker thread could not be started.
     #[error("starting the action-graph worker")]
     Worker(#[source] std::io::Error),
+    /// The task desk could not be started.
+    #[error(transparent)]
+    Desk(#[from] tasks::desk::DeskError),
     /// The loop stopped on an input or output error.
     #[error(transparent)]
     Loop(#[from] LoopError),
@@ -196,11 +199,15 @@ pub fn run(config_path: &Path, report_path: Option<&Path>, ipc: &IpcRoot) -> Res
             ports.dead_nodes_cleaned()
         );
     }
-    let mut inputs = TopicInputs::new(&ports)?;
+    let desk = tasks::desk::DeskHandle::spawn(ipc, &config.robot, template.clone())?;
+    let mut inputs = TopicInputs::new(&ports)?.with_desk(desk);
     let mut outputs = TopicOutputs::new(&ports)?;
     let mut worker = WorkerHandle::spawn(template.clone(), knowledge.clone()).map_err(RunError::Worker)?;
     let mut clock = MonotonicClock;
     let mut control = ControlLoop::new(&config, &template, knowledge, clock.now_ns());
     control.run(&mut clock, &mut inputs, &mut outputs, &mut worker)?;
+    if let Some(refused) = inputs.desk_counts() {
+        control.add_refused(refused);
+    }
     Ok(control.finish(report_path)?)
 }

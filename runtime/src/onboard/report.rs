@@ -48,6 +48,8 @@ pub struct RunReport {
     /// Why the task failed, when the progress check ended it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// Task requests by outcome (`task/request`).
+    pub tasks: crate::onboard::tasks::TaskCounts,
 }
 
 /// Logs `event` (at `time` seconds since the loop started) and adds an executed step to

@@ -20,14 +20,25 @@
 //!   rejected unread ("request flood") and counted, so a flood costs the loop a bounded time.
 //!
 //! The scenario's own task, when the config starts it (`task.from_scenario`), is task 0.
+//!
+//! On the robot a request does not wait for the next control tick to be answered: the
+//! [`desk`] thread takes it from `task/request` as it arrives (1 ms polling), checks it the
+//! same way against its own view of the semantic map and publishes `accepted` or `rejected`,
+//! and hands the accepted ones to the loop, which starts them at its next tick (and says
+//! `rejected` after all should the world have changed in between). In replay the loop checks
+//! and answers itself, deterministically.
 
 use perception_bridge::convert::world_with_objects;
 use perception_bridge::wire::{
-    task_kind, task_state, Header, ObjectWire, TaskRequest, TaskStatus, WireName, WireText, MAX_TASK_PEOPLE,
+    silent_input, task_kind, task_state, Header, ObjectWire, TaskRequest, TaskStatus, WireName, WireText,
+    MAX_TASK_PEOPLE,
 };
 use planner::action_graph::resolve_goal_facts;
 use planner::geometry::Point;
 use planner::world::{ApproachTask, GoalFact, Task, World};
+
+/// The task desk: answers requests as they arrive, on the robot.
+pub mod desk;
 
 /// Most task requests taken in one tick; more in the same tick are rejected as a flood.
 pub const MAX_REQUESTS_PER_TICK: usize = 4;
@@ -125,8 +136,9 @@ impl Tasks {
     }
 
     /// Takes the requests of this tick from `requests` (already drained, at most
-    /// [`MAX_REQUESTS_PER_TICK`]) and the ids of those beyond (`flooded`, `flood_total` of them in
-    /// all). Returns the last good one and its decision — only the newest task of a tick
+    /// [`MAX_REQUESTS_PER_TICK`]; `answered`: the [`desk`] has published their `accepted`
+    /// already, so only a different verdict is published here)
+    /// and the ids of those beyond (`flooded`, `flood_total` of them in all). Returns the last good one and its decision — only the newest task of a tick
     /// starts; older good ones of the same tick are preempted at once.
     pub fn take(
         &mut self,
@@ -135,6 +147,7 @@ impl Tasks {
         flooded: &[u64],
         flood_total: u64,
         check: &RequestCheck<'_>,
+        answered: bool,
     ) -> Option<(TaskRequest, Decision)> {
         self.counts.received += requests.len() as u64 + flood_total;
         self.counts.rejected += flood_total;
@@ -177,7 +190,9 @@ impl Tasks {
                         ));
                     }
                     self.counts.accepted += 1;
-                    self.push(status(now_ns, request.id, request.kind, task_state::ACCEPTED, ""));
+                    if !answered {
+                        self.push(status(now_ns, request.id, request.kind, task_state::ACCEPTED, ""));
+                    }
                     decision = Some((*request, next));
                 }
             }
@@ -488,6 +503,22 @@ pub fn scenario_kind(task: &Task) -> u8 {
     }
 }
 
+/// Appends the names of the `silent` inputs (`scan, pose`) to `text`.
+pub fn silent_names(silent: u8, text: &mut String) {
+    for (bit, name) in [
+        (silent_input::SCAN, "scan"),
+        (silent_input::POSE, "pose"),
+        (silent_input::ODOM, "odometry"),
+    ] {
+        if silent & bit != 0 {
+            if !text.is_empty() {
+                text.push_str(", ");
+            }
+            text.push_str(name);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -575,9 +606,10 @@ mod tests {
             &[],
             0,
             &check(&world),
+            false,
         );
         assert!(decision.is_none());
-        let decision = tasks.take(1, &[scene], &[], 0, &check(&world));
+        let decision = tasks.take(1, &[scene], &[], 0, &check(&world), false);
         assert!(decision.is_none());
         let got = reasons(&mut tasks);
         assert_eq!(got.len(), 6, "{got:?}"); // five rejections and idle
@@ -655,7 +687,8 @@ mod tests {
     fn a_new_task_preempts_the_running_one_and_the_first_plan_can_reject_it() {
         let world = cafe();
         let mut tasks = Tasks::new();
-        let Some((_, Decision::Start(started))) = tasks.take(1, &[goto(7, 5.0, 3.0)], &[], 0, &check(&world))
+        let Some((_, Decision::Start(started))) =
+            tasks.take(1, &[goto(7, 5.0, 3.0)], &[], 0, &check(&world), false)
         else {
             panic!("accepted");
         };
@@ -667,7 +700,7 @@ mod tests {
         );
         assert!(!tasks.on_plan(2, 10, true, ""));
         assert!(tasks
-            .take(3, &[goto(8, 4.0, 3.0)], &[], 0, &check(&world))
+            .take(3, &[goto(8, 4.0, 3.0)], &[], 0, &check(&world), false)
             .is_some());
         tasks.start(3, 8, task_kind::GOTO, 11);
         assert!(tasks.on_plan(4, 11, false, "no strategy reaches the goal"));
@@ -693,7 +726,7 @@ mod tests {
         let world = cafe();
         let mut tasks = Tasks::new();
         let flooded: Vec<u64> = (100..200).collect();
-        tasks.take(1, &[goto(1, 5.0, 3.0)], &flooded, 100, &check(&world));
+        tasks.take(1, &[goto(1, 5.0, 3.0)], &flooded, 100, &check(&world), false);
         tasks.start(1, 1, task_kind::GOTO, 1);
         let mut count = 0;
         tasks

@@ -1,0 +1,234 @@
+//! The task desk: a thread of the runtime process that answers `task/request` as requests
+//! arrive, so an operator hears `accepted` or `rejected` within milliseconds rather than at
+//! the next control tick (50 ms at 20 Hz).
+//!
+//! It polls `task/request` every millisecond with its own iceoryx2 node (ports are not `Send`),
+//! keeps the latest semantic map from its own `perception/objects` subscriber, reads the
+//! loop's silent inputs from an atomic, checks each request with [`RequestCheck`] and publishes
+//! the verdict on `task/status`. Accepted requests go to the loop over a bounded crossbeam
+//! channel ([`DESK_QUEUE`]); when it is full the desk rejects the request as a flood. The desk
+//! never blocks the loop: the loop only `try_recv`s.
+
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
+use perception_bridge::wire::{
+    silent_input, task_kind, task_state, Header, ObjectsFrame, TaskRequest, TaskStatus, WireText,
+};
+use planner::world::World;
+
+use super::{RequestCheck, TaskCounts, MAX_REQUESTS_PER_TICK};
+use crate::transport::{IpcError, IpcRoot, Objects, Ports, TaskRequests, TaskStatusTopic};
+
+/// Why the desk could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum DeskError {
+    /// Its iceoryx2 node or ports.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// Its thread.
+    #[error("starting the task desk thread")]
+    Thread(#[source] std::io::Error),
+}
+
+/// Accepted requests waiting for the loop: a few ticks' worth.
+pub const DESK_QUEUE: usize = 4 * MAX_REQUESTS_PER_TICK;
+
+/// How often the desk looks for requests.
+const POLL: Duration = Duration::from_millis(1);
+
+/// The loop's end of the desk.
+pub struct DeskHandle {
+    accepted: Receiver<TaskRequest>,
+    silent: Arc<AtomicU8>,
+    stop: Arc<AtomicBool>,
+    counts: Arc<Mutex<TaskCounts>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl DeskHandle {
+    /// Starts the desk for `robot` under `root`, checking against the scenario `template`.
+    /// Fails when its node or ports cannot be made (reported before the loop starts).
+    pub fn spawn(root: &IpcRoot, robot: &str, template: World) -> Result<Self, DeskError> {
+        let (to_loop, accepted) = bounded(DESK_QUEUE);
+        let silent = Arc::new(AtomicU8::new(0));
+        let stop = Arc::new(AtomicBool::new(false));
+        let (ready, started) = bounded(1);
+        let (root, robot) = (root.clone(), robot.to_string());
+        let (silent_seen, stopped) = (silent.clone(), stop.clone());
+        let counts = Arc::new(Mutex::new(TaskCounts::default()));
+        let desk_counts = counts.clone();
+        let thread = std::thread::Builder::new()
+            .name("astron-tasks".to_string())
+            .spawn(move || {
+                let _ = crate::platform::os::set_normal_scheduling();
+                match Desk::new(&root, &robot, template, to_loop, desk_counts) {
+                    Ok(mut desk) => {
+                        let _ = ready.send(Ok(()));
+                        while !stopped.load(Ordering::Relaxed) {
+                            if let Err(error) = desk.poll(silent_seen.load(Ordering::Relaxed)) {
+                                eprintln!("runtime: task desk: {error}");
+                            }
+                            std::thread::sleep(POLL);
+                        }
+                    }
+                    Err(error) => {
+                        let _ = ready.send(Err(error));
+                    }
+                }
+            })
+            .map_err(DeskError::Thread)?;
+        match started.recv() {
+            Ok(Ok(())) => Ok(Self {
+                accepted,
+                silent,
+                stop,
+                counts,
+                thread: Some(thread),
+            }),
+            Ok(Err(error)) => Err(error.into()),
+            // The thread ended before it said: it panicked.
+            Err(_) => Err(DeskError::Thread(std::io::Error::other("the task desk ended"))),
+        }
+    }
+
+    /// The inputs silent now ([`silent_input`] bits), for the desk's checks.
+    pub fn set_silent(&self, silent: u8) {
+        self.silent.store(silent, Ordering::Relaxed);
+    }
+
+    /// The requests the desk refused, by reason (its accepted ones the loop counts).
+    pub fn counts(&self) -> TaskCounts {
+        self.counts.lock().map(|counts| *counts).unwrap_or_default()
+    }
+
+    /// Accepted requests not yet taken, oldest first; never blocks.
+    pub fn drain(&self, visit: &mut dyn FnMut(&TaskRequest)) -> usize {
+        let mut count = 0;
+        while let Ok(request) = self.accepted.try_recv() {
+            visit(&request);
+            count += 1;
+        }
+        count
+    }
+}
+
+impl Drop for DeskHandle {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+struct Desk {
+    template: World,
+    requests: crate::transport::Subscriber<TaskRequests>,
+    objects: crate::transport::Subscriber<Objects>,
+    statuses: crate::transport::Publisher<TaskStatusTopic>,
+    latest_objects: Box<ObjectsFrame>,
+    have_objects: bool,
+    to_loop: Sender<TaskRequest>,
+    counts: Arc<Mutex<TaskCounts>>,
+    _ports: Ports,
+}
+
+impl Desk {
+    fn new(
+        root: &IpcRoot,
+        robot: &str,
+        template: World,
+        to_loop: Sender<TaskRequest>,
+        counts: Arc<Mutex<TaskCounts>>,
+    ) -> Result<Self, IpcError> {
+        let ports = Ports::new(root, robot, &format!("astron/{robot}/runtime-tasks"))?;
+        Ok(Self {
+            template,
+            requests: ports.subscriber()?,
+            objects: ports.subscriber()?,
+            statuses: ports.publisher()?,
+            latest_objects: Box::default(),
+            have_objects: false,
+            to_loop,
+            counts,
+            _ports: ports,
+        })
+    }
+
+    fn poll(&mut self, silent: u8) -> Result<(), IpcError> {
+        let (latest, have) = (&mut self.latest_objects, &mut self.have_objects);
+        self.objects.drain(&mut |frame: &ObjectsFrame| {
+            if frame.validated().is_ok() {
+                **latest = *frame;
+                *have = true;
+            }
+        })?;
+        let mut arrived: Vec<TaskRequest> = Vec::new();
+        self.requests
+            .drain(&mut |request: &TaskRequest| arrived.push(*request))?;
+        if arrived.is_empty() {
+            return Ok(());
+        }
+        let mut silent_names = String::new();
+        super::silent_names(
+            silent & (silent_input::SCAN | silent_input::POSE),
+            &mut silent_names,
+        );
+        let objects = self
+            .have_objects
+            .then(|| self.latest_objects.validated().ok())
+            .flatten();
+        let check = RequestCheck {
+            template: &self.template,
+            objects,
+            silent: (!silent_names.is_empty()).then_some(silent_names.as_str()),
+        };
+        for request in arrived {
+            let now = crate::platform::os::monotonic_ns();
+            let verdict = match check.check(&request) {
+                Err(reason) => Err(reason),
+                Ok(_) => match self.to_loop.try_send(request) {
+                    Ok(()) => Ok(()),
+                    Err(TrySendError::Full(_)) => Err(format!(
+                        "request flood: more than {DESK_QUEUE} task requests wait for the control loop"
+                    )),
+                    // The loop has ended; nothing will run it.
+                    Err(TrySendError::Disconnected(_)) => Err("the runtime is stopping".to_string()),
+                },
+            };
+            let (state, reason) = match &verdict {
+                Ok(()) => (task_state::ACCEPTED, String::new()),
+                Err(reason) => {
+                    if let Ok(mut counts) = self.counts.lock() {
+                        counts.received += 1;
+                        counts.rejected += 1;
+                        counts.malformed += u64::from(request.validate().is_err());
+                        counts.flooded += u64::from(reason.starts_with("request flood"));
+                    }
+                    (task_state::REJECTED, reason.clone())
+                }
+            };
+            self.statuses.publish(TaskStatus {
+                header: Header {
+                    stamp_ns: now,
+                    seq: 0,
+                },
+                task_id: request.id,
+                state,
+                kind: if request.kind <= task_kind::CANCEL {
+                    request.kind
+                } else {
+                    0
+                },
+                remaining_cost: -1.0,
+                reason: WireText::new(&reason),
+                ..TaskStatus::default()
+            })?;
+        }
+        Ok(())
+    }
+}
