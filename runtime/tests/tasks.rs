@@ -300,7 +300,7 @@ fn round_trip_of_task_requests_and_preemption_measured() {
         .and_then(|text| text.parse().ok())
         .unwrap_or(100);
     let (mut accepted, mut stopped) = (Vec::new(), Vec::new());
-    let goals = [[3.0, 2.4], [3.0, 1.0]];
+    let goals = [[3.0, 2.6], [1.6, 1.5]];
     for index in 0..count {
         let goal = goals[index % 2];
         let request = TaskRequest {
@@ -343,7 +343,9 @@ fn round_trip_of_task_requests_and_preemption_measured() {
             std::thread::sleep(Duration::from_millis(1));
         }
         assert!(driving, "the robot drives toward {goal:?}");
-        std::thread::sleep(Duration::from_millis(200));
+        // "Driving" was seen right after a control tick: a phase that walks through the
+        // 50 ms period, so the next request arrives anywhere in it.
+        std::thread::sleep(Duration::from_millis(400 + (index as u64 * 17) % 50));
     }
     let summary = |name: &str, values: &mut Vec<u64>| {
         values.sort_unstable();
