@@ -13,6 +13,9 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::mpsc::{channel, Receiver};
 use std::time::{Duration, Instant};
 
+use perception_bridge::wire::PoseFrame;
+use runtime::transport::{IpcRoot, Ports, Pose};
+
 fn astron() -> Command {
     Command::new(env!("CARGO_BIN_EXE_astron"))
 }
@@ -212,9 +215,15 @@ fn tasks_given_while_running_two_in_a_row_a_preemption_a_cancellation_and_refusa
         stdout(&unknown)
     );
 
-    // Two tasks in a row.
-    for goal in [["3.0", "2.2"], ["1.6", "1.5"]] {
-        let reached = task(&robot, &["goto", goal[0], goal[1], "--wait"]);
+    // Two tasks in a row, the second ending with a heading.
+    for goal in [
+        &["3.0", "2.2"][..],
+        &["1.6", "1.5", "3.0", "--yaw-tolerance", "0.1"],
+    ] {
+        let mut arguments = vec!["goto"];
+        arguments.extend_from_slice(goal);
+        arguments.push("--wait");
+        let reached = task(&robot, &arguments);
         assert!(reached.status.success(), "goto {goal:?}");
         let lines = stdout(&reached);
         assert!(
@@ -222,6 +231,19 @@ fn tasks_given_while_running_two_in_a_row_a_preemption_a_cancellation_and_refusa
             "{lines}"
         );
     }
+    let ports = Ports::new(&IpcRoot::resolve(None).unwrap(), &robot, "test-pose").unwrap();
+    let poses = ports.subscriber::<Pose>().unwrap();
+    let mut pose = PoseFrame::default();
+    std::thread::sleep(Duration::from_millis(200));
+    poses.latest(&mut pose).unwrap();
+    let heading_error = controllers::math::wrap_angle(pose.yaw - 3.0).abs();
+    assert!(
+        (pose.x - 1.6).hypot(pose.y - 1.5) <= 0.3 && heading_error <= 0.1 + 0.02,
+        "ended at ({:.2}, {:.2}, {:.2})",
+        pose.x,
+        pose.y,
+        pose.yaw
+    );
 
     // Preempted during its action: the scenario's goal needs speech2 on person2, which the
     // executive takes 4 s for; a new task replaces it and the action is cancelled.
@@ -285,7 +307,7 @@ fn a_task_client_without_a_runtime_says_so_and_exits_1() {
 fn round_trip_of_task_requests_and_preemption_measured() {
     use perception_bridge::wire::{task_state, CmdVel, TaskRequest, TaskStatus};
     use runtime::processes::task_client;
-    use runtime::transport::{CmdVelTopic, IpcRoot, Ports, TaskRequests, TaskStatusTopic};
+    use runtime::transport::{CmdVelTopic, TaskRequests, TaskStatusTopic};
 
     let robot = unique("rtt");
     let _stack = idle_stack(&robot, 1.0);

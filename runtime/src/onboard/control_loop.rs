@@ -394,6 +394,10 @@ impl ControlLoop {
             Decision::Start(world) => {
                 let first_plan = self.planning.next_request_id();
                 if self.planning.start(&world, Some(request), &mut self.executor) {
+                    let heading = (request.kind == perception_bridge::wire::task_kind::GOTO
+                        && request.has_yaw == 1)
+                        .then_some((request.goal[2], request.yaw_tolerance));
+                    self.executor.set_final_heading(heading);
                     eprintln!(
                         "runtime: task {} ({}) started",
                         request.id,

@@ -25,7 +25,7 @@ use std::sync::Arc;
 use controllers::follower::{
     FollowerInput, FollowerOutput, FollowerParams, FollowerStatus, FuzzyPotentialFollower,
 };
-use controllers::limits::{VelocityCommand, VelocityLimits};
+use controllers::limits::{VelocityCommand, VelocityLimiter, VelocityLimits};
 use controllers::math::{Pose2, Vec2};
 use controllers::safety::{InputFreshness, SafetyStop, SafetyStopParams, StopReason};
 use controllers::scan::LaserScan;
@@ -281,6 +281,15 @@ impl ExecutorParams {
 /// action position is where the action works best (eq. 2.3, §3.3.5), not the only place.
 pub const ACTION_POSITION_TOLERANCE: f64 = 0.15;
 
+/// Turn rate per radian of heading error when turning to a task's final heading, 1/s: the
+/// limiter caps it at `max_wz`, and 2/s settles a 0.2 rad tolerance without overshoot at the
+/// default 3 rad/s² (the rate falls faster than the limit lets it brake only below 0.05 rad).
+pub const FINAL_TURN_GAIN: f64 = 2.0;
+
+/// The tightest final-heading tolerance, radians: localization's yaw noise is about this, and
+/// a tighter one would turn back and forth for ever.
+pub const MIN_HEADING_TOLERANCE: f64 = 0.02;
+
 /// A potential-field destination that moved less than this is the same destination, metres.
 pub const APPROACH_DESTINATION_MOVED: f64 = 0.10;
 
@@ -345,6 +354,10 @@ pub struct Executor {
     next_retry_ns: u64,
     /// The time of the latest tick (plans are adopted between ticks).
     last_tick_ns: u64,
+    /// The heading the task ends with, and its tolerance (a `goto` with a yaw).
+    final_heading: Option<(f64, f64)>,
+    /// Turns in place to the final heading within the velocity limits.
+    turn: VelocityLimiter,
 }
 
 impl Executor {
@@ -370,6 +383,8 @@ impl Executor {
             progress: ProgressMonitor::new(params.progress),
             next_retry_ns: 0,
             last_tick_ns: 0,
+            final_heading: None,
+            turn: VelocityLimiter::new(params.follower.limits),
         }
     }
 
@@ -394,8 +409,17 @@ impl Executor {
         self.failed.clear();
         self.progress = ProgressMonitor::new(self.params.progress);
         self.next_retry_ns = 0;
+        self.final_heading = None;
         self.state = ExecutorState::Idle;
         cancel
+    }
+
+    /// The heading (map frame, radians) the task is to end with, within `tolerance`: after
+    /// the plan's last step the robot turns in place to it. `None`: any heading.
+    /// A tolerance below [`MIN_HEADING_TOLERANCE`] is taken as that.
+    pub fn set_final_heading(&mut self, heading: Option<(f64, f64)>) {
+        self.final_heading = heading.map(|(yaw, tolerance)| (yaw, tolerance.max(MIN_HEADING_TOLERANCE)));
+        self.turn.reset();
     }
 
     /// Starts a new task that plans through the worker: waits for its first plan.
@@ -557,6 +581,22 @@ impl Executor {
             return output;
         };
         if plan.index >= plan.steps.len() {
+            if let Some((heading, tolerance)) = self.final_heading {
+                let error = controllers::math::wrap_angle(heading - input.pose_map_robot.yaw);
+                if error.abs() > tolerance || self.sent != VelocityCommand::ZERO {
+                    // Turn in place (proportional, within the turn-rate and acceleration
+                    // limits), and stand still before the task ends.
+                    let wanted = if error.abs() > tolerance {
+                        VelocityCommand::new(0.0, FINAL_TURN_GAIN * error)
+                    } else {
+                        VelocityCommand::ZERO
+                    };
+                    output.command = self.turn.limit(wanted, self.sent, now);
+                    self.progress.progressed(input.now_ns);
+                    self.sent = output.command;
+                    return output;
+                }
+            }
             self.state = ExecutorState::Done;
             output.push(ExecutorEvent::Done);
             return output;
