@@ -126,6 +126,8 @@ struct Stack {
     _base: Process,
     runtime: Process,
     runtime_lines: Receiver<String>,
+    /// The runtime's `execution.json`, written when it stops.
+    report: PathBuf,
 }
 
 /// The café stack on `robot`, the runtime idle (no task from the scenario); the simulated
@@ -171,7 +173,12 @@ fn idle_stack(robot: &str, action_delay: f64) -> Stack {
     let (runtime, runtime_lines) = spawn_lines(
         {
             let mut command = astron();
-            command.arg("run").arg("--config").arg(&config);
+            command
+                .arg("run")
+                .arg("--config")
+                .arg(&config)
+                .arg("--report")
+                .arg(dir.join("execution.json"));
             command
         },
         false,
@@ -187,6 +194,7 @@ fn idle_stack(robot: &str, action_delay: f64) -> Stack {
         _base: base,
         runtime,
         runtime_lines,
+        report: dir.join("execution.json"),
     }
 }
 
@@ -382,4 +390,79 @@ fn round_trip_of_task_requests_and_preemption_measured() {
     };
     summary("task/request → accepted", &mut accepted);
     summary("preempting task/request → cmd_vel stop", &mut stopped);
+}
+
+/// A flood of 1 000 requests in a second, most of them malformed (NaN), while a task runs:
+/// each is refused with a reason and counted, and the running task is not disturbed.
+#[test]
+fn a_request_flood_is_refused_and_counted_and_the_running_task_goes_on() {
+    use perception_bridge::wire::{task_state, TaskRequest, TaskStatus};
+    use runtime::processes::task_client;
+    use runtime::transport::{TaskRequests, TaskStatusTopic};
+
+    let robot = unique("flood");
+    let mut stack = idle_stack(&robot, 1.0);
+    let ports = Ports::new(&IpcRoot::resolve(None).unwrap(), &robot, "test-flood").unwrap();
+    let mut requests = ports.publisher::<TaskRequests>().unwrap();
+    let statuses = ports.subscriber::<TaskStatusTopic>().unwrap();
+    let (mut running, running_lines) = task_in_background(&robot, &["goto", "1.6", "1.5", "--wait"]);
+    wait_for_line(&running_lines, "active", Duration::from_secs(20));
+
+    let mut refused = 0;
+    let mut reasons = std::collections::BTreeSet::new();
+    let started = Instant::now();
+    for index in 0..1000u64 {
+        let mut request = TaskRequest {
+            id: 10_000 + index,
+            ..task_client::goto(f64::NAN, 1.0, None, 0.3, 0.2)
+        };
+        request.goal[0] = f64::NAN;
+        requests.publish(request).unwrap();
+        statuses
+            .drain(|status: &TaskStatus| {
+                if status.task_id >= 10_000 && status.state == task_state::REJECTED {
+                    refused += 1;
+                    reasons.insert(status.reason.validated("reason").unwrap().to_string());
+                }
+            })
+            .unwrap();
+        // 1 000 per second.
+        let due = started + Duration::from_millis(index + 1);
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+    }
+    let until = Instant::now() + Duration::from_secs(3);
+    while refused < 1000 && Instant::now() < until {
+        statuses
+            .drain(|status: &TaskStatus| {
+                if status.task_id >= 10_000 && status.state == task_state::REJECTED {
+                    refused += 1;
+                    reasons.insert(status.reason.validated("reason").unwrap().to_string());
+                }
+            })
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // A subscriber holds 8 samples between drains; the runtime answered every request, and
+    // every answer this test saw is a refusal naming the field.
+    assert!(refused > 0);
+    assert!(
+        reasons
+            .iter()
+            .all(|reason| reason.contains("malformed") && reason.contains("task.goal")),
+        "{reasons:?}"
+    );
+    // The running task is not disturbed.
+    wait_for_line(&running_lines, "succeeded", Duration::from_secs(60));
+    assert!(wait_exit(&mut running, Duration::from_secs(5)).success());
+
+    // Every refusal is counted (execution.json, written when the runtime stops).
+    runtime::platform::os::terminate_process(stack.runtime.0.id());
+    assert!(wait_exit(&mut stack.runtime, Duration::from_secs(10)).success());
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stack.report).unwrap()).unwrap();
+    assert_eq!(report["tasks"]["malformed"], 1000, "{}", report["tasks"]);
+    assert_eq!(report["tasks"]["rejected"], 1000);
+    assert_eq!(report["tasks"]["succeeded"], 1);
 }

@@ -155,9 +155,11 @@ pub const fn recorded_rate_hz(topic: RecordedTopic) -> u32 {
         RecordedTopic::Pose | RecordedTopic::Odometry => 50,
         RecordedTopic::CmdVel | RecordedTopic::Gaze => 20,
         RecordedTopic::Status => 10,
-        // A task request flood is refused at the runtime; the recorder keeps 1 s of 5 Hz.
+        // Task requests come on demand, but a flood must be answered, not dropped: the
+        // runtime's task desk holds 1.25 s of 200 requests a second (a quarter second of the
+        // 1 000 a second the flood test sends while the desk polls every millisecond).
+        RecordedTopic::TaskRequest => 200,
         RecordedTopic::Persons
-        | RecordedTopic::TaskRequest
         | RecordedTopic::TaskStatus
         | RecordedTopic::Objects
         | RecordedTopic::HriRequest
@@ -168,7 +170,7 @@ pub const fn recorded_rate_hz(topic: RecordedTopic) -> u32 {
 /// Samples the recorder's subscriber of `topic` holds: [`RECORDER_STALL_MS`] at
 /// [`recorded_rate_hz`] plus a quarter (a publisher's jitter, the recorder's 2 ms poll), plus
 /// one, and never fewer than any subscriber's 8: scan 51, pose and odometry 64, cmd_vel and
-/// gaze 26, status 14, the others 8. It is the service's largest subscriber buffer too, and
+/// gaze 26, status 14, task requests 251, the others 8. It is the service's largest subscriber buffer too, and
 /// iceoryx2 sizes every publisher's shared memory for 8 subscribers of that size: about
 /// 3.5 MiB for a scan publisher (8 KiB samples), well under 100 KiB for pose, odometry,
 /// commands and gaze.
@@ -723,7 +725,7 @@ mod tests {
     fn recorder_buffers_hold_the_documented_stall_at_each_topics_rate() {
         // The numbers the docs (here and in processes::recorder) state.
         let buffers = RecordedTopic::ALL.map(recorder_buffer_of);
-        assert_eq!(buffers, [8, 51, 64, 8, 26, 64, 8, 8, 26, 14, 8, 8]);
+        assert_eq!(buffers, [8, 51, 64, 8, 26, 64, 8, 8, 26, 14, 251, 8]);
         for topic in RecordedTopic::ALL {
             let frames_in_a_stall =
                 (recorded_rate_hz(topic) * RECORDER_STALL_MS).div_ceil(1_000) as usize + 1;

@@ -148,7 +148,9 @@ impl Desk {
         let ports = Ports::new(root, robot, &format!("astron/{robot}/runtime-tasks"))?;
         Ok(Self {
             template,
-            requests: ports.subscriber()?,
+            // A flood is answered request by request: the subscriber holds a quarter second of
+            // 1 000 a second between two polls (`transport::recorded_rate_hz`).
+            requests: ports.recorder_subscriber()?,
             objects: ports.subscriber()?,
             statuses: ports.publisher()?,
             latest_objects: Box::default(),
