@@ -321,6 +321,7 @@ fn round_trip_of_task_requests_and_preemption_measured() {
     let _stack = idle_stack(&robot, 1.0);
     let ports = Ports::new(&IpcRoot::resolve(None).unwrap(), &robot, "test-rtt").unwrap();
     let mut requests = ports.publisher::<TaskRequests>().unwrap();
+    let ready = ports.notifier(runtime::transport::TASK_REQUEST_READY).unwrap();
     let statuses = ports.subscriber::<TaskStatusTopic>().unwrap();
     let commands = ports.subscriber::<CmdVelTopic>().unwrap();
     std::thread::sleep(Duration::from_millis(500));
@@ -340,6 +341,7 @@ fn round_trip_of_task_requests_and_preemption_measured() {
         let _ = commands.drain(|_| {});
         let sent = now();
         requests.publish(request).unwrap();
+        ready.notify().unwrap();
         let (mut got_accepted, mut got_stop) = (None, None);
         let until = Instant::now() + Duration::from_secs(5);
         while (got_accepted.is_none() || (index > 0 && got_stop.is_none())) && Instant::now() < until {
@@ -392,8 +394,10 @@ fn round_trip_of_task_requests_and_preemption_measured() {
     summary("preempting task/request → cmd_vel stop", &mut stopped);
 }
 
-/// A flood of 1 000 requests in a second, most of them malformed (NaN), while a task runs:
-/// each is refused with a reason and counted, and the running task is not disturbed.
+/// A flood of 1 000 requests in a second, all malformed (NaN), while a task runs: each is
+/// refused with a reason and counted, and the running task is not disturbed. The flood does
+/// not notify the desk's event (as a foreign publisher would not), so the desk takes it at its
+/// 50 ms look, 50 requests at a time.
 #[test]
 fn a_request_flood_is_refused_and_counted_and_the_running_task_goes_on() {
     use perception_bridge::wire::{task_state, TaskRequest, TaskStatus};

@@ -10,7 +10,10 @@ use std::time::{Duration, Instant};
 use perception_bridge::wire::{task_kind, task_state, FactWire, TaskRequest, TaskStatus, WireName};
 
 use crate::platform::os;
-use crate::transport::{IpcError, IpcRoot, Ports, Publisher, Subscriber, TaskRequests, TaskStatusTopic};
+use crate::transport::{
+    IpcError, IpcRoot, Notifier, Ports, Publisher, Subscriber, TaskRequests, TaskStatusTopic,
+    TASK_REQUEST_READY,
+};
 
 /// How long the client waits for the runtime's first answer (`accepted` or `rejected`).
 pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(3);
@@ -153,6 +156,7 @@ pub fn describe(status: &TaskStatus) -> String {
 pub struct TaskClient {
     robot: String,
     requests: Publisher<TaskRequests>,
+    ready: Notifier,
     statuses: Subscriber<TaskStatusTopic>,
     _ports: Ports,
 }
@@ -165,6 +169,7 @@ impl TaskClient {
         Ok(Self {
             robot: robot.to_string(),
             requests: ports.publisher()?,
+            ready: ports.notifier(TASK_REQUEST_READY)?,
             statuses: ports.subscriber()?,
             _ports: ports,
         })
@@ -176,6 +181,8 @@ impl TaskClient {
         request.id = os::monotonic_ns().max(1);
         request.header.stamp_ns = os::monotonic_ns();
         self.requests.publish(request)?;
+        // Wakes the runtime's task desk at once.
+        self.ready.notify()?;
         Ok(request.id)
     }
 

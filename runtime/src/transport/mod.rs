@@ -81,6 +81,47 @@ stamped!(
     TaskStatus
 );
 
+type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
+/// The event that says a task request was published (`astron task` notifies it, the runtime's
+/// task desk waits on it).
+pub const TASK_REQUEST_READY: &str = "task/request_ready";
+
+/// Wakes the listeners of an event.
+pub struct Notifier {
+    port: iceoryx2::port::notifier::Notifier<ipc::Service>,
+    service: String,
+}
+
+impl Notifier {
+    /// Wakes every listener.
+    pub fn notify(&self) -> Result<(), IpcError> {
+        self.port.notify().map(drop).map_err(|reason| IpcError::Event {
+            service: self.service.clone(),
+            reason: format!("{reason:?}"),
+        })
+    }
+}
+
+/// Waits for an event.
+pub struct Listener {
+    port: iceoryx2::port::listener::Listener<ipc::Service>,
+    service: String,
+}
+
+impl Listener {
+    /// Returns when the event was notified or `timeout` passed, whichever is first.
+    pub fn wait(&self, timeout: std::time::Duration) -> Result<(), IpcError> {
+        self.port
+            .timed_wait(|_| {}, timeout)
+            .map(drop)
+            .map_err(|reason| IpcError::Event {
+                service: self.service.clone(),
+                reason: format!("{reason:?}"),
+            })
+    }
+}
+
 /// A topic: its name below `astron/<robot>/` and its wire type.
 pub trait Topic {
     /// The payload.
@@ -227,6 +268,13 @@ pub enum IpcError {
         /// iceoryx2's reason.
         reason: PublishSubscribeOpenOrCreateError,
     },
+    /// An event service, its notifier or listener failed (iceoryx2's reason, as text).
+    Event {
+        /// The service.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
     /// A publisher could not be created (too many publishers).
     Publisher {
         /// The service.
@@ -289,6 +337,7 @@ impl fmt::Display for IpcError {
             }
             IpcError::ServiceName(name) => write!(f, "{name:?} is not a valid iceoryx2 service name"),
             IpcError::Service { service, reason } => write!(f, "opening service {service}: {reason:?}"),
+            IpcError::Event { service, reason } => write!(f, "event service {service}: {reason}"),
             IpcError::Publisher { service, reason } => {
                 write!(f, "creating a port on {service}: {reason:?}")
             }
@@ -483,6 +532,56 @@ impl Ports {
     /// The robot prefix.
     pub fn robot(&self) -> &str {
         &self.robot
+    }
+
+    /// The event `name` below the robot's prefix (`task/request_ready`): a publisher that wants
+    /// its subscriber woken at once notifies it after publishing.
+    fn event(&self, name: &str) -> Result<EventService, IpcError> {
+        let service = service_name(&self.robot, name);
+        let service_name: ServiceName = service
+            .as_str()
+            .try_into()
+            .map_err(|_| IpcError::ServiceName(service.clone()))?;
+        self.node
+            .service_builder(&service_name)
+            .event()
+            .open_or_create()
+            .map_err(|reason| IpcError::Event {
+                service,
+                reason: format!("{reason:?}"),
+            })
+    }
+
+    /// A notifier of the event `name` ([`Ports::listener`] wakes on it).
+    pub fn notifier(&self, name: &str) -> Result<Notifier, IpcError> {
+        let port = self
+            .event(name)?
+            .notifier_builder()
+            .create()
+            .map_err(|reason| IpcError::Event {
+                service: service_name(&self.robot, name),
+                reason: format!("{reason:?}"),
+            })?;
+        Ok(Notifier {
+            port,
+            service: service_name(&self.robot, name),
+        })
+    }
+
+    /// A listener of the event `name`.
+    pub fn listener(&self, name: &str) -> Result<Listener, IpcError> {
+        let port = self
+            .event(name)?
+            .listener_builder()
+            .create()
+            .map_err(|reason| IpcError::Event {
+                service: service_name(&self.robot, name),
+                reason: format!("{reason:?}"),
+            })?;
+        Ok(Listener {
+            port,
+            service: service_name(&self.robot, name),
+        })
     }
 
     fn service<T: Topic>(&self) -> Result<Service<T>, IpcError> {

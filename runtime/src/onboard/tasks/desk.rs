@@ -2,7 +2,9 @@
 //! arrive, so an operator hears `accepted` or `rejected` within milliseconds rather than at
 //! the next control tick (50 ms at 20 Hz).
 //!
-//! It polls `task/request` every millisecond with its own iceoryx2 node (ports are not `Send`),
+//! It waits on the [`TASK_REQUEST_READY`] event (which `astron task` notifies after
+//! publishing), at most [`WAIT`] (a publisher that does not notify is heard then), and drains
+//! `task/request` with its own iceoryx2 node (ports are not `Send`);
 //! keeps the latest semantic map from its own `perception/objects` subscriber, reads the
 //! loop's silent inputs from an atomic, checks each request with [`RequestCheck`] and publishes
 //! the verdict on `task/status`. Accepted requests go to the loop over a bounded crossbeam
@@ -21,7 +23,9 @@ use perception_bridge::wire::{
 use planner::world::World;
 
 use super::{RequestCheck, TaskCounts, MAX_REQUESTS_PER_TICK};
-use crate::transport::{IpcError, IpcRoot, Objects, Ports, TaskRequests, TaskStatusTopic};
+use crate::transport::{
+    IpcError, IpcRoot, Listener, Objects, Ports, TaskRequests, TaskStatusTopic, TASK_REQUEST_READY,
+};
 
 /// Why the desk could not start.
 #[derive(Debug, thiserror::Error)]
@@ -37,8 +41,9 @@ pub enum DeskError {
 /// Accepted requests waiting for the loop: a few ticks' worth.
 pub const DESK_QUEUE: usize = 4 * MAX_REQUESTS_PER_TICK;
 
-/// How often the desk looks for requests.
-const POLL: Duration = Duration::from_millis(1);
+/// The longest the desk sleeps between two looks at `task/request` when nobody notifies: a
+/// request without the event is answered within this, like one loop period.
+pub const WAIT: Duration = Duration::from_millis(50);
 
 /// The loop's end of the desk.
 pub struct DeskHandle {
@@ -69,10 +74,10 @@ impl DeskHandle {
                     Ok(mut desk) => {
                         let _ = ready.send(Ok(()));
                         while !stopped.load(Ordering::Relaxed) {
-                            if let Err(error) = desk.poll(silent_seen.load(Ordering::Relaxed)) {
+                            if let Err(error) = desk.wait_and_answer(silent_seen.load(Ordering::Relaxed)) {
                                 eprintln!("runtime: task desk: {error}");
+                                std::thread::sleep(WAIT);
                             }
-                            std::thread::sleep(POLL);
                         }
                     }
                     Err(error) => {
@@ -128,6 +133,7 @@ impl Drop for DeskHandle {
 struct Desk {
     template: World,
     requests: crate::transport::Subscriber<TaskRequests>,
+    ready: Listener,
     objects: crate::transport::Subscriber<Objects>,
     statuses: crate::transport::Publisher<TaskStatusTopic>,
     latest_objects: Box<ObjectsFrame>,
@@ -149,8 +155,10 @@ impl Desk {
         Ok(Self {
             template,
             // A flood is answered request by request: the subscriber holds a quarter second of
-            // 1 000 a second between two polls (`transport::recorded_rate_hz`).
+            // 1 000 a second (`transport::recorded_rate_hz`), five times the 50 ms between two
+            // looks when the publisher does not notify.
             requests: ports.recorder_subscriber()?,
+            ready: ports.listener(TASK_REQUEST_READY)?,
             objects: ports.subscriber()?,
             statuses: ports.publisher()?,
             latest_objects: Box::default(),
@@ -161,7 +169,8 @@ impl Desk {
         })
     }
 
-    fn poll(&mut self, silent: u8) -> Result<(), IpcError> {
+    fn wait_and_answer(&mut self, silent: u8) -> Result<(), IpcError> {
+        self.ready.wait(WAIT)?;
         let (latest, have) = (&mut self.latest_objects, &mut self.have_objects);
         self.objects.drain(&mut |frame: &ObjectsFrame| {
             if frame.validated().is_ok() {
