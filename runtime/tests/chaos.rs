@@ -391,6 +391,10 @@ fn the_stack_survives_a_seeded_fault_schedule_over_twenty_tasks() {
                     .line_with("task failed: ")
                     .map(|line| line.split("task failed: ").nth(1).unwrap_or("").to_string())
                     .or_else(|| {
+                        log.line_with("task rejected: ")
+                            .map(|line| line.split("task rejected: ").nth(1).unwrap_or("").to_string())
+                    })
+                    .or_else(|| {
                         log.line_with("not done within")
                             .map(|_| "demo timeout".to_string())
                     })
