@@ -7,7 +7,8 @@
 //! the action distance (plus [`POSITION_TOLERANCE`]) of the target, and nothing but the target
 //! is on the line from the robot to it (unless an action model places the action, see
 //! [`ActionKnowledge::needs_line_of_sight`](crate::knowledge::ActionKnowledge::needs_line_of_sight)). The action's effect then changes the state. The plan
-//! must end at the goal position and in a state whose scene graph contains the goal scene.
+//! must end at the goal position (or, when the robot's footprint cannot occupy it there, within
+//! the task's goal tolerance of it) and in a state whose scene graph contains the goal scene.
 
 use crate::action_graph::{goal_scene_holds, line_of_sight_exceptions, resolve_goal_facts};
 use crate::geometry::{ObstacleKey, Point};
@@ -166,7 +167,14 @@ pub fn check_plan(world: &World, knowledge: &Knowledge, plan: &Plan) -> Result<W
         }
     }
     if let Some(goal) = world.task.goal {
-        if (goal - position).norm() > POSITION_TOLERANCE {
+        let missed = (goal - position).norm();
+        // A goal the footprint cannot occupy in the final state may be reached within the
+        // task's goal tolerance (crate::action_graph::blocked_goal); a free goal must be reached.
+        let moved_within_tolerance = missed <= world.task.goal_tolerance + POSITION_TOLERANCE
+            && !world
+                .collision_world(&state)
+                .point_free(&goal, world.robot.radius());
+        if missed > POSITION_TOLERANCE && !moved_within_tolerance {
             return Err(ExecutionFailure::GoalMissed);
         }
     }

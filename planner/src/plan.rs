@@ -2,6 +2,7 @@
 //! the rule that picks the best strategy, and string pulling, which turns a plan's graph path
 //! into what a robot would drive.
 
+use crate::action_graph::GoalReachedAt;
 use crate::geometry::{CollisionWorld, Point};
 use crate::knowledge::{ActionInstance, Change, Knowledge};
 use crate::world::World;
@@ -60,6 +61,30 @@ pub struct Plan {
     /// Sum of the steps' costs.
     pub cost: f64,
 }
+
+impl Plan {
+    /// Where the robot stands when the plan is done: the end of its last step (`None` for a
+    /// plan without steps, which ends where the robot is).
+    pub fn end(&self) -> Option<Point> {
+        self.steps.last().map(|step| match step {
+            PlanStep::Movement { path, .. } => path[path.len() - 1],
+            PlanStep::Action { at, .. } => *at,
+        })
+    }
+
+    /// Where the plan ends when that is not the task's goal position (the goal was moved to the
+    /// nearest reachable place within the goal tolerance, [`crate::action_graph::blocked_goal`]),
+    /// with the distance to the goal; `None` when it ends at the goal or the task has none.
+    pub fn goal_reached_at(&self, world: &World) -> Option<GoalReachedAt> {
+        let goal = world.task.goal?;
+        let at = self.end().unwrap_or(world.robot.pose.position);
+        let distance = (at - goal).norm();
+        (distance > GOAL_REACHED_EPSILON).then_some(GoalReachedAt { at, distance })
+    }
+}
+
+/// An end this close to the goal is the goal, metres.
+const GOAL_REACHED_EPSILON: f64 = 1e-6;
 
 /// The result of planning over an action graph.
 #[derive(Debug, Clone, PartialEq)]

@@ -155,14 +155,31 @@ pub struct GoalFact {
 }
 
 /// What the robot is asked to achieve.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Task {
     /// Robot position to reach.
     pub goal: Option<Point>,
+    /// How far from `goal` the robot may stop when its footprint cannot occupy `goal` itself
+    /// (a goal beside a table), metres, in `[0, MAX_GOAL_TOLERANCE]`: each layer plans to the
+    /// nearest reachable place within it ([`crate::action_graph::blocked_goal`] explains a goal
+    /// beyond it). Default [`DEFAULT_GOAL_TOLERANCE`](crate::action_graph::DEFAULT_GOAL_TOLERANCE);
+    /// a go-to-pose task sets its own.
+    pub goal_tolerance: f64,
     /// Scene-graph facts that must hold.
     pub goal_scene: Vec<GoalFact>,
     /// People to approach.
     pub approach: Option<ApproachTask>,
+}
+
+impl Default for Task {
+    fn default() -> Self {
+        Self {
+            goal: None,
+            goal_tolerance: crate::action_graph::DEFAULT_GOAL_TOLERANCE,
+            goal_scene: Vec::new(),
+            approach: None,
+        }
+    }
 }
 
 /// Which action knowledge a scenario asks for.

@@ -8,6 +8,8 @@
 //!   device and a directory: exit 1, nothing on stdout, the message names the file, the position
 //!   and the field.
 //! - `unreachable`: `fixtures/scenarios/astron-unreachable.json`: exit 2 and `best: null`.
+//! - `goal_tolerance`: `goal-beside-table.json` (the goal moved, `goal_reached_at`) and
+//!   `goal-beyond-tolerance.json` (exit 2, the message says how far the free place is).
 //! - `knowledge`: `--knowledge` with the documented file, a bad file, `wdag`, and a scenario that
 //!   names its knowledge file relative to itself.
 //! - `config_ranges`: every number of the runtime's and the base driver's TOML files and every
@@ -26,12 +28,13 @@ use std::process::Command;
 use serde_json::Value;
 
 /// Bundled scenarios whose goal some strategy reaches.
-const REACHABLE_FIXTURES: [&str; 5] = [
+const REACHABLE_FIXTURES: [&str; 6] = [
     "astron-exp2",
     "astron-exp3-robot1",
     "astron-exp3-robot2",
     "astron-exp3-robot3",
     "astron-exp3-robot4",
+    "goal-beside-table",
 ];
 
 /// Report values are rounded to 1e-4; a sum of a few of them may be off by that much each.
@@ -242,7 +245,22 @@ fn assert_report_follows_contract(report: &Value, scenario: &Value) {
         (total - best_cost).abs() < SUM_TOLERANCE,
         "action costs add up to {total}, not {best_cost}"
     );
-    assert_near(position, point(field(scenario, "task"), "goal"), "the plan's end");
+    let goal = point(field(scenario, "task"), "goal");
+    match best.get("goal_reached_at") {
+        // Optional field: the robot does not fit at the goal and stops within the tolerance.
+        Some(moved) => {
+            let at = point(moved, "at");
+            assert_near(position, at, "the plan's end");
+            let distance = number(moved, "distance");
+            let tolerance = field(scenario, "task")
+                .get("goal_tolerance")
+                .map_or(0.3, |t| t.as_f64().unwrap());
+            assert!(distance > 0.0 && distance <= tolerance, "{moved}");
+            let measured = ((at[0] - goal[0]).powi(2) + (at[1] - goal[1]).powi(2)).sqrt();
+            assert!((measured - distance).abs() < 1e-3, "{moved}");
+        }
+        None => assert_near(position, goal, "the plan's end"),
+    }
 }
 
 /// The report without its timings, which differ from run to run.
@@ -514,7 +532,7 @@ mod invalid_input {
         reason: &'static str,
     }
 
-    const CASES: [InvalidCase; 9] = [
+    const CASES: [InvalidCase; 10] = [
         InvalidCase {
             file: "unknown-field",
             // The closing quote of the unknown key.
@@ -545,6 +563,13 @@ mod invalid_input {
             column: 21,
             field: Some("task.goal"),
             reason: "lies inside table1",
+        },
+        InvalidCase {
+            file: "goal-tolerance-too-large",
+            line: 8,
+            column: 51,
+            field: Some("task.goal_tolerance"),
+            reason: "25 lies outside [0, 2]",
         },
         InvalidCase {
             file: "goal-outside-map",
@@ -785,6 +810,50 @@ mod unreachable {
         let run = astron(&["plan", UNREACHABLE, "--svg", out.to_str().unwrap()]);
         assert_eq!(run.code, Some(2), "{}", run.stderr);
         assert_well_formed_svg(&std::fs::read_to_string(&out).unwrap());
+    }
+}
+
+mod goal_tolerance {
+    use super::*;
+
+    #[test]
+    fn goal_beside_table_is_reached_within_tolerance_works() {
+        let report = plan_json(&scenario_path("goal-beside-table"), &[], 0);
+        let best = field(&report, "best");
+        assert_eq!(field(best, "executable"), &Value::Bool(true), "{best}");
+        let moved = field(best, "goal_reached_at");
+        // The table's side is at y = 2.4; the disc (0.22 m + 0.01 m margin) fits from y = 2.63.
+        assert_near(point(moved, "at"), [3.0, 2.63], "goal_reached_at.at");
+        assert!((number(moved, "distance") - 0.08).abs() < 1e-3, "{moved}");
+        let text = astron(&["plan", &scenario_path("goal-beside-table")]);
+        assert!(text.stdout.contains("0.08 m from it"), "{}", text.stdout);
+    }
+
+    #[test]
+    fn goal_beyond_tolerance_says_how_far_the_free_place_is_works() {
+        let scenario = scenario_path("goal-beyond-tolerance");
+        let run = astron(&["plan", &scenario, "--json"]);
+        assert_eq!(run.code, Some(2), "{}", run.stderr);
+        assert!(field(&single_json_object(&run), "best").is_null());
+        assert!(
+            run.stderr
+                .contains("is 0.18 m away, beyond the goal tolerance of 0.10 m"),
+            "{}",
+            run.stderr
+        );
+        assert!(
+            run.stderr.contains("goal-beyond-tolerance.json"),
+            "{}",
+            run.stderr
+        );
+    }
+
+    #[test]
+    fn free_goal_has_no_goal_reached_at_works() {
+        for name in REACHABLE_FIXTURES.iter().filter(|n| **n != "goal-beside-table") {
+            let report = plan_json(&scenario_path(name), &[], 0);
+            assert!(field(&report, "best").get("goal_reached_at").is_none(), "{name}");
+        }
     }
 }
 

@@ -4,6 +4,7 @@
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use super::goal::{goal_scene_holds, resolve_goal_facts, GoalCondition};
+use super::goal_place::settle_goal;
 use super::positions::add_action_positions;
 use super::{ActionEdge, ActionGraph, ActionGraphBuildError, ActionGraphParams, Layer, NodeKind, NodeRef};
 use crate::geometry::{Aabb, CollisionWorld, Obstacle, ObstacleKey, Point, Pose, Vector};
@@ -207,12 +208,21 @@ impl<'a> Builder<'a> {
         } else {
             Vec::new()
         };
-        let triangulation = connect_new_nodes(
+        let mut triangulation = connect_new_nodes(
             &collision,
             &mut layer,
             first_new,
             radius,
             Some(&self.base_triangulation),
+        );
+        let start = self.graph.start.node;
+        settle_goal(
+            &collision,
+            &mut layer,
+            &mut triangulation,
+            start,
+            radius,
+            world.task.goal_tolerance,
         );
         let positions = connected_positions(&layer, positions);
         let index = self.add_layer(state, layer, positions, triangulation, collision);

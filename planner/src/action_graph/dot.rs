@@ -60,6 +60,7 @@ impl ActionGraph {
                     NodeKind::Movement => (String::new(), "shape = point"),
                     NodeKind::Start => ("start".to_owned(), "shape = box"),
                     NodeKind::Goal => ("goal".to_owned(), "shape = doublecircle"),
+                    NodeKind::GoalPlace => ("goal (moved)".to_owned(), "shape = doublecircle"),
                     NodeKind::ActionPosition(i) => (action_label(i), "shape = diamond"),
                     NodeKind::ActionResult(i) => (format!("after {}", action_label(i)), "shape = diamond"),
                     NodeKind::Vacated(object) => {

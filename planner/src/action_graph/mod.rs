@@ -18,12 +18,14 @@
 //! The module's rooms: this file holds the graph's types; `build` makes the layers and action
 //! edges (eagerly, or one at a time for the lazy search); `search` finds the plans (Dijkstra
 //! over all layers, the lazy A*, and shortest routes within one layer); `positions` places the
-//! action positions (eq. 2.3, §3.3.5, §4.7.3); `goal` resolves and checks the goal scene. The
+//! action positions (eq. 2.3, §3.3.5, §4.7.3); `goal` resolves and checks the goal scene;
+//! `goal_place` moves a goal position the footprint cannot occupy (goal tolerance). The
 //! plans themselves, strategies and string pulling are [`crate::plan`]'s.
 
 mod build;
 mod dot;
 mod goal;
+mod goal_place;
 mod positions;
 mod search;
 #[cfg(test)]
@@ -35,6 +37,10 @@ use crate::movement::{Edge, MovementBuildError, MovementGraph, MovementParams};
 use crate::world::{ObjectIndex, WorldState};
 
 pub use goal::{goal_scene_holds, resolve_goal_facts, GoalCondition};
+pub use goal_place::{
+    blocked_goal, BlockedGoal, GoalReachedAt, BLOCKED_GOAL_SEARCH, DEFAULT_GOAL_TOLERANCE, GOAL_PLACE_MARGIN,
+    GOAL_PLACE_STEP, MAX_GOAL_TOLERANCE,
+};
 pub use positions::line_of_sight_exceptions;
 pub(crate) use positions::ActionPositionFinder;
 pub(crate) use search::movement_route;
@@ -48,6 +54,9 @@ pub enum NodeKind {
     Start,
     /// The goal position.
     Goal,
+    /// The nearest reachable place to a goal position the robot's footprint cannot occupy in
+    /// this layer, within the task's goal tolerance (`goal_place`): the layer's goal instead.
+    GoalPlace,
     /// A place from which an action instance (index into [`ActionGraph::instances`]) can be
     /// executed (eq. 2.3, §3.3.5). In a posterior layer made from this layer, the copy of this
     /// node is where that action's result begins.
@@ -77,7 +86,9 @@ pub struct Layer {
     /// leaves the place where an action put it, but no other path passes through that place,
     /// so a layer's paths do not depend on which actions led into it.
     pub exits: Vec<Edge>,
-    /// The goal position's node, when the task has a goal position.
+    /// The goal position's node, when the task has a goal position: a
+    /// [`NodeKind::GoalPlace`] node when the footprint cannot occupy the goal in this layer and
+    /// a place within the goal tolerance can be reached.
     pub goal: Option<usize>,
     /// The nodes where the task is done in this layer (empty when the layer's world state
     /// does not contain the goal scene).

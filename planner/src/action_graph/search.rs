@@ -50,7 +50,15 @@ impl ActionGraph {
         cancelled: &dyn Fn() -> bool,
     ) -> Result<(ActionGraph, PlanningResult), ActionGraphBuildError> {
         let mut builder = Builder::new(world, knowledge, params, cancelled)?;
-        let mut search = LazySearch::new(&builder, world.task.goal);
+        let mut search = LazySearch::new(
+            &builder,
+            world.task.goal,
+            if super::goal_place::goal_may_move(world) {
+                world.task.goal_tolerance
+            } else {
+                0.0
+            },
+        );
         let found = search.run(&mut builder, params.strategy_window)?;
         let graph = builder.finish();
         let strategies: Vec<Strategy> = found
@@ -298,6 +306,9 @@ fn shortest_path_edges<N, E>(
 struct LazySearch {
     /// The positional goal the heuristic measures to, if the task has one.
     goal_position: Option<Point>,
+    /// The task's goal tolerance, metres (clamped to `[0, MAX_GOAL_TOLERANCE]`), where some
+    /// layer may move the goal (`goal_place::goal_may_move`), else 0.
+    goal_tolerance: f64,
     heap: BinaryHeap<LazyQueued>,
     distance: Vec<Vec<f64>>,
     previous: Vec<Vec<Option<(NodeRef, Link)>>>,
@@ -308,9 +319,15 @@ struct LazySearch {
 
 impl LazySearch {
     /// A search from the builder's start.
-    fn new(builder: &Builder<'_>, goal_position: Option<Point>) -> Self {
+    fn new(builder: &Builder<'_>, goal_position: Option<Point>, goal_tolerance: f64) -> Self {
+        let goal_tolerance = if goal_tolerance.is_finite() {
+            goal_tolerance.clamp(0.0, super::MAX_GOAL_TOLERANCE)
+        } else {
+            0.0
+        };
         let mut search = Self {
             goal_position,
+            goal_tolerance,
             heap: BinaryHeap::new(),
             distance: Vec::new(),
             previous: Vec::new(),
@@ -329,9 +346,12 @@ impl LazySearch {
         search
     }
 
-    /// The straight-line distance to the positional goal (zero for a goal scene alone).
+    /// The straight-line distance to the positional goal less the goal tolerance (a layer's goal
+    /// node may be a place up to that far from the goal, `goal_place`), at least zero; zero for
+    /// a goal scene alone. Still consistent: it changes by at most the length of any move.
     fn heuristic(&self, point: &Point) -> f64 {
-        self.goal_position.map_or(0.0, |goal| (goal - point).norm())
+        self.goal_position
+            .map_or(0.0, |goal| ((goal - point).norm() - self.goal_tolerance).max(0.0))
     }
 
     /// Pops nodes until the next estimate passes [`candidate_bound`] of the first goal's cost:

@@ -6,7 +6,9 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-use crate::action_graph::{resolve_goal_facts, ActionGraphBuildError};
+use crate::action_graph::{
+    resolve_goal_facts, ActionGraphBuildError, DEFAULT_GOAL_TOLERANCE, MAX_GOAL_TOLERANCE,
+};
 use crate::geometry::{Aabb, ObstacleKey, Point, Pose, Shape};
 use crate::json_span::{locate_nearest, FieldPath};
 use crate::limits::{
@@ -158,15 +160,16 @@ impl Checker<'_> {
     }
 
     fn in_unit_interval(&self, value: f64, field: &FieldPath) -> Result<f64, ScenarioError> {
+        self.in_range(value, (0.0, 1.0), field)
+    }
+
+    /// A finite value within the closed interval `[min, max]`.
+    fn in_range(&self, value: f64, (min, max): (f64, f64), field: &FieldPath) -> Result<f64, ScenarioError> {
         if !value.is_finite() {
             return Err(self.error(field, ScenarioErrorKind::NotFinite));
         }
-        if !(0.0..=1.0).contains(&value) {
-            let kind = ScenarioErrorKind::OutOfRange {
-                value,
-                min: 0.0,
-                max: 1.0,
-            };
+        if !(min..=max).contains(&value) {
+            let kind = ScenarioErrorKind::OutOfRange { value, min, max };
             return Err(self.error(field, kind));
         }
         Ok(value)
@@ -533,8 +536,13 @@ impl Checker<'_> {
         if goal.is_none() && goal_scene.is_empty() && approach.is_none() {
             return Err(self.error(field, ScenarioErrorKind::EmptyTask));
         }
+        let goal_tolerance = match file.goal_tolerance {
+            Some(value) => self.in_range(value, (0.0, MAX_GOAL_TOLERANCE), &field.key("goal_tolerance"))?,
+            None => DEFAULT_GOAL_TOLERANCE,
+        };
         Ok(Task {
             goal,
+            goal_tolerance,
             goal_scene,
             approach,
         })

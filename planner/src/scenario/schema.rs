@@ -82,6 +82,7 @@ pub(super) struct RobotFile {
 #[serde(deny_unknown_fields)]
 pub(super) struct TaskFile {
     pub(super) goal: Option<Fixed<f64, 2>>,
+    pub(super) goal_tolerance: Option<f64>,
     pub(super) goal_scene: Option<Vec<Fixed<String, 3>>>,
     pub(super) approach: Option<ApproachFile>,
 }

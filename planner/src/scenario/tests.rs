@@ -870,3 +870,37 @@ mod limits {
         assert_eq!(error.field, "task.goal_scene[64]");
     }
 }
+
+#[test]
+fn goal_tolerance_defaults_and_parses_works() {
+    assert_eq!(
+        parse(CAFE).unwrap().task.goal_tolerance,
+        crate::action_graph::DEFAULT_GOAL_TOLERANCE
+    );
+    let text = cafe_with(
+        r#""goal": [2.0, 6.0]"#,
+        r#""goal": [2.0, 6.0], "goal_tolerance": 0.5"#,
+    );
+    assert_eq!(parse(&text).unwrap().task.goal_tolerance, 0.5);
+    let text = cafe_with(
+        r#""goal": [2.0, 6.0]"#,
+        r#""goal": [2.0, 6.0], "goal_tolerance": 0"#,
+    );
+    assert_eq!(parse(&text).unwrap().task.goal_tolerance, 0.0);
+}
+
+#[test]
+fn goal_tolerance_out_of_range_names_field_fails() {
+    for value in ["-0.1", "2.5", "1e308"] {
+        let text = cafe_with(
+            r#""goal": [2.0, 6.0]"#,
+            &format!(r#""goal": [2.0, 6.0], "goal_tolerance": {value}"#),
+        );
+        let error = parse_error(&text);
+        assert_eq!(error.field, "task.goal_tolerance", "{value}: {error}");
+        assert!(
+            error.to_string().contains("lies outside [0, 2]"),
+            "{value}: {error}"
+        );
+    }
+}

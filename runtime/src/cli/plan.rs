@@ -120,6 +120,11 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     } else {
         print!("{}", report.to_text(&knowledge));
     }
+    if report.best.is_none() {
+        if let Some(blocked) = planner::action_graph::blocked_goal(&world) {
+            eprintln!("{}: {blocked}", args.scenario.display());
+        }
+    }
     if let Some(out) = &args.svg {
         let title = format!("{} · {}", world.name, method.name());
         super::write_file(

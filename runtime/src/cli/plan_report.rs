@@ -54,8 +54,22 @@ pub struct BestReport {
     /// Why it does not (optional field, only when not executable).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// Where the plan ends when the robot's footprint cannot occupy the goal position and it
+    /// was moved to the nearest reachable place within the task's goal tolerance (optional
+    /// field, only when moved).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_reached_at: Option<GoalReachedAtReport>,
     /// Steps in order.
     pub actions: Vec<ActionReport>,
+}
+
+/// `goal_reached_at`: the place and its distance to the goal, metres.
+#[derive(Debug, Clone, Serialize)]
+pub struct GoalReachedAtReport {
+    /// Where the robot stands at the end.
+    pub at: [f64; 2],
+    /// Distance from `at` to the goal position, metres.
+    pub distance: f64,
 }
 
 /// One step of the best plan.
@@ -126,6 +140,10 @@ impl PlanReport {
                 cost: rounded(plan.cost),
                 executable: failure.is_none(),
                 failure,
+                goal_reached_at: plan.goal_reached_at(world).map(|moved| GoalReachedAtReport {
+                    at: point(&moved.at),
+                    distance: rounded(moved.distance),
+                }),
                 actions: plan
                     .steps
                     .iter()
@@ -202,6 +220,13 @@ impl PlanReport {
                 let _ = writeln!(out, "\nbest plan: cost {:.2}, {verdict}", best.cost);
                 if let Some(failure) = &best.failure {
                     let _ = writeln!(out, "  why: {failure}");
+                }
+                if let Some(moved) = &best.goal_reached_at {
+                    let _ = writeln!(
+                        out,
+                        "  the robot does not fit at the goal: it stops at ({:.2}, {:.2}), {:.2} m from it",
+                        moved.at[0], moved.at[1], moved.distance
+                    );
                 }
                 for (i, action) in best.actions.iter().enumerate() {
                     match action {
