@@ -334,4 +334,77 @@ mod tests {
         // From the future: age 0.
         assert_eq!(freshness.check(now, Stamp::from_secs_f64(6.0), fresh), Ok(()));
     }
+
+    /// A 1 081-beam 270° laser at `mount` (its pose in the base frame) looking at a wall across
+    /// the base frame at `x = wall` (only beams that hit it within 10 m; the rest read ∞).
+    fn wall_scan(mount: crate::math::Pose2, wall: f64, ranges: &mut [f32; 1081]) -> LaserScan<'_> {
+        let span = 270f64.to_radians();
+        let (angle_min, step) = (-0.5 * span, span / 1080.0);
+        for (i, range) in ranges.iter_mut().enumerate() {
+            let direction = mount.yaw + angle_min + i as f64 * step;
+            let dx = direction.cos();
+            let t = (wall - mount.position.x) / dx;
+            *range = if dx > 1e-9 && t <= 10.0 {
+                t as f32
+            } else {
+                f32::INFINITY
+            };
+        }
+        LaserScan {
+            angle_min,
+            angle_increment: step,
+            range_min: 0.02,
+            range_max: 10.0,
+            ranges,
+        }
+    }
+
+    /// The farthest wall (1 mm steps) at which forward motion at `vx` is stopped, with the scan
+    /// of a laser at `mount`, re-projected into the base frame when `reproject`.
+    fn stop_wall_distance(mount: crate::math::Pose2, vx: f64, reproject: bool) -> f64 {
+        let stop = SafetyStop::new(SafetyStopParams::default());
+        let mut ranges = [0.0f32; 1081];
+        let mut base = [0.0f32; 1081];
+        let mut farthest = 0.0;
+        for mm in 250..1200 {
+            let wall = mm as f64 * 1e-3;
+            let scan = wall_scan(mount, wall, &mut ranges);
+            let stopped = if reproject {
+                let (scan, _) = scan.reproject_into(mount, &mut base);
+                stop.check(&scan, VelocityCommand::new(vx, 0.0)).is_err()
+            } else {
+                stop.check(&scan, VelocityCommand::new(vx, 0.0)).is_err()
+            };
+            if stopped {
+                farthest = wall;
+            }
+        }
+        farthest
+    }
+
+    #[test]
+    fn mounted_laser_stops_at_the_centred_lasers_distance() {
+        use crate::math::Pose2;
+        let centred = stop_wall_distance(Pose2::new(0.0, 0.0, 0.0), 0.4, false);
+        // 0.22 m + 0.10 m + 0.4² / 2 m = 0.40 m.
+        assert!((centred - 0.40).abs() < 0.003, "{centred}");
+        for mount in [
+            Pose2::new(0.2, 0.0, 0.0),
+            Pose2::new(0.2, 0.05, 0.4),
+            Pose2::new(0.15, -0.1, -0.6),
+        ] {
+            let mounted = stop_wall_distance(mount, 0.4, true);
+            assert!(
+                (mounted - centred).abs() < 0.003,
+                "{mount:?}: {mounted} vs {centred}"
+            );
+            // Ignoring the mounting stops 0.1–0.2 m off (a forward laser sees the wall nearer):
+            // the test sees the transform.
+            let ignored = stop_wall_distance(mount, 0.4, false);
+            assert!(
+                (ignored - centred).abs() > 0.1,
+                "{mount:?}: ignored {ignored} vs {centred}"
+            );
+        }
+    }
 }

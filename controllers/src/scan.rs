@@ -10,8 +10,8 @@ pub const CORROBORATION_WINDOW: usize = 5;
 
 /// A planar laser scan, borrowed: beam `i` points at `angle_min + i · angle_increment` radians
 /// in the robot frame (x forward, y left) and measured `ranges[i]` metres from the robot's
-/// centre. A laser mounted off-centre is converted by its driver (or the runtime) before the
-/// controllers see it.
+/// centre. A laser mounted off-centre is converted first ([`LaserScan::reproject_into`], which
+/// the runtime applies with the configured `base_link → laser` mounting, REP-105).
 ///
 /// Beams whose range is not finite or lies outside `[range_min, range_max]` carry no obstacle
 /// (REP-117's ±∞ and NaN readings, and readings the sensor itself calls invalid); they are
@@ -247,6 +247,95 @@ impl LaserScan<'_> {
     }
 }
 
+/// Consecutive beams whose points lie closer than this are one surface when a scan is
+/// re-projected: the bins between them are filled, metres.
+pub const REPROJECT_SURFACE_GAP: f64 = 0.10;
+
+impl LaserScan<'_> {
+    /// The scan as a laser at the base centre would have measured it: every valid beam's point
+    /// is moved from the laser frame into the base frame by `mount` (the laser's pose in
+    /// `base_link`: REP-105 `base_link → laser`), and each bin of the same angular layout
+    /// (`angle_min`, `angle_increment`, beam count) keeps the nearest point that falls into it,
+    /// written into `out` (at least as long as `self.ranges`; invalid bins read `+∞`). Two
+    /// consecutive valid points nearer each other than [`REPROJECT_SURFACE_GAP`] are one
+    /// surface, and the bins between them get the nearer range, so a surface seen from
+    /// further away (a forward laser looking back) leaves no holes. Points outside the layout's
+    /// span are dropped (returned as a count). Valid ranges of the result: `[0, range_max +
+    /// offset]`. Allocation-free.
+    pub fn reproject_into<'out>(
+        &self,
+        mount: crate::math::Pose2,
+        out: &'out mut [f32],
+    ) -> (LaserScan<'out>, usize) {
+        let count = self.ranges.len().min(out.len());
+        let out = &mut out[..count];
+        out.fill(f32::INFINITY);
+        let offset = mount.position.norm();
+        let range_max = self.range_max + offset;
+        let step = self.angle_increment;
+        let bin_of = |point: Vec2| -> Option<usize> {
+            if step == 0.0 || !point.is_finite() {
+                return None;
+            }
+            let relative = crate::math::wrap_angle(point.angle() - self.angle_min);
+            // A clockwise scan counts bins the other way; a full turn wraps.
+            let mut index = (relative / step).round();
+            if index < 0.0 {
+                index += (core::f64::consts::TAU / step.abs()).round();
+            }
+            let index = index as usize;
+            (index < count).then_some(index)
+        };
+        let mut dropped = 0;
+        let mut previous: Option<(usize, Vec2)> = None;
+        let (step_sin, step_cos) = self.angle_increment.sin_cos();
+        let mut direction = Vec2::from_angle(self.angle_min);
+        for &range in &self.ranges[..count] {
+            let beam_direction = direction;
+            direction = direction.rotated_by(step_sin, step_cos);
+            if !self.is_valid_range(range) {
+                previous = None;
+                continue;
+            }
+            let point = mount.to_parent(beam_direction * f64::from(range));
+            let Some(bin) = bin_of(point) else {
+                dropped += 1;
+                previous = None;
+                continue;
+            };
+            let distance = point.norm() as f32;
+            if distance < out[bin] {
+                out[bin] = distance;
+            }
+            if let Some((last_bin, last_point)) = previous {
+                if last_point.distance(point) < REPROJECT_SURFACE_GAP && last_bin.abs_diff(bin) > 1 {
+                    let nearer = distance.min(last_point.norm() as f32);
+                    let (low, high) = (last_bin.min(bin), last_bin.max(bin));
+                    // The short way between the two bins (never across the whole scan).
+                    if high - low < count / 2 {
+                        for slot in &mut out[low + 1..high] {
+                            if nearer < *slot {
+                                *slot = nearer;
+                            }
+                        }
+                    }
+                }
+            }
+            previous = Some((bin, point));
+        }
+        (
+            LaserScan {
+                angle_min: self.angle_min,
+                angle_increment: self.angle_increment,
+                range_min: 0.0,
+                range_max,
+                ranges: out,
+            },
+            dropped,
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -325,5 +414,31 @@ mod tests {
         let mut bad = scan(&ranges);
         bad.angle_increment = 3.0;
         assert_eq!(bad.validate(), Err(ScanError::SpanOverOneTurn));
+    }
+
+    #[test]
+    fn reprojected_points_are_the_mounted_points_in_the_base_frame() {
+        // Four beams of a laser 0.2 m forward, turned 90° left: its beam 1 (angle 0) points left.
+        let mount = crate::math::Pose2::new(0.2, 0.0, core::f64::consts::FRAC_PI_2);
+        let ranges = [1.0, 1.0, 1.0, f32::NAN];
+        let scan = scan(&ranges);
+        let mut out = [0.0f32; 4];
+        let (base, dropped) = scan.reproject_into(mount, &mut out);
+        // Beam 0 (−90° in the laser) points forward in the base: (1.2, 0) lands in bin 1
+        // (angle 0); beam 1 (0°) at (0.2, 1) is at 78.7° → bin 2 (90°); beam 2 (90°) points
+        // backwards: (−0.8, 0), angle 180°, outside the −90°…180° bins? bin 3 (180°).
+        assert_eq!(dropped, 0);
+        assert!((base.ranges[1] - 1.2).abs() < 1e-6, "{:?}", base.ranges);
+        assert!(
+            (base.ranges[2] - (0.04f32 + 1.0).sqrt()).abs() < 1e-6,
+            "{:?}",
+            base.ranges
+        );
+        assert!((base.ranges[3] - 0.8).abs() < 1e-6, "{:?}", base.ranges);
+        assert_eq!(base.ranges[0], f32::INFINITY);
+        assert!(base.validate().is_ok());
+        // The identity mounting keeps every valid range.
+        let (same, _) = scan.reproject_into(crate::math::Pose2::default(), &mut out);
+        assert_eq!(&same.ranges[..3], &ranges[..3]);
     }
 }
