@@ -29,6 +29,15 @@
 //! progress_timeout = 30.0         # seconds without getting closer: the task fails
 //! max_replans = 5                 # re-plans without progress in between: the task fails
 //! timeout = 600.0                 # seconds for the whole task
+//!
+//! [frames]                        # REP-105 frame names and sensor mountings
+//! map = "map"
+//! odom = "odom"
+//! base = "base_link"
+//! laser = "laser"
+//! camera = "camera"
+//! laser_mount = [0.0, 0.0, 0.0]   # base_link → laser: x, y (m), yaw (rad)
+//! camera_mount = [0.0, 0.0, 0.0]  # base_link → camera
 //! ```
 //!
 //! Every number has a documented range ([`ranges`]), checked once at start-up.
@@ -64,6 +73,9 @@ pub struct RuntimeConfig {
     /// When a task that makes no progress fails.
     #[serde(default)]
     pub task: TaskConfig,
+    /// Frame names and where the sensors are mounted on the base (REP-105).
+    #[serde(default)]
+    pub frames: FramesConfig,
     /// Stop the process with exit code 0 once the task is done (the demo uses this).
     #[serde(default)]
     pub exit_when_done: bool,
@@ -178,6 +190,97 @@ impl Default for TaskConfig {
             max_replans: 5,
             timeout: 600.0,
         }
+    }
+}
+
+/// Frame names (REP-105) and the sensors' mountings on the base: `base_link → laser` and
+/// `base_link → camera` as `[x, y, yaw]` (metres, radians; REP-103 axes). The runtime moves
+/// every scan from the laser frame into the base frame before the follower and the safety stop
+/// see it ([`controllers::scan::LaserScan::reproject_into`]); the simulator casts its rays from
+/// the mounted laser. The names appear in `runtime/status` and in recordings.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FramesConfig {
+    /// The fixed world frame of poses and objects.
+    pub map: String,
+    /// The odometry frame.
+    pub odom: String,
+    /// The robot's base frame.
+    pub base: String,
+    /// The laser's frame.
+    pub laser: String,
+    /// The RGB-D camera's frame.
+    pub camera: String,
+    /// The laser's pose in the base frame, `[x, y, yaw]`.
+    pub laser_mount: [f64; 3],
+    /// The camera's pose in the base frame, `[x, y, yaw]`.
+    pub camera_mount: [f64; 3],
+}
+
+impl Default for FramesConfig {
+    fn default() -> Self {
+        Self {
+            map: "map".to_string(),
+            odom: "odom".to_string(),
+            base: "base_link".to_string(),
+            laser: "laser".to_string(),
+            camera: "camera".to_string(),
+            laser_mount: [0.0; 3],
+            camera_mount: [0.0; 3],
+        }
+    }
+}
+
+impl FramesConfig {
+    /// The laser's pose in the base frame.
+    pub fn laser_mount_pose(&self) -> controllers::math::Pose2 {
+        let [x, y, yaw] = self.laser_mount;
+        controllers::math::Pose2::new(x, y, yaw)
+    }
+
+    /// The camera's pose in the base frame.
+    pub fn camera_mount_pose(&self) -> controllers::math::Pose2 {
+        let [x, y, yaw] = self.camera_mount;
+        controllers::math::Pose2::new(x, y, yaw)
+    }
+
+    /// Checks names (a wire name each: 1 to 32 bytes of letters, digits, `_`, `-`, `.`, `/`;
+    /// all different) and mountings ([`ranges::MOUNT_OFFSET_M`], [`ranges::MOUNT_YAW_RAD`]).
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let names: [(&str, &'static str); 5] = [
+            (&self.map, "frames.map"),
+            (&self.odom, "frames.odom"),
+            (&self.base, "frames.base"),
+            (&self.laser, "frames.laser"),
+            (&self.camera, "frames.camera"),
+        ];
+        let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.' | '/');
+        for (i, &(name, field)) in names.iter().enumerate() {
+            if name.is_empty()
+                || name.len() > perception_bridge::wire::NAME_BYTES
+                || !name.chars().all(allowed)
+            {
+                return Err(InvalidValue::new(
+                    field,
+                    format!(
+                        "must be 1 to {} letters, digits, '-', '_', '.' or '/', not {name:?}",
+                        perception_bridge::wire::NAME_BYTES
+                    ),
+                ));
+            }
+            if let Some((_, other)) = names[..i].iter().find(|(earlier, _)| *earlier == name) {
+                return Err(InvalidValue::new(field, format!("{name:?} is already {other}")));
+            }
+        }
+        for (mount, field) in [
+            (self.laser_mount, "frames.laser_mount"),
+            (self.camera_mount, "frames.camera_mount"),
+        ] {
+            ranges::MOUNT_OFFSET_M.check(mount[0], field)?;
+            ranges::MOUNT_OFFSET_M.check(mount[1], field)?;
+            ranges::MOUNT_YAW_RAD.check(mount[2], field)?;
+        }
+        Ok(())
     }
 }
 
@@ -356,6 +459,10 @@ pub mod ranges {
     pub const RECORD_DURATION_S: Range = range(0.01, 1e6, "s");
     /// `astron replay --speed`.
     pub const REPLAY_SPEED: Range = range(0.01, 1000.0, "× real time");
+    /// `frames.laser_mount`, `frames.camera_mount` x and y: a sensor on the base, not beside it.
+    pub const MOUNT_OFFSET_M: Range = range(-2.0, 2.0, "m");
+    /// `frames.laser_mount`, `frames.camera_mount` yaw: one turn.
+    pub const MOUNT_YAW_RAD: Range = range(-core::f64::consts::PI, core::f64::consts::PI, "rad");
 }
 
 /// A value outside its range: the field (dotted TOML path, or a flag) and what is wrong.
@@ -514,7 +621,7 @@ impl RuntimeConfig {
                 "must be 1 to 100".to_string(),
             ));
         }
-        Ok(())
+        self.frames.validate()
     }
 }
 
@@ -583,5 +690,44 @@ mod tests {
         assert_eq!(config.validate().unwrap_err().field, "control.planning_rate_hz");
         let config = parse("scenario = \"a.json\"\n[timeouts]\npose = -1.0\n").unwrap();
         assert_eq!(config.validate().unwrap_err().field, "timeouts.pose");
+    }
+
+    #[test]
+    fn frames_default_to_rep105_names_and_a_centred_laser() {
+        let config = parse("scenario = \"a.json\"\n").unwrap();
+        assert_eq!(config.frames.base, "base_link");
+        assert_eq!(config.frames.laser, "laser");
+        assert_eq!(config.frames.map, "map");
+        assert_eq!(config.frames.laser_mount, [0.0; 3]);
+    }
+
+    #[test]
+    fn frames_parse_mountings_and_check_their_ranges() {
+        let config = parse(
+            "scenario = \"a.json\"\n[frames]\nbase = \"base_footprint\"\nlaser = \"front_laser\"\nlaser_mount = [0.2, 0.0, 0.1]\n",
+        )
+        .unwrap();
+        assert_eq!(config.validate(), Ok(()));
+        assert_eq!(
+            config.frames.laser_mount_pose(),
+            controllers::math::Pose2::new(0.2, 0.0, 0.1)
+        );
+        for (text, field) in [
+            ("[frames]\nlaser_mount = [3.0, 0.0, 0.0]\n", "frames.laser_mount"),
+            (
+                "[frames]\ncamera_mount = [0.0, 0.0, 4.0]\n",
+                "frames.camera_mount",
+            ),
+            ("[frames]\nlaser = \"\"\n", "frames.laser"),
+            ("[frames]\ncamera = \"has space\"\n", "frames.camera"),
+            ("[frames]\nlaser = \"base_link\"\n", "frames.laser"),
+        ] {
+            let config = parse(&format!("scenario = \"a.json\"\n{text}")).unwrap();
+            assert_eq!(config.validate().unwrap_err().field, field, "{text}");
+        }
+        let error = parse("scenario = \"a.json\"\n[frames]\nlaser_frame = \"x\"\n").unwrap_err();
+        assert!(error.message.contains("laser_frame"), "{error}");
+        let error = parse("scenario = \"a.json\"\n[frames]\nlaser_mount = [0.1, 0.0]\n").unwrap_err();
+        assert_eq!(error.line, 3, "{error}");
     }
 }

@@ -157,8 +157,12 @@ pub struct InputSlots {
     odom_raw: Odometry,
     /// The latest good pose, map frame, and its stamp.
     pub pose: Option<(Pose2, u64)>,
-    /// The latest good scan (meaningful once `scan_valid`).
+    /// The latest good scan (meaningful once `scan_valid`), in the base frame: moved there
+    /// from the laser frame when the laser is mounted off the base centre
+    /// ([`InputSlots::set_laser_mount`]).
     pub scan: Box<ScanFrame>,
+    /// The laser's pose in the base frame (REP-105 `base_link → laser`); `None` when centred.
+    laser_mount: Option<Pose2>,
     /// True once a good scan arrived.
     pub scan_valid: bool,
     /// The latest good semantic map (meaningful once `have_objects`).
@@ -188,6 +192,7 @@ impl InputSlots {
             odom_raw: Odometry::default(),
             pose: None,
             scan: Box::new(ScanFrame::default()),
+            laser_mount: None,
             scan_valid: false,
             objects: Box::new(ObjectsFrame::default()),
             have_objects: false,
@@ -195,6 +200,36 @@ impl InputSlots {
             base_present: false,
             rejected: [0; InputTopic::COUNT],
         }
+    }
+
+    /// Empty slots for a laser mounted at `mount` on the base ([`InputSlots::set_laser_mount`]).
+    pub fn with_laser_mount(mount: Pose2) -> Self {
+        let mut slots = Self::new();
+        slots.set_laser_mount(mount);
+        slots
+    }
+
+    /// Where the laser is mounted on the base (`frames.laser_mount` of the config): every scan
+    /// taken from now on is moved from the laser frame into the base frame before the
+    /// follower and the safety stop see it. The identity mounting moves nothing.
+    pub fn set_laser_mount(&mut self, mount: Pose2) {
+        self.laser_mount = (mount != Pose2::default()).then_some(mount);
+    }
+
+    /// Re-projects the raw scan into the base frame ([`LaserScan::reproject_into`]); no
+    /// allocation, the slot's own buffer is written.
+    fn move_scan_to_base(&mut self, mount: Pose2) {
+        let raw = &*self.scan_raw;
+        let view = LaserScan {
+            angle_min: f64::from(raw.angle_min),
+            angle_increment: f64::from(raw.angle_increment),
+            range_min: f64::from(raw.range_min),
+            range_max: f64::from(raw.range_max),
+            ranges: &raw.ranges[..raw.count as usize],
+        };
+        let (moved, _dropped) = view.reproject_into(mount, &mut self.scan.ranges);
+        self.scan.range_min = moved.range_min as f32;
+        self.scan.range_max = moved.range_max as f32;
     }
 
     /// Drains pose, scan, semantic map and odometry at loop time `wake`. Returns
@@ -224,6 +259,9 @@ impl InputSlots {
             wake,
         )? {
             *self.scan = *self.scan_raw;
+            if let Some(mount) = self.laser_mount {
+                self.move_scan_to_base(mount);
+            }
             self.scan_valid = true;
         }
         if take_newest(
@@ -375,5 +413,78 @@ mod tests {
         .unwrap();
         assert!(changed);
         assert_eq!((slot.x, rejected), (3.0, 2));
+    }
+
+    /// Inputs with one scan waiting and nothing else.
+    struct OneScan(Option<Box<ScanFrame>>);
+
+    impl LoopInputs for OneScan {
+        fn advance_to(&mut self, _: u64) -> Result<bool, InputError> {
+            Ok(true)
+        }
+        fn drain_pose(&mut self, _: &mut dyn FnMut(&PoseFrame)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
+        fn drain_scan(&mut self, visit: &mut dyn FnMut(&ScanFrame)) -> Result<usize, IpcError> {
+            Ok(self.0.take().map_or(0, |frame| {
+                visit(&frame);
+                1
+            }))
+        }
+        fn drain_persons(&mut self, _: &mut dyn FnMut(&PersonsFrame)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
+        fn drain_objects(&mut self, _: &mut dyn FnMut(&ObjectsFrame)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
+        fn drain_odom(&mut self, _: &mut dyn FnMut(&Odometry)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
+        fn drain_hri_results(&mut self, _: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
+    }
+
+    #[test]
+    fn a_mounted_lasers_scan_reaches_the_controllers_in_the_base_frame() {
+        // A full-turn laser 0.2 m forward of the base centre, a wall across at base x = 1.0.
+        let beams = 720usize;
+        let mut frame = Box::new(ScanFrame::default());
+        frame.header = Header {
+            stamp_ns: 1_000,
+            seq: 1,
+        };
+        frame.angle_min = -std::f32::consts::PI;
+        frame.angle_increment = std::f32::consts::TAU / beams as f32;
+        frame.range_min = 0.05;
+        frame.range_max = 10.0;
+        frame.count = beams as u32;
+        for i in 0..beams {
+            let angle = f64::from(frame.angle_min) + i as f64 * f64::from(frame.angle_increment);
+            let t = 0.8 / angle.cos();
+            frame.ranges[i] = if angle.cos() > 1e-6 && t <= 10.0 {
+                t as f32
+            } else {
+                f32::INFINITY
+            };
+        }
+        let ahead = beams / 2;
+        for mount in [None, Some(Pose2::new(0.2, 0.0, 0.0))] {
+            let mut slots = InputSlots::new();
+            if let Some(mount) = mount {
+                slots.set_laser_mount(mount);
+            }
+            slots
+                .drain_state(&mut OneScan(Some(frame.clone())), 2_000)
+                .unwrap();
+            let (scan, stamp) = slots.laser_scan();
+            assert_eq!(stamp, 1_000);
+            let expected = if mount.is_some() { 1.0 } else { 0.8 };
+            assert!(
+                (f64::from(scan.ranges[ahead]) - expected).abs() < 1e-4,
+                "{mount:?}: {}",
+                scan.ranges[ahead]
+            );
+        }
     }
 }
