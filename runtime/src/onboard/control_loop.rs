@@ -104,7 +104,7 @@ impl ControlLoop {
         Self {
             config: config.clone(),
             template: template.clone(),
-            inputs: InputSlots::new(),
+            inputs: InputSlots::with_laser_mount(config.frames.laser_mount_pose()),
             perception: Perception::new(template),
             planning,
             executor,
