@@ -28,6 +28,11 @@ pub struct SimWorldArgs {
     /// Person recognition rate, Hz (Table 4.3: 5 Hz).
     #[arg(long, default_value_t = 5.0, value_parser = super::within(ranges::PERSONS_HZ))]
     pub persons_hz: f64,
+    /// The laser's pose on the base, `X,Y,YAW` (metres, radians; the runtime config's
+    /// `frames.laser_mount`): the simulated rays start there.
+    #[arg(long, value_name = "X,Y,YAW", value_delimiter = ',', allow_hyphen_values = true,
+          default_values_t = [0.0, 0.0, 0.0])]
+    pub laser_mount: Vec<f64>,
     /// The iceoryx2 root.
     #[command(flatten)]
     pub ipc: super::IpcArgs,
@@ -35,6 +40,17 @@ pub struct SimWorldArgs {
 
 /// Runs the simulated world until SIGINT / SIGTERM.
 pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
+    let [x, y, yaw] = <[f64; 3]>::try_from(args.laser_mount.as_slice())
+        .map_err(|_| anyhow::anyhow!("--laser-mount: expected X,Y,YAW"))?;
+    for (value, range) in [
+        (x, ranges::MOUNT_OFFSET_M),
+        (y, ranges::MOUNT_OFFSET_M),
+        (yaw, ranges::MOUNT_YAW_RAD),
+    ] {
+        range
+            .check(value, "--laser-mount")
+            .map_err(|invalid| anyhow::anyhow!("{invalid}"))?;
+    }
     let ipc = args.ipc.open()?;
     runtime::processes::sim_world::run(
         &SimWorldOptions {
@@ -45,6 +61,7 @@ pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
             seed: args.seed,
             scan_hz: args.scan_hz,
             persons_hz: args.persons_hz,
+            laser_mount: controllers::math::Pose2::new(x, y, yaw),
         },
         &ipc,
     )?;

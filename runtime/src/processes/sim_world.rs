@@ -53,6 +53,9 @@ pub struct SimWorldOptions {
     pub scan_hz: f64,
     /// Person recognition rate, Hz (Table 4.3: 5 Hz).
     pub persons_hz: f64,
+    /// The laser's pose in the base frame (`frames.laser_mount` of the runtime config): the
+    /// rays start there.
+    pub laser_mount: controllers::math::Pose2,
 }
 
 /// Farthest a person is recognised, metres.
@@ -240,6 +243,7 @@ pub fn run(args: &SimWorldOptions, ipc: &IpcRoot) -> Result<(), ProcessError> {
             sigma: 0.01,
             seed: args.seed,
         }),
+        mount: args.laser_mount,
         ..LaserConfig::hokuyo_1081()
     });
     let start = os::monotonic_ns();

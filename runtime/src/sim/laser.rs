@@ -15,7 +15,7 @@ pub struct RangeNoise {
     pub seed: u64,
 }
 
-/// Geometry and noise of the simulated laser, centred on the robot.
+/// Geometry, mounting and noise of the simulated laser.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LaserConfig {
     /// Number of beams.
@@ -30,6 +30,9 @@ pub struct LaserConfig {
     pub range_max: f64,
     /// Optional range noise.
     pub noise: Option<RangeNoise>,
+    /// The laser's pose in the base frame (REP-105 `base_link → laser`; the config's
+    /// `frames.laser_mount`): rays start there, beam angles are the laser's own.
+    pub mount: Pose2,
 }
 
 impl LaserConfig {
@@ -48,6 +51,7 @@ impl LaserConfig {
             range_min: 0.05,
             range_max: 10.0,
             noise: None,
+            mount: Pose2::new(0.0, 0.0, 0.0),
         }
     }
 }
@@ -77,12 +81,17 @@ impl Laser {
         &self.config
     }
 
-    /// Measures from `pose` at `time`: true ranges plus noise, clamped into the valid range.
+    /// Measures with the base at `pose` (map frame) at `time`, from the mounted laser: true
+    /// ranges plus noise, clamped into the valid range.
     pub fn measure(&mut self, world: &SimScene, time: f64, pose: Pose2) {
         let config = self.config;
+        let pose_map_laser = Pose2 {
+            position: pose.to_parent(config.mount.position),
+            yaw: pose.yaw + config.mount.yaw,
+        };
         world.cast_scan(
             time,
-            pose,
+            pose_map_laser,
             config.angle_min,
             config.angle_increment,
             config.range_max,
@@ -111,5 +120,63 @@ impl Laser {
     /// The last measurement's ranges.
     pub fn ranges(&self) -> &[f32] {
         &self.ranges
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use controllers::limits::VelocityCommand;
+    use controllers::safety::{SafetyStop, SafetyStopParams};
+
+    use super::*;
+    use crate::sim::scene::tests::{disc, room_with};
+
+    /// The first distance (1 mm steps, driving at +x) at which a post 0.4 m wide ahead stops the
+    /// base, with the laser at `mount`, its scan moved into the base frame when `reproject`.
+    fn stop_distance(mount: Pose2, reproject: bool) -> f64 {
+        let stop = SafetyStop::new(SafetyStopParams::default());
+        let world = room_with(vec![disc("post", 3.0, 2.0, 0.2)]);
+        let mut laser = Laser::new(LaserConfig {
+            mount,
+            ..LaserConfig::fan(1081)
+        });
+        let mut base = vec![0.0f32; 1081];
+        for mm in 0..2000 {
+            let x = 1.5 + mm as f64 * 1e-3;
+            laser.measure(&world, 0.0, Pose2::new(x, 2.0, 0.0));
+            let scan = laser.scan();
+            let stopped = if reproject {
+                let (moved, _) = scan.reproject_into(mount, &mut base);
+                stop.check(&moved, VelocityCommand::new(0.3, 0.0)).is_err()
+            } else {
+                stop.check(&scan, VelocityCommand::new(0.3, 0.0)).is_err()
+            };
+            if stopped {
+                // Distance from the base centre to the post's surface.
+                return 3.0 - 0.2 - x;
+            }
+        }
+        f64::NAN
+    }
+
+    #[test]
+    fn mounted_sim_laser_stops_the_base_where_the_centred_one_does() {
+        let centred = stop_distance(Pose2::new(0.0, 0.0, 0.0), false);
+        // 0.22 m + 0.10 m + 0.3² / 2 m = 0.365 m.
+        assert!((centred - 0.365).abs() < 0.003, "{centred}");
+        for mount in [
+            Pose2::new(0.2, 0.0, 0.0),
+            Pose2::new(0.2, 0.0, 0.3),
+            Pose2::new(0.1, 0.08, -0.4),
+        ] {
+            let mounted = stop_distance(mount, true);
+            assert!(
+                (mounted - centred).abs() < 0.003,
+                "{mount:?}: {mounted} vs {centred}"
+            );
+            // Taken as centred, the mounted scan stops elsewhere: the rays start at the mount.
+            let ignored = stop_distance(mount, false);
+            assert!((ignored - centred).abs() > 0.05, "{mount:?}: ignored {ignored}");
+        }
     }
 }

@@ -213,11 +213,11 @@ impl SimScene {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    fn room_with(obstacles: Vec<SimObstacle>) -> SimScene {
+    pub(crate) fn room_with(obstacles: Vec<SimObstacle>) -> SimScene {
         SimScene {
             map_min: Vec2::new(0.0, 0.0),
             map_max: Vec2::new(6.0, 4.0),
@@ -225,7 +225,7 @@ mod tests {
         }
     }
 
-    fn disc(name: &str, x: f64, y: f64, radius: f64) -> SimObstacle {
+    pub(crate) fn disc(name: &str, x: f64, y: f64, radius: f64) -> SimObstacle {
         SimObstacle {
             name: name.to_owned(),
             shape: Shape::Circle { radius },
