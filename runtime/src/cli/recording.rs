@@ -21,6 +21,10 @@ pub struct RecordArgs {
     /// Truncate OUT if it exists instead of continuing in a new file.
     #[arg(long)]
     pub overwrite: bool,
+    /// The runtime config whose `[frames]` (frame names, sensor mountings) the recording's
+    /// metadata names; without it, the REP-105 defaults (a centred laser).
+    #[arg(long, value_name = "C")]
+    pub config: Option<PathBuf>,
     /// The iceoryx2 root.
     #[command(flatten)]
     pub ipc: super::IpcArgs,
@@ -85,12 +89,17 @@ pub struct ExportArgs {
 
 /// Records every topic until SIGINT / SIGTERM or `--duration`.
 pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
+    let frames = match &args.config {
+        Some(path) => runtime::config::RuntimeConfig::load(path)?.frames,
+        None => runtime::config::FramesConfig::default(),
+    };
     recorder::record(
         &RecordOptions {
             output: args.output.clone(),
             robot: args.robot.clone(),
             duration: args.duration,
             overwrite: args.overwrite,
+            frames,
         },
         &args.ipc.open()?,
     )?;

@@ -66,6 +66,28 @@ pub struct RecordOptions {
     pub duration: Option<f64>,
     /// Truncate `output` if it exists instead of continuing in a new file.
     pub overwrite: bool,
+    /// The robot's frame names and sensor mountings, written into the recording's
+    /// `astron.recording` metadata ([`frames_metadata`]): the scan channel holds laser-frame
+    /// scans, and a reader needs the mounting to put them on the base.
+    pub frames: crate::config::FramesConfig,
+}
+
+/// The `astron.recording` metadata entries for `frames`: `frame.<role>` = name for map, odom,
+/// base, laser and camera; `scan.frame_id` = the laser's name (what `perception/scan` is
+/// measured in); `mount.laser` and `mount.camera` = `"<parent> <x> <y> <yaw>"`, the sensor's
+/// pose in the base frame (REP-105).
+pub fn frames_metadata(frames: &crate::config::FramesConfig) -> BTreeMap<String, String> {
+    let mount = |[x, y, yaw]: [f64; 3]| format!("{} {x} {y} {yaw}", frames.base);
+    BTreeMap::from([
+        ("frame.map".to_string(), frames.map.clone()),
+        ("frame.odom".to_string(), frames.odom.clone()),
+        ("frame.base".to_string(), frames.base.clone()),
+        ("frame.laser".to_string(), frames.laser.clone()),
+        ("frame.camera".to_string(), frames.camera.clone()),
+        ("scan.frame_id".to_string(), frames.laser.clone()),
+        ("mount.laser".to_string(), mount(frames.laser_mount)),
+        ("mount.camera".to_string(), mount(frames.camera_mount)),
+    ])
 }
 
 /// How `astron replay` publishes a recording.
@@ -370,7 +392,8 @@ pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> 
         path: args.output.clone(),
         source,
     })?;
-    let mut recording = BTreeMap::from([("robot".to_string(), args.robot.clone())]);
+    let mut recording = frames_metadata(&args.frames);
+    recording.insert("robot".to_string(), args.robot.clone());
     if output != args.output {
         // All the recorder knows is that OUT was taken (by its own predecessor, killed or
         // restarted, or by an earlier run into the same folder): it names OUT, not a guess at
@@ -670,6 +693,20 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverSummary, RecorderEr
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn recording_metadata_names_the_frames_and_the_laser_mounting() {
+        let frames = crate::config::FramesConfig {
+            laser: "front_laser".to_string(),
+            laser_mount: [0.2, 0.0, 0.1],
+            ..crate::config::FramesConfig::default()
+        };
+        let entries = frames_metadata(&frames);
+        assert_eq!(entries["frame.base"], "base_link");
+        assert_eq!(entries["scan.frame_id"], "front_laser");
+        assert_eq!(entries["mount.laser"], "base_link 0.2 0 0.1");
+        assert_eq!(entries["frame.map"], "map");
+    }
     use super::*;
 
     #[test]

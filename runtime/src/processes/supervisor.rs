@@ -262,6 +262,9 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
                 out.join("run.mcap").display().to_string(),
                 "--robot".to_string(),
                 robot.clone(),
+                // The recording's metadata names the config's frames and mountings.
+                "--config".to_string(),
+                config_path.display().to_string(),
                 // The demo owns its output folder; a restarted recorder must not truncate what
                 // its predecessor wrote, so the restart below drops this and goes on in
                 // run.1.mcap, run.2.mcap, ….
