@@ -908,8 +908,9 @@ pub struct TaskRequest {
     pub voice_importance: f64,
 }
 
-/// Largest goal tolerance a task may ask for, metres: beyond it "reached" says little.
-pub const MAX_TASK_TOLERANCE: f64 = 5.0;
+/// Largest goal tolerance a task may ask for, metres (the planner's `MAX_GOAL_TOLERANCE`):
+/// beyond it "reached" says little.
+pub const MAX_TASK_TOLERANCE: f64 = 2.0;
 
 impl TaskRequest {
     /// Checks the id, the kind and the numbers and names the kind uses.
@@ -922,12 +923,12 @@ impl TaskRequest {
                 for value in self.goal {
                     finite64(value, "task.goal")?;
                 }
-                for (value, field) in [
-                    (self.tolerance, "task.tolerance"),
-                    (self.yaw_tolerance, "task.yaw_tolerance"),
+                for (value, max, field) in [
+                    (self.tolerance, MAX_TASK_TOLERANCE, "task.tolerance"),
+                    (self.yaw_tolerance, core::f64::consts::PI, "task.yaw_tolerance"),
                 ] {
                     finite64(value, field)?;
-                    if !(0.0..=MAX_TASK_TOLERANCE).contains(&value) {
+                    if !(0.0..=max).contains(&value) {
                         return Err(WireError::OutOfRange { field });
                     }
                 }
@@ -945,6 +946,12 @@ impl TaskRequest {
                 }
                 for value in self.goal {
                     finite64(value, "task.goal")?;
+                }
+                finite64(self.tolerance, "task.tolerance")?;
+                if !(0.0..=MAX_TASK_TOLERANCE).contains(&self.tolerance) {
+                    return Err(WireError::OutOfRange {
+                        field: "task.tolerance",
+                    });
                 }
                 let count = count(u32::from(self.fact_count), MAX_TASK_FACTS, "task.fact_count")?;
                 if count == 0 {

@@ -385,10 +385,14 @@ impl RequestCheck<'_> {
 pub fn planner_task(request: &TaskRequest, world: &World) -> Result<Task, Rejection> {
     let mut task = Task::default();
     match request.kind {
-        task_kind::GOTO => task.goal = Some(inside_map(request, world)?),
+        task_kind::GOTO => {
+            task.goal = Some(inside_map(request, world)?);
+            task.goal_tolerance = request.tolerance;
+        }
         task_kind::SCENE => {
             if request.has_position == 1 {
                 task.goal = Some(inside_map(request, world)?);
+                task.goal_tolerance = request.tolerance;
             }
             let count = usize::from(request.fact_count);
             for fact in &request.facts[..count] {
@@ -450,7 +454,7 @@ pub fn request_for(world: &World) -> Option<TaskRequest> {
     let task = &world.task;
     let name = |text: &str| WireName::new(text);
     let mut request = TaskRequest {
-        tolerance: DEFAULT_GOAL_TOLERANCE,
+        tolerance: task.goal_tolerance,
         ..TaskRequest::default()
     };
     if let Some(goal) = task.goal {
@@ -487,10 +491,6 @@ pub fn request_for(world: &World) -> Option<TaskRequest> {
     }
     Some(request)
 }
-
-/// The goal tolerance of a go-to request that names none, metres (the dissertation's
-/// nearest-node rule allows about this much).
-pub const DEFAULT_GOAL_TOLERANCE: f64 = 0.3;
 
 /// The kind of the scenario's task, as a request would name it.
 pub fn scenario_kind(task: &Task) -> u8 {
@@ -645,7 +645,7 @@ mod tests {
                     relation: "on".into(),
                     object: "table1".into(),
                 }],
-                approach: None,
+                ..Task::default()
             },
             Task {
                 approach: Some(ApproachTask {
