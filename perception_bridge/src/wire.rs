@@ -417,6 +417,14 @@ pub mod relation_kind {
     pub const HELD_BY: u8 = 3;
     /// Held by the robot.
     pub const HELD_BY_ROBOT: u8 = 4;
+    /// In the object `relation_target` other than a person's chair (a chair pushed under its
+    /// table); the pose is where it stands in there.
+    pub const IN: u8 = 5;
+    /// Known but out of the way (a person who left, a chair taken away): no obstacle, in no
+    /// relation; the pose is where it was last seen.
+    pub const REMOVED: u8 = 6;
+    /// The largest code.
+    pub const MAX: u8 = REMOVED;
 }
 
 /// One semantic map object.
@@ -468,7 +476,7 @@ impl ObjectWire {
                 });
             }
         }
-        if self.relation > relation_kind::HELD_BY_ROBOT {
+        if self.relation > relation_kind::MAX {
             return Err(WireError::UnknownCode {
                 field: "objects.relation",
             });

@@ -75,6 +75,9 @@ pub fn cafe(spec: &CafeSpec) -> World {
             }),
             seated_on: None,
             on: None,
+            held_by: None,
+            inside: None,
+            removed: false,
         });
         for (side, offset) in [(0, -0.62), (1, 0.62)] {
             let chair = objects.len();
@@ -97,6 +100,9 @@ pub fn cafe(spec: &CafeSpec) -> World {
                 }),
                 seated_on: None,
                 on: None,
+                held_by: None,
+                inside: None,
+                removed: false,
             });
             if random.chance(0.5) {
                 objects.push(Object {
@@ -109,6 +115,9 @@ pub fn cafe(spec: &CafeSpec) -> World {
                     shape: Some(Shape::Circle { radius: 0.22 }),
                     seated_on: Some(chair),
                     on: None,
+                    held_by: None,
+                    inside: None,
+                    removed: false,
                 });
             }
         }
@@ -120,6 +129,9 @@ pub fn cafe(spec: &CafeSpec) -> World {
                 shape: None,
                 seated_on: None,
                 on: Some(table_index),
+                held_by: None,
+                inside: None,
+                removed: false,
             });
         }
         // A standing customer in the aisle above the table, now and then.
@@ -134,6 +146,9 @@ pub fn cafe(spec: &CafeSpec) -> World {
                 shape: Some(Shape::Circle { radius: 0.25 }),
                 seated_on: None,
                 on: None,
+                held_by: None,
+                inside: None,
+                removed: false,
             });
         }
     }

@@ -100,6 +100,15 @@ pub struct Object {
     pub seated_on: Option<ObjectIndex>,
     /// The object this one stands on (a bottle on a table).
     pub on: Option<ObjectIndex>,
+    /// The person holding this object (a bottle handed over). Scenario files have no such
+    /// field; a perceived world (the semantic map) does.
+    pub held_by: Option<ObjectIndex>,
+    /// The object this one is in when that is not a person's chair (a chair pushed under its
+    /// table), as a perceived world says; its pose is then where it stands in there.
+    pub inside: Option<ObjectIndex>,
+    /// Known but out of the way (a person who left, a chair taken away), as a perceived world
+    /// says: no obstacle, in no relation.
+    pub removed: bool,
 }
 
 /// The robot as configured by the scenario.
@@ -271,7 +280,8 @@ impl World {
     }
 
     /// The state described by the scenario: bottles on their tables, people on their chairs,
-    /// the held object in the robot's manipulator, everything else free.
+    /// the held object in the robot's manipulator, everything else free. A perceived world's
+    /// objects may also be held by a person, inside another object or removed.
     pub fn initial_state(&self) -> WorldState {
         WorldState {
             placements: self
@@ -279,8 +289,14 @@ impl World {
                 .iter()
                 .enumerate()
                 .map(|(i, object)| {
-                    if self.robot.holding == Some(i) {
+                    if object.removed {
+                        Placement::Removed
+                    } else if self.robot.holding == Some(i) {
                         Placement::HeldByRobot
+                    } else if let Some(person) = object.held_by {
+                        Placement::HeldBy(person)
+                    } else if let Some(container) = object.inside {
+                        Placement::In(container)
                     } else if let Some(chair) = object.seated_on {
                         Placement::In(chair)
                     } else if let Some(support) = object.on {
@@ -295,7 +311,8 @@ impl World {
 
     /// The representative pose of an object in `state`; `None` when it is removed or carried.
     ///
-    /// - free, or in / on the object the scenario put it in or on: the scenario pose;
+    /// - free, or in / on the object the scenario (or the perceived world) put it in or on: the
+    ///   scenario pose;
     /// - on another object: the k-th spot of the support (k = rank by index among the objects
     ///   moved onto it): 0.1 m inside the middle of its +x, −x, +y, −y sides, then further in;
     /// - in another object (a chair pushed under its table): the point of the support's outline
@@ -307,7 +324,11 @@ impl World {
             Placement::Free => Some(scenario.pose),
             Placement::Removed | Placement::HeldByRobot | Placement::HeldBy(_) => None,
             Placement::On(support) if scenario.on == Some(support) => Some(scenario.pose),
-            Placement::In(container) if scenario.seated_on == Some(container) => Some(scenario.pose),
+            Placement::In(container)
+                if scenario.seated_on == Some(container) || scenario.inside == Some(container) =>
+            {
+                Some(scenario.pose)
+            }
             Placement::On(support) => {
                 let rank = (0..object)
                     .filter(|&j| {

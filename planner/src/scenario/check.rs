@@ -450,6 +450,9 @@ impl Checker<'_> {
                 shape: placed.shapes[i],
                 seated_on: placed.seated_on[i],
                 on: placed.on[i],
+                held_by: None,
+                inside: None,
+                removed: false,
             });
         }
         Ok(objects)
