@@ -10,9 +10,17 @@
 //!   subscribers.
 //! - **HRI and manipulation executive** (`hri/request` → `hri/result`): a request naming an
 //!   action the knowledge allows in the current state succeeds after `action_delay` seconds
-//!   and its effect is applied to the world (a person asked to let the robot through steps
-//!   out of the way, a chair is pushed in); anything else is rejected. `--fail-action L`
-//!   makes every action labelled `L` fail, to exercise the runtime's fallback.
+//!   and its effect is applied to the world (a bottle handed over is held by the person, a
+//!   chair is pushed in); anything else is rejected. A person asked to let the robot through
+//!   steps aside to a free place clear of the robot's way ([`crate::sim::step_aside`]) and
+//!   stands there, free, rather than vanish (with no such place within 2 m, they leave:
+//!   removed). `--fail-action L` makes every action labelled `L` fail, to exercise the
+//!   runtime's fallback.
+//!
+//! The world's truth is a planner world whose initial state is the current one: after each
+//! action the state is written into it through the semantic map's own conversion
+//! ([`objects_frame`], [`world_with_objects`], lossless), so the published map, the laser's
+//! obstacles and the next action's preconditions all see the same world.
 
 use std::path::PathBuf;
 
@@ -22,10 +30,10 @@ use perception_bridge::wire::{
     outcome, Header, HriRequest, HriResult, JointWire, ObjectsFrame, PersonsFrame, ScanFrame, JOINTS,
     MAX_PERSONS, MAX_RANGES,
 };
-use planner::geometry::Pose;
+use planner::geometry::{Point, Pose};
 use planner::knowledge::Knowledge;
 use planner::mpf::sensing::SensingModel;
-use planner::world::{World, WorldState};
+use planner::world::{Placement, World, WorldState};
 
 use super::ProcessError;
 use crate::onboard::LoadError;
@@ -34,6 +42,7 @@ use crate::poses;
 use crate::sim::laser::{Laser, LaserConfig, RangeNoise};
 use crate::sim::noise::XorShift64Star;
 use crate::sim::scene::SimScene;
+use crate::sim::step_aside::step_aside_place;
 use crate::transport::{HriRequests, HriResults, IpcRoot, Objects, Persons, Ports, Role, Scan};
 
 /// How the simulated world runs (`astron sim-world`'s options).
@@ -64,51 +73,46 @@ const JOINT_HEIGHTS: [f32; JOINTS] = [
     1.20, 1.20, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02,
 ];
 
-/// The world and what happens to it: the scenario, its current state, pending actions.
+/// Seed offset of the generator behind the step-aside places, so that they do not shift the
+/// sensor noise's sequence.
+const STEP_ASIDE_SEED: u64 = 0x57e9_a51d_e000_0001;
+
+/// The world and what happens to it: the world now, pending actions.
 #[derive(Debug, Clone)]
 pub struct WorldSimulator {
-    scenario: World,
     knowledge: Knowledge,
+    /// `current.initial_state()`.
     state: WorldState,
-    /// The scenario with the objects where the current state has them.
+    /// The scenario with the objects where they are now: its initial state is the current one.
     current: World,
     sim: SimScene,
     revision: u64,
     sensing: SensingModel,
     rng: XorShift64Star,
+    step_aside: XorShift64Star,
     fail_actions: Vec<String>,
 }
 
 impl WorldSimulator {
     /// The scenario's world in its initial state.
     pub fn new(scenario: World, knowledge: Knowledge, seed: u64, fail_actions: Vec<String>) -> Self {
-        let state = scenario.initial_state();
-        let mut world = Self {
-            current: scenario.clone(),
+        Self {
+            state: scenario.initial_state(),
             sim: SimScene::from_world(&scenario),
-            scenario,
+            current: scenario,
             knowledge,
-            state,
             revision: 1,
             sensing: SensingModel::default(),
             rng: XorShift64Star::new(seed),
+            step_aside: XorShift64Star::new(seed ^ STEP_ASIDE_SEED),
             fail_actions,
-        };
-        world.refresh();
-        world
-    }
-
-    fn refresh(&mut self) {
-        let frame = self.objects(0);
-        self.current = world_with_objects(&self.scenario, frame.validated().unwrap_or(&[]))
-            .unwrap_or_else(|_| self.scenario.clone());
-        self.sim = SimScene::from_world(&self.current);
+        }
     }
 
     /// The semantic map now.
     pub fn objects(&self, stamp_ns: u64) -> ObjectsFrame {
         objects_frame(
-            &self.scenario,
+            &self.current,
             &self.state,
             Header { stamp_ns, seq: 0 },
             self.revision,
@@ -116,7 +120,8 @@ impl WorldSimulator {
         .unwrap_or_default()
     }
 
-    /// The scenario with the objects where they are now (as the semantic map says).
+    /// The scenario with the objects where they are now (as the semantic map says); its
+    /// initial state is the current one.
     pub fn current(&self) -> &World {
         &self.current
     }
@@ -143,7 +148,7 @@ impl WorldSimulator {
             name(&request.affected),
             name(&request.destination),
         );
-        let world = &self.scenario;
+        let world = &self.current;
         let instances = self.knowledge.instances(world, &self.state);
         // The instance the request names; its effect is computed once, for the match on the
         // destination and for the new state.
@@ -164,15 +169,41 @@ impl WorldSimulator {
                             .is_some_and(|object| world.objects[object].id == destination)
                     })
             });
-        let Some((next, _)) = matching else {
+        let Some((next, changes)) = matching else {
             return outcome::REJECTED;
         };
         if self.fail_actions.contains(&label) {
             return outcome::FAILED;
         }
-        self.state = next;
+        // People told to let the robot through step aside (where to, from where it asks).
+        let at = Point::new(request.at[0], request.at[1]);
+        let stepped: Vec<(usize, Pose)> = changes
+            .iter()
+            .filter(|change| {
+                change.placement == Placement::Removed && world.objects[change.object].label == "person"
+            })
+            .filter_map(|change| {
+                step_aside_place(world, &self.state, change.object, at, &mut self.step_aside)
+                    .map(|place| (change.object, place))
+            })
+            .collect();
+        let Ok(frame) = objects_frame(world, &next, Header::default(), self.revision + 1) else {
+            return outcome::FAILED;
+        };
+        let Ok(mut rebased) = world_with_objects(world, frame.validated().unwrap_or(&[])) else {
+            return outcome::FAILED;
+        };
+        for (object, place) in stepped {
+            let person = &mut rebased.objects[object];
+            person.pose = place;
+            person.removed = false;
+            person.seated_on = None;
+            person.inside = None;
+        }
+        self.state = rebased.initial_state();
+        self.current = rebased;
+        self.sim = SimScene::from_world(&self.current);
         self.revision += 1;
-        self.refresh();
         outcome::SUCCEEDED
     }
 
@@ -346,7 +377,7 @@ mod tests {
         let before = world.objects(0).count;
         assert_eq!(world.execute(&request("teleport", &target)), outcome::REJECTED);
         assert_eq!(world.execute(&request(&label, &target)), outcome::SUCCEEDED);
-        assert_ne!(world.state(), &scenario.initial_state());
+        assert_ne!(world.current(), &scenario);
         assert!(world.objects(0).revision > 1);
         assert!(world.objects(0).count <= before);
     }
@@ -361,6 +392,76 @@ mod tests {
         let mut world = WorldSimulator::new(scenario.clone(), knowledge, 1, vec![label.clone()]);
         assert_eq!(world.execute(&request(&label, &target)), outcome::FAILED);
         assert_eq!(world.state(), &scenario.initial_state());
+    }
+
+    /// exp2's person1 stands in the gap between table2 and table3; asked from the south to let
+    /// the robot through (speech1), they step aside to a free place off the robot's way north,
+    /// the same place for the same seed, and stay in the map, the laser's world and the
+    /// semantic map there.
+    #[test]
+    fn a_person_asked_to_let_the_robot_through_steps_aside_to_a_free_place() {
+        use crate::sim::step_aside::{CORRIDOR_BEYOND, STEP_CLEARANCE, STEP_DISTANCES};
+        use perception_bridge::wire::relation_kind;
+        use planner::geometry::{CollisionWorld, Point};
+        let scenario = exp2();
+        let knowledge = Knowledge::astron();
+        let person = scenario.object_index("person1").unwrap();
+        let instance = knowledge
+            .instances(&scenario, &scenario.initial_state())
+            .into_iter()
+            .find(|i| i.target == person && knowledge.actions[i.action].label == "speech1")
+            .expect("exp2 may ask person1 to let the robot through");
+        let before = scenario.objects[person].pose.position;
+        let at = Point::new(before.x, before.y - 0.6);
+        let mut ask = request("speech1", "person1");
+        ask.affected = WireName::new(&scenario.objects[instance.affected].id).unwrap();
+        ask.at = [at.x, at.y];
+        let place = |seed: u64| {
+            let mut world = WorldSimulator::new(scenario.clone(), knowledge.clone(), seed, Vec::new());
+            assert_eq!(world.execute(&ask), outcome::SUCCEEDED);
+            world
+        };
+        let world = place(7);
+        let moved = &world.current().objects[person];
+        assert!(!moved.removed, "the person did not vanish");
+        assert_eq!(world.state().placements[person], Placement::Free);
+        let after = moved.pose.position;
+        let distance = (after - before).norm();
+        assert!(
+            (STEP_DISTANCES[0] - 1e-9..=STEP_DISTANCES[5] + 1e-9).contains(&distance),
+            "stepped {distance} m"
+        );
+        // Clear of every obstacle and of the robot's way (from where it asked, on through).
+        let radius = 0.25;
+        let others = CollisionWorld::new(
+            scenario.map,
+            world
+                .current()
+                .obstacles(world.state(), |object| object == person),
+        );
+        assert!(others.point_free(&after, radius + STEP_CLEARANCE));
+        let end = before + (before - at) / (before - at).norm() * CORRIDOR_BEYOND;
+        let along = (end - at).normalize();
+        let t = (after - at).dot(&along).clamp(0.0, (end - at).norm());
+        let off_way = (after - (at + along * t)).norm();
+        assert!(
+            off_way >= scenario.robot.radius() + radius + STEP_CLEARANCE,
+            "{off_way} m off the way"
+        );
+        // Seen where they stand: semantic map and laser.
+        let frame = world.objects(0);
+        let wire = &frame.validated().unwrap()[person];
+        assert_eq!(wire.relation, relation_kind::NONE);
+        assert_eq!([wire.pose[0], wire.pose[1]], [after.x, after.y]);
+        let obstacle = world
+            .scene()
+            .obstacles
+            .iter()
+            .find(|o| o.name == "person1")
+            .unwrap();
+        assert_eq!(obstacle.pose.position.x, after.x);
+        // Deterministic under the seed.
+        assert_eq!(place(7).current().objects[person].pose, moved.pose);
     }
 
     #[test]

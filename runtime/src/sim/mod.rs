@@ -5,6 +5,7 @@
 //!   casting and clearance;
 //! - [`laser`]: beams, range limits, seeded Gaussian range noise;
 //! - [`noise`]: the seeded random numbers behind it;
+//! - [`step_aside`]: where a person asked to let the robot through goes;
 //! - [`kinematics`]: exact unicycle integration over the step `dt`.
 //!
 //! Deterministic: the same world, time, pose and seed give the same ranges bit for bit (no
@@ -21,3 +22,5 @@ pub mod laser;
 pub mod noise;
 /// The simulated scene: obstacles, ray casting, clearance.
 pub mod scene;
+/// A person stepping aside to a free place.
+pub mod step_aside;

@@ -98,7 +98,8 @@ pub struct SimScene {
 }
 
 impl SimScene {
-    /// The scenario's map, walls and objects with a shape, all known and static.
+    /// The world's map, walls and objects with a shape where its initial state has them, all
+    /// known and static.
     pub fn from_world(world: &World) -> Self {
         let mut obstacles = Vec::new();
         for (index, wall) in world.walls.iter().enumerate() {
@@ -111,12 +112,14 @@ impl SimScene {
                 motion: Motion::STATIC,
             });
         }
-        for object in &world.objects {
-            if let Some(shape) = object.shape {
+        let state = world.initial_state();
+        for (index, object) in world.objects.iter().enumerate() {
+            // Where the world's state has it: a removed or carried object is no obstacle.
+            if let (Some(shape), Some(pose)) = (object.shape, world.placed_pose(index, &state)) {
                 obstacles.push(SimObstacle {
                     name: object.id.clone(),
                     shape,
-                    pose: poses::pose2(&object.pose),
+                    pose: poses::pose2(&pose),
                     known: true,
                     motion: Motion::STATIC,
                 });
