@@ -13,6 +13,12 @@
 //! - **Approach tasks** (§4.6) have no action plan: each planning tick hands the executor the
 //!   potential-field A* path to the field's minimum ([`Executor::update_approach`]); the task
 //!   is done on arrival at a destination chosen with the people recognised.
+//! - **Effects are confirmed by perception** ([`crate::onboard::confirm`]): after an action's
+//!   success the robot holds still until the semantic map shows its effect; a map that
+//!   contradicts it, or shows nothing within the timeout, fails the action. At the end of a plan
+//!   a goal scene's task is done only when the map shows every fact; otherwise it re-plans.
+//!   Without any semantic map ([`Executor::perceive`] never called) the result is taken as
+//!   the effect and the plan's end as the goal.
 //! - **New plans** replace the current one at once, except while an action is running (its
 //!   result is awaited first) and except answers to requests older than the last failure.
 //!
@@ -30,12 +36,13 @@ use controllers::math::{Pose2, Vec2};
 use controllers::safety::{InputFreshness, SafetyStop, SafetyStopParams, StopReason};
 use controllers::scan::LaserScan;
 use controllers::time::Stamp;
-use perception_bridge::wire::{outcome, Header, HriRequest, HriResult, WireName};
+use perception_bridge::wire::{outcome, Header, HriRequest, HriResult, ObjectsFrame, WireName};
 use planner::geometry::Point;
 use planner::knowledge::Knowledge;
 use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 
+use crate::onboard::confirm::{self, Confirmation, ExpectedEffects};
 use crate::onboard::progress::{ProgressMonitor, ProgressParams, TaskFailure};
 use crate::onboard::worker::{PlanResponse, MAX_EXCLUDED};
 use crate::poses;
@@ -96,6 +103,9 @@ pub enum ExecutorEvent {
     Stuck,
     /// Every step is done.
     Done,
+    /// Every step is done but the semantic map does not show the goal scene within the
+    /// confirmation timeout; a re-plan is needed.
+    GoalNotShown,
     /// The task failed; the robot stands.
     Failed(TaskFailure),
 }
@@ -168,6 +178,8 @@ struct ActivePlan {
     steps: Vec<PlanStep>,
     /// The request of each action step (made when the plan is installed, not in a tick).
     requests: Vec<Option<HriRequest>>,
+    /// The expected effects of each action step, for the confirmation.
+    effects: Vec<Option<ExpectedEffects>>,
     index: usize,
     started: bool,
 }
@@ -175,13 +187,16 @@ struct ActivePlan {
 /// The `hri/request` of each action step of `steps` (id and stamp are filled in when sent).
 fn action_requests(knowledge: &Knowledge, world: &World, steps: &[PlanStep]) -> Vec<Option<HriRequest>> {
     let name = |text: &str| WireName::new(text).unwrap_or(WireName::EMPTY);
+    let mut state = world.initial_state();
     steps
         .iter()
         .map(|step| {
             let PlanStep::Action { instance, at, .. } = step else {
                 return None;
             };
-            let (_, changes) = knowledge.apply(instance, &world.initial_state());
+            // Each action in the state the previous ones leave.
+            let (next, changes) = knowledge.apply(instance, &state);
+            state = next;
             let destination = changes
                 .iter()
                 .find_map(|change| change.placement.related_object());
@@ -204,6 +219,14 @@ struct Awaiting {
     deadline_ns: u64,
 }
 
+/// The goal scene's check at the end of a plan: the map revision last checked and its answer,
+/// and when to give up waiting for the map to show it.
+#[derive(Debug, Clone, Copy, Default)]
+struct GoalCheck {
+    checked: Option<(u64, bool)>,
+    deadline_ns: Option<u64>,
+}
+
 /// Executor parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExecutorParams {
@@ -217,6 +240,9 @@ pub struct ExecutorParams {
     pub hri_timeout: f64,
     /// When a task that makes no progress fails.
     pub progress: ProgressParams,
+    /// How long the semantic map may take to show an action's effect or the goal scene,
+    /// seconds ([`confirm::CONFIRM_TIMEOUT_S`]).
+    pub confirm_timeout: f64,
 }
 
 impl ExecutorParams {
@@ -234,6 +260,7 @@ impl ExecutorParams {
             freshness: InputFreshness::default(),
             hri_timeout: 10.0,
             progress: ProgressParams::default(),
+            confirm_timeout: confirm::CONFIRM_TIMEOUT_S,
         }
         .with_limits(limits)
     }
@@ -264,8 +291,9 @@ const OUTLINE_SPACING: f64 = 0.05;
 /// the laser sees 270°, and an obstacle just behind the robot would otherwise appear and
 /// disappear as it turns.
 fn known_outline(world: &World) -> Vec<Vec2> {
+    // The perceived world's objects where they stand (a removed one is no obstacle).
     world
-        .scenario_outline_points(OUTLINE_SPACING)
+        .outline_points(&world.initial_state(), OUTLINE_SPACING)
         .into_iter()
         .map(poses::vec2)
         .collect()
@@ -297,6 +325,11 @@ pub struct Executor {
     pending: Option<PlanResponse>,
     state: ExecutorState,
     awaiting: Option<Awaiting>,
+    /// A succeeded action whose effect the semantic map has not shown yet.
+    confirming: Option<Awaiting>,
+    /// The latest semantic map ([`Executor::perceive`]); `None` until one arrives.
+    perceived: Option<Box<ObjectsFrame>>,
+    goal_check: GoalCheck,
     next_request_id: u64,
     /// Labels of the actions that failed in this run, at most [`MAX_EXCLUDED`].
     failed: heapless::Vec<WireName, MAX_EXCLUDED>,
@@ -326,6 +359,9 @@ impl Executor {
             pending: None,
             state: ExecutorState::WaitingForPlan,
             awaiting: None,
+            confirming: None,
+            perceived: None,
+            goal_check: GoalCheck::default(),
             next_request_id: 1,
             failed: heapless::Vec::new(),
             min_response_id: 0,
@@ -343,6 +379,16 @@ impl Executor {
     /// The state.
     pub fn state(&self) -> ExecutorState {
         self.state
+    }
+
+    /// The latest semantic map, for confirming effects and the goal scene. Copies the frame
+    /// only when its stamp or revision changed (the first one allocates its buffer).
+    pub fn perceive(&mut self, frame: &ObjectsFrame) {
+        match self.perceived.as_mut() {
+            Some(held) if held.header == frame.header && held.revision == frame.revision => {}
+            Some(held) => **held = *frame,
+            None => self.perceived = Some(Box::new(*frame)),
+        }
     }
 
     /// The id the next HRI request gets. The loop sets it from its start time, so ids are
@@ -426,11 +472,15 @@ impl Executor {
         };
         self.known_outline = known_outline(&response.world);
         let requests = action_requests(&self.knowledge, &response.world, &plan.steps);
+        let effects = confirm::expected_effects(&self.knowledge, &response.world, &plan.steps);
+        self.confirming = None;
+        self.goal_check = GoalCheck::default();
         self.plan = Some(ActivePlan {
             world: response.world,
             result,
             steps: plan.steps,
             requests,
+            effects,
             index: 0,
             started: false,
         });
@@ -450,6 +500,7 @@ impl Executor {
                 self.fail(&awaiting.request, true, input.pose_map_robot, &mut output);
             }
         }
+        self.check_confirmation(input, &mut output);
         if self.awaiting.is_none() {
             if let Some(response) = self.pending.take().filter(|r| r.id >= self.min_response_id) {
                 self.install(response);
@@ -481,9 +532,13 @@ impl Executor {
         let Some(plan) = self.plan.as_mut() else {
             return output;
         };
+        if self.confirming.is_some() {
+            // Standing until the map shows the action's effect.
+            self.sent = VelocityCommand::ZERO;
+            return output;
+        }
         if plan.index >= plan.steps.len() {
-            self.state = ExecutorState::Done;
-            output.push(ExecutorEvent::Done);
+            self.finish_plan(input.now_ns, &mut output);
             return output;
         }
         let first_tick = !plan.started;
@@ -745,8 +800,17 @@ impl Executor {
             // the effect brings asks for a fresh one.
             self.pending = None;
             if let Some(plan) = self.plan.as_mut() {
-                plan.index += 1;
-                plan.started = false;
+                let expects = plan.effects.get(plan.index).is_some_and(Option::is_some);
+                if expects && self.perceived.is_some() {
+                    // The step ends when the map shows the effect (`check_confirmation`).
+                    self.confirming = Some(Awaiting {
+                        request: awaiting.request,
+                        deadline_ns: self.last_tick_ns + (self.params.confirm_timeout * 1e9) as u64,
+                    });
+                } else {
+                    plan.index += 1;
+                    plan.started = false;
+                }
             }
             self.progress.progressed(self.last_tick_ns);
             output.push(ExecutorEvent::ActionSucceeded {
@@ -755,6 +819,79 @@ impl Executor {
             });
         } else {
             self.fail(&awaiting.request, false, pose, output);
+        }
+    }
+
+    /// A succeeded action's effect against the latest map: confirmed ends the step; a
+    /// contradiction or the timeout fails the action (and re-plans).
+    fn check_confirmation(&mut self, input: &TickInput<'_>, output: &mut TickOutput) {
+        let Some(confirming) = self.confirming else {
+            return;
+        };
+        let (Some(plan), Some(frame)) = (self.plan.as_mut(), self.perceived.as_deref()) else {
+            self.confirming = None;
+            return;
+        };
+        let objects = frame.validated().unwrap_or(&[]);
+        let verdict = match plan.effects.get(plan.index) {
+            Some(Some(effects)) => effects.check(objects),
+            _ => Confirmation::Confirmed,
+        };
+        match verdict {
+            Confirmation::Confirmed => {
+                self.confirming = None;
+                plan.index += 1;
+                plan.started = false;
+                self.progress.progressed(input.now_ns);
+            }
+            Confirmation::Pending if input.now_ns <= confirming.deadline_ns => {
+                // The HRI timeout's sibling bounds this wait.
+                self.progress.progressed(input.now_ns);
+            }
+            Confirmation::Pending => {
+                self.confirming = None;
+                self.fail(&confirming.request, true, input.pose_map_robot, output);
+            }
+            Confirmation::Contradicted { .. } => {
+                self.confirming = None;
+                self.fail(&confirming.request, false, input.pose_map_robot, output);
+            }
+        }
+    }
+
+    /// Every step of the plan is done: the task is, once the map shows its goal scene (checked
+    /// again whenever the map's revision changes); not shown within the confirmation timeout,
+    /// it re-plans from the world as perceived.
+    fn finish_plan(&mut self, now_ns: u64, output: &mut TickOutput) {
+        let Some(plan) = self.plan.as_ref() else {
+            return;
+        };
+        let shown = match self.perceived.as_deref() {
+            Some(frame) if !plan.world.task.goal_scene.is_empty() => match self.goal_check.checked {
+                Some((revision, shown)) if revision == frame.revision => shown,
+                _ => {
+                    let shown = confirm::goal_shown(&plan.world, frame.validated().unwrap_or(&[]));
+                    self.goal_check.checked = Some((frame.revision, shown));
+                    shown
+                }
+            },
+            _ => true,
+        };
+        if shown {
+            self.state = ExecutorState::Done;
+            output.push(ExecutorEvent::Done);
+            return;
+        }
+        let deadline = *self
+            .goal_check
+            .deadline_ns
+            .get_or_insert(now_ns + (self.params.confirm_timeout * 1e9) as u64);
+        if now_ns > deadline {
+            self.goal_check = GoalCheck::default();
+            self.state = ExecutorState::WaitingForPlan;
+            self.progress.replanned();
+            output.replan = true;
+            output.push(ExecutorEvent::GoalNotShown);
         }
     }
 
@@ -827,6 +964,7 @@ impl Executor {
             let mut new_steps = vec![PlanStep::Movement { path: joined, cost }];
             new_steps.extend_from_slice(&steps[1..]);
             plan.requests = action_requests(knowledge, &plan.world, &new_steps);
+            plan.effects = confirm::expected_effects(knowledge, &plan.world, &new_steps);
             plan.steps = new_steps;
             plan.index = 0;
             plan.started = false;
@@ -837,5 +975,185 @@ impl Executor {
         plan.started = false;
         self.state = ExecutorState::WaitingForPlan;
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::onboard::worker::{self, PlanRequest, ReplanReason};
+    use perception_bridge::convert::objects_frame;
+    use perception_bridge::wire::{relation_kind, ObjectsFrame};
+    use planner::world::{Placement, WorldState};
+
+    const SECOND: u64 = 1_000_000_000;
+    const RANGES: [f32; 8] = [5.0; 8];
+
+    fn mpf46() -> World {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/scenarios/mpf-4.6.json");
+        planner::scenario::load_scenario(std::path::Path::new(path)).unwrap()
+    }
+
+    fn frame(world: &World, state: &WorldState, revision: u64) -> ObjectsFrame {
+        objects_frame(world, state, Header::default(), revision).unwrap()
+    }
+
+    /// mpf-4.6's best plan from its first action on (the robot stands at it) to its
+    /// `actions`-th action, adopted by an executor that has seen the initial semantic map.
+    fn executor_at_first_action(actions: usize) -> (Executor, World) {
+        let world = mpf46();
+        let knowledge = Arc::new(Knowledge::wdag());
+        let request = PlanRequest {
+            id: 1,
+            reason: ReplanReason::Start,
+            objects: frame(&world, &world.initial_state(), 1),
+            pose_map_robot: world.robot.pose,
+            excluded: [WireName::EMPTY; MAX_EXCLUDED],
+        };
+        let mut response = worker::plan(&world, &knowledge, &request);
+        let result = response.result.as_mut().unwrap();
+        let plan = result.strategies[result.best.unwrap()].plan.as_mut().unwrap();
+        let first = plan
+            .steps
+            .iter()
+            .position(|s| matches!(s, PlanStep::Action { .. }))
+            .unwrap();
+        // Up to and with the `actions`-th action.
+        let mut taken = 0;
+        let end = plan.steps[first..]
+            .iter()
+            .position(|s| {
+                taken += usize::from(matches!(s, PlanStep::Action { .. }));
+                taken == actions
+            })
+            .map_or(plan.steps.len(), |k| first + k + 1);
+        plan.steps = plan.steps[first..end].to_vec();
+        let mut executor = Executor::new(
+            knowledge,
+            ExecutorParams::for_robot(world.robot.radius(), VelocityLimits::default()),
+        );
+        executor.perceive(&frame(&world, &world.initial_state(), 1));
+        assert!(executor.adopt(response));
+        (executor, world)
+    }
+
+    fn tick(executor: &mut Executor, now_ns: u64, result: Option<HriResult>) -> TickOutput {
+        executor.tick(&TickInput {
+            now_ns,
+            pose_map_robot: Pose2::new(0.0, 0.0, 0.0),
+            pose_stamp_ns: now_ns,
+            scan: LaserScan {
+                angle_min: -1.0,
+                angle_increment: 0.25,
+                range_min: 0.05,
+                range_max: 10.0,
+                ranges: &RANGES,
+            },
+            scan_stamp_ns: now_ns,
+            hri_result: result,
+        })
+    }
+
+    /// The first action requested and its success reported; returns the time after.
+    fn succeed_first_action(executor: &mut Executor) -> u64 {
+        let request = tick(executor, SECOND, None)
+            .request
+            .expect("the action is requested");
+        let result = HriResult {
+            header: Header::default(),
+            request_id: request.request_id,
+            outcome: outcome::SUCCEEDED,
+            reserved: [0; 7],
+        };
+        let output = tick(executor, SECOND + 50_000_000, Some(result));
+        assert!(output
+            .events()
+            .any(|e| matches!(e, ExecutorEvent::ActionSucceeded { .. })));
+        SECOND + 50_000_000
+    }
+
+    /// The state after the first handover: bottle1 held by person1.
+    fn handed_over(world: &World) -> WorldState {
+        let mut state = world.initial_state();
+        state.placements[world.object_index("bottle1").unwrap()] =
+            Placement::HeldBy(world.object_index("person1").unwrap());
+        state
+    }
+
+    #[test]
+    fn an_action_step_ends_when_the_semantic_map_shows_its_effect() {
+        let (mut executor, world) = executor_at_first_action(2);
+        let mut now = succeed_first_action(&mut executor);
+        for _ in 0..5 {
+            now += 50_000_000;
+            let output = tick(&mut executor, now, None);
+            assert_eq!(output.command, VelocityCommand::ZERO);
+            assert_eq!(
+                executor.current_step().unwrap().0,
+                0,
+                "held until the map shows it"
+            );
+        }
+        executor.perceive(&frame(&world, &handed_over(&world), 2));
+        let output = tick(&mut executor, now + 50_000_000, None);
+        assert!(output
+            .events()
+            .any(|e| *e == ExecutorEvent::StepStarted { index: 1 }));
+    }
+
+    #[test]
+    fn a_contradicting_map_or_none_in_time_fails_the_action() {
+        let (mut executor, world) = executor_at_first_action(2);
+        let now = succeed_first_action(&mut executor);
+        let mut contradicting = frame(&world, &world.initial_state(), 2);
+        let bottle = world.object_index("bottle1").unwrap();
+        contradicting.objects[bottle].relation = relation_kind::ON;
+        contradicting.objects[bottle].relation_target = WireName::new("counter").unwrap();
+        executor.perceive(&contradicting);
+        let output = tick(&mut executor, now + 50_000_000, None);
+        assert!(output.replan);
+        assert!(output
+            .events()
+            .any(|e| matches!(e, ExecutorEvent::ActionFailed { timed_out: false, .. })));
+
+        let (mut executor, _) = executor_at_first_action(2);
+        let now = succeed_first_action(&mut executor);
+        let late = now + (confirm::CONFIRM_TIMEOUT_S * 1e9) as u64 + 50_000_000;
+        let output = tick(&mut executor, late, None);
+        assert!(output
+            .events()
+            .any(|e| matches!(e, ExecutorEvent::ActionFailed { timed_out: true, .. })));
+    }
+
+    #[test]
+    fn a_goal_scene_is_done_when_perception_shows_every_fact_and_re_plans_when_it_does_not() {
+        // One handover of the two: the plan ends, the map does not show person2 holding one.
+        let (mut executor, world) = executor_at_first_action(1);
+        let mut now = succeed_first_action(&mut executor);
+        executor.perceive(&frame(&world, &handed_over(&world), 2));
+        for _ in 0..3 {
+            now += 50_000_000;
+            let output = tick(&mut executor, now, None);
+            assert!(!output.events().any(|e| *e == ExecutorEvent::Done));
+        }
+        let late = now + (confirm::CONFIRM_TIMEOUT_S * 1e9) as u64 + 50_000_000;
+        let output = tick(&mut executor, late, None);
+        assert!(output.replan);
+        assert!(output.events().any(|e| *e == ExecutorEvent::GoalNotShown));
+
+        // Shown: done.
+        let (mut executor, world) = executor_at_first_action(1);
+        let now = succeed_first_action(&mut executor);
+        let mut served = handed_over(&world);
+        served.placements[world.object_index("bottle2").unwrap()] =
+            Placement::HeldBy(world.object_index("person2").unwrap());
+        executor.perceive(&frame(&world, &served, 2));
+        let mut done = false;
+        for k in 1..4 {
+            done |= tick(&mut executor, now + k * 50_000_000, None)
+                .events()
+                .any(|e| *e == ExecutorEvent::Done);
+        }
+        assert!(done);
     }
 }

@@ -38,10 +38,13 @@
 //! | [`planning`] | 3 the approach field and path, or a world snapshot to the worker |
 //! | [`worker`] | the action-graph worker thread (or inline planning in replay) |
 //! | [`executor`] | 4 the plan's steps: follower, safety stop, actions, fallback |
+//! | [`confirm`] | 4 an action's effect and the goal scene, as the semantic map shows them |
 //! | [`progress`] | 4 the progress check that fails a task which stopped getting closer |
 //! | [`outputs`] | 5 commands, gaze, requests, status out |
 //! | [`status`], [`report`], [`loop_stats`] | `runtime/status`, the run report, the histograms |
 
+/// Effect confirmation: the semantic map shows an action's effect and the goal scene.
+pub mod confirm;
 /// The fixed-rate loop and its tick.
 pub mod control_loop;
 /// The plan executor of the control loop.

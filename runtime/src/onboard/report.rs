@@ -121,5 +121,8 @@ pub fn log_event(event: &ExecutorEvent, executor: &Executor, time: f64, report: 
             );
         }
         ExecutorEvent::Done => eprintln!("runtime: t={time:.1}s task done"),
+        ExecutorEvent::GoalNotShown => {
+            eprintln!("runtime: t={time:.1}s plan done but the semantic map does not show the goal scene; re-planning")
+        }
     }
 }

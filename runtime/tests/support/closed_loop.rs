@@ -595,6 +595,7 @@ impl ClosedLoop {
                 ExecutorEvent::ActionSucceeded { .. } => event = Some(TickEvent::ActionEnded(true)),
                 ExecutorEvent::ActionFailed { .. } => event = Some(TickEvent::ActionEnded(false)),
                 ExecutorEvent::Done => event = Some(TickEvent::Done),
+                ExecutorEvent::GoalNotShown => {}
                 ExecutorEvent::Failed(failure) => event = Some(TickEvent::Failed(failure)),
             }
         }
