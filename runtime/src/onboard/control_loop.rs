@@ -322,6 +322,10 @@ impl ControlLoop {
             );
             self.executor.adopt(response);
         }
+        if self.inputs.have_objects {
+            // The semantic map confirms actions' effects and the goal scene.
+            self.executor.perceive(&self.inputs.objects);
+        }
         let (pose, pose_stamp) = self.inputs.pose.unwrap_or((Pose2::new(0.0, 0.0, 0.0), 0));
         let (scan, scan_stamp) = self.inputs.laser_scan();
         let output = self.executor.tick(&TickInput {

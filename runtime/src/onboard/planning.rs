@@ -22,8 +22,9 @@ use super::worker::{PlanRequest, PlanService, ReplanReason, MAX_EXCLUDED};
 use crate::platform::os;
 use crate::poses;
 
-/// True when `new` differs from `old` by an object that appeared, vanished or moved farther
-/// than `threshold` metres. Does not allocate.
+/// True when `new` differs from `old` by an object that appeared, vanished, moved farther
+/// than `threshold` metres or changed its relation (a bottle handed from the robot to a
+/// person, from one table to another). Does not allocate.
 pub fn world_changed(old: &[ObjectWire], new: &[ObjectWire], threshold: f64) -> bool {
     if old.len() != new.len() {
         return true;
@@ -35,6 +36,7 @@ pub fn world_changed(old: &[ObjectWire], new: &[ObjectWire], threshold: f64) -> 
                 let (dx, dy) = (object.pose[0] - before.pose[0], object.pose[1] - before.pose[1]);
                 dx.hypot(dy) > threshold
                     || object.relation != before.relation
+                    || object.relation_target != before.relation_target
                     || object.shape_kind != before.shape_kind
             }
         })
