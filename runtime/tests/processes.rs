@@ -2,7 +2,9 @@
 //! faults a deployed robot must survive.
 //!
 //! Module map:
-//! - `demo_*`: `astron demo` on the bundled café (fixtures/scenarios/astron-exp2.json);
+//! - `demo_*`: `astron demo` on the bundled café (fixtures/scenarios/astron-exp2.json), and
+//!   serving (mpf-4.6: two bottles handed to two seated people) and tidying (wdag-exp2-2: two
+//!   bottles onto one table) to the end, judged by the last semantic map recorded;
 //! - `installed_*`: the binary copied out of the build tree into an empty folder, as `cargo
 //!   install` leaves it: the demo and the latency bench on their bundled files;
 //! - `killed_*`, `restart_*`, `stalled_*`: SIGKILL of the base driver and of the runtime,
@@ -192,6 +194,77 @@ fn demo_reaches_the_goal_and_executes_the_planned_actions() {
     assert_eq!(executed_actions(&report), planned);
     let svg = std::fs::read_to_string(out.join("run.svg")).unwrap();
     assert!(svg.contains("<polyline") && svg.contains("speech2"));
+}
+
+/// The world the last `perception/objects` frame of a demo's recording shows (the scenario's
+/// map, robot and task with those objects), and whether it has every goal-scene fact.
+fn final_perceived_world(out: &Path, scenario: &Path) -> (planner::world::World, bool) {
+    use perception_bridge::recording::{Payload, ReadMode, RecordingReader};
+    let reader = RecordingReader::open(&out.join("run.mcap"), ReadMode::Strict).unwrap();
+    let last = reader
+        .filter_map(|message| match message.unwrap().payload {
+            Payload::Objects(frame) => Some(frame),
+            _ => None,
+        })
+        .last()
+        .expect("the semantic map was recorded");
+    let template = planner::scenario::load_scenario(scenario).unwrap();
+    let world =
+        perception_bridge::convert::world_with_objects(&template, last.validated().unwrap()).unwrap();
+    let facts = planner::action_graph::resolve_goal_facts(&world).unwrap();
+    let holds = planner::action_graph::goal_scene_holds(&facts, &world, &world.initial_state());
+    (world, holds)
+}
+
+#[test]
+fn demo_serves_both_people_of_mpf_4_6_and_the_map_shows_each_holding_a_bottle() {
+    let scenario = fixture("mpf-4.6.json");
+    let out = temp_dir("serve");
+    let (mut demo, _lines) = spawn_demo(&scenario, &out, &[]);
+    let report = finish_demo(&mut demo, &out);
+    let handovers: Vec<String> = executed_actions(&report)
+        .into_iter()
+        .filter(|(label, _)| label == "handover")
+        .map(|(_, target)| target)
+        .collect();
+    assert_eq!(handovers.len(), 2, "{handovers:?}");
+    let (world, holds) = final_perceived_world(&out, &scenario);
+    assert!(holds, "the last semantic map shows the goal scene");
+    let state = world.initial_state();
+    for person in ["person1", "person2"] {
+        let person = world.object_index(person).unwrap();
+        assert!(
+            state
+                .placements
+                .contains(&planner::world::Placement::HeldBy(person)),
+            "{} holds a bottle",
+            world.objects[person].id
+        );
+    }
+}
+
+#[test]
+fn demo_tidies_both_bottles_of_wdag_exp2_2_onto_table4() {
+    let scenario = fixture("wdag-exp2-2.json");
+    let out = temp_dir("tidy");
+    let (mut demo, _lines) = spawn_demo(&scenario, &out, &[]);
+    let report = finish_demo(&mut demo, &out);
+    let places = executed_actions(&report)
+        .into_iter()
+        .filter(|(label, target)| label == "place" && target == "table4")
+        .count();
+    assert_eq!(places, 2);
+    let (world, holds) = final_perceived_world(&out, &scenario);
+    assert!(holds, "the last semantic map shows the goal scene");
+    let table4 = world.object_index("table4").unwrap();
+    let state = world.initial_state();
+    for bottle in ["bottle1", "bottle2"] {
+        assert_eq!(
+            state.placements[world.object_index(bottle).unwrap()],
+            planner::world::Placement::On(table4),
+            "{bottle}"
+        );
+    }
 }
 
 /// `astron` on its own, in an empty folder with no source tree: `cargo install --path
