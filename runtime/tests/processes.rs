@@ -209,8 +209,7 @@ fn final_perceived_world(out: &Path, scenario: &Path) -> (planner::world::World,
         .last()
         .expect("the semantic map was recorded");
     let template = planner::scenario::load_scenario(scenario).unwrap();
-    let world =
-        perception_bridge::convert::world_with_objects(&template, last.validated().unwrap()).unwrap();
+    let world = perception_bridge::convert::world_with_objects(&template, last.validated().unwrap()).unwrap();
     let facts = planner::action_graph::resolve_goal_facts(&world).unwrap();
     let holds = planner::action_graph::goal_scene_holds(&facts, &world, &world.initial_state());
     (world, holds)
@@ -333,6 +332,29 @@ fn demo_falls_back_to_another_strategy_when_an_action_fails() {
     assert!(
         !succeeded.is_empty() && succeeded.iter().all(|(label, _)| *label != failing),
         "{succeeded:?}"
+    );
+    // The fallback asks the person in the gap to let the robot through: they step aside and
+    // stay in the map, free, rather than vanish.
+    let asked: Vec<&String> = succeeded
+        .iter()
+        .filter(|(label, _)| label == "speech1")
+        .map(|(_, target)| target)
+        .collect();
+    assert_eq!(asked.len(), 1, "{succeeded:?}");
+    let (world, _) = final_perceived_world(&out, &scenario);
+    let person = world.object_index(asked[0]).unwrap();
+    let before = planner::scenario::load_scenario(&scenario).unwrap().objects[person]
+        .pose
+        .position;
+    assert_eq!(
+        world.initial_state().placements[person],
+        planner::world::Placement::Free
+    );
+    let stepped = (world.objects[person].pose.position - before).norm();
+    assert!(
+        (0.7 - 1e-9..=2.0 + 1e-9).contains(&stepped),
+        "{} stepped {stepped} m",
+        asked[0]
     );
 }
 
