@@ -270,6 +270,8 @@ impl WorldState {
 const PLACE_SPOT_INSET: f64 = 0.1;
 /// Spacing of further rounds of spots on a support, metres.
 const PLACE_SPOT_SPACING: f64 = 0.15;
+/// A placement spot this near an object already standing on the support is taken, metres.
+const PLACE_SPOT_TAKEN: f64 = 0.05;
 /// How far a pushed chair stays inside its table's outline, metres.
 const TUCK_INSET: f64 = 0.02;
 
@@ -343,19 +345,40 @@ impl World {
                 };
                 // Spots just inside the middle of each side (+x, −x, +y, −y), then the same
                 // sides again further in; reachable from beside the support.
-                let round = (rank / 4) as f64;
-                let inset_x = (PLACE_SPOT_INSET + round * PLACE_SPOT_SPACING).min(half_x);
-                let inset_y = (PLACE_SPOT_INSET + round * PLACE_SPOT_SPACING).min(half_y);
-                let (x, y) = match rank % 4 {
-                    0 => (half_x - inset_x, 0.0),
-                    1 => (inset_x - half_x, 0.0),
-                    2 => (0.0, half_y - inset_y),
-                    _ => (0.0, inset_y - half_y),
-                };
                 let (sin, cos) = support_pose.yaw.sin_cos();
+                let spot = |k: usize| {
+                    let round = (k / 4) as f64;
+                    let inset_x = (PLACE_SPOT_INSET + round * PLACE_SPOT_SPACING).min(half_x);
+                    let inset_y = (PLACE_SPOT_INSET + round * PLACE_SPOT_SPACING).min(half_y);
+                    let (x, y) = match k % 4 {
+                        0 => (half_x - inset_x, 0.0),
+                        1 => (inset_x - half_x, 0.0),
+                        2 => (0.0, half_y - inset_y),
+                        _ => (0.0, inset_y - half_y),
+                    };
+                    support_pose.position + crate::geometry::Vector::new(cos * x - sin * y, sin * x + cos * y)
+                };
+                // A spot where an object stands on this support by the world's own account
+                // (a perceived world's bottle placed there before) is taken: the rank-th free
+                // spot, so a world rebased on what was placed predicts the same spots.
+                let standing = |j: usize| {
+                    j != object
+                        && state.placements[j] == Placement::On(support)
+                        && self.objects[j].on == Some(support)
+                };
+                let taken = |k: usize| {
+                    let at = spot(k);
+                    (0..self.objects.len()).any(|j| {
+                        standing(j) && (self.objects[j].pose.position - at).norm() < PLACE_SPOT_TAKEN
+                    })
+                };
+                let standing_count = (0..self.objects.len()).filter(|&j| standing(j)).count();
+                let k = (0..=rank + standing_count)
+                    .filter(|&k| !taken(k))
+                    .nth(rank)
+                    .unwrap_or(rank);
                 Some(Pose {
-                    position: support_pose.position
-                        + crate::geometry::Vector::new(cos * x - sin * y, sin * x + cos * y),
+                    position: spot(k),
                     yaw: support_pose.yaw,
                 })
             }
@@ -516,5 +539,38 @@ mod tests {
             world.outline_points(&state, 0.0),
             world.outline_points(&state, 1e-3)
         );
+    }
+
+    /// wdag-exp2-2 tidies two bottles onto table4. Planned offline they go to spots 0 and 1;
+    /// re-planned from the world as perceived after the first (bottle1 standing on table4 at
+    /// spot 0 by the world's own account), the second still goes to spot 1, not onto bottle1.
+    #[test]
+    fn a_spot_taken_by_a_standing_object_is_skipped_so_a_rebased_world_predicts_the_same_spot() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../fixtures/scenarios/wdag-exp2-2.json"
+        );
+        let world = crate::scenario::load_scenario(Path::new(path)).unwrap();
+        let (bottle1, bottle2) = (
+            world.object_index("bottle1").unwrap(),
+            world.object_index("bottle2").unwrap(),
+        );
+        let table4 = world.object_index("table4").unwrap();
+        let mut both = world.initial_state();
+        both.placements[bottle1] = Placement::On(table4);
+        both.placements[bottle2] = Placement::On(table4);
+        let spot0 = world.placed_pose(bottle1, &both).unwrap();
+        let spot1 = world.placed_pose(bottle2, &both).unwrap();
+        assert!((spot0.position - spot1.position).norm() > 0.3);
+
+        let mut rebased = world.clone();
+        rebased.robot.holding = None;
+        rebased.objects[bottle1].on = Some(table4);
+        rebased.objects[bottle1].pose = spot0;
+        let mut second = rebased.initial_state();
+        assert_eq!(second.placements[bottle1], Placement::On(table4));
+        second.placements[bottle2] = Placement::On(table4);
+        assert_eq!(rebased.placed_pose(bottle2, &second), Some(spot1));
+        assert_eq!(rebased.placed_pose(bottle1, &second), Some(spot0));
     }
 }
