@@ -31,12 +31,14 @@ use std::sync::Arc;
 use controllers::follower::{
     FollowerInput, FollowerOutput, FollowerParams, FollowerStatus, FuzzyPotentialFollower,
 };
-use controllers::limits::{VelocityCommand, VelocityLimits};
+use controllers::limits::{VelocityCommand, VelocityLimiter, VelocityLimits};
 use controllers::math::{Pose2, Vec2};
 use controllers::safety::{InputFreshness, SafetyStop, SafetyStopParams, StopReason};
 use controllers::scan::LaserScan;
 use controllers::time::Stamp;
-use perception_bridge::wire::{outcome, Header, HriRequest, HriResult, ObjectsFrame, WireName};
+use perception_bridge::wire::{
+    outcome, Header, HriRequest, HriResult, ObjectsFrame, WireName, CANCEL_ACTION,
+};
 use planner::geometry::Point;
 use planner::knowledge::Knowledge;
 use planner::plan::{PlanStep, PlanningResult};
@@ -50,6 +52,8 @@ use crate::poses;
 /// What the executor is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ExecutorState {
+    /// No task: the robot stands ([`Executor::reset`]).
+    Idle,
     /// No plan yet.
     WaitingForPlan,
     /// Executing.
@@ -139,6 +143,9 @@ pub struct TickOutput {
     pub follower: Option<FollowerOutput>,
     /// A request to publish on `hri/request`.
     pub request: Option<HriRequest>,
+    /// The cancellation of an action that timed out, to publish on `hri/request` before
+    /// `request` (the executive must not go on with it while the robot does something else).
+    pub cancel: Option<HriRequest>,
     /// What happened, in order.
     pub events: heapless::Vec<ExecutorEvent, MAX_EVENTS>,
     /// True when the worker should re-plan (after a failure or when stuck).
@@ -155,6 +162,7 @@ impl TickOutput {
         stop: None,
         follower: None,
         request: None,
+        cancel: None,
         events: heapless::Vec::new(),
         replan: false,
     };
@@ -175,6 +183,8 @@ impl TickOutput {
 struct ActivePlan {
     world: World,
     result: PlanningResult,
+    /// The strategy being executed: its changes, described (`chair2 removed`).
+    strategy: String,
     steps: Vec<PlanStep>,
     /// The request of each action step (made when the plan is installed, not in a tick).
     requests: Vec<Option<HriRequest>>,
@@ -182,6 +192,31 @@ struct ActivePlan {
     effects: Vec<Option<ExpectedEffects>>,
     index: usize,
     started: bool,
+}
+
+/// The `hri/request` that cancels `request` ([`CANCEL_ACTION`], the same request id).
+fn cancellation(request: &HriRequest, now_ns: u64) -> HriRequest {
+    HriRequest {
+        header: Header {
+            stamp_ns: now_ns,
+            seq: 0,
+        },
+        action: WireName::new(CANCEL_ACTION).unwrap_or(WireName::EMPTY),
+        ..*request
+    }
+}
+
+/// A strategy's changes as `astron plan` names them (`chair2 removed, bottle1 on table4`), or
+/// `no changes`.
+fn describe_changes(changes: &[planner::knowledge::Change], world: &World) -> String {
+    if changes.is_empty() {
+        return "no changes".to_string();
+    }
+    changes
+        .iter()
+        .map(|change| change.describe(world))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The `hri/request` of each action step of `steps` (id and stamp are filled in when sent).
@@ -275,6 +310,15 @@ impl ExecutorParams {
 /// action position is where the action works best (eq. 2.3, §3.3.5), not the only place.
 pub const ACTION_POSITION_TOLERANCE: f64 = 0.15;
 
+/// Turn rate per radian of heading error when turning to a task's final heading, 1/s: the
+/// limiter caps it at `max_wz`, and 2/s settles a 0.2 rad tolerance without overshoot at the
+/// default 3 rad/s² (the rate falls faster than the limit lets it brake only below 0.05 rad).
+pub const FINAL_TURN_GAIN: f64 = 2.0;
+
+/// The tightest final-heading tolerance, radians: localization's yaw noise is about this, and
+/// a tighter one would turn back and forth for ever.
+pub const MIN_HEADING_TOLERANCE: f64 = 0.02;
+
 /// A potential-field destination that moved less than this is the same destination, metres.
 pub const APPROACH_DESTINATION_MOVED: f64 = 0.10;
 
@@ -345,6 +389,10 @@ pub struct Executor {
     next_retry_ns: u64,
     /// The time of the latest tick (plans are adopted between ticks).
     last_tick_ns: u64,
+    /// The heading the task ends with, and its tolerance (a `goto` with a yaw).
+    final_heading: Option<(f64, f64)>,
+    /// Turns in place to the final heading within the velocity limits.
+    turn: VelocityLimiter,
 }
 
 impl Executor {
@@ -373,6 +421,8 @@ impl Executor {
             progress: ProgressMonitor::new(params.progress),
             next_retry_ns: 0,
             last_tick_ns: 0,
+            final_heading: None,
+            turn: VelocityLimiter::new(params.follower.limits),
         }
     }
 
@@ -389,6 +439,53 @@ impl Executor {
             Some(held) => **held = *frame,
             None => self.perceived = Some(Box::new(*frame)),
         }
+    }
+
+    /// Ends whatever the executor was doing (a task preempted or cancelled): no plan, no
+    /// approach, no awaited action, no failed labels, a fresh progress check; the robot is
+    /// commanded to stand from the next tick. Returns the cancellation of the HRI action that
+    /// was running, to publish on `hri/request` ([`CANCEL_ACTION`]), so an arm does not go on
+    /// moving while the base leaves. Allocates nothing.
+    pub fn reset(&mut self, now_ns: u64) -> Option<HriRequest> {
+        let cancel = self
+            .awaiting
+            .take()
+            .map(|awaiting| cancellation(&awaiting.request, now_ns));
+        self.plan = None;
+        self.pending = None;
+        self.approach = None;
+        self.confirming = None;
+        self.goal_check = GoalCheck::default();
+        self.failed.clear();
+        self.progress = ProgressMonitor::new(self.params.progress);
+        self.next_retry_ns = 0;
+        self.final_heading = None;
+        self.state = ExecutorState::Idle;
+        cancel
+    }
+
+    /// The heading (map frame, radians) the task is to end with, within `tolerance`: after
+    /// the plan's last step the robot turns in place to it. `None`: any heading.
+    /// A tolerance below [`MIN_HEADING_TOLERANCE`] is taken as that.
+    pub fn set_final_heading(&mut self, heading: Option<(f64, f64)>) {
+        self.final_heading = heading.map(|(yaw, tolerance)| (yaw, tolerance.max(MIN_HEADING_TOLERANCE)));
+        self.turn.reset();
+    }
+
+    /// Starts a new task that plans through the worker: waits for its first plan.
+    pub fn start_task(&mut self) {
+        self.state = ExecutorState::WaitingForPlan;
+    }
+
+    /// The cost of the plan's steps not yet done (the current one whole), if there is a plan.
+    pub fn remaining_cost(&self) -> Option<f64> {
+        let plan = self.plan.as_ref()?;
+        Some(plan.steps.iter().skip(plan.index).map(PlanStep::cost).sum())
+    }
+
+    /// The strategy being executed (`chair2 removed`, `no changes`), if there is a plan.
+    pub fn strategy(&self) -> Option<&str> {
+        self.plan.as_ref().map(|plan| plan.strategy.as_str())
     }
 
     /// The id the next HRI request gets. The loop sets it from its start time, so ids are
@@ -457,7 +554,7 @@ impl Executor {
     }
 
     fn install(&mut self, response: PlanResponse) {
-        if matches!(self.state, ExecutorState::Failed(_)) {
+        if matches!(self.state, ExecutorState::Failed(_) | ExecutorState::Idle) {
             return;
         }
         let Ok(result) = response.result else {
@@ -472,12 +569,17 @@ impl Executor {
         };
         self.known_outline = known_outline(&response.world);
         let requests = action_requests(&self.knowledge, &response.world, &plan.steps);
+        let strategy = result
+            .best
+            .map(|best| describe_changes(&result.strategies[best].changes, &response.world))
+            .unwrap_or_default();
         let effects = confirm::expected_effects(&self.knowledge, &response.world, &plan.steps);
         self.confirming = None;
         self.goal_check = GoalCheck::default();
         self.plan = Some(ActivePlan {
             world: response.world,
             result,
+            strategy,
             steps: plan.steps,
             requests,
             effects,
@@ -496,6 +598,7 @@ impl Executor {
         }
         if let Some(awaiting) = self.awaiting {
             if input.now_ns > awaiting.deadline_ns {
+                output.cancel = Some(cancellation(&awaiting.request, input.now_ns));
                 self.awaiting = None;
                 self.fail(&awaiting.request, true, input.pose_map_robot, &mut output);
             }
@@ -538,6 +641,22 @@ impl Executor {
             return output;
         }
         if plan.index >= plan.steps.len() {
+            if let Some((heading, tolerance)) = self.final_heading {
+                let error = controllers::math::wrap_angle(heading - input.pose_map_robot.yaw);
+                if error.abs() > tolerance || self.sent != VelocityCommand::ZERO {
+                    // Turn in place (proportional, within the turn-rate and acceleration
+                    // limits), and stand still before the task ends.
+                    let wanted = if error.abs() > tolerance {
+                        VelocityCommand::new(0.0, FINAL_TURN_GAIN * error)
+                    } else {
+                        VelocityCommand::ZERO
+                    };
+                    output.command = self.turn.limit(wanted, self.sent, now);
+                    self.progress.progressed(input.now_ns);
+                    self.sent = output.command;
+                    return output;
+                }
+            }
             self.finish_plan(input.now_ns, &mut output);
             return output;
         }
@@ -638,7 +757,7 @@ impl Executor {
     fn check_progress(&mut self, now_ns: u64, output: &mut TickOutput) -> bool {
         match self.state {
             ExecutorState::Failed(_) => return true,
-            ExecutorState::Done => return false,
+            ExecutorState::Done | ExecutorState::Idle => return false,
             _ => {}
         }
         if self.state != ExecutorState::WaitingForPlan {
@@ -1009,6 +1128,7 @@ mod tests {
             objects: frame(&world, &world.initial_state(), 1),
             pose_map_robot: world.robot.pose,
             excluded: [WireName::EMPTY; MAX_EXCLUDED],
+            task: None,
         };
         let mut response = worker::plan(&world, &knowledge, &request);
         let result = response.result.as_mut().unwrap();

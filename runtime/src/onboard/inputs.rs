@@ -10,11 +10,13 @@
 use controllers::math::Pose2;
 use controllers::scan::LaserScan;
 use perception_bridge::recording::{ReadError, Topic as RecordedTopic};
-use perception_bridge::wire::{HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, ScanFrame};
+use perception_bridge::wire::{
+    HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, ScanFrame, TaskRequest,
+};
 
 use crate::poses;
 use crate::transport::{
-    HriResults, IpcError, Objects, Odom, Persons, Ports, Pose, Scan, Stamped, Subscriber,
+    HriResults, IpcError, Objects, Odom, Persons, Ports, Pose, Scan, Stamped, Subscriber, TaskRequests,
 };
 
 /// The runtime's input topics, in the order of the rejected-frame counters (`runtime/status`,
@@ -54,6 +56,7 @@ pub fn is_runtime_input(topic: RecordedTopic) -> bool {
             | RecordedTopic::Objects
             | RecordedTopic::Odometry
             | RecordedTopic::HriResult
+            | RecordedTopic::TaskRequest
     )
 }
 
@@ -87,6 +90,25 @@ pub trait LoopInputs {
     fn drain_odom(&mut self, visit: &mut dyn FnMut(&Odometry)) -> Result<usize, IpcError>;
     /// `hri/result`.
     fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError>;
+    /// `task/request` (none by default: a rig without tasks).
+    fn drain_task_requests(&mut self, _visit: &mut dyn FnMut(&TaskRequest)) -> Result<usize, IpcError> {
+        Ok(0)
+    }
+    /// True when the requests [`LoopInputs::drain_task_requests`] hands out were answered
+    /// (`accepted`) already, by the [task desk](crate::onboard::tasks::desk).
+    fn task_requests_answered(&self) -> bool {
+        false
+    }
+    /// The inputs silent now ([`perception_bridge::wire::silent_input`] bits), for a task desk.
+    fn set_silent(&mut self, _silent: u8) {}
+}
+
+/// Where `task/request` comes from on the robot.
+enum TaskSource {
+    /// The topic itself: the loop answers at its tick.
+    Topic(Subscriber<TaskRequests>),
+    /// The task desk thread, which has answered already.
+    Desk(crate::onboard::tasks::desk::DeskHandle),
 }
 
 /// The runtime's subscribers.
@@ -97,6 +119,7 @@ pub struct TopicInputs {
     objects: Subscriber<Objects>,
     odom: Subscriber<Odom>,
     results: Subscriber<HriResults>,
+    tasks: TaskSource,
 }
 
 impl TopicInputs {
@@ -109,7 +132,22 @@ impl TopicInputs {
             objects: ports.subscriber()?,
             odom: ports.subscriber()?,
             results: ports.subscriber()?,
+            tasks: TaskSource::Topic(ports.subscriber()?),
         })
+    }
+
+    /// Takes task requests from `desk` instead of the topic (answered as they arrive).
+    pub fn with_desk(mut self, desk: crate::onboard::tasks::desk::DeskHandle) -> Self {
+        self.tasks = TaskSource::Desk(desk);
+        self
+    }
+
+    /// The requests the task desk refused, if one answers.
+    pub fn desk_counts(&self) -> Option<crate::onboard::tasks::TaskCounts> {
+        match &self.tasks {
+            TaskSource::Desk(desk) => Some(desk.counts()),
+            TaskSource::Topic(_) => None,
+        }
     }
 }
 
@@ -134,6 +172,20 @@ impl LoopInputs for TopicInputs {
     }
     fn drain_hri_results(&mut self, visit: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError> {
         self.results.drain(visit)
+    }
+    fn drain_task_requests(&mut self, visit: &mut dyn FnMut(&TaskRequest)) -> Result<usize, IpcError> {
+        match &self.tasks {
+            TaskSource::Topic(subscriber) => subscriber.drain(visit),
+            TaskSource::Desk(desk) => Ok(desk.drain(visit)),
+        }
+    }
+    fn task_requests_answered(&self) -> bool {
+        matches!(self.tasks, TaskSource::Desk(_))
+    }
+    fn set_silent(&mut self, silent: u8) {
+        if let TaskSource::Desk(desk) = &self.tasks {
+            desk.set_silent(silent);
+        }
     }
 }
 
@@ -286,6 +338,11 @@ impl InputSlots {
         } else {
             BaseDriverChange::Missing
         })
+    }
+
+    /// Loop time of the last good odometry, if any came.
+    pub fn odom_stamp(&self) -> Option<u64> {
+        self.odom_stamp
     }
 
     /// The latest good scan (no beams before the first one) and its stamp (0 before it).

@@ -40,6 +40,7 @@
 //! | [`executor`] | 4 the plan's steps: follower, safety stop, actions, fallback |
 //! | [`confirm`] | 4 an action's effect and the goal scene, as the semantic map shows them |
 //! | [`progress`] | 4 the progress check that fails a task which stopped getting closer |
+//! | [`tasks`] | 1, 5 task requests checked and started or refused; `task/status` |
 //! | [`outputs`] | 5 commands, gaze, requests, status out |
 //! | [`status`], [`report`], [`loop_stats`] | `runtime/status`, the run report, the histograms |
 
@@ -65,6 +66,8 @@ pub mod progress;
 pub mod report;
 /// `runtime/status` and the loop's log line.
 pub mod status;
+/// Tasks while the robot runs: `task/request` in, `task/status` out.
+pub mod tasks;
 /// The action-graph worker thread.
 pub mod worker;
 
@@ -133,6 +136,9 @@ pub enum RunError {
     /// The worker thread could not be started.
     #[error("starting the action-graph worker")]
     Worker(#[source] std::io::Error),
+    /// The task desk could not be started.
+    #[error(transparent)]
+    Desk(#[from] tasks::desk::DeskError),
     /// The loop stopped on an input or output error.
     #[error(transparent)]
     Loop(#[from] LoopError),
@@ -196,11 +202,15 @@ pub fn run(config_path: &Path, report_path: Option<&Path>, ipc: &IpcRoot) -> Res
             ports.dead_nodes_cleaned()
         );
     }
-    let mut inputs = TopicInputs::new(&ports)?;
+    let desk = tasks::desk::DeskHandle::spawn(ipc, &config.robot, template.clone())?;
+    let mut inputs = TopicInputs::new(&ports)?.with_desk(desk);
     let mut outputs = TopicOutputs::new(&ports)?;
     let mut worker = WorkerHandle::spawn(template.clone(), knowledge.clone()).map_err(RunError::Worker)?;
     let mut clock = MonotonicClock;
     let mut control = ControlLoop::new(&config, &template, knowledge, clock.now_ns());
     control.run(&mut clock, &mut inputs, &mut outputs, &mut worker)?;
+    if let Some(refused) = inputs.desk_counts() {
+        control.add_refused(refused);
+    }
     Ok(control.finish(report_path)?)
 }
