@@ -17,6 +17,8 @@ use parry2d_f64::query;
 use parry2d_f64::query::{PointQuery, Ray, RayCast};
 use parry2d_f64::shape::{Ball, Cuboid, Segment};
 
+use crate::occupancy::OccupancyGrid;
+
 /// A point in the map frame, metres.
 pub type Point = nalgebra::Point2<f64>;
 /// A displacement in the map frame, metres.
@@ -270,6 +272,8 @@ pub enum ObstacleKey {
     Wall(usize),
     /// A scene object, by index into the world's objects.
     Object(usize),
+    /// The occupancy grid's blocked cells (the static map of a grid scenario).
+    Grid,
 }
 
 impl Obstacle {
@@ -340,18 +344,34 @@ fn parry_pose(pose: &Pose) -> ParryPose {
 ///
 /// Degenerate input has a defined answer: a point outside the map has clearance 0; a zero-length
 /// segment is treated as a point.
+///
+/// With an occupancy grid ([`CollisionWorld::with_grid`]) every query also keeps clear of the
+/// grid's blocked cells (unknown ones included) and of the space outside it, through the grid's
+/// distance transform ([`crate::occupancy`]); the map rectangle is then the grid's bounding box.
 #[derive(Debug, Clone)]
 pub struct CollisionWorld {
     /// Map rectangle; its border is a wall.
     pub map: Aabb,
     /// Obstacles other than the border.
     pub obstacles: Vec<Obstacle>,
+    /// The static occupancy grid, if the map is one.
+    pub grid: Option<std::sync::Arc<OccupancyGrid>>,
 }
 
 impl CollisionWorld {
     /// A world from the map rectangle and its obstacles.
     pub fn new(map: Aabb, obstacles: Vec<Obstacle>) -> Self {
-        Self { map, obstacles }
+        Self {
+            map,
+            obstacles,
+            grid: None,
+        }
+    }
+
+    /// The same world on top of an occupancy grid (`None`: unchanged).
+    pub fn with_grid(mut self, grid: Option<std::sync::Arc<OccupancyGrid>>) -> Self {
+        self.grid = grid;
+        self
     }
 
     /// Distance from `point` to the map border (0 outside the map).
@@ -364,6 +384,9 @@ impl CollisionWorld {
     /// Distance from `point` to the nearest obstacle or the border, capped at `cap`.
     pub fn clearance(&self, point: &Point, cap: f64) -> f64 {
         let mut best = self.border_clearance(point).min(cap);
+        if let Some(grid) = &self.grid {
+            best = best.min(grid.clearance(point));
+        }
         for obstacle in &self.obstacles {
             if !obstacle.aabb.contains_within(point, best) {
                 continue;
@@ -398,11 +421,18 @@ impl CollisionWorld {
             return Some(ObstacleKey::Border);
         }
         let aabb = Aabb::of_segment(*from, *to);
-        self.obstacles
+        let object = self
+            .obstacles
             .iter()
             .filter(|o| !ignore(o.key) && o.aabb.overlaps_within(&aabb, radius))
             .find(|o| o.distance_to_segment(from, to) < radius)
-            .map(|o| o.key)
+            .map(|o| o.key);
+        // The static map comes after the objects: a blocking object is the one to report (an
+        // action may move it), the grid is never ignored.
+        object.or_else(|| {
+            let grid = self.grid.as_ref()?;
+            (!grid.segment_free(from, to, radius)).then_some(ObstacleKey::Grid)
+        })
     }
 
     /// True when the straight line `from`–`to` (zero width) crosses no obstacle except those for
@@ -413,6 +443,10 @@ impl CollisionWorld {
             .iter()
             .filter(|o| !ignore(o.key) && o.aabb.overlaps_within(&aabb, 0.0))
             .all(|o| o.distance_to_segment(from, to) > 0.0)
+            && self
+                .grid
+                .as_ref()
+                .is_none_or(|grid| ignore(ObstacleKey::Grid) || grid.segment_free(from, to, 0.0))
     }
 }
 

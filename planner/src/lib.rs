@@ -89,6 +89,8 @@ pub mod methods;
 pub mod movement;
 /// The multimodal potential field: approaching people, grid A*, action positions (chapter 4).
 pub mod mpf;
+/// Occupancy-grid maps: nav2 map files, distance transform, clearance and sweeps.
+pub mod occupancy;
 /// Plans, strategies, the best-strategy rule and string pulling (what planning returns).
 pub mod plan;
 /// Test rig (feature `testing`): an independent reference planner, true shortest paths for

@@ -70,3 +70,23 @@ pub const MAX_ACTION_DISTANCE: f64 = 20.0;
 /// Largest cost of an action, in metres of movement (eq. 2.4 uses 0.3); far above any path, yet
 /// no sum of costs over a plan can overflow.
 pub const MAX_ACTION_COST: f64 = 1e6;
+
+/// Largest occupancy-grid map YAML file, bytes (nav2's has seven short lines).
+pub const MAX_MAP_YAML_BYTES: u64 = 64 << 10;
+
+/// Largest occupancy-grid image file (PGM or PNG), bytes: a [`MAX_GRID_CELLS`] grid as a
+/// 16-bit PGM, with room for a header.
+pub const MAX_MAP_IMAGE_BYTES: u64 = 2 * MAX_GRID_CELLS as u64 + (1 << 16);
+
+/// Longest side of an occupancy grid, cells.
+pub const MAX_GRID_SIDE: usize = 8192;
+
+/// Most cells of an occupancy grid (2048², 102 × 102 m at 5 cm; the depot map has 185 428).
+/// The grid keeps 9 bytes a cell (value, nearest blocked cell, component): 38 MB here.
+pub const MAX_GRID_CELLS: usize = 2048 * 2048;
+
+/// Finest occupancy-grid resolution, metres per cell.
+pub const MIN_GRID_RESOLUTION: f64 = 1e-3;
+
+/// Coarsest occupancy-grid resolution, metres per cell.
+pub const MAX_GRID_RESOLUTION: f64 = 1.0;

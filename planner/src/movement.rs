@@ -40,6 +40,7 @@ use petgraph::visit::EdgeRef as _;
 use spade::{DelaunayTriangulation, HasPosition, Triangulation};
 
 use crate::geometry::{sample_segment, CollisionWorld, ObstacleKey, Point, Shape, Vector};
+use crate::occupancy::OccupancyGrid;
 
 /// Side clearance beyond the robot radius that a passage must give for the movement graph to
 /// lead through it, metres: a passage is planned only if it is at least
@@ -89,6 +90,13 @@ pub struct MovementParams {
     /// 190 with 0.03 m; with 0.10 m (the follower's soft margin) 12 chairs already took 232
     /// instead of 46 (BENCHMARKS.md, "WDAG: eager versus lazy").
     pub clearance_margin: f64,
+    /// Occupied components of an occupancy grid up to this area, square metres, are speckle:
+    /// obstacles for every clearance query, but no sites of the Voronoi diagram, with tangent
+    /// nodes around them instead (see [`crate::occupancy`]). The default, 0.03 m² (12 cells at
+    /// 5 cm), takes the depot map's SLAM noise, 104 components of 1–12 cells, and keeps its
+    /// smallest pillar, 36 cells; 0 makes every component a site (BENCHMARKS.md, "Occupancy
+    /// grids").
+    pub speckle_max_area: f64,
 }
 
 impl Default for MovementParams {
@@ -99,6 +107,7 @@ impl Default for MovementParams {
             merge_distance: 0.005,
             tangent_margin: Some(0.02),
             clearance_margin: 0.03,
+            speckle_max_area: 0.03,
         }
     }
 }
@@ -295,7 +304,7 @@ impl MovementGraph {
         if params.sample_spacing.is_nan() || params.sample_spacing <= 0.0 {
             return Err(MovementBuildError::InvalidSpacing);
         }
-        let samples = sample_world(world, params.sample_spacing);
+        let samples = sample_world(world, params);
         if samples
             .iter()
             .any(|s| !(s.position.x.is_finite() && s.position.y.is_finite()))
@@ -313,6 +322,7 @@ impl MovementGraph {
             // Offsets from the robot radius as before, but never inside the larger disc.
             let margin = (margin.max(0.0) - passage).max(0.0);
             add_tangent_nodes(world, radius, margin, clearance, &mut nodes);
+            add_speckle_tangent_nodes(world, radius, margin, clearance, params, &mut nodes);
         }
         add_shortcuts(world, radius, clearance, &nodes, &mut edges);
         let mut graph = MovementGraph {
@@ -341,11 +351,26 @@ impl MovementGraph {
     }
 }
 
-fn sample_world(world: &CollisionWorld, spacing: f64) -> Vec<Sample> {
+/// Occupied components of at most this many cells are speckle (see
+/// [`MovementParams::speckle_max_area`]).
+pub fn speckle_max_cells(grid: &OccupancyGrid, params: &MovementParams) -> usize {
+    let cell_area = grid.resolution() * grid.resolution();
+    (params.speckle_max_area.max(0.0) / cell_area + 1e-9).floor() as usize
+}
+
+fn sample_world(world: &CollisionWorld, params: &MovementParams) -> Vec<Sample> {
+    let spacing = params.sample_spacing;
     let mut points = Vec::new();
     let mut samples = Vec::new();
     let corners = world.map.corners();
-    for (side, from) in corners.iter().enumerate() {
+    // A grid's boundary samples mark its edge where free cells reach it; the map rectangle is
+    // then only its bounding box, whose border would add samples beside the grid's own.
+    let border = if world.grid.is_some() {
+        &[][..]
+    } else {
+        &corners[..]
+    };
+    for (side, from) in border.iter().enumerate() {
         sample_segment(*from, corners[(side + 1) % 4], spacing, false, &mut points);
         samples.extend(points.drain(..).map(|p| Sample {
             position: to_spade(&p),
@@ -359,6 +384,14 @@ fn sample_world(world: &CollisionWorld, spacing: f64) -> Vec<Sample> {
         samples.extend(points.drain(..).map(|p| Sample {
             position: to_spade(&p),
             owner: obstacle.key,
+        }));
+    }
+    if let Some(grid) = &world.grid {
+        // The centres of the boundary cells, one cell apart: the grid's own sampling.
+        let boundary = grid.boundary_points(speckle_max_cells(grid, params));
+        samples.extend(boundary.iter().map(|p| Sample {
+            position: to_spade(p),
+            owner: ObstacleKey::Grid,
         }));
     }
     samples
@@ -421,7 +454,16 @@ fn voronoi_skeleton(
 
     for edge in triangulation.undirected_edges() {
         let [a, b] = edge.vertices();
-        if a.data().owner == b.data().owner {
+        // The grid's boundary is one obstacle of many shapes: its medial axis is the part of the
+        // diagram between samples at least a robot radius apart (a corridor's two walls, the two
+        // sides of a corner the robot fits in); neighbours along one wall are closer and only give
+        // the spikes towards every convex corner and every bump of the boundary.
+        let same_owner = a.data().owner == b.data().owner;
+        let grid_pair = a.data().owner == ObstacleKey::Grid && {
+            let (pa, pb) = (a.data().position, b.data().position);
+            (pa.x - pb.x).hypot(pa.y - pb.y) >= radius
+        };
+        if same_owner && !grid_pair {
             continue;
         }
         let directed = edge.as_directed();
@@ -620,6 +662,55 @@ fn add_tangent_nodes(
                 let near = corner(offsets[1], k);
                 if world.point_free(&near, radius) {
                     push(nodes, near);
+                }
+            }
+        }
+    }
+}
+
+/// Step 4b for the speckle of an occupancy grid: tangent nodes at the four corners of each
+/// speckle component's cell box, offset diagonally as a rectangle's are.
+fn add_speckle_tangent_nodes(
+    world: &CollisionWorld,
+    radius: f64,
+    margin: f64,
+    clearance: f64,
+    params: &MovementParams,
+    nodes: &mut Vec<Point>,
+) {
+    let Some(grid) = &world.grid else {
+        return;
+    };
+    let offsets = [radius + margin.max(clearance), radius + margin];
+    let res = grid.resolution();
+    let diagonal = std::f64::consts::FRAC_1_SQRT_2;
+    for component in grid.speckle(speckle_max_cells(grid, params)) {
+        let (low_x, low_y) = (component.min.0 as f64 * res, component.min.1 as f64 * res);
+        let (high_x, high_y) = (
+            (component.max.0 + 1) as f64 * res,
+            (component.max.1 + 1) as f64 * res,
+        );
+        for (corner_x, corner_y, sx, sy) in [
+            (high_x, high_y, 1.0, 1.0),
+            (low_x, high_y, -1.0, 1.0),
+            (low_x, low_y, -1.0, -1.0),
+            (high_x, low_y, 1.0, -1.0),
+        ] {
+            // Diagonally out from the corner, at the offset from the corner itself: the disc
+            // there touches no cell of the box.
+            let at = |offset: f64| {
+                grid.to_map(
+                    corner_x + sx * offset * diagonal,
+                    corner_y + sy * offset * diagonal,
+                )
+            };
+            let far = at(offsets[0]);
+            if world.point_free(&far, offsets[0]) {
+                nodes.push(far);
+            } else {
+                let near = at(offsets[1]);
+                if world.point_free(&near, radius) {
+                    nodes.push(near);
                 }
             }
         }

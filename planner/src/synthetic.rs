@@ -148,6 +148,7 @@ pub fn cafe(spec: &CafeSpec) -> World {
             min: Point::new(0.0, 0.0),
             max,
         },
+        grid: None,
         walls: Vec::new(),
         objects,
         robot: Robot {

@@ -182,8 +182,11 @@ pub enum KnowledgeChoice {
 pub struct World {
     /// Scenario name.
     pub name: String,
-    /// Map rectangle; its border is a wall.
+    /// Map rectangle; its border is a wall. For an occupancy-grid map, the grid's bounding box.
     pub map: Aabb,
+    /// The occupancy-grid map (`"map": {"occupancy": …}`), if the scenario has one: its blocked
+    /// cells are static obstacles under the objects.
+    pub grid: Option<std::sync::Arc<crate::occupancy::OccupancyGrid>>,
     /// Wall segments inside the map.
     pub walls: Vec<Wall>,
     /// Scene objects in file order.
@@ -395,7 +398,7 @@ impl World {
 
     /// The collision world of `state`.
     pub fn collision_world(&self, state: &WorldState) -> CollisionWorld {
-        CollisionWorld::new(self.map, self.obstacles(state, |_| false))
+        CollisionWorld::new(self.map, self.obstacles(state, |_| false)).with_grid(self.grid.clone())
     }
 
     /// Points on every outline of the world in `state`, no further apart than `spacing`
@@ -438,6 +441,7 @@ impl World {
             ObstacleKey::Border | ObstacleKey::BorderSide(_) => "the map border".to_owned(),
             ObstacleKey::Wall(i) => format!("wall {i}"),
             ObstacleKey::Object(i) => self.objects[i].id.clone(),
+            ObstacleKey::Grid => "an occupied or unknown cell of the map".to_owned(),
         }
     }
 }

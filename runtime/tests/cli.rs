@@ -514,7 +514,7 @@ mod invalid_input {
         reason: &'static str,
     }
 
-    const CASES: [InvalidCase; 9] = [
+    const CASES: [InvalidCase; 14] = [
         InvalidCase {
             file: "unknown-field",
             // The closing quote of the unknown key.
@@ -580,6 +580,46 @@ mod invalid_input {
             column: 45,
             field: Some("task.goal_scene[0][2]"),
             reason: "`sofa` names no object id, label, robot or subsystem",
+        },
+        InvalidCase {
+            file: "map-missing-image",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "nowhere.pgm: cannot read the file",
+        },
+        InvalidCase {
+            file: "map-truncated-image",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "truncated.pgm: truncated image: 1600 pixel bytes expected, 100 found",
+        },
+        InvalidCase {
+            file: "map-image-too-large",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "too-large.pgm: image of 9000 × 9000 pixels is larger than the limit",
+        },
+        InvalidCase {
+            file: "map-negative-resolution",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "negative-resolution.yaml:2: `resolution`: -0.05 must be positive",
+        },
+        InvalidCase {
+            file: "map-bad-thresholds",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "bad-thresholds.yaml:5: thresholds must satisfy 0 ≤ free_thresh < occupied_thresh ≤ 1",
         },
     ];
 

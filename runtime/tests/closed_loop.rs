@@ -230,7 +230,7 @@ mod property {
                     motion: Motion::STATIC,
                 })
                 .collect();
-            let world = SimScene { map_min: Vec2::new(0.0, 0.0), map_max: Vec2::new(6.0, 6.0), obstacles };
+            let world = SimScene { map_min: Vec2::new(0.0, 0.0), map_max: Vec2::new(6.0, 6.0), obstacles, grid: None };
             // The robot must start clear of everything.
             prop_assume!(world.nearest_at(0.0, start).0 > 0.22 + 0.05);
             let mut path = vec![start];

@@ -176,7 +176,7 @@ impl<'a> ActionPositionFinder<'a> {
                 &ActionPositionParams::default(),
             )
             .ok()
-            .map(|field| empty.insert(field)),
+            .map(|field| empty.insert(field.with_occupancy(collision.grid.as_deref(), radius))),
         }
     }
 }

@@ -152,6 +152,9 @@ impl ApproachPlanner {
             .unwrap_or(&[]);
         let obstacles = world.obstacles(state, |i| people.contains(&i));
         let mut planner = Self::new(&world.map, &obstacles, world.robot.radius(), params, sensing)?;
+        if let Some(grid) = &world.grid {
+            planner.field.add_occupancy(grid);
+        }
         if let Some(table) = target_table(world, state) {
             planner.target_table = world.objects[table].shape.zip(world.placed_pose(table, state));
         }

@@ -30,6 +30,7 @@ use crate::mpf::sensing::{
     abs_atan2_approx_f32, atan2_approx, ImageCharacteristic, SensingModel, IMAGE_ANGULAR_SLOPE_PER_DEGREE,
     IMAGE_PEAK_DISTANCE, VOICE_FALLOFF,
 };
+use crate::occupancy::OccupancyGrid;
 
 /// Most people one field holds (the measurements use up to 8).
 pub const MAX_PEOPLE: usize = 16;
@@ -134,6 +135,25 @@ impl ObstacleMap {
             result.add_shape(grid, &obstacle.shape, &obstacle.pose, robot_radius, params, true);
         }
         result
+    }
+
+    /// Adds the potential of an occupancy grid's blocked cells (unknown ones and the space
+    /// outside it included, [`OccupancyGrid::clearance`]) and marks the cells they block: the
+    /// static map of a grid scenario as one obstacle.
+    pub fn add_occupancy(
+        &mut self,
+        grid: &Grid,
+        occupancy: &OccupancyGrid,
+        robot_radius: f64,
+        params: &ObstacleParams,
+    ) {
+        for cell in 0..grid.len() {
+            let clearance = occupancy.clearance(&grid.centre(cell)) - robot_radius;
+            self.potential[cell] += params.potential(clearance);
+            if clearance < 0.0 {
+                self.blocked[cell] = true;
+            }
+        }
     }
 
     /// Adds the potential of `shape` at `pose`; marks the cells it blocks when `blocks`.
@@ -330,6 +350,16 @@ impl MultimodalField {
     /// The obstacle potential of the map plus the escape potentials, without people.
     pub fn obstacle_potential(&self) -> &[f64] {
         &self.base.potential
+    }
+
+    /// Adds an occupancy grid's potential to the map's ([`ObstacleMap::add_occupancy`]); for a
+    /// field just made, before its first update.
+    pub fn add_occupancy(&mut self, occupancy: &OccupancyGrid) {
+        self.map_obstacles
+            .add_occupancy(&self.grid, occupancy, self.robot_radius, &self.params.obstacle);
+        self.base = self.map_obstacles.clone();
+        self.potential.clone_from(&self.map_obstacles.potential);
+        self.blocked.clone_from(&self.map_obstacles.blocked);
     }
 
     /// The cells the map's obstacles block, without people.

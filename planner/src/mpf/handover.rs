@@ -17,6 +17,7 @@ use crate::mpf::expression::Expression;
 use crate::mpf::field::{ObstacleMap, ObstacleParams};
 use crate::mpf::grid::{Grid, GridError, DEFAULT_RESOLUTION};
 use crate::mpf::sensing::angle_from_front;
+use crate::occupancy::OccupancyGrid;
 
 /// Threshold on the combined field below which a local minimum is an action position (§4.8.2).
 pub const DEFAULT_ACTION_POSITION_THRESHOLD: f64 = -0.8;
@@ -121,6 +122,15 @@ impl ActionPositionField {
             obstacle_map,
             params: *params,
         })
+    }
+
+    /// The same field with an occupancy grid's potential added ([`ObstacleMap::add_occupancy`]).
+    pub fn with_occupancy(mut self, occupancy: Option<&OccupancyGrid>, robot_radius: f64) -> Self {
+        if let Some(occupancy) = occupancy {
+            self.obstacle_map
+                .add_occupancy(&self.grid, occupancy, robot_radius, &self.params.obstacle);
+        }
+        self
     }
 
     /// See [`action_positions`].

@@ -5,6 +5,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
+use std::sync::Arc;
 
 use crate::action_graph::{resolve_goal_facts, ActionGraphBuildError};
 use crate::geometry::{Aabb, ObstacleKey, Point, Pose, Shape};
@@ -13,6 +14,7 @@ use crate::limits::{
     MAX_COORDINATE, MAX_GOAL_FACTS, MAX_MAP_AREA, MAX_MAP_SIDE, MAX_OBJECTS, MAX_OUTLINE_LENGTH, MAX_SIZE,
     MAX_WALLS, MIN_SIZE,
 };
+use crate::occupancy::OccupancyGrid;
 use crate::world::{
     ApproachTask, GoalFact, KnowledgeChoice, Object, ObjectIndex, Robot, Subsystem, Task, Wall, World,
 };
@@ -74,7 +76,7 @@ impl Checker<'_> {
             ("goal-scene facts", "MAX_GOAL_FACTS"),
             &goal_scene_field,
         )?;
-        let map = self.map(&file.map, &root.key("map"))?;
+        let (map, grid) = self.map(&file.map, &root.key("map"))?;
         let walls = file
             .walls
             .iter()
@@ -94,6 +96,7 @@ impl Checker<'_> {
         let world = World {
             name: file.name.clone(),
             map,
+            grid,
             walls,
             objects,
             robot,
@@ -207,12 +210,44 @@ impl Checker<'_> {
             .ok_or_else(|| self.error(field, ScenarioErrorKind::UnknownReference { id: id.to_owned() }))
     }
 
-    /// The map rectangle: corners within [`MAX_COORDINATE`] of the origin, `min` below `max`,
-    /// sides up to [`MAX_MAP_SIDE`] and area up to [`MAX_MAP_AREA`].
-    fn map(&self, file: &MapFile, field: &FieldPath) -> Result<Aabb, ScenarioError> {
-        let min = self.point(&file.min, &field.key("min"))?;
-        let max = self.point(&file.max, &field.key("max"))?;
-        for (name, corner) in [("min", &file.min), ("max", &file.max)] {
+    /// The map: an occupancy grid (its bounding box as the rectangle), or the rectangle:
+    /// corners within [`MAX_COORDINATE`] of the origin, `min` below `max`, sides up to
+    /// [`MAX_MAP_SIDE`] and area up to [`MAX_MAP_AREA`].
+    fn map(
+        &self,
+        file: &MapFile,
+        field: &FieldPath,
+    ) -> Result<(Aabb, Option<Arc<OccupancyGrid>>), ScenarioError> {
+        let schema = |message: &str| self.error(field, ScenarioErrorKind::Schema(message.to_owned()));
+        let (min, max) = match (&file.min, &file.max, &file.occupancy) {
+            (None, None, Some(path)) => {
+                let path = self.origin.parent().unwrap_or(Path::new("")).join(path);
+                let grid = crate::occupancy::load_map(&path)
+                    .map_err(|e| self.error(&field.key("occupancy"), ScenarioErrorKind::Map(Box::new(e))))?;
+                let (min, max) = grid.bounds();
+                return Ok((Aabb { min, max }, Some(grid.shared())));
+            }
+            (Some(min), Some(max), None) => (min, max),
+            (_, _, Some(_)) => {
+                return Err(schema(
+                    "a map is either {\"min\": …, \"max\": …} or {\"occupancy\": \"PATH.yaml\"}",
+                ))
+            }
+            (None, _, None) => return Err(schema("missing field `min`")),
+            (Some(_), None, None) => return Err(schema("missing field `max`")),
+        };
+        Ok((self.rectangle(min, max, field)?, None))
+    }
+
+    fn rectangle(
+        &self,
+        file_min: &Fixed<f64, 2>,
+        file_max: &Fixed<f64, 2>,
+        field: &FieldPath,
+    ) -> Result<Aabb, ScenarioError> {
+        let min = self.point(file_min, &field.key("min"))?;
+        let max = self.point(file_max, &field.key("max"))?;
+        for (name, corner) in [("min", file_min), ("max", file_max)] {
             if let Some(i) = corner.0.iter().position(|c| c.abs() > MAX_COORDINATE) {
                 let kind = ScenarioErrorKind::OutOfRange {
                     value: corner.0[i],
@@ -224,8 +259,8 @@ impl Checker<'_> {
         }
         if !(min.x < max.x && min.y < max.y) {
             let kind = ScenarioErrorKind::EmptyMap {
-                min: file.min.0,
-                max: file.max.0,
+                min: file_min.0,
+                max: file_max.0,
             };
             return Err(self.error(&field.key("max"), kind));
         }
@@ -618,11 +653,22 @@ impl Checker<'_> {
         };
         let held = world.robot.holding;
         let obstacles = world.obstacles(&world.initial_state(), |i| Some(i) == held);
-        match obstacles.iter().find(|o| o.distance_to_point(&goal) <= 0.0) {
-            Some(obstacle) => {
+        let blocker = obstacles
+            .iter()
+            .find(|o| o.distance_to_point(&goal) <= 0.0)
+            .map(|o| o.key)
+            .or_else(|| {
+                world
+                    .grid
+                    .as_ref()?
+                    .blocked_at(&goal)
+                    .then_some(ObstacleKey::Grid)
+            });
+        match blocker {
+            Some(key) => {
                 let kind = ScenarioErrorKind::InsideObstacle {
                     point: [goal.x, goal.y],
-                    obstacle: world.obstacle_name(obstacle.key),
+                    obstacle: world.obstacle_name(key),
                 };
                 Err(self.error(field, kind))
             }
@@ -649,6 +695,7 @@ impl Checker<'_> {
                 .iter()
                 .find(|o| o.distance_to_point(&position) < radius)
                 .map(|o| o.key)
+                .or_else(|| (world.grid.as_ref()?.clearance(&position) < radius).then_some(ObstacleKey::Grid))
         };
         match blocker {
             Some(key) => {

@@ -15,6 +15,10 @@ pub enum ScenarioErrorKind {
     /// [`MAX_SCENARIO_BYTES`](crate::limits::MAX_SCENARIO_BYTES).
     #[error(transparent)]
     File(#[from] InputFileError),
+    /// The occupancy-grid map file or its image is unreadable or wrong (the message names the
+    /// map file, its line, and what is wrong).
+    #[error("{0}")]
+    Map(Box<crate::occupancy::MapError>),
     /// serde_json could not read its input (not raised for text already in memory).
     #[error("cannot read the file: {0}")]
     Io(String),

@@ -27,11 +27,14 @@ pub(super) struct ScenarioFile {
     pub(super) knowledge: Option<String>,
 }
 
+/// Either the rectangle `{"min": [x, y], "max": [x, y]}` or `{"occupancy": "PATH.yaml"}` (a nav2
+/// map file relative to the scenario); which one is checked in [`super::check`].
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct MapFile {
-    pub(super) min: Fixed<f64, 2>,
-    pub(super) max: Fixed<f64, 2>,
+    pub(super) min: Option<Fixed<f64, 2>>,
+    pub(super) max: Option<Fixed<f64, 2>>,
+    pub(super) occupancy: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -7,6 +7,8 @@
 //!   and the path (`astron approach --svg`);
 //! - [`run`]: an executed run over the map (`astron demo`'s `run.svg`).
 
+use std::fmt::Write as _;
+
 use planner::geometry::{Point, Shape};
 use planner::world::World;
 
@@ -133,6 +135,57 @@ pub fn walls(canvas: &Canvas, world: &World, style: &str) -> String {
             shape_element(canvas, &shape, pose.position, pose.yaw, style) + "\n"
         })
         .collect()
+}
+
+/// The occupancy grid of `world`'s map, if it has one: blocked cells as runs of rectangles per
+/// row, occupied ones dark and unknown ones grey, in one group placed and turned by the grid's
+/// origin; empty for a rectangle map.
+pub fn occupancy(canvas: &Canvas, world: &World) -> String {
+    let Some(grid) = &world.grid else {
+        return String::new();
+    };
+    let [x, y, yaw] = grid.origin();
+    let resolution = grid.resolution();
+    let mut svg = String::new();
+    for (class, fill, wanted) in [("occupied", "#333", true), ("unknown", "#c4c4c4", false)] {
+        let _ = writeln!(
+            svg,
+            r#"<g class="map-{class}" fill="{fill}" shape-rendering="crispEdges" transform="translate({:.2} {:.2}) rotate({:.3}) scale({:.3} {:.3})">"#,
+            canvas.x(x),
+            canvas.y(y),
+            -yaw.to_degrees(),
+            canvas.scale(),
+            -canvas.scale()
+        );
+        for row in 0..grid.height() {
+            let mut column = 0;
+            while column < grid.width() {
+                let kind = |c: usize| {
+                    let value = grid.value(c, row);
+                    let blocked =
+                        value == planner::occupancy::UNKNOWN || value >= planner::occupancy::BLOCKED_FROM;
+                    blocked.then_some(value != planner::occupancy::UNKNOWN)
+                };
+                if kind(column) != Some(wanted) {
+                    column += 1;
+                    continue;
+                }
+                let start = column;
+                while column < grid.width() && kind(column) == Some(wanted) {
+                    column += 1;
+                }
+                let _ = writeln!(
+                    svg,
+                    r#"<rect x="{}" y="{}" width="{}" height="{resolution}"/>"#,
+                    start as f64 * resolution,
+                    row as f64 * resolution,
+                    (column - start) as f64 * resolution
+                );
+            }
+        }
+        svg.push_str("</g>\n");
+    }
+    svg
 }
 
 /// The fill colour of object `index` by its label.

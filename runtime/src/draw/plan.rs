@@ -8,7 +8,9 @@ use planner::knowledge::Knowledge;
 use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 
-use super::{escape, line_element, object_fill, shape_element, shorten_label, walls, Canvas, MARGIN, SCALE};
+use super::{
+    escape, line_element, object_fill, occupancy, shape_element, shorten_label, walls, Canvas, MARGIN, SCALE,
+};
 
 /// Width of the legend column, pixels.
 const LEGEND_WIDTH: f64 = 330.0;
@@ -43,6 +45,7 @@ pub fn render(
         (world.map.max.x - world.map.min.x) * SCALE,
         (world.map.max.y - world.map.min.y) * SCALE
     );
+    svg.push_str(&occupancy(&canvas, world));
     svg.push_str(&walls(&canvas, world, r##"fill="#333""##));
     for (index, object) in world.objects.iter().enumerate() {
         if let Some(shape) = object.shape {

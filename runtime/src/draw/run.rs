@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use planner::geometry::{Point, Shape};
 use planner::world::World;
 
-use super::{escape, object_fill, shape_element, walls, Canvas};
+use super::{escape, object_fill, occupancy, shape_element, walls, Canvas};
 
 /// The map, the objects at the start, the executed trajectory and the executed steps.
 pub fn render(world: &World, trajectory: &[[f64; 2]], execution_json: &str) -> String {
@@ -39,6 +39,7 @@ pub fn render(world: &World, trajectory: &[[f64; 2]], execution_json: &str) -> S
             r##"fill="#fafafa" stroke="#222" stroke-width="3""##
         )
     );
+    svg.push_str(&occupancy(&canvas, world));
     svg.push_str(&walls(&canvas, world, r##"fill="#555""##));
     for (index, object) in world.objects.iter().enumerate() {
         if let Some(object_shape) = &object.shape {

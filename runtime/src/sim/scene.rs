@@ -4,7 +4,10 @@
 //! [`controllers::math`] types ([`crate::poses`] converts).
 
 use controllers::math::{Pose2, Vec2};
+use std::sync::Arc;
+
 use planner::geometry::{Shape, Vector};
+use planner::occupancy::OccupancyGrid;
 use planner::world::World;
 
 use crate::poses;
@@ -95,6 +98,9 @@ pub struct SimScene {
     pub map_max: Vec2,
     /// Walls, objects and unknown obstacles.
     pub obstacles: Vec<SimObstacle>,
+    /// The scenario's occupancy grid, if its map is one: the laser sees its blocked cells (the
+    /// planner's rule: occupied and unknown ones) as the simulated world's static walls.
+    pub grid: Option<Arc<OccupancyGrid>>,
 }
 
 impl SimScene {
@@ -126,6 +132,7 @@ impl SimScene {
             map_min: poses::vec2(world.map.min),
             map_max: poses::vec2(world.map.max),
             obstacles,
+            grid: world.grid.clone(),
         }
     }
 
@@ -147,6 +154,12 @@ impl SimScene {
     /// name of what is nearest (`None` for the border).
     pub fn nearest_at(&self, time: f64, point: Vec2) -> (f64, Option<&str>) {
         let mut best = (self.border_distance(point), None);
+        if let Some(grid) = &self.grid {
+            let distance = grid.clearance(&poses::point(point));
+            if distance < best.0 {
+                best = (distance, Some("the map"));
+            }
+        }
         for obstacle in self.obstacles.iter().filter(|o| o.present(time)) {
             let distance = obstacle.distance_at(time, point);
             if distance < best.0 {
@@ -193,6 +206,14 @@ impl SimScene {
         for (range, &direction) in ranges.iter_mut().zip(&directions) {
             *range = self.border_range(origin, direction).min(max_range);
         }
+        if let Some(grid) = &self.grid {
+            for (range, &direction) in ranges.iter_mut().zip(&directions) {
+                let direction = Vector::new(direction.x, direction.y);
+                if let Some(hit) = grid.cast_ray(&poses::point(origin), &direction, *range) {
+                    *range = range.min(hit);
+                }
+            }
+        }
         for obstacle in self.obstacles.iter().filter(|o| o.present(time)) {
             let offset = obstacle.pose_at(time).position - origin;
             let bound = obstacle.shape.circumradius();
@@ -222,6 +243,7 @@ mod tests {
             map_min: Vec2::new(0.0, 0.0),
             map_max: Vec2::new(6.0, 4.0),
             obstacles,
+            grid: None,
         }
     }
 
@@ -325,5 +347,28 @@ mod tests {
         assert!((distance - 0.75).abs() < 1e-12);
         assert_eq!(name, Some("person"));
         assert_eq!(world.nearest_at(0.0, Vec2::new(3.0, 3.0)), (1.0, None));
+    }
+
+    #[test]
+    fn the_laser_sees_the_occupancy_grid() {
+        // 2 × 2 m of 0.1 m cells, a wall along column 15 (x 1.5–1.6).
+        let mut cells = vec![0i8; 400];
+        for row in 0..20 {
+            cells[row * 20 + 15] = 100;
+        }
+        let grid = OccupancyGrid::from_cells(20, 20, 0.1, [0.0, 0.0, 0.0], cells).unwrap();
+        let mut scene = room_with(Vec::new());
+        scene.map_max = Vec2::new(2.0, 2.0);
+        scene.grid = Some(Arc::new(grid));
+        let mut ranges = vec![0.0; 2];
+        scene.cast_scan(0.0, Pose2::new(0.5, 1.0, 0.0), 0.0, PI, 10.0, &mut ranges);
+        assert!((ranges[0] - 1.0).abs() < 1e-9, "the wall ahead: {}", ranges[0]);
+        assert!(
+            (ranges[1] - 0.5).abs() < 1e-9,
+            "the grid's edge behind: {}",
+            ranges[1]
+        );
+        let (distance, name) = scene.nearest_at(0.0, Vec2::new(1.2, 1.0));
+        assert!((distance - 0.3).abs() < 1e-9 && name == Some("the map"));
     }
 }

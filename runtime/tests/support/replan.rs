@@ -172,6 +172,7 @@ mod tests {
                 known: true,
                 motion: Motion::STATIC,
             }],
+            grid: None,
         }
     }
 
