@@ -26,6 +26,8 @@
 
 /// Conversions between wire types and planner types.
 pub mod convert;
+/// The `map` topic's frames ⇄ the planner's occupancy grid.
+pub mod map;
 /// Iceoryx2 payloads of every topic.
 pub mod wire;
 

@@ -138,6 +138,88 @@ fn count(value: u32, capacity: usize, field: &'static str) -> Result<usize, Wire
     }
 }
 
+/// Most cells of a [`MapFrame`]: 1024 × 1024 (51.2 m a side at 5 cm; the depot map has
+/// 604 × 307). The frame is 1 MiB of cells in shared memory, published with history 1.
+pub const MAX_MAP_CELLS: usize = 1024 * 1024;
+/// Longest side of a [`MapFrame`], cells.
+pub const MAX_MAP_SIDE: u32 = 4096;
+
+/// `map`: an occupancy grid that replaces the static map (`nav_msgs/OccupancyGrid`): cells
+/// row-major from the bottom row, −1 unknown, 0 (free) to 100 (occupied); cell `(0, 0)`'s
+/// lower-left corner at the origin pose, columns along its x axis.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("astron.MapFrame.v1")]
+pub struct MapFrame {
+    /// Stamp of the map.
+    pub header: Header,
+    /// Side of a cell, metres, within `planner::limits::MIN_GRID_RESOLUTION`–`MAX_GRID_RESOLUTION`.
+    pub resolution: f64,
+    /// Origin pose in the map frame: x, metres.
+    pub origin_x: f64,
+    /// Origin y, metres.
+    pub origin_y: f64,
+    /// Origin yaw, radians.
+    pub origin_yaw: f64,
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// Cells used: `width · height`, at most [`MAX_MAP_CELLS`].
+    pub count: u32,
+    /// Cell values.
+    pub cells: [i8; MAX_MAP_CELLS],
+}
+
+impl Default for MapFrame {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            resolution: 0.0,
+            origin_x: 0.0,
+            origin_y: 0.0,
+            origin_yaw: 0.0,
+            width: 0,
+            height: 0,
+            count: 0,
+            cells: [0; MAX_MAP_CELLS],
+        }
+    }
+}
+
+impl MapFrame {
+    /// The used cells, after checking: finite resolution and origin, a positive resolution, no
+    /// side over [`MAX_MAP_SIDE`], `count = width · height` within [`MAX_MAP_CELLS`], and every
+    /// value −1 or 0–100. The planner checks the rest when the cells become its grid
+    /// (`planner::occupancy::OccupancyGrid::from_cells`: resolution and extent limits).
+    pub fn validated(&self) -> Result<&[i8], WireError> {
+        let resolution = finite64(self.resolution, "map.resolution")?;
+        if resolution <= 0.0 {
+            return Err(WireError::OutOfRange {
+                field: "map.resolution",
+            });
+        }
+        finite64(self.origin_x, "map.origin_x")?;
+        finite64(self.origin_y, "map.origin_y")?;
+        finite64(self.origin_yaw, "map.origin_yaw")?;
+        if self.width == 0 || self.width > MAX_MAP_SIDE {
+            return Err(WireError::OutOfRange { field: "map.width" });
+        }
+        if self.height == 0 || self.height > MAX_MAP_SIDE {
+            return Err(WireError::OutOfRange { field: "map.height" });
+        }
+        let count = count(self.count, MAX_MAP_CELLS, "map.count")?;
+        if count as u64 != u64::from(self.width) * u64::from(self.height) {
+            return Err(WireError::OutOfRange { field: "map.count" });
+        }
+        let cells = &self.cells[..count];
+        if cells.iter().any(|&v| !(v == -1 || (0..=100).contains(&v))) {
+            return Err(WireError::OutOfRange { field: "map.cells" });
+        }
+        Ok(cells)
+    }
+}
+
 /// Stamp and sequence number, first in every payload.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]

@@ -396,6 +396,16 @@ impl World {
         walls.chain(objects).collect()
     }
 
+    /// Replaces the static map by an occupancy grid (the `map` topic's update): the map
+    /// rectangle becomes the grid's bounding box, the walls stay. Whether the robot and the goal
+    /// still stand clear is for the caller's next plan to find (an unreachable goal, a start
+    /// inside an obstacle).
+    pub fn set_static_map(&mut self, grid: std::sync::Arc<crate::occupancy::OccupancyGrid>) {
+        let (min, max) = grid.bounds();
+        self.map = Aabb { min, max };
+        self.grid = Some(grid);
+    }
+
     /// The collision world of `state`.
     pub fn collision_world(&self, state: &WorldState) -> CollisionWorld {
         CollisionWorld::new(self.map, self.obstacles(state, |_| false)).with_grid(self.grid.clone())
