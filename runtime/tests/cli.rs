@@ -444,6 +444,42 @@ mod plan_text_and_svg {
     }
 
     #[test]
+    fn svg_of_an_occupancy_grid_scenario_draws_its_cells_works() {
+        let folder = TempFolder::new("svg-grid");
+        let out = folder.0.join("tb3.svg");
+        let run = astron(&[
+            "plan",
+            &scenario_path("grid-tb3-sandbox"),
+            "--svg",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(run.code, Some(0), "{}", run.stderr);
+        let svg = std::fs::read_to_string(&out).unwrap();
+        assert_well_formed_svg(&svg);
+        for class in ["map-occupied", "map-unknown"] {
+            let start = svg
+                .find(&format!(r#"<g class="{class}""#))
+                .unwrap_or_else(|| panic!("no {class} group"));
+            let group = &svg[start..start + svg[start..].find("</g>").unwrap()];
+            assert!(group.matches("<rect").count() > 100, "{class}: too few cell runs");
+        }
+        let rectangle = folder.0.join("exp2.svg");
+        let run = astron(&[
+            "plan",
+            &scenario_path("astron-exp2"),
+            "--svg",
+            rectangle.to_str().unwrap(),
+        ]);
+        assert_eq!(run.code, Some(0), "{}", run.stderr);
+        assert!(
+            !std::fs::read_to_string(&rectangle)
+                .unwrap()
+                .contains("map-occupied"),
+            "a rectangle map has no grid"
+        );
+    }
+
+    #[test]
     fn svg_option_with_json_keeps_stdout_one_object_works() {
         let folder = TempFolder::new("svg-json");
         let out = folder.0.join("plan.svg");
