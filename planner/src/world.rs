@@ -216,8 +216,11 @@ pub enum KnowledgeChoice {
 pub struct World {
     /// Scenario name.
     pub name: String,
-    /// Map rectangle; its border is a wall.
+    /// Map rectangle; its border is a wall. For an occupancy-grid map, the grid's bounding box.
     pub map: Aabb,
+    /// The occupancy-grid map (`"map": {"occupancy": …}`), if the scenario has one: its blocked
+    /// cells are static obstacles under the objects.
+    pub grid: Option<std::sync::Arc<crate::occupancy::OccupancyGrid>>,
     /// Wall segments inside the map.
     pub walls: Vec<Wall>,
     /// Scene objects in file order.
@@ -462,9 +465,19 @@ impl World {
         walls.chain(objects).collect()
     }
 
+    /// Replaces the static map by an occupancy grid (the `map` topic's update): the map
+    /// rectangle becomes the grid's bounding box, the walls stay. Whether the robot and the goal
+    /// still stand clear is for the caller's next plan to find (an unreachable goal, a start
+    /// inside an obstacle).
+    pub fn set_static_map(&mut self, grid: std::sync::Arc<crate::occupancy::OccupancyGrid>) {
+        let (min, max) = grid.bounds();
+        self.map = Aabb { min, max };
+        self.grid = Some(grid);
+    }
+
     /// The collision world of `state`.
     pub fn collision_world(&self, state: &WorldState) -> CollisionWorld {
-        CollisionWorld::new(self.map, self.obstacles(state, |_| false))
+        CollisionWorld::new(self.map, self.obstacles(state, |_| false)).with_grid(self.grid.clone())
     }
 
     /// Points on every outline of the world in `state`, no further apart than `spacing`
@@ -507,6 +520,7 @@ impl World {
             ObstacleKey::Border | ObstacleKey::BorderSide(_) => "the map border".to_owned(),
             ObstacleKey::Wall(i) => format!("wall {i}"),
             ObstacleKey::Object(i) => self.objects[i].id.clone(),
+            ObstacleKey::Grid => "an occupied or unknown cell of the map".to_owned(),
         }
     }
 }

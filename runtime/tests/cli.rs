@@ -462,6 +462,42 @@ mod plan_text_and_svg {
     }
 
     #[test]
+    fn svg_of_an_occupancy_grid_scenario_draws_its_cells_works() {
+        let folder = TempFolder::new("svg-grid");
+        let out = folder.0.join("tb3.svg");
+        let run = astron(&[
+            "plan",
+            &scenario_path("grid-tb3-sandbox"),
+            "--svg",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(run.code, Some(0), "{}", run.stderr);
+        let svg = std::fs::read_to_string(&out).unwrap();
+        assert_well_formed_svg(&svg);
+        for class in ["map-occupied", "map-unknown"] {
+            let start = svg
+                .find(&format!(r#"<g class="{class}""#))
+                .unwrap_or_else(|| panic!("no {class} group"));
+            let group = &svg[start..start + svg[start..].find("</g>").unwrap()];
+            assert!(group.matches("<rect").count() > 100, "{class}: too few cell runs");
+        }
+        let rectangle = folder.0.join("exp2.svg");
+        let run = astron(&[
+            "plan",
+            &scenario_path("astron-exp2"),
+            "--svg",
+            rectangle.to_str().unwrap(),
+        ]);
+        assert_eq!(run.code, Some(0), "{}", run.stderr);
+        assert!(
+            !std::fs::read_to_string(&rectangle)
+                .unwrap()
+                .contains("map-occupied"),
+            "a rectangle map has no grid"
+        );
+    }
+
+    #[test]
     fn svg_option_with_json_keeps_stdout_one_object_works() {
         let folder = TempFolder::new("svg-json");
         let out = folder.0.join("plan.svg");
@@ -532,7 +568,7 @@ mod invalid_input {
         reason: &'static str,
     }
 
-    const CASES: [InvalidCase; 10] = [
+    const CASES: [InvalidCase; 15] = [
         InvalidCase {
             file: "unknown-field",
             // The closing quote of the unknown key.
@@ -605,6 +641,46 @@ mod invalid_input {
             column: 45,
             field: Some("task.goal_scene[0][2]"),
             reason: "`sofa` names no object id, label, robot or subsystem",
+        },
+        InvalidCase {
+            file: "map-missing-image",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "nowhere.pgm: cannot read the file",
+        },
+        InvalidCase {
+            file: "map-truncated-image",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "truncated.pgm: truncated image: 1600 pixel bytes expected, 100 found",
+        },
+        InvalidCase {
+            file: "map-image-too-large",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "too-large.pgm: image of 9000 × 9000 pixels is larger than the limit",
+        },
+        InvalidCase {
+            file: "map-negative-resolution",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "negative-resolution.yaml:2: `resolution`: -0.05 must be positive",
+        },
+        InvalidCase {
+            file: "map-bad-thresholds",
+            // The map's `occupancy` path; the reason names the map file (and its line).
+            line: 3,
+            column: 25,
+            field: Some("map.occupancy"),
+            reason: "bad-thresholds.yaml:5: thresholds must satisfy 0 ≤ free_thresh < occupied_thresh ≤ 1",
         },
     ];
 
