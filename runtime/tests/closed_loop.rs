@@ -9,7 +9,8 @@
 //! - `u_trap`: `fixtures/sim/u-trap.json`, `Stuck` and the re-plan hook;
 //! - `goal_approach`: `fixtures/scenarios/controllers-open-room.json`, one stop, no oscillation;
 //! - `stale_inputs`: `fixtures/sim/stale-inputs.json`;
-//! - `person_steps_in`: `fixtures/sim/person-steps-in.json`;
+//! - `person_steps_in`: `fixtures/sim/person-steps-in.json`; with a laser mounted 0.2 m forward
+//!   (and one yawed) the safety stop fires at the centred laser's distance to the person;
 //! - `determinism`: the same seed gives the same record bit for bit;
 //! - `fixture_format`: a malformed simulation fixture names the file and the field;
 //! - `executor_in_the_loop`: the safety stop the rig relies on is the executor's own;
@@ -487,6 +488,42 @@ mod stale_inputs {
 
 mod person_steps_in {
     use super::*;
+
+    /// Distance from the footprint to the person when the safety stop first fires.
+    fn first_stop_distance(mount: controllers::math::Pose2) -> f64 {
+        let fixture = sim_fixture("person-steps-in");
+        let mut config = config_for(&fixture.world);
+        config.laser.mount = mount;
+        let run = run_plan(&fixture.world, fixture.scene.clone(), config, 60.0).unwrap();
+        let person = fixture
+            .scene
+            .obstacles
+            .iter()
+            .find(|o| o.name == "person")
+            .unwrap()
+            .clone();
+        let samples = run.closed_loop.samples();
+        assert_never_touches(samples);
+        let stop = samples
+            .iter()
+            .find(|s| matches!(s.stop, Some(StopReason::ObstacleInStopZone { .. })))
+            .expect("the safety stop fires");
+        person.distance_at(stop.time, stop.pose.position) - 0.22
+    }
+
+    #[test]
+    fn mounted_laser_stops_at_the_centred_lasers_distance() {
+        use controllers::math::Pose2;
+        let centred = first_stop_distance(Pose2::default());
+        for mount in [Pose2::new(0.2, 0.0, 0.0), Pose2::new(0.15, 0.05, 0.3)] {
+            let mounted = first_stop_distance(mount);
+            // Seen from 0.2 m further forward, an untransformed scan stops 0.2 m early.
+            assert!(
+                (mounted - centred).abs() < 0.03,
+                "{mount:?}: {mounted} vs {centred}"
+            );
+        }
+    }
 
     #[test]
     fn person_stepping_into_the_path_stops_the_robot() {

@@ -194,6 +194,8 @@ pub struct ClosedLoop {
     pose_stamp_ns: u64,
     scan_stamp_ns: u64,
     scan_pose: Pose2,
+    /// The scan moved into the base frame, for a mounted laser.
+    base_ranges: Vec<f32>,
     has_scan: bool,
     samples: Vec<Sample>,
     paths: Vec<Vec<Vec2>>,
@@ -237,6 +239,7 @@ impl ClosedLoop {
             pose_stamp_ns: 0,
             scan_stamp_ns: 0,
             scan_pose: start,
+            base_ranges: Vec::new(),
             has_scan: false,
             samples: Vec::new(),
             paths: Vec::new(),
@@ -517,9 +520,10 @@ impl ClosedLoop {
     /// The held scan's points in the map frame, seen from the pose it was taken at.
     fn scan_points_map(&self) -> Vec<Vec2> {
         let scan = self.laser.scan();
+        let mount = self.config.laser.mount;
         let mut points = Vec::new();
         scan.for_each_point(scan.range_max - 1e-6, |_, _, point| {
-            points.push(self.scan_pose.to_parent(point))
+            points.push(self.scan_pose.to_parent(mount.to_parent(point)))
         });
         points
     }
@@ -557,11 +561,20 @@ impl ClosedLoop {
             self.held_pose = self.pose;
             self.pose_stamp_ns = now_ns;
         }
+        // A mounted laser's scan reaches the executor in the base frame, as the runtime's
+        // input slots move it (`LaserScan::reproject_into`).
+        let mount = self.config.laser.mount;
+        let scan = if mount == Pose2::default() {
+            self.laser.scan()
+        } else {
+            self.base_ranges.resize(self.laser.ranges().len(), 0.0);
+            self.laser.scan().reproject_into(mount, &mut self.base_ranges).0
+        };
         let output = self.executor.tick(&TickInput {
             now_ns,
             pose_map_robot: self.held_pose,
             pose_stamp_ns: self.pose_stamp_ns,
-            scan: self.laser.scan(),
+            scan,
             scan_stamp_ns: self.scan_stamp_ns,
             hri_result: self.pending_result.take(),
         });
