@@ -433,7 +433,7 @@ mod tests {
         // A closed box of walls right of the goal (inside x 4.1–4.75, y 1.35–2.65): the disc
         // fits inside it 0.38 m from the goal, which stands 0.05 m left of the box's left wall
         // and 0.35 m right of the table, where the disc does not fit. The nearest reachable
-        // place is above the table's corner, about 0.66 m away.
+        // place is beside the table's corner, about 0.58 m away.
         let walls = r#"{ "from": [4.05, 1.3], "to": [4.05, 2.7] }, { "from": [4.8, 1.3], "to": [4.8, 2.7] },
             { "from": [4.05, 2.7], "to": [4.8, 2.7] }, { "from": [4.05, 1.3], "to": [4.8, 1.3] }"#;
         let world = room_with_walls(
@@ -448,7 +448,10 @@ mod tests {
         assert_eq!(layer.kinds[node], NodeKind::GoalPlace);
         let place = layer.nodes[node];
         assert!(place.x < 4.0, "the place must be outside the box: {place:?}");
-        assert!((place - Point::new(3.95, 2.0)).norm() > 0.6, "{place:?}");
+        // Beside the table's corner (3.6, 2.4), 0.23 m from it: about 0.58 m from the goal,
+        // farther than the pocket's 0.38 m.
+        let distance = (place - Point::new(3.95, 2.0)).norm();
+        assert!((0.5..=0.7).contains(&distance), "{place:?} {distance}");
         assert!(result.best.is_some());
 
         // With a tolerance that reaches only the pocket, nothing is reachable, and the message
