@@ -137,9 +137,10 @@ impl Tasks {
 
     /// Takes the requests of this tick from `requests` (already drained, at most
     /// [`MAX_REQUESTS_PER_TICK`]; `answered`: the [`desk`] has published their `accepted`
-    /// already, so only a different verdict is published here)
-    /// and the ids of those beyond (`flooded`, `flood_total` of them in all). Returns the last good one and its decision — only the newest task of a tick
-    /// starts; older good ones of the same tick are preempted at once.
+    /// already, so only a different verdict is published here) and the ids of those beyond
+    /// (`flooded`, `flood_total` of them in all). Returns the last good one and its decision:
+    /// only the newest task of a tick starts; older good ones of the same tick are preempted
+    /// at once.
     pub fn take(
         &mut self,
         now_ns: u64,

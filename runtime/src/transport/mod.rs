@@ -211,8 +211,9 @@ pub const fn recorded_rate_hz(topic: RecordedTopic) -> u32 {
 /// Samples the recorder's subscriber of `topic` holds: [`RECORDER_STALL_MS`] at
 /// [`recorded_rate_hz`] plus a quarter (a publisher's jitter, the recorder's 2 ms poll), plus
 /// one, and never fewer than any subscriber's 8: scan 51, pose and odometry 64, cmd_vel and
-/// gaze 26, status 14, task requests 251, the others 8. It is the service's largest subscriber buffer too, and
-/// iceoryx2 sizes every publisher's shared memory for 8 subscribers of that size: about
+/// gaze 26, status 14, task requests 251, the others 8. It is the service's largest
+/// subscriber buffer too, and iceoryx2 sizes every publisher's shared memory for 8 subscribers
+/// of that size: about
 /// 3.5 MiB for a scan publisher (8 KiB samples), well under 100 KiB for pose, odometry,
 /// commands and gaze.
 pub const fn recorder_buffer_of(topic: RecordedTopic) -> usize {
