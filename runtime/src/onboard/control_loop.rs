@@ -133,7 +133,7 @@ impl ControlLoop {
             config: config.clone(),
             template: template.clone(),
             inputs: InputSlots::with_laser_mount(config.frames.laser_mount_pose()),
-            perception: Perception::new(template),
+            perception: Perception::with_camera(template, config.frames.camera_mount_pose()),
             planning,
             executor,
             report: RunReport::default(),
@@ -436,7 +436,9 @@ impl ControlLoop {
             .inputs
             .pose
             .map_or(self.template.robot.pose.position, |(pose, _)| {
-                poses::point(pose.position)
+                // People are seen from the camera, where it sits on the base.
+                let camera = super::perception::camera_pose(pose, self.config.frames.camera_mount_pose());
+                poses::point(camera.position)
             });
         self.perception.drain_persons(
             inputs,

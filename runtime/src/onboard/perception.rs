@@ -26,10 +26,28 @@ pub struct Perception {
     /// What the tracker made of each of them.
     observation_results: [Option<Result<TrackId, ObservationError>>; MAX_TRACKS],
     gaze_targets: heapless::Vec<GazeTarget, MAX_TRACKS>,
+    /// Where the camera sits on the base (REP-105 `base_link → camera`, `frames.camera_mount`).
+    camera_mount: Pose2,
+}
+
+/// The camera's pose in the map frame, for the robot at `pose` with the camera at `mount` on
+/// its base.
+pub fn camera_pose(pose: Pose2, mount: Pose2) -> Pose2 {
+    let position = pose.to_parent(mount.position);
+    Pose2::new(position.x, position.y, pose.yaw + mount.yaw)
 }
 
 impl Perception {
-    /// A tracker for the scenario `template`: people are expected at its tables.
+    /// A tracker for the scenario `template`: people are expected at its tables. The camera
+    /// sits at `camera_mount` on the base: the gaze pan is the camera's.
+    pub fn with_camera(template: &World, camera_mount: Pose2) -> Self {
+        Self {
+            camera_mount,
+            ..Self::new(template)
+        }
+    }
+
+    /// A tracker for the scenario `template` with the camera at the base centre.
     pub fn new(template: &World) -> Self {
         let tables: Vec<_> = template
             .objects
@@ -42,6 +60,7 @@ impl Perception {
             observations: heapless::Vec::new(),
             observation_results: [None; MAX_TRACKS],
             gaze_targets: heapless::Vec::new(),
+            camera_mount: Pose2::new(0.0, 0.0, 0.0),
         }
     }
 
@@ -87,7 +106,8 @@ impl Perception {
     }
 
     /// The planning tick at `wake`: decays the tracks, and returns where the camera should
-    /// look (eq. 4.13, in the robot frame of `pose`) when anyone is tracked.
+    /// look (eq. 4.13; the pan in the camera's own frame, mounted on the base at `pose`) when
+    /// anyone is tracked.
     pub fn planning_tick(&mut self, wake: u64, pose: Option<Pose2>) -> Option<Gaze> {
         self.tracker.advance(wake);
         self.gaze_targets.clear();
@@ -101,7 +121,7 @@ impl Perception {
             }
         }
         let point = gaze_point(&self.gaze_targets)?;
-        let local = pose?.to_local(point);
+        let local = camera_pose(pose?, self.camera_mount).to_local(point);
         Some(Gaze {
             header: Header {
                 stamp_ns: wake,
@@ -110,5 +130,25 @@ impl Perception {
             pan: local.y.atan2(local.x),
             point_map: [point.x, point.y],
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pan_is_the_mounted_camera_s() {
+        // A camera 0.2 m forward, turned 90° left; the robot at (1, 1) facing +x.
+        let pose = Pose2::new(1.0, 1.0, 0.0);
+        let mount = Pose2::new(0.2, 0.0, core::f64::consts::FRAC_PI_2);
+        let camera = camera_pose(pose, mount);
+        assert!((camera.position.x - 1.2).abs() < 1e-12 && (camera.position.y - 1.0).abs() < 1e-12);
+        // A point straight ahead of the base, 2 m out, is 90° to the camera's right.
+        let local = camera.to_local(Vec2::new(3.0, 1.0));
+        assert!((local.y.atan2(local.x) + core::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        // Centred camera: the base's own bearing.
+        let centred = camera_pose(pose, Pose2::new(0.0, 0.0, 0.0)).to_local(Vec2::new(3.0, 2.0));
+        assert!((centred.y.atan2(centred.x) - 0.5f64.atan()).abs() < 1e-12);
     }
 }
