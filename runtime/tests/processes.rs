@@ -16,73 +16,22 @@
 //! Time limits here are generous deadlines for a loaded CI machine, not performance claims;
 //! the base-stop test judges the stop by the stamps the processes publish.
 
-use std::io::{BufRead as _, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{channel, Receiver};
+mod stack;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
+
+use stack::{astron, fixture, spawn_logged, temp_dir, unique, wait_exit, wait_for_line, Process};
 
 use perception_bridge::wire::{CmdVel, Odometry, PoseFrame, RuntimeStatus, ScanFrame};
 use runtime::transport::{CmdVelTopic, IpcRoot, Odom, Ports, Pose, Scan, Status};
-
-fn astron() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_astron"))
-}
 
 /// The IPC root the spawned processes use by default (this user's), so the test's own nodes
 /// meet them.
 fn ipc_root() -> IpcRoot {
     IpcRoot::resolve(None).unwrap()
-}
-
-fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../fixtures/scenarios")
-        .join(name)
-}
-
-fn unique(tag: &str) -> String {
-    format!(
-        "t{tag}{}x{}",
-        std::process::id(),
-        runtime::platform::os::monotonic_ns() % 1_000_000_007
-    )
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("astron-{}", unique(tag)));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// A child that is killed when the test ends, whatever happens.
-struct Process(Child);
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `command` with its stderr read line by line into a channel (and echoed).
-fn spawn_logged(mut command: Command) -> (Process, Receiver<String>) {
-    let mut child = command
-        .stderr(Stdio::piped())
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
-    let stderr = child.stderr.take().unwrap();
-    let (lines, received) = channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            eprintln!("{line}");
-            if lines.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    (Process(child), received)
 }
 
 /// `astron demo SCENARIO --out OUT ARGS…`, its stderr read line by line.
@@ -95,30 +44,6 @@ fn spawn_demo(scenario: &Path, out: &Path, arguments: &[&str]) -> (Process, Rece
         .arg(out)
         .args(arguments);
     spawn_logged(command)
-}
-
-/// Waits for a line containing `needle`; returns it.
-fn wait_for_line(lines: &Receiver<String>, needle: &str, timeout: Duration) -> String {
-    let until = Instant::now() + timeout;
-    while let Some(left) = until.checked_duration_since(Instant::now()) {
-        match lines.recv_timeout(left) {
-            Ok(line) if line.contains(needle) => return line,
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-    panic!("no line with {needle:?} within {timeout:?}");
-}
-
-fn wait_exit(process: &mut Process, timeout: Duration) -> std::process::ExitStatus {
-    let until = Instant::now() + timeout;
-    loop {
-        if let Some(status) = process.0.try_wait().unwrap() {
-            return status;
-        }
-        assert!(Instant::now() < until, "process did not exit within {timeout:?}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
 }
 
 /// Sends `signal` (`"-9"`, `"-STOP"`, `"-CONT"`) to process `pid`.

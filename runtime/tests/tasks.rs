@@ -7,91 +7,17 @@
 //! `task.from_scenario = false`), so the runtime starts idle, as on a robot waiting for work.
 //! Time limits are generous deadlines for a loaded CI machine, not performance claims.
 
-use std::io::{BufRead as _, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::mpsc::{channel, Receiver};
+mod stack;
+
+use std::path::PathBuf;
+use std::process::{Output, Stdio};
+use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
+
+use stack::{astron, fixture, spawn_lines, unique, wait_exit, wait_for_line, Process};
 
 use perception_bridge::wire::PoseFrame;
 use runtime::transport::{IpcRoot, Ports, Pose};
-
-fn astron() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_astron"))
-}
-
-fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../fixtures/scenarios")
-        .join(name)
-}
-
-fn unique(tag: &str) -> String {
-    format!(
-        "t{tag}{}x{}",
-        std::process::id(),
-        runtime::platform::os::monotonic_ns() % 1_000_000_007
-    )
-}
-
-/// A child that is killed when the test ends, whatever happens.
-struct Process(Child);
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `command` with one of its streams (stderr, or stdout with `stdout`) read line by
-/// line into a channel (and echoed).
-fn spawn_lines(mut command: Command, stdout: bool) -> (Process, Receiver<String>) {
-    if stdout {
-        command.stdout(Stdio::piped()).stderr(Stdio::inherit());
-    } else {
-        command.stderr(Stdio::piped()).stdout(Stdio::null());
-    }
-    let mut child = command.spawn().unwrap();
-    let stream: Box<dyn std::io::Read + Send> = if stdout {
-        Box::new(child.stdout.take().unwrap())
-    } else {
-        Box::new(child.stderr.take().unwrap())
-    };
-    let (lines, received) = channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stream).lines().map_while(Result::ok) {
-            eprintln!("{line}");
-            if lines.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    (Process(child), received)
-}
-
-fn wait_for_line(lines: &Receiver<String>, needle: &str, timeout: Duration) -> String {
-    let until = Instant::now() + timeout;
-    while let Some(left) = until.checked_duration_since(Instant::now()) {
-        match lines.recv_timeout(left) {
-            Ok(line) if line.contains(needle) => return line,
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-    panic!("no line with {needle:?} within {timeout:?}");
-}
-
-fn wait_exit(process: &mut Process, timeout: Duration) -> std::process::ExitStatus {
-    let until = Instant::now() + timeout;
-    loop {
-        if let Some(status) = process.0.try_wait().unwrap() {
-            return status;
-        }
-        assert!(Instant::now() < until, "process did not exit within {timeout:?}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
 
 /// `astron task --robot ROBOT ARGS…`, run to its end.
 fn task(robot: &str, arguments: &[&str]) -> Output {

@@ -1,0 +1,106 @@
+//! Helpers of the tests that run `astron` processes (`processes.rs`, `tasks.rs`): the binary,
+//! fixtures, unique robot names and folders, children killed when a test ends, and their log
+//! lines on a channel.
+
+// Each test binary uses a different part.
+#![allow(dead_code)]
+
+use std::io::{BufRead as _, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{channel, Receiver};
+use std::time::{Duration, Instant};
+
+/// The `astron` binary of this build.
+pub fn astron() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_astron"))
+}
+
+/// `fixtures/scenarios/NAME`.
+pub fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../fixtures/scenarios")
+        .join(name)
+}
+
+/// A name no other test (nor another run of this one) uses: robot names, folders.
+pub fn unique(tag: &str) -> String {
+    format!(
+        "t{tag}{}x{}",
+        std::process::id(),
+        runtime::platform::os::monotonic_ns() % 1_000_000_007
+    )
+}
+
+/// A fresh folder under the temporary directory.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("astron-{}", unique(tag)));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A child that is killed when the test ends, whatever happens.
+pub struct Process(pub Child);
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `command` with its stderr read line by line into a channel (and echoed).
+pub fn spawn_logged(command: Command) -> (Process, Receiver<String>) {
+    spawn_lines(command, false)
+}
+
+/// Starts `command` with one of its streams (stderr, or stdout with `stdout`) read line by
+/// line into a channel (and echoed).
+pub fn spawn_lines(mut command: Command, stdout: bool) -> (Process, Receiver<String>) {
+    if stdout {
+        command.stdout(Stdio::piped()).stderr(Stdio::inherit());
+    } else {
+        command.stderr(Stdio::piped()).stdout(Stdio::null());
+    }
+    let mut child = command.spawn().unwrap();
+    let stream: Box<dyn std::io::Read + Send> = if stdout {
+        Box::new(child.stdout.take().unwrap())
+    } else {
+        Box::new(child.stderr.take().unwrap())
+    };
+    let (lines, received) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stream).lines().map_while(Result::ok) {
+            eprintln!("{line}");
+            if lines.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    (Process(child), received)
+}
+
+/// Waits for a line containing `needle`; returns it.
+pub fn wait_for_line(lines: &Receiver<String>, needle: &str, timeout: Duration) -> String {
+    let until = Instant::now() + timeout;
+    while let Some(left) = until.checked_duration_since(Instant::now()) {
+        match lines.recv_timeout(left) {
+            Ok(line) if line.contains(needle) => return line,
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    panic!("no line with {needle:?} within {timeout:?}");
+}
+
+/// Waits for `process` to exit; its status.
+pub fn wait_exit(process: &mut Process, timeout: Duration) -> std::process::ExitStatus {
+    let until = Instant::now() + timeout;
+    loop {
+        if let Some(status) = process.0.try_wait().unwrap() {
+            return status;
+        }
+        assert!(Instant::now() < until, "process did not exit within {timeout:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
