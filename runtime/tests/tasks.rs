@@ -395,4 +395,6 @@ fn a_request_flood_is_refused_and_counted_and_the_running_task_goes_on() {
     assert_eq!(report["tasks"]["malformed"], 1000, "{}", report["tasks"]);
     assert_eq!(report["tasks"]["rejected"], 1000);
     assert_eq!(report["tasks"]["succeeded"], 1);
+    // The accepted task was taken as soon as the desk accepted it, between two ticks.
+    assert_eq!(report["tasks"]["between_ticks"], 1, "{}", report["tasks"]);
 }

@@ -25,6 +25,7 @@ use crate::config::RuntimeConfig;
 use crate::platform::clock::Clock;
 use crate::platform::os;
 use crate::poses;
+use crate::transport::IpcError;
 
 /// Why the loop stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -223,7 +224,12 @@ impl ControlLoop {
         let mut previous_wake: Option<u64> = None;
         while !os::termination_requested() {
             deadline += period_ns;
-            clock.wait_until_ns(deadline, spin_ns);
+            if inputs.wait_for_task(clock, deadline, spin_ns) {
+                // Accepted between ticks: taken now, so a preempted task stops now. Once a
+                // period at most, so that a flood of good requests cannot busy the loop.
+                self.take_tasks_between_ticks(clock.now_ns(), inputs, outputs)?;
+                clock.wait_until_ns(deadline, spin_ns);
+            }
             let wake = clock.now_ns();
             // The tick's own cost, on the wall clock whatever clock the loop runs on.
             let work_started = os::monotonic_ns();
@@ -304,6 +310,38 @@ impl ControlLoop {
         Ok(planning_tick)
     }
 
+    /// Between two ticks: the requests the task desk accepted, taken as at a tick; when one
+    /// preempts or cancels the running task, the base is commanded to stop at once (the next
+    /// tick commands zero too until a plan for the new task is adopted).
+    fn take_tasks_between_ticks(
+        &mut self,
+        now: u64,
+        inputs: &mut impl LoopInputs,
+        outputs: &mut impl LoopOutputs,
+    ) -> Result<(), LoopError> {
+        self.requests_answered = inputs.task_requests_answered();
+        self.drain_task_requests(inputs).map_err(InputError::from)?;
+        if self.take_tasks(now, outputs)? {
+            outputs.cmd_vel(CmdVel {
+                header: Header {
+                    stamp_ns: now,
+                    seq: 0,
+                },
+                vx: 0.0,
+                wz: 0.0,
+            })?;
+            self.tasks.counts.between_ticks += 1;
+        }
+        let progress = Progress {
+            step: self.executor.current_step(),
+            remaining_cost: self.executor.remaining_cost(),
+            strategy: self.executor.strategy(),
+        };
+        self.tasks
+            .flush(now, progress, |status| outputs.task_status(status))?;
+        Ok(())
+    }
+
     /// The inputs silent for `timeouts.silence` at `wake`: reported once when that changes,
     /// shown in `runtime/status`, and no task starts while any is.
     fn observe_silence(&mut self, wake: u64) {
@@ -343,9 +381,10 @@ impl ControlLoop {
 
     /// Stage 1 for tasks: this tick's requests checked; a good one preempts the running task
     /// (a running HRI action is cancelled) and starts, a cancel ends it.
-    fn take_tasks(&mut self, wake: u64, outputs: &mut impl LoopOutputs) -> Result<(), OutputError> {
+    /// Returns whether the running task ended (preempted, cancelled) or a new one started.
+    fn take_tasks(&mut self, wake: u64, outputs: &mut impl LoopOutputs) -> Result<bool, OutputError> {
         if self.task_requests.is_empty() && self.flood_total == 0 {
-            return Ok(());
+            return Ok(false);
         }
         let mut silent = String::new();
         silent_names(
@@ -374,7 +413,7 @@ impl ControlLoop {
         self.flooded.clear();
         self.flood_total = 0;
         let Some((request, decision)) = decision else {
-            return Ok(());
+            return Ok(false);
         };
         if let Some(cancel) = self.executor.reset(wake) {
             eprintln!(
@@ -410,7 +449,7 @@ impl ControlLoop {
                 }
             }
         }
-        Ok(())
+        Ok(true)
     }
 
     /// Ends the running task after its first plan reached nothing: the robot stands.
@@ -449,6 +488,17 @@ impl ControlLoop {
         let hri_result = self
             .inputs
             .drain_hri_result(inputs, self.executor.awaited_request_id())?;
+        self.drain_task_requests(inputs)?;
+        let odom_timeout_ns = (self.config.timeouts.odom * 1e9) as u64;
+        if let Some(change) = self.inputs.base_presence(wake, odom_timeout_ns) {
+            self.on_base_driver(change);
+        }
+        Ok(hri_result)
+    }
+
+    /// The waiting task requests into this tick's list; beyond [`MAX_REQUESTS_PER_TICK`] they
+    /// are a flood.
+    fn drain_task_requests(&mut self, inputs: &mut impl LoopInputs) -> Result<(), IpcError> {
         let (requests, flooded, flood_total) =
             (&mut self.task_requests, &mut self.flooded, &mut self.flood_total);
         inputs.drain_task_requests(&mut |request: &TaskRequest| {
@@ -457,11 +507,7 @@ impl ControlLoop {
                 let _ = flooded.push(request.id);
             }
         })?;
-        let odom_timeout_ns = (self.config.timeouts.odom * 1e9) as u64;
-        if let Some(change) = self.inputs.base_presence(wake, odom_timeout_ns) {
-            self.on_base_driver(change);
-        }
-        Ok(hri_result)
+        Ok(())
     }
 
     fn on_base_driver(&mut self, change: BaseDriverChange) {

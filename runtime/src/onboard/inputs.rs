@@ -14,6 +14,7 @@ use perception_bridge::wire::{
     HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, ScanFrame, TaskRequest,
 };
 
+use crate::platform::clock::Clock;
 use crate::poses;
 use crate::transport::{
     HriResults, IpcError, Objects, Odom, Persons, Ports, Pose, Scan, Stamped, Subscriber, TaskRequests,
@@ -101,14 +102,23 @@ pub trait LoopInputs {
     }
     /// The inputs silent now ([`perception_bridge::wire::silent_input`] bits), for a task desk.
     fn set_silent(&mut self, _silent: u8) {}
+    /// Waits on `clock` until `deadline_ns` (spinning the last `spin_ns`), or returns true
+    /// early when a task request is waiting that the loop takes before its next tick: one the
+    /// [task desk](crate::onboard::tasks::desk) accepted, so that a preempted task's base stops
+    /// at once rather than up to a period later. Without a desk (a replay, a rig) it waits the
+    /// whole way and requests are taken at the tick, as recorded.
+    fn wait_for_task(&mut self, clock: &mut dyn Clock, deadline_ns: u64, spin_ns: u64) -> bool {
+        clock.wait_until_ns(deadline_ns, spin_ns);
+        false
+    }
 }
 
 /// Where `task/request` comes from on the robot.
 enum TaskSource {
     /// The topic itself: the loop answers at its tick.
     Topic(Subscriber<TaskRequests>),
-    /// The task desk thread, which has answered already.
-    Desk(crate::onboard::tasks::desk::DeskHandle),
+    /// The task desk thread, which has answered already (boxed: it holds a request).
+    Desk(Box<crate::onboard::tasks::desk::DeskHandle>),
 }
 
 /// The runtime's subscribers.
@@ -138,7 +148,7 @@ impl TopicInputs {
 
     /// Takes task requests from `desk` instead of the topic (answered as they arrive).
     pub fn with_desk(mut self, desk: crate::onboard::tasks::desk::DeskHandle) -> Self {
-        self.tasks = TaskSource::Desk(desk);
+        self.tasks = TaskSource::Desk(Box::new(desk));
         self
     }
 
@@ -174,7 +184,7 @@ impl LoopInputs for TopicInputs {
         self.results.drain(visit)
     }
     fn drain_task_requests(&mut self, visit: &mut dyn FnMut(&TaskRequest)) -> Result<usize, IpcError> {
-        match &self.tasks {
+        match &mut self.tasks {
             TaskSource::Topic(subscriber) => subscriber.drain(visit),
             TaskSource::Desk(desk) => Ok(desk.drain(visit)),
         }
@@ -186,6 +196,18 @@ impl LoopInputs for TopicInputs {
         if let TaskSource::Desk(desk) = &self.tasks {
             desk.set_silent(silent);
         }
+    }
+    fn wait_for_task(&mut self, clock: &mut dyn Clock, deadline_ns: u64, spin_ns: u64) -> bool {
+        if let TaskSource::Desk(desk) = &mut self.tasks {
+            // The channel's wait ends at the spin's start; the clock's own wait (and spin) keeps
+            // the deadline's precision.
+            let wait_ns = deadline_ns.saturating_sub(spin_ns).saturating_sub(clock.now_ns());
+            if wait_ns > 0 && desk.wait_accepted(std::time::Duration::from_nanos(wait_ns)) {
+                return true;
+            }
+        }
+        clock.wait_until_ns(deadline_ns, spin_ns);
+        false
     }
 }
 

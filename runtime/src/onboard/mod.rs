@@ -4,7 +4,9 @@
 //! ([`crate::onboard::worker`]). Each control tick:
 //!
 //! 1. sleeps to the next absolute deadline on the monotonic clock (optionally spinning the
-//!    last `spin_us`), and records period, wake latency, overruns and skipped periods;
+//!    last `spin_us`), and records period, wake latency, overruns and skipped periods; a task
+//!    the task desk accepts meanwhile is taken at once (a preempted task's base is stopped
+//!    then, not at the tick);
 //! 2. drains the subscribers, newest value wins; a frame with a non-finite or out-of-range
 //!    number is rejected, counted per topic, and the last good value kept;
 //! 3. on a planning tick (10 Hz): advances the person tracker (reliability decay, eq. 4.2),

@@ -67,6 +67,8 @@ pub struct TaskCounts {
     pub succeeded: u64,
     /// Tasks that failed.
     pub failed: u64,
+    /// Of the accepted: taken between two ticks, as soon as the task desk accepted them.
+    pub between_ticks: u64,
 }
 
 /// The task being run.

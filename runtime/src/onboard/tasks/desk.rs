@@ -9,7 +9,9 @@
 //! loop's silent inputs from an atomic, checks each request with [`RequestCheck`] and publishes
 //! the verdict on `task/status`. Accepted requests go to the loop over a bounded crossbeam
 //! channel ([`DESK_QUEUE`]); when it is full the desk rejects the request as a flood. The desk
-//! never blocks the loop: the loop only `try_recv`s.
+//! never blocks the loop: between two ticks the loop waits on the channel as well as on its
+//! deadline ([`DeskHandle::wait_accepted`]), so an accepted task is taken, and a preempted one
+//! stopped, at once rather than at the next tick.
 
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
@@ -48,6 +50,8 @@ pub const WAIT: Duration = Duration::from_millis(50);
 /// The loop's end of the desk.
 pub struct DeskHandle {
     accepted: Receiver<TaskRequest>,
+    /// A request [`DeskHandle::wait_accepted`] took off the channel, handed out first.
+    held: Option<TaskRequest>,
     silent: Arc<AtomicU8>,
     stop: Arc<AtomicBool>,
     counts: Arc<Mutex<TaskCounts>>,
@@ -89,6 +93,7 @@ impl DeskHandle {
         match started.recv() {
             Ok(Ok(())) => Ok(Self {
                 accepted,
+                held: None,
                 silent,
                 stop,
                 counts,
@@ -110,9 +115,22 @@ impl DeskHandle {
         self.counts.lock().map(|counts| *counts).unwrap_or_default()
     }
 
+    /// Waits up to `timeout` for an accepted request; true when one is waiting (it stays
+    /// waiting for [`DeskHandle::drain`]). Allocates nothing.
+    pub fn wait_accepted(&mut self, timeout: Duration) -> bool {
+        if self.held.is_none() {
+            self.held = self.accepted.recv_timeout(timeout).ok();
+        }
+        self.held.is_some()
+    }
+
     /// Accepted requests not yet taken, oldest first; never blocks.
-    pub fn drain(&self, visit: &mut dyn FnMut(&TaskRequest)) -> usize {
+    pub fn drain(&mut self, visit: &mut dyn FnMut(&TaskRequest)) -> usize {
         let mut count = 0;
+        if let Some(request) = self.held.take() {
+            visit(&request);
+            count += 1;
+        }
         while let Ok(request) = self.accepted.try_recv() {
             visit(&request);
             count += 1;
