@@ -818,10 +818,30 @@ pub struct LatencySummary {
     pub max_ns: u64,
 }
 
+/// The runtime's coordinate frame names (REP-105), as its config's `[frames]` gives them.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("astron.FrameNames.v1")]
+pub struct FrameNames {
+    /// The fixed world frame of poses and objects (`map`).
+    pub map: WireName,
+    /// The odometry frame (`odom`).
+    pub odom: WireName,
+    /// The robot's base frame (`base_link`).
+    pub base: WireName,
+    /// The laser's frame.
+    pub laser: WireName,
+    /// The camera's frame.
+    pub camera: WireName,
+}
+
 /// `runtime/status`: loop statistics and what the executor is doing.
+///
+/// v2 added [`RuntimeStatus::frames`]. Its recorded form is still v1's: a recording holds the
+/// frame names once, in its metadata (`frame.*`), not in every status.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("astron.RuntimeStatus.v1")]
+#[type_name("astron.RuntimeStatus.v2")]
 pub struct RuntimeStatus {
     /// Stamp of the report.
     pub header: Header,
@@ -861,6 +881,9 @@ pub struct RuntimeStatus {
     pub reserved2: u32,
     /// Recognition reliability of each tracked person now.
     pub reliabilities: [f64; MAX_STATUS_PEOPLE],
+    /// The frame names the runtime's poses, scans and commands are in (empty in a replayed
+    /// status: see the recording's metadata).
+    pub frames: FrameNames,
 }
 
 /// Most goal-scene facts in one task request.

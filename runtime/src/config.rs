@@ -248,6 +248,19 @@ impl FramesConfig {
         controllers::math::Pose2::new(x, y, yaw)
     }
 
+    /// The frame names as `runtime/status` carries them (validated names always fit).
+    pub fn wire_names(&self) -> perception_bridge::wire::FrameNames {
+        use perception_bridge::wire::WireName;
+        let name = |name: &str| WireName::new(name).unwrap_or(WireName::EMPTY);
+        perception_bridge::wire::FrameNames {
+            map: name(&self.map),
+            odom: name(&self.odom),
+            base: name(&self.base),
+            laser: name(&self.laser),
+            camera: name(&self.camera),
+        }
+    }
+
     /// The camera's pose in the base frame.
     pub fn camera_mount_pose(&self) -> controllers::math::Pose2 {
         let [x, y, yaw] = self.camera_mount;

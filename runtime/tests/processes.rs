@@ -398,7 +398,7 @@ fn start_stack(robot: &str, dir: &Path) -> (Process, Process, (Process, Receiver
     std::fs::write(
         &config,
         format!(
-            "robot = {robot:?}\nscenario = {:?}\n",
+            "robot = {robot:?}\nscenario = {:?}\n\n[frames]\nbase = \"base_footprint\"\nlaser = \"scan_front\"\n",
             scenario.display().to_string()
         ),
     )
@@ -626,4 +626,9 @@ fn nan_frames_are_rejected_and_counted_and_the_loop_keeps_running() {
     }
     // Not every NaN frame is seen (the newest pose of a tick wins), but some are, and counted.
     assert!(status.rejected[2] >= 1 && status.rejected[2] <= 40);
+    // The status names the frames, as the config gives them.
+    let frames = status.frames;
+    let names = [frames.map, frames.odom, frames.base, frames.laser, frames.camera]
+        .map(|name| name.validated("frames").unwrap().to_string());
+    assert_eq!(names, ["map", "odom", "base_footprint", "scan_front", "camera"]);
 }

@@ -82,6 +82,8 @@ impl Topic {
 
     /// The wire type's versioned iceoryx2 type name (`astron.ScanFrame.v1`), used as the MCAP
     /// schema name. A reader accepts a channel only when its schema name is exactly this.
+    /// (`runtime/status` records v1: the wire type's v2 adds only the frame names, which the
+    /// recording's metadata holds.)
     pub const fn type_name(self) -> &'static str {
         match self {
             Topic::Persons => "astron.PersonsFrame.v1",
@@ -154,6 +156,12 @@ mod tests {
             name::<TaskStatus>(),
         ];
         for (topic, declared) in Topic::ALL.into_iter().zip(declared) {
+            // `RuntimeStatus` v2 added only the frame names, which a recording keeps in its
+            // metadata: its record, and so the schema name, is v1's.
+            let declared = match topic {
+                Topic::Status => declared.replace(".v2", ".v1"),
+                _ => declared.to_string(),
+            };
             assert_eq!(topic.type_name(), declared, "{topic}");
         }
     }

@@ -619,7 +619,7 @@ impl ControlLoop {
     /// `runtime/status` and one log line.
     fn publish_status(&mut self, wake: u64, outputs: &mut impl LoopOutputs) -> Result<(), OutputError> {
         let tracker = self.perception.tracker();
-        outputs.status(status::runtime_status(
+        let mut frame = status::runtime_status(
             wake,
             &self.stats,
             &self.inputs.rejected,
@@ -627,7 +627,9 @@ impl ControlLoop {
             self.report.plans.len() as u64,
             tracker,
             self.silent,
-        ))?;
+        );
+        frame.frames = self.config.frames.wire_names();
+        outputs.status(frame)?;
         status::log_line(
             (wake - self.start) as f64 * 1e-9,
             wake,
