@@ -481,7 +481,9 @@ impl World {
     }
 
     /// Points on every outline of the world in `state`, no further apart than `spacing`
-    /// (at least 1 mm): the map border ([`sample_border`]), then the walls as rectangles, then
+    /// (at least 1 mm): the map border ([`sample_border`]), then an occupancy grid's blocked
+    /// boundary cells ([`OccupancyGrid::outline`](crate::occupancy::OccupancyGrid::outline), at
+    /// its resolution, made with the grid), then the walls as rectangles, then
     /// the objects with a shape that stand somewhere in `state`, in file order, each by
     /// [`Shape::sample_outline`]. The map as a follower's known obstacles.
     pub fn outline_points(&self, state: &WorldState, spacing: f64) -> Vec<Point> {
@@ -507,6 +509,11 @@ impl World {
         let spacing = spacing.max(1e-3);
         let mut points = Vec::new();
         sample_border(&self.map, spacing, &mut points);
+        if let Some(grid) = &self.grid {
+            // Every blocked cell with a free neighbour, speckle included (clearance treats
+            // it as an obstacle too), at the grid's own spacing.
+            points.extend_from_slice(grid.outline());
+        }
         let walls = self.walls.iter().map(Wall::as_rect);
         for (shape, pose) in walls.chain(objects) {
             shape.sample_outline(&pose, spacing, &mut points);
@@ -578,6 +585,42 @@ mod tests {
             world.outline_points(&state, 0.0),
             world.outline_points(&state, 1e-3)
         );
+    }
+
+    /// A world on an occupancy grid: its outline has the border, then every blocked cell
+    /// bordering free space (speckle too), so the follower knows the walls behind it.
+    #[test]
+    fn outline_of_a_grid_map_has_its_blocked_boundary_cells() {
+        // 6 × 4 cells of 0.5 m: a 2 × 2 block and one speckle cell.
+        #[rustfmt::skip]
+        let cells = vec![
+            0, 0, 0, 0, 0, 0,
+            0, 100, 100, 0, 0, 0,
+            0, 100, 100, 0, 100, 0,
+            0, 0, 0, 0, 0, 0,
+        ];
+        let grid = crate::occupancy::OccupancyGrid::from_cells(6, 4, 0.5, [0.0, 0.0, 0.0], cells).unwrap();
+        let mut world = room_with_wall_and_chair();
+        world.set_static_map(grid.shared());
+        let points = world.outline_points(&world.initial_state(), 0.1);
+        for (x, y) in [
+            (0.75, 0.75),
+            (1.25, 0.75),
+            (0.75, 1.25),
+            (1.25, 1.25),
+            (2.25, 1.25),
+        ] {
+            assert!(
+                points
+                    .iter()
+                    .any(|p| (p.x - x).abs() < 1e-9 && (p.y - y).abs() < 1e-9),
+                "no outline point at the blocked cell ({x}, {y})"
+            );
+        }
+        // Nothing inside free cells.
+        assert!(!points
+            .iter()
+            .any(|p| (p.x - 0.25).abs() < 1e-9 && (p.y - 0.25).abs() < 1e-9));
     }
 
     /// wdag-exp2-2 tidies two bottles onto table4. Planned offline they go to spots 0 and 1;

@@ -132,6 +132,9 @@ pub struct OccupancyGrid {
     components: Vec<Component>,
     /// Per cell: the component it belongs to, `u32::MAX` when free.
     component_of: Vec<u32>,
+    /// [`OccupancyGrid::boundary_points`] of every component, made once with the grid (off
+    /// the control loop): a follower's known obstacles.
+    outline: Vec<Point>,
 }
 
 impl OccupancyGrid {
@@ -206,6 +209,7 @@ impl OccupancyGrid {
             nearest: Vec::new(),
             components: Vec::new(),
             component_of: Vec::new(),
+            outline: Vec::new(),
         };
         let (min, max) = grid.bounds();
         let (side_x, side_y) = (max.x - min.x, max.y - min.y);
@@ -214,7 +218,14 @@ impl OccupancyGrid {
         }
         grid.nearest = nearest_blocked(&grid);
         (grid.components, grid.component_of) = blocked_components(&grid);
+        grid.outline = grid.boundary_points(0);
         Ok(grid)
+    }
+
+    /// Every blocked cell with a free 4-neighbour, speckle included, and the cells beyond the
+    /// grid's free edge cells: [`OccupancyGrid::boundary_points`]`(0)`, made with the grid.
+    pub fn outline(&self) -> &[Point] {
+        &self.outline
     }
 
     /// The grid behind an [`Arc`], as the world and the collision world hold it.
