@@ -288,10 +288,25 @@ fn demo_approaches_a_person_where_the_field_puts_it_and_recognises_them() {
     // mpf-1.1: one customer seated at a table, taking an order. The robot starts 3 m away,
     // too far to recognise them (eq. 4.1's depth factor), goes to the free place nearest the
     // table (§4.6.1), recognises them, and stops at the potential field's minimum (§4.6.2).
+    // The laser 0.2 m forward and the camera 0.12 m forward, as on a real base (REP-105).
     let scenario = fixture("mpf-1.1.json");
     let out = temp_dir("approach");
-    let (mut demo, _lines) = spawn_demo(&scenario, &out, &[]);
+    let mounts = ["--laser-mount", "0.2,0,0", "--camera-mount", "0.12,0,0"];
+    let (mut demo, _lines) = spawn_demo(&scenario, &out, &mounts);
     let report = finish_demo(&mut demo, &out);
+    // The recording says where the sensors were.
+    use perception_bridge::recording::{ReadMode, RecordingReader};
+    let mut reader = RecordingReader::open(&out.join("run.mcap"), ReadMode::Strict).unwrap();
+    for message in reader.by_ref() {
+        message.unwrap();
+    }
+    let recording = reader
+        .metadata()
+        .iter()
+        .find(|record| record.name == "astron.recording")
+        .unwrap();
+    assert_eq!(recording.entries["mount.laser"], "base_link 0.2 0 0");
+    assert_eq!(recording.entries["mount.camera"], "base_link 0.12 0 0");
     let reliabilities = report["reliabilities"].as_array().unwrap();
     assert_eq!(reliabilities.len(), 1, "the customer is tracked at the end");
     let world = planner::scenario::load_scenario(&scenario).unwrap();

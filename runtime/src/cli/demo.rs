@@ -31,6 +31,16 @@ pub struct DemoArgs {
     /// Simulated person recognition rate, Hz.
     #[arg(long, default_value_t = 5.0, value_parser = super::within(ranges::PERSONS_HZ))]
     pub persons_hz: f64,
+    /// The laser's pose on the base, `X,Y,YAW` (metres, radians): written to the runtime's
+    /// config (`frames.laser_mount`) and given to the simulated laser.
+    #[arg(long, value_name = "X,Y,YAW", value_delimiter = ',', allow_hyphen_values = true,
+          default_values_t = [0.0, 0.0, 0.0])]
+    pub laser_mount: Vec<f64>,
+    /// The camera's pose on the base, `X,Y,YAW` (`frames.camera_mount`, and the simulated
+    /// camera's).
+    #[arg(long, value_name = "X,Y,YAW", value_delimiter = ',', allow_hyphen_values = true,
+          default_values_t = [0.0, 0.0, 0.0])]
+    pub camera_mount: Vec<f64>,
     /// Do not start the recorder (no `run.mcap`), to measure what recording costs.
     #[arg(long)]
     pub no_record: bool,
@@ -52,6 +62,8 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
             action_delay: args.action_delay,
             scan_hz: args.scan_hz,
             persons_hz: args.persons_hz,
+            laser_mount: super::mount(&args.laser_mount, "--laser-mount")?,
+            camera_mount: super::mount(&args.camera_mount, "--camera-mount")?,
             record: !args.no_record,
         },
         &ipc,

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 use planner::knowledge::{load_knowledge, Knowledge};
 use planner::world::{KnowledgeChoice, World};
-use runtime::config::Range;
+use runtime::config::{ranges, Range};
 use runtime::transport::IpcRoot;
 
 /// `astron approach`: the multimodal potential field of an approach task.
@@ -45,6 +45,24 @@ pub fn within(range: Range) -> impl Fn(&str) -> Result<f64, String> + Clone + Se
             Err(range.explain(value))
         }
     }
+}
+
+/// A sensor's mounting on the base from a `X,Y,YAW` flag, checked against the config's
+/// ranges for `frames.*_mount` (x, y within [`ranges::MOUNT_OFFSET_M`], yaw within
+/// [`ranges::MOUNT_YAW_RAD`]).
+pub fn mount(values: &[f64], flag: &'static str) -> anyhow::Result<[f64; 3]> {
+    let [x, y, yaw] =
+        <[f64; 3]>::try_from(values).map_err(|_| anyhow::anyhow!("{flag}: expected X,Y,YAW"))?;
+    for (value, range) in [
+        (x, ranges::MOUNT_OFFSET_M),
+        (y, ranges::MOUNT_OFFSET_M),
+        (yaw, ranges::MOUNT_YAW_RAD),
+    ] {
+        range
+            .check(value, flag)
+            .map_err(|invalid| anyhow::anyhow!("{invalid}"))?;
+    }
+    Ok([x, y, yaw])
 }
 
 /// Where the stack's iceoryx2 state lives: an option of every subcommand that opens iceoryx2.

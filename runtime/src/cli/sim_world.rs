@@ -33,6 +33,11 @@ pub struct SimWorldArgs {
     #[arg(long, value_name = "X,Y,YAW", value_delimiter = ',', allow_hyphen_values = true,
           default_values_t = [0.0, 0.0, 0.0])]
     pub laser_mount: Vec<f64>,
+    /// The camera's pose on the base, `X,Y,YAW` (`frames.camera_mount`): people are
+    /// recognised as seen from there.
+    #[arg(long, value_name = "X,Y,YAW", value_delimiter = ',', allow_hyphen_values = true,
+          default_values_t = [0.0, 0.0, 0.0])]
+    pub camera_mount: Vec<f64>,
     /// The iceoryx2 root.
     #[command(flatten)]
     pub ipc: super::IpcArgs,
@@ -40,17 +45,8 @@ pub struct SimWorldArgs {
 
 /// Runs the simulated world until SIGINT / SIGTERM.
 pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
-    let [x, y, yaw] = <[f64; 3]>::try_from(args.laser_mount.as_slice())
-        .map_err(|_| anyhow::anyhow!("--laser-mount: expected X,Y,YAW"))?;
-    for (value, range) in [
-        (x, ranges::MOUNT_OFFSET_M),
-        (y, ranges::MOUNT_OFFSET_M),
-        (yaw, ranges::MOUNT_YAW_RAD),
-    ] {
-        range
-            .check(value, "--laser-mount")
-            .map_err(|invalid| anyhow::anyhow!("{invalid}"))?;
-    }
+    let laser_mount = super::mount(&args.laser_mount, "--laser-mount")?;
+    let camera_mount = super::mount(&args.camera_mount, "--camera-mount")?;
     let ipc = args.ipc.open()?;
     runtime::processes::sim_world::run(
         &SimWorldOptions {
@@ -61,9 +57,14 @@ pub fn run(args: &SimWorldArgs) -> anyhow::Result<()> {
             seed: args.seed,
             scan_hz: args.scan_hz,
             persons_hz: args.persons_hz,
-            laser_mount: controllers::math::Pose2::new(x, y, yaw),
+            laser_mount: pose2(laser_mount),
+            camera_mount: pose2(camera_mount),
         },
         &ipc,
     )?;
     Ok(())
+}
+
+fn pose2([x, y, yaw]: [f64; 3]) -> controllers::math::Pose2 {
+    controllers::math::Pose2::new(x, y, yaw)
 }

@@ -66,6 +66,9 @@ pub struct SimWorldOptions {
     /// The laser's pose in the base frame (`frames.laser_mount` of the runtime config): the
     /// rays start there.
     pub laser_mount: controllers::math::Pose2,
+    /// The camera's pose in the base frame (`frames.camera_mount`): people are recognised as
+    /// seen from there.
+    pub camera_mount: controllers::math::Pose2,
 }
 
 /// Farthest a person is recognised, metres.
@@ -211,13 +214,13 @@ impl WorldSimulator {
         outcome::SUCCEEDED
     }
 
-    /// The persons the camera at `pose_map_robot` recognises, with noisy confidences.
-    pub fn persons(&mut self, stamp_ns: u64, pose_map_robot: Pose2) -> PersonsFrame {
+    /// The persons the camera at `pose_map_camera` recognises, with noisy confidences.
+    pub fn persons(&mut self, stamp_ns: u64, pose_map_camera: Pose2) -> PersonsFrame {
         let mut frame = PersonsFrame {
             header: Header { stamp_ns, seq: 0 },
             ..PersonsFrame::default()
         };
-        let camera = poses::point(pose_map_robot.position);
+        let camera = poses::point(pose_map_camera.position);
         let mut count = 0;
         for (index, object) in self.current.objects.iter().enumerate() {
             if object.label != "person" || count == MAX_PERSONS {
@@ -376,7 +379,8 @@ pub fn run(args: &SimWorldOptions, ipc: &IpcRoot) -> Result<(), ProcessError> {
             next_scan += scan_period;
         }
         if now >= next_persons {
-            persons_out.publish(world.persons(now, pose))?;
+            let camera = crate::onboard::perception::camera_pose(pose, args.camera_mount);
+            persons_out.publish(world.persons(now, camera))?;
             next_persons += persons_period;
         }
     }

@@ -66,6 +66,11 @@ pub struct DemoOptions {
     pub scan_hz: f64,
     /// Simulated person recognition rate, Hz.
     pub persons_hz: f64,
+    /// The laser's pose on the base, `[x, y, yaw]` (the config's `frames.laser_mount`; the
+    /// simulated laser's).
+    pub laser_mount: [f64; 3],
+    /// The camera's pose on the base (`frames.camera_mount`; the simulated camera's).
+    pub camera_mount: [f64; 3],
     /// Start the recorder (`run.mcap`).
     pub record: bool,
 }
@@ -234,8 +239,11 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         &config_path,
         format!(
             "# Written by `astron demo`: the task comes on task/request.\nrobot = {robot:?}\n\
-             scenario = {:?}\n\n[task]\nfrom_scenario = false\n",
-            scenario_path.display().to_string()
+             scenario = {:?}\n\n[task]\nfrom_scenario = false\n\n\
+             [frames]\nlaser_mount = {:?}\ncamera_mount = {:?}\n",
+            scenario_path.display().to_string(),
+            args.laser_mount,
+            args.camera_mount,
         ),
     )
     .map_err(output_error(&config_path))?;
@@ -254,6 +262,8 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         args.scan_hz.to_string(),
         "--persons-hz".to_string(),
         args.persons_hz.to_string(),
+        format!("--laser-mount={}", mount_flag(args.laser_mount)),
+        format!("--camera-mount={}", mount_flag(args.camera_mount)),
     ];
     for label in &args.fail_actions {
         sim_arguments.extend(["--fail-action".to_string(), label.clone()]);
@@ -439,4 +449,9 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     );
     outcome?;
     Ok(done)
+}
+
+/// `X,Y,YAW` for a mounting flag of `astron sim-world`.
+fn mount_flag([x, y, yaw]: [f64; 3]) -> String {
+    format!("{x},{y},{yaw}")
 }
