@@ -23,15 +23,18 @@
 use std::collections::BTreeMap;
 use std::io::{BufRead as _, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::mpsc::{channel, Receiver};
 use std::time::{Duration, Instant};
+
+mod stack;
 
 use perception_bridge::recording::{Payload, ReadMode, RecordingReader, Topic};
 use perception_bridge::wire::{Header, ScanFrame};
 use planner::geometry::Point;
 use planner::world::World;
 use runtime::transport::{IpcRoot, Ports, Scan};
+use stack::Process;
 
 /// Tasks in the sequence (the issue asks for at least 20).
 const TASKS: usize = 20;
@@ -91,16 +94,6 @@ impl Fault {
             Fault::Freeze(name, ms) => format!("SIGSTOP {name} {:.1} s", ms as f64 / 1000.0),
             Fault::FloodScan => "malformed scan flood".to_string(),
         }
-    }
-}
-
-/// A child that is killed when the test ends, whatever happens.
-struct Process(Child);
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
     }
 }
 

@@ -16,38 +16,21 @@
 //! Each test uses its own robot name; tests that need a root of their own make one in the
 //! temp folder. Time limits are generous deadlines for a loaded CI machine.
 
-use std::io::{BufRead as _, BufReader};
 use std::os::unix::fs::PermissionsExt as _;
 use std::os::unix::process::CommandExt as _;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{channel, Receiver};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+
+mod stack;
 
 use perception_bridge::wire::{CmdVel, Header, Odometry, PoseFrame, RuntimeStatus};
 use runtime::platform::os;
 use runtime::transport::{roles, CmdVelTopic, IpcError, IpcRoot, Odom, Ports, Pose, Role, Status};
-
-fn astron() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_astron"))
-}
+use stack::{astron, spawn_logged, temp_dir, unique, wait_for_line, Process};
 
 fn workspace(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
-}
-
-fn unique(tag: &str) -> String {
-    format!(
-        "i{tag}{}x{}",
-        std::process::id(),
-        os::monotonic_ns() % 1_000_000_007
-    )
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("astron-{}", unique(tag)));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 /// The root the spawned processes use by default (this user's).
@@ -65,49 +48,6 @@ fn remove_shared_memory_of(prefix: &str) {
             let _ = std::fs::remove_file(entry.path());
         }
     }
-}
-
-/// A child that is killed when the test ends, whatever happens.
-struct Process(Child);
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `command` with its stderr read line by line into a channel (and echoed).
-fn spawn_logged(mut command: Command) -> (Process, Receiver<String>) {
-    let mut child = command
-        .stderr(Stdio::piped())
-        .stdout(Stdio::null())
-        .stdin(Stdio::null())
-        .spawn()
-        .unwrap();
-    let stderr = child.stderr.take().unwrap();
-    let (lines, received) = channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            eprintln!("{line}");
-            if lines.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    (Process(child), received)
-}
-
-fn wait_for_line(lines: &Receiver<String>, needle: &str, timeout: Duration) -> String {
-    let until = Instant::now() + timeout;
-    while let Some(left) = until.checked_duration_since(Instant::now()) {
-        match lines.recv_timeout(left) {
-            Ok(line) if line.contains(needle) => return line,
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-    panic!("no line with {needle:?} within {timeout:?}");
 }
 
 /// Runs `command` to its end (within a minute); its exit code and stderr.

@@ -19,42 +19,20 @@
 //! generous deadlines for a loaded machine, not performance claims.
 
 use std::collections::BTreeSet;
-use std::io::{BufRead as _, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{channel, Receiver};
+use std::process::{Command, Stdio};
+use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use perception_bridge::recording::{
     Payload, ReadMode, RecordedMessage, RecordedMetadata, RecordingReader, Topic as RecordedTopic,
 };
+mod stack;
+
 use perception_bridge::wire::{Header, PoseFrame, ScanFrame};
 use runtime::platform::os;
 use runtime::transport::{recorder_buffer_of, Ports, Pose, Publisher, Scan, RECORDER_STALL_MS};
-
-fn unique(tag: &str) -> String {
-    format!(
-        "r{tag}{}x{}",
-        std::process::id(),
-        os::monotonic_ns() % 1_000_000_007
-    )
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("astron-{}", unique(tag)));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// A child that is killed when the test ends, whatever happens.
-struct Process(Child);
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+use stack::{temp_dir, unique, Process};
 
 impl Process {
     fn signal(&self, signal: libc::c_int) {
@@ -80,27 +58,13 @@ impl Process {
 /// `astron record OUT --robot ROBOT ARGS…`, started and listening (its "writing" line seen),
 /// with its stderr lines in a channel.
 fn start_recorder(out: &Path, robot: &str, arguments: &[&str]) -> (Process, Receiver<String>, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_astron"))
+    let mut command = stack::astron();
+    command
         .arg("record")
         .arg(out)
         .args(["--robot", robot])
-        .args(arguments)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stderr = child.stderr.take().unwrap();
-    let (lines, received) = channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            eprintln!("{line}");
-            if lines.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    let process = Process(child);
+        .args(arguments);
+    let (process, received) = stack::spawn_logged(command);
     let mut before = String::new();
     let writing = loop {
         let line = received

@@ -1,4 +1,5 @@
-//! Helpers of the tests that run `astron` processes (`processes.rs`, `tasks.rs`): the binary,
+//! Helpers of the tests that run `astron` processes (`processes.rs`, `tasks.rs`,
+//! `isolation.rs`, `recorder.rs`, `chaos.rs`): the binary,
 //! fixtures, unique robot names and folders, children killed when a test ends, and their log
 //! lines on a channel.
 
@@ -57,6 +58,7 @@ pub fn spawn_logged(command: Command) -> (Process, Receiver<String>) {
 /// Starts `command` with one of its streams (stderr, or stdout with `stdout`) read line by
 /// line into a channel (and echoed).
 pub fn spawn_lines(mut command: Command, stdout: bool) -> (Process, Receiver<String>) {
+    command.stdin(Stdio::null());
     if stdout {
         command.stdout(Stdio::piped()).stderr(Stdio::inherit());
     } else {
