@@ -340,6 +340,17 @@ fn a_request_flood_is_refused_and_counted_and_the_running_task_goes_on() {
 
     let mut refused = 0;
     let mut reasons = std::collections::BTreeSet::new();
+    // The refusals of the flood's requests (ids from 10 000) that arrived, and their reasons.
+    let take_refusals = |refused: &mut usize, reasons: &mut std::collections::BTreeSet<String>| {
+        statuses
+            .drain(|status: &TaskStatus| {
+                if status.task_id >= 10_000 && status.state == task_state::REJECTED {
+                    *refused += 1;
+                    reasons.insert(status.reason.validated("reason").unwrap().to_string());
+                }
+            })
+            .unwrap();
+    };
     let started = Instant::now();
     for index in 0..1000u64 {
         let mut request = TaskRequest {
@@ -348,14 +359,7 @@ fn a_request_flood_is_refused_and_counted_and_the_running_task_goes_on() {
         };
         request.goal[0] = f64::NAN;
         requests.publish(request).unwrap();
-        statuses
-            .drain(|status: &TaskStatus| {
-                if status.task_id >= 10_000 && status.state == task_state::REJECTED {
-                    refused += 1;
-                    reasons.insert(status.reason.validated("reason").unwrap().to_string());
-                }
-            })
-            .unwrap();
+        take_refusals(&mut refused, &mut reasons);
         // 1 000 per second.
         let due = started + Duration::from_millis(index + 1);
         if let Some(wait) = due.checked_duration_since(Instant::now()) {
@@ -364,14 +368,7 @@ fn a_request_flood_is_refused_and_counted_and_the_running_task_goes_on() {
     }
     let until = Instant::now() + Duration::from_secs(3);
     while refused < 1000 && Instant::now() < until {
-        statuses
-            .drain(|status: &TaskStatus| {
-                if status.task_id >= 10_000 && status.state == task_state::REJECTED {
-                    refused += 1;
-                    reasons.insert(status.reason.validated("reason").unwrap().to_string());
-                }
-            })
-            .unwrap();
+        take_refusals(&mut refused, &mut reasons);
         std::thread::sleep(Duration::from_millis(5));
     }
     // A subscriber holds 8 samples between drains; the runtime answered every request, and
