@@ -9,7 +9,7 @@ use planner::mpf::approach::{ApproachPlan, ApproachPlanner};
 use planner::mpf::field::PersonEstimate;
 use planner::world::World;
 
-use super::{escape, shape_element, Canvas, MARGIN};
+use super::{escape, scale_bar, shape_element, Canvas, MARGIN};
 
 /// Pixels per metre: a little smaller than a plan drawing's, the field has no legend column.
 const SCALE: f64 = 80.0;
@@ -31,7 +31,8 @@ pub fn render(
     let canvas = Canvas::with_scale(world, SCALE);
     let (x, y) = (|v: f64| canvas.x(v), |v: f64| canvas.y(v));
     let width = canvas.width();
-    let height = canvas.height() + 44.0;
+    // Below the map: the colour scale (30 px), then two caption lines.
+    let height = canvas.height() + 74.0;
     let mut svg = String::new();
     let _ = writeln!(
         svg,
@@ -173,6 +174,39 @@ pub fn render(
         x(d.x),
         y(d.y),
         world.robot.radius() * SCALE
+    );
+    svg.push_str(&scale_bar(&canvas, canvas.height()));
+    // The colour scale: every level, from the strongest attraction (the destination's
+    // potential) through 0 to a potential of 1 and more.
+    let (left, top, bar_width) = (MARGIN, canvas.height() + 4.0, (width - 2.0 * MARGIN).min(360.0));
+    let step = bar_width / (2 * LEVELS + 1) as f64;
+    let _ = writeln!(svg, r#"<g class="colour-scale">"#);
+    for (slot, level) in (-(LEVELS as i32)..=LEVELS as i32).enumerate() {
+        let _ = writeln!(
+            svg,
+            r#"<rect x="{:.1}" y="{top:.1}" width="{:.1}" height="10" fill="{}"/>"#,
+            left + slot as f64 * step,
+            step + 0.3,
+            colour(level)
+        );
+    }
+    for (at, text) in [
+        (0.0, format!("{low:.2}")),
+        (0.5, "0".to_string()),
+        (1.0, "≥ 1".to_string()),
+    ] {
+        let _ = writeln!(
+            svg,
+            r#"<text x="{:.1}" y="{:.1}" font-size="11" text-anchor="middle">{text}</text>"#,
+            left + at * bar_width,
+            top + 22.0
+        );
+    }
+    let _ = writeln!(
+        svg,
+        r#"<text x="{:.1}" y="{:.1}" font-size="11">potential</text></g>"#,
+        left + bar_width + 8.0,
+        top + 9.0
     );
     let _ = writeln!(
         svg,

@@ -75,6 +75,86 @@ impl Canvas {
     }
 }
 
+/// Text labels on a drawing, each placed beside its point where it overlaps no label placed
+/// before (the first of eight places round the point that is free; the first place when none
+/// is), as boxes estimated from the text (a character at most 0.6 of the font size wide).
+#[derive(Debug, Default)]
+pub struct Labels {
+    /// The boxes taken: left, top, right, bottom, pixels.
+    taken: Vec<[f64; 4]>,
+}
+
+impl Labels {
+    /// Font size of the labels, pixels.
+    pub const FONT: f64 = 12.0;
+
+    /// Places `text` in `colour` beside map point `at` and appends its element to `svg`.
+    pub fn place(&mut self, canvas: &Canvas, at: Point, text: &str, colour: &str, svg: &mut String) {
+        let (x, y) = (canvas.x(at.x), canvas.y(at.y));
+        let width = 0.6 * Self::FONT * text.chars().count() as f64;
+        let height = Self::FONT;
+        // Left and baseline of each place: right, left, above, below, then the diagonals.
+        let places = [
+            (x + 10.0, y + 4.0),
+            (x - 10.0 - width, y + 4.0),
+            (x - 0.5 * width, y - 12.0),
+            (x - 0.5 * width, y + 20.0),
+            (x + 10.0, y - 10.0),
+            (x - 10.0 - width, y - 10.0),
+            (x + 10.0, y + 18.0),
+            (x - 10.0 - width, y + 18.0),
+        ];
+        let boxed = |(left, baseline): (f64, f64)| [left, baseline - height, left + width, baseline + 2.0];
+        let overlaps = |a: &[f64; 4], b: &[f64; 4]| a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3];
+        let inside =
+            |b: &[f64; 4]| b[0] >= 0.0 && b[1] >= 0.0 && b[2] <= canvas.width() && b[3] <= canvas.height();
+        let chosen = places
+            .iter()
+            .copied()
+            .find(|&place| {
+                let candidate = boxed(place);
+                inside(&candidate) && !self.taken.iter().any(|taken| overlaps(taken, &candidate))
+            })
+            .unwrap_or(places[0]);
+        self.taken.push(boxed(chosen));
+        let _ = writeln!(
+            svg,
+            r#"<text class="label" x="{:.1}" y="{:.1}" font-size="{}" fill="{colour}">{}</text>"#,
+            chosen.0,
+            chosen.1,
+            Self::FONT,
+            escape(text)
+        );
+    }
+}
+
+/// A scale bar in the bottom margin of a drawing of height `height` (pixels): the longest of
+/// 0.1, 0.2, 0.5, 1, 2, 5, 10, 20 and 50 m that spans at most a quarter of the width.
+pub fn scale_bar(canvas: &Canvas, height: f64) -> String {
+    let most = 0.25 * (canvas.width() - 2.0 * MARGIN);
+    let metres = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0]
+        .into_iter()
+        .rev()
+        .find(|&m| m * canvas.scale() <= most)
+        .unwrap_or(0.1);
+    let (x, y) = (MARGIN, height - 0.35 * MARGIN);
+    let length = metres * canvas.scale();
+    format!(
+        concat!(
+            r##"<g class="scale-bar"><line x1="{x:.1}" y1="{y:.1}" x2="{end:.1}" y2="{y:.1}" stroke="#000" stroke-width="3"/>"##,
+            r##"<text x="{text:.1}" y="{base:.1}" font-size="11">{metres} m</text></g>"##,
+            "
+"
+        ),
+        x = x,
+        y = y,
+        end = x + length,
+        text = x + length + 6.0,
+        base = y + 4.0,
+        metres = metres
+    )
+}
+
 /// Legend labels longer than the legend column end in an ellipsis.
 pub(crate) fn shorten_label(text: &str) -> String {
     const MOST: usize = 44;

@@ -9,7 +9,8 @@ use planner::plan::{PlanStep, PlanningResult};
 use planner::world::World;
 
 use super::{
-    escape, line_element, object_fill, occupancy, shape_element, shorten_label, walls, Canvas, MARGIN, SCALE,
+    escape, line_element, object_fill, occupancy, scale_bar, shape_element, shorten_label, walls, Canvas,
+    MARGIN, SCALE,
 };
 
 /// Width of the legend column, pixels.
@@ -247,6 +248,7 @@ pub fn render(
         svg,
         r##"<text x="{left:.1}" y="{y:.1}" fill="#666">dashed: edges of a vacated place (posterior layer)</text>"##
     );
+    svg.push_str(&scale_bar(&canvas, canvas.height()));
     let _ = writeln!(svg, "</svg>");
     svg
 }

@@ -597,8 +597,12 @@ impl ControlLoop {
                 .request_after_failure(&self.inputs, &mut self.executor, planner);
         }
         let time = (wake - self.start) as f64 * 1e-9;
+        let position = self
+            .inputs
+            .pose
+            .map(|(pose, _)| [pose.position.x, pose.position.y]);
         for event in output.events() {
-            log_event(event, &self.executor, time, &mut self.report);
+            log_event(event, &self.executor, time, position, &mut self.report);
             match event {
                 ExecutorEvent::Done => {
                     self.done = true;

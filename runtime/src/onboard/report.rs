@@ -19,6 +19,9 @@ pub struct ExecutedStep {
     pub target: Option<String>,
     /// `succeeded`, `failed`, `timed out`, `arrived`.
     pub outcome: String,
+    /// Where the robot stood when the step ended, map frame (none before the first pose).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub position: Option<[f64; 2]>,
 }
 
 /// What a run did, written with `--report`.
@@ -52,9 +55,15 @@ pub struct RunReport {
     pub tasks: crate::onboard::tasks::TaskCounts,
 }
 
-/// Logs `event` (at `time` seconds since the loop started) and adds an executed step to
-/// `report` where it ends one.
-pub fn log_event(event: &ExecutorEvent, executor: &Executor, time: f64, report: &mut RunReport) {
+/// Logs `event` (at `time` seconds since the loop started, the robot at `position`) and adds
+/// an executed step to `report` where it ends one.
+pub fn log_event(
+    event: &ExecutorEvent,
+    executor: &Executor,
+    time: f64,
+    position: Option<[f64; 2]>,
+    report: &mut RunReport,
+) {
     let name = |n: &WireName| n.validated("name").unwrap_or("?").to_string();
     match event {
         ExecutorEvent::StepStarted { index } => {
@@ -69,6 +78,7 @@ pub fn log_event(event: &ExecutorEvent, executor: &Executor, time: f64, report: 
                 label: "movement".to_string(),
                 target: None,
                 outcome: "arrived".to_string(),
+                position,
             });
         }
         ExecutorEvent::ActionSucceeded { label, target } => {
@@ -82,6 +92,7 @@ pub fn log_event(event: &ExecutorEvent, executor: &Executor, time: f64, report: 
                 label: name(label),
                 target: Some(name(target)),
                 outcome: "succeeded".to_string(),
+                position,
             });
         }
         ExecutorEvent::ActionFailed {
@@ -109,6 +120,7 @@ pub fn log_event(event: &ExecutorEvent, executor: &Executor, time: f64, report: 
                 label: name(label),
                 target: Some(name(target)),
                 outcome: if *timed_out { "timed out" } else { "failed" }.to_string(),
+                position,
             });
         }
         ExecutorEvent::Failed(failure) => {

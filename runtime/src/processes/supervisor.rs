@@ -22,8 +22,9 @@
 //!   `astron task` (the runtime itself starts idle), and follows it on `task/status`; sends it
 //!   again when nothing is heard of it for [`task_client::ANSWER_TIMEOUT`] (the runtime was not
 //!   listening yet, or crashed and was restarted idle);
-//! - follows the robot's pose, and at the end writes `DIR/run.svg`: the map, the objects at
-//!   the start, the executed trajectory and where each action ran;
+//! - follows the robot's pose and the semantic map, and at the end writes `DIR/run.svg`: the
+//!   map, the objects as the robot last perceived them against the start, the executed
+//!   trajectory and where each step ended;
 //! - exits 0 when the task succeeded, 2 when it ended otherwise (rejected, failed: the
 //!   runtime's progress check) or the demo's timeout passed.
 
@@ -233,6 +234,7 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         );
     }
     let poses = ports.subscriber::<Pose>()?;
+    let objects = ports.subscriber::<crate::transport::Objects>()?;
 
     let config_path = out.join("runtime.toml");
     std::fs::write(
@@ -336,6 +338,9 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     let started = Instant::now();
     let mut trajectory: Vec<[f64; 2]> = vec![[start.position.x, start.position.y]];
     let mut last_pose = poses::frame(poses::pose2(&start), 0);
+    // The semantic map's latest frame, for run.svg's end state.
+    let mut latest_objects = Box::<perception_bridge::wire::ObjectsFrame>::default();
+    let mut perceived: Option<Box<perception_bridge::wire::ObjectsFrame>> = None;
     let mut done = false;
     let outcome: Result<(), DemoError> = loop {
         std::thread::sleep(Duration::from_millis(50));
@@ -350,6 +355,12 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         });
         if let Err(error) = drained {
             break Err(error.into());
+        }
+        match objects.latest(&mut latest_objects) {
+            Ok(0) => {}
+            Ok(_) if latest_objects.validated().is_ok() => perceived = Some(latest_objects.clone()),
+            Ok(_) => {}
+            Err(error) => break Err(error.into()),
         }
         if os::termination_requested() {
             break Err(DemoError::Interrupted);
@@ -434,7 +445,11 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         child.stop();
     }
     let executed = std::fs::read_to_string(&report_path).unwrap_or_default();
-    let svg = crate::draw::run::render(&world, &trajectory, &executed);
+    // The world as the robot last perceived it: removed, moved and held objects drawn so.
+    let end = perceived.and_then(|frame| {
+        perception_bridge::convert::world_with_objects(&world, &frame.objects[..frame.count as usize]).ok()
+    });
+    let svg = crate::draw::run::render(&world, end.as_ref(), &trajectory, &executed);
     let svg_path = out.join("run.svg");
     std::fs::write(&svg_path, svg).map_err(output_error(&svg_path))?;
     let recording = if !args.record {
