@@ -188,6 +188,26 @@ impl Default for MapFrame {
 }
 
 impl MapFrame {
+    /// An empty frame (as [`MapFrame::default`]) made on the heap: the 1 MiB of cells never
+    /// passes through the stack, which a debug build or a thread with a small stack (a test
+    /// thread's 2 MiB) would not survive.
+    #[allow(unsafe_code)]
+    pub fn new_boxed() -> Box<MapFrame> {
+        let layout = std::alloc::Layout::new::<MapFrame>();
+        // SAFETY: the layout is `MapFrame`'s (not zero-sized); a null pointer goes to the
+        // allocation-error handler. Every field of `MapFrame` (and of `Header`) is an integer,
+        // a float or an array of integers, for which all-zero bytes are a valid value (what
+        // `Default` gives), and memory from the global allocator with `MapFrame`'s layout is
+        // what `Box::from_raw` takes over.
+        unsafe {
+            let frame = std::alloc::alloc_zeroed(layout).cast::<MapFrame>();
+            if frame.is_null() {
+                std::alloc::handle_alloc_error(layout);
+            }
+            Box::from_raw(frame)
+        }
+    }
+
     /// The used cells, after checking: finite resolution and origin, a positive resolution, no
     /// side over [`MAX_MAP_SIDE`], `count = width · height` within [`MAX_MAP_CELLS`], and every
     /// value −1 or 0–100. The planner checks the rest when the cells become its grid

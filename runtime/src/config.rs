@@ -424,6 +424,9 @@ pub mod ranges {
     /// commands outlive the base driver's watchdog, above 1 kHz a period is shorter than a
     /// tick's work.
     pub const CONTROL_RATE_HZ: Range = range(1.0, 1000.0, "Hz");
+    /// `astron map publish --rate`: a map is 1 MiB; more than 10 a second only loads the
+    /// runtime's converter, which keeps the newest.
+    pub const MAP_RATE_HZ: Range = range(0.01, 10.0, "Hz");
     /// `control.planning_rate_hz`; also at most `control.rate_hz`.
     pub const PLANNING_RATE_HZ: Range = range(0.5, 100.0, "Hz");
     /// `timeouts.pose`, `timeouts.scan`, `timeouts.odom`: the robot stops when its perception

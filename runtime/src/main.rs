@@ -44,6 +44,8 @@ enum Command {
     Bench(cli::bench::BenchArgs),
     /// Give the running runtime a task, cancel it, or follow its status.
     Task(cli::task::TaskArgs),
+    /// Replace the running runtime's static map: publish a nav2 map on the `map` topic.
+    Map(cli::map::MapArgs),
 }
 
 fn main() -> ExitCode {
@@ -70,6 +72,7 @@ fn main() -> ExitCode {
         Command::Recover(args) => cli::recording::recover(&args).map(ran),
         Command::Bench(args) => cli::bench::run(&args).map(done),
         Command::Task(args) => cli::task::run(&args),
+        Command::Map(args) => cli::map::run(&args).map(ran),
     };
     match result {
         Ok(Outcome::Reached) => ExitCode::SUCCESS,

@@ -16,9 +16,9 @@ use serde::{Deserialize, Serialize};
 
 use super::topic::Topic;
 use crate::wire::{
-    CmdVel, FactWire, Gaze, Header, HriRequest, HriResult, JointWire, LatencySummary, ObjectWire,
+    CmdVel, FactWire, Gaze, Header, HriRequest, HriResult, JointWire, LatencySummary, MapFrame, ObjectWire,
     ObjectsFrame, Odometry, PersonWire, PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, TaskRequest,
-    TaskStatus, WireError, WireName, WireText, JOINTS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES,
+    TaskStatus, WireError, WireName, WireText, JOINTS, MAX_MAP_CELLS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES,
     MAX_STATUS_PEOPLE, MAX_TASK_FACTS, MAX_TASK_PEOPLE, TEXT_BYTES,
 };
 
@@ -120,6 +120,8 @@ pub enum Payload {
     TaskRequest(Box<TaskRequest>),
     /// `task/status`.
     TaskStatus(Box<TaskStatus>),
+    /// `map` (1 MiB of cells: made and kept on the heap, see [`MapFrame::new_boxed`]).
+    Map(Box<MapFrame>),
 }
 
 /// Calls `$body` with `$frame` bound to the payload's frame, whatever its type.
@@ -138,6 +140,7 @@ macro_rules! with_frame {
             Payload::Status($frame) => $body,
             Payload::TaskRequest($frame) => $body,
             Payload::TaskStatus($frame) => $body,
+            Payload::Map($frame) => $body,
         }
     };
 }
@@ -161,6 +164,8 @@ impl Payload {
             Topic::Status => decode_as::<RuntimeStatus>(bytes),
             Topic::TaskRequest => decode_as::<TaskRequest>(bytes),
             Topic::TaskStatus => decode_as::<TaskStatus>(bytes),
+            // Not through `MapFrame::decode`, which returns the frame by value.
+            Topic::Map => decode_map(bytes).map(Payload::Map),
         }
     }
 
@@ -179,6 +184,7 @@ impl Payload {
             Payload::Status(_) => Topic::Status,
             Payload::TaskRequest(_) => Topic::TaskRequest,
             Payload::TaskStatus(_) => Topic::TaskStatus,
+            Payload::Map(_) => Topic::Map,
         }
     }
 
@@ -286,6 +292,31 @@ wire_message!(Gaze, Gaze, Gaze);
 wire_message!(RuntimeStatus, Status, Status, boxed);
 wire_message!(TaskRequest, TaskRequest, TaskRequest, boxed);
 wire_message!(TaskStatus, TaskStatus, TaskStatus, boxed);
+wire_message!(MapFrame, Map, Map, boxed);
+
+/// A `map` message decoded straight into a frame on the heap ([`MapFrame::new_boxed`]).
+pub fn decode_map(bytes: &[u8]) -> Result<Box<MapFrame>, DecodeError> {
+    let (record, rest) =
+        postcard::take_from_bytes::<MapRecord<'_>>(bytes).map_err(|_| DecodeError::Malformed)?;
+    if !rest.is_empty() {
+        return Err(DecodeError::TrailingBytes);
+    }
+    map_from_record(record)
+}
+
+fn map_from_record(record: MapRecord<'_>) -> Result<Box<MapFrame>, DecodeError> {
+    within(record.cells.len(), MAX_MAP_CELLS, "map.count")?;
+    let mut frame = MapFrame::new_boxed();
+    frame.header = record.header.into();
+    frame.resolution = record.resolution;
+    (frame.origin_x, frame.origin_y, frame.origin_yaw) =
+        (record.origin_x, record.origin_y, record.origin_yaw);
+    (frame.width, frame.height) = (record.width, record.height);
+    frame.count = record.cells.len() as u32;
+    frame.cells[..record.cells.len()].copy_from_slice(&record.cells);
+    frame.validated()?;
+    Ok(frame)
+}
 
 // ---- records ------------------------------------------------------------------------------
 // Field order is the encoding: keep it equal to the shapes in `schema.rs` (a test checks).
@@ -388,6 +419,42 @@ impl HasRecord for PersonsFrame {
         }
         frame.validated()?;
         Ok(frame)
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct MapRecord<'a> {
+    header: HeaderRecord,
+    resolution: f64,
+    origin_x: f64,
+    origin_y: f64,
+    origin_yaw: f64,
+    width: u32,
+    height: u32,
+    cells: Cow<'a, [i8]>,
+}
+
+impl HasRecord for MapFrame {
+    type Record<'a> = MapRecord<'a>;
+
+    fn to_record(&self) -> Result<MapRecord<'_>, EncodeError> {
+        let cells = self.validated().map_err(EncodeError::Invalid)?;
+        Ok(MapRecord {
+            header: self.header.into(),
+            resolution: self.resolution,
+            origin_x: self.origin_x,
+            origin_y: self.origin_y,
+            origin_yaw: self.origin_yaw,
+            width: self.width,
+            height: self.height,
+            cells: Cow::Borrowed(cells),
+        })
+    }
+
+    /// Returns the frame by value, 1 MiB through the stack: [`Payload::decode`] and
+    /// [`decode_map`] keep it on the heap instead.
+    fn from_record(record: MapRecord<'_>) -> Result<Self, DecodeError> {
+        map_from_record(record).map(|frame| *frame)
     }
 }
 
@@ -1163,7 +1230,46 @@ pub(crate) mod tests {
             Payload::Status(Box::new(status)),
             Payload::TaskRequest(Box::new(scene)),
             Payload::TaskStatus(Box::new(task_status)),
+            Payload::Map(small_map(header(14))),
         ]
+    }
+
+    /// A 4 × 3 map: free, occupied, unknown and a grey cell.
+    pub(crate) fn small_map(header: Header) -> Box<MapFrame> {
+        let mut map = MapFrame::new_boxed();
+        map.header = header;
+        map.resolution = 0.05;
+        (map.origin_x, map.origin_y, map.origin_yaw) = (-1.0, 2.5, 0.1);
+        (map.width, map.height, map.count) = (4, 3, 12);
+        map.cells[..12].copy_from_slice(&[0, 0, 100, 100, -1, 0, 0, 100, 0, 0, 65, 0]);
+        map
+    }
+
+    #[test]
+    fn a_map_frame_encodes_its_used_cells_only_and_bad_ones_are_refused() {
+        let map = small_map(Header { stamp_ns: 1, seq: 1 });
+        let mut bytes = Vec::new();
+        map.encode(&mut bytes).unwrap();
+        // Header (2), 4 doubles, width, height, a one-byte count, 12 cells.
+        assert_eq!(bytes.len(), 2 + 32 + 1 + 1 + 1 + 12);
+        assert_eq!(decode_map(&bytes).as_ref(), Ok(&map));
+        // A cell value outside −1, 0–100 (the 12th cell is the last byte).
+        let mut bad = bytes.clone();
+        *bad.last_mut().unwrap() = 101;
+        assert_eq!(
+            decode_map(&bad),
+            Err(DecodeError::Invalid(WireError::OutOfRange { field: "map.cells" }))
+        );
+        // Width 5 for 12 cells.
+        let mut bad = bytes.clone();
+        bad[2 + 32] = 5;
+        assert_eq!(
+            decode_map(&bad),
+            Err(DecodeError::Invalid(WireError::OutOfRange { field: "map.count" }))
+        );
+        let mut nan = map.clone();
+        nan.origin_x = f64::NAN;
+        assert!(nan.encode(&mut Vec::new()).is_err());
     }
 
     #[test]

@@ -9,8 +9,8 @@ use serde_json::{json, Map, Value};
 
 use super::topic::Topic;
 use crate::wire::{
-    JOINTS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES, MAX_STATUS_PEOPLE, MAX_TASK_FACTS, MAX_TASK_PEOPLE,
-    NAME_BYTES, TEXT_BYTES,
+    JOINTS, MAX_MAP_CELLS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES, MAX_STATUS_PEOPLE, MAX_TASK_FACTS,
+    MAX_TASK_PEOPLE, NAME_BYTES, TEXT_BYTES,
 };
 
 /// The shape of a value in an encoded record.
@@ -18,6 +18,9 @@ use crate::wire::{
 enum Shape {
     /// Unsigned byte (postcard: one byte).
     U8,
+    /// An occupancy cell: a signed byte, −1 (unknown) or 0–100 (postcard: one byte, two's
+    /// complement).
+    Cell,
     /// Unsigned 32-bit integer (postcard: varint).
     U32,
     /// Unsigned 64-bit integer (postcard: varint).
@@ -174,6 +177,17 @@ static TASK_STATUS: Shape = Shape::Struct(&[
     ("reason", Shape::Text),
 ]);
 
+static MAP: Shape = Shape::Struct(&[
+    ("header", HEADER),
+    ("resolution", Shape::F64),
+    ("origin_x", Shape::F64),
+    ("origin_y", Shape::F64),
+    ("origin_yaw", Shape::F64),
+    ("width", Shape::U32),
+    ("height", Shape::U32),
+    ("cells", Shape::Seq(&Shape::Cell, MAX_MAP_CELLS)),
+]);
+
 /// The layout of `topic`'s encoded message, from which both schema texts are rendered.
 fn shape(topic: Topic) -> &'static Shape {
     match topic {
@@ -189,6 +203,7 @@ fn shape(topic: Topic) -> &'static Shape {
         Topic::Status => &STATUS,
         Topic::TaskRequest => &TASK_REQUEST,
         Topic::TaskStatus => &TASK_STATUS,
+        Topic::Map => &MAP,
     }
 }
 
@@ -196,7 +211,7 @@ fn shape(topic: Topic) -> &'static Shape {
 pub(crate) fn postcard_schema(topic: Topic) -> String {
     let mut text = format!(
         "# {} as postcard 1.x (https://postcard.jamesmunns.com/wire-format)\n\
-         # u8: 1 byte; u32, u64: varint; f32, f64: IEEE 754 little-endian;\n\
+         # u8: 1 byte; i8: 1 byte, two's complement; u32, u64: varint; f32, f64: IEEE 754 little-endian;\n\
          # string: varint byte count + UTF-8 (at most {NAME_BYTES} bytes);\n\
          # [T; N]: N items, no count; seq<T, max N>: varint count + items;\n\
          # struct: the fields in this order, no names.\n",
@@ -210,6 +225,7 @@ pub(crate) fn postcard_schema(topic: Topic) -> String {
 fn write_shape(text: &mut String, shape: &Shape, indent: usize) {
     match shape {
         Shape::U8 => text.push_str("u8"),
+        Shape::Cell => text.push_str("i8"),
         Shape::U32 => text.push_str("u32"),
         Shape::U64 => text.push_str("u64"),
         Shape::F32 => text.push_str("f32"),
@@ -256,6 +272,7 @@ pub(crate) fn json_schema(topic: Topic) -> Value {
 fn json_shape(shape: &Shape) -> Value {
     match shape {
         Shape::U8 => json!({ "type": "integer", "minimum": 0, "maximum": 255 }),
+        Shape::Cell => json!({ "type": "integer", "minimum": -1, "maximum": 100 }),
         Shape::U32 => json!({ "type": "integer", "minimum": 0, "maximum": u32::MAX }),
         Shape::U64 => json!({ "type": "integer", "minimum": 0 }),
         Shape::F32 | Shape::F64 => json!({ "type": ["number", "null"] }),
@@ -312,6 +329,10 @@ mod tests {
     fn walk(shape: &Shape, bytes: &mut &[u8]) -> Option<()> {
         match shape {
             Shape::U8 => take(bytes, 1).map(drop),
+            Shape::Cell => take(bytes, 1).and_then(|cell| {
+                let cell = cell[0] as i8;
+                (cell == -1 || (0..=100).contains(&cell)).then_some(())
+            }),
             Shape::U32 => varint(bytes, 5).map(drop),
             Shape::U64 => varint(bytes, 10).map(drop),
             Shape::F32 => take(bytes, 4).map(drop),
@@ -361,11 +382,18 @@ mod tests {
             }
             Value::String(kind) => match kind.as_str() {
                 "integer" => {
-                    let Some(number) = value.as_u64() else {
-                        return fail("not an unsigned integer");
-                    };
-                    if bound("maximum").is_some_and(|max| number > max) {
-                        return fail("over the maximum");
+                    let limit = |key| schema.get(key).and_then(Value::as_i64);
+                    if let Some(number) = value.as_u64() {
+                        if bound("maximum").is_some_and(|max| number > max) {
+                            return fail("over the maximum");
+                        }
+                    } else if let Some(number) = value.as_i64() {
+                        // Negative: only an occupancy cell's −1 (unknown) is.
+                        if limit("minimum").is_none_or(|min| number < min) {
+                            return fail("under the minimum");
+                        }
+                    } else {
+                        return fail("not an integer");
                     }
                 }
                 "string" => {

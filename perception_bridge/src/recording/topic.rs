@@ -35,11 +35,13 @@ pub enum Topic {
     TaskRequest,
     /// `task/status`: [`TaskStatus`](crate::wire::TaskStatus).
     TaskStatus,
+    /// `map`: [`MapFrame`](crate::wire::MapFrame).
+    Map,
 }
 
 impl Topic {
     /// Number of topics.
-    pub const COUNT: usize = 12;
+    pub const COUNT: usize = 13;
 
     /// Every topic, in DESIGN.md §3 order (also the order of [`Topic::index`]).
     pub const ALL: [Topic; Topic::COUNT] = [
@@ -55,6 +57,7 @@ impl Topic {
         Topic::Status,
         Topic::TaskRequest,
         Topic::TaskStatus,
+        Topic::Map,
     ];
 
     /// Position in [`Topic::ALL`], for per-topic arrays.
@@ -77,6 +80,7 @@ impl Topic {
             Topic::Status => "runtime/status",
             Topic::TaskRequest => "task/request",
             Topic::TaskStatus => "task/status",
+            Topic::Map => "map",
         }
     }
 
@@ -96,6 +100,7 @@ impl Topic {
             Topic::Status => "astron.RuntimeStatus.v1",
             Topic::TaskRequest => "astron.TaskRequest.v1",
             Topic::TaskStatus => "astron.TaskStatus.v1",
+            Topic::Map => "astron.MapFrame.v1",
         }
     }
 
@@ -115,8 +120,8 @@ impl fmt::Display for Topic {
 mod tests {
     use super::*;
     use crate::wire::{
-        CmdVel, Gaze, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus,
-        ScanFrame, TaskRequest, TaskStatus,
+        CmdVel, Gaze, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
+        RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
     };
 
     #[test]
@@ -152,6 +157,7 @@ mod tests {
             name::<RuntimeStatus>(),
             name::<TaskRequest>(),
             name::<TaskStatus>(),
+            name::<MapFrame>(),
         ];
         for (topic, declared) in Topic::ALL.into_iter().zip(declared) {
             assert_eq!(topic.type_name(), declared, "{topic}");

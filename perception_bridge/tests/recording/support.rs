@@ -5,9 +5,9 @@ use std::path::PathBuf;
 
 use perception_bridge::recording::{Payload, RecordingWriter, WriterOptions};
 use perception_bridge::wire::{
-    outcome, shape_kind, task_kind, task_state, CmdVel, Gaze, Header, HriRequest, HriResult, ObjectWire,
-    ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
-    WireName, WireText,
+    outcome, shape_kind, task_kind, task_state, CmdVel, Gaze, Header, HriRequest, HriResult, MapFrame,
+    ObjectWire, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, TaskRequest,
+    TaskStatus, WireName, WireText,
 };
 
 /// One received frame: the payload and its receive time.
@@ -228,6 +228,27 @@ pub fn robot_stream(seconds: f64, beams: usize) -> Vec<Received> {
             ..TaskStatus::default()
         })),
     );
+    // A mapping process's update: a 40 × 30 room at 5 cm, walled, with an unknown corner.
+    let mut map = MapFrame::new_boxed();
+    map.header = Header {
+        stamp_ns: start + end / 5,
+        seq: 1,
+    };
+    map.resolution = 0.05;
+    (map.origin_x, map.origin_y) = (-1.0, -0.5);
+    (map.width, map.height, map.count) = (40, 30, 1200);
+    for row in 0..30 {
+        for column in 0..40 {
+            map.cells[row * 40 + column] = if row == 0 || row == 29 || column == 0 || column == 39 {
+                100
+            } else if row > 24 && column > 34 {
+                -1
+            } else {
+                0
+            };
+        }
+    }
+    push(&mut frames, &mut random, Payload::Map(map));
     // Stable: frames received at the same time keep the order they were made in.
     frames.sort_by_key(|(_, receive_ns)| *receive_ns);
     frames

@@ -18,6 +18,8 @@ pub mod base_driver;
 pub mod bench;
 /// `astron demo`.
 pub mod demo;
+/// `astron map publish`.
+pub mod map;
 /// `astron plan`.
 pub mod plan;
 /// `astron plan`'s report: JSON (DESIGN.md §5) and text.

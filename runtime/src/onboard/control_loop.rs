@@ -13,6 +13,7 @@ use planner::world::World;
 use super::executor::{Executor, ExecutorEvent, ExecutorParams, TickInput};
 use super::inputs::{BaseDriverChange, InputError, InputSlots, InputTopic, LoopInputs};
 use super::loop_stats::{summary, LoopStats};
+use super::map_update::MapUpdates;
 use super::outputs::{LoopOutputs, OutputError};
 use super::perception::Perception;
 use super::planning::Planning;
@@ -77,6 +78,8 @@ pub struct ControlLoop {
     silent: u8,
     /// This tick's task requests were answered already (the task desk).
     requests_answered: bool,
+    /// Static-map updates from `map`.
+    maps: MapUpdates,
 }
 
 impl ControlLoop {
@@ -150,6 +153,7 @@ impl ControlLoop {
             flood_total: 0,
             silent: 0,
             requests_answered: false,
+            maps: MapUpdates::default(),
         }
     }
 
@@ -275,6 +279,7 @@ impl ControlLoop {
         planner: &mut impl PlanService,
     ) -> Result<bool, LoopError> {
         let hri_result = self.take_inputs(wake, inputs)?;
+        self.take_map(inputs, planner);
         self.observe_silence(wake);
         inputs.set_silent(self.silent);
         self.requests_answered = inputs.task_requests_answered();
@@ -413,6 +418,23 @@ impl ControlLoop {
         Ok(())
     }
 
+    /// Stage 1 for the static map ([`super::map_update`]): a new grid, converted off the loop,
+    /// replaces the template's and the worker's (an `Arc` moved, no cells copied), and the
+    /// running task re-plans on it.
+    fn take_map(&mut self, inputs: &mut impl LoopInputs, planner: &mut impl PlanService) {
+        let Some(update) = self.maps.take(|| inputs.take_map()) else {
+            return;
+        };
+        self.template.set_static_map(update.grid.clone());
+        planner.set_static_map(update.grid.clone());
+        if let Some(plan_id) = self
+            .planning
+            .request_after_map(&self.inputs, &mut self.executor, planner)
+        {
+            self.maps.awaiting_plan(plan_id, &update);
+        }
+    }
+
     /// Ends the running task after its first plan reached nothing: the robot stands.
     fn reject_running(&mut self, wake: u64, outputs: &mut impl LoopOutputs) -> Result<(), OutputError> {
         if let Some(cancel) = self.executor.reset(wake) {
@@ -514,8 +536,19 @@ impl ControlLoop {
             if self.tasks.on_plan(wake, response.id, cost.is_some(), &why) {
                 eprintln!("runtime: task rejected: {why}");
                 self.reject_running(wake, outputs)?;
+            } else if cost.is_none() && self.maps.asked_for(response.id) {
+                // The new map leaves no way to the goal (a wall across it, the goal or the
+                // robot inside an obstacle beyond the goal tolerance): the task ends, saying so.
+                let reason = format!("after the map update: {why}");
+                eprintln!("runtime: task failed {reason}");
+                self.failed = true;
+                self.tasks.failed(wake, &reason);
+                self.reject_running(wake, outputs)?;
             } else {
-                self.executor.adopt(response);
+                let id = response.id;
+                if self.executor.adopt(response) {
+                    self.maps.plan_adopted(id, wake);
+                }
             }
         }
         if self.inputs.have_objects {
@@ -613,6 +646,7 @@ impl ControlLoop {
         }
         self.report.loop_stats = self.stats.log_line();
         self.report.tasks = self.tasks.counts;
+        self.report.map = self.maps.counts.clone();
         eprintln!("runtime: stopping; {}", self.report.loop_stats);
         if let Some(path) = report_path {
             // A report of numbers and strings always serialises.

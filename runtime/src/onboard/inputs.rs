@@ -57,6 +57,7 @@ pub fn is_runtime_input(topic: RecordedTopic) -> bool {
             | RecordedTopic::Odometry
             | RecordedTopic::HriResult
             | RecordedTopic::TaskRequest
+            | RecordedTopic::Map
     )
 }
 
@@ -101,6 +102,12 @@ pub trait LoopInputs {
     }
     /// The inputs silent now ([`perception_bridge::wire::silent_input`] bits), for a task desk.
     fn set_silent(&mut self, _silent: u8) {}
+    /// What became of the next `map` frame, converted off the loop
+    /// ([`crate::onboard::map_update`]); `None` when there is no news (by default: a rig
+    /// without map updates).
+    fn take_map(&mut self) -> Option<crate::onboard::map_update::MapNews> {
+        None
+    }
 }
 
 /// Where `task/request` comes from on the robot.
@@ -120,6 +127,7 @@ pub struct TopicInputs {
     odom: Subscriber<Odom>,
     results: Subscriber<HriResults>,
     tasks: TaskSource,
+    maps: Option<crate::onboard::map_update::MapReceiver>,
 }
 
 impl TopicInputs {
@@ -133,7 +141,14 @@ impl TopicInputs {
             odom: ports.subscriber()?,
             results: ports.subscriber()?,
             tasks: TaskSource::Topic(ports.subscriber()?),
+            maps: None,
         })
+    }
+
+    /// Takes static-map updates from `receiver` (the `map` topic, converted on its thread).
+    pub fn with_map_receiver(mut self, receiver: crate::onboard::map_update::MapReceiver) -> Self {
+        self.maps = Some(receiver);
+        self
     }
 
     /// Takes task requests from `desk` instead of the topic (answered as they arrive).
@@ -186,6 +201,9 @@ impl LoopInputs for TopicInputs {
         if let TaskSource::Desk(desk) = &self.tasks {
             desk.set_silent(silent);
         }
+    }
+    fn take_map(&mut self) -> Option<crate::onboard::map_update::MapNews> {
+        self.maps.as_ref()?.try_take()
     }
 }
 

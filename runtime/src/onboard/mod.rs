@@ -41,6 +41,7 @@
 //! | [`confirm`] | 4 an action's effect and the goal scene, as the semantic map shows them |
 //! | [`progress`] | 4 the progress check that fails a task which stopped getting closer |
 //! | [`tasks`] | 1, 5 task requests checked and started or refused; `task/status` |
+//! | [`map_update`] | 1 a new static map from `map` (converted on its own thread), the re-plan on it |
 //! | [`outputs`] | 5 commands, gaze, requests, status out |
 //! | [`status`], [`report`], [`loop_stats`] | `runtime/status`, the run report, the histograms |
 
@@ -54,6 +55,8 @@ pub mod executor;
 pub mod inputs;
 /// Loop statistics: histograms, overruns.
 pub mod loop_stats;
+/// The `map` topic: static-map updates converted off the loop, and the re-plan on them.
+pub mod map_update;
 /// Stage 5: output topics.
 pub mod outputs;
 /// Stage 2: person tracking and gaze.
@@ -139,6 +142,9 @@ pub enum RunError {
     /// The task desk could not be started.
     #[error(transparent)]
     Desk(#[from] tasks::desk::DeskError),
+    /// The map receiver could not be started.
+    #[error(transparent)]
+    MapReceiver(#[from] map_update::MapReceiverError),
     /// The loop stopped on an input or output error.
     #[error(transparent)]
     Loop(#[from] LoopError),
@@ -203,7 +209,8 @@ pub fn run(config_path: &Path, report_path: Option<&Path>, ipc: &IpcRoot) -> Res
         );
     }
     let desk = tasks::desk::DeskHandle::spawn(ipc, &config.robot, template.clone())?;
-    let mut inputs = TopicInputs::new(&ports)?.with_desk(desk);
+    let maps = map_update::MapReceiver::spawn(ipc, &config.robot)?;
+    let mut inputs = TopicInputs::new(&ports)?.with_desk(desk).with_map_receiver(maps);
     let mut outputs = TopicOutputs::new(&ports)?;
     let mut worker = WorkerHandle::spawn(template.clone(), knowledge.clone()).map_err(RunError::Worker)?;
     let mut clock = MonotonicClock;

@@ -213,6 +213,29 @@ impl Planning {
         }
     }
 
+    /// After a new static map: a plan on it (the worker has the map already), the answers to
+    /// older requests ignored. Returns the request's id; `None` when no task plans on the
+    /// action graph (no task, an approach task, no pose yet).
+    pub fn request_after_map(
+        &mut self,
+        inputs: &InputSlots,
+        executor: &mut Executor,
+        planner: &mut impl PlanService,
+    ) -> Option<u64> {
+        if inputs.pose.is_none() || !self.active || self.approach.is_some() || !self.requested_first {
+            return None;
+        }
+        let id = self.next_request_id;
+        executor.ignore_responses_before(id);
+        self.request(
+            planner,
+            ReplanReason::MapChanged,
+            inputs,
+            executor.failed_labels(),
+        );
+        Some(id)
+    }
+
     fn request(
         &mut self,
         planner: &mut impl PlanService,

@@ -50,6 +50,9 @@ pub struct RunReport {
     pub failure: Option<String>,
     /// Task requests by outcome (`task/request`).
     pub tasks: crate::onboard::tasks::TaskCounts,
+    /// Static-map updates by outcome (`map`), when any came.
+    #[serde(skip_serializing_if = "crate::onboard::map_update::MapCounts::is_empty")]
+    pub map: crate::onboard::map_update::MapCounts,
 }
 
 /// Logs `event` (at `time` seconds since the loop started) and adds an executed step to

@@ -23,6 +23,7 @@ use planner::action_graph::{ActionGraphBuildError, ActionGraphParams};
 use planner::geometry::Pose;
 use planner::knowledge::Knowledge;
 use planner::methods::{self, Method};
+use planner::occupancy::OccupancyGrid;
 use planner::plan::PlanningResult;
 use planner::world::World;
 
@@ -35,6 +36,8 @@ pub enum ReplanReason {
     WorldChanged,
     /// An action failed or timed out, or the follower got stuck.
     ExecutorFailure,
+    /// A new static map came on the `map` topic ([`crate::onboard::map_update`]).
+    MapChanged,
 }
 
 /// Most action labels a request can exclude.
@@ -99,14 +102,20 @@ pub struct PlanResponse {
 pub struct WorkerHandle {
     requests: Sender<PlanRequest>,
     stale_requests: Receiver<PlanRequest>,
+    maps: Sender<Arc<OccupancyGrid>>,
+    stale_maps: Receiver<Arc<OccupancyGrid>>,
     responses: Receiver<PlanResponse>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl WorkerHandle {
     /// Starts the worker for the scenario `template` (map, walls, robot, task) and knowledge.
-    pub fn spawn(template: World, knowledge: Arc<Knowledge>) -> std::io::Result<Self> {
+    pub fn spawn(mut template: World, knowledge: Arc<Knowledge>) -> std::io::Result<Self> {
         let (requests, inbox) = bounded::<PlanRequest>(1);
+        // The newest static map, taken before each request: the loop sends a map before the
+        // re-plan it asks for, so that request is planned on it.
+        let (maps, map_inbox) = bounded::<Arc<OccupancyGrid>>(1);
+        let stale_maps = map_inbox.clone();
         let (outbox, responses) = bounded::<PlanResponse>(1);
         let stale_requests = inbox.clone();
         let stale_responses = responses.clone();
@@ -118,6 +127,9 @@ impl WorkerHandle {
                 // so the loop preempts it.
                 let _ = crate::platform::os::set_normal_scheduling();
                 while let Ok(request) = inbox.recv() {
+                    while let Ok(grid) = map_inbox.try_recv() {
+                        template.set_static_map(grid);
+                    }
                     // A planner panic must not silently end planning for the rest of the run:
                     // it becomes a failed plan the executor reports.
                     let response = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -147,6 +159,8 @@ impl WorkerHandle {
         Ok(Self {
             requests,
             stale_requests,
+            maps,
+            stale_maps,
             responses,
             thread: Some(thread),
         })
@@ -167,6 +181,18 @@ impl WorkerHandle {
     pub fn poll(&self) -> Option<PlanResponse> {
         self.responses.try_recv().ok()
     }
+
+    /// Replaces the static map of every request from the next one on; a map the worker has not
+    /// taken yet is replaced. Never blocks.
+    pub fn set_static_map(&self, grid: Arc<OccupancyGrid>) {
+        let mut grid = Some(grid);
+        while let Some(value) = grid.take() {
+            if let Err(TrySendError::Full(value)) = self.maps.try_send(value) {
+                let _ = self.stale_maps.try_recv();
+                grid = Some(value);
+            }
+        }
+    }
 }
 
 /// Where the control loop sends planning requests and picks up plans.
@@ -175,6 +201,9 @@ pub trait PlanService {
     fn request(&mut self, request: PlanRequest);
     /// A finished plan, if one is ready.
     fn poll(&mut self) -> Option<PlanResponse>;
+    /// Plans every later request on `grid` as the static map (the `map` topic); moves the
+    /// `Arc`, copies no cells.
+    fn set_static_map(&mut self, grid: Arc<OccupancyGrid>);
 }
 
 impl PlanService for WorkerHandle {
@@ -184,6 +213,10 @@ impl PlanService for WorkerHandle {
 
     fn poll(&mut self) -> Option<PlanResponse> {
         WorkerHandle::poll(self)
+    }
+
+    fn set_static_map(&mut self, grid: Arc<OccupancyGrid>) {
+        WorkerHandle::set_static_map(self, grid);
     }
 }
 
@@ -216,6 +249,10 @@ impl PlanService for InlinePlanner {
 
     fn poll(&mut self) -> Option<PlanResponse> {
         self.answer.take()
+    }
+
+    fn set_static_map(&mut self, grid: Arc<OccupancyGrid>) {
+        self.template.set_static_map(grid);
     }
 }
 

@@ -1,8 +1,11 @@
 //! The processes of the onboard stack besides the runtime itself: the supervisor of the
-//! simulated demo, the base driver, the simulated world, and the recorder.
+//! simulated demo, the base driver, the simulated world, the recorder, the task client and the
+//! map publisher.
 
 /// `astron base-driver`: watchdog, limits, simulated wheels.
 pub mod base_driver;
+/// `astron map publish`: a nav2 map sent on the `map` topic.
+pub mod map_publisher;
 /// `astron record`, `replay`, `export`, `recover`.
 pub mod recorder;
 /// `astron sim-world`: the simulated world process.

@@ -51,7 +51,7 @@ use crate::onboard::inputs::is_runtime_input;
 use crate::platform::os;
 use crate::transport::{
     recorded_rate_hz, recorder_buffer_of, CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, IpcRoot,
-    Objects, Odom, Persons, Ports, Pose, Publisher, Role, Scan, Status, Subscriber, TaskRequests,
+    MapTopic, Objects, Odom, Persons, Ports, Pose, Publisher, Role, Scan, Status, Subscriber, TaskRequests,
     TaskStatusTopic, Topic, TopicInUse, RECORDER_STALL_MS,
 };
 
@@ -335,6 +335,7 @@ struct RecordPorts {
     status: Subscriber<Status>,
     task_requests: Subscriber<TaskRequests>,
     task_status: Subscriber<TaskStatusTopic>,
+    map: Subscriber<MapTopic>,
 }
 
 impl RecordPorts {
@@ -352,6 +353,7 @@ impl RecordPorts {
             status: ports.recorder_subscriber()?,
             task_requests: ports.recorder_subscriber()?,
             task_status: ports.recorder_subscriber()?,
+            map: ports.recorder_subscriber()?,
         })
     }
 
@@ -372,7 +374,8 @@ impl RecordPorts {
         record_from(&self.gaze, writer, tally)?;
         record_from(&self.status, writer, tally)?;
         record_from(&self.task_requests, writer, tally)?;
-        record_from(&self.task_status, writer, tally)
+        record_from(&self.task_status, writer, tally)?;
+        record_from(&self.map, writer, tally)
     }
 }
 
@@ -460,6 +463,7 @@ struct ReplayPorts {
     status: Publisher<Status>,
     task_requests: Publisher<TaskRequests>,
     task_status: Publisher<TaskStatusTopic>,
+    map: Publisher<MapTopic>,
 }
 
 impl ReplayPorts {
@@ -477,6 +481,7 @@ impl ReplayPorts {
             status: ports.publisher()?,
             task_requests: ports.publisher()?,
             task_status: ports.publisher()?,
+            map: ports.publisher()?,
         })
     }
 
@@ -495,6 +500,7 @@ impl ReplayPorts {
             Payload::Status(frame) => self.status.publish_verbatim(**frame)?,
             Payload::TaskRequest(frame) => self.task_requests.publish_verbatim(**frame)?,
             Payload::TaskStatus(frame) => self.task_status.publish_verbatim(**frame)?,
+            Payload::Map(frame) => self.map.publish_verbatim_from(frame)?,
         }
         Ok(())
     }
@@ -515,6 +521,7 @@ fn payload_stamp(payload: &mut Payload) -> &mut u64 {
         Payload::Status(frame) => &mut frame.header.stamp_ns,
         Payload::TaskRequest(frame) => &mut frame.header.stamp_ns,
         Payload::TaskStatus(frame) => &mut frame.header.stamp_ns,
+        Payload::Map(frame) => &mut frame.header.stamp_ns,
     }
 }
 
@@ -540,6 +547,7 @@ fn topics_in_use(ports: &Ports, all_topics: bool) -> Result<Vec<TopicInUse>, Ipc
     check::<Status>(ports, all_topics, &mut found)?;
     check::<TaskRequests>(ports, all_topics, &mut found)?;
     check::<TaskStatusTopic>(ports, all_topics, &mut found)?;
+    check::<MapTopic>(ports, all_topics, &mut found)?;
     Ok(found)
 }
 

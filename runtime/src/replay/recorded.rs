@@ -11,8 +11,8 @@ use perception_bridge::recording::{
     WriterOptions,
 };
 use perception_bridge::wire::{
-    CmdVel, Gaze, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus,
-    ScanFrame, TaskRequest, TaskStatus,
+    CmdVel, Gaze, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
+    RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
 };
 
 use super::ReplayError;
@@ -38,6 +38,9 @@ pub struct RecordedInputs<R: Read> {
     odom: VecDeque<Odometry>,
     results: VecDeque<HriResult>,
     tasks: VecDeque<Box<TaskRequest>>,
+    /// Map frames due, with the loop time they were released at.
+    maps: VecDeque<(Box<MapFrame>, u64)>,
+    map_intake: crate::onboard::map_update::MapIntake,
     released: u64,
 }
 
@@ -58,6 +61,8 @@ impl<R: Read> RecordedInputs<R> {
             odom: VecDeque::new(),
             results: VecDeque::new(),
             tasks: VecDeque::new(),
+            maps: VecDeque::new(),
+            map_intake: Default::default(),
             released: 0,
         };
         inputs.read_next()?;
@@ -113,6 +118,7 @@ impl<R: Read> RecordedInputs<R> {
             && self.odom.is_empty()
             && self.results.is_empty()
             && self.tasks.is_empty()
+            && self.maps.is_empty()
     }
 }
 
@@ -138,6 +144,7 @@ impl<R: Read> LoopInputs for RecordedInputs<R> {
                 Payload::Odometry(frame) => self.odom.push_back(frame),
                 Payload::HriResult(frame) => self.results.push_back(frame),
                 Payload::TaskRequest(frame) => self.tasks.push_back(frame),
+                Payload::Map(frame) => self.maps.push_back((frame, now_ns)),
                 _ => {}
             }
             self.read_next().map_err(InputError::Recording)?;
@@ -170,6 +177,16 @@ impl<R: Read> LoopInputs for RecordedInputs<R> {
     }
     fn drain_task_requests(&mut self, visit: &mut dyn FnMut(&TaskRequest)) -> Result<usize, IpcError> {
         Ok(drain_queue(&mut self.tasks, |frame| visit(frame)))
+    }
+    fn take_map(&mut self) -> Option<crate::onboard::map_update::MapNews> {
+        // Converted here, in the loop's thread: a replay on its virtual clock does not notice
+        // the time, and the same recording gives the same plans in the same ticks.
+        while let Some((frame, released_ns)) = self.maps.pop_front() {
+            if let Some(news) = self.map_intake.take(&frame, released_ns) {
+                return Some(news);
+            }
+        }
+        None
     }
 }
 

@@ -28,7 +28,7 @@ use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateE
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubService;
 use perception_bridge::recording::Topic as RecordedTopic;
 use perception_bridge::wire::{
-    CmdVel, Gaze, Header, HriRequest, HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
+    CmdVel, Gaze, Header, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
     RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
 };
 
@@ -78,7 +78,8 @@ stamped!(
     Gaze,
     RuntimeStatus,
     TaskRequest,
-    TaskStatus
+    TaskStatus,
+    MapFrame
 );
 
 type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
@@ -171,6 +172,8 @@ topics! {
     TaskRequests = TaskRequest => TaskRequest;
     /// What became of each task.
     TaskStatusTopic = TaskStatus => TaskStatus;
+    /// Occupancy-grid updates of the static map (history 1).
+    MapTopic = Map => MapFrame;
 }
 
 /// Quality of service of every topic; the same in every process.
@@ -200,6 +203,8 @@ pub const fn recorded_rate_hz(topic: RecordedTopic) -> u32 {
         // runtime's task desk holds 1.25 s of 200 requests a second (a quarter second of the
         // 1 000 a second the flood test sends while the desk polls every millisecond).
         RecordedTopic::TaskRequest => 200,
+        // A mapping process sends on change and repeats its map about once a second.
+        RecordedTopic::Map => 1,
         RecordedTopic::Persons
         | RecordedTopic::TaskStatus
         | RecordedTopic::Objects
@@ -217,6 +222,9 @@ pub const fn recorded_rate_hz(topic: RecordedTopic) -> u32 {
 /// 3.5 MiB for a scan publisher (8 KiB samples), well under 100 KiB for pose, odometry,
 /// commands and gaze.
 pub const fn recorder_buffer_of(topic: RecordedTopic) -> usize {
+    if matches!(topic, RecordedTopic::Map) {
+        return MAP_BUFFER;
+    }
     let samples = (recorded_rate_hz(topic) * RECORDER_STALL_MS * 5 / 4).div_ceil(1_000) as usize + 1;
     if samples > SUBSCRIBER_BUFFER {
         samples
@@ -224,11 +232,27 @@ pub const fn recorder_buffer_of(topic: RecordedTopic) -> usize {
         SUBSCRIBER_BUFFER
     }
 }
-/// The semantic map is sent on change only: a late subscriber gets the last one. No other
-/// topic keeps history — a restarted executive must not receive the last `hri/request` again,
-/// nor a restarted base driver an old `cmd_vel`.
+/// Samples a `map` subscriber holds: a map frame is 1 MiB (`MAX_MAP_CELLS`), and iceoryx2
+/// gives each publisher a data segment of `max_subscribers · (buffer + borrowed) + history +
+/// loaned` samples. With [`MAP_SUBSCRIBERS`] 4, a buffer of 2, two borrowed (a subscriber
+/// holds the newest while it receives the next, [`Subscriber::visit_newest`]), history 1 and
+/// one loaned sample that is 18 samples, 18 MiB of `/dev/shm` per map publisher (with the
+/// other topics' 8 subscribers of 8 it would be 83 MiB). The newest map wins, so the runtime needs
+/// one; the recorder, polling every 2 ms, holds two ([`RECORDER_STALL_MS`] at 1 Hz).
+pub const MAP_BUFFER: usize = 2;
+/// Most subscribers of `map`: the runtime, the recorder, a viewer and one more.
+pub const MAP_SUBSCRIBERS: usize = 4;
+
+/// The most samples any subscriber of `topic` may hold (the service's setting).
+const fn max_buffer_of(topic: RecordedTopic) -> usize {
+    recorder_buffer_of(topic)
+}
+
+/// The semantic map and the occupancy-grid map are sent on change only: a late subscriber
+/// gets the last one. No other topic keeps history — a restarted executive must not receive
+/// the last `hri/request` again, nor a restarted base driver an old `cmd_vel`.
 fn history_of(topic: RecordedTopic) -> usize {
-    usize::from(topic == RecordedTopic::Objects)
+    usize::from(matches!(topic, RecordedTopic::Objects | RecordedTopic::Map))
 }
 
 /// What failed while setting up or using iceoryx2. Setup failures carry iceoryx2's own error
@@ -591,14 +615,19 @@ impl Ports {
             .as_str()
             .try_into()
             .map_err(|_| IpcError::ServiceName(service.clone()))?;
+        let subscribers = match T::RECORDED {
+            // 1 MiB samples: every sample counted (see MAP_BUFFER).
+            RecordedTopic::Map => MAP_SUBSCRIBERS,
+            _ => MAX_SUBSCRIBERS,
+        };
         self.node
             .service_builder(&name)
             .publish_subscribe::<T::Payload>()
             .max_publishers(MAX_PUBLISHERS)
-            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_subscribers(subscribers)
             .max_nodes(MAX_NODES)
             .history_size(history_of(T::RECORDED))
-            .subscriber_max_buffer_size(recorder_buffer_of(T::RECORDED))
+            .subscriber_max_buffer_size(max_buffer_of(T::RECORDED))
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|reason| IpcError::Service { service, reason })
@@ -627,9 +656,11 @@ impl Ports {
 
     /// A publisher on topic `T`.
     pub fn publisher<T: Topic>(&self) -> Result<Publisher<T>, IpcError> {
+        let loaned = if T::RECORDED == RecordedTopic::Map { 1 } else { 2 };
         let port = self
             .service::<T>()?
             .publisher_builder()
+            .max_loaned_samples(loaned)
             .create()
             .map_err(|reason| IpcError::Publisher {
                 service: service_name(&self.robot, T::NAME),
@@ -657,7 +688,7 @@ impl Ports {
         let service = self.service::<T>()?;
         let port = service
             .subscriber_builder()
-            .buffer_size(buffer)
+            .buffer_size(buffer.min(max_buffer_of(T::RECORDED)))
             .create()
             .map_err(|reason| IpcError::Subscriber {
                 service: service_name(&self.robot, T::NAME),
@@ -702,6 +733,42 @@ impl<T: Topic> Publisher<T> {
         Ok(())
     }
 
+    /// Sends a copy of `payload` with the next sequence number, copied straight from `payload`
+    /// into the loaned sample: for the 1 MiB map frame, which [`Publisher::publish`] would
+    /// move through the stack. Returns the sequence number used.
+    #[allow(unsafe_code)]
+    pub fn publish_from(&mut self, payload: &T::Payload) -> Result<u64, IpcError> {
+        self.seq += 1;
+        let mut sample = self.port.loan_uninit().map_err(|_| IpcError::Send(T::NAME))?;
+        let slot = sample.payload_mut().as_mut_ptr();
+        // SAFETY: `slot` points to the loaned sample's payload, valid for writes of one
+        // `T::Payload` and not overlapping `payload` (a caller's value, not shared memory we
+        // loaned); the payload is `Copy` (plain data, `ZeroCopySend`), so a byte copy is a
+        // valid value, and the header is then set through the initialised value.
+        let sample = unsafe {
+            core::ptr::copy_nonoverlapping(payload, slot, 1);
+            (*slot).header_mut().seq = self.seq;
+            sample.assume_init()
+        };
+        sample.send().map_err(|_| IpcError::Send(T::NAME))?;
+        Ok(self.seq)
+    }
+
+    /// [`Publisher::publish_verbatim`] without moving `payload` through the stack (see
+    /// [`Publisher::publish_from`]).
+    #[allow(unsafe_code)]
+    pub fn publish_verbatim_from(&mut self, payload: &T::Payload) -> Result<(), IpcError> {
+        let mut sample = self.port.loan_uninit().map_err(|_| IpcError::Send(T::NAME))?;
+        let slot = sample.payload_mut().as_mut_ptr();
+        // SAFETY: as in `publish_from`.
+        let sample = unsafe {
+            core::ptr::copy_nonoverlapping(payload, slot, 1);
+            sample.assume_init()
+        };
+        sample.send().map_err(|_| IpcError::Send(T::NAME))?;
+        Ok(())
+    }
+
     /// This publisher's id, as its samples' headers carry it.
     pub fn id(&self) -> PublisherId {
         self.port.id()
@@ -723,6 +790,22 @@ impl<T: Topic> Subscriber<T> {
         while let Some(sample) = self.port.receive().map_err(|_| IpcError::Receive(T::NAME))? {
             *slot = *sample;
             received += 1;
+        }
+        Ok(received)
+    }
+
+    /// Drains the queue and calls `visit` on the newest sample only, in place in shared memory
+    /// (the map frame is never copied); returns how many samples were waiting.
+    pub fn visit_newest(&self, visit: impl FnOnce(&T::Payload)) -> Result<usize, IpcError> {
+        let mut newest = None;
+        let mut received = 0;
+        while let Some(sample) = self.port.receive().map_err(|_| IpcError::Receive(T::NAME))? {
+            // The older sample goes back to the publisher here.
+            newest = Some(sample);
+            received += 1;
+        }
+        if let Some(sample) = newest {
+            visit(&sample);
         }
         Ok(received)
     }
@@ -825,7 +908,7 @@ mod tests {
     fn recorder_buffers_hold_the_documented_stall_at_each_topics_rate() {
         // The numbers the docs (here and in processes::recorder) state.
         let buffers = RecordedTopic::ALL.map(recorder_buffer_of);
-        assert_eq!(buffers, [8, 51, 64, 8, 26, 64, 8, 8, 26, 14, 251, 8]);
+        assert_eq!(buffers, [8, 51, 64, 8, 26, 64, 8, 8, 26, 14, 251, 8, 2]);
         for topic in RecordedTopic::ALL {
             let frames_in_a_stall =
                 (recorded_rate_hz(topic) * RECORDER_STALL_MS).div_ceil(1_000) as usize + 1;
