@@ -77,9 +77,9 @@ fn a_map_published_mid_task_is_planned_on_and_a_malformed_one_is_counted_and_ign
     let dir = temp_dir("map");
     let scenario = fixture("grid-tb3-sandbox.json");
     let world = planner::scenario::load_scenario(&scenario).unwrap();
-    // The robot's first route from (−2, −0.5) to (2, 0.5) goes over the top of the pillars, at
-    // y ≈ 1.55 where it crosses x = 0 (`astron plan` of the scenario); the new map closes
-    // x ∈ [−0.1, 0.1] above y = 0.25, so the way left is between the lower pillars.
+    // A wall across the middle of the sandbox, x ∈ [−0.1, 0.1] above y = 0.25: the robot's way
+    // from (−2, −0.5) to (2, 0.5) crosses it (the plan on the new map costs more than the
+    // first: the first route is gone), and the way left is between the lower pillars.
     let grid = load_map(&fixture("../maps/tb3_sandbox.yaml")).unwrap();
     write_nav2_map(&grid, &dir, "walled", |x, y| x.abs() <= 0.1 && y >= 0.25);
 
@@ -127,16 +127,13 @@ fn a_map_published_mid_task_is_planned_on_and_a_malformed_one_is_counted_and_ign
         false,
     );
     let first = lines_until(&lines, "step 0: movement", Duration::from_secs(120));
-    let first_cost = first
-        .iter()
-        .find_map(|line| {
-            line.split("(Start)")
-                .nth(1)
-                .and_then(|rest| rest.split("best cost ").nth(1))
-        })
-        .expect("the first plan's line")
-        .trim()
-        .to_string();
+    let cost_of = |line: &str| -> f64 { line.split("best cost ").nth(1).unwrap().trim().parse().unwrap() };
+    let first_cost = cost_of(
+        first
+            .iter()
+            .find(|line| line.contains("(Start)"))
+            .expect("the first plan's line"),
+    );
 
     // A malformed frame: 10 × 10 cells but 99 of them.
     let root = IpcRoot::resolve(None).unwrap();
@@ -180,8 +177,8 @@ fn a_map_published_mid_task_is_planned_on_and_a_malformed_one_is_counted_and_ign
         .iter()
         .find(|line| line.contains("(MapChanged)"))
         .expect("a re-plan on the new map");
-    assert!(replan.contains("best cost"), "{replan}");
-    assert!(!replan.contains(&format!("best cost {first_cost}")), "{replan}");
+    // An added wall can only lengthen the way: a dearer plan means the first route is closed.
+    assert!(cost_of(replan) > first_cost + 0.05, "{replan} after {first_cost}");
     // Nothing re-planned between the refused frame and the good map.
     let plans_before_map = adopted
         .iter()
