@@ -427,6 +427,7 @@ impl ControlLoop {
         };
         self.template.set_static_map(update.grid.clone());
         planner.set_static_map(update.grid.clone());
+        inputs.set_static_map(&update.grid);
         if let Some(plan_id) = self
             .planning
             .request_after_map(&self.inputs, &mut self.executor, planner)

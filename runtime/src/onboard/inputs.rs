@@ -108,6 +108,8 @@ pub trait LoopInputs {
     fn take_map(&mut self) -> Option<crate::onboard::map_update::MapNews> {
         None
     }
+    /// The static map is now `grid`, for a task desk's checks (nothing by default).
+    fn set_static_map(&mut self, _grid: &std::sync::Arc<planner::occupancy::OccupancyGrid>) {}
 }
 
 /// Where `task/request` comes from on the robot.
@@ -204,6 +206,11 @@ impl LoopInputs for TopicInputs {
     }
     fn take_map(&mut self) -> Option<crate::onboard::map_update::MapNews> {
         self.maps.as_ref()?.try_take()
+    }
+    fn set_static_map(&mut self, grid: &std::sync::Arc<planner::occupancy::OccupancyGrid>) {
+        if let TaskSource::Desk(desk) = &self.tasks {
+            desk.set_static_map(grid.clone());
+        }
     }
 }
 

@@ -462,4 +462,32 @@ mod tests {
         assert_eq!(updates.counts.to_plan_ms, [30.0]);
         assert!(!updates.asked_for(12));
     }
+
+    #[test]
+    fn a_goal_outside_the_old_map_is_accepted_once_a_larger_map_came() {
+        use crate::onboard::tasks::RequestCheck;
+        use crate::processes::task_client::goto;
+        let mut world = crate::test_support::exp2();
+        let request = perception_bridge::wire::TaskRequest {
+            id: 1,
+            ..goto(12.0, 12.0, None, 0.3, 0.2)
+        };
+        let check = |world: &planner::world::World| {
+            RequestCheck {
+                template: world,
+                objects: None,
+                silent: None,
+            }
+            .check(&request)
+            .map(drop)
+        };
+        let refused = check(&world).unwrap_err();
+        assert!(refused.contains("outside the map"), "{refused}");
+        // A mapping process's 20 m square room round the café, free inside.
+        let mut frame = room(400, 400, 1);
+        (frame.origin_x, frame.origin_y) = (-5.0, -5.0);
+        let update = convert(&frame, 0).unwrap();
+        world.set_static_map(update.grid.clone());
+        check(&world).unwrap();
+    }
 }

@@ -9,7 +9,8 @@
 //! loop's silent inputs from an atomic, checks each request with [`RequestCheck`] and publishes
 //! the verdict on `task/status`. Accepted requests go to the loop over a bounded crossbeam
 //! channel ([`DESK_QUEUE`]); when it is full the desk rejects the request as a flood. The desk
-//! never blocks the loop: the loop only `try_recv`s.
+//! never blocks the loop: the loop only `try_recv`s. A new static map (the `map` topic) comes
+//! from the loop ([`DeskHandle::set_static_map`]) for the checks of later requests.
 
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
@@ -20,6 +21,7 @@ use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
 use perception_bridge::wire::{
     silent_input, task_kind, task_state, Header, ObjectsFrame, TaskRequest, TaskStatus, WireText,
 };
+use planner::occupancy::OccupancyGrid;
 use planner::world::World;
 
 use super::{RequestCheck, TaskCounts, MAX_REQUESTS_PER_TICK};
@@ -48,6 +50,9 @@ pub const WAIT: Duration = Duration::from_millis(50);
 /// The loop's end of the desk.
 pub struct DeskHandle {
     accepted: Receiver<TaskRequest>,
+    /// A new static map for the desk's checks (the `map` topic), latest wins.
+    maps: Sender<Arc<OccupancyGrid>>,
+    stale_maps: Receiver<Arc<OccupancyGrid>>,
     silent: Arc<AtomicU8>,
     stop: Arc<AtomicBool>,
     counts: Arc<Mutex<TaskCounts>>,
@@ -66,6 +71,8 @@ impl DeskHandle {
         let (silent_seen, stopped) = (silent.clone(), stop.clone());
         let counts = Arc::new(Mutex::new(TaskCounts::default()));
         let desk_counts = counts.clone();
+        let (maps, map_inbox) = bounded::<Arc<OccupancyGrid>>(1);
+        let stale_maps = map_inbox.clone();
         let thread = std::thread::Builder::new()
             .name("astron-tasks".to_string())
             .spawn(move || {
@@ -74,6 +81,9 @@ impl DeskHandle {
                     Ok(mut desk) => {
                         let _ = ready.send(Ok(()));
                         while !stopped.load(Ordering::Relaxed) {
+                            if let Ok(grid) = map_inbox.try_recv() {
+                                desk.template.set_static_map(grid);
+                            }
                             if let Err(error) = desk.wait_and_answer(silent_seen.load(Ordering::Relaxed)) {
                                 eprintln!("runtime: task desk: {error}");
                                 std::thread::sleep(WAIT);
@@ -89,6 +99,8 @@ impl DeskHandle {
         match started.recv() {
             Ok(Ok(())) => Ok(Self {
                 accepted,
+                maps,
+                stale_maps,
                 silent,
                 stop,
                 counts,
@@ -103,6 +115,18 @@ impl DeskHandle {
     /// The inputs silent now ([`silent_input`] bits), for the desk's checks.
     pub fn set_silent(&self, silent: u8) {
         self.silent.store(silent, Ordering::Relaxed);
+    }
+
+    /// Checks requests against `grid` as the static map from now on (the `map` topic: a goal
+    /// outside the old map may be inside the new one). Never blocks.
+    pub fn set_static_map(&self, grid: Arc<OccupancyGrid>) {
+        let mut grid = Some(grid);
+        while let Some(value) = grid.take() {
+            if let Err(TrySendError::Full(value)) = self.maps.try_send(value) {
+                let _ = self.stale_maps.try_recv();
+                grid = Some(value);
+            }
+        }
     }
 
     /// The requests the desk refused, by reason (its accepted ones the loop counts).
