@@ -58,6 +58,7 @@ pub fn is_runtime_input(topic: RecordedTopic) -> bool {
             | RecordedTopic::Odometry
             | RecordedTopic::HriResult
             | RecordedTopic::TaskRequest
+            | RecordedTopic::Map
     )
 }
 
@@ -111,6 +112,14 @@ pub trait LoopInputs {
         clock.wait_until_ns(deadline_ns, spin_ns);
         false
     }
+    /// What became of the next `map` frame, converted off the loop
+    /// ([`crate::onboard::map_update`]); `None` when there is no news (by default: a rig
+    /// without map updates).
+    fn take_map(&mut self) -> Option<crate::onboard::map_update::MapNews> {
+        None
+    }
+    /// The static map is now `grid`, for a task desk's checks (nothing by default).
+    fn set_static_map(&mut self, _grid: &std::sync::Arc<planner::occupancy::OccupancyGrid>) {}
 }
 
 /// Where `task/request` comes from on the robot.
@@ -130,6 +139,7 @@ pub struct TopicInputs {
     odom: Subscriber<Odom>,
     results: Subscriber<HriResults>,
     tasks: TaskSource,
+    maps: Option<crate::onboard::map_update::MapReceiver>,
 }
 
 impl TopicInputs {
@@ -143,7 +153,14 @@ impl TopicInputs {
             odom: ports.subscriber()?,
             results: ports.subscriber()?,
             tasks: TaskSource::Topic(ports.subscriber()?),
+            maps: None,
         })
+    }
+
+    /// Takes static-map updates from `receiver` (the `map` topic, converted on its thread).
+    pub fn with_map_receiver(mut self, receiver: crate::onboard::map_update::MapReceiver) -> Self {
+        self.maps = Some(receiver);
+        self
     }
 
     /// Takes task requests from `desk` instead of the topic (answered as they arrive).
@@ -208,6 +225,14 @@ impl LoopInputs for TopicInputs {
         }
         clock.wait_until_ns(deadline_ns, spin_ns);
         false
+    }
+    fn take_map(&mut self) -> Option<crate::onboard::map_update::MapNews> {
+        self.maps.as_ref()?.try_take()
+    }
+    fn set_static_map(&mut self, grid: &std::sync::Arc<planner::occupancy::OccupancyGrid>) {
+        if let TaskSource::Desk(desk) = &self.tasks {
+            desk.set_static_map(grid.clone());
+        }
     }
 }
 
