@@ -9,6 +9,8 @@
 //!   clear of the grid and of the objects.
 //! - `speckle`: the depot's movement graph with and without the speckle rule: speckle is no
 //!   diagram site with it, yet stays an obstacle; every node and edge clear either way.
+//! - `sites`: the depot's Voronoi sites for the robot's disc: the grey band outside the walls
+//!   is left out, and every point where the disc fits keeps its nearest site.
 
 use std::path::{Path, PathBuf};
 
@@ -152,7 +154,7 @@ mod speckle {
         assert_eq!(cells, 12);
         let speckle: Vec<_> = grid.speckle(cells).collect();
         assert!(speckle.len() > 100, "{} speckle components", speckle.len());
-        assert!(grid.boundary_points(cells).len() < grid.boundary_points(0).len());
+        assert!(grid.boundary_points(cells, 0.0).len() < grid.boundary_points(0, 0.0).len());
         let with = MovementGraph::build(&collision, radius, &defaults).unwrap();
         let without = MovementGraph::build(&collision, radius, &every_site).unwrap();
         // Node counts are BENCHMARKS.md's ("Occupancy grids"): chain merging absorbs most of the
@@ -171,5 +173,74 @@ mod speckle {
                 assert!(collision.segment_free(&graph.nodes[edge.from], &graph.nodes[edge.to], radius));
             }
         }
+    }
+}
+
+mod sites {
+    use super::*;
+
+    #[test]
+    fn depot_sites_beyond_the_walls_are_left_out_and_every_nearest_site_is_kept() {
+        let world = load_scenario(&fixture("grid-depot")).unwrap();
+        let grid = world.grid.clone().unwrap();
+        let params = MovementParams::default();
+        let cells = planner::movement::speckle_max_cells(&grid, &params);
+        // The disc the movement graph is built for.
+        let disc = world.robot.radius() + params.passage_clearance;
+        let all = grid.boundary_points(cells, 0.0);
+        let kept = grid.boundary_points(cells, disc);
+        // BENCHMARKS.md ("Occupancy grids"): 6 947 sites, of which the band outside the walls
+        // and the walls' outer side are about half.
+        assert!(
+            kept.len() * 10 < all.len() * 6,
+            "{} of {} sites kept",
+            kept.len(),
+            all.len()
+        );
+        let (min, max) = grid.bounds();
+        let beyond_edge = |sites: &[planner::geometry::Point]| {
+            sites
+                .iter()
+                .filter(|p| !(p.x > min.x && p.y > min.y && p.x < max.x && p.y < max.y))
+                .count()
+        };
+        // The grey band reaches the grid's edge all round; the disc fits in it nowhere, and
+        // only where it widens (its corners, a bay at the top) are cells beyond the edge kept.
+        let (beyond_all, beyond_kept) = (beyond_edge(&all), beyond_edge(&kept));
+        assert!(
+            beyond_all > 1_500 && beyond_kept * 10 < beyond_all,
+            "{beyond_kept} of {beyond_all} cells beyond the edge kept"
+        );
+        let kept: std::collections::HashSet<(u64, u64)> =
+            kept.iter().map(|p| (p.x.to_bits(), p.y.to_bits())).collect();
+        // A lattice of points 0.17 m apart, off the cell lattice.
+        let mut checked = 0;
+        let step = 0.17;
+        let mut y = min.y + 0.013;
+        while y < max.y {
+            let mut x = min.x + 0.029;
+            while x < max.x {
+                let point = planner::geometry::Point::new(x, y);
+                x += step;
+                if grid.clearance(&point) < disc {
+                    continue;
+                }
+                checked += 1;
+                let nearest = all
+                    .iter()
+                    .min_by(|a, b| {
+                        (*a - point)
+                            .norm_squared()
+                            .total_cmp(&(*b - point).norm_squared())
+                    })
+                    .unwrap();
+                assert!(
+                    kept.contains(&(nearest.x.to_bits(), nearest.y.to_bits())),
+                    "the nearest site {nearest:?} of {point:?} was left out"
+                );
+            }
+            y += step;
+        }
+        assert!(checked > 5_000, "{checked} points where the disc fits");
     }
 }

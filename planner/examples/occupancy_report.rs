@@ -75,7 +75,8 @@ fn main() {
                 "| {name} | {label} | {} | {} | {} | {} | {} | {ms:.2} | {} |",
                 grid.components().len(),
                 grid.speckle(cells).count(),
-                grid.boundary_points(cells).len(),
+                grid.boundary_points(cells, radius + movement.passage_clearance)
+                    .len(),
                 graph.nodes.len(),
                 graph.edges.len(),
                 cost.map_or("unreachable".to_owned(), |c| format!("{c:.2}"))

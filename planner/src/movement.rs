@@ -3,7 +3,10 @@
 //!
 //! Construction:
 //! 1. every obstacle outline (and the map border) is sampled as points no further apart than
-//!    [`MovementParams::sample_spacing`], each point tagged with its obstacle;
+//!    [`MovementParams::sample_spacing`], each point tagged with its obstacle; an occupancy
+//!    grid gives its boundary cells instead, without those that cannot be the nearest site of
+//!    a place the robot fits ([`OccupancyGrid::boundary_points`]), each shifted by a fixed
+//!    fraction of a micrometre so that lattice points are never co-circular;
 //! 2. the Delaunay triangulation of the samples (spade) gives the Voronoi diagram as its dual; a
 //!    Voronoi edge is kept when its dual Delaunay edge joins samples of two *different* obstacles,
 //!    which leaves the generalized Voronoi diagram: the curves equidistant from two obstacles;
@@ -304,17 +307,17 @@ impl MovementGraph {
         if params.sample_spacing.is_nan() || params.sample_spacing <= 0.0 {
             return Err(MovementBuildError::InvalidSpacing);
         }
-        let samples = sample_world(world, params);
+        // The graph is the one of a disc `passage_clearance` larger than the robot; the margin
+        // still shapes paths to `radius + clearance_margin` where that is more.
+        let passage = params.passage_clearance.max(0.0);
+        let radius = radius + passage;
+        let samples = sample_world(world, radius, params);
         if samples
             .iter()
             .any(|s| !(s.position.x.is_finite() && s.position.y.is_finite()))
         {
             return Err(MovementBuildError::NonFiniteSample);
         }
-        // The graph is the one of a disc `passage_clearance` larger than the robot; the margin
-        // still shapes paths to `radius + clearance_margin` where that is more.
-        let passage = params.passage_clearance.max(0.0);
-        let radius = radius + passage;
         let clearance = (params.clearance_margin - passage).max(0.0);
         let (nodes, edges) = voronoi_skeleton(world, radius, params, samples);
         let (mut nodes, mut edges) = merge_chains(world, radius, clearance, &nodes, &edges);
@@ -358,7 +361,8 @@ pub fn speckle_max_cells(grid: &OccupancyGrid, params: &MovementParams) -> usize
     (params.speckle_max_area.max(0.0) / cell_area + 1e-9).floor() as usize
 }
 
-fn sample_world(world: &CollisionWorld, params: &MovementParams) -> Vec<Sample> {
+/// Step 1 (the outline samples, tagged with their obstacle) for a disc of `radius`.
+fn sample_world(world: &CollisionWorld, radius: f64, params: &MovementParams) -> Vec<Sample> {
     let spacing = params.sample_spacing;
     let mut points = Vec::new();
     let mut samples = Vec::new();
@@ -387,14 +391,50 @@ fn sample_world(world: &CollisionWorld, params: &MovementParams) -> Vec<Sample> 
         }));
     }
     if let Some(grid) = &world.grid {
-        // The centres of the boundary cells, one cell apart: the grid's own sampling.
-        let boundary = grid.boundary_points(speckle_max_cells(grid, params));
-        samples.extend(boundary.iter().map(|p| Sample {
-            position: to_spade(p),
-            owner: ObstacleKey::Grid,
+        // The centres of the boundary cells, one cell apart: the grid's own sampling, without
+        // the sites of free space where the disc fits nowhere (they cannot change the diagram
+        // where it does: `OccupancyGrid::boundary_points`).
+        let boundary = grid.boundary_points(speckle_max_cells(grid, params), radius);
+        let jitter = LATTICE_JITTER * grid.resolution();
+        samples.extend(boundary.iter().map(|p| {
+            let (dx, dy) = lattice_jitter(p);
+            Sample {
+                position: spade::Point2::new(p.x + jitter * dx, p.y + jitter * dy),
+                owner: ObstacleKey::Grid,
+            }
         }));
     }
     samples
+}
+
+/// Largest shift of a grid boundary sample off its cell centre, in cells (±5·10⁻⁶: 0.25 µm at
+/// 5 cm cells).
+///
+/// Cell centres lie on a lattice, so nearly every four neighbouring samples are exactly
+/// co-circular. Spade's in-circle predicate (Shewchuk's adaptive one, from the `robust` crate)
+/// answers such a tie only after its exact-arithmetic stages: on the depot map that was about
+/// 40 % of the movement graph's instructions (callgrind). A fixed pseudo-random shift far
+/// below every length the graph cares about (the 5 mm node merge distance, the 1.6 mm sweep
+/// accuracy) breaks the ties, so the fast floating-point stage decides. Only the diagram's
+/// sites move: every node and edge is still checked against the grid's own clearance, so the
+/// shift cannot put the robot nearer an obstacle.
+const LATTICE_JITTER: f64 = 5e-6;
+
+/// The shift of the boundary sample at `point`, each coordinate in −1..1 (splitmix64 of the
+/// point's coordinates): the same for every build, and a site keeps its shift whichever other
+/// sites are left out.
+fn lattice_jitter(point: &Point) -> (f64, f64) {
+    let mut state = point.x.to_bits() ^ point.y.to_bits().rotate_left(32);
+    let mut next = || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        // The upper 53 bits as a fraction in 0..1, mapped to −1..1.
+        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    (next(), next())
 }
 
 /// Steps 2–3: the generalized Voronoi diagram, restricted to where the robot fits.

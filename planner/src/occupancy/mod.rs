@@ -27,6 +27,11 @@
 //! `speckle_max_cells` cells as diagram sites, with tangent nodes around the small ones. Every
 //! blocked cell, speckle included, stays an obstacle for clearance: nothing is planned through a
 //! speckle, it is only not a site of the diagram.
+//!
+//! **Sites.** [`OccupancyGrid::boundary_points`] leaves out the boundary cells that cannot be
+//! the nearest site of any place where the robot's disc fits (free space too narrow for it,
+//! such as the depot's grey band outside its walls): the diagram where the robot fits is the
+//! same without them, and the triangulation has half the sites on the depot.
 
 use std::sync::Arc;
 
@@ -132,6 +137,11 @@ pub struct OccupancyGrid {
     components: Vec<Component>,
     /// Per cell: the component it belongs to, `u32::MAX` when free.
     component_of: Vec<u32>,
+    /// Blocked cells with a free 4-neighbour, row-major: the candidates of
+    /// [`OccupancyGrid::boundary_points`].
+    boundary_cells: Vec<u32>,
+    /// `(sin, cos)` of the origin's yaw, taken once rather than at every query.
+    rotation: (f64, f64),
 }
 
 impl OccupancyGrid {
@@ -206,6 +216,8 @@ impl OccupancyGrid {
             nearest: Vec::new(),
             components: Vec::new(),
             component_of: Vec::new(),
+            boundary_cells: Vec::new(),
+            rotation: yaw.sin_cos(),
         };
         let (min, max) = grid.bounds();
         let (side_x, side_y) = (max.x - min.x, max.y - min.y);
@@ -214,6 +226,7 @@ impl OccupancyGrid {
         }
         grid.nearest = nearest_blocked(&grid);
         (grid.components, grid.component_of) = blocked_components(&grid);
+        grid.boundary_cells = boundary_cells(&grid);
         Ok(grid)
     }
 
@@ -291,7 +304,7 @@ impl OccupancyGrid {
 
     /// A point of the grid frame (metres from the origin along its axes) in the map frame.
     pub fn to_map(&self, x: f64, y: f64) -> Point {
-        let (sin, cos) = self.origin[2].sin_cos();
+        let (sin, cos) = self.rotation;
         Point::new(self.origin[0], self.origin[1]) + Vector::new(cos * x - sin * y, sin * x + cos * y)
     }
 
@@ -305,7 +318,7 @@ impl OccupancyGrid {
 
     /// A map point in the grid frame, metres.
     fn to_grid(&self, point: &Point) -> (f64, f64) {
-        let (sin, cos) = self.origin[2].sin_cos();
+        let (sin, cos) = self.rotation;
         let relative = point - Point::new(self.origin[0], self.origin[1]);
         (
             cos * relative.x + sin * relative.y,
@@ -399,7 +412,7 @@ impl OccupancyGrid {
     /// the cost grows with the range in cells, not with the grid.
     pub fn cast_ray(&self, origin: &Point, direction: &Vector, max_range: f64) -> Option<f64> {
         let (x, y) = self.to_grid(origin);
-        let (sin, cos) = self.origin[2].sin_cos();
+        let (sin, cos) = self.rotation;
         let (dx, dy) = (
             cos * direction.x + sin * direction.y,
             -sin * direction.x + cos * direction.y,
@@ -451,40 +464,124 @@ impl OccupancyGrid {
         }
     }
 
-    /// Blocked cells on the boundary of components of more than `speckle_max_cells` cells (those
-    /// with a free 4-neighbour), as their centres in the map frame, row-major; and for each free
-    /// cell on the grid's edge, the centre of the cell beyond it (outside the grid is blocked).
-    pub fn boundary_points(&self, speckle_max_cells: usize) -> Vec<Point> {
-        let mut points = Vec::new();
-        for row in 0..self.height {
-            for column in 0..self.width {
-                let index = row * self.width + column;
-                let Some(component) = self.component_of(index) else {
-                    let (c, r) = (column as f64 + 0.5, row as f64 + 0.5);
-                    let res = self.resolution;
-                    let beyond = [
-                        (column == 0, c - 1.0, r),
-                        (column + 1 == self.width, c + 1.0, r),
-                        (row == 0, c, r - 1.0),
-                        (row + 1 == self.height, c, r + 1.0),
-                    ];
-                    for (on_edge, x, y) in beyond {
-                        if on_edge {
-                            points.push(self.to_map(x * res, y * res));
-                        }
+    /// The Voronoi sites of the movement graph: blocked cells on the boundary of components of
+    /// more than `speckle_max_cells` cells (those with a free 4-neighbour), as their centres in
+    /// the map frame, row-major; then, for each free cell on the grid's edge, the centre of the
+    /// cell beyond it (outside the grid is blocked), row-major. Of these, only the sites that
+    /// can be the nearest site of a point with a clearance of at least `fit_radius` are listed
+    /// (all of them when `fit_radius` is below 1.21 cells).
+    ///
+    /// **Which sites can matter.** The movement graph keeps only Voronoi vertices where a disc
+    /// of `fit_radius` R fits, and the diagram there is the same without the sites that are
+    /// nobody's nearest site there. Let p be such a point and s its nearest site. A cell
+    /// centre is at least half a cell further than the cell's square, so s is at least
+    /// R − 0.5 cells from p (the clearance's rare tie error, below a cell, included). Let q be
+    /// the point of the segment p–s at ρ = R − 0.5 cells from s: the segment lies in the
+    /// Voronoi cell of s, so q's nearest site is s, and the centre of q's cell c lies within
+    /// ρ + 0.71 cells of s and at least ρ − 0.71 cells from every site. The nearest blocked
+    /// centre of a free cell is a boundary cell (the cell one step from it towards c is nearer
+    /// still, so it is free), hence a site unless it is speckle; a blocked cell in line with c
+    /// on the grid's edge is nearer c than the cell beyond it. So c has speckle as its nearest
+    /// blocked cell, or its nearest blocked centre and the centre of the nearest cell beyond
+    /// the edge are both at least ρ − 0.71 cells away.
+    /// A site is kept when some cell within ρ + 0.71 cells of it passes that test. On the
+    /// depot this leaves out most of the grey band outside the walls (free by map_server's
+    /// rule, up to 10 cells wide) and the walls' outer side: sites that only cost
+    /// triangulation time. Every node and edge is still checked against the grid's clearance.
+    pub fn boundary_points(&self, speckle_max_cells: usize, fit_radius: f64) -> Vec<Point> {
+        let (width, height) = (self.width, self.height);
+        let res = self.resolution;
+        let is_speckle = |index: usize| {
+            let component = self.component_of[index];
+            component != u32::MAX && self.components[component as usize].cells <= speckle_max_cells
+        };
+        // In cells: ρ, the test's distance and the reach of the scan round a site, each rounded
+        // towards keeping a site.
+        let rho = fit_radius / res - 0.5;
+        let half_diagonal = std::f64::consts::FRAC_1_SQRT_2;
+        let (threshold, reach) = (rho - half_diagonal - 1e-9, rho + half_diagonal + 1e-9);
+        let filter = threshold > 0.0;
+        let threshold_squared = threshold * threshold;
+        let passes = |index: usize| {
+            let (column, row) = (index % width, index / width);
+            let nearest = self.nearest[index];
+            if nearest == u32::MAX {
+                return true;
+            }
+            if is_speckle(nearest as usize) {
+                return true;
+            }
+            // To the centre of the nearest cell beyond the edge (a site when the cell inside is
+            // free, else that blocked cell is a nearer blocked centre).
+            let beyond = column.min(width - 1 - column).min(row).min(height - 1 - row) as f64 + 1.0;
+            let (dc, dr) = (
+                (nearest as usize % width) as f64 - column as f64,
+                (nearest as usize / width) as f64 - row as f64,
+            );
+            beyond >= threshold && dc * dc + dr * dr >= threshold_squared
+        };
+        // Cell offsets within the reach, farthest first: a passing cell whose nearest blocked
+        // cell is no speckle lies at least `threshold` from the site, so most kept sites stop
+        // early.
+        let span = reach.max(0.0).floor() as i64;
+        let mut offsets: Vec<(i64, i64)> = (-span..=span)
+            .flat_map(|dr| (-span..=span).map(move |dc| (dc, dr)))
+            .filter(|&(dc, dr)| ((dc * dc + dr * dr) as f64) <= reach * reach)
+            .collect();
+        offsets.sort_by_key(|&(dc, dr)| std::cmp::Reverse(dc * dc + dr * dr));
+        // Per cell: 0 not tested yet, 1 fails, 2 passes (the scans round neighbouring sites
+        // overlap).
+        let mut tested = vec![0u8; if filter { width * height } else { 0 }];
+        // `(column, row)` may lie one cell outside the grid (the cells beyond its edge).
+        let mut matters = |column: i64, row: i64| {
+            !filter
+                || offsets.iter().any(|&(dc, dr)| {
+                    let (c, r) = (column + dc, row + dr);
+                    if c < 0 || r < 0 || c as usize >= width || r as usize >= height {
+                        return false;
                     }
-                    continue;
-                };
-                if self.components[component].cells <= speckle_max_cells {
-                    continue;
+                    let index = r as usize * width + c as usize;
+                    if tested[index] == 0 {
+                        tested[index] = 1 + u8::from(passes(index));
+                    }
+                    tested[index] == 2
+                })
+        };
+        let mut points = Vec::new();
+        for &cell in &self.boundary_cells {
+            let index = cell as usize;
+            if is_speckle(index) {
+                continue;
+            }
+            let (column, row) = (index % width, index / width);
+            if matters(column as i64, row as i64) {
+                points.push(self.cell_centre(column, row));
+            }
+        }
+        let mut push_beyond = |column: usize, row: usize| {
+            if self.blocks(row * width + column) {
+                return;
+            }
+            let (c, r) = (column as i64, row as i64);
+            let beyond = [
+                (column == 0, c - 1, r),
+                (column + 1 == width, c + 1, r),
+                (row == 0, c, r - 1),
+                (row + 1 == height, c, r + 1),
+            ];
+            for (on_edge, x, y) in beyond {
+                if on_edge && matters(x, y) {
+                    points.push(self.to_map((x as f64 + 0.5) * res, (y as f64 + 0.5) * res));
                 }
-                let free = |c: usize, r: usize| !self.blocks(r * self.width + c);
-                let on_boundary = (column > 0 && free(column - 1, row))
-                    || (column + 1 < self.width && free(column + 1, row))
-                    || (row > 0 && free(column, row - 1))
-                    || (row + 1 < self.height && free(column, row + 1));
-                if on_boundary {
-                    points.push(self.cell_centre(column, row));
+            }
+        };
+        for row in 0..height {
+            if row == 0 || row + 1 == height {
+                (0..width).for_each(|column| push_beyond(column, row));
+            } else {
+                push_beyond(0, row);
+                if width > 1 {
+                    push_beyond(width - 1, row);
                 }
             }
         }
@@ -636,6 +733,28 @@ fn blocked_components(grid: &OccupancyGrid) -> (Vec<Component>, Vec<u32>) {
     (components, component_of)
 }
 
+/// Blocked cells with a free 4-neighbour, row-major.
+fn boundary_cells(grid: &OccupancyGrid) -> Vec<u32> {
+    let (width, height) = (grid.width, grid.height);
+    let free = |c: usize, r: usize| !grid.blocks(r * width + c);
+    let mut cells = Vec::new();
+    for row in 0..height {
+        for column in 0..width {
+            if !grid.blocks(row * width + column) {
+                continue;
+            }
+            let on_boundary = (column > 0 && free(column - 1, row))
+                || (column + 1 < width && free(column + 1, row))
+                || (row > 0 && free(column, row - 1))
+                || (row + 1 < height && free(column, row + 1));
+            if on_boundary {
+                cells.push((row * width + column) as u32);
+            }
+        }
+    }
+    cells
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -742,9 +861,93 @@ mod tests {
         assert_eq!(grid.components().len(), 2);
         assert_eq!(grid.components()[1].cells, 2, "diagonal neighbours join");
         // The wall's 10 cells, and one point beyond each of the 79 free cells on the edge.
-        assert_eq!(grid.boundary_points(2).len(), 10 + 79);
-        assert_eq!(grid.boundary_points(0).len(), 12 + 79, "the speckle too");
+        assert_eq!(grid.boundary_points(2, 0.0).len(), 10 + 79);
+        assert_eq!(grid.boundary_points(0, 0.0).len(), 12 + 79, "the speckle too");
         assert_eq!(grid.speckle(2).count(), 1);
+    }
+
+    /// For points on a fine lattice where a disc of `fit_radius` fits, the nearest of all sites
+    /// is among the sites kept for that radius; returns how many points were checked.
+    pub(crate) fn assert_nearest_sites_kept(
+        grid: &OccupancyGrid,
+        speckle: usize,
+        fit_radius: f64,
+        step: f64,
+    ) -> usize {
+        let all = grid.boundary_points(speckle, 0.0);
+        let kept: std::collections::HashSet<(u64, u64)> = grid
+            .boundary_points(speckle, fit_radius)
+            .iter()
+            .map(|p| (p.x.to_bits(), p.y.to_bits()))
+            .collect();
+        let (min, max) = grid.bounds();
+        let mut checked = 0;
+        let mut y = min.y + 0.37 * step;
+        while y < max.y {
+            let mut x = min.x + 0.61 * step;
+            while x < max.x {
+                let point = Point::new(x, y);
+                x += step;
+                if grid.clearance(&point) < fit_radius {
+                    continue;
+                }
+                checked += 1;
+                let nearest = all
+                    .iter()
+                    .min_by(|a, b| {
+                        (*a - point)
+                            .norm_squared()
+                            .total_cmp(&(*b - point).norm_squared())
+                    })
+                    .unwrap();
+                assert!(
+                    kept.contains(&(nearest.x.to_bits(), nearest.y.to_bits())),
+                    "the nearest site {nearest:?} of {point:?} was left out"
+                );
+            }
+            y += step;
+        }
+        checked
+    }
+
+    #[test]
+    fn sites_of_free_space_too_narrow_for_the_disc_are_left_out_and_no_nearest_site_is() {
+        // A room of 26 × 16 cells inside a wall three cells thick, with a free band of 3 cells
+        // between the wall and the grid's edge (as the depot's grey border), a 2-cell gap in
+        // the wall to the band, and a speckle cell in the room.
+        let (width, height) = (38, 28);
+        let mut blocked = Vec::new();
+        for column in 3..35 {
+            blocked.extend([3, 4, 5, 22, 23, 24].map(|row| (column, row)));
+        }
+        for row in 6..22 {
+            if row != 12 && row != 13 {
+                blocked.extend([(3, row), (4, row), (5, row)]);
+            }
+            blocked.extend([(32, row), (33, row), (34, row)]);
+        }
+        blocked.push((20, 15));
+        let grid = grid(width, height, &blocked);
+        // A 0.24 m disc: 4.8 cells, it fits in the room, not in the band.
+        let radius = 0.24;
+        let all = grid.boundary_points(1, 0.0);
+        let kept = grid.boundary_points(1, radius);
+        // Band: every cell beyond the edge, and the wall's outer layer (two cells further from
+        // the room than the inner one, beyond the reach of the test).
+        let (min, max) = grid.bounds();
+        let band = 4.0 * 0.05;
+        let in_band =
+            |p: &Point| p.x < min.x + band || p.x > max.x - band || p.y < min.y + band || p.y > max.y - band;
+        assert!(all.iter().filter(|p| in_band(p)).count() > 200);
+        let kept_in_band = kept.iter().filter(|p| in_band(p)).count();
+        assert_eq!(kept_in_band, 0, "band sites kept");
+        // Every site on the room's side of the wall is kept.
+        let room_side = all.iter().filter(|p| !in_band(p)).count();
+        assert_eq!(kept.iter().filter(|p| !in_band(p)).count(), room_side);
+        let checked = assert_nearest_sites_kept(&grid, 1, radius, 0.0123);
+        assert!(checked > 500, "{checked} points checked");
+        // Below 1.21 cells nothing is left out.
+        assert_eq!(grid.boundary_points(1, 0.06).len(), all.len());
     }
 
     #[test]
