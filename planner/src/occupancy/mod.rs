@@ -484,7 +484,9 @@ impl OccupancyGrid {
     /// on the grid's edge is nearer c than the cell beyond it. So c has speckle as its nearest
     /// blocked cell, or its nearest blocked centre and the centre of the nearest cell beyond
     /// the edge are both at least ρ − 0.71 cells away.
-    /// A site is kept when some cell within ρ + 0.71 cells of it passes that test. On the
+    /// A site is kept when some cell within ρ + 0.71 cells of it passes that test (q lies in
+    /// the grid unless the segment leaves it through a speckle cell on the edge: with speckle
+    /// there, every cell beyond the edge is kept). On the
     /// depot this leaves out most of the grey band outside the walls (free by map_server's
     /// rule, up to 10 cells wide) and the walls' outer side: sites that only cost
     /// triangulation time. Every node and edge is still checked against the grid's clearance.
@@ -558,6 +560,15 @@ impl OccupancyGrid {
                 points.push(self.cell_centre(column, row));
             }
         }
+        // A segment from a place where the disc fits may leave the grid through a speckle cell
+        // on its edge at a grazing angle, where the argument gives no cell to test: with such
+        // speckle every cell beyond the edge stays a site.
+        let edge_speckle = self.speckle(speckle_max_cells).any(|component| {
+            component.min.0 == 0
+                || component.min.1 == 0
+                || component.max.0 + 1 == width
+                || component.max.1 + 1 == height
+        });
         let mut push_beyond = |column: usize, row: usize| {
             if self.blocks(row * width + column) {
                 return;
@@ -570,7 +581,7 @@ impl OccupancyGrid {
                 (row + 1 == height, c, r + 1),
             ];
             for (on_edge, x, y) in beyond {
-                if on_edge && matters(x, y) {
+                if on_edge && (edge_speckle || matters(x, y)) {
                     points.push(self.to_map((x as f64 + 0.5) * res, (y as f64 + 0.5) * res));
                 }
             }
@@ -948,6 +959,17 @@ mod tests {
         assert!(checked > 500, "{checked} points checked");
         // Below 1.21 cells nothing is left out.
         assert_eq!(grid.boundary_points(1, 0.06).len(), all.len());
+        // Speckle on the grid's edge keeps every cell beyond the edge.
+        blocked.push((0, 20));
+        let grid = self::grid(width, height, &blocked);
+        let outside = |p: &&Point| p.x < min.x || p.x > max.x || p.y < min.y || p.y > max.y;
+        let all_outside = grid.boundary_points(1, 0.0).iter().filter(outside).count();
+        assert!(all_outside > 100);
+        assert_eq!(
+            grid.boundary_points(1, radius).iter().filter(outside).count(),
+            all_outside
+        );
+        assert_nearest_sites_kept(&grid, 1, radius, 0.0123);
     }
 
     #[test]
