@@ -697,10 +697,15 @@ impl ControlLoop {
             self.report.field_tick_us =
                 Some([field.p50_ns, field.p99_ns, field.max_ns].map(|ns| ns as f64 * 1e-3));
         }
-        self.report.loop_stats = self.stats.log_line();
+        self.report.loop_stats = self.stats.numbers();
+        self.report.loop_stats_line = self.stats.log_line();
+        self.report.rejected_by_topic = super::inputs::InputTopic::NAMES
+            .into_iter()
+            .zip(self.inputs.rejected)
+            .collect();
         self.report.tasks = self.tasks.counts;
         self.report.map = self.maps.counts.clone();
-        eprintln!("runtime: stopping; {}", self.report.loop_stats);
+        eprintln!("runtime: stopping; {}", self.report.loop_stats_line);
         if let Some(path) = report_path {
             // A report of numbers and strings always serialises.
             let text = serde_json::to_string_pretty(&self.report).unwrap_or_default();

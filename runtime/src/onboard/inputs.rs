@@ -41,6 +41,25 @@ pub enum InputTopic {
 impl InputTopic {
     /// How many there are: the length of the rejected-frame counters.
     pub const COUNT: usize = 6;
+    /// The short names of the counters, in their order (log lines, `execution.json`).
+    pub const NAMES: [&'static str; Self::COUNT] = ["persons", "scan", "pose", "objects", "odom", "hri"];
+}
+
+/// The rejected-frame counters by topic name, for log lines: `persons 0 scan 2 …`. Writes
+/// straight to the formatter, so the loop's log line allocates nothing.
+#[derive(Debug, Clone, Copy)]
+pub struct NamedCounts<'a>(pub &'a [u64; InputTopic::COUNT]);
+
+impl std::fmt::Display for NamedCounts<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (index, (name, count)) in InputTopic::NAMES.iter().zip(self.0).enumerate() {
+            if index > 0 {
+                f.write_str(" ")?;
+            }
+            write!(f, "{name} {count}")?;
+        }
+        Ok(())
+    }
 }
 
 /// How far in the future a frame's stamp may lie and still be taken (clock reads in two
@@ -479,6 +498,15 @@ pub fn take_newest<P: Stamped>(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn rejected_counts_are_named_by_topic() {
+        let counts = [0, 2, 0, 0, 1, 0];
+        assert_eq!(
+            NamedCounts(&counts).to_string(),
+            "persons 0 scan 2 pose 0 objects 0 odom 1 hri 0"
+        );
+    }
+
     use super::*;
     use perception_bridge::wire::Header;
 

@@ -29,6 +29,28 @@ pub struct LoopStats {
     pub skipped_periods: u64,
 }
 
+/// [`LoopStats`] as numbers (`execution.json` `loop_stats`): counts, and p50 / p99 / max of
+/// each histogram in microseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct LoopStatsNumbers {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks whose work ended after the next deadline.
+    pub overruns: u64,
+    /// Deadlines skipped after an overrun.
+    pub skipped_periods: u64,
+    /// Time between wake-ups.
+    pub period_us: [f64; 3],
+    /// How late each wake-up was.
+    pub wake_latency_us: [f64; 3],
+    /// Wake-up to command published, every tick.
+    pub execution_us: [f64; 3],
+    /// The same, control-only ticks.
+    pub execution_control_us: [f64; 3],
+    /// The same, planning ticks.
+    pub execution_planning_us: [f64; 3],
+}
+
 /// An empty latency histogram: 1 ns to 10 s at three significant digits; recording into it
 /// never allocates.
 pub fn latency_histogram() -> Histogram<u64> {
@@ -100,6 +122,24 @@ impl LoopStats {
     pub fn log_line(&self) -> String {
         self.to_string()
     }
+
+    /// The statistics as numbers, for the run report.
+    pub fn numbers(&self) -> LoopStatsNumbers {
+        let us = |histogram: &Histogram<u64>| {
+            let s = summary(histogram);
+            [s.p50_ns, s.p99_ns, s.max_ns].map(|ns| ns as f64 * 1e-3)
+        };
+        LoopStatsNumbers {
+            ticks: self.ticks,
+            overruns: self.overruns,
+            skipped_periods: self.skipped_periods,
+            period_us: us(&self.period),
+            wake_latency_us: us(&self.wake_latency),
+            execution_us: us(&self.execution),
+            execution_control_us: us(&self.execution_control),
+            execution_planning_us: us(&self.execution_planning),
+        }
+    }
 }
 
 impl std::fmt::Display for LoopStats {
@@ -150,5 +190,12 @@ mod tests {
         );
         assert!(wake.p99_ns < 1_200_000, "one stall in 1001 does not move the p99");
         assert_eq!((stats.ticks, stats.overruns), (1001, 1));
+        // The run report's numbers are the same summaries, in microseconds.
+        let numbers = stats.numbers();
+        assert_eq!((numbers.ticks, numbers.overruns), (1001, 1));
+        assert_eq!(numbers.wake_latency_us[2], wake.max_ns as f64 * 1e-3);
+        assert_eq!(numbers.period_us[0], summary(&stats.period).p50_ns as f64 * 1e-3);
+        let json = serde_json::to_value(numbers).unwrap();
+        assert!(json["execution_control_us"][1].is_number(), "{json}");
     }
 }

@@ -37,8 +37,12 @@ pub struct RunReport {
     pub fallbacks: u64,
     /// Rejected frames per topic: persons, scan, pose, objects, odom, hri.
     pub rejected: [u64; 6],
-    /// Loop statistics at the end.
-    pub loop_stats: String,
+    /// The same by topic name.
+    pub rejected_by_topic: std::collections::BTreeMap<&'static str, u64>,
+    /// Loop statistics at the end, as numbers.
+    pub loop_stats: super::loop_stats::LoopStatsNumbers,
+    /// The same as the log line shows them.
+    pub loop_stats_line: String,
     /// Times the base driver went missing (no odometry within `timeouts.odom`).
     pub base_driver_losses: u64,
     /// The robot's last pose, map frame: x, y, yaw.

@@ -88,7 +88,11 @@ pub fn log_line(
     tracker: &PersonTracker,
 ) {
     let mut stderr = std::io::stderr().lock();
-    let _ = write!(stderr, "runtime: t={time:.1}s {stats} | rejected {rejected:?}");
+    let _ = write!(
+        stderr,
+        "runtime: t={time:.1}s {stats} | rejected {}",
+        super::inputs::NamedCounts(rejected)
+    );
     if let Some(task) = approach {
         let field = summary(&task.field_ticks);
         let _ = write!(
