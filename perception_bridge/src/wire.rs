@@ -857,8 +857,9 @@ pub struct FrameNames {
 
 /// `runtime/status`: loop statistics and what the executor is doing.
 ///
-/// v2 added [`RuntimeStatus::frames`]. Its recorded form is still v1's: a recording holds the
-/// frame names once, in its metadata (`frame.*`), not in every status.
+/// v2 added [`RuntimeStatus::frames`] and [`RuntimeStatus::frame_age`]. Its recorded form is
+/// still v1's: a recording holds the frame names once, in its metadata (`frame.*`), not in
+/// every status, and the frame age follows from the recorded stamps.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("astron.RuntimeStatus.v2")]
@@ -904,6 +905,9 @@ pub struct RuntimeStatus {
     /// The frame names the runtime's poses, scans and commands are in (empty in a replayed
     /// status: see the recording's metadata).
     pub frames: FrameNames,
+    /// End to end: the age of the newest scan behind each `cmd_vel` when it was published
+    /// (0 in a replayed status).
+    pub frame_age: LatencySummary,
 }
 
 /// Most goal-scene facts in one task request.

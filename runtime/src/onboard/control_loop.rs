@@ -79,6 +79,8 @@ pub struct ControlLoop {
     silent: u8,
     /// This tick's task requests were answered already (the task desk).
     requests_answered: bool,
+    /// When this tick's work began, on the monotonic clock (the frame age's second half).
+    tick_started_ns: u64,
     /// Static-map updates from `map`.
     maps: MapUpdates,
 }
@@ -154,6 +156,7 @@ impl ControlLoop {
             flood_total: 0,
             silent: 0,
             requests_answered: false,
+            tick_started_ns: 0,
             maps: MapUpdates::default(),
         }
     }
@@ -237,6 +240,7 @@ impl ControlLoop {
             let wake = clock.now_ns();
             // The tick's own cost, on the wall clock whatever clock the loop runs on.
             let work_started = os::monotonic_ns();
+            self.tick_started_ns = work_started;
             let wake_latency = wake.saturating_sub(deadline);
             if wake_latency >= period_ns {
                 // Missed whole periods: skip them, stay on the period grid.
@@ -620,6 +624,13 @@ impl ControlLoop {
             vx: output.command.vx,
             wz: output.command.wz,
         })?;
+        if self.inputs.scan_valid {
+            // The scan's age at the tick, in the clock's time base, plus the tick's work up to
+            // this publish on the monotonic clock: right on the robot and in a replay alike.
+            let worked = os::monotonic_ns().saturating_sub(self.tick_started_ns);
+            self.stats
+                .record_frame_age(wake.saturating_sub(scan_stamp) + worked);
+        }
         if let Some(cancel) = output.cancel {
             outputs.hri_request(cancel)?;
         }

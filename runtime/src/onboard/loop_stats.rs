@@ -27,6 +27,9 @@ pub struct LoopStats {
     /// Deadlines skipped after an overrun (the loop resumes on the period grid, it does not
     /// run the missed ticks back to back).
     pub skipped_periods: u64,
+    /// End to end: the age of the newest scan a command was computed from when that command
+    /// was published (the scan's stamp → `cmd_vel` sent), every tick with a scan.
+    pub frame_age: Histogram<u64>,
 }
 
 /// [`LoopStats`] as numbers (`execution.json` `loop_stats`): counts, and p50 / p99 / max of
@@ -49,6 +52,8 @@ pub struct LoopStatsNumbers {
     pub execution_control_us: [f64; 3],
     /// The same, planning ticks.
     pub execution_planning_us: [f64; 3],
+    /// The scan's age when the command computed from it was published.
+    pub frame_age_us: [f64; 3],
 }
 
 /// An empty latency histogram: 1 ns to 10 s at three significant digits; recording into it
@@ -87,6 +92,7 @@ impl LoopStats {
             ticks: 0,
             overruns: 0,
             skipped_periods: 0,
+            frame_age: latency_histogram(),
         }
     }
 
@@ -118,6 +124,11 @@ impl LoopStats {
         self.overruns += u64::from(overrun);
     }
 
+    /// Records the age of the scan behind a published command.
+    pub fn record_frame_age(&mut self, age_ns: u64) {
+        self.frame_age.saturating_record(age_ns.max(1));
+    }
+
     /// One log line: `ticks`, overruns, and p50/p99/max of each histogram in microseconds.
     pub fn log_line(&self) -> String {
         self.to_string()
@@ -138,6 +149,7 @@ impl LoopStats {
             execution_us: us(&self.execution),
             execution_control_us: us(&self.execution_control),
             execution_planning_us: us(&self.execution_planning),
+            frame_age_us: us(&self.frame_age),
         }
     }
 }
@@ -167,6 +179,8 @@ impl std::fmt::Display for LoopStats {
         us(f, summary(&self.execution_control))?;
         f.write_str(" planning ")?;
         us(f, summary(&self.execution_planning))?;
+        f.write_str(" | scan age at cmd ")?;
+        us(f, summary(&self.frame_age))?;
         f.write_str(" µs p50/p99/max")
     }
 }

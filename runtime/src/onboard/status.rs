@@ -36,6 +36,7 @@ pub fn runtime_status(
             period: summary(&stats.period),
             wake_latency: summary(&stats.wake_latency),
             execution: summary(&stats.execution),
+            frame_age: summary(&stats.frame_age),
             rejected: *rejected,
             executor_state: match executor.state() {
                 ExecutorState::Idle => executor_state::IDLE,

@@ -301,7 +301,7 @@ pub fn report(
         "environment: kernel {}, {} CPU(s), load average {}, loop thread {}, memory {}\n\
          run: {:.1} s of recording at real-time pace, {} ticks, spin {} µs\n\
          {:<22} {:>9} {:>9} {:>9}   (µs)\n\
-         {:<22} {}\n{:<22} {}\n{:<22} {}\n\
+         {:<22} {}\n{:<22} {}\n{:<22} {}\n{:<22} {}\n\
          overruns {}, skipped periods {}\n",
         environment.kernel,
         environment.cpus,
@@ -325,6 +325,8 @@ pub fn report(
         us(summary(&stats.wake_latency)),
         "execution",
         us(summary(&stats.execution)),
+        "scan age at cmd_vel",
+        us(summary(&stats.frame_age)),
         stats.overruns,
         stats.skipped_periods,
     );
