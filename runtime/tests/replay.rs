@@ -108,6 +108,11 @@ mod deterministic {
         assert!(first.len() > 1000, "a real command stream: {} bytes", first.len());
         assert!(first == second, "the two command files differ");
         assert_eq!(first_report["steps"], second_report["steps"]);
+        // The scan behind each command: the recording's laser runs at 20 Hz, so its age at a
+        // tick is under one laser period (50 ms); the tick's own work adds well under that.
+        let age = &first_report["loop_stats"]["frame_age_us"];
+        let (p50, max) = (age[0].as_f64().unwrap(), age[2].as_f64().unwrap());
+        assert!(p50 > 0.0 && max < 100_000.0, "scan age at cmd_vel {age}");
 
         let path = temp_path("read");
         std::fs::write(&path, &first).unwrap();
