@@ -11,6 +11,7 @@
 //! spin_us = 0                     # busy-wait this long before each deadline
 //! realtime_priority = 0           # SCHED_FIFO priority of the loop thread; 0 = do not ask
 //! lock_memory = false             # mlockall
+//! cpu = 1                         # pin the loop thread to this CPU (default: not pinned)
 //!
 //! [timeouts]                      # seconds
 //! pose = 0.5
@@ -101,6 +102,8 @@ pub struct ControlConfig {
     pub realtime_priority: i32,
     /// Lock the process's memory.
     pub lock_memory: bool,
+    /// Pin the loop thread to this CPU (its helper threads stay unpinned); `None`: not pinned.
+    pub cpu: Option<usize>,
 }
 
 impl Default for ControlConfig {
@@ -111,6 +114,7 @@ impl Default for ControlConfig {
             spin_us: 0,
             realtime_priority: 0,
             lock_memory: false,
+            cpu: None,
         }
     }
 }
@@ -627,6 +631,14 @@ impl RuntimeConfig {
                 "must not exceed control.rate_hz".to_string(),
             ));
         }
+        if let Some(cpu) = control.cpu {
+            if cpu >= 1024 {
+                return Err(InvalidValue::new(
+                    "control.cpu",
+                    format!("{cpu} is not a CPU number (0 to 1023)"),
+                ));
+            }
+        }
         if !(0..=99).contains(&control.realtime_priority) {
             return Err(InvalidValue::new(
                 "control.realtime_priority",
@@ -725,6 +737,11 @@ mod tests {
         assert_eq!(config.validate().unwrap_err().field, "control.planning_rate_hz");
         let config = parse("scenario = \"a.json\"\n[timeouts]\npose = -1.0\n").unwrap();
         assert_eq!(config.validate().unwrap_err().field, "timeouts.pose");
+        let config = parse("scenario = \"a.json\"\n[control]\ncpu = 4096\n").unwrap();
+        assert_eq!(config.validate().unwrap_err().field, "control.cpu");
+        let config = parse("scenario = \"a.json\"\n[control]\ncpu = 1\n").unwrap();
+        assert_eq!(config.control.cpu, Some(1));
+        assert!(config.validate().is_ok());
     }
 
     #[test]

@@ -1599,3 +1599,38 @@ mod approach {
         }
     }
 }
+
+/// `astron bench latency --json --cpu 0`: one JSON object with the loop's statistics as
+/// numbers, the loop thread pinned, and an exit code that agrees with `met`.
+#[test]
+fn bench_latency_prints_json_and_pins_the_loop_thread() {
+    let budgets = std::env::temp_dir().join(format!("astron-budgets-{}.toml", std::process::id()));
+    let ci = std::fs::read_to_string(workspace_root().join("fixtures/config/latency-budgets.toml"))
+        .unwrap()
+        .replace("duration_s = 8.0", "duration_s = 2.0");
+    std::fs::write(&budgets, ci).unwrap();
+    let run = astron(&[
+        "bench",
+        "latency",
+        "--profile",
+        "ci",
+        "--budgets",
+        budgets.to_str().unwrap(),
+        "--cpu",
+        "0",
+        "--json",
+    ]);
+    let _ = std::fs::remove_file(&budgets);
+    let report = single_json_object(&run);
+    assert_eq!(
+        report["environment"]["loop_cpus"],
+        serde_json::json!([0]),
+        "{}",
+        run.stderr
+    );
+    assert!(number(&report["loop_stats"], "ticks") >= 30.0, "{report}");
+    assert!(report["loop_stats"]["frame_age_us"][1].is_number());
+    assert_eq!(report["profile"], "ci");
+    let met = report["met"].as_bool().unwrap();
+    assert_eq!(run.code == Some(0), met, "exit {:?}, {report}", run.code);
+}

@@ -270,6 +270,7 @@ mod latency {
             RuntimeSource::File(&config),
             RecordingSource::File(&recording),
             budget,
+            None,
         )
         .unwrap();
         let misses = check(&run.stats, budget);

@@ -1,4 +1,5 @@
-//! `astron bench latency [--profile strict|ci] [--budgets B] [--config C] [--recording R]`:
+//! `astron bench latency [--profile strict|ci] [--budgets B] [--config C] [--recording R]
+//! [--cpu N] [--json]`:
 //! the control loop at real-time pace against a recording, its histograms held to a budget.
 //! Without `--budgets`, `--config` or `--recording` it uses the files bundled into the binary
 //! (`runtime::bundled`), so an installed `astron` measures without a source tree.
@@ -41,6 +42,12 @@ pub struct LatencyArgs {
     /// fixtures/recordings/cafe-demo.mcap].
     #[arg(long)]
     pub recording: Option<PathBuf>,
+    /// Pin the loop thread to this CPU (as `control.cpu` does for `astron run`).
+    #[arg(long, value_name = "N")]
+    pub cpu: Option<usize>,
+    /// Print the result as one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Which budget of the file.
@@ -76,8 +83,12 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<bool> {
             bytes: bundled::CAFE_RECORDING,
         },
     };
-    let run = latency::measure(runtime, recording, budget)?;
+    let run = latency::measure(runtime, recording, budget, args.cpu)?;
     let misses = latency::check(&run.stats, budget);
-    print!("{}", latency::report(&run, profile, budget, &misses));
+    if args.json {
+        println!("{}", latency::json_report(&run, profile, budget, &misses));
+    } else {
+        print!("{}", latency::report(&run, profile, budget, &misses));
+    }
     Ok(misses.is_empty())
 }

@@ -194,6 +194,20 @@ pub fn apply_realtime_settings(config: &RuntimeConfig) {
     }
 }
 
+/// Pins the calling (loop) thread to `control.cpu`, if the config asks; warns and runs
+/// unpinned when the CPU is not there (outside the cpuset, or no such CPU).
+pub fn pin_loop_thread(config: &RuntimeConfig) {
+    if let Some(cpu) = config.control.cpu {
+        match os::pin_to_cpu(cpu) {
+            Ok(()) => eprintln!("runtime: loop thread pinned to CPU {cpu}"),
+            Err(error) => eprintln!(
+                "runtime: warning: loop thread not pinned to CPU {cpu} ({error}); allowed: {:?}",
+                os::allowed_cpus()
+            ),
+        }
+    }
+}
+
 /// Runs the onboard runtime of `config_path` on the robot's topics until the task is done
 /// (with `exit_when_done`) or SIGINT / SIGTERM; writes the run report to `report_path` if
 /// given; returns whether the task was done. Refused while another live runtime serves the
@@ -215,6 +229,8 @@ pub fn run(config_path: &Path, report_path: Option<&Path>, ipc: &IpcRoot) -> Res
     let mut inputs = TopicInputs::new(&ports)?.with_desk(desk).with_map_receiver(maps);
     let mut outputs = TopicOutputs::new(&ports)?;
     let mut worker = WorkerHandle::spawn(template.clone(), knowledge.clone()).map_err(RunError::Worker)?;
+    // Pinned last, after the helper threads started, so that they do not inherit the pin.
+    pin_loop_thread(&config);
     let mut clock = MonotonicClock;
     let mut control = ControlLoop::new(&config, &template, knowledge, clock.now_ns());
     control.run(&mut clock, &mut inputs, &mut outputs, &mut worker)?;

@@ -110,6 +110,41 @@ pub fn set_normal_scheduling() -> Result<(), OsError> {
     }
 }
 
+/// Pins the calling thread to CPU `cpu` (threads it starts afterwards inherit the pin; start
+/// helpers first). Fails when the CPU does not exist or is outside the process's cpuset.
+pub fn pin_to_cpu(cpu: usize) -> Result<(), OsError> {
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return Err(OsError { errno: libc::EINVAL });
+    }
+    // SAFETY: an all-zero cpu_set_t is the empty set; CPU_SET writes inside it (cpu checked
+    // above); sched_setaffinity(0, …) reads the set for the calling thread.
+    let result = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if result == 0 {
+        Ok(())
+    } else {
+        Err(last_error())
+    }
+}
+
+/// The CPUs the calling thread may run on.
+pub fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: sched_getaffinity(0, …) fills the set for the calling thread; CPU_ISSET reads
+    // inside it.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&cpu| libc::CPU_ISSET(cpu, &set))
+            .collect()
+    }
+}
+
 /// The calling thread's scheduling policy, as a name.
 pub fn scheduling_policy() -> &'static str {
     // SAFETY: sched_getscheduler(0) only reads the calling thread's policy.

@@ -130,7 +130,7 @@ impl LatencyBudgets {
 }
 
 /// One measure over its budget.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct BudgetMiss {
     /// What was measured (`wake latency p99`).
     pub measure: &'static str,
@@ -193,7 +193,7 @@ pub fn check(stats: &LoopStats, budget: &LatencyBudget) -> Vec<BudgetMiss> {
 }
 
 /// Where the loop ran.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Environment {
     /// Kernel release (`/proc/sys/kernel/osrelease`).
     pub kernel: String,
@@ -205,6 +205,8 @@ pub struct Environment {
     pub cpus: usize,
     /// `/proc/loadavg` when the run ended.
     pub load_average: String,
+    /// The CPUs the loop thread was allowed on (one when pinned).
+    pub loop_cpus: Vec<usize>,
 }
 
 impl Environment {
@@ -230,6 +232,7 @@ impl Environment {
                 .take(3)
                 .collect::<Vec<_>>()
                 .join(" "),
+            loop_cpus: os::allowed_cpus(),
         }
     }
 }
@@ -246,11 +249,13 @@ pub struct LatencyRun {
 }
 
 /// Runs the loop of `runtime` against `recording` at real-time pace, as `budget` says
-/// (duration, spin, priority, locked memory), in the calling thread.
+/// (duration, spin, priority, locked memory), in the calling thread, pinned to `cpu` when
+/// given (else as the config's `control.cpu` says).
 pub fn measure(
     runtime: RuntimeSource<'_>,
     recording: RecordingSource<'_>,
     budget: &LatencyBudget,
+    cpu: Option<usize>,
 ) -> Result<LatencyRun, LatencyError> {
     let (mut config, template, knowledge) = match runtime {
         RuntimeSource::File(path) => onboard::load(path)?,
@@ -259,8 +264,12 @@ pub fn measure(
     config.control.spin_us = budget.spin_us;
     config.control.realtime_priority = budget.realtime_priority;
     config.control.lock_memory = budget.lock_memory;
+    if cpu.is_some() {
+        config.control.cpu = cpu;
+    }
     config.validate().map_err(LatencyError::Overrides)?;
     onboard::apply_realtime_settings(&config);
+    onboard::pin_loop_thread(&config);
     let replayed = replay(
         &config,
         &template,
@@ -277,6 +286,25 @@ pub fn measure(
         stats: replayed.control.stats().clone(),
         environment: Environment::now(),
         recording_s: replayed.recording_ns as f64 * 1e-9,
+    })
+}
+
+/// The report `astron bench latency --json` prints: the environment, the loop statistics as
+/// numbers (µs), the budget's misses and whether it was met.
+pub fn json_report(
+    run: &LatencyRun,
+    profile: BudgetProfile,
+    budget: &LatencyBudget,
+    misses: &[BudgetMiss],
+) -> serde_json::Value {
+    serde_json::json!({
+        "environment": run.environment,
+        "recording_s": run.recording_s,
+        "spin_us": budget.spin_us,
+        "profile": profile.name(),
+        "loop_stats": run.stats.numbers(),
+        "misses": misses,
+        "met": misses.is_empty(),
     })
 }
 
@@ -298,7 +326,7 @@ pub fn report(
     };
     let stats = &run.stats;
     let mut text = format!(
-        "environment: kernel {}, {} CPU(s), load average {}, loop thread {}, memory {}\n\
+        "environment: kernel {}, {} CPU(s), load average {}, loop thread {} on CPU(s) {:?}, memory {}\n\
          run: {:.1} s of recording at real-time pace, {} ticks, spin {} µs\n\
          {:<22} {:>9} {:>9} {:>9}   (µs)\n\
          {:<22} {}\n{:<22} {}\n{:<22} {}\n{:<22} {}\n\
@@ -307,6 +335,7 @@ pub fn report(
         environment.cpus,
         environment.load_average,
         environment.scheduling_policy,
+        environment.loop_cpus,
         if environment.memory_locked {
             "locked"
         } else {
