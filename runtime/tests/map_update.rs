@@ -83,7 +83,6 @@ struct Stack {
 
 fn sandbox_stack(robot: &str, dir: &Path) -> Stack {
     let scenario = fixture("grid-tb3-sandbox.json");
-    let world = planner::scenario::load_scenario(&scenario).unwrap();
     let config = dir.join("runtime.toml");
     std::fs::write(
         &config,
@@ -93,40 +92,10 @@ fn sandbox_stack(robot: &str, dir: &Path) -> Stack {
         ),
     )
     .unwrap();
-    let (_world, _world_lines) = spawn_lines(
-        {
-            let mut command = astron();
-            command.arg("sim-world").arg(&scenario).args(["--robot", robot]);
-            command
-        },
-        false,
-    );
-    let pose = world.robot.pose;
-    let _base = Process(
-        astron()
-            .args(["base-driver", "--sim", "--robot", robot])
-            .arg(format!(
-                "--initial-pose={},{},{}",
-                pose.position.x, pose.position.y, pose.yaw
-            ))
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
+    let (_world, _world_lines) = stack::sim_world(&scenario, robot, &[]);
+    let _base = stack::sim_base_driver(&scenario, robot);
     let report = dir.join("execution.json");
-    let (runtime, lines) = spawn_lines(
-        {
-            let mut command = astron();
-            command
-                .arg("run")
-                .arg("--config")
-                .arg(&config)
-                .arg("--report")
-                .arg(&report);
-            command
-        },
-        false,
-    );
+    let (runtime, lines) = stack::runtime(&config, Some(&report));
     Stack {
         _world,
         _base,

@@ -19,7 +19,7 @@
 mod stack;
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
@@ -418,32 +418,10 @@ fn start_stack(robot: &str, dir: &Path) -> (Process, Process, (Process, Receiver
         ),
     )
     .unwrap();
-    let world = Process(
-        astron()
-            .arg("sim-world")
-            .arg(&scenario)
-            .args(["--robot", robot])
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let pose = planner::scenario::load_scenario(&scenario).unwrap().robot.pose;
-    let base = Process(
-        astron()
-            .args(["base-driver", "--sim", "--robot", robot])
-            .arg(format!(
-                "--initial-pose={},{},{}",
-                pose.position.x, pose.position.y, pose.yaw
-            ))
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let runtime = spawn_logged({
-        let mut command = astron();
-        command.arg("run").arg("--config").arg(&config);
-        command
-    });
+    // sim-world's log is not needed here (its pipe is still read to the end).
+    let (world, _world_lines) = stack::sim_world(&scenario, robot, &[]);
+    let base = stack::sim_base_driver(&scenario, robot);
+    let runtime = stack::runtime(&config, None);
     (world, base, runtime)
 }
 

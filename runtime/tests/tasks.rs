@@ -10,7 +10,7 @@
 mod stack;
 
 use std::path::PathBuf;
-use std::process::{Output, Stdio};
+use std::process::Output;
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
@@ -71,44 +71,10 @@ fn idle_stack(robot: &str, action_delay: f64) -> Stack {
         ),
     )
     .unwrap();
-    let (world, world_lines) = spawn_lines(
-        {
-            let mut command = astron();
-            command.arg("sim-world").arg(&scenario).args([
-                "--robot",
-                robot,
-                "--action-delay",
-                &action_delay.to_string(),
-            ]);
-            command
-        },
-        false,
-    );
-    let pose = planner::scenario::load_scenario(&scenario).unwrap().robot.pose;
-    let base = Process(
-        astron()
-            .args(["base-driver", "--sim", "--robot", robot])
-            .arg(format!(
-                "--initial-pose={},{},{}",
-                pose.position.x, pose.position.y, pose.yaw
-            ))
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let (runtime, runtime_lines) = spawn_lines(
-        {
-            let mut command = astron();
-            command
-                .arg("run")
-                .arg("--config")
-                .arg(&config)
-                .arg("--report")
-                .arg(dir.join("execution.json"));
-            command
-        },
-        false,
-    );
+    let delay = action_delay.to_string();
+    let (world, world_lines) = stack::sim_world(&scenario, robot, &["--action-delay", &delay]);
+    let base = stack::sim_base_driver(&scenario, robot);
+    let (runtime, runtime_lines) = stack::runtime(&config, Some(&dir.join("execution.json")));
     wait_for_line(
         &runtime_lines,
         "waiting for tasks on task/request",

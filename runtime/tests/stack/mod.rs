@@ -72,11 +72,11 @@ pub fn spawn_lines(mut command: Command, stdout: bool) -> (Process, Receiver<Str
     };
     let (lines, received) = channel();
     std::thread::spawn(move || {
+        // Reads to the end even when nobody listens any more, so the child never blocks
+        // on a full pipe.
         for line in BufReader::new(stream).lines().map_while(Result::ok) {
             eprintln!("{line}");
-            if lines.send(line).is_err() {
-                break;
-            }
+            let _ = lines.send(line);
         }
     });
     (Process(child), received)
@@ -105,4 +105,43 @@ pub fn wait_exit(process: &mut Process, timeout: Duration) -> std::process::Exit
         assert!(Instant::now() < until, "process did not exit within {timeout:?}");
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// `astron sim-world SCENARIO --robot ROBOT ARGUMENTS…`, its stderr lines on a channel.
+pub fn sim_world(scenario: &Path, robot: &str, arguments: &[&str]) -> (Process, Receiver<String>) {
+    let mut command = astron();
+    command
+        .arg("sim-world")
+        .arg(scenario)
+        .args(["--robot", robot])
+        .args(arguments);
+    spawn_logged(command)
+}
+
+/// `astron base-driver --sim` for `robot`, starting at `scenario`'s robot pose (its log
+/// dropped).
+pub fn sim_base_driver(scenario: &Path, robot: &str) -> Process {
+    let pose = planner::scenario::load_scenario(scenario).unwrap().robot.pose;
+    Process(
+        astron()
+            .args(["base-driver", "--sim", "--robot", robot])
+            .arg(format!(
+                "--initial-pose={},{},{}",
+                pose.position.x, pose.position.y, pose.yaw
+            ))
+            .stdin(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+/// `astron run --config CONFIG [--report REPORT]`, its stderr lines on a channel.
+pub fn runtime(config: &Path, report: Option<&Path>) -> (Process, Receiver<String>) {
+    let mut command = astron();
+    command.arg("run").arg("--config").arg(config);
+    if let Some(report) = report {
+        command.arg("--report").arg(report);
+    }
+    spawn_logged(command)
 }
