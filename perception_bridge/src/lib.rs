@@ -4,7 +4,9 @@
 //! Every type that crosses a process boundary lives here so every process agrees on its name:
 //! [`wire`] holds the iceoryx2 payloads of every topic (DESIGN.md §3), fixed-size and
 //! `#[repr(C)]`, each read only through a `validated()` that rejects non-finite and
-//! out-of-range numbers; [`convert`] turns them into planner types and back.
+//! out-of-range numbers; [`convert`] turns them into planner types and back; [`ros2`] holds
+//! the ROS 2 messages (CDR) that the ROS 2 bridge exchanges and their conversions to the wire
+//! types.
 //!
 //! [`tracking`] turns per-frame body-joint observations into tracked people with a recognition
 //! reliability (eq. 4.1, 4.2) for the multimodal potential field:
@@ -30,6 +32,10 @@ pub mod convert;
 pub mod map;
 /// Iceoryx2 payloads of every topic.
 pub mod wire;
+
+/// ROS 2 messages in CDR and their conversion to and from the wire types (the ROS 2 bridge,
+/// bag replay).
+pub mod ros2;
 
 /// Person tracking: recognition reliability, position filter, orientation, decay.
 pub mod tracking;
