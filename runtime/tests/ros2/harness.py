@@ -45,7 +45,11 @@ Modelling choices (the bridge tests depend on them, so they are stated here):
   thickness at the rectangle's edge; a `walls` segment is a rectangle `thickness` wide (default
   0.1 m) that extends thickness/2 beyond each end; objects with a `shape` and a `pose` are
   obstacles (rect `[length along x, width]` rotated by the pose's yaw, or circle); objects without
-  a shape (bottles) are not. `map: {"occupancy": ...}` is not supported (exit 2).
+  a shape (bottles) are not. `map: {"occupancy": "x.yaml"}` (a nav2 map_server YAML and its PGM
+  image; PNG is not read here) follows planner::occupancy: a cell blocks when unknown or valued
+  50 or more, outside the grid blocks, the objects stand on top. The grid ray cast is exact (it
+  tests every grid-line crossing); a 1081-beam scan costs about 5-10 ms on the shipped maps
+  against under 1 ms on a rectangle map, so 1081 beams at 40 Hz take a third of a core there.
 - The laser (frame `laser`) sits at the base centre, aligned with base_link. Beam i is at
   angle_min + i * angle_increment; `--fov 360` spreads the beams over 2*pi starting at -pi, a
   smaller field of view is centred on the robot's x axis. All beams are cast at the same instant,
@@ -55,7 +59,7 @@ Modelling choices (the bridge tests depend on them, so they are stated here):
   last command is held forever (as many ROS bases do); the astron side must send zeros. Motion
   while no cmd_vel arrived in the last 0.5 s is counted as `stale_motion_s`.
 - Odometry: the odom frame's origin is the start pose (no drift); the twist is the applied one,
-  in base_link. amcl_pose is the true pose in `map`, covariance diag x, y = 0.0025 m^2 (5 cm),
+  in base_link; pose and twist covariance diag 1e-4 on x, y and yaw. amcl_pose is the true pose in `map`, covariance diag x, y = 0.0025 m^2 (5 cm),
   yaw = 0.0025 rad^2 (about 3 degrees), the others 0 (as amcl does for z, roll, pitch).
 - The footprint is the scenario robot's circle (a rect footprint is replaced by its circumscribed
   circle); clearance is the distance from that circle to the nearest obstacle or the border,
@@ -117,7 +121,8 @@ class World:
     """Obstacles of one scenario as numpy arrays: segments (the map border and every rect's
     edges) for the ray cast, rects and circles for the clearance."""
 
-    def __init__(self, map_min, map_max, rects, circles, names):
+    def __init__(self, map_min, map_max, rects, circles, names, grid=None):
+        self.grid = grid
         self.map_min = np.asarray(map_min, dtype=float)
         self.map_max = np.asarray(map_max, dtype=float)
         # rects: (cx, cy, yaw, half_length, half_width); circles: (cx, cy, radius)
@@ -128,7 +133,8 @@ class World:
         (x0, y0), (x1, y1) = self.map_min, self.map_max
         corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
         starts, ends = [], []
-        for i in range(4):
+        # With an occupancy grid, the grid's edge is the border (outside the grid blocks).
+        for i in range(0 if grid is not None else 4):
             starts.append(corners[i])
             ends.append(corners[(i + 1) % 4])
         for cx, cy, yaw, hl, hw in self.rects:
@@ -138,8 +144,8 @@ class World:
             for i in range(4):
                 starts.append(pts[i])
                 ends.append(pts[(i + 1) % 4])
-        self.seg_start = np.asarray(starts, dtype=float)
-        self.seg_dir = np.asarray(ends, dtype=float) - self.seg_start
+        self.seg_start = np.asarray(starts, dtype=float).reshape(-1, 2)
+        self.seg_dir = np.asarray(ends, dtype=float).reshape(-1, 2) - self.seg_start
 
     def cast(self, x, y, angles, range_max):
         """Distance along each world-frame angle from (x, y) to the first obstacle; inf where
@@ -167,14 +173,19 @@ class World:
             t = np.where(near >= 0.0, near, np.where(far >= 0.0, far, np.inf))
             t = np.where(disc >= 0.0, t, np.inf)
             best = np.minimum(best, t.min(axis=1))
+        if self.grid is not None:
+            best = np.minimum(best, self.grid.cast(x, y, angles, min(range_max, float(best.max()))))
         best[best > range_max] = np.inf
         return best
 
     def clearance(self, x, y, radius):
         """(distance from a circle of `radius` at (x, y) to the nearest obstacle, its name);
         negative when they overlap."""
-        border = min(x - self.map_min[0], self.map_max[0] - x, y - self.map_min[1], self.map_max[1] - y)
-        best, name = border, "the map border"
+        if self.grid is None:
+            border = min(x - self.map_min[0], self.map_max[0] - x, y - self.map_min[1], self.map_max[1] - y)
+            best, name = border, "the map border"
+        else:
+            best, name = self.grid.clearance(x, y, radius + 1.0), "an occupied or unknown cell of the map"
         if len(self.rects):
             cx, cy, yaw, hl, hw = self.rects.T
             c, s = np.cos(yaw), np.sin(yaw)
@@ -193,6 +204,235 @@ class World:
             if d[i] < best:
                 best, name = float(d[i]), self.circle_names[i]
         return best - radius, name
+
+
+class Grid:
+    """A nav2 map_server occupancy grid as the planner reads it (planner::occupancy): a cell
+    blocks when unknown or valued 50 or more, and everything outside the grid blocks."""
+
+    BLOCK = 8
+
+    def __init__(self, blocked, resolution, origin):
+        self.blocked = blocked  # bool, [row from the bottom, column]
+        self.height, self.width = blocked.shape
+        self.resolution = resolution
+        self.origin_x, self.origin_y, yaw = origin
+        self.cos, self.sin = math.cos(yaw), math.sin(yaw)
+        self.yaw = yaw
+        # One blocked cell of padding all round: an index clipped into the padding is outside the
+        # grid, which blocks, so lookups need no bounds mask.
+        padded = np.ones((self.height + 2, self.width + 2), dtype=bool)
+        padded[1:-1, 1:-1] = blocked
+        self.padded = padded.ravel()
+        # Coarse blocks of BLOCK x BLOCK cells, blocked when the block or one of its eight
+        # neighbours holds a blocked cell: every point whose block reads free lies in free space
+        # with a margin, so the fine march may skip to the first coarse sample that is not free.
+        rows_coarse = -(-self.height // self.BLOCK)
+        columns_coarse = -(-self.width // self.BLOCK)
+        pooled = np.ones((rows_coarse * self.BLOCK, columns_coarse * self.BLOCK), dtype=bool)
+        pooled[: self.height, : self.width] = blocked
+        pooled = pooled.reshape(rows_coarse, self.BLOCK, columns_coarse, self.BLOCK).any(axis=(1, 3))
+        grown = np.ones((rows_coarse + 4, columns_coarse + 4), dtype=bool)
+        grown[2:-2, 2:-2] = pooled
+        dilated = grown.copy()
+        for shift_row in (-1, 0, 1):
+            for shift_column in (-1, 0, 1):
+                dilated[1:-1, 1:-1] |= grown[1 + shift_row : grown.shape[0] - 1 + shift_row, 1 + shift_column : grown.shape[1] - 1 + shift_column]
+        self.coarse = dilated[1:-1, 1:-1]  # one padding block all round, as `padded`
+        self.coarse_shape = (rows_coarse, columns_coarse)
+
+    def to_cells(self, x, y):
+        """A map point in cell units of the grid frame (cell (0, 0) spans [0, 1) x [0, 1))."""
+        dx, dy = x - self.origin_x, y - self.origin_y
+        return (self.cos * dx + self.sin * dy) / self.resolution, (-self.sin * dx + self.cos * dy) / self.resolution
+
+    def blocked_cells(self, columns, rows):
+        columns = np.clip(columns + 1, 0, self.width + 1)
+        rows = np.clip(rows + 1, 0, self.height + 1)
+        return self.padded[rows * (self.width + 2) + columns]
+
+    def cast(self, x, y, angles, range_max):
+        """Distance to the first blocked cell along each angle (inf beyond range_max), exact up
+        to rounding: the ray is tested at every crossing of a grid line, where it enters a new
+        cell. A coarse march over blocks first skips the free space."""
+        px, py = self.to_cells(x, y)
+        dx, dy = np.cos(angles - self.yaw), np.sin(angles - self.yaw)
+        reach = range_max / self.resolution  # cells
+        best = np.full(angles.shape, np.inf)
+        # Coarse march, half a block per step: where the first not-free coarse sample is.
+        half_block = 0.5 * self.BLOCK
+        t_coarse = half_block * np.arange(int(math.ceil(reach / half_block)) + 2)
+        rows_coarse, columns_coarse = self.coarse_shape
+        columns = np.clip(np.floor((px + np.outer(dx, t_coarse)) / self.BLOCK).astype(np.int64) + 1, 0, columns_coarse + 1)
+        rows = np.clip(np.floor((py + np.outer(dy, t_coarse)) / self.BLOCK).astype(np.int64) + 1, 0, rows_coarse + 1)
+        near = self.coarse[rows, columns]
+        active = np.nonzero(near.any(axis=1))[0]
+        # The sample before the first not-free one still lies in a free block's neighbourhood,
+        # and so does the whole ray up to it.
+        start = np.maximum(near[active].argmax(axis=1) - 1, 0) * half_block
+        start_cells = self.blocked_cells(
+            np.floor(px + dx[active] * start).astype(np.int64), np.floor(py + dy[active] * start).astype(np.int64)
+        )
+        best[active[start_cells]] = start[start_cells] * self.resolution
+        keep = ~start_cells & (start <= reach)
+        active, start = active[keep], start[keep]
+        window = 32.0
+        steps = np.arange(int(window) + 2)
+        while len(active):
+            bx, by = dx[active], dy[active]
+            end = np.minimum(start + window, reach)
+            first_hit = np.full(len(active), np.inf)
+            for along, across, p_along, p_across, to_cells in ((bx, by, px, py, "x"), (by, bx, py, px, "y")):
+                positive = along > 0
+                ahead = p_along + along * start
+                first_line = np.where(positive, np.floor(ahead) + 1.0, np.ceil(ahead) - 1.0)
+                lines = first_line[:, None] + np.where(positive, 1.0, -1.0)[:, None] * steps[None, :]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t = (lines - p_along) / along[:, None]
+                t = np.where(np.isfinite(t) & (t <= end[:, None]), t, np.inf)
+                entered = (lines - np.where(positive, 0.0, 1.0)[:, None]).astype(np.int64)
+                other = np.floor(p_across + across[:, None] * np.where(np.isfinite(t), t, 0.0)).astype(np.int64)
+                if to_cells == "x":
+                    blocked = self.blocked_cells(entered, other)
+                else:
+                    blocked = self.blocked_cells(other, entered)
+                first_hit = np.minimum(first_hit, np.where(blocked & np.isfinite(t), t, np.inf).min(axis=1))
+            found = np.isfinite(first_hit)
+            best[active[found]] = first_hit[found] * self.resolution
+            keep = ~found & (end < reach)
+            active, start = active[keep], end[keep]
+        return best
+
+    def clearance(self, x, y, window):
+        """Distance from a map point to the nearest blocked cell (or the grid's outside) within
+        `window` metres; `window` when none is that close; 0 inside a blocked cell."""
+        px, py = self.to_cells(x, y)
+        reach = int(math.ceil(window / self.resolution)) + 1
+        columns = np.arange(int(math.floor(px)) - reach, int(math.floor(px)) + reach + 1)
+        rows = np.arange(int(math.floor(py)) - reach, int(math.floor(py)) + reach + 1)
+        grid_columns, grid_rows = np.meshgrid(columns, rows)
+        blocked = self.blocked_cells(grid_columns, grid_rows)
+        if not blocked.any():
+            return window
+        gap_x = np.maximum(np.maximum(grid_columns - px, px - (grid_columns + 1)), 0.0)
+        gap_y = np.maximum(np.maximum(grid_rows - py, py - (grid_rows + 1)), 0.0)
+        distance = np.hypot(gap_x, gap_y)[blocked].min() * self.resolution
+        return float(min(distance, window))
+
+
+def _read_pgm(path):
+    """Grey values 0-255, top row first, from a P5 (8 or 16 bit) or P2 image."""
+    try:
+        with open(path, "rb") as stream:
+            data = stream.read()
+    except OSError as error:
+        raise BadInput(f"{path}: cannot read: {error.strerror}") from None
+    tokens, position = [], 0
+    while len(tokens) < 4:
+        while position < len(data) and (data[position : position + 1].isspace() or data[position] == ord("#")):
+            if data[position] == ord("#"):
+                while position < len(data) and data[position] not in b"\r\n":
+                    position += 1
+            else:
+                position += 1
+        start = position
+        while position < len(data) and not data[position : position + 1].isspace() and data[position] != ord("#"):
+            position += 1
+        if start == position:
+            raise BadInput(f"{path}: not a PGM image (header cut off)")
+        tokens.append(data[start:position])
+    magic = tokens[0]
+    if magic not in (b"P5", b"P2"):
+        raise BadInput(f"{path}: only PGM (P5, P2) images are supported by the harness, found {magic[:2]!r}")
+    try:
+        width, height, max_value = (int(token) for token in tokens[1:])
+    except ValueError:
+        raise BadInput(f"{path}: PGM header: width, height and maximum must be integers") from None
+    if not (0 < width <= 20000 and 0 < height <= 20000 and 0 < max_value < 65536):
+        raise BadInput(f"{path}: PGM header: size {width} x {height}, maximum {max_value} out of range")
+    count = width * height
+    if magic == b"P5":
+        body = data[position + 1 :]
+        dtype = np.uint8 if max_value < 256 else np.dtype(">u2")
+        size = count * np.dtype(dtype).itemsize
+        if len(body) < size:
+            raise BadInput(f"{path}: PGM data: {len(body)} bytes for {width} x {height} pixels")
+        values = np.frombuffer(body[:size], dtype=dtype).astype(np.int64)
+    else:
+        try:
+            values = np.array([int(token) for token in data[position:].split()[:count]], dtype=np.int64)
+        except ValueError:
+            raise BadInput(f"{path}: PGM data: not integers") from None
+        if len(values) < count:
+            raise BadInput(f"{path}: PGM data: {len(values)} values for {width} x {height} pixels")
+    grey = (np.minimum(values, max_value) * 255 + max_value // 2) // max_value
+    return grey.reshape(height, width)
+
+
+def load_grid(yaml_path):
+    """A nav2 map YAML and its PGM image, as planner::occupancy::load reads them."""
+    try:
+        with open(yaml_path, encoding="utf-8") as stream:
+            lines = stream.read().splitlines()
+    except OSError as error:
+        raise BadInput(f"{yaml_path}: cannot read: {error.strerror}") from None
+    fields = {}
+    for number, line in enumerate(lines, start=1):
+        content = line.split("#", 1)[0].strip()
+        if not content:
+            continue
+        key, _, value = content.partition(":")
+        if not _:
+            raise BadInput(f"{yaml_path}:{number}: expected `key: value`")
+        fields[key.strip()] = (number, value.strip().strip("'\""))
+
+    def number(key, default=None):
+        if key not in fields:
+            if default is None:
+                raise BadInput(f"{yaml_path}: key `{key}` is missing")
+            return default
+        line, text = fields[key]
+        try:
+            value = float(text)
+        except ValueError:
+            raise BadInput(f"{yaml_path}:{line}: key `{key}`: {text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise BadInput(f"{yaml_path}:{line}: key `{key}`: {text!r} is not finite")
+        return value
+
+    if "image" not in fields:
+        raise BadInput(f"{yaml_path}: key `image` is missing")
+    resolution = number("resolution")
+    if resolution <= 0:
+        raise BadInput(f"{yaml_path}:{fields['resolution'][0]}: key `resolution`: must be positive")
+    if "origin" not in fields:
+        raise BadInput(f"{yaml_path}: key `origin` is missing")
+    origin_line, origin_text = fields["origin"]
+    try:
+        origin = [float(part) for part in origin_text.strip("[]").split(",")]
+    except ValueError:
+        origin = []
+    if len(origin) != 3 or not all(math.isfinite(v) for v in origin):
+        raise BadInput(f"{yaml_path}:{origin_line}: key `origin`: {origin_text!r} is not [x, y, yaw]")
+    negate = number("negate", 0.0) == 1.0
+    occupied_thresh, free_thresh = number("occupied_thresh"), number("free_thresh")
+    mode = fields.get("mode", (0, "trinary"))[1]
+    if mode not in ("trinary", "scale", "raw"):
+        raise BadInput(f"{yaml_path}:{fields['mode'][0]}: key `mode`: {mode!r} is not trinary, scale or raw")
+    grey = _read_pgm(os.path.join(os.path.dirname(yaml_path), fields["image"][1]))
+    if mode == "raw":
+        blocked = (grey >= 50)  # 50-100 occupied, above 100 unknown: both block
+    else:
+        shade = grey / 255.0
+        occupancy = shade if negate else 1.0 - shade
+        # Free below free_thresh; occupied above occupied_thresh; between: unknown (trinary) or
+        # scaled 1-99, blocking from the value 50 up (planner::occupancy).
+        scaled = 1.0 + 98.0 * (occupancy - free_thresh) / (occupied_thresh - free_thresh)
+        blocked = (occupancy >= free_thresh) if mode == "trinary" else (occupancy > occupied_thresh) | (
+            (occupancy >= free_thresh) & (np.clip(np.round(scaled), 1, 99) >= 50)
+        )
+    # The image's top row is the grid's top row; the grid counts rows from the bottom.
+    return Grid(np.ascontiguousarray(blocked[::-1]), resolution, origin)
 
 
 def _number_list(value, length, where):
@@ -240,12 +480,20 @@ class Scenario:
         map_file = data.get("map")
         if not isinstance(map_file, dict):
             raise BadInput(f"{path}: field `map`: missing or not an object")
+        grid = None
         if "occupancy" in map_file:
-            raise BadInput(f"{path}: field `map.occupancy`: occupancy maps are not supported by the harness")
-        map_min = _number_list(map_file.get("min"), 2, f"{path}: field `map.min`")
-        map_max = _number_list(map_file.get("max"), 2, f"{path}: field `map.max`")
-        if not (map_min[0] < map_max[0] and map_min[1] < map_max[1]):
-            raise BadInput(f"{path}: field `map`: min must be below max on both axes")
+            if not isinstance(map_file["occupancy"], str):
+                raise BadInput(f"{path}: field `map.occupancy`: expected the path of a nav2 map YAML")
+            grid = load_grid(os.path.join(os.path.dirname(path), map_file["occupancy"]))
+            corners = [(0, 0), (grid.width, 0), (0, grid.height), (grid.width, grid.height)]
+            xs = [grid.origin_x + grid.resolution * (grid.cos * c - grid.sin * r) for c, r in corners]
+            ys = [grid.origin_y + grid.resolution * (grid.sin * c + grid.cos * r) for c, r in corners]
+            map_min, map_max = [min(xs), min(ys)], [max(xs), max(ys)]
+        else:
+            map_min = _number_list(map_file.get("min"), 2, f"{path}: field `map.min`")
+            map_max = _number_list(map_file.get("max"), 2, f"{path}: field `map.max`")
+            if not (map_min[0] < map_max[0] and map_min[1] < map_max[1]):
+                raise BadInput(f"{path}: field `map`: min must be below max on both axes")
         rects, rect_names, circles, circle_names = [], [], [], []
         walls = data.get("walls", [])
         if not isinstance(walls, list):
@@ -296,7 +544,7 @@ class Scenario:
         self.goal = None
         if isinstance(task, dict) and task.get("goal") is not None:
             self.goal = _number_list(task["goal"], 2, f"{path}: field `task.goal`") + [0.0]
-        self.world = World(map_min, map_max, rects, circles, {"rects": rect_names, "circles": circle_names})
+        self.world = World(map_min, map_max, rects, circles, {"rects": rect_names, "circles": circle_names}, grid)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1036,6 +1284,7 @@ def check_ray_cast(checks):
         }
     )
     checks.near("scenario wall face ahead", float(laser.ranges(scenario_world.world, 4.0, 2.5, 0.0)[180]), 0.95, 1e-3)
+    check_grid(checks, laser)
     # Speed: the 1081-beam scan the bench and the issue's measurement use.
     many = Laser(1081, 270.0, 0.05, 10.0)
     t0 = time.perf_counter()
@@ -1044,15 +1293,57 @@ def check_ray_cast(checks):
     return (time.perf_counter() - t0) / 40.0
 
 
-def scenario_from_dict(data):
+def scenario_from_dict(data, files=None):
+    """A Scenario read from `data` written to a temporary folder, with `files` (name → bytes)
+    beside it."""
     import tempfile
 
-    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as stream:
-        json.dump(data, stream)
-    try:
-        return Scenario(stream.name)
-    finally:
-        os.unlink(stream.name)
+    with tempfile.TemporaryDirectory() as folder:
+        for name, content in (files or {}).items():
+            with open(os.path.join(folder, name), "wb") as stream:
+                stream.write(content)
+        path = os.path.join(folder, "scenario.json")
+        with open(path, "w", encoding="utf-8") as stream:
+            json.dump(data, stream)
+        return Scenario(path)
+
+
+def check_grid(checks, laser):
+    """An occupancy map read from a nav2 YAML and a P5 image: 40 x 20 cells of 0.1 m at origin
+    (-1, -1), free (white) but for a black column at cells x = 30 and an unknown (grey 205, as in
+    trinary mode with free_thresh 0.196) square of 2 x 2 cells at x 10-11, y 15-16; the image's
+    top row is the grid's top row."""
+    width, height = 40, 20
+    pixels = np.full((height, width), 254, dtype=np.uint8)
+    pixels[:, 30] = 0
+    pixels[height - 1 - 16 : height - 1 - 14, 10:12] = 205
+    image = f"P5\n# made by selftest\n{width} {height}\n255\n".encode() + pixels.tobytes()
+    yaml = b"image: room.pgm\nresolution: 0.1\norigin: [-1.0, -1.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    scenario = scenario_from_dict(
+        {
+            "map": {"occupancy": "room.yaml"},
+            "objects": [{"id": "disc", "label": "person", "pose": [-0.5, 0.5, 0.0], "shape": {"circle": 0.1}}],
+            "robot": {"footprint": {"circle": 0.22}, "subsystems": [], "pose": [0.55, 0.05, 0.0], "holding": None},
+        },
+        {"room.yaml": yaml, "room.pgm": image},
+    )
+    world = scenario.world
+    checks.near("grid bounds", float(world.map_max[0] - world.map_min[0]), 4.0, 1e-9)
+    # From (0.55, 0.05): cell x = 15.5, y = 10.5 in cells.
+    ranges = laser.ranges(world, 0.55, 0.05, 0.0)
+    checks.near("grid: black column ahead", float(ranges[180]), 2.0 - 0.55, 1e-3)
+    checks.near("grid: outside the grid behind", float(ranges[0]), 0.55 + 1.0, 1e-3)
+    checks.near("grid: outside the grid below", float(ranges[90]), 1.05, 1e-3)
+    checks.near("grid: unknown square is an obstacle", float(laser.ranges(world, 0.05, -0.5, 0.0)[270]), 1.0, 1e-3)
+    diagonal = laser.ranges(world, 0.55, 0.05, 0.0)[225]
+    checks.near("grid: 45 degrees to the top edge", float(diagonal), math.sqrt(2.0) * 0.95, 1e-3)
+    checks.near("grid: an object on top of the map", float(laser.ranges(world, -0.5, 0.0, 0.0)[270]), 0.4, 1e-3)
+    clearance, name = world.clearance(1.5, 0.05, 0.22)
+    checks.near("grid clearance to the column", clearance, 0.5 - 0.22, 1e-9)
+    clearance, name = world.clearance(2.05, 0.05, 0.22)
+    checks.true("grid: in a black cell is a collision", clearance < 0.0, f"{clearance} {name}")
+    rotated = Grid(np.zeros((10, 10), dtype=bool), 0.1, (0.0, 0.0, math.pi / 2.0))
+    checks.near("rotated grid: its x axis is the map's y", float(rotated.cast(-0.5, 0.05, np.array([math.pi / 2.0]), 10.0)[0]), 0.95, 1e-3)
 
 
 def check_messages(checks):
