@@ -70,6 +70,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import socket
 import sys
 import threading
@@ -102,6 +103,10 @@ YAW_VARIANCE = 0.0025
 STAMP_OFFSET = 4
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_NO_CONNECTION = 0, 1, 2, 3
+
+# Set by SIGTERM / SIGINT: the running loop ends early and still writes its JSON (a test that
+# gives up on the harness gets the summary so far).
+STOP = threading.Event()
 
 
 def log(message):
@@ -853,7 +858,7 @@ class Inbox:
             return
         body = message.twist if self.twist_stamped else message
         v, w = float(body.linear.x), float(body.angular.z)
-        if not (math.isfinite(v) and math.isfinite(w)):
+        if not (math.isfinite(v) and math.isfinite(w)):  # not applied: counted with the failures
             self.failed(key, f"non-finite twist ({v}, {w})")
             return
         with self.lock:
@@ -958,7 +963,7 @@ def drive(args, session=None):
         last_progress = started
         while True:
             now = time.monotonic()
-            if now - started > args.timeout or robot.arrived_at is not None:
+            if now - started > args.timeout or robot.arrived_at is not None or STOP.is_set():
                 break
             if integrate.due(now):
                 with inbox.lock:
@@ -1014,6 +1019,7 @@ def drive(args, session=None):
         summary = {
             "scenario": scenario.name,
             "arrived": robot.arrived_at is not None,
+            "interrupted": STOP.is_set(),
             "time_to_arrive_s": None if robot.arrived_at is None else round(robot.arrived_at - started, 3),
             "time_from_first_goal_s": (
                 None if robot.arrived_at is None or first_goal_at is None else round(robot.arrived_at - first_goal_at, 3)
@@ -1052,7 +1058,7 @@ def drive(args, session=None):
                 "amcl_pose": poses.missed,
             },
         }
-    outcome = "arrived" if summary["arrived"] else "timeout"
+    outcome = "arrived" if summary["arrived"] else ("interrupted" if STOP.is_set() else "timeout")
     print(
         f"harness: {outcome} {scenario.name}: time {summary['time_to_arrive_s']} s, final {summary['final_pose']}, "
         f"{summary['distance_to_goal_m']} m to goal, cmd_vel {inbox.cmd_vel_count}, plan {inbox.plan_count} "
@@ -1156,7 +1162,7 @@ def bench(args):
         last_progress = started
         while True:
             now = time.monotonic()
-            if now - started >= args.duration:
+            if now - started >= args.duration or STOP.is_set():
                 break
             for (name, pub, payload, _), schedule in zip(streams, schedules):
                 if schedule.due(now):
@@ -1182,6 +1188,7 @@ def bench(args):
         "endpoint": args.connect,
         "namespace": keys.prefix.rstrip("/"),
         "duration_s": round(elapsed, 3),
+        "interrupted": STOP.is_set(),
         "beams": args.beams,
         "congestion_control": args.congestion,
         "scan": {
@@ -1577,7 +1584,7 @@ def peer(args):
         payload = bytearray(encode(T[TWIST_STAMPED](header=header(0, "base_link"), twist=twist(0.0, 0.0))))
         started = time.monotonic()
         schedule = Schedule(args.cmd_vel_hz, started) if args.cmd_vel_hz else None
-        while args.duration is None or time.monotonic() - started < args.duration:
+        while (args.duration is None or time.monotonic() - started < args.duration) and not STOP.is_set():
             if schedule is None:
                 time.sleep(0.1)
                 continue
@@ -1655,6 +1662,8 @@ def parser():
 def main(argv=None):
     args = parser().parse_args(argv)
     zenoh.init_log_from_env_or("error")
+    for number in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(number, lambda *_: STOP.set())
     try:
         if args.command == "drive":
             return drive(args)[0]
