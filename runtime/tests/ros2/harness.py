@@ -24,6 +24,10 @@ Subcommands:
   selftest  check the harness without astron: analytic ray-cast ranges, CDR round trips, the
             stale-command accounting, then `drive` against a tiny pure-pursuit controller in this
             script over two Zenoh sessions (a listening peer on a free localhost port).
+  inject    publish the issue's bad inputs (a cut-off or noise LaserScan, 100 000 ranges, a Twist
+            on `scan`, NaN poses, an OccupancyGrid whose data is not width x height) and two
+            valid but unusual ones (a big-endian LaserScan, a small OccupancyGrid).
+  peer      a plain listening Zenoh peer standing in for the bridge.
 
 Run alone (from the repository root, with a Python that has eclipse-zenoh, rosbags and numpy):
 
@@ -794,8 +798,8 @@ class Robot:
 
 class Laser:
     def __init__(self, beams, fov_deg, range_min, range_max):
-        if beams < 1:
-            raise BadInput(f"--beams: expected at least 1, found {beams}")
+        if not (1 <= beams <= 200_000):
+            raise BadInput(f"--beams: expected 1 to 200000, found {beams}")
         if not (0.0 < fov_deg <= 360.0):
             raise BadInput(f"--fov: expected (0, 360] degrees, found {fov_deg}")
         fov = math.radians(fov_deg)
@@ -1407,6 +1411,31 @@ def check_messages(checks):
     checks.true("type hint", "--twist-stamped" in inbox.failure_examples["cmd_vel"], inbox.failure_examples["cmd_vel"])
 
 
+def check_injections(checks):
+    """Each injected kind is what it says: the bad ones fail rosbags' decoder or carry what the
+    bridge must refuse, the valid ones decode."""
+    laser = Laser(360, 360.0, 0.05, 10.0)
+    expected_type = {"scan": LASER_SCAN, "amcl_pose": POSE_COV_STAMPED, "odom": ODOMETRY, "goal_pose": POSE_STAMPED, "map": "nav_msgs/msg/OccupancyGrid"}
+    for kind in INJECTION_KINDS:
+        topic, payload = injections(kind, 1_765_000_000_000_000_000, laser)
+        try:
+            message = decode(payload, expected_type[topic])
+        except Exception:
+            message = None
+        if kind in ("malformed-scan", "garbage-scan", "type-mismatch"):
+            checks.true(f"inject {kind} does not decode", message is None, "it decoded")
+        elif kind == "huge-scan":
+            checks.true("inject huge-scan has 100 000 ranges", message is not None and len(message.ranges) == 100_000, "")
+        elif kind == "big-endian-scan":
+            checks.true("inject big-endian-scan decodes", message is not None and payload[:2] == b"\x00\x00", payload[:4].hex())
+        elif kind.startswith("nan-"):
+            checks.true(f"inject {kind} carries NaN", message is not None and "nan" in repr(message), "")
+        elif kind == "bad-grid":
+            checks.true("inject bad-grid: 99 cells for 10 x 10", message is not None and len(message.data) == 99, "")
+        else:
+            checks.true(f"inject {kind} decodes", message is not None, "")
+
+
 def check_robot(checks, scenario):
     """The held command, the stale accounting and arrival, stepped with explicit times."""
     x0, y0, yaw0 = scenario.start
@@ -1519,6 +1548,7 @@ def selftest(args):
         raise BadInput(f"{args.scenario}: field `task.goal`: selftest needs a goal")
     raycast_s = check_ray_cast(checks)
     check_messages(checks)
+    check_injections(checks)
     check_robot(checks, scenario)
     log(f"offline checks: {checks.passed} passed, {len(checks.failed)} failed; 1081-beam ray cast {raycast_s * 1e3:.2f} ms")
     for failure in checks.failed:
@@ -1566,6 +1596,92 @@ def selftest(args):
     for failure in checks.failed:
         log(f"FAILED {failure}")
     return EXIT_OK if code == EXIT_OK and not checks.failed else EXIT_FAILED
+
+
+def occupancy_grid_message(ns, width, height, resolution, data):
+    return T["nav_msgs/msg/OccupancyGrid"](
+        header=header(ns, "map"),
+        info=T["nav_msgs/msg/MapMetaData"](
+            map_load_time=stamp(ns), resolution=resolution, width=width, height=height, origin=pose(0.0, 0.0, 0.0)
+        ),
+        data=np.asarray(data, dtype=np.int8),
+    )
+
+
+def injections(kind, ns, laser):
+    """(topic, payload) of one bad (or unusual but valid) message of `kind`, as the issue's
+    "Bad input" list has them; the payload is built by rosbags wherever it is valid CDR."""
+    room = World((0.0, 0.0), (8.0, 5.0), [], [], {"rects": [], "circles": []})
+    ranges = laser.ranges(room, 1.0, 2.5, 0.0)
+    scan = laser_scan_message(ns, ranges, laser.angle_min, laser.increment, 0.025, laser.range_min, laser.range_max)
+    if kind == "malformed-scan":  # a LaserScan cut off in its ranges
+        payload = encode(scan)
+        return "scan", payload[: len(payload) // 2]
+    if kind == "garbage-scan":  # a valid encapsulation header, then noise
+        return "scan", b"\x00\x01\x00\x00" + np.random.default_rng(ns % 2**32).bytes(200)
+    if kind == "huge-scan":  # 100 000 ranges, well-formed
+        many = Laser(100_000, 360.0, laser.range_min, laser.range_max)
+        return "scan", encode(
+            laser_scan_message(ns, many.ranges(room, 1.0, 2.5, 0.0), many.angle_min, many.increment, 0.025, many.range_min, many.range_max)
+        )
+    if kind == "big-endian-scan":  # valid: CDR_BE, which ROS 2 readers accept
+        return "scan", bytes(TYPESTORE.serialize_cdr(scan, LASER_SCAN, little_endian=False))
+    if kind == "type-mismatch":  # a Twist where a LaserScan is expected
+        return "scan", encode(twist(0.1, 0.0))
+    if kind == "nan-pose":
+        return "amcl_pose", encode(amcl_pose_message(ns, (float("nan"), 2.5, 0.0)))
+    if kind == "nan-odom":
+        return "odom", encode(odometry_message(ns, (0.0, float("nan"), 0.0), float("nan"), 0.0))
+    if kind == "nan-goal":
+        return "goal_pose", encode(goal_message(ns, (float("nan"), 2.5, 0.0)))
+    if kind == "bad-grid":  # 10 x 10 cells declared, 99 sent
+        return "map", encode(occupancy_grid_message(ns, 10, 10, 0.05, np.zeros(99)))
+    if kind == "grid":  # a valid 10 x 10 free map at the origin, for contrast
+        return "map", encode(occupancy_grid_message(ns, 10, 10, 0.05, np.zeros(100)))
+    raise BadInput(f"--kind: unknown kind {kind!r}")
+
+
+INJECTION_KINDS = [
+    "malformed-scan",
+    "garbage-scan",
+    "huge-scan",
+    "big-endian-scan",
+    "type-mismatch",
+    "nan-pose",
+    "nan-odom",
+    "nan-goal",
+    "bad-grid",
+    "grid",
+]
+
+
+def inject(args):
+    """Publishes `--count` messages of each `--kind` at `--hz`, stamped with the wall clock."""
+    check_rate("--hz", args.hz, 0.1, 1000.0)
+    check_rate("--count", args.count, 1, 1_000_000)
+    keys = Keys(args.namespace)
+    laser = Laser(args.beams, 360.0, 0.05, 10.0)
+    session = open_client(args.connect, args.connect_timeout)
+    sent = {}
+    try:
+        publishers = {}
+        time.sleep(args.settle)
+        for kind in args.kind:
+            for _ in range(args.count):
+                if STOP.is_set():
+                    break
+                topic, payload = injections(kind, time.time_ns(), laser)
+                if topic not in publishers:
+                    publishers[topic] = session.declare_publisher(getattr(keys, topic))
+                publishers[topic].put(payload)
+                sent[f"{kind} on {getattr(keys, topic)}"] = sent.get(f"{kind} on {getattr(keys, topic)}", 0) + 1
+                time.sleep(1.0 / args.hz)
+        time.sleep(args.settle)
+    finally:
+        session.close()
+    log(f"inject: sent {sent}")
+    write_json(args.out, {"endpoint": args.connect, "sent": sent})
+    return EXIT_OK
 
 
 def peer(args):
@@ -1651,6 +1767,15 @@ def parser():
     s.add_argument("--timeout", type=float, default=60.0)
     laser(s, 360)
     s.add_argument("--summary", help="write the result as JSON here")
+    i = commands.add_parser("inject", help="publish the issue's bad inputs (malformed CDR, NaN, huge scans, ...)")
+    connection(i)
+    i.add_argument("--kind", action="append", required=True, choices=INJECTION_KINDS, help="repeat for several kinds")
+    i.add_argument("--count", type=int, default=10, help="messages of each kind")
+    i.add_argument("--hz", type=float, default=10.0)
+    i.add_argument("--beams", type=int, default=360, help="beams of the scans that carry a scan")
+    i.add_argument("--settle", type=float, default=0.5, help="seconds to wait before and after publishing")
+    i.add_argument("--out", help="write what was sent as JSON here")
+
     p = commands.add_parser("peer", help="a plain listening Zenoh peer standing in for the bridge (no astron)")
     p.add_argument("--listen", required=True, help="endpoint to listen on, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--namespace", default="")
@@ -1671,6 +1796,8 @@ def main(argv=None):
             return bench(args)[0]
         if args.command == "peer":
             return peer(args)
+        if args.command == "inject":
+            return inject(args)
         return selftest(args)
     except BadInput as error:
         log(f"error: {error}")
