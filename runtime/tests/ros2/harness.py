@@ -23,7 +23,8 @@ Subcommands:
             TwistStamped (receive time - header stamp).
   selftest  check the harness without astron: analytic ray-cast ranges, CDR round trips, the
             stale-command accounting, then `drive` against a tiny pure-pursuit controller in this
-            script over two Zenoh sessions (a listening peer on a free localhost port).
+            script over two Zenoh sessions (a listening peer on a free localhost port), and once
+            more with a controller that falls silent mid-drive (stale motion must be counted).
   inject    publish the issue's bad inputs (a cut-off or noise LaserScan, 100 000 ranges, a Twist
             on `scan`, NaN poses, an OccupancyGrid whose data is not width x height) and two
             valid but unusual ones (a big-endian LaserScan, a small OccupancyGrid).
@@ -1465,8 +1466,11 @@ class PurePursuit:
     """A stand-in for astron: zero twists at 20 Hz until a goal arrives on goal_pose, then a
     straight-line plan on `plan` and pure pursuit along it from amcl_pose."""
 
-    def __init__(self, session, keys, lookahead=0.5, speed=0.5):
+    def __init__(self, session, keys, lookahead=0.5, speed=0.5, silent_after=None):
         self.lock = threading.Lock()
+        # Stops publishing this many seconds after the goal arrives, as a dead astron side would.
+        self.silent_after = silent_after
+        self.goal_at = None
         self.session = session
         self.keys = keys
         self.lookahead, self.speed = lookahead, speed
@@ -1490,6 +1494,7 @@ class PurePursuit:
         message = decode(sample.payload.to_bytes(), POSE_STAMPED)
         with self.lock:
             self.goal = (message.pose.position.x, message.pose.position.y)
+            self.goal_at = self.goal_at or time.monotonic()
             if self.pose is not None:
                 self.line = (self.pose[:2], self.goal)
 
@@ -1520,6 +1525,10 @@ class PurePursuit:
     def run(self):
         sent_plan = None
         while not self.stop.wait(0.05):
+            with self.lock:
+                goal_at = self.goal_at
+            if self.silent_after is not None and goal_at is not None and time.monotonic() - goal_at > self.silent_after:
+                continue
             v, w, line = self.command()
             self.pub_cmd.put(encode(twist(v, w)))
             if line is not None and line != sent_plan:
@@ -1541,6 +1550,35 @@ def free_port():
         return probe.getsockname()[1]
 
 
+def closed_loop(args, timeout, silent_after):
+    """`drive` on the selftest scenario against PurePursuit over a fresh localhost endpoint."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    hub = zenoh.open(zenoh_config("peer", listen=endpoint))
+    controller = PurePursuit(hub, Keys(args.namespace), silent_after=silent_after)
+    controller.thread.start()
+    try:
+        drive_args = argparse.Namespace(
+            connect=endpoint,
+            connect_timeout=5.0,
+            scenario=args.scenario,
+            namespace=args.namespace,
+            goal=None,
+            goal_tolerance=0.3,
+            timeout=timeout,
+            beams=args.beams,
+            fov=360.0,
+            scan_hz=40.0,
+            odom_hz=20.0,
+            pose_hz=5.0,
+            twist_stamped=False,
+            summary=None,
+        )
+        return drive(drive_args)
+    finally:
+        controller.close()
+        hub.close()
+
+
 def selftest(args):
     checks = Checks()
     scenario = Scenario(args.scenario)
@@ -1554,38 +1592,22 @@ def selftest(args):
     for failure in checks.failed:
         log(f"FAILED {failure}")
 
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    hub = zenoh.open(zenoh_config("peer", listen=endpoint))
-    controller = PurePursuit(hub, Keys(args.namespace))
-    controller.thread.start()
-    try:
-        drive_args = argparse.Namespace(
-            connect=endpoint,
-            connect_timeout=5.0,
-            scenario=args.scenario,
-            namespace=args.namespace,
-            goal=None,
-            goal_tolerance=0.3,
-            timeout=args.timeout,
-            beams=args.beams,
-            fov=360.0,
-            scan_hz=40.0,
-            odom_hz=20.0,
-            pose_hz=5.0,
-            twist_stamped=False,
-            summary=None,
-        )
-        code, summary = drive(drive_args)
-    finally:
-        controller.close()
-        hub.close()
+    code, summary = closed_loop(args, args.timeout, silent_after=None)
     checks.true("closed loop arrives", summary["arrived"], f"final {summary['final_pose']}")
     checks.true("plan received", summary["plan"]["count"] >= 1, str(summary["plan"]))
     checks.true("no collision", summary["collisions"]["count"] == 0, str(summary["collisions"]))
     checks.true("no decode failure", not summary["decode_failures"], str(summary["decode_failures"]))
     checks.true("no stale motion", summary["stale_motion_s"] == 0.0, str(summary["stale_motion_s"]))
+    # A controller that falls silent mid-drive while commanding motion: the held command keeps
+    # the robot going, and the summary must say so.
+    log("selftest: a controller that falls silent 1 s after the goal (the robot holds its last command)")
+    silent_code, silent = closed_loop(args, 3.0, silent_after=1.0)
+    checks.true(
+        "a silent controller is seen as stale motion",
+        silent_code == EXIT_FAILED and silent["stale_motion_s"] > 1.0,
+        f"exit {silent_code}, stale motion {silent['stale_motion_s']} s",
+    )
     result = {
-        "endpoint": endpoint,
         "checks_passed": checks.passed,
         "checks_failed": checks.failed,
         "raycast_1081_beams_ms": round(raycast_s * 1e3, 4),
