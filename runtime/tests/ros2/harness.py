@@ -64,8 +64,9 @@ Modelling choices (the bridge tests depend on them, so they are stated here):
   last command is held forever (as many ROS bases do); the astron side must send zeros. Motion
   while no cmd_vel arrived in the last 0.5 s is counted as `stale_motion_s`.
 - Odometry: the odom frame's origin is the start pose (no drift); the twist is the applied one,
-  in base_link; pose and twist covariance diag 1e-4 on x, y and yaw. amcl_pose is the true pose in `map`, covariance diag x, y = 0.0025 m^2 (5 cm),
-  yaw = 0.0025 rad^2 (about 3 degrees), the others 0 (as amcl does for z, roll, pitch).
+  in base_link; pose and twist covariance diag 1e-4 on x, y and yaw. amcl_pose is the true pose
+  in `map`, covariance diag x, y = 0.0025 m^2 (5 cm), yaw = 0.0025 rad^2 (about 3 degrees), the
+  others 0 (as amcl does for z, roll, pitch).
 - The footprint is the scenario robot's circle (a rect footprint is replaced by its circumscribed
   circle); clearance is the distance from that circle to the nearest obstacle or the border,
   negative when they overlap (a collision).
@@ -222,8 +223,11 @@ class Grid:
 
     BLOCK = 8
 
-    def __init__(self, blocked, resolution, origin):
+    def __init__(self, blocked, resolution, origin, values=None):
         self.blocked = blocked  # bool, [row from the bottom, column]
+        # OccupancyGrid cell values (int8, same layout), for publishing the map.
+        self.values = values if values is not None else np.where(blocked, 100, 0).astype(np.int8)
+        self.origin = tuple(origin)
         self.height, self.width = blocked.shape
         self.resolution = resolution
         self.origin_x, self.origin_y, yaw = origin
@@ -247,14 +251,19 @@ class Grid:
         dilated = grown.copy()
         for shift_row in (-1, 0, 1):
             for shift_column in (-1, 0, 1):
-                dilated[1:-1, 1:-1] |= grown[1 + shift_row : grown.shape[0] - 1 + shift_row, 1 + shift_column : grown.shape[1] - 1 + shift_column]
+                dilated[1:-1, 1:-1] |= grown[
+                    1 + shift_row : grown.shape[0] - 1 + shift_row,
+                    1 + shift_column : grown.shape[1] - 1 + shift_column,
+                ]
         self.coarse = dilated[1:-1, 1:-1]  # one padding block all round, as `padded`
         self.coarse_shape = (rows_coarse, columns_coarse)
 
     def to_cells(self, x, y):
         """A map point in cell units of the grid frame (cell (0, 0) spans [0, 1) x [0, 1))."""
         dx, dy = x - self.origin_x, y - self.origin_y
-        return (self.cos * dx + self.sin * dy) / self.resolution, (-self.sin * dx + self.cos * dy) / self.resolution
+        return (self.cos * dx + self.sin * dy) / self.resolution, (
+            -self.sin * dx + self.cos * dy
+        ) / self.resolution
 
     def blocked_cells(self, columns, rows):
         columns = np.clip(columns + 1, 0, self.width + 1)
@@ -273,15 +282,20 @@ class Grid:
         half_block = 0.5 * self.BLOCK
         t_coarse = half_block * np.arange(int(math.ceil(reach / half_block)) + 2)
         rows_coarse, columns_coarse = self.coarse_shape
-        columns = np.clip(np.floor((px + np.outer(dx, t_coarse)) / self.BLOCK).astype(np.int64) + 1, 0, columns_coarse + 1)
-        rows = np.clip(np.floor((py + np.outer(dy, t_coarse)) / self.BLOCK).astype(np.int64) + 1, 0, rows_coarse + 1)
+        columns = np.clip(
+            np.floor((px + np.outer(dx, t_coarse)) / self.BLOCK).astype(np.int64) + 1, 0, columns_coarse + 1
+        )
+        rows = np.clip(
+            np.floor((py + np.outer(dy, t_coarse)) / self.BLOCK).astype(np.int64) + 1, 0, rows_coarse + 1
+        )
         near = self.coarse[rows, columns]
         active = np.nonzero(near.any(axis=1))[0]
         # The sample before the first not-free one still lies in a free block's neighbourhood,
         # and so does the whole ray up to it.
         start = np.maximum(near[active].argmax(axis=1) - 1, 0) * half_block
         start_cells = self.blocked_cells(
-            np.floor(px + dx[active] * start).astype(np.int64), np.floor(py + dy[active] * start).astype(np.int64)
+            np.floor(px + dx[active] * start).astype(np.int64),
+            np.floor(py + dy[active] * start).astype(np.int64),
         )
         best[active[start_cells]] = start[start_cells] * self.resolution
         keep = ~start_cells & (start <= reach)
@@ -301,7 +315,9 @@ class Grid:
                     t = (lines - p_along) / along[:, None]
                 t = np.where(np.isfinite(t) & (t <= end[:, None]), t, np.inf)
                 entered = (lines - np.where(positive, 0.0, 1.0)[:, None]).astype(np.int64)
-                other = np.floor(p_across + across[:, None] * np.where(np.isfinite(t), t, 0.0)).astype(np.int64)
+                other = np.floor(p_across + across[:, None] * np.where(np.isfinite(t), t, 0.0)).astype(
+                    np.int64
+                )
                 if to_cells == "x":
                     blocked = self.blocked_cells(entered, other)
                 else:
@@ -339,14 +355,20 @@ def _read_pgm(path):
         raise BadInput(f"{path}: cannot read: {error.strerror}") from None
     tokens, position = [], 0
     while len(tokens) < 4:
-        while position < len(data) and (data[position : position + 1].isspace() or data[position] == ord("#")):
+        while position < len(data) and (
+            data[position : position + 1].isspace() or data[position] == ord("#")
+        ):
             if data[position] == ord("#"):
                 while position < len(data) and data[position] not in b"\r\n":
                     position += 1
             else:
                 position += 1
         start = position
-        while position < len(data) and not data[position : position + 1].isspace() and data[position] != ord("#"):
+        while (
+            position < len(data)
+            and not data[position : position + 1].isspace()
+            and data[position] != ord("#")
+        ):
             position += 1
         if start == position:
             raise BadInput(f"{path}: not a PGM image (header cut off)")
@@ -426,23 +448,28 @@ def load_grid(yaml_path):
         raise BadInput(f"{yaml_path}:{origin_line}: key `origin`: {origin_text!r} is not [x, y, yaw]")
     negate = number("negate", 0.0) == 1.0
     occupied_thresh, free_thresh = number("occupied_thresh"), number("free_thresh")
+    if not (0.0 <= free_thresh < occupied_thresh <= 1.0):
+        raise BadInput(
+            f"{yaml_path}: thresholds must satisfy 0 <= free_thresh < occupied_thresh <= 1, "
+            f"found free_thresh {free_thresh} and occupied_thresh {occupied_thresh}"
+        )
     mode = fields.get("mode", (0, "trinary"))[1]
     if mode not in ("trinary", "scale", "raw"):
         raise BadInput(f"{yaml_path}:{fields['mode'][0]}: key `mode`: {mode!r} is not trinary, scale or raw")
     grey = _read_pgm(os.path.join(os.path.dirname(yaml_path), fields["image"][1]))
+    # Cell values as planner::occupancy::load (after nav2's map_io.cpp): 100 occupied, 0 free,
+    # -1 unknown, 1-99 scaled; a cell blocks when unknown or valued 50 or more.
     if mode == "raw":
-        blocked = (grey >= 50)  # 50-100 occupied, above 100 unknown: both block
+        values = np.where(grey <= 100, grey, -1)
     else:
         shade = grey / 255.0
         occupancy = shade if negate else 1.0 - shade
-        # Free below free_thresh; occupied above occupied_thresh; between: unknown (trinary) or
-        # scaled 1-99, blocking from the value 50 up (planner::occupancy).
-        scaled = 1.0 + 98.0 * (occupancy - free_thresh) / (occupied_thresh - free_thresh)
-        blocked = (occupancy >= free_thresh) if mode == "trinary" else (occupancy > occupied_thresh) | (
-            (occupancy >= free_thresh) & (np.clip(np.round(scaled), 1, 99) >= 50)
-        )
+        fraction = (occupancy - free_thresh) / (occupied_thresh - free_thresh)
+        between = -1 if mode == "trinary" else np.clip(np.floor(1.0 + 98.0 * fraction + 0.5), 1, 99)
+        values = np.where(occupancy > occupied_thresh, 100, np.where(occupancy < free_thresh, 0, between))
     # The image's top row is the grid's top row; the grid counts rows from the bottom.
-    return Grid(np.ascontiguousarray(blocked[::-1]), resolution, origin)
+    values = np.ascontiguousarray(values[::-1]).astype(np.int8)
+    return Grid((values < 0) | (values >= 50), resolution, origin, values)
 
 
 def _number_list(value, length, where):
@@ -455,7 +482,11 @@ def _number_list(value, length, where):
 
 
 def _positive(value, where):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (value > 0 and math.isfinite(value)):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not (value > 0 and math.isfinite(value))
+    ):
         raise BadInput(f"{where}: expected a positive number, found {json.dumps(value)}")
     return float(value)
 
@@ -463,7 +494,7 @@ def _positive(value, where):
 def _shape(shape, where):
     """('rect', half_length, half_width) or ('circle', radius)."""
     if not isinstance(shape, dict) or len(shape) != 1 or not ({"rect", "circle"} >= shape.keys()):
-        raise BadInput(f"{where}: expected {{\"rect\": [length, width]}} or {{\"circle\": radius}}")
+        raise BadInput(f'{where}: expected {{"rect": [length, width]}} or {{"circle": radius}}')
     if "rect" in shape:
         length, width = _number_list(shape["rect"], 2, f"{where}.rect")
         _positive(length, f"{where}.rect[0]")
@@ -549,12 +580,16 @@ class Scenario:
             raise BadInput(f"{path}: field `robot`: missing or not an object")
         self.start = _number_list(robot.get("pose"), 3, f"{path}: field `robot.pose`")
         footprint = _shape(robot.get("footprint"), f"{path}: field `robot.footprint`")
-        self.footprint_radius = footprint[1] if footprint[0] == "circle" else math.hypot(footprint[1], footprint[2])
+        self.footprint_radius = (
+            footprint[1] if footprint[0] == "circle" else math.hypot(footprint[1], footprint[2])
+        )
         task = data.get("task")
         self.goal = None
         if isinstance(task, dict) and task.get("goal") is not None:
             self.goal = _number_list(task["goal"], 2, f"{path}: field `task.goal`") + [0.0]
-        self.world = World(map_min, map_max, rects, circles, {"rects": rect_names, "circles": circle_names}, grid)
+        self.world = World(
+            map_min, map_max, rects, circles, {"rects": rect_names, "circles": circle_names}, grid
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -583,7 +618,9 @@ def yaw_of(q):
 
 
 def pose(x, y, yaw):
-    return T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0), orientation=quaternion(yaw))
+    return T["geometry_msgs/msg/Pose"](
+        position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0), orientation=quaternion(yaw)
+    )
 
 
 def vector3(x=0.0, y=0.0, z=0.0):
@@ -620,8 +657,12 @@ def odometry_message(ns, pose_odom, v, w):
     return T[ODOMETRY](
         header=header(ns, "odom"),
         child_frame_id="base_link",
-        pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose(*pose_odom), covariance=covariance(1e-4, 1e-4)),
-        twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist(v, w), covariance=covariance(1e-4, 1e-4)),
+        pose=T["geometry_msgs/msg/PoseWithCovariance"](
+            pose=pose(*pose_odom), covariance=covariance(1e-4, 1e-4)
+        ),
+        twist=T["geometry_msgs/msg/TwistWithCovariance"](
+            twist=twist(v, w), covariance=covariance(1e-4, 1e-4)
+        ),
     )
 
 
@@ -700,7 +741,9 @@ def open_client(endpoint, connect_timeout):
             return zenoh.open(zenoh_config("client", connect=endpoint))
         except zenoh.ZError as error:
             if time.monotonic() >= deadline:
-                raise ConnectionError(f"no Zenoh session on {endpoint} within {connect_timeout} s: {error}") from None
+                raise ConnectionError(
+                    f"no Zenoh session on {endpoint} within {connect_timeout} s: {error}"
+                ) from None
             time.sleep(0.2)
 
 
@@ -937,6 +980,11 @@ def drive(args, session=None):
     check_rate("--timeout", args.timeout, 0.1, 86400.0)
     laser = Laser(args.beams, args.fov, 0.05, 10.0)
     robot = Robot(scenario, goal, args.goal_tolerance)
+    map_payload = None
+    if args.publish_map:
+        if scenario.world.grid is None:
+            raise BadInput(f"{args.scenario}: field `map`: --publish-map needs an occupancy map scenario")
+        map_payload = encode(grid_message(time.time_ns(), scenario.world.grid))
     keys = Keys(args.namespace)
     inbox = Inbox(args.twist_stamped)
 
@@ -956,7 +1004,8 @@ def drive(args, session=None):
             f"drive {scenario.name}: start {robot.pose()} goal {goal}, keys {keys.scan} {keys.odom} "
             f"{keys.amcl_pose} {keys.goal_pose} out, {keys.cmd_vel} {keys.plan} in"
         )
-        published = {"scan": 0, "odom": 0, "amcl_pose": 0, "goal_pose": 0}
+        published = {"scan": 0, "odom": 0, "amcl_pose": 0, "goal_pose": 0, "map": 0}
+        pub_map = session.declare_publisher(keys.map) if map_payload is not None else None
         raycast_ns = []
         started = time.monotonic()
         integrate = Schedule(INTEGRATION_HZ, started)
@@ -979,7 +1028,17 @@ def drive(args, session=None):
                     robot.command(command[0], command[1], command[2])
                 robot.step(now - last_step, now)
                 last_step = now
-                if cmd_started and not have_plan and (goal_sent_at is None or now - goal_sent_at >= GOAL_RESEND_S):
+                if cmd_started and pub_map is not None and published["map"] == 0:
+                    # Once, before the goal, as map_server does at start-up (its topic is
+                    # transient-local; here the astron side is known to be up).
+                    pub_map.put(map_payload)
+                    published["map"] += 1
+                    log(f"map sent on {keys.map} ({len(map_payload)} bytes)")
+                if (
+                    cmd_started
+                    and not have_plan
+                    and (goal_sent_at is None or now - goal_sent_at >= GOAL_RESEND_S)
+                ):
                     pub_goal.put(encode(goal_message(time.time_ns(), goal)))
                     published["goal_pose"] += 1
                     goal_sent_at = now
@@ -991,7 +1050,13 @@ def drive(args, session=None):
                 ranges = laser.ranges(scenario.world, robot.x, robot.y, robot.yaw)
                 raycast_ns.append(time.perf_counter_ns() - t0)
                 message = laser_scan_message(
-                    time.time_ns(), ranges, laser.angle_min, laser.increment, 1.0 / args.scan_hz, laser.range_min, laser.range_max
+                    time.time_ns(),
+                    ranges,
+                    laser.angle_min,
+                    laser.increment,
+                    1.0 / args.scan_hz,
+                    laser.range_min,
+                    laser.range_max,
                 )
                 pub_scan.put(encode(message))
                 published["scan"] += 1
@@ -1027,7 +1092,9 @@ def drive(args, session=None):
             "interrupted": STOP.is_set(),
             "time_to_arrive_s": None if robot.arrived_at is None else round(robot.arrived_at - started, 3),
             "time_from_first_goal_s": (
-                None if robot.arrived_at is None or first_goal_at is None else round(robot.arrived_at - first_goal_at, 3)
+                None
+                if robot.arrived_at is None or first_goal_at is None
+                else round(robot.arrived_at - first_goal_at, 3)
             ),
             "goal": goal,
             "goal_tolerance_m": args.goal_tolerance,
@@ -1040,7 +1107,9 @@ def drive(args, session=None):
                 "type": TWIST_STAMPED if args.twist_stamped else TWIST,
                 "count": inbox.cmd_vel_count,
                 "nonzero": inbox.cmd_vel_nonzero,
-                "first_after_s": None if inbox.first_cmd_vel_at is None else round(inbox.first_cmd_vel_at - started, 3),
+                "first_after_s": (
+                    None if inbox.first_cmd_vel_at is None else round(inbox.first_cmd_vel_at - started, 3)
+                ),
                 "latency": percentiles_ms(inbox.cmd_vel_latency_ns) if args.twist_stamped else None,
             },
             "plan": {
@@ -1051,7 +1120,11 @@ def drive(args, session=None):
             },
             "min_clearance_m": round(robot.min_clearance, 4),
             "min_clearance_obstacle": robot.min_clearance_obstacle,
-            "collisions": {"count": robot.collisions, "seconds": round(robot.collision_s, 3), "first": robot.first_collision},
+            "collisions": {
+                "count": robot.collisions,
+                "seconds": round(robot.collision_s, 3),
+                "first": robot.first_collision,
+            },
             "stale_motion_s": round(robot.stale_motion_s, 3),
             "decode_failures": dict(inbox.decode_failures),
             "decode_failure_examples": dict(inbox.failure_examples),
@@ -1137,29 +1210,61 @@ def bench(args):
         scenario = Scenario(args.scenario)
         world, (x, y, yaw) = scenario.world, scenario.start
     else:
-        world, (x, y, yaw) = World((0.0, 0.0), (8.0, 5.0), [], [], {"rects": [], "circles": []}), (1.0, 2.5, 0.0)
+        world, (x, y, yaw) = World((0.0, 0.0), (8.0, 5.0), [], [], {"rects": [], "circles": []}), (
+            1.0,
+            2.5,
+            0.0,
+        )
     # Encoded once; only the stamp changes from message to message, patched right before `put`.
     scan_bytes = bytearray(
-        encode(laser_scan_message(0, laser.ranges(world, x, y, yaw), laser.angle_min, laser.increment, 1.0 / args.scan_hz, 0.05, 10.0))
+        encode(
+            laser_scan_message(
+                0,
+                laser.ranges(world, x, y, yaw),
+                laser.angle_min,
+                laser.increment,
+                1.0 / args.scan_hz,
+                0.05,
+                10.0,
+            )
+        )
     )
     odom_bytes = bytearray(encode(odometry_message(0, (0.0, 0.0, 0.0), 0.0, 0.0)))
     publisher = open_client(args.connect, args.connect_timeout)
     listener = open_client(args.connect, args.connect_timeout)
-    scan_probe, odom_probe, cmd_probe = LatencyProbe(LASER_SCAN), LatencyProbe(ODOMETRY), LatencyProbe(TWIST_STAMPED)
+    scan_probe, odom_probe, cmd_probe = (
+        LatencyProbe(LASER_SCAN),
+        LatencyProbe(ODOMETRY),
+        LatencyProbe(TWIST_STAMPED),
+    )
     try:
         subscribers = [
             listener.declare_subscriber(keys.scan, scan_probe),
             listener.declare_subscriber(keys.odom, odom_probe),
             listener.declare_subscriber(keys.cmd_vel, cmd_probe),
         ]
-        congestion = zenoh.CongestionControl.BLOCK if args.congestion == "block" else zenoh.CongestionControl.DROP
+        congestion = (
+            zenoh.CongestionControl.BLOCK if args.congestion == "block" else zenoh.CongestionControl.DROP
+        )
         streams = [
             # (name, publisher, payload, schedule); people go here when the bridge maps them.
-            ["scan", publisher.declare_publisher(keys.scan, congestion_control=congestion), scan_bytes, args.scan_hz],
-            ["odom", publisher.declare_publisher(keys.odom, congestion_control=congestion), odom_bytes, args.odom_hz],
+            [
+                "scan",
+                publisher.declare_publisher(keys.scan, congestion_control=congestion),
+                scan_bytes,
+                args.scan_hz,
+            ],
+            [
+                "odom",
+                publisher.declare_publisher(keys.odom, congestion_control=congestion),
+                odom_bytes,
+                args.odom_hz,
+            ],
         ]
         time.sleep(args.settle)  # let the subscriptions reach the publisher's session
-        log(f"bench: {args.beams}-beam scan at {args.scan_hz} Hz ({len(scan_bytes)} bytes), odom at {args.odom_hz} Hz, {args.duration} s")
+        log(
+            f"bench: {args.beams}-beam scan at {args.scan_hz} Hz ({len(scan_bytes)} bytes), odom at {args.odom_hz} Hz, {args.duration} s"
+        )
         started = time.monotonic()
         schedules = [Schedule(hz, started) for _, _, _, hz in streams]
         sent = {name: 0 for name, _, _, _ in streams}
@@ -1178,7 +1283,9 @@ def bench(args):
                     sent[name] += 1
             if now - last_progress >= 5.0:
                 last_progress = now
-                log(f"bench t={now - started:5.1f}s sent {sent} scans received {scan_probe.received} cmd_vel {cmd_probe.received}")
+                log(
+                    f"bench t={now - started:5.1f}s sent {sent} scans received {scan_probe.received} cmd_vel {cmd_probe.received}"
+                )
             pause = min(s.next for s in schedules) - time.monotonic()
             if pause > 0:
                 time.sleep(pause)
@@ -1266,7 +1373,12 @@ def check_ray_cast(checks):
     near_laser = Laser(4, 360.0, 0.05, 3.0)
     short = near_laser.ranges(room, 1.0, 2.5, 0.0)
     checks.near("no hit within range_max is +inf", float(short[2]), math.inf, 0.0)
-    checks.near("too close is -inf", float(Laser(4, 360.0, 0.05, 10.0).ranges(room, 0.01, 2.5, 0.0)[0]), -math.inf, 0.0)
+    checks.near(
+        "too close is -inf",
+        float(Laser(4, 360.0, 0.05, 10.0).ranges(room, 0.01, 2.5, 0.0)[0]),
+        -math.inf,
+        0.0,
+    )
     # A disc, a square turned 45 degrees (a diamond, vertex first) and a 0.1 m wall across x = 5.
     cluttered = World(
         (0.0, 0.0),
@@ -1285,17 +1397,26 @@ def check_ray_cast(checks):
     checks.near("clearance to the disc", clearance, 1.0 - 0.22, 1e-9)
     checks.true("nearest obstacle named", name in ("disc", "the map border"), name)
     clearance, name = cluttered.clearance(3.0, 2.5, 0.22)
-    checks.true("inside an obstacle is a collision", clearance < 0 and name == "diamond", f"{clearance} {name}")
+    checks.true(
+        "inside an obstacle is a collision", clearance < 0 and name == "diamond", f"{clearance} {name}"
+    )
     # The wall file form becomes the same rectangle.
     scenario_world = scenario_from_dict(
         {
             "map": {"min": [0, 0], "max": [8, 5]},
             "walls": [{"from": [5, 0], "to": [5, 5]}],
             "objects": [{"id": "bottle1", "label": "bottle", "on": "table1"}],
-            "robot": {"footprint": {"circle": 0.22}, "subsystems": [], "pose": [4.0, 2.5, 0.0], "holding": None},
+            "robot": {
+                "footprint": {"circle": 0.22},
+                "subsystems": [],
+                "pose": [4.0, 2.5, 0.0],
+                "holding": None,
+            },
         }
     )
-    checks.near("scenario wall face ahead", float(laser.ranges(scenario_world.world, 4.0, 2.5, 0.0)[180]), 0.95, 1e-3)
+    checks.near(
+        "scenario wall face ahead", float(laser.ranges(scenario_world.world, 4.0, 2.5, 0.0)[180]), 0.95, 1e-3
+    )
     check_grid(checks, laser)
     # Speed: the 1081-beam scan the bench and the issue's measurement use.
     many = Laser(1081, 270.0, 0.05, 10.0)
@@ -1334,8 +1455,15 @@ def check_grid(checks, laser):
     scenario = scenario_from_dict(
         {
             "map": {"occupancy": "room.yaml"},
-            "objects": [{"id": "disc", "label": "person", "pose": [-0.5, 0.5, 0.0], "shape": {"circle": 0.1}}],
-            "robot": {"footprint": {"circle": 0.22}, "subsystems": [], "pose": [0.55, 0.05, 0.0], "holding": None},
+            "objects": [
+                {"id": "disc", "label": "person", "pose": [-0.5, 0.5, 0.0], "shape": {"circle": 0.1}}
+            ],
+            "robot": {
+                "footprint": {"circle": 0.22},
+                "subsystems": [],
+                "pose": [0.55, 0.05, 0.0],
+                "holding": None,
+            },
         },
         {"room.yaml": yaml, "room.pgm": image},
     )
@@ -1346,16 +1474,36 @@ def check_grid(checks, laser):
     checks.near("grid: black column ahead", float(ranges[180]), 2.0 - 0.55, 1e-3)
     checks.near("grid: outside the grid behind", float(ranges[0]), 0.55 + 1.0, 1e-3)
     checks.near("grid: outside the grid below", float(ranges[90]), 1.05, 1e-3)
-    checks.near("grid: unknown square is an obstacle", float(laser.ranges(world, 0.05, -0.5, 0.0)[270]), 1.0, 1e-3)
+    checks.near(
+        "grid: unknown square is an obstacle", float(laser.ranges(world, 0.05, -0.5, 0.0)[270]), 1.0, 1e-3
+    )
     diagonal = laser.ranges(world, 0.55, 0.05, 0.0)[225]
     checks.near("grid: 45 degrees to the top edge", float(diagonal), math.sqrt(2.0) * 0.95, 1e-3)
-    checks.near("grid: an object on top of the map", float(laser.ranges(world, -0.5, 0.0, 0.0)[270]), 0.4, 1e-3)
+    checks.near(
+        "grid: an object on top of the map", float(laser.ranges(world, -0.5, 0.0, 0.0)[270]), 0.4, 1e-3
+    )
+    published = decode(encode(grid_message(0, world.grid)), "nav_msgs/msg/OccupancyGrid")
+    cells = np.asarray(published.data).reshape(height, width)
+    checks.true(
+        "grid message: bottom row first, map_server values",
+        (published.info.width, published.info.height) == (width, height)
+        and cells[10, 30] == 100
+        and cells[15, 10] == -1
+        and cells[0, 0] == 0
+        and published.info.origin.position.x == -1.0,
+        f"{published.info} {cells[10, 30]} {cells[15, 10]}",
+    )
     clearance, name = world.clearance(1.5, 0.05, 0.22)
     checks.near("grid clearance to the column", clearance, 0.5 - 0.22, 1e-9)
     clearance, name = world.clearance(2.05, 0.05, 0.22)
     checks.true("grid: in a black cell is a collision", clearance < 0.0, f"{clearance} {name}")
     rotated = Grid(np.zeros((10, 10), dtype=bool), 0.1, (0.0, 0.0, math.pi / 2.0))
-    checks.near("rotated grid: its x axis is the map's y", float(rotated.cast(-0.5, 0.05, np.array([math.pi / 2.0]), 10.0)[0]), 0.95, 1e-3)
+    checks.near(
+        "rotated grid: its x axis is the map's y",
+        float(rotated.cast(-0.5, 0.05, np.array([math.pi / 2.0]), 10.0)[0]),
+        0.95,
+        1e-3,
+    )
 
 
 def check_messages(checks):
@@ -1377,7 +1525,11 @@ def check_messages(checks):
         encoded = encode(message)
         decoded = decode(encoded, message.__msgtype__)
         checks.true(f"{message.__msgtype__} round trip", encode(decoded) == encoded, "re-encoding differs")
-        checks.true(f"{message.__msgtype__} is XCDR1 little-endian", encoded[:4] == b"\x00\x01\x00\x00", encoded[:4].hex())
+        checks.true(
+            f"{message.__msgtype__} is XCDR1 little-endian",
+            encoded[:4] == b"\x00\x01\x00\x00",
+            encoded[:4].hex(),
+        )
     scan = decode(encode(messages[0]), LASER_SCAN)
     checks.true("scan ranges survive", np.array_equal(scan.ranges, ranges), "ranges differ")
     checks.true("scan stamp survives", stamp_ns(scan.header) == ns, str(scan.header.stamp))
@@ -1409,14 +1561,22 @@ def check_messages(checks):
         inbox.decode_failures == {"cmd_vel": 2, "plan": 1} and inbox.cmd_vel_count == 1,
         f"{inbox.decode_failures} {inbox.cmd_vel_count}",
     )
-    checks.true("type hint", "--twist-stamped" in inbox.failure_examples["cmd_vel"], inbox.failure_examples["cmd_vel"])
+    checks.true(
+        "type hint", "--twist-stamped" in inbox.failure_examples["cmd_vel"], inbox.failure_examples["cmd_vel"]
+    )
 
 
 def check_injections(checks):
     """Each injected kind is what it says: the bad ones fail rosbags' decoder or carry what the
     bridge must refuse, the valid ones decode."""
     laser = Laser(360, 360.0, 0.05, 10.0)
-    expected_type = {"scan": LASER_SCAN, "amcl_pose": POSE_COV_STAMPED, "odom": ODOMETRY, "goal_pose": POSE_STAMPED, "map": "nav_msgs/msg/OccupancyGrid"}
+    expected_type = {
+        "scan": LASER_SCAN,
+        "amcl_pose": POSE_COV_STAMPED,
+        "odom": ODOMETRY,
+        "goal_pose": POSE_STAMPED,
+        "map": "nav_msgs/msg/OccupancyGrid",
+    }
     for kind in INJECTION_KINDS:
         topic, payload = injections(kind, 1_765_000_000_000_000_000, laser)
         try:
@@ -1426,13 +1586,23 @@ def check_injections(checks):
         if kind in ("malformed-scan", "garbage-scan", "type-mismatch"):
             checks.true(f"inject {kind} does not decode", message is None, "it decoded")
         elif kind == "huge-scan":
-            checks.true("inject huge-scan has 100 000 ranges", message is not None and len(message.ranges) == 100_000, "")
+            checks.true(
+                "inject huge-scan has 100 000 ranges",
+                message is not None and len(message.ranges) == 100_000,
+                "",
+            )
         elif kind == "big-endian-scan":
-            checks.true("inject big-endian-scan decodes", message is not None and payload[:2] == b"\x00\x00", payload[:4].hex())
+            checks.true(
+                "inject big-endian-scan decodes",
+                message is not None and payload[:2] == b"\x00\x00",
+                payload[:4].hex(),
+            )
         elif kind.startswith("nan-"):
             checks.true(f"inject {kind} carries NaN", message is not None and "nan" in repr(message), "")
         elif kind == "bad-grid":
-            checks.true("inject bad-grid: 99 cells for 10 x 10", message is not None and len(message.data) == 99, "")
+            checks.true(
+                "inject bad-grid: 99 cells for 10 x 10", message is not None and len(message.data) == 99, ""
+            )
         else:
             checks.true(f"inject {kind} decodes", message is not None, "")
 
@@ -1452,7 +1622,11 @@ def check_robot(checks, scenario):
     for _ in range(101):
         now += 0.01
         robot.step(0.01, now)
-    checks.true("arrives after standing still 1 s", robot.arrived_at is not None, f"{robot.pose()} {robot.still_since}")
+    checks.true(
+        "arrives after standing still 1 s",
+        robot.arrived_at is not None,
+        f"{robot.pose()} {robot.still_since}",
+    )
     turning = Robot(scenario, scenario.goal, 0.3)
     turning.command(0.0, math.pi / 2.0, 0.0)
     for i in range(100):
@@ -1527,7 +1701,11 @@ class PurePursuit:
         while not self.stop.wait(0.05):
             with self.lock:
                 goal_at = self.goal_at
-            if self.silent_after is not None and goal_at is not None and time.monotonic() - goal_at > self.silent_after:
+            if (
+                self.silent_after is not None
+                and goal_at is not None
+                and time.monotonic() - goal_at > self.silent_after
+            ):
                 continue
             v, w, line = self.command()
             self.pub_cmd.put(encode(twist(v, w)))
@@ -1571,6 +1749,7 @@ def closed_loop(args, timeout, silent_after):
             odom_hz=20.0,
             pose_hz=5.0,
             twist_stamped=False,
+            publish_map=False,
             summary=None,
         )
         return drive(drive_args)
@@ -1588,7 +1767,9 @@ def selftest(args):
     check_messages(checks)
     check_injections(checks)
     check_robot(checks, scenario)
-    log(f"offline checks: {checks.passed} passed, {len(checks.failed)} failed; 1081-beam ray cast {raycast_s * 1e3:.2f} ms")
+    log(
+        f"offline checks: {checks.passed} passed, {len(checks.failed)} failed; 1081-beam ray cast {raycast_s * 1e3:.2f} ms"
+    )
     for failure in checks.failed:
         log(f"FAILED {failure}")
 
@@ -1620,11 +1801,23 @@ def selftest(args):
     return EXIT_OK if code == EXIT_OK and not checks.failed else EXIT_FAILED
 
 
+def grid_message(ns, grid):
+    """The scenario's occupancy map as nav_msgs/OccupancyGrid: row-major from cell (0, 0) at the
+    origin, the values map_server would publish."""
+    message = occupancy_grid_message(ns, grid.width, grid.height, grid.resolution, grid.values.ravel())
+    message.info.origin = pose(*grid.origin)
+    return message
+
+
 def occupancy_grid_message(ns, width, height, resolution, data):
     return T["nav_msgs/msg/OccupancyGrid"](
         header=header(ns, "map"),
         info=T["nav_msgs/msg/MapMetaData"](
-            map_load_time=stamp(ns), resolution=resolution, width=width, height=height, origin=pose(0.0, 0.0, 0.0)
+            map_load_time=stamp(ns),
+            resolution=resolution,
+            width=width,
+            height=height,
+            origin=pose(0.0, 0.0, 0.0),
         ),
         data=np.asarray(data, dtype=np.int8),
     )
@@ -1635,7 +1828,9 @@ def injections(kind, ns, laser):
     "Bad input" list has them; the payload is built by rosbags wherever it is valid CDR."""
     room = World((0.0, 0.0), (8.0, 5.0), [], [], {"rects": [], "circles": []})
     ranges = laser.ranges(room, 1.0, 2.5, 0.0)
-    scan = laser_scan_message(ns, ranges, laser.angle_min, laser.increment, 0.025, laser.range_min, laser.range_max)
+    scan = laser_scan_message(
+        ns, ranges, laser.angle_min, laser.increment, 0.025, laser.range_min, laser.range_max
+    )
     if kind == "malformed-scan":  # a LaserScan cut off in its ranges
         payload = encode(scan)
         return "scan", payload[: len(payload) // 2]
@@ -1644,7 +1839,15 @@ def injections(kind, ns, laser):
     if kind == "huge-scan":  # 100 000 ranges, well-formed
         many = Laser(100_000, 360.0, laser.range_min, laser.range_max)
         return "scan", encode(
-            laser_scan_message(ns, many.ranges(room, 1.0, 2.5, 0.0), many.angle_min, many.increment, 0.025, many.range_min, many.range_max)
+            laser_scan_message(
+                ns,
+                many.ranges(room, 1.0, 2.5, 0.0),
+                many.angle_min,
+                many.increment,
+                0.025,
+                many.range_min,
+                many.range_max,
+            )
         )
     if kind == "big-endian-scan":  # valid: CDR_BE, which ROS 2 readers accept
         return "scan", bytes(TYPESTORE.serialize_cdr(scan, LASER_SCAN, little_endian=False))
@@ -1696,7 +1899,9 @@ def inject(args):
                 if topic not in publishers:
                     publishers[topic] = session.declare_publisher(getattr(keys, topic))
                 publishers[topic].put(payload)
-                sent[f"{kind} on {getattr(keys, topic)}"] = sent.get(f"{kind} on {getattr(keys, topic)}", 0) + 1
+                sent[f"{kind} on {getattr(keys, topic)}"] = (
+                    sent.get(f"{kind} on {getattr(keys, topic)}", 0) + 1
+                )
                 time.sleep(1.0 / args.hz)
         time.sleep(args.settle)
     finally:
@@ -1715,7 +1920,10 @@ def peer(args):
         session = zenoh.open(zenoh_config("peer", listen=args.listen))
     except zenoh.ZError as error:
         raise BadInput(f"--listen {args.listen}: {error}") from None
-    log(f"peer listening on {args.listen}" + (f", {keys.cmd_vel} TwistStamped at {args.cmd_vel_hz} Hz" if args.cmd_vel_hz else ""))
+    log(
+        f"peer listening on {args.listen}"
+        + (f", {keys.cmd_vel} TwistStamped at {args.cmd_vel_hz} Hz" if args.cmd_vel_hz else "")
+    )
     sent = 0
     try:
         publisher = session.declare_publisher(keys.cmd_vel)
@@ -1747,12 +1955,18 @@ def peer(args):
 
 
 def parser():
-    top = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    top = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     commands = top.add_subparsers(dest="command", required=True)
 
     def connection(sub):
-        sub.add_argument("--connect", required=True, help="Zenoh endpoint of the bridge, e.g. tcp/127.0.0.1:7447")
-        sub.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to keep retrying the connection")
+        sub.add_argument(
+            "--connect", required=True, help="Zenoh endpoint of the bridge, e.g. tcp/127.0.0.1:7447"
+        )
+        sub.add_argument(
+            "--connect-timeout", type=float, default=10.0, help="seconds to keep retrying the connection"
+        )
         sub.add_argument("--namespace", default="", help="key prefix: `ns` makes /scan the key ns/scan")
 
     def laser(sub, beams):
@@ -1770,16 +1984,30 @@ def parser():
     d.add_argument("--odom-hz", type=float, default=20.0)
     d.add_argument("--pose-hz", type=float, default=5.0)
     d.add_argument("--twist-stamped", action="store_true", help="cmd_vel carries TwistStamped, not Twist")
+    d.add_argument(
+        "--publish-map",
+        action="store_true",
+        help="publish the scenario's occupancy map on `map` (OccupancyGrid) once cmd_vel arrives",
+    )
     d.add_argument("--summary", help="write the result as JSON here")
 
-    b = commands.add_parser("bench", help="publish scans and odometry at fixed rates and measure the baseline")
+    b = commands.add_parser(
+        "bench", help="publish scans and odometry at fixed rates and measure the baseline"
+    )
     connection(b)
     b.add_argument("--duration", type=float, required=True, help="seconds of publishing")
     laser(b, 1081)
     b.add_argument("--scan-hz", type=float, default=40.0)
     b.add_argument("--odom-hz", type=float, default=20.0)
-    b.add_argument("--scenario", help="ray cast the scans in this scenario (default: an empty 8 m x 5 m room)")
-    b.add_argument("--congestion", choices=["drop", "block"], default="drop", help="Zenoh congestion control of the publishers")
+    b.add_argument(
+        "--scenario", help="ray cast the scans in this scenario (default: an empty 8 m x 5 m room)"
+    )
+    b.add_argument(
+        "--congestion",
+        choices=["drop", "block"],
+        default="drop",
+        help="Zenoh congestion control of the publishers",
+    )
     b.add_argument("--settle", type=float, default=1.0, help="seconds to wait before and after publishing")
     b.add_argument("--out", help="write the result as JSON here")
 
@@ -1789,19 +2017,30 @@ def parser():
     s.add_argument("--timeout", type=float, default=60.0)
     laser(s, 360)
     s.add_argument("--summary", help="write the result as JSON here")
-    i = commands.add_parser("inject", help="publish the issue's bad inputs (malformed CDR, NaN, huge scans, ...)")
+    i = commands.add_parser(
+        "inject", help="publish the issue's bad inputs (malformed CDR, NaN, huge scans, ...)"
+    )
     connection(i)
-    i.add_argument("--kind", action="append", required=True, choices=INJECTION_KINDS, help="repeat for several kinds")
+    i.add_argument(
+        "--kind", action="append", required=True, choices=INJECTION_KINDS, help="repeat for several kinds"
+    )
     i.add_argument("--count", type=int, default=10, help="messages of each kind")
     i.add_argument("--hz", type=float, default=10.0)
     i.add_argument("--beams", type=int, default=360, help="beams of the scans that carry a scan")
     i.add_argument("--settle", type=float, default=0.5, help="seconds to wait before and after publishing")
     i.add_argument("--out", help="write what was sent as JSON here")
 
-    p = commands.add_parser("peer", help="a plain listening Zenoh peer standing in for the bridge (no astron)")
+    p = commands.add_parser(
+        "peer", help="a plain listening Zenoh peer standing in for the bridge (no astron)"
+    )
     p.add_argument("--listen", required=True, help="endpoint to listen on, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--namespace", default="")
-    p.add_argument("--cmd-vel-hz", type=float, default=0.0, help="publish stamped zero TwistStamped on cmd_vel at this rate")
+    p.add_argument(
+        "--cmd-vel-hz",
+        type=float,
+        default=0.0,
+        help="publish stamped zero TwistStamped on cmd_vel at this rate",
+    )
     p.add_argument("--duration", type=float, help="seconds to run (default: until interrupted)")
     return top
 
