@@ -879,6 +879,7 @@ class Inbox:
         self.first_cmd_vel_at = None
         self.cmd_vel_latency_ns = []
         self.plan_count = 0
+        self.nonempty_plan_count = 0
         self.last_plan = None
         self.decode_failures = {}
         self.failure_examples = {}
@@ -928,6 +929,7 @@ class Inbox:
             return
         with self.lock:
             self.plan_count += 1
+            self.nonempty_plan_count += len(message.poses) > 0
             self.last_plan = message
 
 
@@ -1022,7 +1024,8 @@ def drive(args, session=None):
             if integrate.due(now):
                 with inbox.lock:
                     command = inbox.command
-                    have_plan = inbox.plan_count > 0
+                    # An empty Path (no plan, or a cleared one) does not acknowledge the goal.
+                    have_plan = inbox.nonempty_plan_count > 0
                     cmd_started = inbox.first_cmd_vel_at is not None
                 if command is not None:
                     robot.command(command[0], command[1], command[2])
@@ -1114,6 +1117,22 @@ def drive(args, session=None):
             },
             "plan": {
                 "count": inbox.plan_count,
+                "nonempty": inbox.nonempty_plan_count,
+                "last_end": (
+                    None
+                    if plan is None or not plan.poses
+                    else [round(plan.poses[-1].pose.position.x, 4), round(plan.poses[-1].pose.position.y, 4)]
+                ),
+                "last_end_to_goal_m": (
+                    None
+                    if plan is None or not plan.poses
+                    else round(
+                        math.hypot(
+                            plan.poses[-1].pose.position.x - goal[0], plan.poses[-1].pose.position.y - goal[1]
+                        ),
+                        4,
+                    )
+                ),
                 "last_length_m": None if plan is None else round(path_length(plan), 4),
                 "last_points": None if plan is None else len(plan.poses),
                 "last_frame_id": None if plan is None else plan.header.frame_id,
@@ -1556,6 +1575,12 @@ def check_messages(checks):
     inbox.on_cmd_vel(FakeSample("cmd_vel", b"\x00\x01\x00\x00garbage"))
     inbox.on_plan(FakeSample("plan", encode(messages[5])))
     inbox.on_cmd_vel(FakeSample("cmd_vel", encode(messages[5])))
+    inbox.on_plan(FakeSample("plan", encode(path_message(ns, []))))
+    checks.true(
+        "an empty plan is counted but does not acknowledge the goal",
+        (inbox.plan_count, inbox.nonempty_plan_count) == (1, 0),
+        f"{inbox.plan_count} {inbox.nonempty_plan_count}",
+    )
     checks.true(
         "decode failures counted by key",
         inbox.decode_failures == {"cmd_vel": 2, "plan": 1} and inbox.cmd_vel_count == 1,
@@ -1775,7 +1800,9 @@ def selftest(args):
 
     code, summary = closed_loop(args, args.timeout, silent_after=None)
     checks.true("closed loop arrives", summary["arrived"], f"final {summary['final_pose']}")
-    checks.true("plan received", summary["plan"]["count"] >= 1, str(summary["plan"]))
+    checks.true("plan received", summary["plan"]["nonempty"] >= 1, str(summary["plan"]))
+    plan_end = summary["plan"]["last_end_to_goal_m"]
+    checks.near("the plan ends at the goal", math.inf if plan_end is None else plan_end, 0.0, 1e-4)
     checks.true("no collision", summary["collisions"]["count"] == 0, str(summary["collisions"]))
     checks.true("no decode failure", not summary["decode_failures"], str(summary["decode_failures"]))
     checks.true("no stale motion", summary["stale_motion_s"] == 0.0, str(summary["stale_motion_s"]))
