@@ -2007,7 +2007,7 @@ def parser():
     d.add_argument("--goal-tolerance", type=float, default=0.3, help="arrival radius, metres")
     d.add_argument("--timeout", type=float, default=60.0, help="seconds before giving up (exit 1)")
     laser(d, 360)
-    d.add_argument("--scan-hz", type=float, default=10.0)
+    d.add_argument("--scan-hz", type=float, default=20.0, help="laser rate (astron's sim-world default)")
     d.add_argument("--odom-hz", type=float, default=20.0)
     d.add_argument("--pose-hz", type=float, default=5.0)
     d.add_argument("--twist-stamped", action="store_true", help="cmd_vel carries TwistStamped, not Twist")
