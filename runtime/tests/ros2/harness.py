@@ -675,6 +675,22 @@ def amcl_pose_message(ns, pose_map):
     )
 
 
+def tf_message(ns, transforms):
+    """tf2_msgs/TFMessage of (parent frame, child frame, (x, y, yaw)) transforms."""
+    return T["tf2_msgs/msg/TFMessage"](
+        transforms=[
+            T["geometry_msgs/msg/TransformStamped"](
+                header=header(ns, parent),
+                child_frame_id=child,
+                transform=T["geometry_msgs/msg/Transform"](
+                    translation=vector3(x, y), rotation=quaternion(yaw)
+                ),
+            )
+            for parent, child, (x, y, yaw) in transforms
+        ]
+    )
+
+
 def goal_message(ns, goal):
     return T[POSE_STAMPED](header=header(ns, "map"), pose=pose(*goal))
 
@@ -942,6 +958,11 @@ class Schedule:
         self.next = start
         self.missed = 0
 
+    @classmethod
+    def never(cls):
+        schedule = cls(1.0, math.inf)
+        return schedule
+
     def due(self, now):
         if now < self.next:
             return False
@@ -978,7 +999,8 @@ def drive(args, session=None):
         raise BadInput(f"{args.scenario}: field `task.goal`: missing; give --goal x,y[,yaw]")
     check_rate("--scan-hz", args.scan_hz, 0.1, 100.0)
     check_rate("--odom-hz", args.odom_hz, 0.1, 100.0)
-    check_rate("--pose-hz", args.pose_hz, 0.1, 100.0)
+    if args.pose_hz != 0.0:  # 0: no amcl_pose, a robot localised by odometry alone
+        check_rate("--pose-hz", args.pose_hz, 0.1, 100.0)
     check_rate("--timeout", args.timeout, 0.1, 86400.0)
     laser = Laser(args.beams, args.fov, 0.05, 10.0)
     robot = Robot(scenario, goal, args.goal_tolerance)
@@ -1006,14 +1028,16 @@ def drive(args, session=None):
             f"drive {scenario.name}: start {robot.pose()} goal {goal}, keys {keys.scan} {keys.odom} "
             f"{keys.amcl_pose} {keys.goal_pose} out, {keys.cmd_vel} {keys.plan} in"
         )
-        published = {"scan": 0, "odom": 0, "amcl_pose": 0, "goal_pose": 0, "map": 0}
+        published = {"scan": 0, "odom": 0, "amcl_pose": 0, "goal_pose": 0, "map": 0, "tf": 0, "tf_static": 0}
         pub_map = session.declare_publisher(keys.map) if map_payload is not None else None
+        pub_tf = session.declare_publisher(keys.tf) if args.tf else None
+        pub_tf_static = session.declare_publisher(keys.tf_static) if args.tf else None
         raycast_ns = []
         started = time.monotonic()
         integrate = Schedule(INTEGRATION_HZ, started)
         scans = Schedule(args.scan_hz, started)
         odoms = Schedule(args.odom_hz, started)
-        poses = Schedule(args.pose_hz, started)
+        poses = Schedule(args.pose_hz, started) if args.pose_hz > 0.0 else Schedule.never()
         last_step = started
         goal_sent_at = first_goal_at = None
         last_progress = started
@@ -1031,6 +1055,12 @@ def drive(args, session=None):
                     robot.command(command[0], command[1], command[2])
                 robot.step(now - last_step, now)
                 last_step = now
+                if cmd_started and pub_tf_static is not None and published["tf_static"] == 0:
+                    # The laser sits at the base centre, aligned with it.
+                    pub_tf_static.put(
+                        encode(tf_message(time.time_ns(), [("base_link", "laser", (0.0, 0.0, 0.0))]))
+                    )
+                    published["tf_static"] += 1
                 if cmd_started and pub_map is not None and published["map"] == 0:
                     # Once, before the goal, as map_server does at start-up (its topic is
                     # transient-local; here the astron side is known to be up).
@@ -1064,11 +1094,21 @@ def drive(args, session=None):
                 pub_scan.put(encode(message))
                 published["scan"] += 1
             if odoms.due(now):
-                pub_odom.put(encode(odometry_message(time.time_ns(), robot.pose_odom(), robot.v, robot.w)))
+                stamp_now = time.time_ns()
+                pose_odom = robot.pose_odom()
+                pub_odom.put(encode(odometry_message(stamp_now, pose_odom, robot.v, robot.w)))
                 published["odom"] += 1
+                if pub_tf is not None:
+                    pub_tf.put(encode(tf_message(stamp_now, [("odom", "base_link", pose_odom)])))
+                    published["tf"] += 1
             if poses.due(now):
-                pub_pose.put(encode(amcl_pose_message(time.time_ns(), (robot.x, robot.y, robot.yaw))))
+                stamp_now = time.time_ns()
+                pub_pose.put(encode(amcl_pose_message(stamp_now, (robot.x, robot.y, robot.yaw))))
                 published["amcl_pose"] += 1
+                if pub_tf is not None:
+                    # amcl's map -> odom: the start pose, as this odometry never drifts.
+                    pub_tf.put(encode(tf_message(stamp_now, [("map", "odom", tuple(robot.start))])))
+                    published["tf"] += 1
             if now - last_progress >= 2.0:
                 last_progress = now
                 with inbox.lock:
@@ -1539,6 +1579,7 @@ def check_messages(checks):
         path_message(ns, [(1.0, 2.5, 0.0), (4.0, 2.5, 0.0), (7.0, 2.5, 0.0)]),
         twist(0.3, -0.1),
         T[TWIST_STAMPED](header=header(ns, "base_link"), twist=twist(0.3, -0.1)),
+        tf_message(ns, [("odom", "base_link", (0.5, -0.25, 0.3)), ("map", "odom", (1.0, 2.5, 0.0))]),
     ]
     for message in messages:
         encoded = encode(message)
@@ -1775,6 +1816,7 @@ def closed_loop(args, timeout, silent_after):
             pose_hz=5.0,
             twist_stamped=False,
             publish_map=False,
+            tf=False,
             summary=None,
         )
         return drive(drive_args)
@@ -2009,8 +2051,14 @@ def parser():
     laser(d, 360)
     d.add_argument("--scan-hz", type=float, default=20.0, help="laser rate (astron's sim-world default)")
     d.add_argument("--odom-hz", type=float, default=20.0)
-    d.add_argument("--pose-hz", type=float, default=5.0)
+    d.add_argument("--pose-hz", type=float, default=5.0, help="amcl_pose rate; 0: no amcl_pose")
     d.add_argument("--twist-stamped", action="store_true", help="cmd_vel carries TwistStamped, not Twist")
+    d.add_argument(
+        "--tf",
+        action="store_true",
+        help="also publish `tf` (odom -> base_link with odom, map -> odom with amcl_pose) and `tf_static` "
+        "(base_link -> laser, once cmd_vel arrives)",
+    )
     d.add_argument(
         "--publish-map",
         action="store_true",
