@@ -514,7 +514,7 @@ pub struct InvalidValue {
 }
 
 impl InvalidValue {
-    fn new(field: &'static str, message: String) -> Self {
+    pub(crate) fn new(field: &'static str, message: String) -> Self {
         Self { field, message }
     }
 
@@ -553,7 +553,7 @@ fn check_pose(pose: [f64; 3], field: &'static str) -> Result<(), InvalidValue> {
     Ok(())
 }
 
-fn check_robot_name(robot: &str, field: &'static str) -> Result<(), InvalidValue> {
+pub(crate) fn check_robot_name(robot: &str, field: &'static str) -> Result<(), InvalidValue> {
     let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.');
     if !robot.is_empty() && robot.len() <= 64 && robot.chars().all(allowed) {
         Ok(())

@@ -35,6 +35,8 @@ pub enum Role {
     SimWorld,
     /// `astron demo`: the supervisor of a simulated stack.
     Demo,
+    /// `astron bridge`: the ROS 2 bridge.
+    Bridge,
 }
 
 impl Role {
@@ -46,6 +48,7 @@ impl Role {
             Role::Recorder => "recorder",
             Role::SimWorld => "sim-world",
             Role::Demo => "demo",
+            Role::Bridge => "bridge",
         }
     }
 
