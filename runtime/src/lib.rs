@@ -9,6 +9,7 @@
 //! | [`onboard`] | `astron run`: the fixed-rate control loop in stages, the executor, the action-graph worker, loop statistics |
 //! | [`replay`] | the runtime against a recording (`astron run --replay`), the latency bench |
 //! | [`processes`] | the other processes: demo supervisor, base driver, simulated world, recorder |
+//! | [`ros2`] | Zenoh, and only here: the ROS 2 bridge, the ROS 2 base back-end, fleet access |
 //! | [`sim`] | the simulated world's physics: obstacles and ray casting, laser, noise, kinematics |
 //! | [`draw`] | SVG drawings of plans, potential fields and runs, on one canvas |
 //! | [`poses`] | one pose vocabulary between planner, controllers and wire types |
@@ -33,6 +34,8 @@ pub mod poses;
 pub mod processes;
 /// `astron run --replay` and `astron bench latency`: the runtime against a recording.
 pub mod replay;
+/// ROS 2 over Zenoh: the bridge, the ROS 2 base back-end, fleet access.
+pub mod ros2;
 /// The simulated world's physics: obstacles, ray-cast laser, noise, unicycle kinematics.
 pub mod sim;
 /// iceoryx2 topics, nodes and ports.

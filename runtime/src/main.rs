@@ -30,6 +30,8 @@ enum Command {
     Run(cli::run::RunArgs),
     /// The base driver process: command watchdog, limits, (simulated) wheels.
     BaseDriver(cli::base_driver::BaseDriverArgs),
+    /// The ROS 2 bridge over Zenoh: ROS topics ↔ astron's topics, fleet access.
+    Bridge(cli::bridge::BridgeArgs),
     /// The simulated world process: laser, persons, semantic map, HRI executive.
     SimWorld(cli::sim_world::SimWorldArgs),
     /// Record every topic into an MCAP file.
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
         Command::Demo(args) => cli::demo::run(&args).map(done),
         Command::Run(args) => cli::run::run(&args).map(done),
         Command::BaseDriver(args) => cli::base_driver::run(&args).map(ran),
+        Command::Bridge(args) => cli::bridge::run(&args).map(ran),
         Command::SimWorld(args) => cli::sim_world::run(&args).map(ran),
         Command::Record(args) => cli::recording::record(&args).map(ran),
         Command::Replay(args) => cli::recording::replay(&args).map(ran),

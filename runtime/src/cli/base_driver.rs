@@ -1,4 +1,5 @@
-//! `astron base-driver --sim [--config C] [--robot R] [--initial-pose x,y,yaw] [--command-timeout S]`.
+//! `astron base-driver --sim | --ros2 BRIDGE.toml [--config C] [--robot R] [--initial-pose x,y,yaw]
+//! [--command-timeout S]`.
 
 use std::path::PathBuf;
 
@@ -8,9 +9,13 @@ use runtime::config::BaseDriverConfig;
 /// Command-line options of `astron base-driver`.
 #[derive(Debug, clap::Args)]
 pub struct BaseDriverArgs {
-    /// Simulate the wheels (the only back-end of this build).
-    #[arg(long)]
+    /// Simulate the wheels.
+    #[arg(long, conflicts_with = "ros2")]
     pub sim: bool,
+    /// Drive a ROS 2 base's `cmd_vel` over Zenoh, as the bridge config BRIDGE.toml says
+    /// (its `[zenoh]`, `[ros]`, `topics.cmd_vel`, `topics.odom`, `rates.cmd_vel`, `[frames]`).
+    #[arg(long, value_name = "BRIDGE.toml")]
+    pub ros2: Option<PathBuf>,
     /// Configuration file (TOML).
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -54,8 +59,10 @@ fn parse_pose(text: &str) -> Result<[f64; 3], String> {
 /// The file's configuration with the command line's overrides, then the driver until SIGINT /
 /// SIGTERM.
 pub fn run(args: &BaseDriverArgs) -> anyhow::Result<()> {
-    if !args.sim {
-        anyhow::bail!("this build has no hardware back-end for the base; run with --sim");
+    if !args.sim && args.ros2.is_none() {
+        anyhow::bail!(
+            "choose the base: --sim (simulated wheels) or --ros2 BRIDGE.toml (a ROS 2 base over Zenoh)"
+        );
     }
     let mut config = match &args.config {
         Some(path) => BaseDriverConfig::load(path)?,
@@ -70,6 +77,13 @@ pub fn run(args: &BaseDriverArgs) -> anyhow::Result<()> {
     if let Some(timeout) = args.command_timeout {
         config.command_timeout = timeout;
     }
-    runtime::processes::base_driver::run(config, &args.ipc.open()?)?;
+    match &args.ros2 {
+        Some(bridge) => {
+            let mut bridge = runtime::ros2::config::BridgeConfig::load(bridge)?;
+            bridge.robot.clone_from(&config.robot);
+            runtime::ros2::base::run(config, &bridge, &args.ipc.open()?)?;
+        }
+        None => runtime::processes::base_driver::run(config, &args.ipc.open()?)?,
+    }
     Ok(())
 }

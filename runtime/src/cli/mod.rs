@@ -16,6 +16,8 @@ pub mod approach;
 pub mod base_driver;
 /// `astron bench latency`.
 pub mod bench;
+/// `astron bridge`.
+pub mod bridge;
 /// `astron demo`.
 pub mod demo;
 /// `astron map publish`.

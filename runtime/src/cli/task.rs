@@ -1,5 +1,6 @@
 //! `astron task [--robot R] goto X Y [YAW] [--tolerance M] | scene FACT… | approach ID… [--voice W]
-//! | cancel | status [--follow]`, with `--wait` to block until the task ends.
+//! | cancel | status [--follow]`, with `--wait` to block until the task ends, and `--zenoh
+//! ENDPOINT` to reach the robot from another machine through its `astron bridge`.
 //!
 //! Exit codes: 0 accepted (or, with `--wait`, succeeded); 2 rejected, failed, cancelled or
 //! preempted; 1 bad input or no runtime answering.
@@ -16,6 +17,10 @@ pub struct TaskArgs {
     /// Topic prefix of the runtime (its config's `robot`).
     #[arg(long, default_value = "robot", global = true)]
     pub robot: String,
+    /// Reach the robot through its bridge over Zenoh (`tcp/HOST:7447`) instead of this
+    /// machine's iceoryx2 topics.
+    #[arg(long, global = true, value_name = "ENDPOINT")]
+    pub zenoh: Option<String>,
     /// Block until the task ends; exit 0 only when it succeeded.
     #[arg(long, global = true)]
     pub wait: bool,
@@ -75,9 +80,14 @@ pub enum TaskCommand {
 
 /// Sends the request and prints its statuses.
 pub fn run(args: &TaskArgs) -> anyhow::Result<Outcome> {
-    let root = args.ipc.open()?;
     runtime::platform::os::install_termination_handler();
-    let mut client = TaskClient::new(&root, &args.robot)?;
+    let mut client = match &args.zenoh {
+        Some(endpoint) => TaskClient::with_link(
+            &args.robot,
+            Box::new(runtime::ros2::fleet::ZenohLink::connect(endpoint, &args.robot)?),
+        ),
+        None => TaskClient::new(&args.ipc.open()?, &args.robot)?,
+    };
     let request = match &args.what {
         TaskCommand::Goto {
             x,

@@ -41,6 +41,9 @@ pub enum TaskClientError {
     /// A fact is not `subject relation object`.
     #[error("{0:?}: a fact is three words, `subject relation object` (for example \"bottle1 on table2\")")]
     Fact(String),
+    /// The Zenoh link to a remote robot failed.
+    #[error("{0}")]
+    Remote(String),
     /// Too many facts or people.
     #[error("at most {max} {what} per task")]
     TooMany {
@@ -152,13 +155,41 @@ pub fn describe(status: &TaskStatus) -> String {
     line
 }
 
-/// A client of one robot's task topics.
-pub struct TaskClient {
-    robot: String,
+/// How a client reaches the runtime: iceoryx2 on the robot, Zenoh from another machine
+/// (`crate::ros2::fleet`).
+pub trait TaskLink {
+    /// Sends one request.
+    fn send(&mut self, request: &TaskRequest) -> Result<(), TaskClientError>;
+    /// The statuses that arrived since the last call.
+    fn drain(&mut self, visit: &mut dyn FnMut(&TaskStatus)) -> Result<(), TaskClientError>;
+}
+
+/// The robot's own task topics.
+struct IpcLink {
     requests: Publisher<TaskRequests>,
     ready: Notifier,
     statuses: Subscriber<TaskStatusTopic>,
     _ports: Ports,
+}
+
+impl TaskLink for IpcLink {
+    fn send(&mut self, request: &TaskRequest) -> Result<(), TaskClientError> {
+        self.requests.publish(*request)?;
+        // Wakes the runtime's task desk at once.
+        self.ready.notify()?;
+        Ok(())
+    }
+
+    fn drain(&mut self, visit: &mut dyn FnMut(&TaskStatus)) -> Result<(), TaskClientError> {
+        self.statuses.drain(&mut |status: &TaskStatus| visit(status))?;
+        Ok(())
+    }
+}
+
+/// A client of one robot's task topics.
+pub struct TaskClient {
+    robot: String,
+    link: Box<dyn TaskLink>,
 }
 
 impl TaskClient {
@@ -166,13 +197,21 @@ impl TaskClient {
     pub fn new(root: &IpcRoot, robot: &str) -> Result<Self, TaskClientError> {
         let node = format!("astron/{robot}/task-client-{}", std::process::id());
         let ports = Ports::new(root, robot, &node)?;
-        Ok(Self {
-            robot: robot.to_string(),
+        let link = IpcLink {
             requests: ports.publisher()?,
             ready: ports.notifier(TASK_REQUEST_READY)?,
             statuses: ports.subscriber()?,
             _ports: ports,
-        })
+        };
+        Ok(Self::with_link(robot, Box::new(link)))
+    }
+
+    /// A client for `robot` over another link.
+    pub fn with_link(robot: &str, link: Box<dyn TaskLink>) -> Self {
+        Self {
+            robot: robot.to_string(),
+            link,
+        }
     }
 
     /// Sends `request` with a fresh id (the monotonic clock's nanoseconds: unique on this
@@ -180,9 +219,7 @@ impl TaskClient {
     pub fn send(&mut self, mut request: TaskRequest) -> Result<u64, TaskClientError> {
         request.id = os::monotonic_ns().max(1);
         request.header.stamp_ns = os::monotonic_ns();
-        self.requests.publish(request)?;
-        // Wakes the runtime's task desk at once.
-        self.ready.notify()?;
+        self.link.send(&request)?;
         Ok(request.id)
     }
 
@@ -198,7 +235,7 @@ impl TaskClient {
         let mut last_heard = Instant::now();
         loop {
             let mut finished = None;
-            self.statuses.drain(&mut |status: &TaskStatus| {
+            self.link.drain(&mut |status: &TaskStatus| {
                 if finished.is_some() || status.validate().is_err() {
                     return;
                 }
@@ -250,7 +287,7 @@ impl TaskClient {
         mut visit: impl FnMut(&TaskStatus),
     ) -> Result<Option<TaskStatus>, TaskClientError> {
         let mut finished = None;
-        self.statuses.drain(&mut |status: &TaskStatus| {
+        self.link.drain(&mut |status: &TaskStatus| {
             if status.validate().is_ok() && status.task_id == id && finished.is_none() {
                 visit(status);
                 if task_state::is_final(status.state) {
