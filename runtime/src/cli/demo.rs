@@ -44,6 +44,11 @@ pub struct DemoArgs {
     /// Do not start the recorder (no `run.mcap`), to measure what recording costs.
     #[arg(long)]
     pub no_record: bool,
+    /// Run the ROS 2 bridge too, listening on this Zenoh endpoint (`tcp/127.0.0.1:7447`), so
+    /// ROS 2 tools see the simulated robot's scan, odom, cmd_vel and plan (zenoh-bridge-ros2dds
+    /// keys: connect `zenoh-bridge-ros2dds -e ENDPOINT`, or a Zenoh client, to it).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub ros2: Option<String>,
     /// The iceoryx2 root, passed on to every child.
     #[command(flatten)]
     pub ipc: super::IpcArgs,
@@ -65,6 +70,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
             laser_mount: super::mount(&args.laser_mount, "--laser-mount")?,
             camera_mount: super::mount(&args.camera_mount, "--camera-mount")?,
             record: !args.no_record,
+            ros2: args.ros2.clone(),
         },
         &ipc,
     )?)

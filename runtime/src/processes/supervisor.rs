@@ -74,6 +74,9 @@ pub struct DemoOptions {
     pub camera_mount: [f64; 3],
     /// Start the recorder (`run.mcap`).
     pub record: bool,
+    /// Start the ROS 2 bridge listening on this Zenoh endpoint, mirroring the simulated
+    /// robot's scan, odometry, pose, commands and plan to ROS 2 (zenoh-bridge-ros2dds keys).
+    pub ros2: Option<String>,
 }
 
 /// Why the demo did not run to its end.
@@ -224,6 +227,9 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     if args.record {
         child_roles.push(Role::Recorder);
     }
+    if args.ros2.is_some() {
+        child_roles.push(Role::Bridge);
+    }
     for role in child_roles {
         roles::probe(ipc, &robot, role)?;
     }
@@ -326,6 +332,21 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     ];
     if !args.record {
         children.retain(|child| child.name != "recorder");
+    }
+    if let Some(endpoint) = &args.ros2 {
+        let bridge_path = out.join("bridge.toml");
+        std::fs::write(&bridge_path, demo_bridge_config(&robot, endpoint))
+            .map_err(output_error(&bridge_path))?;
+        children.push(Supervised {
+            name: "bridge",
+            arguments: vec![
+                "bridge".to_string(),
+                "--config".to_string(),
+                bridge_path.display().to_string(),
+            ],
+            child: None,
+            restarts: 0,
+        });
     }
     for child in &mut children {
         child.start(&executable, ipc.path())?;
@@ -467,6 +488,18 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
 }
 
 /// `X,Y,YAW` for a mounting flag of `astron sim-world`.
+/// The bridge of `astron demo --ros2 ENDPOINT`: astron's topics go out to ROS 2 (a simulated
+/// robot is watched, not driven, from ROS); goals and maps still come in. Listening beyond
+/// loopback is what the flag asked for, so it is allowed.
+pub fn demo_bridge_config(robot: &str, endpoint: &str) -> String {
+    let expose = !crate::ros2::config::is_loopback_endpoint(endpoint);
+    format!(
+        "# Written by `astron demo --ros2`: the simulated robot, watched from ROS 2.\n\
+         robot = {robot:?}\n\n[zenoh]\nlisten = [{endpoint:?}]\nexpose = {expose}\n\n\
+         [directions]\nscan = \"out\"\nodom = \"out\"\npose = \"out\"\npeople = \"out\"\ncmd_vel = \"out\"\n"
+    )
+}
+
 fn mount_flag([x, y, yaw]: [f64; 3]) -> String {
     format!("{x},{y},{yaw}")
 }
