@@ -1203,6 +1203,53 @@ mod tests {
         ));
     }
 
+    /// Decodes `bytes` as every message type: none may panic, whatever the bytes.
+    fn decode_as_everything(bytes: &[u8]) {
+        let _ = LaserScan::from_cdr(bytes);
+        let _ = Odometry::from_cdr(bytes);
+        let _ = PoseStamped::from_cdr(bytes);
+        let _ = PoseWithCovarianceStamped::from_cdr(bytes);
+        let _ = Twist::from_cdr(bytes);
+        let _ = TwistStamped::from_cdr(bytes);
+        let _ = Path::from_cdr(bytes);
+        let _ = OccupancyGrid::from_cdr(bytes);
+        let _ = TFMessage::from_cdr(bytes);
+        let _ = StringMsg::from_cdr(bytes);
+        let _ = Persons::from_cdr(bytes);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn random_payloads_are_errors_or_messages_never_panics(
+            big_endian in proptest::bool::ANY,
+            body in proptest::collection::vec(proptest::num::u8::ANY, 0..600),
+        ) {
+            let mut bytes = vec![0, u8::from(!big_endian), 0, 0];
+            bytes.extend_from_slice(&body);
+            decode_as_everything(&bytes);
+        }
+
+        #[test]
+        fn damaged_payloads_are_errors_or_messages_never_panics(
+            flips in proptest::collection::vec((0usize..2000, proptest::num::u8::ANY), 1..8),
+            cut in 0usize..2000,
+        ) {
+            let path = Path {
+                header: header("map"),
+                poses: vec![PoseStamped { header: header("m"), pose: pose(1.0) }; 3],
+            };
+            for good in [laser_scan().to_cdr(), path.to_cdr()] {
+                let mut bytes = good.clone();
+                for &(at, value) in &flips {
+                    let at = 4 + at % (bytes.len() - 4);
+                    bytes[at] = value;
+                }
+                bytes.truncate(cut.max(4).min(bytes.len()));
+                decode_as_everything(&bytes);
+            }
+        }
+    }
+
     #[test]
     fn min_cdr_bytes_are_never_more_than_an_encoding() {
         // The check against a lying count must not refuse a true one.
