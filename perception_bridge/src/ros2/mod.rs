@@ -58,7 +58,7 @@
 //! ```text
 //! # astron_msgs/msg/Persons
 //! std_msgs/Header header          # stamp of the camera frame; frame_id: the map frame
-//! astron_msgs/Person[] persons    # at most 16 reach the wire
+//! astron_msgs/Person[] persons    # more than 16 are refused
 //!
 //! # astron_msgs/msg/Person
 //! string id                       # the recogniser's id (decimal from astron; any string in)
