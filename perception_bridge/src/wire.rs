@@ -240,6 +240,160 @@ impl MapFrame {
     }
 }
 
+/// Most points of a [`PlanPath`]: a grid A* path at 5 cm cells is 25 m long at 512 points;
+/// a longer one is thinned to fit ([`thin_polyline`]).
+pub const MAX_PLAN_POINTS: usize = 512;
+
+/// `runtime/plan`: the path the executor follows now (`nav_msgs/Path`'s content), map frame,
+/// metres: from the robot's position along the path to the current step's destination.
+/// Published when that path changes (a new plan, a new step, a re-plan of an approach or after
+/// a map update) and once a second otherwise; `count` 0 when there is no task or the current
+/// step is not a movement.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("astron.PlanPath.v1")]
+pub struct PlanPath {
+    /// Stamp of the tick that published it.
+    pub header: Header,
+    /// The task's id as `task/status` names it (0: no task, or the scenario's own task 0).
+    pub task_id: u64,
+    /// Index of the plan's current step (0 in an approach task, which has one movement).
+    pub step_index: u32,
+    /// Points used, at most [`MAX_PLAN_POINTS`].
+    pub count: u32,
+    /// The path's points, `[x, y]`, map frame, metres.
+    pub points: [[f64; 2]; MAX_PLAN_POINTS],
+}
+
+impl Default for PlanPath {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            task_id: 0,
+            step_index: 0,
+            count: 0,
+            points: [[0.0; 2]; MAX_PLAN_POINTS],
+        }
+    }
+}
+
+impl PlanPath {
+    /// The used points, after checking: `count` within [`MAX_PLAN_POINTS`], every coordinate
+    /// finite.
+    pub fn validated(&self) -> Result<&[[f64; 2]], WireError> {
+        let count = count(self.count, MAX_PLAN_POINTS, "plan.count")?;
+        let points = &self.points[..count];
+        if points.iter().flatten().any(|value| !value.is_finite()) {
+            return Err(WireError::NonFinite { field: "plan.points" });
+        }
+        Ok(points)
+    }
+
+    /// Fills in the polyline of `len` points, `point(i)` the i-th, thinned to fit
+    /// ([`thin_polyline`] with `tolerance`). Does not allocate.
+    pub fn set_points(&mut self, len: usize, point: impl Fn(usize) -> [f64; 2], tolerance: f64) {
+        self.count = thin_polyline(len, point, tolerance, &mut self.points) as u32;
+    }
+}
+
+/// Most original points one thinned segment may stand for: bounds the work of
+/// [`thin_polyline`] to `len · THIN_WINDOW` distance checks per pass.
+const THIN_WINDOW: usize = 64;
+
+/// Writes the polyline of `len` points (`point(i)` the i-th) into `out` and returns how many
+/// points it wrote. A polyline that fits is copied as it is. A longer one is thinned, keeping
+/// its first and last point and only original points: greedily, each kept point is followed by
+/// the farthest later one (at most [`THIN_WINDOW`] ahead) such that every point between lies
+/// within `tolerance` of the segment joining them. The thinned polyline then lies within
+/// `tolerance` of the original and the original within `tolerance` of it (each original point
+/// projects continuously onto its segment). When that does not fit, the tolerance is doubled
+/// and the thinning repeated, up to 8 times; beyond that (more than `out.len() · 64` points)
+/// the points are taken at even index steps. Does not allocate; `tolerance` ≤ 0 or not finite
+/// is taken as 1 mm.
+pub fn thin_polyline(
+    len: usize,
+    point: impl Fn(usize) -> [f64; 2],
+    tolerance: f64,
+    out: &mut [[f64; 2]],
+) -> usize {
+    let capacity = out.len();
+    if len <= capacity {
+        for (index, slot) in out.iter_mut().take(len).enumerate() {
+            *slot = point(index);
+        }
+        return len;
+    }
+    if capacity < 2 {
+        if let Some(slot) = out.first_mut() {
+            *slot = point(len - 1);
+        }
+        return capacity;
+    }
+    let mut tolerance = if tolerance.is_finite() && tolerance > 0.0 {
+        tolerance
+    } else {
+        1e-3
+    };
+    for _ in 0..8 {
+        if let Some(written) = thin_once(len, &point, tolerance, out) {
+            return written;
+        }
+        tolerance *= 2.0;
+    }
+    // Even index steps from the first point to the last.
+    let last = len - 1;
+    for (slot_index, slot) in out.iter_mut().enumerate() {
+        *slot = point(slot_index * last / (capacity - 1));
+    }
+    capacity
+}
+
+/// One greedy pass of [`thin_polyline`]; `None` when the result does not fit in `out`.
+fn thin_once(
+    len: usize,
+    point: &impl Fn(usize) -> [f64; 2],
+    tolerance: f64,
+    out: &mut [[f64; 2]],
+) -> Option<usize> {
+    let last = len - 1;
+    out[0] = point(0);
+    let mut written = 1;
+    let mut anchor = 0;
+    while anchor < last {
+        let from = point(anchor);
+        let mut end = anchor + 1;
+        let mut candidate = anchor + 2;
+        while candidate <= last.min(anchor + THIN_WINDOW) {
+            let to = point(candidate);
+            if (anchor + 1..candidate).all(|i| segment_distance(point(i), from, to) <= tolerance) {
+                end = candidate;
+                candidate += 1;
+            } else {
+                break;
+            }
+        }
+        if written == out.len() {
+            return None;
+        }
+        out[written] = point(end);
+        written += 1;
+        anchor = end;
+    }
+    Some(written)
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let length2 = dx * dx + dy * dy;
+    let t = if length2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / length2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+}
+
 /// Stamp and sequence number, first in every payload.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
@@ -1231,6 +1385,97 @@ impl TaskStatus {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A grid A* path: a spiral through 5 cm cells, one cell a step (8-connected), longer
+    /// than a plan holds.
+    fn grid_spiral() -> Vec<[f64; 2]> {
+        let cell = 0.05;
+        let mut cells: Vec<[f64; 2]> = Vec::new();
+        for k in 0..200_000 {
+            let theta = k as f64 * 6.0 * std::f64::consts::PI / 200_000.0;
+            let r = 1.0 + 0.1 * theta;
+            let p = [
+                (r * theta.cos() / cell).round() * cell,
+                (r * theta.sin() / cell).round() * cell,
+            ];
+            if cells.last() != Some(&p) {
+                cells.push(p);
+            }
+        }
+        cells
+    }
+
+    fn polyline_distance(p: [f64; 2], line: &[[f64; 2]]) -> f64 {
+        line.windows(2)
+            .map(|w| segment_distance(p, w[0], w[1]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn a_long_path_is_thinned_to_fit_within_one_grid_cell_keeping_its_ends() {
+        let path = grid_spiral();
+        assert!(path.len() > MAX_PLAN_POINTS, "{} points", path.len());
+        let mut plan = PlanPath::default();
+        plan.set_points(path.len(), |i| path[i], 0.05);
+        let thinned = plan.validated().unwrap();
+        assert!(thinned.len() < MAX_PLAN_POINTS);
+        assert_eq!(thinned[0], path[0]);
+        assert_eq!(thinned[thinned.len() - 1], path[path.len() - 1]);
+        // Both ways within one cell: every original point near the thinned polyline, and
+        // every point along the thinned polyline (sampled every centimetre) near the original.
+        for &p in &path {
+            assert!(polyline_distance(p, thinned) <= 0.05 + 1e-9, "{p:?}");
+        }
+        for w in thinned.windows(2) {
+            let steps = ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) / 0.01).ceil() as usize;
+            for s in 0..=steps {
+                let t = s as f64 / steps.max(1) as f64;
+                let p = [
+                    w[0][0] + t * (w[1][0] - w[0][0]),
+                    w[0][1] + t * (w[1][1] - w[0][1]),
+                ];
+                assert!(polyline_distance(p, &path) <= 0.05 + 1e-9, "{p:?}");
+            }
+        }
+        // A millimetre's tolerance keeps the staircase's corners: more points than fit.
+        let mut room = vec![[0.0; 2]; 4 * path.len()];
+        let short = path.len() - 1;
+        let tight = thin_polyline(short, |i| path[i], 0.001, &mut room[..short - 1]);
+        assert!(tight > MAX_PLAN_POINTS, "{tight} points");
+    }
+
+    #[test]
+    fn a_path_that_fits_is_copied_and_a_huge_one_still_keeps_its_ends() {
+        let short: Vec<[f64; 2]> = (0..10).map(|i| [i as f64, (i * i) as f64]).collect();
+        let mut plan = PlanPath::default();
+        plan.set_points(short.len(), |i| short[i], 0.05);
+        assert_eq!(plan.validated().unwrap(), &short[..]);
+        // A zigzag of 100 000 points, 1 m wide: no tolerance up to 12.8 cm thins it enough.
+        let len = 100_000;
+        let zigzag = |i: usize| [i as f64 * 0.01, (i % 2) as f64];
+        plan.set_points(len, zigzag, 0.05);
+        let points = plan.validated().unwrap();
+        assert_eq!(points.len(), MAX_PLAN_POINTS);
+        assert_eq!(points[0], zigzag(0));
+        assert_eq!(points[MAX_PLAN_POINTS - 1], zigzag(len - 1));
+    }
+
+    #[test]
+    fn a_plan_with_too_many_points_or_a_nan_is_rejected() {
+        let mut plan = PlanPath {
+            count: 2,
+            ..PlanPath::default()
+        };
+        plan.points[1] = [1.0, 2.0];
+        assert_eq!(plan.validated().unwrap(), &[[0.0, 0.0], [1.0, 2.0]]);
+        plan.points[1][1] = f64::NAN;
+        assert_eq!(
+            plan.validated(),
+            Err(WireError::NonFinite { field: "plan.points" })
+        );
+        plan.count = MAX_PLAN_POINTS as u32 + 1;
+        assert_eq!(plan.validated(), Err(WireError::Capacity { field: "plan.count" }));
+    }
 
     #[test]
     fn wire_name_round_trips_and_rejects_overlong_and_garbage() {

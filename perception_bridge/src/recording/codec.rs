@@ -17,9 +17,9 @@ use serde::{Deserialize, Serialize};
 use super::topic::Topic;
 use crate::wire::{
     CmdVel, FactWire, Gaze, Header, HriRequest, HriResult, JointWire, LatencySummary, MapFrame, ObjectWire,
-    ObjectsFrame, Odometry, PersonWire, PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, TaskRequest,
-    TaskStatus, WireError, WireName, WireText, JOINTS, MAX_MAP_CELLS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES,
-    MAX_STATUS_PEOPLE, MAX_TASK_FACTS, MAX_TASK_PEOPLE, TEXT_BYTES,
+    ObjectsFrame, Odometry, PersonWire, PersonsFrame, PlanPath, PoseFrame, RuntimeStatus, ScanFrame,
+    TaskRequest, TaskStatus, WireError, WireName, WireText, JOINTS, MAX_MAP_CELLS, MAX_OBJECTS, MAX_PERSONS,
+    MAX_PLAN_POINTS, MAX_RANGES, MAX_STATUS_PEOPLE, MAX_TASK_FACTS, MAX_TASK_PEOPLE, TEXT_BYTES,
 };
 
 /// Why a frame could not be encoded.
@@ -122,6 +122,8 @@ pub enum Payload {
     TaskStatus(Box<TaskStatus>),
     /// `map` (1 MiB of cells: made and kept on the heap, see [`MapFrame::new_boxed`]).
     Map(Box<MapFrame>),
+    /// `runtime/plan`.
+    Plan(Box<PlanPath>),
 }
 
 /// Calls `$body` with `$frame` bound to the payload's frame, whatever its type.
@@ -141,6 +143,7 @@ macro_rules! with_frame {
             Payload::TaskRequest($frame) => $body,
             Payload::TaskStatus($frame) => $body,
             Payload::Map($frame) => $body,
+            Payload::Plan($frame) => $body,
         }
     };
 }
@@ -166,6 +169,7 @@ impl Payload {
             Topic::TaskStatus => decode_as::<TaskStatus>(bytes),
             // Not through `MapFrame::decode`, which returns the frame by value.
             Topic::Map => decode_map(bytes).map(Payload::Map),
+            Topic::Plan => decode_as::<PlanPath>(bytes),
         }
     }
 
@@ -185,6 +189,7 @@ impl Payload {
             Payload::TaskRequest(_) => Topic::TaskRequest,
             Payload::TaskStatus(_) => Topic::TaskStatus,
             Payload::Map(_) => Topic::Map,
+            Payload::Plan(_) => Topic::Plan,
         }
     }
 
@@ -293,6 +298,7 @@ wire_message!(RuntimeStatus, Status, Status, boxed);
 wire_message!(TaskRequest, TaskRequest, TaskRequest, boxed);
 wire_message!(TaskStatus, TaskStatus, TaskStatus, boxed);
 wire_message!(MapFrame, Map, Map, boxed);
+wire_message!(PlanPath, Plan, Plan, boxed);
 
 /// A `map` message decoded straight into a frame on the heap ([`MapFrame::new_boxed`]).
 pub fn decode_map(bytes: &[u8]) -> Result<Box<MapFrame>, DecodeError> {
@@ -949,6 +955,42 @@ impl HasRecord for TaskStatus {
 }
 
 #[derive(Serialize, Deserialize)]
+struct PlanRecord<'a> {
+    header: HeaderRecord,
+    task_id: u64,
+    step_index: u32,
+    points: Cow<'a, [[f64; 2]]>,
+}
+
+impl HasRecord for PlanPath {
+    type Record<'a> = PlanRecord<'a>;
+
+    fn to_record(&self) -> Result<PlanRecord<'_>, EncodeError> {
+        let points = self.validated().map_err(EncodeError::Invalid)?;
+        Ok(PlanRecord {
+            header: self.header.into(),
+            task_id: self.task_id,
+            step_index: self.step_index,
+            points: Cow::Borrowed(points),
+        })
+    }
+
+    fn from_record(record: PlanRecord<'_>) -> Result<Self, DecodeError> {
+        within(record.points.len(), MAX_PLAN_POINTS, "plan.count")?;
+        let mut frame = PlanPath {
+            header: record.header.into(),
+            task_id: record.task_id,
+            step_index: record.step_index,
+            count: record.points.len() as u32,
+            ..PlanPath::default()
+        };
+        frame.points[..record.points.len()].copy_from_slice(&record.points);
+        frame.validated()?;
+        Ok(frame)
+    }
+}
+
+#[derive(Serialize, Deserialize)]
 struct LatencyRecord {
     p50_ns: u64,
     p99_ns: u64,
@@ -1181,6 +1223,14 @@ pub(crate) mod tests {
             strategy: WireText::new("bottle1 on table4"),
             ..TaskStatus::default()
         };
+        let mut plan = PlanPath {
+            header: header(15),
+            task_id: 41,
+            step_index: 2,
+            count: 3,
+            ..PlanPath::default()
+        };
+        plan.points[..3].copy_from_slice(&[[0.5, -1.25], [1.0, 0.0], [2.25, 3.5]]);
         vec![
             Payload::Persons(Box::new(persons)),
             Payload::Scan(Box::new(scan)),
@@ -1231,6 +1281,7 @@ pub(crate) mod tests {
             Payload::TaskRequest(Box::new(scene)),
             Payload::TaskStatus(Box::new(task_status)),
             Payload::Map(small_map(header(14))),
+            Payload::Plan(Box::new(plan)),
         ]
     }
 
@@ -1269,6 +1320,42 @@ pub(crate) mod tests {
         );
         let mut nan = map.clone();
         nan.origin_x = f64::NAN;
+        assert!(nan.encode(&mut Vec::new()).is_err());
+    }
+
+    #[test]
+    fn a_plan_encodes_its_used_points_only_and_bad_ones_are_refused() {
+        let Some(Payload::Plan(plan)) = samples().pop() else {
+            panic!("the last sample is the plan");
+        };
+        let mut bytes = Vec::new();
+        plan.encode(&mut bytes).unwrap();
+        // The used points only: 3 of two doubles more than an empty path.
+        let mut empty_bytes = Vec::new();
+        PlanPath { count: 0, ..*plan }.encode(&mut empty_bytes).unwrap();
+        assert_eq!(bytes.len(), empty_bytes.len() + 3 * 16);
+        let prefix = empty_bytes.len() - 1;
+        assert_eq!(PlanPath::decode(&bytes).as_ref(), Ok(&*plan));
+        // The last coordinate made a NaN.
+        let mut bad = bytes.clone();
+        let end = bad.len();
+        bad[end - 8..].copy_from_slice(&f64::NAN.to_le_bytes());
+        assert_eq!(
+            PlanPath::decode(&bad),
+            Err(DecodeError::Invalid(WireError::NonFinite {
+                field: "plan.points"
+            }))
+        );
+        // A count over the capacity (513 as a varint) is refused before any point is read.
+        let mut over = bytes[..prefix].to_vec();
+        over.extend_from_slice(&[0x81, 0x04]);
+        over.extend(std::iter::repeat_n(0u8, 513 * 16));
+        assert_eq!(
+            PlanPath::decode(&over),
+            Err(DecodeError::Invalid(WireError::Capacity { field: "plan.count" }))
+        );
+        let mut nan = *plan;
+        nan.points[0][0] = f64::INFINITY;
         assert!(nan.encode(&mut Vec::new()).is_err());
     }
 

@@ -9,8 +9,8 @@ use serde_json::{json, Map, Value};
 
 use super::topic::Topic;
 use crate::wire::{
-    JOINTS, MAX_MAP_CELLS, MAX_OBJECTS, MAX_PERSONS, MAX_RANGES, MAX_STATUS_PEOPLE, MAX_TASK_FACTS,
-    MAX_TASK_PEOPLE, NAME_BYTES, TEXT_BYTES,
+    JOINTS, MAX_MAP_CELLS, MAX_OBJECTS, MAX_PERSONS, MAX_PLAN_POINTS, MAX_RANGES, MAX_STATUS_PEOPLE,
+    MAX_TASK_FACTS, MAX_TASK_PEOPLE, NAME_BYTES, TEXT_BYTES,
 };
 
 /// The shape of a value in an encoded record.
@@ -188,6 +188,16 @@ static MAP: Shape = Shape::Struct(&[
     ("cells", Shape::Seq(&Shape::Cell, MAX_MAP_CELLS)),
 ]);
 
+static PLAN: Shape = Shape::Struct(&[
+    ("header", HEADER),
+    ("task_id", Shape::U64),
+    ("step_index", Shape::U32),
+    (
+        "points",
+        Shape::Seq(&Shape::Array(&Shape::F64, 2), MAX_PLAN_POINTS),
+    ),
+]);
+
 /// The layout of `topic`'s encoded message, from which both schema texts are rendered.
 fn shape(topic: Topic) -> &'static Shape {
     match topic {
@@ -204,6 +214,7 @@ fn shape(topic: Topic) -> &'static Shape {
         Topic::TaskRequest => &TASK_REQUEST,
         Topic::TaskStatus => &TASK_STATUS,
         Topic::Map => &MAP,
+        Topic::Plan => &PLAN,
     }
 }
 

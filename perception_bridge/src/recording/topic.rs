@@ -37,11 +37,13 @@ pub enum Topic {
     TaskStatus,
     /// `map`: [`MapFrame`](crate::wire::MapFrame).
     Map,
+    /// `runtime/plan`: [`PlanPath`](crate::wire::PlanPath).
+    Plan,
 }
 
 impl Topic {
     /// Number of topics.
-    pub const COUNT: usize = 13;
+    pub const COUNT: usize = 14;
 
     /// Every topic, in DESIGN.md §3 order (also the order of [`Topic::index`]).
     pub const ALL: [Topic; Topic::COUNT] = [
@@ -58,6 +60,7 @@ impl Topic {
         Topic::TaskRequest,
         Topic::TaskStatus,
         Topic::Map,
+        Topic::Plan,
     ];
 
     /// Position in [`Topic::ALL`], for per-topic arrays.
@@ -81,6 +84,7 @@ impl Topic {
             Topic::TaskRequest => "task/request",
             Topic::TaskStatus => "task/status",
             Topic::Map => "map",
+            Topic::Plan => "runtime/plan",
         }
     }
 
@@ -103,6 +107,7 @@ impl Topic {
             Topic::TaskRequest => "astron.TaskRequest.v1",
             Topic::TaskStatus => "astron.TaskStatus.v1",
             Topic::Map => "astron.MapFrame.v1",
+            Topic::Plan => "astron.PlanPath.v1",
         }
     }
 
@@ -122,8 +127,8 @@ impl fmt::Display for Topic {
 mod tests {
     use super::*;
     use crate::wire::{
-        CmdVel, Gaze, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
-        RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
+        CmdVel, Gaze, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame, PlanPath,
+        PoseFrame, RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
     };
 
     #[test]
@@ -160,6 +165,7 @@ mod tests {
             name::<TaskRequest>(),
             name::<TaskStatus>(),
             name::<MapFrame>(),
+            name::<PlanPath>(),
         ];
         for (topic, declared) in Topic::ALL.into_iter().zip(declared) {
             // `RuntimeStatus` v2 added only the frame names, which a recording keeps in its

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use perception_bridge::recording::{Payload, RecordingWriter, WriterOptions};
 use perception_bridge::wire::{
     outcome, shape_kind, task_kind, task_state, CmdVel, Gaze, Header, HriRequest, HriResult, MapFrame,
-    ObjectWire, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, TaskRequest,
-    TaskStatus, WireName, WireText,
+    ObjectWire, ObjectsFrame, Odometry, PersonsFrame, PlanPath, PoseFrame, RuntimeStatus, ScanFrame,
+    TaskRequest, TaskStatus, WireName, WireText,
 };
 
 /// One received frame: the payload and its receive time.
@@ -249,6 +249,19 @@ pub fn robot_stream(seconds: f64, beams: usize) -> Vec<Received> {
         }
     }
     push(&mut frames, &mut random, Payload::Map(map));
+    // The runtime's plan for task 5: from the robot along the room to the goal.
+    let mut plan = PlanPath {
+        header: Header {
+            stamp_ns: start + end / 4 + 2_000_000,
+            seq: 1,
+        },
+        task_id: 5,
+        step_index: 0,
+        count: 4,
+        ..PlanPath::default()
+    };
+    plan.points[..4].copy_from_slice(&[[0.1, 0.2], [0.8, 1.5], [1.6, 4.0], [2.0, 6.0]]);
+    push(&mut frames, &mut random, Payload::Plan(Box::new(plan)));
     // Stable: frames received at the same time keep the order they were made in.
     frames.sort_by_key(|(_, receive_ns)| *receive_ns);
     frames

@@ -2,10 +2,10 @@
 //! ([`TopicOutputs`]), a recording in replay ([`crate::replay::RecordedOutputs`]).
 
 use perception_bridge::recording::WriteError;
-use perception_bridge::wire::{CmdVel, Gaze, HriRequest, RuntimeStatus, TaskStatus};
+use perception_bridge::wire::{CmdVel, Gaze, HriRequest, PlanPath, RuntimeStatus, TaskStatus};
 
 use crate::transport::{
-    CmdVelTopic, GazeTopic, HriRequests, IpcError, Ports, Publisher, Status, TaskStatusTopic,
+    CmdVelTopic, GazeTopic, HriRequests, IpcError, PlanTopic, Ports, Publisher, Status, TaskStatusTopic,
 };
 
 /// Why an output could not be sent.
@@ -34,6 +34,11 @@ pub trait LoopOutputs {
     fn task_status(&mut self, _status: TaskStatus) -> Result<(), OutputError> {
         Ok(())
     }
+    /// `runtime/plan`, by reference: 8 KiB that the loop keeps preallocated (dropped by
+    /// default: a rig without a path viewer).
+    fn plan(&mut self, _plan: &PlanPath) -> Result<(), OutputError> {
+        Ok(())
+    }
 }
 
 /// The runtime's publishers.
@@ -43,6 +48,7 @@ pub struct TopicOutputs {
     status: Publisher<Status>,
     requests: Publisher<HriRequests>,
     tasks: Publisher<TaskStatusTopic>,
+    plan: Publisher<PlanTopic>,
 }
 
 impl TopicOutputs {
@@ -54,6 +60,7 @@ impl TopicOutputs {
             status: ports.publisher()?,
             requests: ports.publisher()?,
             tasks: ports.publisher()?,
+            plan: ports.publisher()?,
         })
     }
 }
@@ -77,6 +84,11 @@ impl LoopOutputs for TopicOutputs {
     }
     fn task_status(&mut self, status: TaskStatus) -> Result<(), OutputError> {
         self.tasks.publish(status)?;
+        Ok(())
+    }
+    fn plan(&mut self, plan: &PlanPath) -> Result<(), OutputError> {
+        // Copied into the loaned sample, not moved through the stack.
+        self.plan.publish_from(plan)?;
         Ok(())
     }
 }

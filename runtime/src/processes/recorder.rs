@@ -12,7 +12,7 @@
 //!   - *Rides out a stall of [`RECORDER_STALL_MS`] (1 s)*: each subscriber holds
 //!     [`recorder_buffer_of`] samples — a second at the topic's highest rate
 //!     ([`recorded_rate_hz`]: scan 40 Hz → 51 samples, pose and odometry 50 Hz → 64, cmd_vel
-//!     and gaze 20 Hz → 26, status 10 Hz → 14, persons, objects and HRI 5 Hz → 8) plus a quarter —
+//!     and gaze 20 Hz → 26, status and plan 10 Hz → 14, persons, objects and HRI 5 Hz → 8) plus a quarter —
 //!     so a recorder that is descheduled, swapped out or SIGSTOPped for up to a second loses
 //!     nothing. Beyond that iceoryx2 drops the oldest samples.
 //!   - *Counts what it lost*: every publisher numbers its frames (`header.seq`), so a gap in a
@@ -51,8 +51,8 @@ use crate::onboard::inputs::is_runtime_input;
 use crate::platform::os;
 use crate::transport::{
     recorded_rate_hz, recorder_buffer_of, CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, IpcRoot,
-    MapTopic, Objects, Odom, Persons, Ports, Pose, Publisher, Role, Scan, Status, Subscriber, TaskRequests,
-    TaskStatusTopic, Topic, TopicInUse, RECORDER_STALL_MS,
+    MapTopic, Objects, Odom, Persons, PlanTopic, Ports, Pose, Publisher, Role, Scan, Status, Subscriber,
+    TaskRequests, TaskStatusTopic, Topic, TopicInUse, RECORDER_STALL_MS,
 };
 
 /// What `astron record` records.
@@ -336,6 +336,7 @@ struct RecordPorts {
     task_requests: Subscriber<TaskRequests>,
     task_status: Subscriber<TaskStatusTopic>,
     map: Subscriber<MapTopic>,
+    plan: Subscriber<PlanTopic>,
 }
 
 impl RecordPorts {
@@ -354,6 +355,7 @@ impl RecordPorts {
             task_requests: ports.recorder_subscriber()?,
             task_status: ports.recorder_subscriber()?,
             map: ports.recorder_subscriber()?,
+            plan: ports.recorder_subscriber()?,
         })
     }
 
@@ -375,7 +377,8 @@ impl RecordPorts {
         record_from(&self.status, writer, tally)?;
         record_from(&self.task_requests, writer, tally)?;
         record_from(&self.task_status, writer, tally)?;
-        record_from(&self.map, writer, tally)
+        record_from(&self.map, writer, tally)?;
+        record_from(&self.plan, writer, tally)
     }
 }
 
@@ -464,6 +467,7 @@ struct ReplayPorts {
     task_requests: Publisher<TaskRequests>,
     task_status: Publisher<TaskStatusTopic>,
     map: Publisher<MapTopic>,
+    plan: Publisher<PlanTopic>,
 }
 
 impl ReplayPorts {
@@ -482,6 +486,7 @@ impl ReplayPorts {
             task_requests: ports.publisher()?,
             task_status: ports.publisher()?,
             map: ports.publisher()?,
+            plan: ports.publisher()?,
         })
     }
 
@@ -501,6 +506,7 @@ impl ReplayPorts {
             Payload::TaskRequest(frame) => self.task_requests.publish_verbatim(**frame)?,
             Payload::TaskStatus(frame) => self.task_status.publish_verbatim(**frame)?,
             Payload::Map(frame) => self.map.publish_verbatim_from(frame)?,
+            Payload::Plan(frame) => self.plan.publish_verbatim_from(frame)?,
         }
         Ok(())
     }
@@ -522,6 +528,7 @@ fn payload_stamp(payload: &mut Payload) -> &mut u64 {
         Payload::TaskRequest(frame) => &mut frame.header.stamp_ns,
         Payload::TaskStatus(frame) => &mut frame.header.stamp_ns,
         Payload::Map(frame) => &mut frame.header.stamp_ns,
+        Payload::Plan(frame) => &mut frame.header.stamp_ns,
     }
 }
 
@@ -548,6 +555,7 @@ fn topics_in_use(ports: &Ports, all_topics: bool) -> Result<Vec<TopicInUse>, Ipc
     check::<TaskRequests>(ports, all_topics, &mut found)?;
     check::<TaskStatusTopic>(ports, all_topics, &mut found)?;
     check::<MapTopic>(ports, all_topics, &mut found)?;
+    check::<PlanTopic>(ports, all_topics, &mut found)?;
     Ok(found)
 }
 

@@ -11,7 +11,7 @@ use perception_bridge::recording::{
     WriterOptions,
 };
 use perception_bridge::wire::{
-    CmdVel, Gaze, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
+    CmdVel, Gaze, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame, PlanPath, PoseFrame,
     RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
 };
 
@@ -202,7 +202,7 @@ fn drain_queue<T>(queue: &mut VecDeque<T>, mut visit: impl FnMut(&T)) -> usize {
 /// numbers them, with log time = stamp = loop time.
 pub struct RecordedOutputs {
     writer: Option<RecordingWriter<BufWriter<File>>>,
-    seq: [u64; 4],
+    seq: [u64; 5],
     /// `base/cmd_vel` frames produced.
     pub commands: u64,
 }
@@ -222,7 +222,7 @@ impl RecordedOutputs {
             .transpose()?;
         Ok(Self {
             writer,
-            seq: [0; 4],
+            seq: [0; 5],
             commands: 0,
         })
     }
@@ -262,6 +262,11 @@ impl LoopOutputs for RecordedOutputs {
     }
     fn task_status(&mut self, status: TaskStatus) -> Result<(), OutputError> {
         self.write(3, status)
+    }
+    fn plan(&mut self, plan: &PlanPath) -> Result<(), OutputError> {
+        // Paths and steps come from the (inline, deterministic) planner and the recorded
+        // poses only: the same on every replay.
+        self.write(4, *plan)
     }
 }
 

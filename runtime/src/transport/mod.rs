@@ -28,8 +28,8 @@ use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateE
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubService;
 use perception_bridge::recording::Topic as RecordedTopic;
 use perception_bridge::wire::{
-    CmdVel, Gaze, Header, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame, PoseFrame,
-    RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
+    CmdVel, Gaze, Header, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame, PlanPath,
+    PoseFrame, RuntimeStatus, ScanFrame, TaskRequest, TaskStatus,
 };
 
 /// Accepting samples from one publisher only.
@@ -79,7 +79,8 @@ stamped!(
     RuntimeStatus,
     TaskRequest,
     TaskStatus,
-    MapFrame
+    MapFrame,
+    PlanPath
 );
 
 type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
@@ -174,6 +175,8 @@ topics! {
     TaskStatusTopic = TaskStatus => TaskStatus;
     /// Occupancy-grid updates of the static map (history 1).
     MapTopic = Map => MapFrame;
+    /// The path the executor follows now (on change and once a second).
+    PlanTopic = Plan => PlanPath;
 }
 
 /// Quality of service of every topic; the same in every process.
@@ -191,14 +194,16 @@ pub const RECORDER_STALL_MS: u32 = 1_000;
 
 /// The highest rate of `topic` the recorder's buffers are sized for, Hz: DESIGN.md §3 and the
 /// default configs (scan up to 40 Hz; pose and odometry at the base driver's 50 Hz; cmd_vel and
-/// gaze at the 20 Hz control rate; status up to 10 Hz; persons 5 Hz); topics sent on change or
+/// gaze at the 20 Hz control rate; status and plan up to 10 Hz; persons 5 Hz); topics sent on change or
 /// on demand are taken as 5 Hz.
 pub const fn recorded_rate_hz(topic: RecordedTopic) -> u32 {
     match topic {
         RecordedTopic::Scan => 40,
         RecordedTopic::Pose | RecordedTopic::Odometry => 50,
         RecordedTopic::CmdVel | RecordedTopic::Gaze => 20,
-        RecordedTopic::Status => 10,
+        // The plan goes out on change (at most once a tick in an approach's re-plans, which
+        // come at the 10 Hz planning rate) and once a second: as status.
+        RecordedTopic::Status | RecordedTopic::Plan => 10,
         // Task requests come on demand, but a flood must be answered, not dropped: the
         // runtime's task desk holds 1.25 s of 200 requests a second (a quarter second of the
         // 1 000 a second the flood test sends while the desk polls every millisecond).
@@ -216,7 +221,7 @@ pub const fn recorded_rate_hz(topic: RecordedTopic) -> u32 {
 /// Samples the recorder's subscriber of `topic` holds: [`RECORDER_STALL_MS`] at
 /// [`recorded_rate_hz`] plus a quarter (a publisher's jitter, the recorder's 2 ms poll), plus
 /// one, and never fewer than any subscriber's 8: scan 51, pose and odometry 64, cmd_vel and
-/// gaze 26, status 14, task requests 251, the others 8. It is the service's largest
+/// gaze 26, status and plan 14, task requests 251, the others 8. It is the service's largest
 /// subscriber buffer too, and iceoryx2 sizes every publisher's shared memory for 8 subscribers
 /// of that size: about
 /// 3.5 MiB for a scan publisher (8 KiB samples), well under 100 KiB for pose, odometry,
@@ -908,7 +913,7 @@ mod tests {
     fn recorder_buffers_hold_the_documented_stall_at_each_topics_rate() {
         // The numbers the docs (here and in processes::recorder) state.
         let buffers = RecordedTopic::ALL.map(recorder_buffer_of);
-        assert_eq!(buffers, [8, 51, 64, 8, 26, 64, 8, 8, 26, 14, 251, 8, 2]);
+        assert_eq!(buffers, [8, 51, 64, 8, 26, 64, 8, 8, 26, 14, 251, 8, 2, 14]);
         for topic in RecordedTopic::ALL {
             let frames_in_a_stall =
                 (recorded_rate_hz(topic) * RECORDER_STALL_MS).div_ceil(1_000) as usize + 1;
