@@ -520,6 +520,13 @@ impl FuzzyPotentialFollower {
         Ok(())
     }
 
+    /// The segment the robot's projection onto the path lies on (from point `k` to `k + 1`),
+    /// searched forward only, so a path that passes near itself is not cut short: the path
+    /// still ahead is the robot's position, then the points after `k`.
+    pub fn projection_segment(&self) -> usize {
+        self.projection.segment
+    }
+
     /// Total length of the path, metres.
     pub fn path_length(&self) -> f64 {
         self.arc_lengths.last().copied().unwrap_or(0.0)

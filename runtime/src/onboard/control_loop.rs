@@ -16,6 +16,7 @@ use super::loop_stats::{summary, LoopStats};
 use super::map_update::MapUpdates;
 use super::outputs::{LoopOutputs, OutputError};
 use super::perception::Perception;
+use super::plan_output::PlanOutput;
 use super::planning::Planning;
 use super::progress::ProgressParams;
 use super::report::{log_event, RunReport};
@@ -83,6 +84,8 @@ pub struct ControlLoop {
     tick_started_ns: u64,
     /// Static-map updates from `map`.
     maps: MapUpdates,
+    /// `runtime/plan`, preallocated.
+    plan: PlanOutput,
 }
 
 impl ControlLoop {
@@ -158,6 +161,7 @@ impl ControlLoop {
             requests_answered: false,
             tick_started_ns: 0,
             maps: MapUpdates::default(),
+            plan: PlanOutput::new(),
         }
     }
 
@@ -309,6 +313,13 @@ impl ControlLoop {
             );
         }
         self.execute(wake, hri_result, outputs, planner)?;
+        let robot = self.inputs.pose.map(|(pose, _)| pose.position);
+        if let Some(plan) = self
+            .plan
+            .due(wake, self.tasks.current_id(), &self.executor, robot)
+        {
+            outputs.plan(plan)?;
+        }
         let progress = Progress {
             step: self.executor.current_step(),
             remaining_cost: self.executor.remaining_cost(),

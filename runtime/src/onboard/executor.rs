@@ -355,6 +355,30 @@ fn remaining_length(path: &[Vec2], position: Vec2) -> f64 {
     path[nearest].distance(position) + along
 }
 
+/// The movement being followed ([`Executor::followed_path`]).
+#[derive(Debug, Clone, Copy)]
+pub struct FollowedPath<'a> {
+    /// The plan's step (0 in an approach task).
+    pub step_index: usize,
+    /// Its points.
+    pub points: PathPoints<'a>,
+}
+
+/// The points of a [`FollowedPath`], map frame.
+#[derive(Debug, Clone, Copy)]
+pub enum PathPoints<'a> {
+    /// The follower's path and the segment of the robot's projection onto it: what is left is
+    /// the robot's position, then the points after `segment`.
+    Following {
+        /// The path, from where the robot was when it was set.
+        path: &'a [Vec2],
+        /// The segment (`path[segment]` to `path[segment + 1]`) the robot is on.
+        segment: usize,
+    },
+    /// A movement step not started yet: the plan's path, as planned.
+    Planned(&'a [Point]),
+}
+
 /// Largest number of map-outline points handed to the follower per tick.
 const MAX_KNOWN_POINTS: usize = 4096;
 
@@ -380,6 +404,9 @@ pub struct Executor {
     /// Plans answering requests older than this are ignored (they may use failed actions).
     min_response_id: u64,
     path: Vec<Vec2>,
+    /// Counts the changes of what [`Executor::followed_path`] returns: a plan installed or
+    /// fallen back to, a movement step's path handed to the follower, an approach's new path.
+    path_revision: u64,
     approach: Option<ApproachState>,
     known_outline: Vec<Vec2>,
     /// The outline points near the robot handed to the follower this tick.
@@ -414,6 +441,7 @@ impl Executor {
             failed: heapless::Vec::new(),
             min_response_id: 0,
             path: Vec::with_capacity(1024),
+            path_revision: 0,
             approach: None,
             known_outline: Vec::new(),
             known_nearby: Box::default(),
@@ -532,6 +560,47 @@ impl Executor {
         })
     }
 
+    /// The movement being followed now, for `runtime/plan`: in an approach task its path once
+    /// the field has a destination (step 0); in a plan, the current step when it is a
+    /// movement — the follower's copy with its progress once the step started, the plan's own
+    /// path before (a step restarted after `Stuck`, inputs too old to start it). `None` when
+    /// not executing or the current step is an action. Does not allocate.
+    pub fn followed_path(&self) -> Option<FollowedPath<'_>> {
+        if self.state != ExecutorState::Executing {
+            return None;
+        }
+        if let Some(approach) = &self.approach {
+            return approach.destination.is_some().then(|| FollowedPath {
+                step_index: 0,
+                points: PathPoints::Following {
+                    path: &self.path,
+                    segment: self.follower.projection_segment(),
+                },
+            });
+        }
+        let plan = self.plan.as_ref()?;
+        let PlanStep::Movement { path, .. } = plan.steps.get(plan.index)? else {
+            return None;
+        };
+        let points = if plan.started {
+            PathPoints::Following {
+                path: &self.path,
+                segment: self.follower.projection_segment(),
+            }
+        } else {
+            PathPoints::Planned(path)
+        };
+        Some(FollowedPath {
+            step_index: plan.index,
+            points,
+        })
+    }
+
+    /// Changes whenever [`Executor::followed_path`] may return another path (see the field).
+    pub fn path_revision(&self) -> u64 {
+        self.path_revision
+    }
+
     fn step_label<'a>(&'a self, step: &PlanStep) -> &'a str {
         match step {
             PlanStep::Movement { .. } => "movement",
@@ -586,6 +655,7 @@ impl Executor {
             index: 0,
             started: false,
         });
+        self.path_revision += 1;
         self.state = ExecutorState::Executing;
     }
 
@@ -670,6 +740,7 @@ impl Executor {
                 if first_tick {
                     self.path.clear();
                     self.path.extend(path.iter().copied().map(poses::vec2));
+                    self.path_revision += 1;
                     if self.follower.set_path(&self.path, None).is_err() {
                         // Never skip a movement: the next step may be an action that must run
                         // where this one ends. Hold still and ask for a new plan.
@@ -871,6 +942,7 @@ impl Executor {
         self.path.push(poses::vec2(*first));
         self.path.extend(path[1..].iter().copied().map(poses::vec2));
         let _ = self.follower.set_path(&self.path, None);
+        self.path_revision += 1;
         if self.state == ExecutorState::Done {
             self.state = ExecutorState::Executing;
         }
@@ -1087,6 +1159,7 @@ impl Executor {
             plan.steps = new_steps;
             plan.index = 0;
             plan.started = false;
+            self.path_revision += 1;
             return true;
         }
         // Nothing to fall back to: hold still at the end of the plan until the re-plan.

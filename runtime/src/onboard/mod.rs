@@ -17,7 +17,8 @@
 //!    field from the tracked people, takes its minimum as the destination and plans the grid
 //!    A* path to it, which the executor follows;
 //! 4. runs the executor ([`crate::onboard::executor`]) and publishes `base/cmd_vel`;
-//! 5. once a second: `runtime/status` and one log line with the loop's histograms.
+//! 5. `runtime/plan` when the path the executor follows changed, and once a second; once a
+//!    second also `runtime/status` and one log line with the loop's histograms.
 //!
 //! The loop never waits for the worker, never allocates per tick after warm-up (a plan's
 //! adoption allocates once), and stops the robot when its pose or scan goes stale. A base
@@ -44,7 +45,8 @@
 //! | [`progress`] | 4 the progress check that fails a task which stopped getting closer |
 //! | [`tasks`] | 1, 5 task requests checked and started or refused; `task/status` |
 //! | [`map_update`] | 1 a new static map from `map` (converted on its own thread), the re-plan on it |
-//! | [`outputs`] | 5 commands, gaze, requests, status out |
+//! | [`outputs`] | 5 commands, gaze, requests, status, plan out |
+//! | [`plan_output`] | 5 `runtime/plan`: the followed path on change and at 1 Hz |
 //! | [`status`], [`report`], [`loop_stats`] | `runtime/status`, the run report, the histograms |
 
 /// Effect confirmation: the semantic map shows an action's effect and the goal scene.
@@ -63,6 +65,8 @@ pub mod map_update;
 pub mod outputs;
 /// Stage 2: person tracking and gaze.
 pub mod perception;
+/// Stage 5: `runtime/plan`, the path the executor follows.
+pub mod plan_output;
 /// Stage 3: what to plan, at the planning rate.
 pub mod planning;
 /// The task's progress check: no progress, repeated re-plans, task timeout.
