@@ -1,7 +1,9 @@
 //! The `map` topic at run time, through real processes: the runtime drives the tb3 sandbox
 //! (an occupancy-grid scenario), a malformed map frame arrives and is refused and counted while
 //! the task goes on, then `astron map publish` sends a map with a wall across the route the
-//! robot follows; the runtime re-plans on it and still reaches the goal.
+//! robot follows; the runtime re-plans on it and still reaches the goal. Meanwhile this process
+//! listens to `runtime/plan`: the path starts where the robot is, ends at the goal, and after
+//! the re-plan goes round the wall.
 //!
 //! Time limits are generous deadlines for a loaded CI machine, not performance claims.
 
@@ -12,9 +14,12 @@ use std::process::Stdio;
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
-use perception_bridge::wire::{Header, MapFrame};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use perception_bridge::wire::{Header, MapFrame, PlanPath, PoseFrame};
 use planner::occupancy::{load_map, OccupancyGrid, UNKNOWN};
-use runtime::transport::{IpcRoot, MapTopic, Ports};
+use runtime::transport::{IpcRoot, MapTopic, PlanTopic, Ports, Pose};
 use stack::{astron, fixture, spawn_lines, temp_dir, unique, wait_exit, wait_for_line, Process};
 
 /// Writes `grid` as a nav2 trinary map (`NAME.yaml` and `NAME.pgm` in `dir`), with the cells
@@ -131,6 +136,58 @@ fn map_publisher(robot: &str, dir: &Path, name: &str) -> Process {
     process
 }
 
+/// A `runtime/plan` frame as received: when, the frame, and the robot's newest pose then.
+struct ReceivedPlan {
+    at: Instant,
+    plan: Box<PlanPath>,
+    robot: [f64; 2],
+}
+
+/// Listens to `robot`'s `runtime/plan` (with `localization/pose` for where the robot is) on its
+/// own thread until `stop`; every frame, in order.
+fn listen_to_plans(robot: &str, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<Vec<ReceivedPlan>> {
+    let robot = robot.to_string();
+    std::thread::spawn(move || {
+        let root = IpcRoot::resolve(None).unwrap();
+        let ports = Ports::new(&root, &robot, "plan-listener").unwrap();
+        let plans = ports.subscriber::<PlanTopic>().unwrap();
+        let poses = ports.subscriber::<Pose>().unwrap();
+        let mut pose = PoseFrame::default();
+        let mut received = Vec::new();
+        while !stop.load(Ordering::SeqCst) {
+            poses.latest(&mut pose).unwrap();
+            plans
+                .drain(|plan| {
+                    received.push(ReceivedPlan {
+                        at: Instant::now(),
+                        plan: Box::new(*plan),
+                        robot: [pose.x, pose.y],
+                    })
+                })
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        received
+    })
+}
+
+/// True when the polyline `points` passes through the wall of the walled map (sampled every
+/// centimetre).
+fn crosses_wall(points: &[[f64; 2]], wall: impl Fn(f64, f64) -> bool) -> bool {
+    points.windows(2).any(|w| {
+        let steps = ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) / 0.01)
+            .ceil()
+            .max(1.0) as usize;
+        (0..=steps).any(|s| {
+            let t = s as f64 / steps as f64;
+            wall(
+                w[0][0] + t * (w[1][0] - w[0][0]),
+                w[0][1] + t * (w[1][1] - w[0][1]),
+            )
+        })
+    })
+}
+
 /// The cost in a `runtime: plan N (REASON) in T ms, best cost C` line.
 fn cost_of(line: &str) -> f64 {
     line.split("best cost ").nth(1).unwrap().trim().parse().unwrap()
@@ -149,7 +206,10 @@ fn a_map_published_mid_task_is_planned_on_and_a_malformed_one_is_counted_and_ign
     // from (−2, −0.5) to (2, 0.5) crosses it (the plan on the new map costs more than the
     // first: the first route is gone), and the way left is between the lower pillars.
     let grid = load_map(&fixture("../maps/tb3_sandbox.yaml")).unwrap();
-    write_nav2_map(&grid, &dir, "walled", |x, y| x.abs() <= 0.1 && y >= 0.25);
+    let wall = |x: f64, y: f64| x.abs() <= 0.1 && y >= 0.25;
+    write_nav2_map(&grid, &dir, "walled", wall);
+    let stop = Arc::new(AtomicBool::new(false));
+    let listener = listen_to_plans(&robot, stop.clone());
     let mut stack = sandbox_stack(&robot, &dir);
     let first = lines_until(&stack.lines, "step 0: movement", Duration::from_secs(120));
     let first_cost = cost_of(
@@ -175,8 +235,10 @@ fn a_map_published_mid_task_is_planned_on_and_a_malformed_one_is_counted_and_ign
     );
     assert!(refused.contains("map.count"), "{refused}");
 
+    let map_sent = Instant::now();
     let _mapper = map_publisher(&robot, &dir, "walled");
     let adopted = lines_until(&stack.lines, "after the map arrived", Duration::from_secs(60));
+    let replanned = Instant::now();
     assert!(
         adopted
             .iter()
@@ -199,6 +261,49 @@ fn a_map_published_mid_task_is_planned_on_and_a_malformed_one_is_counted_and_ign
 
     let status = wait_exit(&mut stack.runtime, Duration::from_secs(180));
     assert!(status.success(), "the task was not done: {status}");
+    stop.store(true, Ordering::SeqCst);
+    let plans = listener.join().unwrap();
+    let paths: Vec<&ReceivedPlan> = plans.iter().filter(|p| p.plan.count > 0).collect();
+    assert!(
+        paths.len() >= 3,
+        "{} of {} plan frames have a path",
+        paths.len(),
+        plans.len()
+    );
+    for received in &paths {
+        let plan = &received.plan;
+        let points = plan.validated().unwrap();
+        // The scenario's own task (0), one movement; from the robot to the goal (2, 0.5),
+        // within the goal tolerance 0.3 m.
+        assert_eq!((plan.task_id, plan.step_index), (0, 0));
+        let (first, last) = (points[0], points[points.len() - 1]);
+        let from_robot = (first[0] - received.robot[0]).hypot(first[1] - received.robot[1]);
+        assert!(
+            from_robot < 0.2,
+            "starts {from_robot} m from the robot: {first:?}"
+        );
+        assert!(
+            (last[0] - 2.0).hypot(last[1] - 0.5) <= 0.3 + 1e-9,
+            "ends at {last:?}"
+        );
+    }
+    let before: Vec<_> = paths.iter().filter(|p| p.at < map_sent).collect();
+    let after: Vec<_> = paths.iter().filter(|p| p.at > replanned).collect();
+    assert!(
+        !before.is_empty() && !after.is_empty(),
+        "{} before, {} after",
+        before.len(),
+        after.len()
+    );
+    // The first route crossed where the wall now stands; the re-planned one goes round it.
+    let first_route = before[before.len() - 1].plan.validated().unwrap();
+    assert!(crosses_wall(first_route, wall), "{first_route:?}");
+    for received in &after {
+        let route = received.plan.validated().unwrap();
+        assert!(!crosses_wall(route, wall), "{route:?}");
+    }
+    // Done: the last frame has no path.
+    assert_eq!(plans.last().map(|p| p.plan.count), Some(0));
     let report = report_of(&stack);
     assert_eq!(report["done"], true);
     let map = &report["map"];

@@ -1,6 +1,6 @@
 //! The control tick's parts allocate nothing after warm-up: draining iceoryx2 samples,
-//! validating frames, the executor's tick (follower, safety, freshness) and the loop
-//! statistics. A counting global allocator counts every allocation of this test binary; the
+//! validating frames, the executor's tick (follower, safety, freshness), the `runtime/plan`
+//! frame (filled in place, published from its box) and the loop statistics. A counting global allocator counts every allocation of this test binary; the
 //! test holds the only thread that does work while it counts.
 //!
 //! One exception, counted separately: iceoryx2 0.10 allocates one small block per loaned
@@ -23,8 +23,9 @@ use perception_bridge::wire::{CmdVel, Header, PoseFrame, ScanFrame, WireName};
 use planner::knowledge::Knowledge;
 use runtime::onboard::executor::{Executor, ExecutorParams, TickInput};
 use runtime::onboard::loop_stats::LoopStats;
+use runtime::onboard::plan_output::PlanOutput;
 use runtime::onboard::worker::{plan, PlanRequest, ReplanReason, MAX_EXCLUDED};
-use runtime::transport::{CmdVelTopic, IpcRoot, Ports, Pose, Scan};
+use runtime::transport::{CmdVelTopic, IpcRoot, PlanTopic, Ports, Pose, Scan};
 
 struct CountingAllocator;
 
@@ -86,6 +87,9 @@ fn a_control_tick_allocates_nothing_after_warm_up() {
     let mut pose_out = ports.publisher::<Pose>().unwrap();
     let pose_in = ports.subscriber::<Pose>().unwrap();
     let mut cmd_out = ports.publisher::<CmdVelTopic>().unwrap();
+    let mut plan_out = ports.publisher::<PlanTopic>().unwrap();
+    let mut plan_output = PlanOutput::new();
+    let (mut plans_published, mut paths_published) = (0u64, 0u64);
     let mut scan_frame = Box::new(ScanFrame {
         angle_min: -2.35,
         angle_increment: 4.7 / 1080.0,
@@ -158,6 +162,13 @@ fn a_control_tick_allocates_nothing_after_warm_up() {
                 })
                 .unwrap();
         });
+        if let Some(plan) = plan_output.due(now, Some(1), &executor, Some(pose.position)) {
+            plans_published += 1;
+            paths_published += u64::from(plan.count > 0);
+            counted(in_publish, publishes, &mut || {
+                plan_out.publish_from(plan).unwrap();
+            });
+        }
         stats.record(Some(50_000_000), 1_000, 100_000, false);
         pose = runtime::sim::kinematics::integrate(pose, output.command, 0.05);
         output.command.vx
@@ -174,6 +185,10 @@ fn a_control_tick_allocates_nothing_after_warm_up() {
     }
     let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
     assert!(moved > 0.0, "the executor drove during the counted ticks");
+    // 10 s of ticks: the plan at least once a second (and on each new step), with a path
+    // while a movement runs (an action step's, which waits for its result here, is empty).
+    assert!(plans_published >= 10, "{plans_published} plans published");
+    assert!(paths_published >= 1, "{paths_published} paths published");
     assert_eq!(
         allocations - in_publish,
         0,

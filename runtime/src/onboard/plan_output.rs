@@ -118,3 +118,74 @@ impl PlanOutput {
         Some(&*self.frame)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use controllers::limits::VelocityLimits;
+    use planner::geometry::Point;
+    use planner::knowledge::Knowledge;
+
+    use super::*;
+    use crate::onboard::executor::ExecutorParams;
+
+    const MS: u64 = 1_000_000;
+
+    fn approach_executor() -> Executor {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/scenarios/mpf-4.6.json");
+        let world = planner::scenario::load_scenario(std::path::Path::new(path)).unwrap();
+        let mut executor = Executor::new(
+            Arc::new(Knowledge::wdag()),
+            ExecutorParams::for_robot(world.robot.radius(), VelocityLimits::default()),
+        );
+        executor.start_approach(&world);
+        executor
+    }
+
+    fn points(plan: Option<&PlanPath>) -> Option<Vec<[f64; 2]>> {
+        plan.map(|plan| plan.validated().unwrap().to_vec())
+    }
+
+    #[test]
+    fn a_new_path_goes_out_at_once_the_same_one_once_a_second_and_an_ended_task_empties_it() {
+        let mut executor = approach_executor();
+        let mut output = PlanOutput::new();
+        let robot = Some(Vec2::new(0.1, 0.05));
+        // No destination yet: an empty path, then nothing new within the second.
+        assert_eq!(points(output.due(0, Some(7), &executor, robot)), Some(vec![]));
+        assert_eq!(points(output.due(50 * MS, Some(7), &executor, robot)), None);
+
+        let path = [Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(2.0, 1.0)];
+        executor.update_approach(&path, true, 100 * MS);
+        let plan = output.due(100 * MS, Some(7), &executor, robot).copied().unwrap();
+        assert_eq!(
+            (plan.task_id, plan.step_index, plan.header.stamp_ns),
+            (7, 0, 100 * MS)
+        );
+        // From the robot, then the path after the segment it is on.
+        assert_eq!(plan.validated().unwrap(), &[[0.1, 0.05], [1.0, 0.0], [2.0, 1.0]]);
+
+        // A destination that moved less than APPROACH_DESTINATION_MOVED is the same path.
+        let nudged = [Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(2.05, 1.0)];
+        executor.update_approach(&nudged, true, 150 * MS);
+        assert_eq!(points(output.due(150 * MS, Some(7), &executor, robot)), None);
+        // A second later the same path again, from where the robot is now.
+        let robot = Some(Vec2::new(0.5, 0.0));
+        assert_eq!(
+            points(output.due(1_100 * MS, Some(7), &executor, robot)),
+            Some(vec![[0.5, 0.0], [1.0, 0.0], [2.0, 1.0]])
+        );
+        // A re-planned approach (the destination moved a metre) goes out in its tick.
+        let moved = [Point::new(0.5, 0.0), Point::new(1.5, 1.5), Point::new(2.0, 2.0)];
+        executor.update_approach(&moved, true, 1_200 * MS);
+        assert_eq!(
+            points(output.due(1_200 * MS, Some(7), &executor, robot)),
+            Some(vec![[0.5, 0.0], [1.5, 1.5], [2.0, 2.0]])
+        );
+        // The task ended (cancelled): an empty path at once.
+        let _ = executor.reset(1_250 * MS);
+        let plan = output.due(1_250 * MS, None, &executor, robot).copied().unwrap();
+        assert_eq!((plan.task_id, plan.count), (0, 0));
+    }
+}
