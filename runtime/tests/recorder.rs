@@ -9,7 +9,9 @@
 //! - `a_stall_*`: SIGSTOP shorter than the documented stall (nothing lost) and longer (the
 //!   loss counted exactly);
 //! - `a_killed_recorder_*`: the file a `kill -9` leaves, read by the Python `mcap` package, and
-//!   `astron recover` making it a finished, indexed one (also from a file cut inside a chunk).
+//!   `astron recover` making it a finished, indexed one (also from a file cut inside a chunk);
+//! - `the_recorder_records_every_topic_*`: one frame on each of the 14 topics, all recorded,
+//!   and the Python reader sees 14 channels in the file and in its `astron export`.
 //!
 //! The Python reader is `.venv/bin/python` at the workspace root with `mcap` installed;
 //! `.ci/run` makes it (`python3 -m venv .venv && .venv/bin/pip install mcap==1.6.0`). Without
@@ -519,5 +521,115 @@ fn a_killed_recorder_leaves_a_file_pythons_mcap_reads_and_recover_makes_it_index
         .unwrap();
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("never overwritten"));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// One frame of `T` from this process, stamped now; the publisher, to keep (its samples
+/// go with it).
+fn publish_one<T: runtime::transport::Topic + 'static>(
+    ports: &Ports,
+    frame: &T::Payload,
+) -> Box<dyn std::any::Any> {
+    let mut frame = *frame;
+    runtime::transport::Stamped::header_mut(&mut frame).stamp_ns = os::monotonic_ns();
+    let mut publisher = ports.publisher::<T>().unwrap();
+    publisher.publish_from(&frame).unwrap();
+    Box::new(publisher)
+}
+
+#[test]
+fn the_recorder_records_every_topic_and_pythons_mcap_sees_each_channel_in_the_file_and_its_export() {
+    use perception_bridge::wire::{
+        task_kind, CmdVel, Gaze, HriRequest, HriResult, MapFrame, ObjectsFrame, Odometry, PersonsFrame,
+        PlanPath, RuntimeStatus, TaskRequest, TaskStatus,
+    };
+    use runtime::transport::{
+        CmdVelTopic, GazeTopic, HriRequests, HriResults, MapTopic, Objects, Odom, Persons, PlanTopic, Status,
+        TaskRequests, TaskStatusTopic,
+    };
+    let python = python();
+    let dir = temp_dir("everytopic");
+    let robot = unique("everytopic");
+    let out = dir.join("run.mcap");
+    let ports = Ports::new(
+        &runtime::transport::IpcRoot::resolve(None).unwrap(),
+        &robot,
+        "test-publisher",
+    )
+    .unwrap();
+    let result = HriResult {
+        request_id: 1,
+        outcome: perception_bridge::wire::outcome::SUCCEEDED,
+        ..HriResult::default()
+    };
+    let goto = TaskRequest {
+        id: 3,
+        kind: task_kind::GOTO,
+        goal: [1.0, 2.0, 0.0],
+        tolerance: 0.3,
+        ..TaskRequest::default()
+    };
+    let mut map = MapFrame::new_boxed();
+    map.resolution = 0.05;
+    (map.width, map.height, map.count) = (2, 2, 4);
+    let mut plan = PlanPath {
+        task_id: 3,
+        count: 2,
+        ..PlanPath::default()
+    };
+    plan.points[1] = [1.0, 2.0];
+    let (recorder, lines, _) = start_recorder(&out, &robot, &[]);
+    let publishers = vec![
+        publish_one::<Persons>(&ports, &PersonsFrame::default()),
+        publish_one::<Scan>(&ports, &scan()),
+        publish_one::<Pose>(&ports, &pose(1.0)),
+        publish_one::<Objects>(&ports, &ObjectsFrame::default()),
+        publish_one::<CmdVelTopic>(&ports, &CmdVel::default()),
+        publish_one::<Odom>(&ports, &Odometry::default()),
+        publish_one::<HriRequests>(&ports, &HriRequest::default()),
+        publish_one::<HriResults>(&ports, &result),
+        publish_one::<GazeTopic>(&ports, &Gaze::default()),
+        publish_one::<Status>(&ports, &RuntimeStatus::default()),
+        publish_one::<TaskRequests>(&ports, &goto),
+        publish_one::<TaskStatusTopic>(&ports, &TaskStatus::default()),
+        publish_one::<MapTopic>(&ports, &map),
+        publish_one::<PlanTopic>(&ports, &plan),
+    ];
+    // The recorder polls every 2 ms; the samples stay while their publishers live.
+    std::thread::sleep(Duration::from_millis(300));
+    let summary = stop_recorder(recorder, &lines);
+    drop(publishers);
+
+    let (messages, _, _) = read(&out);
+    let topics: BTreeSet<RecordedTopic> = messages.iter().map(|message| message.topic).collect();
+    assert_eq!(topics.len(), RecordedTopic::COUNT, "{topics:?}; {summary:?}");
+    assert_eq!(RecordedTopic::COUNT, 14);
+    let recorded_plan = messages
+        .iter()
+        .find_map(|message| match &message.payload {
+            Payload::Plan(frame) => Some(frame.validated().unwrap().to_vec()),
+            _ => None,
+        })
+        .unwrap();
+    assert_eq!(recorded_plan, [[0.0, 0.0], [1.0, 2.0]]);
+    // An independent reader sees one channel per topic, in the recording and in its export.
+    let export = dir.join("export.mcap");
+    let exported = Command::new(env!("CARGO_BIN_EXE_astron"))
+        .arg("export")
+        .arg(&out)
+        .arg(&export)
+        .output()
+        .unwrap();
+    assert!(
+        exported.status.success(),
+        "{}",
+        String::from_utf8_lossy(&exported.stderr)
+    );
+    for file in [&out, &export] {
+        let report = python_reads(&python, file);
+        let channels = report["topics"].as_object().unwrap();
+        assert_eq!(channels.len(), 14, "{report}");
+        assert!(channels.contains_key("runtime/plan"), "{report}");
+    }
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -121,6 +121,21 @@ mod deterministic {
         let commands = commands(&messages);
         assert!(commands.len() > 300, "{} commands", commands.len());
         assert!(commands.iter().any(|c| c.vx > 0.1), "the replayed runtime drives");
+        // `runtime/plan` once a second at least over the recording's 17 s, and on each change:
+        // a path while the robot moves, an empty one during the action and at the end.
+        let plans: Vec<_> = messages
+            .iter()
+            .filter_map(|(_, payload)| match payload {
+                Payload::Plan(plan) => Some(plan.count),
+                _ => None,
+            })
+            .collect();
+        assert!(plans.len() >= 17, "{} plan frames", plans.len());
+        assert!(
+            plans.iter().filter(|&&count| count >= 2).count() >= 10,
+            "{plans:?}"
+        );
+        assert_eq!(plans.last(), Some(&0), "{plans:?}");
         // One command per control period of the virtual clock, numbered from 1.
         for (index, pair) in commands.windows(2).enumerate() {
             assert_eq!(pair[0].header.seq, index as u64 + 1);

@@ -28,8 +28,10 @@
 //!   `astron bench latency` measure. Not deterministic (plans arrive when the worker is done).
 //!
 //! The commands produced — `base/cmd_vel`, `hri/request`, `camera/gaze`, stamped with loop
-//! time — go to `--out-commands` as an MCAP recording with log time = stamp. `runtime/status`
-//! is not written: it carries wall-clock histograms, which differ from run to run.
+//! time — go to `--out-commands` as an MCAP recording with log time = stamp, with the loop's
+//! other deterministic outputs, `task/status` and `runtime/plan` (the path followed, from the
+//! recorded pose). `runtime/status` is not written: it carries wall-clock histograms, which
+//! differ from run to run.
 //!
 //! The replay is open loop: the recorded poses are where the original run's base went, and
 //! the replayed commands move nothing. Whatever the replayed executor decides, the robot is
