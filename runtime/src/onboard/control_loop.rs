@@ -70,6 +70,8 @@ pub struct ControlLoop {
     done: bool,
     /// The task failed (the progress check); the run ends like a done one, exit 2.
     failed: bool,
+    /// The status of the ended task went out (once, at once; then at 1 Hz as usual).
+    ended_status_sent: bool,
     tasks: Tasks,
     /// This tick's task requests (at most [`MAX_REQUESTS_PER_TICK`]), the ids of the flood
     /// beyond them, and the flood's size.
@@ -153,6 +155,7 @@ impl ControlLoop {
             next_status: start_ns,
             done: false,
             failed: false,
+            ended_status_sent: false,
             tasks,
             task_requests: heapless::Vec::new(),
             flooded: heapless::Vec::new(),
@@ -269,8 +272,12 @@ impl ControlLoop {
             );
             previous_wake = Some(wake);
 
-            if wake >= self.next_status || self.done || self.failed {
+            // An ended task's status goes out at once, then once a second like any other: a
+            // runtime in service stays up after its task and must not report every tick.
+            let ended = self.done || self.failed;
+            if wake >= self.next_status || (ended && !self.ended_status_sent) {
                 self.next_status = wake + os::NANOS_PER_SEC;
+                self.ended_status_sent = ended;
                 // Best effort: a status report that cannot be sent must not end the loop.
                 if let Err(error) = self.publish_status(wake, outputs) {
                     eprintln!("runtime: status not published: {error}");
@@ -445,6 +452,7 @@ impl ControlLoop {
         self.planning.stop();
         self.done = false;
         self.failed = false;
+        self.ended_status_sent = false;
         match decision {
             Decision::Cancel => {
                 eprintln!("runtime: task {:?} cancelled", self.tasks.current_id());
