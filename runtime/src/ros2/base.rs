@@ -150,15 +150,15 @@ pub fn run(
     );
     while !os::termination_requested() {
         let now = os::monotonic_ns();
-        let mut fresh = false;
+        let mut fresh = None;
         commands.drain_paired(&mut runtime_only, |command: &CmdVel| {
             driver.receive(command, now);
-            fresh = true;
+            fresh = Some(command.header.stamp_ns);
         })?;
         for news in runtime_only.take_news() {
             eprintln!("base-driver: {news}");
         }
-        if fresh || now >= next_heartbeat {
+        if fresh.is_some() || now >= next_heartbeat {
             let next = driver.step(now, (now - previous) as f64 * 1e-9);
             previous = now;
             if next != state {
@@ -176,9 +176,11 @@ pub fn run(
                 ..CmdVel::default()
             });
             let bytes = if bridge.ros.cmd_vel_stamped {
+                // A fresh command carries the runtime's stamp (when it was computed); a
+                // heartbeat or a watchdog zero is stamped when sent.
                 TwistStamped {
                     header: RosHeader {
-                        stamp: clock::to_wall(now, Now::read()),
+                        stamp: clock::to_wall(fresh.unwrap_or(now), Now::read()),
                         frame_id: bridge.frames.base.clone(),
                     },
                     twist,
@@ -209,7 +211,7 @@ pub fn run(
                     report.odometry += 1;
                 }
                 Err(message) => {
-                    if report.odometry_refused % 100 == 0 {
+                    if report.odometry_refused.is_multiple_of(100) {
                         eprintln!(
                             "base-driver: refused odometry ({} so far): {message}",
                             report.odometry_refused + 1

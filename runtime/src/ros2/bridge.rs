@@ -35,12 +35,12 @@ use perception_bridge::recording::Payload;
 use perception_bridge::recording::Topic as RecordedTopic;
 use perception_bridge::ros2::convert::{self, ConvertError};
 use perception_bridge::ros2::msg::{
-    Header as RosHeader, LaserScan, OccupancyGrid, Odometry as RosOdometry, Persons, PoseStamped,
-    PoseWithCovarianceStamped, RosMessage, StringMsg, Time, Twist, TwistStamped,
+    Header as RosHeader, LaserScan, OccupancyGrid, Odometry as RosOdometry, Path as RosPath, Persons,
+    PoseStamped, PoseWithCovarianceStamped, RosMessage, StringMsg, Time, Twist, TwistStamped,
 };
 use perception_bridge::wire::{
-    task_kind, MapFrame, ObjectsFrame, PersonsFrame, PoseFrame, RuntimeStatus, ScanFrame, TaskRequest,
-    TaskStatus,
+    task_kind, MapFrame, ObjectsFrame, PersonsFrame, PlanPath, PoseFrame, RuntimeStatus, ScanFrame,
+    TaskRequest, TaskStatus,
 };
 use serde::Serialize;
 use zenoh::Wait as _;
@@ -52,8 +52,9 @@ use crate::ros2::keys::{Keys, Qos, RosType};
 use crate::ros2::link::{declare_token, Arrival, InCounts, Inbox, RosPublisher, ZenohError};
 use crate::ros2::session::{self, SessionError};
 use crate::transport::{
-    CmdVelTopic, IpcError, IpcRoot, MapTopic, Notifier, Objects, Odom, Persons as PersonsTopic, Ports, Pose,
-    Publisher, Role, Scan, Status, Subscriber, TaskRequests, TaskStatusTopic, TASK_REQUEST_READY,
+    CmdVelTopic, IpcError, IpcRoot, MapTopic, Notifier, Objects, Odom, Persons as PersonsTopic, PlanTopic,
+    Ports, Pose, Publisher, Role, Scan, Status, Subscriber, TaskRequests, TaskStatusTopic,
+    TASK_REQUEST_READY,
 };
 
 /// Why the bridge stopped with an error.
@@ -230,6 +231,7 @@ struct Ipc {
     task_ready: Notifier,
     task_status_in: Subscriber<TaskStatusTopic>,
     status_in: Subscriber<Status>,
+    plan_in: Option<Subscriber<PlanTopic>>,
     scan_in: Option<Subscriber<Scan>>,
     odom_in: Option<Subscriber<Odom>>,
     pose_in: Option<Subscriber<Pose>>,
@@ -248,6 +250,7 @@ struct RosOut {
     odom: Option<RosPublisher>,
     pose: Option<RosPublisher>,
     cmd_vel: Option<RosPublisher>,
+    plan: Option<RosPublisher>,
     fleet_task_status: Option<zenoh::pubsub::Publisher<'static>>,
     fleet_status: Option<zenoh::pubsub::Publisher<'static>>,
     bridge_status: Option<zenoh::pubsub::Publisher<'static>>,
@@ -388,6 +391,9 @@ pub fn run(config: BridgeConfig, ipc: &IpcRoot) -> Result<BridgeReport, BridgeEr
             &mut keys,
         )?;
     }
+    if !t.plan.is_empty() {
+        out.plan = declare(&t.plan, RosType::of::<RosPath>(), Qos::DEFAULT, false, &mut keys)?;
+    }
     if on(&t.cmd_vel, d.cmd_vel, Direction::Out) {
         let ty = if config.ros.cmd_vel_stamped {
             RosType::of::<TwistStamped>()
@@ -424,6 +430,7 @@ pub fn run(config: BridgeConfig, ipc: &IpcRoot) -> Result<BridgeReport, BridgeEr
         task_ready: ports.notifier(TASK_REQUEST_READY)?,
         task_status_in: ports.subscriber()?,
         status_in: ports.subscriber()?,
+        plan_in: out.plan.is_some().then(|| ports.subscriber()).transpose()?,
         scan_in: out.scan.is_some().then(|| ports.subscriber()).transpose()?,
         odom_in: out.odom.is_some().then(|| ports.subscriber()).transpose()?,
         pose_in: out.pose.is_some().then(|| ports.subscriber()).transpose()?,
@@ -522,6 +529,9 @@ struct Bridge {
     last_status_ns: u64,
     last_report_ns: u64,
     last_objects_ns: u64,
+    pending_plan: Option<Box<PlanPath>>,
+    plan_waiting: bool,
+    last_plan_ns: u64,
     logged: BTreeMap<&'static str, u64>,
     postcard: Vec<u8>,
 }
@@ -545,6 +555,9 @@ impl Bridge {
             last_status_ns: 0,
             last_report_ns: 0,
             last_objects_ns: 0,
+            pending_plan: None,
+            plan_waiting: false,
+            last_plan_ns: 0,
             logged: BTreeMap::new(),
             postcard: Vec::with_capacity(4096),
         }
@@ -587,7 +600,7 @@ impl Bridge {
         };
         // Logged the first time and then at most every 100th, so a flood cannot fill the log.
         let seen = self.logged.entry(topic.name()).or_insert(0);
-        if *seen % 100 == 0 {
+        if seen.is_multiple_of(100) {
             eprintln!(
                 "bridge: refused a {} message ({} so far): {message}",
                 topic.name(),
@@ -780,6 +793,7 @@ impl Bridge {
                 }
             }
         }
+        self.send_plan(now)?;
         self.mirror(now, &frames)?;
         if let Some((publisher, frame)) = &mut self.ipc.objects_out {
             if now.monotonic_ns.saturating_sub(self.last_objects_ns) >= 1_000_000_000 {
@@ -798,6 +812,43 @@ impl Bridge {
                     .map_err(|e| ZenohError::new("put", "bridge/status", e))?;
             }
         }
+        Ok(())
+    }
+
+    /// The newest plan as a `nav_msgs/Path`, at most `rates.plan` a second; a plan that came
+    /// sooner waits for its turn (only the newest is kept).
+    fn send_plan(&mut self, now: Now) -> Result<(), BridgeError> {
+        let Some(subscriber) = &self.ipc.plan_in else {
+            return Ok(());
+        };
+        let pending = &mut self.pending_plan;
+        subscriber.visit_newest(|plan: &PlanPath| {
+            if plan.validated().is_ok() {
+                **pending.get_or_insert_with(Box::default) = *plan;
+                self.plan_waiting = true;
+            }
+        })?;
+        let period = (1e9 / self.config.rates.plan) as u64;
+        if !self.plan_waiting || now.monotonic_ns.saturating_sub(self.last_plan_ns) < period {
+            return Ok(());
+        }
+        let (Some(plan), Some(publisher)) = (&self.pending_plan, &mut self.out.plan) else {
+            return Ok(());
+        };
+        let points = plan.validated().unwrap_or(&[]);
+        let message = convert::path_message(
+            &self.config.frames.map,
+            clock::to_wall(plan.header.stamp_ns, now),
+            points,
+        );
+        publisher.put(&message.to_cdr())?;
+        self.plan_waiting = false;
+        self.last_plan_ns = now.monotonic_ns;
+        *self
+            .report
+            .outbound
+            .entry(self.config.topics.plan.clone())
+            .or_default() += 1;
         Ok(())
     }
 
