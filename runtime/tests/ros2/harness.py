@@ -897,6 +897,7 @@ class Inbox:
         self.plan_count = 0
         self.nonempty_plan_count = 0
         self.last_plan = None
+        self.last_nonempty_plan = None
         self.decode_failures = {}
         self.failure_examples = {}
 
@@ -947,6 +948,8 @@ class Inbox:
             self.plan_count += 1
             self.nonempty_plan_count += len(message.poses) > 0
             self.last_plan = message
+            if message.poses:
+                self.last_nonempty_plan = message
 
 
 class Schedule:
@@ -1172,6 +1175,20 @@ def drive(args, session=None):
                         ),
                         4,
                     )
+                ),
+                "last_nonempty_end_to_goal_m": (
+                    None
+                    if inbox.last_nonempty_plan is None
+                    else round(
+                        math.hypot(
+                            inbox.last_nonempty_plan.poses[-1].pose.position.x - goal[0],
+                            inbox.last_nonempty_plan.poses[-1].pose.position.y - goal[1],
+                        ),
+                        4,
+                    )
+                ),
+                "last_nonempty_frame_id": (
+                    None if inbox.last_nonempty_plan is None else inbox.last_nonempty_plan.header.frame_id
                 ),
                 "last_length_m": None if plan is None else round(path_length(plan), 4),
                 "last_points": None if plan is None else len(plan.poses),
