@@ -59,6 +59,14 @@ struct Robot {
 }
 
 fn robot_side(robot: &str, scenario: &Path, port: u16, extra_bridge: &str) -> Robot {
+    robot_side_via(robot, scenario, port, extra_bridge, None)
+}
+
+/// [`robot_side`], the bridge also connecting to a router on `router`.
+fn robot_side_via(robot: &str, scenario: &Path, port: u16, extra_bridge: &str, router: Option<u16>) -> Robot {
+    let connect = router.map_or(String::new(), |router| {
+        format!("connect = [\"tcp/127.0.0.1:{router}\"]\n")
+    });
     let dir = temp_dir("ros2");
     let config = dir.join("runtime.toml");
     std::fs::write(
@@ -73,7 +81,7 @@ fn robot_side(robot: &str, scenario: &Path, port: u16, extra_bridge: &str) -> Ro
     std::fs::write(
         &bridge_config,
         format!(
-            "robot = {robot:?}\n{extra_bridge}\n[zenoh]\nlisten = [\"tcp/127.0.0.1:{port}\"]\n\n[semantic_map]\nscenario = {:?}\n",
+            "robot = {robot:?}\n{extra_bridge}\n[zenoh]\nlisten = [\"tcp/127.0.0.1:{port}\"]\n{connect}\n[semantic_map]\nscenario = {:?}\n",
             scenario.display().to_string()
         ),
     )
@@ -438,4 +446,113 @@ fn the_demo_with_ros2_lets_ros_tools_watch_the_simulated_robot_and_still_exits_0
     assert_eq!(seen["odom"]["last"]["frame_id"], "odom", "{seen}");
     assert_eq!(seen["plan"]["last"]["frame_id"], "map", "{seen}");
     assert!(wait_exit(&mut demo, Duration::from_secs(120)).success());
+}
+
+/// `router.py` listening on `port`, its stderr on a channel.
+fn router(python: &Path, port: u16) -> (Process, std::sync::mpsc::Receiver<String>) {
+    let mut command = Command::new(python);
+    command
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros2/router.py"))
+        .args(["--listen", &format!("tcp/127.0.0.1:{port}")]);
+    let (process, lines) = spawn_logged(command);
+    wait_for_line(&lines, "router: listening", Duration::from_secs(30));
+    (process, lines)
+}
+
+#[test]
+fn the_bridge_rides_out_its_router_going_away_and_the_robot_stops_meanwhile() {
+    let python = python();
+    let robot = unique("router");
+    let scenario = fixture("controllers-open-room.json");
+    let router_port = free_port();
+    let (mut zenoh_router, _router_lines) = router(&python, router_port);
+    // The ROS side reaches astron only through the router, as through rmw_zenohd.
+    let bridge_port = free_port();
+    let mut side = robot_side_via(&robot, &scenario, bridge_port, "", Some(router_port));
+    wait_for_line(
+        &side.runtime_lines,
+        "waiting for tasks on task/request",
+        Duration::from_secs(60),
+    );
+    let summary_path = side.dir.join("harness.json");
+    let mut drive = Command::new(&python);
+    drive
+        .arg(harness_script())
+        .args([
+            "drive",
+            "--connect",
+            &format!("tcp/127.0.0.1:{router_port}"),
+            "--timeout",
+            "120",
+        ])
+        .args(["--connect-timeout", "60"])
+        .arg("--scenario")
+        .arg(&scenario)
+        .arg("--summary")
+        .arg(&summary_path);
+    let (mut drive, drive_lines) = spawn_logged(drive);
+    wait_for_line(&side.runtime_lines, "step 0: movement", Duration::from_secs(60));
+    // What the runtime commands, as the base back-end receives it.
+    let commands = std::sync::Arc::new(std::sync::Mutex::new(Vec::<(std::time::Instant, f64, f64)>::new()));
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let probe = {
+        let (commands, stop, robot) = (commands.clone(), stop.clone(), robot.clone());
+        std::thread::spawn(move || {
+            let root = runtime::transport::IpcRoot::resolve(None).unwrap();
+            let node = format!("astron/{robot}/cmd-probe");
+            let ports = runtime::transport::Ports::new(&root, &robot, &node).unwrap();
+            let subscriber = ports.subscriber::<runtime::transport::CmdVelTopic>().unwrap();
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                subscriber
+                    .drain(&mut |c: &perception_bridge::wire::CmdVel| {
+                        commands
+                            .lock()
+                            .unwrap()
+                            .push((std::time::Instant::now(), c.vx, c.wz))
+                    })
+                    .unwrap();
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        })
+    };
+    std::thread::sleep(Duration::from_secs(2));
+    // The router goes away for 3 s: no scans reach the runtime, which stops the robot.
+    terminate(&mut zenoh_router);
+    let gone = std::time::Instant::now();
+    wait_for_line(&side.runtime_lines, "silent", Duration::from_secs(5));
+    std::thread::sleep(Duration::from_secs(2));
+    let back = std::time::Instant::now();
+    let (_zenoh_router, _lines) = router(&python, router_port);
+    {
+        // From one scan timeout (0.5 s) and a tick after the link went, every command is zero.
+        let commands = commands.lock().unwrap();
+        let during: Vec<_> = commands
+            .iter()
+            .filter(|(at, _, _)| *at > gone + Duration::from_millis(700) && *at < back)
+            .collect();
+        assert!(
+            during.len() > 20,
+            "{} commands while the router was gone",
+            during.len()
+        );
+        assert!(
+            during.iter().all(|(_, vx, wz)| *vx == 0.0 && *wz == 0.0),
+            "the runtime kept driving without perception: {during:?}"
+        );
+        let before: Vec<_> = commands.iter().filter(|(at, _, _)| *at < gone).collect();
+        assert!(before.iter().any(|(_, vx, _)| *vx > 0.1), "it was driving before");
+    }
+    let status = wait_exit(&mut drive, Duration::from_secs(150));
+    let result = summary(&summary_path);
+    assert!(status.success(), "{result}");
+    assert_eq!(result["arrived"], true, "{result}");
+    drop(drive_lines);
+    // Neither the bridge nor the base back-end restarted: they reconnected on their own.
+    assert!(side.bridge.0.try_wait().unwrap().is_none(), "the bridge exited");
+    assert!(
+        side.base.0.try_wait().unwrap().is_none(),
+        "the base back-end exited"
+    );
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    probe.join().unwrap();
 }
