@@ -174,7 +174,8 @@ fn a_ros2_robot_reaches_an_rviz_goal_in_closed_loop_through_the_bridge() {
             reports += usize::from(line.contains(" ticks "));
         }
     }
-    assert!(reports <= 3, "{reports} status lines in 2 s after the task ended");
+    // (Every tick would be 40; once a second, with the ended task's own report, 3 or 4.)
+    assert!(reports <= 5, "{reports} status lines in 2 s after the task ended");
     terminate(&mut side.bridge);
     let line = wait_for_line(&side.bridge_lines, "bridge: stopping", Duration::from_secs(10));
     assert!(line.contains("goal: 1 in, 1 forwarded"), "{line}");
@@ -555,4 +556,62 @@ fn the_bridge_rides_out_its_router_going_away_and_the_robot_stops_meanwhile() {
     );
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     probe.join().unwrap();
+}
+
+#[test]
+fn a_ros_base_that_holds_its_last_command_stops_when_the_runtime_dies() {
+    let python = python();
+    let robot = unique("ros2kill");
+    let scenario = fixture("controllers-open-room.json");
+    let port = free_port();
+    let mut side = robot_side(&robot, &scenario, port, "");
+    wait_for_line(
+        &side.runtime_lines,
+        "waiting for tasks on task/request",
+        Duration::from_secs(60),
+    );
+    let summary_path = side.dir.join("harness.json");
+    let mut drive = Command::new(&python);
+    drive
+        .arg(harness_script())
+        .args([
+            "drive",
+            "--connect",
+            &format!("tcp/127.0.0.1:{port}"),
+            "--timeout",
+            "12",
+        ])
+        .arg("--scenario")
+        .arg(&scenario)
+        .arg("--summary")
+        .arg(&summary_path);
+    let (mut drive, drive_lines) = spawn_logged(drive);
+    wait_for_line(&side.runtime_lines, "step 0: movement", Duration::from_secs(60));
+    wait_for_line(&drive_lines, "v=0.50", Duration::from_secs(20));
+    // SIGKILL: nothing of the runtime says goodbye; only the base back-end's watchdog acts.
+    side._runtime.0.kill().unwrap();
+    wait_for_line(
+        &side.base_lines,
+        "commands stale, sending zero velocity",
+        Duration::from_secs(2),
+    );
+    // The harness's base holds its last command forever: only the zeros stop it, and they keep
+    // coming (the harness prints its speed every 2 s until its timeout).
+    let mut last = String::new();
+    while let Ok(line) = drive_lines.recv_timeout(Duration::from_secs(20)) {
+        if line.contains(" v=") {
+            last = line;
+        }
+    }
+    wait_exit(&mut drive, Duration::from_secs(30));
+    assert!(last.contains("v=0.00 w=0.00"), "{last}");
+    terminate(&mut side.base);
+    let line = wait_for_line(&side.base_lines, "base-driver: stopping", Duration::from_secs(10));
+    let zeros: u64 = line
+        .split(" of them stale zeros")
+        .next()
+        .and_then(|head| head.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(zeros >= 40, "{line}");
 }
