@@ -68,15 +68,7 @@ fn robot_side_via(robot: &str, scenario: &Path, port: u16, extra_bridge: &str, r
         format!("connect = [\"tcp/127.0.0.1:{router}\"]\n")
     });
     let dir = temp_dir("ros2");
-    let config = dir.join("runtime.toml");
-    std::fs::write(
-        &config,
-        format!(
-            "robot = {robot:?}\nscenario = {:?}\n\n[task]\nfrom_scenario = false\n",
-            scenario.display().to_string()
-        ),
-    )
-    .unwrap();
+    let config = stack::idle_runtime_config(&dir, robot, scenario);
     let bridge_config = dir.join("bridge.toml");
     std::fs::write(
         &bridge_config,
@@ -263,15 +255,7 @@ fn a_task_sent_over_zenoh_from_another_machine_is_done_and_followed() {
     let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let dir = temp_dir("fleet");
-    let config = dir.join("runtime.toml");
-    std::fs::write(
-        &config,
-        format!(
-            "robot = {robot:?}\nscenario = {:?}\n\n[task]\nfrom_scenario = false\n",
-            scenario.display().to_string()
-        ),
-    )
-    .unwrap();
+    let config = stack::idle_runtime_config(&dir, &robot, &scenario);
     let bridge_config = dir.join("bridge.toml");
     std::fs::write(
         &bridge_config,

@@ -62,15 +62,7 @@ fn idle_stack(robot: &str, action_delay: f64) -> Stack {
     let scenario = fixture("astron-exp2.json");
     let dir = std::env::temp_dir().join(format!("astron-{}", unique("tasks")));
     std::fs::create_dir_all(&dir).unwrap();
-    let config = dir.join("runtime.toml");
-    std::fs::write(
-        &config,
-        format!(
-            "robot = {robot:?}\nscenario = {:?}\n\n[task]\nfrom_scenario = false\n",
-            scenario.display().to_string()
-        ),
-    )
-    .unwrap();
+    let config = stack::idle_runtime_config(&dir, robot, &scenario);
     let delay = action_delay.to_string();
     let (world, world_lines) = stack::sim_world(&scenario, robot, &["--action-delay", &delay]);
     let base = stack::sim_base_driver(&scenario, robot);

@@ -136,6 +136,21 @@ pub fn sim_base_driver(scenario: &Path, robot: &str) -> Process {
     )
 }
 
+/// `DIR/runtime.toml` for `robot` on `scenario`, the runtime idle until a task comes on
+/// `task/request` (`[task] from_scenario = false`, as on a robot waiting for work).
+pub fn idle_runtime_config(dir: &Path, robot: &str, scenario: &Path) -> PathBuf {
+    let config = dir.join("runtime.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "robot = {robot:?}\nscenario = {:?}\n\n[task]\nfrom_scenario = false\n",
+            scenario.display().to_string()
+        ),
+    )
+    .unwrap();
+    config
+}
+
 /// `astron run --config CONFIG [--report REPORT]`, its stderr lines on a channel.
 pub fn runtime(config: &Path, report: Option<&Path>) -> (Process, Receiver<String>) {
     let mut command = astron();
