@@ -22,7 +22,7 @@
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
@@ -356,41 +356,9 @@ fn a_stall_shorter_than_documented_loses_nothing_and_a_longer_one_is_counted_exa
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-/// The workspace's Python with the `mcap` package: `.venv` at the workspace root, made here
-/// when missing (as `.ci/run` does), so that `cargo test --workspace` on a fresh machine runs
-/// the interop test too. Made under a lock file: tests run in parallel.
+/// The workspace's Python with the `mcap` package ([`stack::venv_python`]).
 fn python() -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let python = root.join(".venv/bin/python");
-    let has_mcap = || {
-        Command::new(&python)
-            .args(["-c", "import mcap"])
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|status| status.success())
-    };
-    static MAKING: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _making = MAKING.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    if !has_mcap() {
-        let made = Command::new("python3")
-            .args(["-m", "venv", ".venv"])
-            .current_dir(&root)
-            .status()
-            .is_ok_and(|status| status.success())
-            && Command::new(root.join(".venv/bin/pip"))
-                .args(["install", "--quiet", "--disable-pip-version-check", "mcap==1.6.0"])
-                .current_dir(&root)
-                .status()
-                .is_ok_and(|status| status.success());
-        assert!(
-            made && has_mcap(),
-            "{} with the mcap package is missing and could not be made: run .ci/run, or in {}: \
-             python3 -m venv .venv && .venv/bin/pip install mcap==1.6.0",
-            python.display(),
-            root.display()
-        );
-    }
-    python
+    stack::venv_python("mcap", &["mcap==1.6.0"])
 }
 
 /// What the Python `mcap` package reads in `path` (runtime/tests/interop/check_mcap.py).

@@ -5,8 +5,9 @@
 //! receives. astron runs as on a robot: `astron run`, `astron bridge` and
 //! `astron base-driver --ros2`, with no astron simulator in the sensor path.
 //!
-//! The harness runs with `.venv/bin/python` at the workspace root (`.ci/run` makes it, with
-//! eclipse-zenoh and rosbags); without it these tests fail and say so. Alone:
+//! The harness runs with `.venv/bin/python` at the workspace root, with eclipse-zenoh, rosbags
+//! and numpy (`runtime/tests/ros2/requirements.txt`); `.ci/run` makes it, and so do these
+//! tests when it is missing. Alone:
 //! `cargo test -p runtime --test ros2_bridge`.
 
 mod stack;
@@ -18,19 +19,10 @@ use std::time::Duration;
 
 use stack::{astron, fixture, spawn_logged, temp_dir, unique, wait_exit, wait_for_line, Process};
 
-/// The interpreter of the interop venv.
+/// The interpreter of the interop venv, with the harness's packages.
 fn python() -> PathBuf {
-    let python = Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python");
-    let ready = Command::new(&python)
-        .args(["-c", "import zenoh, rosbags, numpy"])
-        .status()
-        .is_ok_and(|status| status.success());
-    assert!(
-        ready,
-        "{} with eclipse-zenoh, rosbags and numpy is needed (`.ci/run` installs them: python3 -m venv .venv && .venv/bin/pip install eclipse-zenoh==1.10.2 rosbags==0.11.9 numpy)",
-        python.display()
-    );
-    python
+    let requirements = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros2/requirements.txt");
+    stack::venv_python("zenoh, rosbags, numpy", &["-r", requirements.to_str().unwrap()])
 }
 
 fn harness_script() -> PathBuf {

@@ -136,6 +136,47 @@ pub fn sim_base_driver(scenario: &Path, robot: &str) -> Process {
     )
 }
 
+/// `.venv/bin/python` at the workspace root with the Python `modules` importable, made (or
+/// completed with `pip install ARGS`) when missing, as `.ci/run` does, so that
+/// `cargo test --workspace` on a fresh machine runs the interop tests too (PyPI must be
+/// reachable). One test at a time makes it.
+pub fn venv_python(modules: &str, pip_args: &[&str]) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let python = root.join(".venv/bin/python");
+    let ready = || {
+        Command::new(&python)
+            .args(["-c", &format!("import {modules}")])
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|status| status.success())
+    };
+    static MAKING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _making = MAKING.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if !ready() {
+        let made = (python.exists()
+            || Command::new("python3")
+                .args(["-m", "venv", ".venv"])
+                .current_dir(&root)
+                .status()
+                .is_ok_and(|status| status.success()))
+            && Command::new(root.join(".venv/bin/pip"))
+                .args(["install", "--quiet", "--disable-pip-version-check"])
+                .args(pip_args)
+                .current_dir(&root)
+                .status()
+                .is_ok_and(|status| status.success());
+        assert!(
+            made && ready(),
+            "{} with {modules} is missing and could not be made: run .ci/run, or in {}: \
+             python3 -m venv .venv && .venv/bin/pip install {}",
+            python.display(),
+            root.display(),
+            pip_args.join(" ")
+        );
+    }
+    python
+}
+
 /// `DIR/runtime.toml` for `robot` on `scenario`, the runtime idle until a task comes on
 /// `task/request` (`[task] from_scenario = false`, as on a robot waiting for work).
 pub fn idle_runtime_config(dir: &Path, robot: &str, scenario: &Path) -> PathBuf {
