@@ -17,10 +17,11 @@ Subcommands:
             and, once cmd_vel arrives, the goal on `goal_pose` (geometry_msgs/msg/PoseStamped);
             listens to `plan` (nav_msgs/msg/Path). Exit 0 when the robot stands within the goal
             tolerance for 1 s, 1 at the timeout.
-  bench     publish 1081-beam scans and odometry at fixed rates, each header stamped with
-            time.time_ns() right before `put`, and measure the baseline: a second session in this
-            script subscribes `scan` through the same endpoint (one-way latency) and `cmd_vel` as
-            TwistStamped (receive time - header stamp).
+  bench     publish 1081-beam scans, odometry and (--people-hz) astron_msgs/Persons at fixed
+            rates, each header stamped with time.time_ns() right before `put`, and measure the
+            baseline: a second session in this script subscribes the same keys through the same
+            endpoint (one-way latency) and `cmd_vel` as TwistStamped (receive time - header
+            stamp; --cmd-vel-samples keeps every pair).
   selftest  check the harness without astron: analytic ray-cast ranges, CDR round trips, the
             stale-command accounting, then `drive` against a tiny pure-pursuit controller in this
             script over two Zenoh sessions (a listening peer on a free localhost port), and once
@@ -84,7 +85,7 @@ import time
 
 import numpy as np
 import zenoh
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 T = TYPESTORE.types
@@ -96,6 +97,10 @@ POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TWIST = "geometry_msgs/msg/Twist"
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 PATH = "nav_msgs/msg/Path"
+PERSON = "astron_msgs/msg/Person"
+PERSONS = "astron_msgs/msg/Persons"
+# astron_msgs/Person: 25 BODY_25 joints (x, y, z each) and a confidence per joint.
+PERSON_JOINTS = 25
 
 INTEGRATION_HZ = 100.0
 STALE_AFTER_S = 0.5
@@ -1244,10 +1249,14 @@ def write_json(path, value):
 class LatencyProbe:
     """Subscriber side of the baseline: receive time minus header stamp, per key."""
 
-    def __init__(self, msgtype):
+    def __init__(self, msgtype, keep_samples=False):
         self.lock = threading.Lock()
         self.msgtype = msgtype
         self.latency_ns = []
+        # (header stamp, receive time) of every message, both wall-clock ns, when kept: a
+        # sender that mixes kinds of messages on one key (astron's base back-end sends fresh
+        # commands and heartbeats) can pick its own out afterwards.
+        self.samples = [] if keep_samples else None
         self.received = 0
         self.failures = 0
         self.example = None
@@ -1263,23 +1272,73 @@ class LatencyProbe:
             return
         with self.lock:
             self.received += 1
-            self.latency_ns.append(received_ns - stamp_ns(message.header))
+            sent_ns = stamp_ns(message.header)
+            self.latency_ns.append(received_ns - sent_ns)
+            if self.samples is not None:
+                self.samples.append([sent_ns, received_ns])
 
     def report(self):
         with self.lock:
-            return {
+            report = {
                 "type": self.msgtype,
                 "received": self.received,
                 "decode_failures": self.failures,
                 "decode_failure_example": self.example,
                 "latency": percentiles_ms(self.latency_ns),
             }
+            if self.samples is not None:
+                report["samples"] = list(self.samples)
+            return report
+
+
+def register_people_types(directory):
+    """Registers astron_msgs/Person and Persons with rosbags from `person.msg` and `persons.msg`
+    in `directory` (the .msg texts astron publishes in perception_bridge::ros2::msg; the bench
+    test writes them there, so the harness encodes what the definitions say, not what astron's
+    encoder does)."""
+    types = {}
+    for name, msgtype in (("person.msg", PERSON), ("persons.msg", PERSONS)):
+        path = os.path.join(directory, name)
+        try:
+            with open(path, encoding="utf-8") as stream:
+                text = stream.read()
+        except OSError as error:
+            raise BadInput(f"--people-msgs: {path}: {error.strerror}") from None
+        try:
+            types.update(get_types_from_msg(text, msgtype))
+        except Exception as error:  # rosbags raises its own TypesysError for a bad .msg
+            raise BadInput(f"--people-msgs: {path}: {error}") from None
+    TYPESTORE.register(types)
+
+
+def persons_message(ns, count):
+    """`count` persons standing 1 m apart in the map frame, every joint seen (confidence 0.9):
+    the head at 1.7 m, the other joints spread down to the feet."""
+    persons = []
+    for index in range(count):
+        joints = np.zeros(3 * PERSON_JOINTS, dtype=np.float64)
+        for joint in range(PERSON_JOINTS):
+            joints[3 * joint : 3 * joint + 3] = (2.0 + index, 1.0 + 0.01 * joint, 1.7 * (1.0 - joint / PERSON_JOINTS))
+        persons.append(
+            T[PERSON](
+                id=str(index + 1),
+                joints=joints,
+                confidence=np.full(PERSON_JOINTS, 0.9, dtype=np.float32),
+            )
+        )
+    return T[PERSONS](header=header(ns, "map"), persons=persons)
 
 
 def bench(args):
     check_rate("--scan-hz", args.scan_hz, 0.1, 1000.0)
     check_rate("--odom-hz", args.odom_hz, 0.1, 1000.0)
     check_rate("--duration", args.duration, 0.1, 86400.0)
+    if args.people_hz:
+        check_rate("--people-hz", args.people_hz, 0.1, 1000.0)
+        check_rate("--persons", args.persons, 0, 16)
+        if not args.people_msgs:
+            raise BadInput("--people-hz needs --people-msgs DIR (person.msg and persons.msg)")
+        register_people_types(args.people_msgs)
     laser = Laser(args.beams, args.fov, 0.05, 10.0)
     keys = Keys(args.namespace)
     if args.scenario:
@@ -1306,24 +1365,29 @@ def bench(args):
         )
     )
     odom_bytes = bytearray(encode(odometry_message(0, (0.0, 0.0, 0.0), 0.0, 0.0)))
+    people_key = keys.prefix + args.people_key.strip("/")
+    people_bytes = bytearray(encode(persons_message(0, args.persons))) if args.people_hz else None
     publisher = open_client(args.connect, args.connect_timeout)
     listener = open_client(args.connect, args.connect_timeout)
     scan_probe, odom_probe, cmd_probe = (
         LatencyProbe(LASER_SCAN),
         LatencyProbe(ODOMETRY),
-        LatencyProbe(TWIST_STAMPED),
+        LatencyProbe(TWIST_STAMPED, keep_samples=args.cmd_vel_samples),
     )
+    people_probe = LatencyProbe(PERSONS) if args.people_hz else None
     try:
         subscribers = [
             listener.declare_subscriber(keys.scan, scan_probe),
             listener.declare_subscriber(keys.odom, odom_probe),
             listener.declare_subscriber(keys.cmd_vel, cmd_probe),
         ]
+        if people_probe:
+            subscribers.append(listener.declare_subscriber(people_key, people_probe))
         congestion = (
             zenoh.CongestionControl.BLOCK if args.congestion == "block" else zenoh.CongestionControl.DROP
         )
         streams = [
-            # (name, publisher, payload, schedule); people go here when the bridge maps them.
+            # (name, publisher, payload, rate)
             [
                 "scan",
                 publisher.declare_publisher(keys.scan, congestion_control=congestion),
@@ -1337,9 +1401,23 @@ def bench(args):
                 args.odom_hz,
             ],
         ]
+        if people_bytes:
+            streams.append(
+                [
+                    "people",
+                    publisher.declare_publisher(people_key, congestion_control=congestion),
+                    people_bytes,
+                    args.people_hz,
+                ]
+            )
         time.sleep(args.settle)  # let the subscriptions reach the publisher's session
+        people = (
+            f", {args.persons} persons on {people_key} at {args.people_hz} Hz ({len(people_bytes)} bytes)"
+            if people_bytes
+            else ""
+        )
         log(
-            f"bench: {args.beams}-beam scan at {args.scan_hz} Hz ({len(scan_bytes)} bytes), odom at {args.odom_hz} Hz, {args.duration} s"
+            f"bench: {args.beams}-beam scan at {args.scan_hz} Hz ({len(scan_bytes)} bytes), odom at {args.odom_hz} Hz{people}, {args.duration} s"
         )
         started = time.monotonic()
         schedules = [Schedule(hz, started) for _, _, _, hz in streams]
@@ -1397,16 +1475,31 @@ def bench(args):
         },
         "cmd_vel": cmd_probe.report(),
     }
+    if people_probe:
+        result["people"] = {
+            "key": people_key,
+            "rate_hz": args.people_hz,
+            "persons": args.persons,
+            "sent": sent["people"],
+            "bytes": len(people_bytes),
+            "missed_deadlines": schedules[2].missed,
+            "put": percentiles_ms(put_ns["people"]),
+            "baseline": people_probe.report(),
+        }
     print(
         f"harness: bench {elapsed:.1f} s: scan sent {sent['scan']} received {scan_probe.received} "
         f"latency {result['scan']['baseline']['latency']}; odom sent {sent['odom']} received {odom_probe.received}; "
-        f"cmd_vel received {cmd_probe.received} latency {result['cmd_vel']['latency']}",
+        f"cmd_vel received {cmd_probe.received} latency {result['cmd_vel']['latency']}"
+        + (f"; people sent {sent['people']} received {people_probe.received}" if people_probe else ""),
         file=sys.stderr,
         flush=True,
     )
     write_json(args.out, result)
     lost = sent["scan"] - scan_probe.received + sent["odom"] - odom_probe.received
     failures = scan_probe.failures + odom_probe.failures + cmd_probe.failures
+    if people_probe:
+        lost += sent["people"] - people_probe.received
+        failures += people_probe.failures
     return (EXIT_OK if lost == 0 and failures == 0 else EXIT_FAILED), result
 
 
@@ -2099,6 +2192,19 @@ def parser():
         choices=["drop", "block"],
         default="drop",
         help="Zenoh congestion control of the publishers",
+    )
+    b.add_argument(
+        "--people-hz", type=float, default=0.0, help="astron_msgs/Persons rate; 0 (default): no people"
+    )
+    b.add_argument(
+        "--people-msgs", help="folder with person.msg and persons.msg, the astron_msgs definitions"
+    )
+    b.add_argument("--people-key", default="astron/persons", help="ROS topic of the persons")
+    b.add_argument("--persons", type=int, default=2, help="persons in each message")
+    b.add_argument(
+        "--cmd-vel-samples",
+        action="store_true",
+        help="keep every cmd_vel's [stamp, receive] wall-clock ns in the JSON (cmd_vel.samples)",
     )
     b.add_argument("--settle", type=float, default=1.0, help="seconds to wait before and after publishing")
     b.add_argument("--out", help="write the result as JSON here")
