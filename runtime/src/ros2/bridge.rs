@@ -728,7 +728,6 @@ impl Bridge {
     /// Whatever astron published since the last call goes out.
     fn send_outbound(&mut self) -> Result<(), BridgeError> {
         let now = Now::read();
-        let frames = self.config.frames.clone();
         // Task statuses: every one (they change rarely and each matters).
         let mut statuses: Vec<TaskStatus> = Vec::new();
         self.ipc
@@ -794,7 +793,7 @@ impl Bridge {
             }
         }
         self.send_plan(now)?;
-        self.mirror(now, &frames)?;
+        self.mirror(now)?;
         if let Some((publisher, frame)) = &mut self.ipc.objects_out {
             if now.monotonic_ns.saturating_sub(self.last_objects_ns) >= 1_000_000_000 {
                 self.last_objects_ns = now.monotonic_ns;
@@ -853,8 +852,8 @@ impl Bridge {
     }
 
     /// astron → ROS for a watched (simulated) robot.
-    fn mirror(&mut self, now: Now, frames: &crate::config::FramesConfig) -> Result<(), BridgeError> {
-        let t = &self.config.topics;
+    fn mirror(&mut self, now: Now) -> Result<(), BridgeError> {
+        let (t, frames) = (&self.config.topics, &self.config.frames);
         if let (Some(subscriber), Some(publisher)) = (&self.ipc.scan_in, &mut self.out.scan) {
             let mut newest = None;
             subscriber.visit_newest(|scan: &ScanFrame| {
