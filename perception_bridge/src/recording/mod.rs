@@ -58,7 +58,10 @@ mod writer;
 
 pub use codec::{DecodeError, EncodeError, Payload, WireMessage};
 pub use encoding::{JSON, JSON_SCHEMA, LIBRARY, POSTCARD, PROFILE};
-pub use export::{export_json, export_json_with, ExportError, ExportSummary};
+pub use export::{
+    export_json, export_json_with, recorded_time, ExportError, ExportSchema, ExportSummary, ExportTime,
+    ExportWriter, JsonChannels,
+};
 pub use gaps::{SequenceGaps, SequenceStep, MAX_PUBLISHERS_PER_TOPIC};
 pub use reader::{CrcSection, ReadError, ReadMode, RecordedMessage, RecordedMetadata, RecordingReader};
 pub use topic::Topic;
