@@ -10,6 +10,7 @@
 //! | [`replay`] | the runtime against a recording (`astron run --replay`), the latency bench |
 //! | [`processes`] | the other processes: demo supervisor, base driver, simulated world, recorder |
 //! | [`ros2`] | Zenoh, and only here: the ROS 2 bridge, the ROS 2 base back-end, fleet access |
+//! | [`foxglove`] | the Foxglove SDK, and only here: astron's topics as Foxglove's well-known messages, the `--foxglove` export |
 //! | [`sim`] | the simulated world's physics: obstacles and ray casting, laser, noise, kinematics |
 //! | [`draw`] | SVG drawings of plans, potential fields and runs, on one canvas |
 //! | [`poses`] | one pose vocabulary between planner, controllers and wire types |
@@ -24,6 +25,8 @@ pub mod bundled;
 pub mod config;
 /// SVG drawings of plans, potential fields and runs.
 pub mod draw;
+/// Foxglove's well-known messages from astron's topics; the Foxglove export.
+pub mod foxglove;
 /// `astron run`: the control loop, its executor, the action-graph worker, loop statistics.
 pub mod onboard;
 /// Monotonic clock, absolute-deadline sleep, real-time scheduling, signals; the loop's clocks.

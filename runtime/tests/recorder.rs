@@ -546,7 +546,9 @@ fn the_recorder_records_every_topic_and_pythons_mcap_sees_each_channel_in_the_fi
         ..PlanPath::default()
     };
     plan.points[1] = [1.0, 2.0];
-    let (recorder, lines, _) = start_recorder(&out, &robot, &[]);
+    let started_wall = os::wall_ns();
+    let live_foxglove = dir.join("live-foxglove.mcap");
+    let (recorder, lines, _) = start_recorder(&out, &robot, &["--foxglove", live_foxglove.to_str().unwrap()]);
     let publishers = vec![
         publish_one::<Persons>(&ports, &PersonsFrame::default()),
         publish_one::<Scan>(&ports, &scan()),
@@ -566,6 +568,7 @@ fn the_recorder_records_every_topic_and_pythons_mcap_sees_each_channel_in_the_fi
     // The recorder polls every 2 ms; the samples stay while their publishers live.
     std::thread::sleep(Duration::from_millis(300));
     let summary = stop_recorder(recorder, &lines);
+    let stopped_wall = os::wall_ns();
     drop(publishers);
 
     let (messages, _, _) = read(&out);
@@ -599,5 +602,138 @@ fn the_recorder_records_every_topic_and_pythons_mcap_sees_each_channel_in_the_fi
         assert_eq!(channels.len(), 14, "{report}");
         assert!(channels.contains_key("runtime/plan"), "{report}");
     }
+
+    // For Foxglove: every `foxglove.*` message decodes with Foxglove's own published schemas,
+    // beside the 14 raw channels, and every log time is on the wall clock of the recording.
+    // The file `record --foxglove` wrote as it recorded holds the same channels.
+    let foxglove = dir.join("foxglove.mcap");
+    let recorded = foxglove_reads(&live_foxglove);
+    let report = foxglove_reads(&export_foxglove(&out, &foxglove, &[]));
+    let channels = report["channels"].as_object().unwrap();
+    let counts = |report: &serde_json::Value| -> Vec<(String, u64)> {
+        let channels = report["channels"].as_object().unwrap();
+        channels
+            .iter()
+            .map(|(topic, entry)| (topic.clone(), entry["count"].as_u64().unwrap()))
+            .collect()
+    };
+    assert_eq!(
+        counts(&recorded),
+        counts(&report),
+        "recorded {recorded}\nexported {report}"
+    );
+    for (topic, schema) in [
+        ("/scan", "foxglove.LaserScan"),
+        ("/tf", "foxglove.FrameTransforms"),
+        ("/pose", "foxglove.PoseInFrame"),
+        ("/scene", "foxglove.SceneUpdate"),
+        ("/map", "foxglove.Grid"),
+        ("/log", "foxglove.Log"),
+    ] {
+        assert_eq!(channels[topic]["schema"], schema, "{report}");
+    }
+    assert_eq!(channels.len(), 14 + 6, "{report}");
+    assert_eq!(channels["/scan"]["ranges_max_len"], 300, "{report}");
+    assert_eq!(
+        channels["/scan"]["frame_ids"],
+        serde_json::json!(["laser"]),
+        "{report}"
+    );
+    assert_eq!(channels["/map"]["size"], serde_json::json!([2, 2]), "{report}");
+    assert_eq!(
+        channels["/scene"]["last_entities"]["plan"]["lines"], 1,
+        "{report}"
+    );
+    let wall = |topic: &str, key: &str| channels[topic][key].as_u64().unwrap();
+    for topic in channels.keys() {
+        assert!(
+            wall(topic, "log_time_min") >= started_wall && wall(topic, "log_time_max") <= stopped_wall,
+            "{topic} is not between the wall-clock start {started_wall} and end {stopped_wall}: {report}"
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// `astron export --foxglove IN OUT ARGS…`; its stderr.
+fn export_foxglove(input: &Path, output: &Path, arguments: &[&str]) -> PathBuf {
+    let exported = Command::new(env!("CARGO_BIN_EXE_astron"))
+        .args(["export", "--foxglove"])
+        .arg(input)
+        .arg(output)
+        .args(arguments)
+        .output()
+        .unwrap();
+    assert!(
+        exported.status.success(),
+        "{}",
+        String::from_utf8_lossy(&exported.stderr)
+    );
+    output.to_owned()
+}
+
+/// What `runtime/tests/foxglove/read_export.py` reads in a Foxglove export: the Python `mcap`
+/// package and Foxglove's published protobuf schemas (`foxglove-schemas-protobuf`).
+fn foxglove_reads(path: &Path) -> serde_json::Value {
+    let python = stack::venv_python(
+        "mcap, foxglove_schemas_protobuf",
+        &["mcap==1.6.0", "foxglove-schemas-protobuf==0.4.0"],
+    );
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/foxglove/read_export.py");
+    let output = Command::new(python).arg(script).arg(path).output().unwrap();
+    assert!(
+        output.status.success(),
+        "Foxglove's schemas could not read {}:\n{}",
+        path.display(),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).unwrap()
+}
+
+#[test]
+fn the_cafe_demo_for_foxglove_shows_the_world_as_it_ended_and_the_runs_events() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = temp_dir("foxcafe");
+    let out = export_foxglove(
+        &root.join("fixtures/recordings/cafe-demo.mcap"),
+        &dir.join("cafe.mcap"),
+        &[
+            "--scenario",
+            root.join("fixtures/scenarios/astron-exp2.json").to_str().unwrap(),
+        ],
+    );
+    let report = foxglove_reads(&out);
+    let channels = &report["channels"];
+    // One LaserScan per recorded scan, at the same (wall-clock) log times.
+    assert_eq!(
+        channels["/scan"]["count"], channels["perception/scan"]["count"],
+        "{report}"
+    );
+    assert_eq!(
+        channels["/scan"]["log_time_min"], channels["perception/scan"]["log_time_min"],
+        "{report}"
+    );
+    // The recording predates the clock metadata: its modification time dates it, never 1970.
+    let year_2020_ns = 1_577_836_800_000_000_000_u64;
+    assert!(
+        channels["/scan"]["log_time_min"].as_u64().unwrap() > year_2020_ns,
+        "{report}"
+    );
+    let pairs = &channels["/tf"]["pairs"];
+    for pair in ["map->base_link", "base_link->laser", "base_link->camera"] {
+        assert!(
+            pairs.as_array().unwrap().iter().any(|p| p == pair),
+            "{pair}: {report}"
+        );
+    }
+    let last = channels["/scene"]["last_entities"].as_object().unwrap();
+    assert!(last.contains_key("outline"), "{report}");
+    let logs: Vec<&str> = channels["/log"]["messages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap())
+        .collect();
+    assert!(logs.iter().any(|m| m.starts_with("hri request")), "{logs:?}");
+    assert!(logs.iter().any(|m| m.contains("succeeded")), "{logs:?}");
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -49,6 +49,11 @@ pub struct DemoArgs {
     /// keys: connect `zenoh-bridge-ros2dds -e ENDPOINT`, or a Zenoh client, to it).
     #[arg(long, value_name = "ENDPOINT")]
     pub ros2: Option<String>,
+    /// Serve a Foxglove live view of the run (WebSocket, Foxglove's protocol) on ADDR, by
+    /// default 127.0.0.1:8765: the scan, transforms, pose, scene with the café's walls, log and
+    /// the raw topics. It runs in the demo's own process, beside the robot's.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = runtime::foxglove::live::DEFAULT_ADDR)]
+    pub foxglove: Option<std::net::SocketAddr>,
     /// The iceoryx2 root, passed on to every child.
     #[command(flatten)]
     pub ipc: super::IpcArgs,
@@ -71,6 +76,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<bool> {
             camera_mount: super::mount(&args.camera_mount, "--camera-mount")?,
             record: !args.no_record,
             ros2: args.ros2.clone(),
+            foxglove: args.foxglove,
         },
         &ipc,
     )?)

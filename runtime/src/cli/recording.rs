@@ -3,8 +3,10 @@
 
 use std::path::PathBuf;
 
+use perception_bridge::recording::ReadMode;
 use runtime::config::ranges;
-use runtime::processes::recorder::{self, RecordOptions, TopicReplayOptions};
+use runtime::foxglove::{export_foxglove, ClockSource, FoxChannel, Outline};
+use runtime::processes::recorder::{self, RecordOptions, TopicReplayOptions, WALL_MINUS_MONOTONIC};
 
 /// Command-line options of `astron record`.
 #[derive(Debug, clap::Args)]
@@ -25,6 +27,10 @@ pub struct RecordArgs {
     /// metadata names; without it, the REP-105 defaults (a centred laser).
     #[arg(long, value_name = "C")]
     pub config: Option<PathBuf>,
+    /// Also write FOX (MCAP) as it records: Foxglove's well-known messages and the raw topics
+    /// as JSON, log times on the wall clock, as `astron export --foxglove` writes them.
+    #[arg(long, value_name = "FOX")]
+    pub foxglove: Option<PathBuf>,
     /// The iceoryx2 root.
     #[command(flatten)]
     pub ipc: super::IpcArgs,
@@ -85,6 +91,14 @@ pub struct ExportArgs {
     /// Export the valid prefix of a damaged file.
     #[arg(long)]
     pub salvage: bool,
+    /// Write Foxglove's well-known messages (`/scan`, `/tf`, `/pose`, `/scene`, `/map`,
+    /// `/log`, protobuf) beside the raw topics, every log time on the wall clock; open the
+    /// file in Foxglove with the layout `fixtures/foxglove/astron.json`.
+    #[arg(long)]
+    pub foxglove: bool,
+    /// With `--foxglove`: draw this scenario's walls and map border in the scene.
+    #[arg(long, requires = "foxglove")]
+    pub scenario: Option<PathBuf>,
 }
 
 /// Records every topic until SIGINT / SIGTERM or `--duration`.
@@ -100,6 +114,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
             duration: args.duration,
             overwrite: args.overwrite,
             frames,
+            foxglove: args.foxglove.clone(),
         },
         &args.ipc.open()?,
     )?;
@@ -141,8 +156,47 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Exports a recording as JSON-encoded MCAP.
+/// Exports a recording as JSON-encoded MCAP, or for Foxglove.
 pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
-    recorder::export(&args.input, &args.output, args.salvage)?;
+    if !args.foxglove {
+        recorder::export(&args.input, &args.output, args.salvage)?;
+        return Ok(());
+    }
+    let outline = match &args.scenario {
+        Some(path) => Outline::of_world(&planner::scenario::load_scenario(path)?),
+        None => Outline::default(),
+    };
+    let mode = if args.salvage {
+        ReadMode::Salvage
+    } else {
+        ReadMode::Strict
+    };
+    let summary = export_foxglove(&args.input, &args.output, mode, outline)?;
+    if let Some(damage) = &summary.damage {
+        eprintln!(
+            "export: {}: valid prefix only, damage at {damage}",
+            args.input.display()
+        );
+    }
+    if summary.clock == ClockSource::FileModified {
+        eprintln!(
+            "export: {} has no {WALL_MINUS_MONOTONIC} (recorded before the recorder wrote it): its \
+             modification time is taken as the time of its last message",
+            args.input.display()
+        );
+    }
+    let channels: Vec<String> = FoxChannel::ALL
+        .iter()
+        .zip(summary.written)
+        .filter(|(_, n)| *n > 0)
+        .map(|(channel, n)| format!("{} {n}", channel.topic()))
+        .collect();
+    eprintln!(
+        "export: {} recorded message(s), Foxglove: {}; {} frame(s) refused → {}",
+        summary.recorded,
+        channels.join(", "),
+        summary.refused,
+        args.output.display()
+    );
     Ok(())
 }

@@ -31,6 +31,12 @@ pub struct RunArgs {
     /// Replay mode: replay the valid prefix of a damaged recording instead of refusing it.
     #[arg(long, requires = "replay")]
     pub salvage: bool,
+    /// Serve a Foxglove live view (WebSocket, Foxglove's protocol) on ADDR, by default
+    /// 127.0.0.1:8765 (this machine only): the scan, transforms, pose, scene, log and the raw
+    /// topics, from a thread of its own that never blocks the loop. Not with --replay.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = runtime::foxglove::live::DEFAULT_ADDR,
+          conflicts_with = "replay")]
+    pub foxglove: Option<std::net::SocketAddr>,
     /// The iceoryx2 root (not used with --replay, which opens no port).
     #[command(flatten)]
     pub ipc: super::IpcArgs,
@@ -50,7 +56,20 @@ pub enum PaceArg {
 pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
     let report = args.report.as_deref();
     let Some(recording) = &args.replay else {
-        return Ok(runtime::onboard::run(&args.config, report, &args.ipc.open()?)?);
+        let ipc = args.ipc.open()?;
+        let live = match args.foxglove {
+            Some(addr) => Some(start_live_view(&args.config, addr, &ipc)?),
+            None => None,
+        };
+        let done = runtime::onboard::run(&args.config, report, &ipc)?;
+        if let Some(live) = live {
+            let stats = live.stop();
+            eprintln!(
+                "run: Foxglove live view: {} frame(s) taken, {} message(s) sent, {} left out by its rates",
+                stats.received, stats.sent, stats.throttled
+            );
+        }
+        return Ok(done);
     };
     let pace = match args.pace {
         PaceArg::Virtual => ReplayPace::Virtual,
@@ -66,4 +85,33 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
             report,
         },
     )?)
+}
+
+/// The live view of the robot `config` names, its scenario's walls drawn under the objects.
+fn start_live_view(
+    config: &std::path::Path,
+    addr: std::net::SocketAddr,
+    ipc: &runtime::transport::IpcRoot,
+) -> anyhow::Result<runtime::foxglove::live::LiveView> {
+    use runtime::foxglove::{live, Outline};
+    let config = runtime::config::RuntimeConfig::load(config)?;
+    // The walls are a picture only: a scenario that does not load leaves the scene without them
+    // (the runtime itself reports the scenario's errors).
+    let outline = planner::scenario::load_scenario(&config.scenario)
+        .map(|world| Outline::of_world(&world))
+        .unwrap_or_default();
+    let view = live::LiveView::start(
+        live::LiveOptions {
+            addr,
+            robot: config.robot.clone(),
+            frames: config.frames.clone(),
+            outline,
+        },
+        ipc,
+    )?;
+    eprintln!(
+        "run: Foxglove live view on ws://{} (open it in Foxglove: Open connection)",
+        view.addr()
+    );
+    Ok(view)
 }

@@ -24,6 +24,13 @@ pub fn monotonic_ns() -> u64 {
     now.tv_sec as u64 * NANOS_PER_SEC + now.tv_nsec as u64
 }
 
+/// The wall clock (`CLOCK_REALTIME`), ns since the Unix epoch; 0 before 1970.
+pub fn wall_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |since| since.as_nanos() as u64)
+}
+
 /// Sleeps until the monotonic clock reads `deadline_ns` (an absolute deadline, so periods do
 /// not drift by the time the loop itself takes). Returns at once for a past deadline; resumes
 /// after a signal.

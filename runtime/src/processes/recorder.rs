@@ -43,10 +43,12 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use perception_bridge::recording::{
-    export_json_with, ExportError, Payload, ReadError, ReadMode, RecordingReader, RecordingWriter,
-    SequenceGaps, SequenceStep, Topic as RecordedTopic, WireMessage, WriteError, WriterOptions,
+    export_json_with, ExportError, Payload, ReadError, ReadMode, RecordedMessage, RecordingReader,
+    RecordingWriter, SequenceGaps, SequenceStep, Topic as RecordedTopic, WireMessage, WriteError,
+    WriterOptions,
 };
 
+use crate::foxglove::{FoxgloveFile, Outline};
 use crate::onboard::inputs::is_runtime_input;
 use crate::platform::os;
 use crate::transport::{
@@ -70,6 +72,10 @@ pub struct RecordOptions {
     /// `astron.recording` metadata ([`frames_metadata`]): the scan channel holds laser-frame
     /// scans, and a reader needs the mounting to put them on the base.
     pub frames: crate::config::FramesConfig,
+    /// Also write Foxglove's well-known messages (and the raw topics as JSON) into this file
+    /// as they arrive, as `astron export --foxglove` would from the recording. If writing it
+    /// fails, the recording goes on without it.
+    pub foxglove: Option<PathBuf>,
 }
 
 /// The `astron.recording` metadata entries for `frames`: `frame.<role>` = name for map, odom,
@@ -88,6 +94,22 @@ pub fn frames_metadata(frames: &crate::config::FramesConfig) -> BTreeMap<String,
         ("mount.laser".to_string(), mount(frames.laser_mount)),
         ("mount.camera".to_string(), mount(frames.camera_mount)),
     ])
+}
+
+/// The `astron.recording` metadata key of the wall clock's lead over the monotonic clock when
+/// the recorder started, ns (an integer, possibly negative): what puts a recording's monotonic
+/// log times on the calendar (`astron export --foxglove`).
+pub const WALL_MINUS_MONOTONIC: &str = "clock.wall_minus_monotonic_ns";
+
+/// Wall clock minus monotonic clock now, ns: the smaller of two back-to-back readings' gaps,
+/// read twice so a preemption between the two clock reads does not skew it.
+pub fn wall_minus_monotonic_ns() -> i128 {
+    let once = || {
+        let monotonic = os::monotonic_ns();
+        let wall = os::wall_ns();
+        i128::from(wall) - i128::from(monotonic)
+    };
+    once().min(once())
 }
 
 /// How `astron replay` publishes a recording.
@@ -151,6 +173,9 @@ pub enum RecorderError {
     /// The recording duration is not a positive number of seconds.
     #[error("--duration must be a positive number of seconds, not {0}")]
     BadDuration(f64),
+    /// The Foxglove file beside the recording could not be created.
+    #[error(transparent)]
+    Foxglove(#[from] Box<crate::foxglove::FoxgloveExportError>),
     /// The export failed.
     #[error("exporting {} to {}", input.display(), output.display())]
     Export {
@@ -293,6 +318,7 @@ fn record_from<T: Topic, W: std::io::Write + std::io::Seek>(
     subscriber: &Subscriber<T>,
     writer: &mut RecordingWriter<W>,
     tally: &mut Tally,
+    foxglove: &mut Option<FoxgloveFile>,
 ) -> Result<(), RecorderError>
 where
     T::Payload: WireMessage,
@@ -306,8 +332,25 @@ where
         if let SequenceStep::Gap { lost, .. } = tally.gaps.observe(T::RECORDED, publisher, seq) {
             tally.unreported[T::RECORDED.index()] += lost;
         }
-        match writer.write(sample, os::monotonic_ns()) {
-            Ok(()) => {}
+        let receive_ns = os::monotonic_ns();
+        match writer.write(sample, receive_ns) {
+            Ok(()) => {
+                if let Some(file) = foxglove.as_mut() {
+                    let header = WireMessage::header(sample);
+                    let message = RecordedMessage {
+                        topic: T::RECORDED,
+                        log_time_ns: receive_ns,
+                        publish_time_ns: header.stamp_ns,
+                        sequence: header.seq as u32,
+                        offset: 0,
+                        payload: (*sample).into_payload(),
+                    };
+                    if let Err(error) = file.write(&message) {
+                        eprintln!("record: the Foxglove file failed ({error}); recording goes on without it");
+                        *foxglove = None;
+                    }
+                }
+            }
             // A frame with bad numbers or a clock step is left out and counted; the file is intact.
             Err(WriteError::Encode { .. } | WriteError::ReceiveTimeWentBack { .. }) => {
                 tally.refused[T::RECORDED.index()] += 1;
@@ -359,26 +402,27 @@ impl RecordPorts {
         })
     }
 
-    /// Writes everything waiting on every topic.
+    /// Writes everything waiting on every topic (also into `foxglove`, if there is one).
     fn drain<W: std::io::Write + std::io::Seek>(
         &self,
         writer: &mut RecordingWriter<W>,
         tally: &mut Tally,
+        fox: &mut Option<FoxgloveFile>,
     ) -> Result<(), RecorderError> {
-        record_from(&self.persons, writer, tally)?;
-        record_from(&self.scan, writer, tally)?;
-        record_from(&self.pose, writer, tally)?;
-        record_from(&self.objects, writer, tally)?;
-        record_from(&self.commands, writer, tally)?;
-        record_from(&self.odom, writer, tally)?;
-        record_from(&self.requests, writer, tally)?;
-        record_from(&self.results, writer, tally)?;
-        record_from(&self.gaze, writer, tally)?;
-        record_from(&self.status, writer, tally)?;
-        record_from(&self.task_requests, writer, tally)?;
-        record_from(&self.task_status, writer, tally)?;
-        record_from(&self.map, writer, tally)?;
-        record_from(&self.plan, writer, tally)
+        record_from(&self.persons, writer, tally, fox)?;
+        record_from(&self.scan, writer, tally, fox)?;
+        record_from(&self.pose, writer, tally, fox)?;
+        record_from(&self.objects, writer, tally, fox)?;
+        record_from(&self.commands, writer, tally, fox)?;
+        record_from(&self.odom, writer, tally, fox)?;
+        record_from(&self.requests, writer, tally, fox)?;
+        record_from(&self.results, writer, tally, fox)?;
+        record_from(&self.gaze, writer, tally, fox)?;
+        record_from(&self.status, writer, tally, fox)?;
+        record_from(&self.task_requests, writer, tally, fox)?;
+        record_from(&self.task_status, writer, tally, fox)?;
+        record_from(&self.map, writer, tally, fox)?;
+        record_from(&self.plan, writer, tally, fox)
     }
 }
 
@@ -406,6 +450,21 @@ pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> 
     })?;
     let mut recording = frames_metadata(&args.frames);
     recording.insert("robot".to_string(), args.robot.clone());
+    let offset_ns = wall_minus_monotonic_ns();
+    recording.insert(WALL_MINUS_MONOTONIC.to_string(), offset_ns.to_string());
+    let mut foxglove = match &args.foxglove {
+        Some(path) => Some(
+            FoxgloveFile::create(
+                path,
+                args.frames.clone(),
+                offset_ns,
+                Outline::default(),
+                "recorded",
+            )
+            .map_err(Box::new)?,
+        ),
+        None => None,
+    };
     if output != args.output {
         // All the recorder knows is that OUT was taken (by its own predecessor, killed or
         // restarted, or by an earlier run into the same folder): it names OUT, not a guess at
@@ -426,17 +485,27 @@ pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> 
     while !os::termination_requested() && until.is_none_or(|until| os::monotonic_ns() < until) {
         // 2 ms polling: receive times within 2 ms, at a small CPU share (BENCHMARKS.md).
         std::thread::sleep(Duration::from_millis(2));
-        subscribers.drain(&mut writer, &mut tally)?;
+        subscribers.drain(&mut writer, &mut tally, &mut foxglove)?;
         let now_ns = os::monotonic_ns();
         writer.flush_if_due(now_ns)?;
         tally.report_losses(now_ns);
     }
     // What arrived since the last poll; the final line below reports every loss.
-    subscribers.drain(&mut writer, &mut tally)?;
+    subscribers.drain(&mut writer, &mut tally, &mut foxglove)?;
     writer.flush()?;
     let stats = writer.stats();
     writer.write_metadata("astron.recorder", tally.metadata(stats.messages, stats.chunks))?;
     writer.finish()?;
+    if let (Some(file), Some(path)) = (foxglove, &args.foxglove) {
+        match file.finish() {
+            Ok(written) => eprintln!(
+                "record: Foxglove: {} message(s) → {}",
+                written.iter().sum::<u64>(),
+                path.display()
+            ),
+            Err(error) => eprintln!("record: the Foxglove file failed: {error}"),
+        }
+    }
     let seconds = (os::monotonic_ns() - start) as f64 * 1e-9;
     let cpu_seconds = os::process_cpu_ns() as f64 * 1e-9;
     eprintln!(

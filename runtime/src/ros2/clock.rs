@@ -8,12 +8,7 @@ use perception_bridge::ros2::msg::Time;
 
 use crate::platform::os;
 
-/// The wall clock, ns since the Unix epoch.
-pub fn wall_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |since| since.as_nanos() as u64)
-}
+pub use crate::platform::os::wall_ns;
 
 /// Both clocks, read back to back.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
