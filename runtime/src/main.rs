@@ -38,7 +38,7 @@ enum Command {
     Record(cli::recording::RecordArgs),
     /// Publish a recording back into the topics (hardware-in-loop replay).
     Replay(cli::recording::ReplayArgs),
-    /// Recording → JSON-encoded MCAP for general viewers.
+    /// Recording → JSON-encoded MCAP for general viewers, or for Foxglove (--foxglove).
     Export(cli::recording::ExportArgs),
     /// An unfinished recording (killed recorder) → a finished one with summary and indexes.
     Recover(cli::recording::RecoverArgs),
@@ -48,6 +48,8 @@ enum Command {
     Task(cli::task::TaskArgs),
     /// Replace the running runtime's static map: publish a nav2 map on the `map` topic.
     Map(cli::map::MapArgs),
+    /// A Foxglove live view of a running robot's topics, as a process of its own.
+    View(cli::view::ViewArgs),
 }
 
 fn main() -> ExitCode {
@@ -76,6 +78,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => cli::bench::run(&args).map(done),
         Command::Task(args) => cli::task::run(&args),
         Command::Map(args) => cli::map::run(&args).map(ran),
+        Command::View(args) => cli::view::run(&args).map(ran),
     };
     match result {
         Ok(Outcome::Reached) => ExitCode::SUCCESS,

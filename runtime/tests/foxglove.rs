@@ -72,3 +72,228 @@ fn a_viewer_subscribed_to_a_running_demo_receives_decodable_scans_scenes_and_sta
     assert!(status.success(), "the demo with a live view failed: {status:?}");
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// What it costs to record and to watch a robot: frames published from this process at a real
+/// robot's rates (1 081-beam scans at 40 Hz, pose at 40 Hz, 3 people at 5 Hz, the semantic map
+/// at 10 Hz with a chair moving so every scene update is new, status at 20 Hz, a plan at 1 Hz)
+/// for 30 s per case, back to back: the recorder alone, the recorder writing a Foxglove file
+/// beside its recording, the live view with no viewer, the live view with a viewer subscribed
+/// to every channel. Each process reports its own CPU time in its exit line.
+///
+/// `cargo test --release -p runtime --test foxglove -- --ignored --nocapture foxglove_cost`
+#[test]
+#[ignore = "a 2-minute measurement; BENCHMARKS.md"]
+fn foxglove_cost_at_robot_rates() {
+    use perception_bridge::wire::{
+        relation_kind, shape_kind, ObjectWire, ObjectsFrame, PersonsFrame, PlanPath, PoseFrame,
+        RuntimeStatus, ScanFrame, WireName,
+    };
+    use runtime::platform::os;
+    use runtime::transport::{IpcRoot, Objects, Persons, PlanTopic, Ports, Pose, Scan, Status};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+
+    let seconds = 30.0;
+    let python = stack::venv_python(
+        "websockets, foxglove_schemas_protobuf",
+        &["websockets==15.0.1", "foxglove-schemas-protobuf==0.4.0"],
+    );
+    let robot = stack::unique("foxcost");
+    let dir = temp_dir("foxcost");
+    let stop = Arc::new(AtomicBool::new(false));
+    let publisher = {
+        let robot = robot.clone();
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let ports = Ports::new(&IpcRoot::resolve(None).unwrap(), &robot, "cost-publisher").unwrap();
+            let mut scans = ports.publisher::<Scan>().unwrap();
+            let mut poses = ports.publisher::<Pose>().unwrap();
+            let mut persons = ports.publisher::<Persons>().unwrap();
+            let mut objects = ports.publisher::<Objects>().unwrap();
+            let mut status = ports.publisher::<Status>().unwrap();
+            let mut plans = ports.publisher::<PlanTopic>().unwrap();
+            let mut scan = Box::new(ScanFrame {
+                angle_min: -2.35,
+                angle_increment: 4.7 / 1080.0,
+                range_min: 0.05,
+                range_max: 20.0,
+                count: 1081,
+                ..ScanFrame::default()
+            });
+            let mut people = Box::<PersonsFrame>::default();
+            people.count = 3;
+            for (i, person) in people.persons.iter_mut().take(3).enumerate() {
+                for joint in &mut person.joints {
+                    joint.position_map = [2.0 + i as f32, 1.0, 1.0];
+                    joint.confidence = 0.9;
+                }
+            }
+            let mut map = Box::<ObjectsFrame>::default();
+            map.count = 12;
+            for (i, object) in map.objects.iter_mut().take(12).enumerate() {
+                *object = ObjectWire {
+                    id: WireName::new(&format!("object{i}")).unwrap(),
+                    label: WireName::new(if i % 2 == 0 { "table" } else { "chair" }).unwrap(),
+                    pose: [i as f64, 2.0, 0.0],
+                    shape_kind: shape_kind::RECT,
+                    relation: relation_kind::NONE,
+                    dimensions: [0.5, 0.5],
+                    ..ObjectWire::default()
+                };
+            }
+            let mut plan = Box::new(PlanPath {
+                count: 200,
+                ..PlanPath::default()
+            });
+            for (i, point) in plan.points.iter_mut().take(200).enumerate() {
+                *point = [i as f64 * 0.05, 1.0];
+            }
+            let period_ns = 25_000_000; // 40 Hz
+            let mut next = os::monotonic_ns();
+            let mut tick = 0_u64;
+            while !stop.load(Ordering::Relaxed) {
+                next += period_ns;
+                os::sleep_until_ns(next);
+                let now = os::monotonic_ns();
+                for (i, range) in scan.ranges.iter_mut().take(1081).enumerate() {
+                    *range = 3.0 + ((i as u64 + tick) % 50) as f32 * 0.01;
+                }
+                scan.header.stamp_ns = now;
+                scans.publish_from(&scan).unwrap();
+                let pose = PoseFrame {
+                    x: 1.0 + (tick as f64 * 0.01).sin(),
+                    y: 1.0,
+                    yaw: 0.1,
+                    ..PoseFrame::default()
+                };
+                poses
+                    .publish(PoseFrame {
+                        header: perception_bridge::wire::Header {
+                            stamp_ns: now,
+                            seq: 0,
+                        },
+                        ..pose
+                    })
+                    .unwrap();
+                if tick.is_multiple_of(8) {
+                    people.header.stamp_ns = now;
+                    persons.publish_from(&people).unwrap();
+                }
+                if tick.is_multiple_of(4) {
+                    map.objects[1].pose[0] = 1.0 + (tick % 40) as f64 * 0.05;
+                    map.revision += 1;
+                    map.header.stamp_ns = now;
+                    objects.publish_from(&map).unwrap();
+                }
+                if tick.is_multiple_of(2) {
+                    let report = RuntimeStatus {
+                        header: perception_bridge::wire::Header {
+                            stamp_ns: now,
+                            seq: 0,
+                        },
+                        ticks: tick,
+                        ..RuntimeStatus::default()
+                    };
+                    status.publish_from(&report).unwrap();
+                }
+                if tick.is_multiple_of(40) {
+                    plan.header.stamp_ns = now;
+                    plans.publish_from(&plan).unwrap();
+                }
+                tick += 1;
+            }
+        })
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    let duration = seconds.to_string();
+    let cpu_of = |lines: &[String], prefix: &str| -> String {
+        lines
+            .iter()
+            .rev()
+            .find(|line| line.contains(prefix) && line.contains("% of a core"))
+            .cloned()
+            .unwrap_or_else(|| format!("no cpu line in {lines:?}"))
+    };
+    let finish = |mut process: stack::Process, lines: std::sync::mpsc::Receiver<String>| -> Vec<String> {
+        let status = stack::wait_exit(&mut process, Duration::from_secs(120));
+        assert!(status.success());
+        lines.try_iter().collect()
+    };
+    let mut report = Vec::new();
+    for (case, foxglove) in [("recorder", false), ("recorder + --foxglove", true)] {
+        let mut command = astron();
+        command
+            .arg("record")
+            .arg(dir.join(format!("{}.mcap", report.len())))
+            .args(["--robot", &robot, "--duration", &duration, "--overwrite"]);
+        if foxglove {
+            command.arg("--foxglove").arg(dir.join("fox.mcap"));
+        }
+        let (process, lines) = spawn_logged(command);
+        let lines = finish(process, lines);
+        report.push(format!("{case}: {}", cpu_of(&lines, "record:")));
+    }
+    for (case, viewer) in [
+        ("live view, no viewer", false),
+        ("live view, a viewer on every channel", true),
+    ] {
+        let mut command = astron();
+        command.args([
+            "view",
+            "--robot",
+            &robot,
+            "--foxglove",
+            "127.0.0.1:0",
+            "--duration",
+            &duration,
+        ]);
+        let (process, lines) = spawn_logged(command);
+        let line = wait_for_line(&lines, "live view of", Duration::from_secs(30));
+        let url = line[line.find("ws://").unwrap()..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .to_string();
+        if viewer {
+            let output = Command::new(&python)
+                .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/foxglove/live_client.py"))
+                .args([
+                    &url,
+                    &(seconds - 3.0).to_string(),
+                    "/scan",
+                    "/tf",
+                    "/pose",
+                    "/scene",
+                    "/log",
+                    "runtime/status",
+                    "perception/scan",
+                    "perception/persons",
+                    "perception/objects",
+                    "localization/pose",
+                ])
+                .output()
+                .unwrap();
+            assert!(
+                output.status.success(),
+                "{}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+            let seen: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+            let counts: Vec<String> = seen["topics"]
+                .as_object()
+                .unwrap()
+                .iter()
+                .map(|(topic, entry)| format!("{topic} {}", entry["count"]))
+                .collect();
+            report.push(format!("  the viewer received: {}", counts.join(", ")));
+        }
+        let lines = finish(process, lines);
+        report.push(format!("{case}: {}", cpu_of(&lines, "view:")));
+    }
+    stop.store(true, Ordering::Relaxed);
+    publisher.join().unwrap();
+    for line in &report {
+        println!("{line}");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}

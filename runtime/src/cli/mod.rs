@@ -34,6 +34,8 @@ pub mod run;
 pub mod sim_world;
 /// `astron task`.
 pub mod task;
+/// `astron view`.
+pub mod view;
 
 /// A clap value parser for a number within `range` ([`runtime::config::ranges`]): an
 /// out-of-range flag is a usage error (exit 1) that names the flag and the range.
