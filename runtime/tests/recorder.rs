@@ -727,6 +727,29 @@ fn the_cafe_demo_for_foxglove_shows_the_world_as_it_ended_and_the_runs_events() 
     }
     let last = channels["/scene"]["last_entities"].as_object().unwrap();
     assert!(last.contains_key("outline"), "{report}");
+    // The scenario's strategies as `astron plan` finds them, the best one's action where the
+    // robot stands for it, and the world as it ended: the chair that strategy clears is
+    // faint, where it stood.
+    let strategies = last["strategies"]["texts"].as_array().unwrap();
+    assert!(
+        strategies.iter().any(|t| t == "chair1 removed (best)"),
+        "{report}"
+    );
+    assert_eq!(
+        last["actions"]["texts"],
+        serde_json::json!(["speech2 person2"]),
+        "{report}"
+    );
+    assert_eq!(
+        last["object/chair1"]["texts"],
+        serde_json::json!(["chair1 (removed)"]),
+        "{report}"
+    );
+    assert!(
+        last["object/chair1"]["alpha"][0].as_f64().unwrap() < 0.5,
+        "{report}"
+    );
+    assert_eq!(last["object/chair2"]["alpha"][0], 1.0, "{report}");
     let logs: Vec<&str> = channels["/log"]["messages"]
         .as_array()
         .unwrap()

@@ -8,7 +8,7 @@
 //! | `/scan` | `foxglove.LaserScan` | `perception/scan`, in the laser frame |
 //! | `/tf` | `foxglove.FrameTransforms` | `localization/pose` (map → base), the mountings (base → laser, camera), `camera/gaze` (the camera's pan) |
 //! | `/pose` | `foxglove.PoseInFrame` | `localization/pose` |
-//! | `/scene` | `foxglove.SceneUpdate` | the static outline (walls, the map's border), `perception/objects` with each object's placement (removed, moved, held), the people, `runtime/plan`, the MPF destination and the points where steps ended |
+//! | `/scene` | `foxglove.SceneUpdate` | the static outline (walls, the map's border, every strategy's path and the best one's action positions as planned from the scenario's start), `perception/objects` with each object's placement (removed, moved, held), the people, `runtime/plan`, the MPF destination and the points where steps ended |
 //! | `/map` | `foxglove.Grid` | `map` (occupancy, one `int8` cell per field) |
 //! | `/log` | `foxglove.Log` | the run's events: task states, HRI requests and results, executor steps |
 //!
@@ -148,11 +148,61 @@ pub struct Outline {
     pub map: Option<[f64; 4]>,
     /// Walls: centre `[x, y, yaw]` and `[length, thickness]`.
     pub walls: Vec<([f64; 3], [f64; 2])>,
+    /// Every reachable strategy of the action graph planned from the scenario's start: its
+    /// name (the changes it makes), whether it is the best, and the path it drives.
+    pub strategies: Vec<(String, bool, Vec<[f64; 2]>)>,
+    /// The best strategy's actions: label and target (`speech2 person2`), and where the robot
+    /// stands for it.
+    pub actions: Vec<(String, [f64; 2])>,
 }
 
 impl Outline {
-    /// The scenario's map border and walls.
+    /// The scenario's map border and walls, and its action graph's strategies as planned from
+    /// its start (as `astron plan` prints them). A scenario whose knowledge does not load or
+    /// whose graph cannot be built shows its walls only: the picture is not worth failing
+    /// for, and the runtime reports such errors itself.
     pub fn of_world(world: &planner::world::World) -> Self {
+        let mut outline = Self::walls_of(world);
+        let Ok(knowledge) = crate::onboard::knowledge_of(world) else {
+            return outline;
+        };
+        let params = planner::action_graph::ActionGraphParams::default();
+        let Ok(graph) =
+            planner::methods::build(world, &knowledge, planner::methods::Method::ActionGraph, &params)
+        else {
+            return outline;
+        };
+        let result = graph.plan(&knowledge);
+        for (index, strategy) in result.strategies.iter().enumerate() {
+            let Some(plan) = &strategy.plan else { continue };
+            let name = if strategy.changes.is_empty() {
+                "movement only".to_string()
+            } else {
+                let changes: Vec<String> = strategy.changes.iter().map(|c| c.describe(world)).collect();
+                changes.join(", ")
+            };
+            let best = result.best == Some(index);
+            let mut path: Vec<[f64; 2]> = Vec::new();
+            for step in &plan.steps {
+                match step {
+                    planner::plan::PlanStep::Movement { path: polyline, .. } => {
+                        path.extend(polyline.iter().map(|p| [p.x, p.y]));
+                    }
+                    planner::plan::PlanStep::Action { instance, at, .. } if best => {
+                        let label = &knowledge.actions[instance.action].label;
+                        let target = &world.objects[instance.target].id;
+                        outline.actions.push((format!("{label} {target}"), [at.x, at.y]));
+                    }
+                    planner::plan::PlanStep::Action { .. } => {}
+                }
+            }
+            outline.strategies.push((name, best, path));
+        }
+        outline
+    }
+
+    /// The scenario's map border and walls only.
+    pub fn walls_of(world: &planner::world::World) -> Self {
         let map = [world.map.min.x, world.map.min.y, world.map.max.x, world.map.max.y];
         let walls = world
             .walls
@@ -171,6 +221,7 @@ impl Outline {
         Self {
             map: Some(map),
             walls,
+            ..Self::default()
         }
     }
 }
@@ -589,6 +640,46 @@ impl Converter {
             }
             entities.push(outline);
         }
+        if !self.outline.strategies.is_empty() {
+            let mut strategies = entity("strategies".to_string());
+            for (index, (name, best, path)) in self.outline.strategies.iter().enumerate() {
+                if path.len() < 2 {
+                    continue;
+                }
+                let (thickness, colour) = if *best {
+                    (0.05, STRATEGY_BEST)
+                } else {
+                    (0.02, STRATEGY_COLOURS[index % STRATEGY_COLOURS.len()])
+                };
+                strategies
+                    .lines
+                    .push(line(fg::line_primitive::Type::LineStrip, path, thickness, colour));
+                let [x, y] = path[path.len() / 2];
+                let caption = if *best {
+                    format!("{name} (best)")
+                } else {
+                    name.clone()
+                };
+                strategies.texts.push(text([x, y, 0.1], &caption));
+            }
+            entities.push(strategies);
+        }
+        if !self.outline.actions.is_empty() {
+            let mut actions = entity("actions".to_string());
+            for (label, [x, y]) in &self.outline.actions {
+                actions.spheres.push(fg::SpherePrimitive {
+                    pose: Some(pose([*x, *y, 0.0]).with_z(0.05)),
+                    size: Some(fg::Vector3 {
+                        x: 0.12,
+                        y: 0.12,
+                        z: 0.12,
+                    }),
+                    color: Some(STEP),
+                });
+                actions.texts.push(text([*x, *y, 0.35], label));
+            }
+            entities.push(actions);
+        }
         for (id, seen) in &self.objects {
             let object = seen.last;
             let label = object.label.validated("objects.label").unwrap_or("");
@@ -717,6 +808,14 @@ const PLAN: fg::Color = rgba(0.1, 0.45, 0.95, 1.0);
 const DESTINATION: fg::Color = rgba(0.95, 0.2, 0.2, 1.0);
 const STEP: fg::Color = rgba(0.95, 0.6, 0.1, 1.0);
 const PERSON: fg::Color = rgba(0.85, 0.55, 0.4, 0.8);
+const STRATEGY_BEST: fg::Color = rgba(0.1, 0.8, 0.3, 0.9);
+/// The other strategies' colours, faint beside the best.
+const STRATEGY_COLOURS: [fg::Color; 4] = [
+    rgba(0.6, 0.4, 0.9, 0.5),
+    rgba(0.9, 0.7, 0.2, 0.5),
+    rgba(0.3, 0.7, 0.9, 0.5),
+    rgba(0.9, 0.4, 0.6, 0.5),
+];
 
 const fn rgba(r: f64, g: f64, b: f64, a: f64) -> fg::Color {
     fg::Color { r, g, b, a }
