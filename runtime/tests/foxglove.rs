@@ -2,7 +2,8 @@
 //! while a WebSocket client written from the protocol's spec (Python `websockets`,
 //! runtime/tests/foxglove/live_client.py) subscribes to the live scan, transforms, scene, log
 //! and the raw `runtime/status`, and decodes what it receives with Foxglove's own published
-//! schemas (`foxglove-schemas-protobuf`). The export's tests are in recorder.rs.
+//! schemas (`foxglove-schemas-protobuf`); an approach task's potential field arrives on
+//! `/field`. The export's tests are in recorder.rs.
 //!
 //! The Python is `.venv/bin/python` at the workspace root (`.ci/run` makes it). Time limits are
 //! generous deadlines for a loaded machine, not performance claims.
@@ -70,6 +71,53 @@ fn a_viewer_subscribed_to_a_running_demo_receives_decodable_scans_scenes_and_sta
     // The view changes nothing for the run: the demo still finishes its task.
     let status = stack::wait_exit(&mut demo, Duration::from_secs(240));
     assert!(status.success(), "the demo with a live view failed: {status:?}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn an_approach_task_shows_its_potential_field_live() {
+    let python = stack::venv_python(
+        "websockets, foxglove_schemas_protobuf",
+        &["websockets==15.0.1", "foxglove-schemas-protobuf==0.4.0"],
+    );
+    let dir = temp_dir("foxfield");
+    let mut demo = astron();
+    demo.args(["demo", "--no-record", "--foxglove", "127.0.0.1:0"])
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg(stack::fixture("mpf-3.1.json"));
+    let (mut demo, lines) = spawn_logged(demo);
+    let line = wait_for_line(&lines, "Foxglove live view on ws://", Duration::from_secs(120));
+    let url = line[line.find("ws://").unwrap()..]
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .to_string();
+    let output = Command::new(&python)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/foxglove/live_client.py"))
+        .args([&url, "10", "/field"])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "the viewer failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let seen: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let field = &seen["topics"]["/field"];
+    assert_eq!(field["schema"], "foxglove.Grid", "{seen}");
+    assert_eq!(field["fields"], serde_json::json!(["potential"]), "{seen}");
+    // mpf-3.1's 6 × 5 m room at the field's 5 cm: 120 × 100 cells, people and furniture
+    // blocked (NaN), the rest finite.
+    assert_eq!(field["columns"], 120, "{seen}");
+    assert_eq!(field["rows"], 100, "{seen}");
+    let finite = field["finite_cells"].as_u64().unwrap();
+    assert!(finite > 0 && finite < 120 * 100, "{seen}");
+    let status = stack::wait_exit(&mut demo, Duration::from_secs(240));
+    assert!(
+        status.success(),
+        "the approach demo with a live view failed: {status:?}"
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 

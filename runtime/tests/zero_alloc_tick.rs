@@ -198,4 +198,40 @@ fn a_control_tick_allocates_nothing_after_warm_up() {
         in_publish, publishes,
         "iceoryx2 0.10: one allocation per loaned sample"
     );
+    copying_the_approach_field_for_a_viewer_allocates_nothing();
+}
+
+/// Part of the test above (one test in this binary: the counter is process-wide): the loop's
+/// side of the viewer's field copy (`onboard::field_tap`).
+fn copying_the_approach_field_for_a_viewer_allocates_nothing() {
+    use planner::mpf::approach::{ApproachParams, ApproachPlanner};
+    use planner::mpf::sensing::SensingModel;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/scenarios/mpf-3.1.json");
+    let world = planner::scenario::load_scenario(std::path::Path::new(path)).unwrap();
+    let planner = ApproachPlanner::for_world(
+        &world,
+        &world.initial_state(),
+        ApproachParams::default(),
+        SensingModel::default(),
+    )
+    .unwrap();
+    let (mut tap, feed) = runtime::onboard::field_tap::field_tap(640_000, 2.0);
+    // Warm-up: the channels' first sends.
+    tap.offer(0, planner.field());
+    feed.give_back(feed.take().unwrap());
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for k in 1..=100u64 {
+        tap.offer(k * 600_000_000, planner.field());
+        if k % 3 != 0 {
+            // The viewer takes most copies and gives them back; the others wait in the channel.
+            if let Some(snapshot) = feed.take() {
+                feed.give_back(snapshot);
+            }
+        }
+    }
+    assert_eq!(
+        ALLOCATIONS.load(Ordering::SeqCst) - before,
+        0,
+        "the loop's side of the tap allocated"
+    );
 }

@@ -51,7 +51,8 @@ pub struct DemoArgs {
     pub ros2: Option<String>,
     /// Serve a Foxglove live view of the run (WebSocket, Foxglove's protocol) on ADDR, by
     /// default 127.0.0.1:8765: the scan, transforms, pose, scene with the café's walls, log and
-    /// the raw topics. It runs in the demo's own process, beside the robot's.
+    /// the raw topics, and an approach task's potential field. It runs in the runtime's process,
+    /// on a thread of its own.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = runtime::foxglove::live::DEFAULT_ADDR)]
     pub foxglove: Option<std::net::SocketAddr>,
     /// The iceoryx2 root, passed on to every child.

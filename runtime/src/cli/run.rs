@@ -57,11 +57,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
     let report = args.report.as_deref();
     let Some(recording) = &args.replay else {
         let ipc = args.ipc.open()?;
-        let live = match args.foxglove {
-            Some(addr) => Some(start_live_view(&args.config, addr, &ipc)?),
-            None => None,
+        let (live, tap) = match args.foxglove {
+            Some(addr) => {
+                // 640 k cells: a 40 × 40 m floor at 5 cm; two 2.5 MB buffers, made here once.
+                let (tap, feed) = runtime::onboard::field_tap::field_tap(640_000, 2.0);
+                (Some(start_live_view(&args.config, addr, &ipc, feed)?), Some(tap))
+            }
+            None => (None, None),
         };
-        let done = runtime::onboard::run(&args.config, report, &ipc)?;
+        let done = runtime::onboard::run_with(&args.config, report, &ipc, tap)?;
         if let Some(live) = live {
             let stats = live.stop();
             eprintln!(
@@ -92,6 +96,7 @@ fn start_live_view(
     config: &std::path::Path,
     addr: std::net::SocketAddr,
     ipc: &runtime::transport::IpcRoot,
+    field: runtime::onboard::field_tap::FieldFeed,
 ) -> anyhow::Result<runtime::foxglove::live::LiveView> {
     use runtime::foxglove::{live, Outline};
     let config = runtime::config::RuntimeConfig::load(config)?;
@@ -106,6 +111,7 @@ fn start_live_view(
             robot: config.robot.clone(),
             frames: config.frames.clone(),
             outline,
+            field: Some(field),
         },
         ipc,
     )?;

@@ -60,6 +60,7 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
             robot: robot.clone(),
             frames,
             outline,
+            field: None,
         },
         &args.ipc.open()?,
     )?;

@@ -42,17 +42,20 @@ pub enum FoxChannel {
     Map,
     /// `/log`.
     Log,
+    /// `/field`: the approach task's potential field (live only: recordings have no field).
+    Field,
 }
 
 impl FoxChannel {
     /// Every channel.
-    pub const ALL: [FoxChannel; 6] = [
+    pub const ALL: [FoxChannel; 7] = [
         FoxChannel::Scan,
         FoxChannel::Transforms,
         FoxChannel::Pose,
         FoxChannel::Scene,
         FoxChannel::Map,
         FoxChannel::Log,
+        FoxChannel::Field,
     ];
 
     /// Its topic.
@@ -64,6 +67,7 @@ impl FoxChannel {
             FoxChannel::Scene => "/scene",
             FoxChannel::Map => "/map",
             FoxChannel::Log => "/log",
+            FoxChannel::Field => "/field",
         }
     }
 
@@ -88,6 +92,8 @@ pub enum FoxMessage {
     Map(fg::Grid),
     /// On `/log`.
     Log(fg::Log),
+    /// On `/field`.
+    Field(fg::Grid),
 }
 
 impl FoxMessage {
@@ -100,6 +106,7 @@ impl FoxMessage {
             FoxMessage::Scene(_) => FoxChannel::Scene,
             FoxMessage::Map(_) => FoxChannel::Map,
             FoxMessage::Log(_) => FoxChannel::Log,
+            FoxMessage::Field(_) => FoxChannel::Field,
         }
     }
 
@@ -114,6 +121,7 @@ impl FoxMessage {
             FoxMessage::Scene(m) => m.encode(buf),
             FoxMessage::Map(m) => m.encode(buf),
             FoxMessage::Log(m) => m.encode(buf),
+            FoxMessage::Field(m) => m.encode(buf),
         };
     }
 }
@@ -126,7 +134,7 @@ pub fn schema(channel: FoxChannel) -> foxglove::Schema {
         FoxChannel::Transforms => fg::FrameTransforms::get_schema(),
         FoxChannel::Pose => fg::PoseInFrame::get_schema(),
         FoxChannel::Scene => fg::SceneUpdate::get_schema(),
-        FoxChannel::Map => fg::Grid::get_schema(),
+        FoxChannel::Map | FoxChannel::Field => fg::Grid::get_schema(),
         FoxChannel::Log => fg::Log::get_schema(),
     };
     // Every well-known message of the SDK has its schema.
@@ -603,6 +611,33 @@ impl Converter {
             name: "astron".to_string(),
             file: String::new(),
             line: 0,
+        })
+    }
+
+    /// A copy of the approach field as a `foxglove.Grid` on `/field`: one `float32` field
+    /// `potential` per cell (`NaN` where blocked), in the map frame.
+    pub fn field(&self, snapshot: &crate::onboard::field_tap::FieldSnapshot) -> FoxMessage {
+        let mut data = Vec::with_capacity(4 * snapshot.potential.len());
+        for value in &snapshot.potential {
+            data.extend_from_slice(&value.to_le_bytes());
+        }
+        FoxMessage::Field(fg::Grid {
+            timestamp: Some(timestamp(self.wall_ns(snapshot.stamp_ns))),
+            frame_id: self.frames.map.clone(),
+            pose: Some(pose([snapshot.origin[0], snapshot.origin[1], 0.0])),
+            column_count: snapshot.columns as u32,
+            cell_size: Some(fg::Vector2 {
+                x: snapshot.resolution,
+                y: snapshot.resolution,
+            }),
+            row_stride: 4 * snapshot.columns as u32,
+            cell_stride: 4,
+            fields: vec![fg::PackedElementField {
+                name: "potential".to_string(),
+                offset: 0,
+                r#type: fg::packed_element_field::NumericType::Float32 as i32,
+            }],
+            data: data.into(),
         })
     }
 

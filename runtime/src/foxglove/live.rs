@@ -26,6 +26,7 @@ use perception_bridge::recording::{
 
 use super::convert::{schema, Converter, FoxChannel, FoxMessage, Outline};
 use crate::config::FramesConfig;
+use crate::onboard::field_tap::FieldFeed;
 use crate::processes::recorder::wall_minus_monotonic_ns;
 use crate::transport::{
     CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, IpcRoot, MapTopic, Objects, Odom, Persons,
@@ -39,7 +40,7 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 const POLL: Duration = Duration::from_millis(20);
 
 /// What the live view serves.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct LiveOptions {
     /// Listen address; port 0 picks a free one ([`LiveView::addr`] says which).
     pub addr: SocketAddr,
@@ -49,6 +50,8 @@ pub struct LiveOptions {
     pub frames: FramesConfig,
     /// The static outline drawn under the objects.
     pub outline: Outline,
+    /// The approach field's copies from the loop, for `/field` (`astron run --foxglove`).
+    pub field: Option<FieldFeed>,
 }
 
 /// Why the live view did not start.
@@ -152,6 +155,8 @@ pub fn rate_of(channel: FoxChannel) -> Option<f64> {
         FoxChannel::Transforms | FoxChannel::Pose => Some(20.0),
         // The converter throttles the scene itself (10 Hz); maps and log lines are events.
         FoxChannel::Scene | FoxChannel::Map | FoxChannel::Log => None,
+        // The loop's tap copies it at its own rate (2 Hz, `astron run --foxglove`).
+        FoxChannel::Field => None,
     }
 }
 
@@ -361,6 +366,21 @@ fn serve(
             tokio::time::sleep(POLL).await;
             let now_ns = crate::platform::os::monotonic_ns();
             let wall_ns = converter.wall_ns(now_ns);
+            if let Some(feed) = &options.field {
+                if let Some(snapshot) = feed.take() {
+                    stats.received += 1;
+                    let served = &mut fox[FoxChannel::Field.index()];
+                    if served.due(now_ns, &mut stats) {
+                        buf.clear();
+                        converter.field(&snapshot).encode(&mut buf);
+                        served
+                            .channel
+                            .log_with_meta(&buf, PartialMetadata::with_log_time(wall_ns));
+                        stats.sent += 1;
+                    }
+                    feed.give_back(snapshot);
+                }
+            }
             topics.drain(&mut |topic, _stamp, payload| {
                 stats.received += 1;
                 let served = &mut raw[topic.index()];

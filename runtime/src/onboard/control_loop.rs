@@ -91,6 +91,11 @@ pub struct ControlLoop {
 }
 
 impl ControlLoop {
+    /// Copies the approach task's field into `tap` for a viewer ([`super::field_tap`]).
+    pub fn set_field_tap(&mut self, tap: super::field_tap::FieldTap) {
+        self.planning.set_field_tap(tap);
+    }
+
     /// A loop for `config` and the scenario `template`, starting at `start_ns` on its clock.
     pub fn new(config: &RuntimeConfig, template: &World, knowledge: Arc<Knowledge>, start_ns: u64) -> Self {
         let limits = VelocityLimits {

@@ -55,6 +55,8 @@ pub mod confirm;
 pub mod control_loop;
 /// The plan executor of the control loop.
 pub mod executor;
+/// A copy of the approach task's field for a viewer, without allocating or waiting.
+pub mod field_tap;
 /// Stage 1: input topics, checking, latest good values.
 pub mod inputs;
 /// Loop statistics: histograms, overruns.
@@ -217,6 +219,16 @@ pub fn pin_loop_thread(config: &RuntimeConfig) {
 /// given; returns whether the task was done. Refused while another live runtime serves the
 /// same robot under `ipc` ([`Role::Runtime`]).
 pub fn run(config_path: &Path, report_path: Option<&Path>, ipc: &IpcRoot) -> Result<bool, RunError> {
+    run_with(config_path, report_path, ipc, None)
+}
+
+/// [`run`], with the approach task's field copied into `field_tap` for a viewer.
+pub fn run_with(
+    config_path: &Path,
+    report_path: Option<&Path>,
+    ipc: &IpcRoot,
+    field_tap: Option<field_tap::FieldTap>,
+) -> Result<bool, RunError> {
     let (config, template, knowledge) = load(config_path)?;
     os::install_termination_handler();
     apply_realtime_settings(&config);
@@ -237,6 +249,9 @@ pub fn run(config_path: &Path, report_path: Option<&Path>, ipc: &IpcRoot) -> Res
     pin_loop_thread(&config);
     let mut clock = MonotonicClock;
     let mut control = ControlLoop::new(&config, &template, knowledge, clock.now_ns());
+    if let Some(tap) = field_tap {
+        control.set_field_tap(tap);
+    }
     control.run(&mut clock, &mut inputs, &mut outputs, &mut worker)?;
     if let Some(refused) = inputs.desk_counts() {
         control.add_refused(refused);

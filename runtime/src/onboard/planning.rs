@@ -66,6 +66,8 @@ pub struct Planning {
     requested_first: bool,
     next_request_id: u64,
     object_moved: f64,
+    /// A viewer's copy of the approach field ([`super::field_tap`]).
+    field_tap: Option<super::field_tap::FieldTap>,
 }
 
 impl Planning {
@@ -79,7 +81,13 @@ impl Planning {
             requested_first: false,
             next_request_id: 1,
             object_moved,
+            field_tap: None,
         }
+    }
+
+    /// Copies the approach field into `tap` after each update (at the tap's rate).
+    pub fn set_field_tap(&mut self, tap: super::field_tap::FieldTap) {
+        self.field_tap = Some(tap);
     }
 
     /// Starts planning for the task of `world` (`request`: as it arrived on `task/request`;
@@ -169,6 +177,9 @@ impl Planning {
                 Ok(plan) => {
                     let recognised = plan.kind == DestinationKind::FieldMinimum;
                     executor.update_approach(task.planner.path(), recognised, wake);
+                    if let Some(tap) = self.field_tap.as_mut() {
+                        tap.offer(wake, task.planner.field());
+                    }
                 }
                 Err(_) => task.failures += 1,
             }

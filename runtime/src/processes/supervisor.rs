@@ -28,8 +28,6 @@
 //! - exits 0 when the task succeeded, 2 when it ended otherwise (rejected, failed: the
 //!   runtime's progress check) or the demo's timeout passed.
 
-use crate::foxglove::live::{LiveOptions, LiveView};
-use crate::foxglove::Outline;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -79,7 +77,8 @@ pub struct DemoOptions {
     /// Start the ROS 2 bridge listening on this Zenoh endpoint, mirroring the simulated
     /// robot's scan, odometry, pose, commands and plan to ROS 2 (zenoh-bridge-ros2dds keys).
     pub ros2: Option<String>,
-    /// Serve a Foxglove live view on this address ([`crate::foxglove::live`]).
+    /// Serve a Foxglove live view on this address from the runtime's process
+    /// ([`crate::foxglove::live`]).
     pub foxglove: Option<std::net::SocketAddr>,
 }
 
@@ -97,9 +96,6 @@ pub enum DemoError {
     /// The scenario was refused.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    /// The Foxglove live view did not start.
-    #[error(transparent)]
-    Live(#[from] crate::foxglove::live::LiveError),
     /// A file or folder of the output could not be written.
     #[error("writing {}", path.display())]
     Output {
@@ -340,6 +336,14 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     if !args.record {
         children.retain(|child| child.name != "recorder");
     }
+    if let Some(addr) = args.foxglove {
+        // The view runs in the runtime's process, where the approach field is (`/field`).
+        if let Some(runtime) = children.iter_mut().find(|child| child.name == "runtime") {
+            runtime
+                .arguments
+                .extend(["--foxglove".to_string(), addr.to_string()]);
+        }
+    }
     if let Some(endpoint) = &args.ros2 {
         let bridge_path = out.join("bridge.toml");
         std::fs::write(&bridge_path, demo_bridge_config(&robot, endpoint))
@@ -358,27 +362,6 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     for child in &mut children {
         child.start(&executable, ipc.path())?;
     }
-    let live = match args.foxglove {
-        Some(addr) => {
-            let frames = crate::config::FramesConfig {
-                laser_mount: args.laser_mount,
-                camera_mount: args.camera_mount,
-                ..crate::config::FramesConfig::default()
-            };
-            let view = LiveView::start(
-                LiveOptions {
-                    addr,
-                    robot: robot.clone(),
-                    frames,
-                    outline: Outline::of_world(&world),
-                },
-                ipc,
-            )?;
-            eprintln!("demo: Foxglove live view on ws://{}", view.addr());
-            Some(view)
-        }
-        None => None,
-    };
 
     let mut client = TaskClient::new(ipc, &robot)?;
     // The task as sent: its id, and when anything was last heard of it.
@@ -492,13 +475,6 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     };
     for child in children.iter_mut().rev() {
         child.stop();
-    }
-    if let Some(live) = live {
-        let stats = live.stop();
-        eprintln!(
-            "demo: Foxglove live view: {} frame(s) taken, {} message(s) sent, {} left out by its rates",
-            stats.received, stats.sent, stats.throttled
-        );
     }
     let executed = std::fs::read_to_string(&report_path).unwrap_or_default();
     // The world as the robot last perceived it: removed, moved and held objects drawn so.

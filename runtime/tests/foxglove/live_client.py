@@ -16,6 +16,7 @@ import websockets
 from google.protobuf import unknown_fields
 
 import foxglove_schemas_protobuf.FrameTransforms_pb2 as FrameTransforms
+import foxglove_schemas_protobuf.Grid_pb2 as Grid
 import foxglove_schemas_protobuf.LaserScan_pb2 as LaserScan
 import foxglove_schemas_protobuf.Log_pb2 as Log
 import foxglove_schemas_protobuf.PoseInFrame_pb2 as PoseInFrame
@@ -27,6 +28,7 @@ CLASSES = {
     "foxglove.PoseInFrame": PoseInFrame.PoseInFrame,
     "foxglove.SceneUpdate": SceneUpdate.SceneUpdate,
     "foxglove.Log": Log.Log,
+    "foxglove.Grid": Grid.Grid,
 }
 
 MESSAGE_DATA = 0x01
@@ -42,6 +44,10 @@ async def watch(url, seconds, topics):
             try:
                 frame = await asyncio.wait_for(ws.recv(), timeout=max(0.01, until - loop.time()))
             except asyncio.TimeoutError:
+                break
+            except websockets.ConnectionClosed:
+                # The robot stopped (a demo that finished): what came is the summary.
+                summary["closed"] = True
                 break
             if isinstance(frame, str):
                 message = json.loads(frame)
@@ -93,6 +99,14 @@ async def watch(url, seconds, topics):
                     pair = f"{t.parent_frame_id}->{t.child_frame_id}"
                     if pair not in pairs:
                         pairs.append(pair)
+            elif channel["schemaName"] == "foxglove.Grid":
+                entry["columns"] = decoded.column_count
+                entry["rows"] = len(decoded.data) // max(1, decoded.row_stride)
+                entry["fields"] = [f.name for f in decoded.fields]
+                values = struct.unpack_from(f"<{len(decoded.data) // 4}f", decoded.data)
+                finite = [v for v in values if v == v]
+                entry["finite_cells"] = len(finite)
+                entry["value_range"] = [min(finite), max(finite)] if finite else None
             elif channel["schemaName"] == "foxglove.Log":
                 entry.setdefault("messages", []).append(decoded.message)
     print(json.dumps(summary, sort_keys=True))
