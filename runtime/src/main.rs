@@ -59,6 +59,14 @@ fn main() -> ExitCode {
             return ExitCode::from(if error.use_stderr() { 1 } else { 0 });
         }
     };
+    // Process logs go through one non-blocking writer; a bad RUST_LOG is bad input.
+    let logging = match runtime::platform::logging::init() {
+        Ok(guard) => guard,
+        Err(error) => {
+            eprintln!("astron: {error}");
+            return ExitCode::from(1);
+        }
+    };
     let done = Outcome::done_or_unreachable;
     let ran = |()| Outcome::Reached;
     let result = match cli.command {
@@ -77,6 +85,8 @@ fn main() -> ExitCode {
         Command::Task(args) => cli::task::run(&args),
         Command::Map(args) => cli::map::run(&args).map(ran),
     };
+    // Queued log lines first, so the final message stays the last line.
+    drop(logging);
     match result {
         Ok(Outcome::Reached) => ExitCode::SUCCESS,
         Ok(Outcome::Unreachable) => ExitCode::from(2),

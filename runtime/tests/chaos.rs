@@ -112,7 +112,7 @@ struct Log {
 impl Log {
     fn take(&mut self, received: &Receiver<String>) {
         while let Ok(line) = received.try_recv() {
-            if let Some(rest) = line.strip_prefix("demo: ") {
+            if let Some(rest) = stack::log_message(&line, "demo") {
                 if let Some((name, pid)) = rest.split_once(" started (pid ") {
                     if let Ok(pid) = pid.trim_end_matches(')').parse() {
                         self.pids.insert(name.to_string(), pid);

@@ -157,7 +157,7 @@ fn second_recorder_for_a_robot_is_refused() {
             .args(["--robot", &robot]);
         command
     });
-    wait_for_line(&lines, "record: writing", Duration::from_secs(60));
+    stack::wait_for_log(&lines, "record", "writing", Duration::from_secs(60));
     let (code, stderr) = run_to_end(astron().arg("record").arg(dir.join("second.mcap")).args([
         "--robot",
         &robot,
@@ -194,7 +194,9 @@ fn second_stack_demo_is_refused_when_a_child_role_is_taken() {
         "{stderr}"
     );
     assert!(
-        !stderr.contains("demo: runtime started"),
+        !stderr
+            .lines()
+            .any(|line| stack::log_message(line, "demo").is_some_and(|m| m.starts_with("runtime started"))),
         "no child was started: {stderr}"
     );
 }
@@ -227,7 +229,12 @@ fn replay_into_a_live_sensor_topic_is_refused_unless_forced() {
     assert!(stderr.contains("--force"), "{stderr}");
     let (code, stderr) = run_to_end(replay().arg("--force"));
     assert_eq!(code, Some(0), "{stderr}");
-    assert!(stderr.contains("replay: "), "{stderr}");
+    assert!(
+        stderr
+            .lines()
+            .any(|line| stack::log_message(line, "replay").is_some()),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -467,7 +474,7 @@ fn root_given_to_the_demo_is_where_all_its_children_meet() {
             .arg(&root_path);
         command
     });
-    wait_for_line(&lines, "demo: runtime started", Duration::from_secs(60));
+    stack::wait_for_log(&lines, "demo", "runtime started", Duration::from_secs(60));
     let root = IpcRoot::open(&root_path).unwrap();
     for role in [
         Role::Demo,

@@ -255,7 +255,7 @@ fn a_map_published_mid_task_is_planned_on_and_a_malformed_one_is_counted_and_ign
     let plans_before_map = adopted
         .iter()
         .take_while(|line| !line.contains("adopted: 384"))
-        .filter(|line| line.contains("runtime: plan "))
+        .filter(|line| stack::log_message(line, "runtime").is_some_and(|m| m.starts_with("plan ")))
         .count();
     assert_eq!(plans_before_map, 0, "{adopted:#?}");
 
@@ -443,7 +443,7 @@ fn control_ticks(log: &[String]) -> String {
     let last = log
         .iter()
         .rev()
-        .find(|line| line.contains("runtime: stopping"))
+        .find(|line| stack::log_message(line, "runtime").is_some_and(|m| m.starts_with("stopping")))
         .unwrap();
     last.split("exec control ")
         .nth(1)

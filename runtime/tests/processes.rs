@@ -332,18 +332,19 @@ fn demo_approaches_a_person_where_the_field_puts_it_and_recognises_them() {
 fn killed_base_driver_is_reported_restarted_and_the_robot_resumes() {
     let out = temp_dir("killbase");
     let (mut demo, lines) = spawn_demo(&fixture("astron-exp2.json"), &out, &[]);
-    let started = wait_for_line(&lines, "demo: base-driver started", Duration::from_secs(60));
+    let started = stack::wait_for_log(&lines, "demo", "base-driver started", Duration::from_secs(60));
     wait_for_line(&lines, "step 0: movement", Duration::from_secs(120));
     std::thread::sleep(Duration::from_millis(1500));
     signal(pid_in(&started), "-9");
-    wait_for_line(
+    stack::wait_for_log(
         &lines,
-        "demo: base-driver exited (signal 9); restarting",
+        "demo",
+        "base-driver exited (signal 9); restarting",
         Duration::from_secs(30),
     );
     // The runtime notices either way: odometry missing for longer than its timeout, or (after
     // a restart faster than that) the odometry sequence starting again.
-    let noticed = wait_for_line(&lines, "runtime: base driver ", Duration::from_secs(30));
+    let noticed = stack::wait_for_log(&lines, "runtime", "base driver ", Duration::from_secs(30));
     assert!(
         noticed.contains("restarted") || noticed.contains("missing"),
         "{noticed}"
@@ -359,14 +360,14 @@ fn killed_base_driver_is_reported_restarted_and_the_robot_resumes() {
 fn stalled_base_driver_stops_the_base_and_the_task_is_still_done() {
     let out = temp_dir("stallbase");
     let (mut demo, lines) = spawn_demo(&fixture("astron-exp2.json"), &out, &[]);
-    let started = wait_for_line(&lines, "demo: base-driver started", Duration::from_secs(60));
+    let started = stack::wait_for_log(&lines, "demo", "base-driver started", Duration::from_secs(60));
     wait_for_line(&lines, "step 0: movement", Duration::from_secs(120));
     std::thread::sleep(Duration::from_millis(1500));
     let base = pid_in(&started);
     signal(base, "-STOP");
     std::thread::sleep(Duration::from_secs(3));
     signal(base, "-CONT");
-    let stalled = wait_for_line(&lines, "base-driver: stalled for", Duration::from_secs(30));
+    let stalled = stack::wait_for_log(&lines, "base-driver", "stalled for", Duration::from_secs(30));
     assert!(stalled.contains("the base stood"), "{stalled}");
     finish_demo(&mut demo, &out);
     // No pose jumps: consecutive recorded poses at most 0.6 m/s × (their stamps' gap or one

@@ -72,7 +72,7 @@ fn start_recorder(out: &Path, robot: &str, arguments: &[&str]) -> (Process, Rece
         let line = received
             .recv_timeout(Duration::from_secs(20))
             .expect("the recorder starts");
-        if line.starts_with("record: writing") {
+        if stack::log_message(&line, "record").is_some_and(|m| m.starts_with("writing")) {
             break line;
         }
         before.push_str(&line);

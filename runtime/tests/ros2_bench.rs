@@ -435,7 +435,7 @@ fn bridge_latency_and_throughput_against_the_harness_baseline() {
     let mut command = astron();
     command.arg("bridge").arg("--config").arg(&bridge_config);
     let (mut bridge, bridge_lines) = spawn_logged(command);
-    wait_for_line(&bridge_lines, "bridge: robot", Duration::from_secs(30));
+    stack::wait_for_log(&bridge_lines, "bridge", "robot", Duration::from_secs(30));
     let mut command = astron();
     command
         .args(["base-driver", "--robot", &robot, "--ros2"])
@@ -495,9 +495,9 @@ fn bridge_latency_and_throughput_against_the_harness_baseline() {
     stop.store(true, Ordering::Relaxed);
     let found = probe_thread.join().unwrap();
     terminate(&mut bridge);
-    let bridge_line = wait_for_line(&bridge_lines, "bridge: stopping", Duration::from_secs(10));
+    let bridge_line = stack::wait_for_log(&bridge_lines, "bridge", "stopping", Duration::from_secs(10));
     terminate(&mut base);
-    let base_line = wait_for_line(&base_lines, "base-driver: stopping", Duration::from_secs(10));
+    let base_line = stack::wait_for_log(&base_lines, "base-driver", "stopping", Duration::from_secs(10));
     let load_after = load_average();
 
     let bench: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();

@@ -74,7 +74,7 @@ fn robot_side_via(robot: &str, scenario: &Path, port: u16, extra_bridge: &str, r
     let mut command = astron();
     command.arg("bridge").arg("--config").arg(&bridge_config);
     let (bridge, bridge_lines) = spawn_logged(command);
-    wait_for_line(&bridge_lines, "bridge: robot", Duration::from_secs(30));
+    stack::wait_for_log(&bridge_lines, "bridge", "robot", Duration::from_secs(30));
     let mut command = astron();
     command
         .args(["base-driver", "--robot", robot, "--ros2"])
@@ -161,10 +161,15 @@ fn a_ros2_robot_reaches_an_rviz_goal_in_closed_loop_through_the_bridge() {
     // (Every tick would be 40; once a second, with the ended task's own report, 3 or 4.)
     assert!(reports <= 5, "{reports} status lines in 2 s after the task ended");
     terminate(&mut side.bridge);
-    let line = wait_for_line(&side.bridge_lines, "bridge: stopping", Duration::from_secs(10));
+    let line = stack::wait_for_log(&side.bridge_lines, "bridge", "stopping", Duration::from_secs(10));
     assert!(line.contains("goal: 1 in, 1 forwarded"), "{line}");
     terminate(&mut side.base);
-    wait_for_line(&side.base_lines, "base-driver: stopping", Duration::from_secs(10));
+    stack::wait_for_log(
+        &side.base_lines,
+        "base-driver",
+        "stopping",
+        Duration::from_secs(10),
+    );
 }
 
 /// The counts of `topic` in the bridge's exit line (`scan: 25 in, 10 forwarded, 15 malformed`).
@@ -223,7 +228,7 @@ fn bad_ros2_input_is_refused_and_counted_by_topic_and_the_robot_still_drives() {
     let result = summary(&summary_path);
     assert!(status.success(), "{result}");
     terminate(&mut side.bridge);
-    let line = wait_for_line(&side.bridge_lines, "bridge: stopping", Duration::from_secs(10));
+    let line = stack::wait_for_log(&side.bridge_lines, "bridge", "stopping", Duration::from_secs(10));
     // Cut short, noise and a Twist on the scan key do not decode; 100 000 ranges do, and are
     // refused as too many.
     let scan = counts_of(&line, "scan");
@@ -234,7 +239,12 @@ fn bad_ros2_input_is_refused_and_counted_by_topic_and_the_robot_still_drives() {
     }
     // The ROS base back-end refused the NaN odometry too, and forwarded the rest.
     terminate(&mut side.base);
-    let line = wait_for_line(&side.base_lines, "base-driver: stopping", Duration::from_secs(10));
+    let line = stack::wait_for_log(
+        &side.base_lines,
+        "base-driver",
+        "stopping",
+        Duration::from_secs(10),
+    );
     assert!(line.contains("5 refused"), "{line}");
 }
 
@@ -268,7 +278,7 @@ fn a_task_sent_over_zenoh_from_another_machine_is_done_and_followed() {
     let mut command = astron();
     command.arg("bridge").arg("--config").arg(&bridge_config);
     let (_bridge, bridge_lines) = spawn_logged(command);
-    wait_for_line(&bridge_lines, "bridge: robot", Duration::from_secs(30));
+    stack::wait_for_log(&bridge_lines, "bridge", "robot", Duration::from_secs(30));
     // No iceoryx2 root shared with the robot: a root of its own, as on another machine.
     let elsewhere = dir.join("other-machine");
     std::fs::create_dir_all(&elsewhere).unwrap();
@@ -378,7 +388,7 @@ fn in_rmw_zenoh_style_the_bridge_is_in_the_ros_graph_and_checks_types_on_keys() 
     }
     // The scan on its own type's key went in; the one on a Twist key was refused as such.
     terminate(&mut side.bridge);
-    let line = wait_for_line(&side.bridge_lines, "bridge: stopping", Duration::from_secs(10));
+    let line = stack::wait_for_log(&side.bridge_lines, "bridge", "stopping", Duration::from_secs(10));
     assert!(
         counts_of(&line, "scan").starts_with("scan: 2 in, 1 forwarded, 1 of another type"),
         "{line}"
@@ -582,7 +592,12 @@ fn a_ros_base_that_holds_its_last_command_stops_when_the_runtime_dies() {
     wait_exit(&mut drive, Duration::from_secs(30));
     assert!(last.contains("v=0.00 w=0.00"), "{last}");
     terminate(&mut side.base);
-    let line = wait_for_line(&side.base_lines, "base-driver: stopping", Duration::from_secs(10));
+    let line = stack::wait_for_log(
+        &side.base_lines,
+        "base-driver",
+        "stopping",
+        Duration::from_secs(10),
+    );
     let zeros: u64 = line
         .split(" of them stale zeros")
         .next()

@@ -128,8 +128,8 @@ impl ControlLoop {
         let planning_every = (config.control.rate_hz / config.control.planning_rate_hz)
             .round()
             .max(1.0) as u64;
-        eprintln!(
-            "runtime: {} at {} Hz (planning {} Hz), robot {:?}, {}",
+        tracing::info!(
+            "{} at {} Hz (planning {} Hz), robot {:?}, {}",
             template.name,
             config.control.rate_hz,
             config.control.planning_rate_hz,
@@ -280,7 +280,7 @@ impl ControlLoop {
                 self.ended_status_sent = ended;
                 // Best effort: a status report that cannot be sent must not end the loop.
                 if let Err(error) = self.publish_status(wake, outputs) {
-                    eprintln!("runtime: status not published: {error}");
+                    tracing::warn!("status not published: {error}");
                 }
             }
             if (self.done || self.failed) && self.config.exit_when_done {
@@ -394,13 +394,13 @@ impl ControlLoop {
             let mut back = String::new();
             silent_names(self.silent & !silent, &mut back);
             if !text.is_empty() {
-                eprintln!(
-                    "runtime: silent: {text} (nothing for {} s; no task starts)",
+                tracing::warn!(
+                    "silent: {text} (nothing for {} s; no task starts)",
                     self.config.timeouts.silence
                 );
             }
             if !back.is_empty() {
-                eprintln!("runtime: arriving again: {back}");
+                tracing::info!("arriving again: {back}");
             }
             self.silent = silent;
         }
@@ -443,10 +443,7 @@ impl ControlLoop {
             return Ok(false);
         };
         if let Some(cancel) = self.executor.reset(wake) {
-            eprintln!(
-                "runtime: cancelling the running action (request {})",
-                cancel.request_id
-            );
+            tracing::info!("cancelling the running action (request {})", cancel.request_id);
             outputs.hri_request(cancel)?;
         }
         self.planning.stop();
@@ -455,7 +452,7 @@ impl ControlLoop {
         self.ended_status_sent = false;
         match decision {
             Decision::Cancel => {
-                eprintln!("runtime: task {:?} cancelled", self.tasks.current_id());
+                tracing::info!("task {:?} cancelled", self.tasks.current_id());
                 self.tasks.cancel(wake, request.id);
             }
             Decision::Start(world) => {
@@ -465,8 +462,8 @@ impl ControlLoop {
                         && request.has_yaw == 1)
                         .then_some((request.goal[2], request.yaw_tolerance));
                     self.executor.set_final_heading(heading);
-                    eprintln!(
-                        "runtime: task {} ({}) started",
+                    tracing::info!(
+                        "task {} ({}) started",
                         request.id,
                         perception_bridge::wire::task_kind::name(request.kind)
                     );
@@ -558,16 +555,16 @@ impl ControlLoop {
 
     fn on_base_driver(&mut self, change: BaseDriverChange) {
         match change {
-            BaseDriverChange::Present => eprintln!("runtime: base driver present"),
+            BaseDriverChange::Present => tracing::info!("base driver present"),
             BaseDriverChange::Missing => {
-                eprintln!(
-                    "runtime: base driver missing: no odometry for {} s",
+                tracing::warn!(
+                    "base driver missing: no odometry for {} s",
                     self.config.timeouts.odom
                 );
                 self.report.base_driver_losses += 1;
             }
             BaseDriverChange::Restarted => {
-                eprintln!("runtime: base driver restarted (odometry sequence reset)");
+                tracing::warn!("base driver restarted (odometry sequence reset)");
                 self.report.base_driver_losses += 1;
             }
         }
@@ -595,22 +592,24 @@ impl ControlLoop {
                 (Ok(_), Some(cost)) => format!("best cost {cost:.2}"),
                 (Ok(_), None) => "best cost none".to_string(),
             };
-            eprintln!(
-                "runtime: plan {} ({:?}) in {:.1} ms, {best}",
-                response.id, response.reason, response.planning_ms,
+            tracing::info!(
+                "plan {} ({:?}) in {:.1} ms, {best}",
+                response.id,
+                response.reason,
+                response.planning_ms,
             );
             let why = match &response.result {
                 Err(failure) => failure.to_string(),
                 Ok(_) => "no strategy reaches the goal".to_string(),
             };
             if self.tasks.on_plan(wake, response.id, cost.is_some(), &why) {
-                eprintln!("runtime: task rejected: {why}");
+                tracing::warn!("task rejected: {why}");
                 self.reject_running(wake, outputs)?;
             } else if cost.is_none() && self.maps.asked_for(response.id) {
                 // The new map leaves no way to the goal (a wall across it, the goal or the
                 // robot inside an obstacle beyond the goal tolerance): the task ends, saying so.
                 let reason = format!("after the map update: {why}");
-                eprintln!("runtime: task failed {reason}");
+                tracing::warn!("task failed {reason}");
                 self.failed = true;
                 self.tasks.failed(wake, &reason);
                 self.reject_running(wake, outputs)?;
@@ -735,7 +734,7 @@ impl ControlLoop {
             .collect();
         self.report.tasks = self.tasks.counts;
         self.report.map = self.maps.counts.clone();
-        eprintln!("runtime: stopping; {}", self.report.loop_stats_line);
+        tracing::info!("stopping; {}", self.report.loop_stats_line);
         if let Some(path) = report_path {
             // A report of numbers and strings always serialises.
             let text = serde_json::to_string_pretty(&self.report).unwrap_or_default();

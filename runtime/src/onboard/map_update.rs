@@ -151,9 +151,12 @@ impl MapReceiver {
         let stopped = stop.clone();
         let (ready, started) = bounded(1);
         let (root, robot) = (root.clone(), robot.to_string());
+        // The process's span, so that this thread's lines say whose they are.
+        let span = tracing::Span::current();
         let thread = std::thread::Builder::new()
             .name("astron-map".to_string())
             .spawn(move || {
+                let _span = span.entered();
                 // Converting a map takes tens of milliseconds: never at the loop's priority.
                 let _ = os::set_normal_scheduling();
                 let subscriber = Ports::new(&root, &robot, &format!("astron/{robot}/runtime-map"))
@@ -171,7 +174,7 @@ impl MapReceiver {
                 let mut intake = MapIntake::default();
                 while !stopped.load(Ordering::Relaxed) {
                     if let Err(error) = receive(&subscriber, &mut intake, &to_loop, &stale) {
-                        eprintln!("runtime: map receiver: {error}");
+                        tracing::warn!("map receiver: {error}");
                     }
                     std::thread::sleep(MAP_POLL);
                 }
@@ -269,8 +272,8 @@ impl MapUpdates {
                 Ok(update) => {
                     self.counts.adopted += 1;
                     self.refusing = false;
-                    eprintln!(
-                        "runtime: map {} adopted: {} × {} cells at {} m ({:.1} ms to convert)",
+                    tracing::info!(
+                        "map {} adopted: {} × {} cells at {} m ({:.1} ms to convert)",
                         update.header.seq,
                         update.grid.width(),
                         update.grid.height(),
@@ -282,8 +285,8 @@ impl MapUpdates {
                 Err(refusal) => {
                     self.counts.refused += 1;
                     if !self.refusing {
-                        eprintln!(
-                            "runtime: map {} refused, keeping the last good map: {} (further refusals are counted, not logged)",
+                        tracing::warn!(
+                            "map {} refused, keeping the last good map: {} (further refusals are counted, not logged)",
                             refusal.header.seq, refusal.error
                         );
                     }
@@ -305,7 +308,7 @@ impl MapUpdates {
         if let Some((awaited, seq, received_ns)) = self.awaiting {
             if plan_id >= awaited {
                 let ms = now_ns.saturating_sub(received_ns) as f64 * 1e-6;
-                eprintln!("runtime: map {seq}: new plan {plan_id} adopted {ms:.1} ms after the map arrived");
+                tracing::info!("map {seq}: new plan {plan_id} adopted {ms:.1} ms after the map arrived");
                 self.counts.to_plan_ms.push(ms);
                 self.awaiting = None;
             }

@@ -184,13 +184,15 @@ pub fn load(config_path: &Path) -> Result<(RuntimeConfig, World, Arc<Knowledge>)
 pub fn apply_realtime_settings(config: &RuntimeConfig) {
     if config.control.lock_memory {
         if let Err(error) = os::lock_memory() {
-            eprintln!("runtime: warning: memory not locked ({error}); running without (raise RLIMIT_MEMLOCK or grant CAP_IPC_LOCK)");
+            tracing::warn!(
+                "memory not locked ({error}); running without (raise RLIMIT_MEMLOCK or grant CAP_IPC_LOCK)"
+            );
         }
     }
     if config.control.realtime_priority > 0 {
         if let Err(error) = os::set_realtime_priority(config.control.realtime_priority) {
-            eprintln!(
-                "runtime: warning: SCHED_FIFO {} not granted ({error}); running as {} (raise RLIMIT_RTPRIO or grant CAP_SYS_NICE)",
+            tracing::warn!(
+                "SCHED_FIFO {} not granted ({error}); running as {} (raise RLIMIT_RTPRIO or grant CAP_SYS_NICE)",
                 config.control.realtime_priority,
                 os::scheduling_policy()
             );
@@ -203,9 +205,9 @@ pub fn apply_realtime_settings(config: &RuntimeConfig) {
 pub fn pin_loop_thread(config: &RuntimeConfig) {
     if let Some(cpu) = config.control.cpu {
         match os::pin_to_cpu(cpu) {
-            Ok(()) => eprintln!("runtime: loop thread pinned to CPU {cpu}"),
-            Err(error) => eprintln!(
-                "runtime: warning: loop thread not pinned to CPU {cpu} ({error}); allowed: {:?}",
+            Ok(()) => tracing::info!("loop thread pinned to CPU {cpu}"),
+            Err(error) => tracing::warn!(
+                "loop thread not pinned to CPU {cpu} ({error}); allowed: {:?}",
                 os::allowed_cpus()
             ),
         }
@@ -218,13 +220,15 @@ pub fn pin_loop_thread(config: &RuntimeConfig) {
 /// same robot under `ipc` ([`Role::Runtime`]).
 pub fn run(config_path: &Path, report_path: Option<&Path>, ipc: &IpcRoot) -> Result<bool, RunError> {
     let (config, template, knowledge) = load(config_path)?;
+    // Every line of this process (its threads too) says which process of which stack wrote it.
+    let _span = tracing::info_span!("runtime", robot = %config.robot).entered();
     os::install_termination_handler();
     apply_realtime_settings(&config);
 
     let ports = Ports::for_role(ipc, &config.robot, Role::Runtime)?;
     if ports.dead_nodes_cleaned() > 0 {
-        eprintln!(
-            "runtime: removed the resources of {} dead node(s)",
+        tracing::info!(
+            "removed the resources of {} dead node(s)",
             ports.dead_nodes_cleaned()
         );
     }

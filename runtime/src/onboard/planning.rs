@@ -112,7 +112,7 @@ impl Planning {
                     });
                 }
                 Err(error) => {
-                    eprintln!("runtime: approach planner: {error}");
+                    tracing::warn!("approach planner: {error}");
                     return false;
                 }
             }

@@ -75,11 +75,11 @@ pub fn log_event(
     match event {
         ExecutorEvent::StepStarted { index } => {
             if let Some((_, label)) = executor.current_step() {
-                eprintln!("runtime: t={time:.1}s step {index}: {label}");
+                tracing::info!("t={time:.1}s step {index}: {label}");
             }
         }
         ExecutorEvent::Arrived { index } => {
-            eprintln!("runtime: t={time:.1}s step {index}: movement arrived");
+            tracing::info!("t={time:.1}s step {index}: movement arrived");
             report.steps.push(ExecutedStep {
                 time,
                 label: "movement".to_string(),
@@ -89,11 +89,7 @@ pub fn log_event(
             });
         }
         ExecutorEvent::ActionSucceeded { label, target } => {
-            eprintln!(
-                "runtime: t={time:.1}s {} on {} succeeded",
-                name(label),
-                name(target)
-            );
+            tracing::info!("t={time:.1}s {} on {} succeeded", name(label), name(target));
             report.steps.push(ExecutedStep {
                 time,
                 label: name(label),
@@ -108,8 +104,8 @@ pub fn log_event(
             fell_back,
             timed_out,
         } => {
-            eprintln!(
-                "runtime: t={time:.1}s {} on {} {}; {}",
+            tracing::warn!(
+                "t={time:.1}s {} on {} {}; {}",
                 name(label),
                 name(target),
                 if *timed_out { "timed out" } else { "failed" },
@@ -131,19 +127,22 @@ pub fn log_event(
             });
         }
         ExecutorEvent::Failed(failure) => {
-            eprintln!("runtime: t={time:.1}s task failed: {}", failure.reason());
+            tracing::warn!("t={time:.1}s task failed: {}", failure.reason());
             report.failure = Some(failure.reason().to_string());
         }
         ExecutorEvent::Stuck => {
             let end = executor.destination().unwrap_or([f64::NAN; 2]);
-            eprintln!(
-                "runtime: t={time:.1}s follower stuck short of ({:.2}, {:.2}); re-planning",
-                end[0], end[1]
+            tracing::warn!(
+                "t={time:.1}s follower stuck short of ({:.2}, {:.2}); re-planning",
+                end[0],
+                end[1]
             );
         }
-        ExecutorEvent::Done => eprintln!("runtime: t={time:.1}s task done"),
+        ExecutorEvent::Done => tracing::info!("t={time:.1}s task done"),
         ExecutorEvent::GoalNotShown => {
-            eprintln!("runtime: t={time:.1}s plan done but the semantic map does not show the goal scene; re-planning")
+            tracing::warn!(
+                "t={time:.1}s plan done but the semantic map does not show the goal scene; re-planning"
+            )
         }
     }
 }

@@ -1,8 +1,6 @@
 //! `runtime/status` and the loop's log line, once a second: loop statistics, the executor's
 //! state and step, the destination, the tracked people's reliabilities.
 
-use std::io::Write as _;
-
 use perception_bridge::tracking::PersonTracker;
 use perception_bridge::wire::{
     executor_state, task_failure, Header, RuntimeStatus, WireName, MAX_STATUS_PEOPLE,
@@ -79,7 +77,8 @@ pub fn runtime_status(
 }
 
 /// One log line: time since the start, the loop's histograms, the rejected frames, and for an
-/// approach task the field's timing and the reliabilities.
+/// approach task the field's timing and the reliabilities; the counts a machine filters on are
+/// fields of the event too.
 pub fn log_line(
     time: f64,
     wake: u64,
@@ -88,25 +87,53 @@ pub fn log_line(
     approach: Option<&ApproachTask>,
     tracker: &PersonTracker,
 ) {
-    let mut stderr = std::io::stderr().lock();
-    let _ = write!(
-        stderr,
-        "runtime: t={time:.1}s {stats} | rejected {}",
-        super::inputs::NamedCounts(rejected)
+    let line = StatusLine {
+        time,
+        wake,
+        stats,
+        rejected,
+        approach,
+        tracker,
+    };
+    tracing::info!(
+        log_lines_dropped = crate::platform::logging::dropped_lines(),
+        "{line}"
     );
-    if let Some(task) = approach {
-        let field = summary(&task.field_ticks);
-        let _ = write!(
-            stderr,
-            " | field+A* {:.0}/{:.0}/{:.0} µs, {} failed",
-            field.p50_ns as f64 * 1e-3,
-            field.p99_ns as f64 * 1e-3,
-            field.max_ns as f64 * 1e-3,
-            task.failures
-        );
-        for track in tracker.tracks() {
-            let _ = write!(stderr, " r={:.2}", track.reliability_at(wake));
+}
+
+/// The text of [`log_line`], written straight to the formatter (no intermediate strings).
+struct StatusLine<'a> {
+    time: f64,
+    wake: u64,
+    stats: &'a LoopStats,
+    rejected: &'a [u64; InputTopic::COUNT],
+    approach: Option<&'a ApproachTask>,
+    tracker: &'a PersonTracker,
+}
+
+impl std::fmt::Display for StatusLine<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "t={:.1}s {} | rejected {}",
+            self.time,
+            self.stats,
+            super::inputs::NamedCounts(self.rejected)
+        )?;
+        if let Some(task) = self.approach {
+            let field = summary(&task.field_ticks);
+            write!(
+                f,
+                " | field+A* {:.0}/{:.0}/{:.0} µs, {} failed",
+                field.p50_ns as f64 * 1e-3,
+                field.p99_ns as f64 * 1e-3,
+                field.max_ns as f64 * 1e-3,
+                task.failures
+            )?;
+            for track in self.tracker.tracks() {
+                write!(f, " r={:.2}", track.reliability_at(self.wake))?;
+            }
         }
+        Ok(())
     }
-    let _ = writeln!(stderr);
 }

@@ -119,9 +119,12 @@ impl WorkerHandle {
         let (outbox, responses) = bounded::<PlanResponse>(1);
         let stale_requests = inbox.clone();
         let stale_responses = responses.clone();
+        // The process's span, so that this thread's lines say whose they are.
+        let span = tracing::Span::current();
         let thread = std::thread::Builder::new()
             .name("astron-worker".to_string())
             .spawn(move || {
+                let _span = span.entered();
                 // Started by the loop thread, the worker would inherit its SCHED_FIFO priority
                 // and plan for tens of milliseconds at it; it runs as a normal thread instead,
                 // so the loop preempts it.

@@ -173,12 +173,13 @@ impl BaseDriver {
 /// another live base driver serves the same robot under `ipc`; obeys only the `cmd_vel` of the
 /// robot's runtime ([`PairedPublisher`]: not a replay's, a tool's or a second stack's).
 pub fn run(config: BaseDriverConfig, ipc: &IpcRoot) -> Result<(), ProcessError> {
+    let _span = tracing::info_span!("base-driver", robot = %config.robot).entered();
     config.validate()?;
     os::install_termination_handler();
     let ports = Ports::for_role(ipc, &config.robot, Role::BaseDriver)?;
     if ports.dead_nodes_cleaned() > 0 {
-        eprintln!(
-            "base-driver: removed the resources of {} dead node(s)",
+        tracing::info!(
+            "removed the resources of {} dead node(s)",
             ports.dead_nodes_cleaned()
         );
     }
@@ -191,7 +192,7 @@ pub fn run(config: BaseDriverConfig, ipc: &IpcRoot) -> Result<(), ProcessError> 
     let mut state = CommandState::NeverCommanded;
     let mut deadline = os::monotonic_ns();
     let mut previous = deadline;
-    eprintln!("base-driver: simulated base ready");
+    tracing::info!("simulated base ready");
     while !os::termination_requested() {
         deadline += period_ns;
         os::sleep_until_ns(deadline);
@@ -202,29 +203,29 @@ pub fn run(config: BaseDriverConfig, ipc: &IpcRoot) -> Result<(), ProcessError> 
         }
         commands.drain_paired(&mut runtime_only, |command| driver.receive(command, now))?;
         for news in runtime_only.take_news() {
-            eprintln!("base-driver: {news}");
+            tracing::info!("{news}");
         }
         let stalls = driver.stalls();
         let next = driver.step(now, (now - previous) as f64 * 1e-9);
         if driver.stalls() > stalls {
-            eprintln!(
-                "base-driver: stalled for {:.2} s; the base stood after motor_timeout",
+            tracing::warn!(
+                "stalled for {:.2} s; the base stood after motor_timeout",
                 (now - previous) as f64 * 1e-9
             );
         }
         previous = now;
         if next != state {
             match next {
-                CommandState::Stale => eprintln!("base-driver: commands stale, base stopped"),
-                CommandState::Commanded => eprintln!("base-driver: commands fresh, driving"),
+                CommandState::Stale => tracing::warn!("commands stale, base stopped"),
+                CommandState::Commanded => tracing::info!("commands fresh, driving"),
                 CommandState::NeverCommanded => {}
             }
             state = next;
         }
         publish_state(&driver, now, &mut odometry, &mut localization)?;
     }
-    eprintln!(
-        "base-driver: stopping ({} command(s) rejected, {} from publishers other than the runtime, {} stall(s) longer than motor_timeout)",
+    tracing::info!(
+        "stopping ({} command(s) rejected, {} from publishers other than the runtime, {} stall(s) longer than motor_timeout)",
         driver.rejected(),
         runtime_only.refused(),
         driver.stalls()

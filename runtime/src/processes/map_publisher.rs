@@ -59,6 +59,7 @@ pub fn frame_of(path: &Path) -> Result<Box<MapFrame>, MapPublishError> {
 /// Publishes the map of `options` until SIGINT / SIGTERM or `count` publications; returns
 /// how many were sent.
 pub fn publish(options: &MapPublishOptions, root: &IpcRoot) -> Result<u64, MapPublishError> {
+    let _span = tracing::info_span!("map", robot = %options.robot).entered();
     let mut frame = frame_of(&options.path)?;
     os::install_termination_handler();
     let ports = Ports::new(
@@ -67,8 +68,8 @@ pub fn publish(options: &MapPublishOptions, root: &IpcRoot) -> Result<u64, MapPu
         &format!("astron/{}/map-publisher-{}", options.robot, std::process::id()),
     )?;
     let mut publisher = ports.publisher::<MapTopic>()?;
-    eprintln!(
-        "map: publishing {} ({} × {} cells at {} m) on {} at {} Hz",
+    tracing::info!(
+        "publishing {} ({} × {} cells at {} m) on {} at {} Hz",
         options.path.display(),
         frame.width,
         frame.height,
@@ -92,7 +93,7 @@ pub fn publish(options: &MapPublishOptions, root: &IpcRoot) -> Result<u64, MapPu
             std::thread::sleep(Duration::from_millis(10).min(period));
         }
     }
-    eprintln!("map: {sent} publication(s)");
+    tracing::info!("{sent} publication(s)");
     Ok(sent)
 }
 

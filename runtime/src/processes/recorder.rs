@@ -219,8 +219,8 @@ impl Tally {
             return;
         }
         let unreported = self.unreported;
-        eprintln!(
-            "record: {new} message(s) lost ({}; sequence gaps: a stall longer than the buffers \
+        tracing::warn!(
+            "{new} message(s) lost ({}; sequence gaps: a stall longer than the buffers \
              hold, {RECORDER_STALL_MS} ms at the design rates); {} lost in all",
             Self::by_topic(|topic| unreported[topic.index()]),
             self.lost()
@@ -385,6 +385,7 @@ impl RecordPorts {
 /// Records every topic until SIGINT / SIGTERM or `--duration`; refused while another live
 /// recorder records the same robot under `ipc`.
 pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> {
+    let _span = tracing::info_span!("record", robot = %args.robot).entered();
     if let Some(seconds) = args
         .duration
         .filter(|seconds| !(seconds.is_finite() && *seconds > 0.0))
@@ -412,8 +413,8 @@ pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> 
         // which file came last.
         let requested = args.output.file_name().unwrap_or_default().to_string_lossy();
         recording.insert("continues".to_string(), requested.into_owned());
-        eprintln!(
-            "record: {} exists; continuing in {} (never overwritten; --overwrite truncates)",
+        tracing::info!(
+            "{} exists; continuing in {} (never overwritten; --overwrite truncates)",
             args.output.display(),
             output.display()
         );
@@ -422,7 +423,7 @@ pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> 
     let start = os::monotonic_ns();
     let until = args.duration.map(|seconds| start + (seconds * 1e9) as u64);
     let mut tally = Tally::default();
-    eprintln!("record: writing {}", output.display());
+    tracing::info!("writing {}", output.display());
     while !os::termination_requested() && until.is_none_or(|until| os::monotonic_ns() < until) {
         // 2 ms polling: receive times within 2 ms, at a small CPU share (BENCHMARKS.md).
         std::thread::sleep(Duration::from_millis(2));
@@ -439,8 +440,8 @@ pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> 
     writer.finish()?;
     let seconds = (os::monotonic_ns() - start) as f64 * 1e-9;
     let cpu_seconds = os::process_cpu_ns() as f64 * 1e-9;
-    eprintln!(
-        "record: {} message(s) in {} chunk(s), {}, {}; cpu {:.2} s in {:.1} s ({:.1} % of a core)",
+    tracing::info!(
+        "{} message(s) in {} chunk(s), {}, {}; cpu {:.2} s in {:.1} s ({:.1} % of a core)",
         stats.messages,
         stats.chunks,
         tally.summary(),
@@ -564,6 +565,7 @@ fn topics_in_use(ports: &Ports, all_topics: bool) -> Result<Vec<TopicInUse>, Ipc
 /// whose frames the replayed ones would mix with. (Even forced, the base driver ignores
 /// replayed `cmd_vel`: it obeys only its runtime.)
 pub fn replay(args: &TopicReplayOptions, ipc: &IpcRoot) -> Result<(), RecorderError> {
+    let _span = tracing::info_span!("replay", robot = %args.robot).entered();
     if let Some(speed) = args.speed.filter(|speed| !(speed.is_finite() && *speed > 0.0)) {
         return Err(RecorderError::BadSpeed(speed));
     }
@@ -614,12 +616,12 @@ pub fn replay(args: &TopicReplayOptions, ipc: &IpcRoot) -> Result<(), RecorderEr
         published += 1;
     }
     if let Some(damage) = reader.damage() {
-        eprintln!("replay: {}: stopped at damage: {damage}", args.input.display());
+        tracing::warn!("{}: stopped at damage: {damage}", args.input.display());
     }
     let seconds = (os::monotonic_ns() - start) as f64 * 1e-9;
     let recorded = last_log.saturating_sub(first_log.unwrap_or(last_log)) as f64 * 1e-9;
-    eprintln!(
-        "replay: {published} message(s), {recorded:.2} s of recording in {:.1} ms ({:.0}× real time)",
+    tracing::info!(
+        "{published} message(s), {recorded:.2} s of recording in {:.1} ms ({:.0}× real time)",
         seconds * 1e3,
         recorded / seconds.max(1e-9)
     );

@@ -261,6 +261,7 @@ impl WorldSimulator {
 /// Runs the simulated world until SIGINT / SIGTERM; refused while another live simulated world
 /// serves the same robot under `ipc`.
 pub fn run(args: &SimWorldOptions, ipc: &IpcRoot) -> Result<(), ProcessError> {
+    let _span = tracing::info_span!("sim-world", robot = %args.robot).entered();
     let scenario = planner::scenario::load_scenario(&args.scenario).map_err(LoadError::from)?;
     let knowledge = crate::onboard::knowledge_of(&scenario).map_err(LoadError::from)?;
     os::install_termination_handler();
@@ -291,7 +292,7 @@ pub fn run(args: &SimWorldOptions, ipc: &IpcRoot) -> Result<(), ProcessError> {
     let mut pending: Vec<(u64, HriRequest)> = Vec::new();
     let mut scan = ScanFrame::default();
     let mut deadline = start;
-    eprintln!("sim-world: {} ready", scenario.name);
+    tracing::info!("{} ready", scenario.name);
     while !os::termination_requested() {
         deadline += tick_ns;
         os::sleep_until_ns(deadline);
@@ -316,8 +317,8 @@ pub fn run(args: &SimWorldOptions, ipc: &IpcRoot) -> Result<(), ProcessError> {
             }
         })?;
         for request in cancelled {
-            eprintln!(
-                "sim-world: {} on {} → cancelled",
+            tracing::info!(
+                "{} on {} → cancelled",
                 request.action.validated("action").unwrap_or("?"),
                 request.target.validated("target").unwrap_or("?"),
             );
@@ -336,8 +337,8 @@ pub fn run(args: &SimWorldOptions, ipc: &IpcRoot) -> Result<(), ProcessError> {
             let (_, request) = pending.remove(index);
             let result = world.execute(&request);
             let action = request.action.validated("action").unwrap_or("?");
-            eprintln!(
-                "sim-world: {action} on {} → {}",
+            tracing::info!(
+                "{action} on {} → {}",
                 request.target.validated("target").unwrap_or("?"),
                 match result {
                     outcome::SUCCEEDED => "done",
@@ -384,7 +385,7 @@ pub fn run(args: &SimWorldOptions, ipc: &IpcRoot) -> Result<(), ProcessError> {
             next_persons += persons_period;
         }
     }
-    eprintln!("sim-world: stopping");
+    tracing::info!("stopping");
     Ok(())
 }
 

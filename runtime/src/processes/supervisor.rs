@@ -164,7 +164,7 @@ impl Supervised {
             name: self.name,
             source,
         })?;
-        eprintln!("demo: {} started (pid {})", self.name, child.id());
+        tracing::info!("{} started (pid {})", self.name, child.id());
         self.child = Some(child);
         Ok(())
     }
@@ -220,6 +220,7 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         .robot
         .clone()
         .unwrap_or_else(|| format!("demo-{}", std::process::id()));
+    let _span = tracing::info_span!("demo", robot = %robot).entered();
     os::install_termination_handler();
     let ports = Ports::for_role(ipc, &robot, Role::Demo)?;
     // A child refused its role would only crash and be restarted until the demo gives up.
@@ -234,8 +235,8 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         roles::probe(ipc, &robot, role)?;
     }
     if ports.dead_nodes_cleaned() > 0 {
-        eprintln!(
-            "demo: removed the resources of {} dead node(s)",
+        tracing::info!(
+            "removed the resources of {} dead node(s)",
             ports.dead_nodes_cleaned()
         );
     }
@@ -388,7 +389,7 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
         }
         if started.elapsed().as_secs_f64() > args.timeout {
             // Not done in time is an outcome (exit 2), like a task that failed.
-            eprintln!("demo: the task was not done within {} s", args.timeout);
+            tracing::warn!("the task was not done within {} s", args.timeout);
             break Ok(());
         }
         // Until the runtime answers, the request goes again every half second (a runtime not
@@ -405,7 +406,7 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
                     latest = Instant::now();
                     if last_state != Some(status.state) {
                         last_state = Some(status.state);
-                        eprintln!("demo: {}", task_client::describe(status));
+                        tracing::info!("{}", task_client::describe(status));
                     }
                 });
                 match finished {
@@ -419,7 +420,7 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
             }
             _ => {
                 if sent.is_some() && last_state.is_some() {
-                    eprintln!("demo: nothing heard of the task; sending it again");
+                    tracing::warn!("nothing heard of the task; sending it again");
                 }
                 last_state = None;
                 match client.send(request) {
@@ -438,7 +439,7 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
             };
             child.child = None;
             // The runtime does not exit on its own (no `exit_when_done`): any exit is a crash.
-            eprintln!("demo: {} exited ({}); restarting", child.name, describe(status));
+            tracing::warn!("{} exited ({}); restarting", child.name, describe(status));
             if child.restarts == MAX_RESTARTS {
                 failure = Some(DemoError::Crashed {
                     name: child.name,
@@ -478,8 +479,8 @@ pub fn run(args: &DemoOptions, ipc: &IpcRoot) -> Result<bool, DemoError> {
     } else {
         format!("{}, ", out.join("run.mcap").display())
     };
-    eprintln!(
-        "demo: wrote {}, {recording}and {}",
+    tracing::info!(
+        "wrote {}, {recording}and {}",
         out.join("run.svg").display(),
         report_path.display()
     );

@@ -318,6 +318,7 @@ pub struct ReplayRun<'a> {
 /// whether the task was done.
 pub fn run(config_path: &Path, recording: &Path, how: ReplayRun<'_>) -> Result<bool, ReplayError> {
     let (config, template, knowledge) = onboard::load(config_path)?;
+    let _span = tracing::info_span!("runtime", robot = %config.robot).entered();
     os::install_termination_handler();
     if how.pace == ReplayPace::Realtime {
         onboard::apply_realtime_settings(&config);
@@ -340,10 +341,10 @@ pub fn run(config_path: &Path, recording: &Path, how: ReplayRun<'_>) -> Result<b
         },
     )?;
     if let Some(damage) = &replayed.damage {
-        eprintln!("runtime: {}: stopped at damage: {damage}", recording.display());
+        tracing::warn!("{}: stopped at damage: {damage}", recording.display());
     }
-    eprintln!(
-        "runtime: replayed {} frame(s), {:.2} s of recording in {:.3} s ({:.0}× real time), {} command(s)",
+    tracing::info!(
+        "replayed {} frame(s), {:.2} s of recording in {:.3} s ({:.0}× real time), {} command(s)",
         replayed.frames,
         replayed.recording_ns as f64 * 1e-9,
         replayed.wall_ns as f64 * 1e-9,

@@ -65,6 +65,7 @@ pub fn run(
     ipc: &IpcRoot,
 ) -> Result<BaseReport, BridgeError> {
     driver_config.validate()?;
+    let _span = tracing::info_span!("base-driver", robot = %driver_config.robot).entered();
     bridge.validate()?;
     if bridge.topics.cmd_vel.is_empty() {
         return Err(crate::config::InvalidValue::new(
@@ -138,8 +139,8 @@ pub fn run(
     let mut state = CommandState::NeverCommanded;
     let mut previous = os::monotonic_ns();
     let mut next_heartbeat = previous;
-    eprintln!(
-        "base-driver: ROS 2 base on {} ({}), odometry from {}",
+    tracing::info!(
+        "ROS 2 base on {} ({}), odometry from {}",
         cmd_vel.key,
         twist_type.name,
         if bridge.topics.odom.is_empty() {
@@ -156,15 +157,15 @@ pub fn run(
             fresh = Some(command.header.stamp_ns);
         })?;
         for news in runtime_only.take_news() {
-            eprintln!("base-driver: {news}");
+            tracing::info!("{news}");
         }
         if fresh.is_some() || now >= next_heartbeat {
             let next = driver.step(now, (now - previous) as f64 * 1e-9);
             previous = now;
             if next != state {
                 match next {
-                    CommandState::Stale => eprintln!("base-driver: commands stale, sending zero velocity"),
-                    CommandState::Commanded => eprintln!("base-driver: commands fresh, driving"),
+                    CommandState::Stale => tracing::warn!("commands stale, sending zero velocity"),
+                    CommandState::Commanded => tracing::info!("commands fresh, driving"),
                     CommandState::NeverCommanded => {}
                 }
                 state = next;
@@ -212,8 +213,8 @@ pub fn run(
                 }
                 Err(message) => {
                     if report.odometry_refused.is_multiple_of(100) {
-                        eprintln!(
-                            "base-driver: refused odometry ({} so far): {message}",
+                        tracing::warn!(
+                            "refused odometry ({} so far): {message}",
                             report.odometry_refused + 1
                         );
                     }
@@ -227,8 +228,8 @@ pub fn run(
     }
     report.commands_rejected = driver.rejected();
     report.commands_not_ours = runtime_only.refused();
-    eprintln!(
-        "base-driver: stopping ({} twist(s) sent, {} of them stale zeros; {} odometry forwarded, {} refused; {} command(s) rejected, {} from publishers other than the runtime)",
+    tracing::info!(
+        "stopping ({} twist(s) sent, {} of them stale zeros; {} odometry forwarded, {} refused; {} command(s) rejected, {} from publishers other than the runtime)",
         report.sent, report.stale_zeros, report.odometry, report.odometry_refused, report.commands_rejected, report.commands_not_ours
     );
     use zenoh::Wait as _;

@@ -258,6 +258,7 @@ struct RosOut {
 
 /// Runs the bridge until SIGINT / SIGTERM; returns its counts.
 pub fn run(config: BridgeConfig, ipc: &IpcRoot) -> Result<BridgeReport, BridgeError> {
+    let _span = tracing::info_span!("bridge", robot = %config.robot).entered();
     config.validate()?;
     os::install_termination_handler();
     let session = session::open(&config.zenoh)?;
@@ -442,8 +443,8 @@ pub fn run(config: BridgeConfig, ipc: &IpcRoot) -> Result<BridgeReport, BridgeEr
         },
         _ports: ports,
     };
-    eprintln!(
-        "bridge: robot {} on Zenoh {} (listen {:?}, connect {:?}), {} keys, {} subscription(s)",
+    tracing::info!(
+        "robot {} on Zenoh {} (listen {:?}, connect {:?}), {} keys, {} subscription(s)",
         config.robot,
         session.zid(),
         config.zenoh.listen,
@@ -466,7 +467,7 @@ pub fn run(config: BridgeConfig, ipc: &IpcRoot) -> Result<BridgeReport, BridgeEr
     drop(subscriptions);
     drop(tokens);
     let report = bridge.report();
-    eprintln!("bridge: stopping; {}", summary_line(&report));
+    tracing::info!("stopping; {}", summary_line(&report));
     let _ = session.close().wait();
     Ok(report)
 }
@@ -601,8 +602,8 @@ impl Bridge {
         // Logged the first time and then at most every 100th, so a flood cannot fill the log.
         let seen = self.logged.entry(topic.name()).or_insert(0);
         if seen.is_multiple_of(100) {
-            eprintln!(
-                "bridge: refused a {} message ({} so far): {message}",
+            tracing::warn!(
+                "refused a {} message ({} so far): {message}",
                 topic.name(),
                 *seen + 1
             );
@@ -718,9 +719,12 @@ impl Bridge {
         request.header.stamp_ns = received.monotonic_ns;
         self.ipc.tasks_out.publish(request)?;
         self.ipc.task_ready.notify()?;
-        eprintln!(
-            "bridge: goal ({:.2}, {:.2}, {:.2}) sent as task {}",
-            request.goal[0], request.goal[1], request.goal[2], request.id
+        tracing::info!(
+            "goal ({:.2}, {:.2}, {:.2}) sent as task {}",
+            request.goal[0],
+            request.goal[1],
+            request.goal[2],
+            request.id
         );
         Ok(())
     }

@@ -95,6 +95,31 @@ pub fn wait_for_line(lines: &Receiver<String>, needle: &str, timeout: Duration) 
     panic!("no line with {needle:?} within {timeout:?}");
 }
 
+/// The message of a log line written by process `role`: the text after the process's span
+/// (`role{robot=…}: `), whatever the line starts with (a timestamp and level, or a journald
+/// priority); `None` for another process's line or a line that is not a log line.
+pub fn log_message<'a>(line: &'a str, role: &str) -> Option<&'a str> {
+    let at = line.find(&format!("{role}{{"))?;
+    let after = &line[at + role.len()..];
+    let close = after.find("}: ")?;
+    Some(&after[close + 3..])
+}
+
+/// Waits for a log line of process `role` whose message starts with `text`; returns the line.
+pub fn wait_for_log(lines: &Receiver<String>, role: &str, text: &str, timeout: Duration) -> String {
+    let until = Instant::now() + timeout;
+    while let Some(left) = until.checked_duration_since(Instant::now()) {
+        match lines.recv_timeout(left) {
+            Ok(line) if log_message(&line, role).is_some_and(|message| message.starts_with(text)) => {
+                return line
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    panic!("no {role} log line starting {text:?} within {timeout:?}");
+}
+
 /// Waits for `process` to exit; its status.
 pub fn wait_exit(process: &mut Process, timeout: Duration) -> std::process::ExitStatus {
     let until = Instant::now() + timeout;

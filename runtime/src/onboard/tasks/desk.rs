@@ -77,9 +77,12 @@ impl DeskHandle {
         let desk_counts = counts.clone();
         let (maps, map_inbox) = bounded::<Arc<OccupancyGrid>>(1);
         let stale_maps = map_inbox.clone();
+        // The process's span, so that this thread's lines say whose they are.
+        let span = tracing::Span::current();
         let thread = std::thread::Builder::new()
             .name("astron-tasks".to_string())
             .spawn(move || {
+                let _span = span.entered();
                 let _ = crate::platform::os::set_normal_scheduling();
                 match Desk::new(&root, &robot, template, to_loop, desk_counts) {
                     Ok(mut desk) => {
@@ -89,7 +92,7 @@ impl DeskHandle {
                                 desk.template.set_static_map(grid);
                             }
                             if let Err(error) = desk.wait_and_answer(silent_seen.load(Ordering::Relaxed)) {
-                                eprintln!("runtime: task desk: {error}");
+                                tracing::warn!("task desk: {error}");
                                 std::thread::sleep(WAIT);
                             }
                         }
