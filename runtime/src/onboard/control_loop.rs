@@ -5,13 +5,13 @@ use std::sync::Arc;
 
 use controllers::limits::VelocityLimits;
 use controllers::math::Pose2;
-use controllers::safety::InputFreshness;
+use controllers::safety::{InputFreshness, StopReason};
 use perception_bridge::wire::{silent_input, CmdVel, Header, HriResult, TaskRequest};
 use planner::knowledge::Knowledge;
 use planner::world::World;
 
 use super::executor::{Executor, ExecutorEvent, ExecutorParams, TickInput};
-use super::inputs::{BaseDriverChange, InputError, InputSlots, InputTopic, LoopInputs};
+use super::inputs::{counts_by_name, BaseDriverChange, InputError, InputSlots, InputTopic, LoopInputs};
 use super::loop_stats::{summary, LoopStats};
 use super::map_update::MapUpdates;
 use super::outputs::{LoopOutputs, OutputError};
@@ -88,6 +88,8 @@ pub struct ControlLoop {
     maps: MapUpdates,
     /// `runtime/plan`, preallocated.
     plan: PlanOutput,
+    /// The executor's age limits, to count which input was stale when it stopped for one.
+    freshness: InputFreshness,
 }
 
 impl ControlLoop {
@@ -100,10 +102,11 @@ impl ControlLoop {
             ..VelocityLimits::default()
         };
         let mut params = ExecutorParams::for_robot(template.robot.radius(), limits);
-        params.freshness = InputFreshness {
+        let freshness = InputFreshness {
             max_scan_age: config.timeouts.scan,
             max_pose_age: config.timeouts.pose,
         };
+        params.freshness = freshness;
         params.hri_timeout = config.timeouts.hri;
         params.progress = ProgressParams {
             progress_timeout: config.task.progress_timeout,
@@ -165,6 +168,7 @@ impl ControlLoop {
             tick_started_ns: 0,
             maps: MapUpdates::default(),
             plan: PlanOutput::new(),
+            freshness,
         }
     }
 
@@ -527,6 +531,7 @@ impl ControlLoop {
             wake,
             viewpoint,
             &mut self.inputs.rejected[InputTopic::Persons as usize],
+            &mut self.inputs.future_stamped[InputTopic::Persons as usize],
         )?;
         let hri_result = self
             .inputs
@@ -634,6 +639,10 @@ impl ControlLoop {
             scan_stamp_ns: scan_stamp,
             hri_result,
         });
+        if matches!(output.stop, Some(StopReason::Stale(_))) {
+            // The executor wanted to drive and could not: which inputs were too old.
+            self.inputs.count_stale(wake, &self.freshness);
+        }
         outputs.cmd_vel(CmdVel {
             header: Header {
                 stamp_ns: wake,
@@ -642,6 +651,14 @@ impl ControlLoop {
             vx: output.command.vx,
             wz: output.command.wz,
         })?;
+        // Every tick, at trace level only (`RUST_LOG=runtime=trace`): what was commanded and
+        // why a stop, if one. Off, it costs a relaxed load of the callsite's interest.
+        tracing::trace!(
+            vx = output.command.vx,
+            wz = output.command.wz,
+            stop = ?output.stop,
+            "command"
+        );
         if self.inputs.scan_valid {
             // The scan's age at the tick, in the clock's time base, plus the tick's work up to
             // this publish on the monotonic clock: right on the robot and in a replay alike.
@@ -701,7 +718,7 @@ impl ControlLoop {
             (wake - self.start) as f64 * 1e-9,
             wake,
             &self.stats,
-            &self.inputs.rejected,
+            &self.inputs,
             self.planning.approach(),
             tracker,
         );
@@ -732,6 +749,12 @@ impl ControlLoop {
             .into_iter()
             .zip(self.inputs.rejected)
             .collect();
+        self.report.stale_by_topic = Some(counts_by_name(&InputTopic::AGE_LIMITED, &self.inputs.stale));
+        self.report.future_stamped_by_topic = Some(counts_by_name(
+            &InputTopic::STAMP_CHECKED,
+            &self.inputs.future_stamped,
+        ));
+        self.report.log_lines_dropped = Some(crate::platform::logging::dropped_lines());
         self.report.tasks = self.tasks.counts;
         self.report.map = self.maps.counts.clone();
         tracing::info!("stopping; {}", self.report.loop_stats_line);

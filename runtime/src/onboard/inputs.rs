@@ -6,9 +6,22 @@
 //! Every frame is checked: one with a non-finite or out-of-range number, or stamped in the
 //! future, is rejected and counted per topic, and the last good value is kept. Of the good
 //! ones the newest stamp wins, whichever publisher sent it. Nothing here allocates.
+//!
+//! Three named counts per topic say why an input could not be used:
+//! - **rejected**: every refused frame (bad numbers, a blind scan, a future stamp);
+//! - **future-stamped**, a part of rejected: a frame whose stamp lies more than
+//!   [`FUTURE_STAMP_TOLERANCE_NS`] ahead of the loop's clock (another machine's clock, a
+//!   recording replayed with its own stamps). It is refused, never taken as the newest: it
+//!   would count as fresh until this clock caught up, and would hide every honest frame
+//!   stamped before it;
+//! - **stale** (scan and pose, the inputs with an age limit): ticks on which the executor
+//!   needed the input to drive and stopped the base because the newest good one was older than
+//!   its limit (`timeouts.scan`, `timeouts.pose`; [`controllers::safety::InputFreshness`]).
 
 use controllers::math::Pose2;
+use controllers::safety::InputFreshness;
 use controllers::scan::LaserScan;
+use controllers::time::Stamp;
 use perception_bridge::recording::{ReadError, Topic as RecordedTopic};
 use perception_bridge::wire::{
     HriResult, ObjectsFrame, Odometry, PersonsFrame, PoseFrame, ScanFrame, TaskRequest,
@@ -43,6 +56,50 @@ impl InputTopic {
     pub const COUNT: usize = 6;
     /// The short names of the counters, in their order (log lines, `execution.json`).
     pub const NAMES: [&'static str; Self::COUNT] = ["persons", "scan", "pose", "objects", "odom", "hri"];
+    /// The topics whose frames are checked against the loop's clock (HRI results are matched
+    /// by request id, not by stamp).
+    pub const STAMP_CHECKED: [InputTopic; 5] = [
+        InputTopic::Persons,
+        InputTopic::Scan,
+        InputTopic::Pose,
+        InputTopic::Objects,
+        InputTopic::Odom,
+    ];
+    /// The topics with an age limit ([`controllers::safety::InputFreshness`]).
+    pub const AGE_LIMITED: [InputTopic; 2] = [InputTopic::Scan, InputTopic::Pose];
+
+    /// The topic's short name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// The counts of `topics` by name, in that order (`execution.json`).
+pub fn counts_by_name(
+    topics: &[InputTopic],
+    counts: &[u64; InputTopic::COUNT],
+) -> std::collections::BTreeMap<&'static str, u64> {
+    topics
+        .iter()
+        .map(|&topic| (topic.name(), counts[topic as usize]))
+        .collect()
+}
+
+/// The counts of some topics by name, for log lines: `scan 0 pose 3`. Allocation-free like
+/// [`NamedCounts`].
+#[derive(Debug, Clone, Copy)]
+pub struct NamedSubset<'a>(pub &'a [InputTopic], pub &'a [u64; InputTopic::COUNT]);
+
+impl std::fmt::Display for NamedSubset<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (index, &topic) in self.0.iter().enumerate() {
+            if index > 0 {
+                f.write_str(" ")?;
+            }
+            write!(f, "{} {}", topic.name(), self.1[topic as usize])?;
+        }
+        Ok(())
+    }
 }
 
 /// The rejected-frame counters by topic name, for log lines: `persons 0 scan 2 …`. Writes
@@ -65,6 +122,11 @@ impl std::fmt::Display for NamedCounts<'_> {
 /// How far in the future a frame's stamp may lie and still be taken (clock reads in two
 /// processes of one machine are a few µs apart; 50 ms is generous).
 pub const FUTURE_STAMP_TOLERANCE_NS: u64 = 50_000_000;
+
+/// True when a frame stamped `stamp_ns` lies too far ahead of the loop's clock at `now_ns`.
+pub fn is_future_stamped(stamp_ns: u64, now_ns: u64) -> bool {
+    stamp_ns > now_ns.saturating_add(FUTURE_STAMP_TOLERANCE_NS)
+}
 
 /// True for the topics the runtime consumes.
 pub fn is_runtime_input(topic: RecordedTopic) -> bool {
@@ -292,6 +354,11 @@ pub struct InputSlots {
     base_present: bool,
     /// Rejected frames per topic, indexed by [`InputTopic`].
     pub rejected: [u64; InputTopic::COUNT],
+    /// Of those, the frames stamped too far in the future ([`FUTURE_STAMP_TOLERANCE_NS`]).
+    pub future_stamped: [u64; InputTopic::COUNT],
+    /// Ticks on which the executor stopped the base because the input was too old
+    /// ([`InputSlots::count_stale`]); scan and pose only.
+    pub stale: [u64; InputTopic::COUNT],
 }
 
 impl Default for InputSlots {
@@ -317,6 +384,8 @@ impl InputSlots {
             odom_stamp: None,
             base_present: false,
             rejected: [0; InputTopic::COUNT],
+            future_stamped: [0; InputTopic::COUNT],
+            stale: [0; InputTopic::COUNT],
         }
     }
 
@@ -362,6 +431,7 @@ impl InputSlots {
             &mut self.pose_raw,
             |p| p.validated().is_ok(),
             &mut self.rejected[InputTopic::Pose as usize],
+            &mut self.future_stamped[InputTopic::Pose as usize],
             wake,
         )? {
             if let Ok(pose) = poses::from_frame(&self.pose_raw) {
@@ -374,6 +444,7 @@ impl InputSlots {
             // A blind laser (too few returns) would read as free space: refused and counted.
             |s| s.usable().is_ok(),
             &mut self.rejected[InputTopic::Scan as usize],
+            &mut self.future_stamped[InputTopic::Scan as usize],
             wake,
         )? {
             *self.scan = *self.scan_raw;
@@ -387,6 +458,7 @@ impl InputSlots {
             &mut *self.objects_raw,
             |o| o.validated().is_ok(),
             &mut self.rejected[InputTopic::Objects as usize],
+            &mut self.future_stamped[InputTopic::Objects as usize],
             wake,
         )? {
             *self.objects = *self.objects_raw;
@@ -399,6 +471,7 @@ impl InputSlots {
             &mut self.odom_raw,
             |o| o.validated().is_ok(),
             &mut self.rejected[InputTopic::Odom as usize],
+            &mut self.future_stamped[InputTopic::Odom as usize],
             wake,
         )? {
             // A new publisher numbers from 1 again.
@@ -444,6 +517,21 @@ impl InputSlots {
         })
     }
 
+    /// Counts the age-limited inputs (scan, pose) older than `freshness` allows at `now_ns`:
+    /// called on a tick on which the executor stopped the base for a stale input, so each input
+    /// too old then is counted, not only the first one the check names.
+    pub fn count_stale(&mut self, now_ns: u64, freshness: &InputFreshness) {
+        let now = Stamp::from_nanos(now_ns);
+        let (_, scan_stamp) = self.laser_scan();
+        let pose_stamp = self.pose.map_or(0, |(_, stamp)| stamp);
+        if now.seconds_since(Stamp::from_nanos(scan_stamp)) > freshness.max_scan_age {
+            self.stale[InputTopic::Scan as usize] += 1;
+        }
+        if now.seconds_since(Stamp::from_nanos(pose_stamp)) > freshness.max_pose_age {
+            self.stale[InputTopic::Pose as usize] += 1;
+        }
+    }
+
     /// Loop time of the last good odometry, if any came.
     pub fn odom_stamp(&self) -> Option<u64> {
         self.odom_stamp
@@ -474,20 +562,25 @@ impl InputSlots {
 
 /// Drains a topic through `drain`, counting frames `valid` refuses in `rejected`, and copies
 /// the good frame with the newest stamp into `slot` if it is not older than what `slot` holds.
-/// Returns whether `slot` changed. Does not allocate.
+/// A frame stamped more than [`FUTURE_STAMP_TOLERANCE_NS`] after `now_ns` is rejected too and
+/// also counted in `future_stamped`. Returns whether `slot` changed. Does not allocate.
 pub fn take_newest<P: Stamped>(
     drain: impl FnOnce(&mut dyn FnMut(&P)) -> Result<usize, IpcError>,
     slot: &mut P,
     valid: impl Fn(&P) -> bool,
     rejected: &mut u64,
+    future_stamped: &mut u64,
     now_ns: u64,
 ) -> Result<bool, IpcError> {
     let mut changed = false;
     drain(&mut |frame| {
-        // A stamp from the future (another machine's clock, a recording replayed with its
-        // own stamps) would count as fresh until this clock catches up: rejected.
-        if !valid(frame) || frame.header().stamp_ns > now_ns + FUTURE_STAMP_TOLERANCE_NS {
+        if !valid(frame) {
             *rejected += 1;
+        } else if is_future_stamped(frame.header().stamp_ns, now_ns) {
+            // It would count as fresh until this clock catches up, and hide every honest
+            // frame stamped before it: refused.
+            *rejected += 1;
+            *future_stamped += 1;
         } else if frame.header().stamp_ns >= slot.header().stamp_ns {
             *slot = *frame;
             changed = true;
@@ -531,7 +624,7 @@ mod tests {
             },
         ];
         let mut slot = PoseFrame::default();
-        let mut rejected = 0;
+        let (mut rejected, mut future_stamped) = (0, 0);
         let changed = take_newest(
             |visit| {
                 frames.iter().for_each(visit);
@@ -540,11 +633,83 @@ mod tests {
             &mut slot,
             |p| p.validated().is_ok(),
             &mut rejected,
+            &mut future_stamped,
             now,
         )
         .unwrap();
         assert!(changed);
-        assert_eq!((slot.x, rejected), (3.0, 2));
+        // The hour-ahead frame is refused (not the newest, though its stamp is) and counted
+        // as future-stamped; the NaN one only as rejected.
+        assert_eq!((slot.x, rejected, future_stamped), (3.0, 2, 1));
+    }
+
+    #[test]
+    fn a_stamp_within_the_tolerance_is_taken_and_beyond_it_counted_as_future_stamped() {
+        let now = 10_000_000_000;
+        let mut slots = InputSlots::new();
+        let mut inputs = Poses(vec![pose_at(now + FUTURE_STAMP_TOLERANCE_NS, 1.0)]);
+        slots.drain_state(&mut inputs, now).unwrap();
+        assert_eq!(slots.pose.map(|(pose, _)| pose.position.x), Some(1.0));
+        let mut inputs = Poses(vec![pose_at(now + FUTURE_STAMP_TOLERANCE_NS + 1, 2.0)]);
+        slots.drain_state(&mut inputs, now).unwrap();
+        assert_eq!(slots.pose.map(|(pose, _)| pose.position.x), Some(1.0));
+        let pose = InputTopic::Pose as usize;
+        assert_eq!((slots.rejected[pose], slots.future_stamped[pose]), (1, 1));
+        assert_eq!(slots.future_stamped.iter().sum::<u64>(), 1);
+    }
+
+    #[test]
+    fn stale_inputs_are_counted_by_topic_each_that_is_too_old() {
+        let freshness = InputFreshness {
+            max_scan_age: 0.25,
+            max_pose_age: 0.5,
+        };
+        let mut slots = InputSlots::new();
+        let now = 10_000_000_000;
+        // No scan ever, a pose 0.3 s old: the scan is stale, the pose is not (yet).
+        slots.pose = Some((Pose2::new(0.0, 0.0, 0.0), now - 300_000_000));
+        slots.count_stale(now, &freshness);
+        // 0.3 s later both are.
+        slots.count_stale(now + 300_000_000, &freshness);
+        let count = |topic: InputTopic| slots.stale[topic as usize];
+        assert_eq!((count(InputTopic::Scan), count(InputTopic::Pose)), (2, 1));
+        assert_eq!(
+            counts_by_name(&InputTopic::AGE_LIMITED, &slots.stale),
+            [("pose", 1), ("scan", 2)].into_iter().collect()
+        );
+        assert_eq!(
+            NamedSubset(&InputTopic::AGE_LIMITED, &slots.stale).to_string(),
+            "scan 2 pose 1"
+        );
+    }
+
+    /// Inputs with some poses waiting and nothing else.
+    struct Poses(Vec<PoseFrame>);
+
+    impl LoopInputs for Poses {
+        fn advance_to(&mut self, _: u64) -> Result<bool, InputError> {
+            Ok(true)
+        }
+        fn drain_pose(&mut self, visit: &mut dyn FnMut(&PoseFrame)) -> Result<usize, IpcError> {
+            let frames = std::mem::take(&mut self.0);
+            frames.iter().for_each(visit);
+            Ok(frames.len())
+        }
+        fn drain_scan(&mut self, _: &mut dyn FnMut(&ScanFrame)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
+        fn drain_persons(&mut self, _: &mut dyn FnMut(&PersonsFrame)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
+        fn drain_objects(&mut self, _: &mut dyn FnMut(&ObjectsFrame)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
+        fn drain_odom(&mut self, _: &mut dyn FnMut(&Odometry)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
+        fn drain_hri_results(&mut self, _: &mut dyn FnMut(&HriResult)) -> Result<usize, IpcError> {
+            Ok(0)
+        }
     }
 
     /// Inputs with one scan waiting and nothing else.

@@ -15,7 +15,7 @@ use perception_bridge::wire::{Gaze, Header, PersonsFrame};
 use planner::geometry::Point;
 use planner::world::World;
 
-use super::inputs::{LoopInputs, FUTURE_STAMP_TOLERANCE_NS};
+use super::inputs::{is_future_stamped, LoopInputs};
 use crate::transport::IpcError;
 
 /// The tracker and the buffers of one frame's observations.
@@ -70,13 +70,15 @@ impl Perception {
     }
 
     /// Drains `perception/persons` into the tracker, seen from `viewpoint`; a malformed frame
-    /// or one stamped in the future is counted in `rejected`.
+    /// or one stamped in the future is counted in `rejected` (the latter in `future_stamped`
+    /// too).
     pub fn drain_persons(
         &mut self,
         inputs: &mut impl LoopInputs,
         wake: u64,
         viewpoint: Point,
         rejected: &mut u64,
+        future_stamped: &mut u64,
     ) -> Result<(), IpcError> {
         let (observations, observation_results, tracker) = (
             &mut self.observations,
@@ -84,7 +86,10 @@ impl Perception {
             &mut self.tracker,
         );
         inputs.drain_persons(&mut |frame: &PersonsFrame| match frame.validated() {
-            Ok(_) if frame.header.stamp_ns > wake + FUTURE_STAMP_TOLERANCE_NS => *rejected += 1,
+            Ok(_) if is_future_stamped(frame.header.stamp_ns, wake) => {
+                *rejected += 1;
+                *future_stamped += 1;
+            }
             Ok(persons) => {
                 observations.clear();
                 for person in persons {

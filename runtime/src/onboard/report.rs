@@ -39,6 +39,17 @@ pub struct RunReport {
     pub rejected: [u64; 6],
     /// The same by topic name.
     pub rejected_by_topic: std::collections::BTreeMap<&'static str, u64>,
+    /// Ticks on which the executor stopped the base because the input was older than its
+    /// limit (`timeouts.scan`, `timeouts.pose`), by topic: scan, pose.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stale_by_topic: Option<std::collections::BTreeMap<&'static str, u64>>,
+    /// Frames refused for a stamp more than 50 ms ahead of the loop's clock, by topic (a part
+    /// of `rejected`): persons, scan, pose, objects, odom.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub future_stamped_by_topic: Option<std::collections::BTreeMap<&'static str, u64>>,
+    /// Log lines the non-blocking writer dropped because stderr did not take them in time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub log_lines_dropped: Option<u64>,
     /// Loop statistics at the end, as numbers.
     pub loop_stats: super::loop_stats::LoopStatsNumbers,
     /// The same as the log line shows them.

@@ -7,7 +7,7 @@ use perception_bridge::wire::{
 };
 
 use super::executor::{Executor, ExecutorState};
-use super::inputs::InputTopic;
+use super::inputs::{InputSlots, InputTopic, NamedCounts, NamedSubset};
 use super::loop_stats::{summary, LoopStats};
 use super::planning::ApproachTask;
 use super::progress::TaskFailure;
@@ -76,14 +76,15 @@ pub fn runtime_status(
     status
 }
 
-/// One log line: time since the start, the loop's histograms, the rejected frames, and for an
-/// approach task the field's timing and the reliabilities; the counts a machine filters on are
-/// fields of the event too.
+/// One log line: time since the start, the loop's histograms, the rejected, stale and
+/// future-stamped inputs by topic name, and for an approach task the field's timing and the
+/// reliabilities. The totals and the log lines dropped are fields of the event too, for a
+/// reader that filters on them (one field per topic and count would be 13 mostly-zero fields).
 pub fn log_line(
     time: f64,
     wake: u64,
     stats: &LoopStats,
-    rejected: &[u64; InputTopic::COUNT],
+    inputs: &InputSlots,
     approach: Option<&ApproachTask>,
     tracker: &PersonTracker,
 ) {
@@ -91,11 +92,14 @@ pub fn log_line(
         time,
         wake,
         stats,
-        rejected,
+        inputs,
         approach,
         tracker,
     };
     tracing::info!(
+        rejected = inputs.rejected.iter().sum::<u64>(),
+        stale = inputs.stale.iter().sum::<u64>(),
+        future_stamped = inputs.future_stamped.iter().sum::<u64>(),
         log_lines_dropped = crate::platform::logging::dropped_lines(),
         "{line}"
     );
@@ -106,7 +110,7 @@ struct StatusLine<'a> {
     time: f64,
     wake: u64,
     stats: &'a LoopStats,
-    rejected: &'a [u64; InputTopic::COUNT],
+    inputs: &'a InputSlots,
     approach: Option<&'a ApproachTask>,
     tracker: &'a PersonTracker,
 }
@@ -115,10 +119,12 @@ impl std::fmt::Display for StatusLine<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "t={:.1}s {} | rejected {}",
+            "t={:.1}s {} | rejected {} | stale {} | future-stamped {}",
             self.time,
             self.stats,
-            super::inputs::NamedCounts(self.rejected)
+            NamedCounts(&self.inputs.rejected),
+            NamedSubset(&InputTopic::AGE_LIMITED, &self.inputs.stale),
+            NamedSubset(&InputTopic::STAMP_CHECKED, &self.inputs.future_stamped),
         )?;
         if let Some(task) = self.approach {
             let field = summary(&task.field_ticks);
@@ -135,5 +141,38 @@ impl std::fmt::Display for StatusLine<'_> {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use perception_bridge::tracking::TrackerParams;
+
+    #[test]
+    fn the_log_line_names_rejected_stale_and_future_stamped_inputs_by_topic() {
+        let mut inputs = InputSlots::new();
+        inputs.rejected[InputTopic::Scan as usize] = 3;
+        inputs.future_stamped[InputTopic::Pose as usize] = 1;
+        inputs.rejected[InputTopic::Pose as usize] = 1;
+        inputs.stale[InputTopic::Scan as usize] = 7;
+        let stats = LoopStats::new();
+        let tracker = PersonTracker::new(TrackerParams::default(), &[]);
+        let line = StatusLine {
+            time: 1.0,
+            wake: 0,
+            stats: &stats,
+            inputs: &inputs,
+            approach: None,
+            tracker: &tracker,
+        }
+        .to_string();
+        assert!(
+            line.ends_with(
+                " | rejected persons 0 scan 3 pose 1 objects 0 odom 0 hri 0 | stale scan 7 pose 0 \
+                 | future-stamped persons 0 scan 0 pose 1 objects 0 odom 0"
+            ),
+            "{line}"
+        );
     }
 }
