@@ -35,10 +35,10 @@ use tracing_subscriber::EnvFilter;
 /// The filter without `RUST_LOG`: info and above, from every crate.
 pub const DEFAULT_FILTER: &str = "info";
 
-/// Lines the writer thread may have queued before further ones are dropped. A line is a few
-/// hundred bytes, so a full queue holds well under a megabyte; a reader that keeps up never
-/// lets it fill.
-pub const QUEUED_LINES: usize = 4096;
+/// Lines the writer thread may have queued before further ones are dropped: at the runtime's
+/// info rate (a few lines a second) a stall of minutes; a line is a few hundred bytes, so a
+/// full queue holds a few hundred KiB. A reader that keeps up never lets it fill.
+pub const QUEUED_LINES: usize = 1024;
 
 /// The writer's count of dropped lines, once [`init`] ran.
 static DROPPED: OnceLock<ErrorCounter> = OnceLock::new();
