@@ -3,7 +3,7 @@
 //!
 //! | room | what is inside |
 //! |---|---|
-//! | [`platform`] | Linux: monotonic clock, absolute-deadline sleep, SCHED_FIFO, mlockall, signals; the loop's clocks (monotonic, virtual, paced) |
+//! | [`platform`] | Linux: monotonic clock, absolute-deadline sleep, SCHED_FIFO, mlockall, signals; the loop's clocks (monotonic, virtual, paced); the process logs (tracing, RUST_LOG, journald) |
 //! | [`transport`] | iceoryx2: the topics of DESIGN.md §3 as types, nodes, publishers, subscribers; the stack's own IPC root, one live process per role, the base driver's pairing with its runtime |
 //! | [`config`] | the runtime's and the base driver's TOML files, typed and validated |
 //! | [`onboard`] | `astron run`: the fixed-rate control loop in stages, the executor, the action-graph worker, loop statistics |
