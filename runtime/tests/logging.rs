@@ -116,3 +116,33 @@ fn a_full_stderr_pipe_drops_log_lines_and_the_loop_keeps_its_rate() {
     assert!(report["stale_by_topic"]["scan"].is_u64(), "{report:#}");
     assert!(report["future_stamped_by_topic"]["pose"].is_u64(), "{report:#}");
 }
+
+#[test]
+fn a_rust_log_that_does_not_parse_is_bad_input_naming_it() {
+    let output = astron()
+        .args(["plan", "fixtures/scenarios/astron-exp2.json"])
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .env("RUST_LOG", "runtime=loud")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.starts_with("astron: RUST_LOG=\"runtime=loud\": "),
+        "{stderr}"
+    );
+    assert!(output.stdout.is_empty(), "nothing ran");
+    // A good one changes nothing of the command's output.
+    let output = astron()
+        .args(["plan", "fixtures/scenarios/astron-exp2.json"])
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .env("RUST_LOG", "info,runtime=debug")
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(0));
+    assert!(
+        output.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
