@@ -254,11 +254,11 @@ fn foxglove_cost_at_robot_rates() {
     };
     std::thread::sleep(Duration::from_millis(500));
     let duration = seconds.to_string();
-    let cpu_of = |lines: &[String], prefix: &str| -> String {
+    let cpu_of = |lines: &[String], span: &str| -> String {
         lines
             .iter()
             .rev()
-            .find(|line| line.contains(prefix) && line.contains("% of a core"))
+            .find(|line| line.contains(span) && line.contains("% of a core"))
             .cloned()
             .unwrap_or_else(|| format!("no cpu line in {lines:?}"))
     };
@@ -279,7 +279,7 @@ fn foxglove_cost_at_robot_rates() {
         }
         let (process, lines) = spawn_logged(command);
         let lines = finish(process, lines);
-        report.push(format!("{case}: {}", cpu_of(&lines, "record:")));
+        report.push(format!("{case}: {}", cpu_of(&lines, "record")));
     }
     for (case, viewer) in [
         ("live view, no viewer", false),
@@ -336,7 +336,7 @@ fn foxglove_cost_at_robot_rates() {
             report.push(format!("  the viewer received: {}", counts.join(", ")));
         }
         let lines = finish(process, lines);
-        report.push(format!("{case}: {}", cpu_of(&lines, "view:")));
+        report.push(format!("{case}: {}", cpu_of(&lines, "view")));
     }
     stop.store(true, Ordering::Relaxed);
     publisher.join().unwrap();

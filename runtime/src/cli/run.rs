@@ -68,9 +68,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<bool> {
         let done = runtime::onboard::run_with(&args.config, report, &ipc, tap)?;
         if let Some(live) = live {
             let stats = live.stop();
-            eprintln!(
-                "run: Foxglove live view: {} frame(s) taken, {} message(s) sent, {} left out by its rates",
-                stats.received, stats.sent, stats.throttled
+            tracing::info!(
+                "Foxglove live view: {} frame(s) taken, {} message(s) sent, {} left out by its rates",
+                stats.received,
+                stats.sent,
+                stats.throttled
             );
         }
         return Ok(done);
@@ -115,8 +117,8 @@ fn start_live_view(
         },
         ipc,
     )?;
-    eprintln!(
-        "run: Foxglove live view on ws://{} (open it in Foxglove: Open connection)",
+    tracing::info!(
+        "Foxglove live view on ws://{} (open it in Foxglove: Open connection)",
         view.addr()
     );
     Ok(view)

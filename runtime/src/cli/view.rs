@@ -53,6 +53,7 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
         Some(path) => Outline::of_world(&planner::scenario::load_scenario(path)?),
         None => Outline::default(),
     };
+    let _span = tracing::info_span!("view", robot = %robot).entered();
     os::install_termination_handler();
     let view = LiveView::start(
         LiveOptions {
@@ -64,7 +65,7 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
         },
         &args.ipc.open()?,
     )?;
-    eprintln!("view: Foxglove live view of {robot} on ws://{}", view.addr());
+    tracing::info!("Foxglove live view of {robot} on ws://{}", view.addr());
     let start = os::monotonic_ns();
     let until = args.duration.map(|seconds| start + (seconds * 1e9) as u64);
     while !os::termination_requested() && until.is_none_or(|until| os::monotonic_ns() < until) {
@@ -73,8 +74,8 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
     let stats = view.stop();
     let seconds = (os::monotonic_ns() - start) as f64 * 1e-9;
     let cpu_seconds = os::process_cpu_ns() as f64 * 1e-9;
-    eprintln!(
-        "view: {} frame(s) taken, {} message(s) sent, {} left out by its rates, {} refused; \
+    tracing::info!(
+        "{} frame(s) taken, {} message(s) sent, {} left out by its rates, {} refused; \
          cpu {:.2} s in {:.1} s ({:.1} % of a core)",
         stats.received,
         stats.sent,

@@ -5,13 +5,13 @@ use std::sync::Arc;
 
 use controllers::limits::VelocityLimits;
 use controllers::math::Pose2;
-use controllers::safety::InputFreshness;
+use controllers::safety::{InputFreshness, StopReason};
 use perception_bridge::wire::{silent_input, CmdVel, Header, HriResult, TaskRequest};
 use planner::knowledge::Knowledge;
 use planner::world::World;
 
 use super::executor::{Executor, ExecutorEvent, ExecutorParams, TickInput};
-use super::inputs::{BaseDriverChange, InputError, InputSlots, InputTopic, LoopInputs};
+use super::inputs::{counts_by_name, BaseDriverChange, InputError, InputSlots, InputTopic, LoopInputs};
 use super::loop_stats::{summary, LoopStats};
 use super::map_update::MapUpdates;
 use super::outputs::{LoopOutputs, OutputError};
@@ -88,6 +88,8 @@ pub struct ControlLoop {
     maps: MapUpdates,
     /// `runtime/plan`, preallocated.
     plan: PlanOutput,
+    /// The executor's age limits, to count which input was stale when it stopped for one.
+    freshness: InputFreshness,
 }
 
 impl ControlLoop {
@@ -105,10 +107,11 @@ impl ControlLoop {
             ..VelocityLimits::default()
         };
         let mut params = ExecutorParams::for_robot(template.robot.radius(), limits);
-        params.freshness = InputFreshness {
+        let freshness = InputFreshness {
             max_scan_age: config.timeouts.scan,
             max_pose_age: config.timeouts.pose,
         };
+        params.freshness = freshness;
         params.hri_timeout = config.timeouts.hri;
         params.progress = ProgressParams {
             progress_timeout: config.task.progress_timeout,
@@ -133,8 +136,8 @@ impl ControlLoop {
         let planning_every = (config.control.rate_hz / config.control.planning_rate_hz)
             .round()
             .max(1.0) as u64;
-        eprintln!(
-            "runtime: {} at {} Hz (planning {} Hz), robot {:?}, {}",
+        tracing::info!(
+            "{} at {} Hz (planning {} Hz), robot {:?}, {}",
             template.name,
             config.control.rate_hz,
             config.control.planning_rate_hz,
@@ -170,6 +173,7 @@ impl ControlLoop {
             tick_started_ns: 0,
             maps: MapUpdates::default(),
             plan: PlanOutput::new(),
+            freshness,
         }
     }
 
@@ -285,7 +289,7 @@ impl ControlLoop {
                 self.ended_status_sent = ended;
                 // Best effort: a status report that cannot be sent must not end the loop.
                 if let Err(error) = self.publish_status(wake, outputs) {
-                    eprintln!("runtime: status not published: {error}");
+                    tracing::warn!("status not published: {error}");
                 }
             }
             if (self.done || self.failed) && self.config.exit_when_done {
@@ -399,13 +403,13 @@ impl ControlLoop {
             let mut back = String::new();
             silent_names(self.silent & !silent, &mut back);
             if !text.is_empty() {
-                eprintln!(
-                    "runtime: silent: {text} (nothing for {} s; no task starts)",
+                tracing::warn!(
+                    "silent: {text} (nothing for {} s; no task starts)",
                     self.config.timeouts.silence
                 );
             }
             if !back.is_empty() {
-                eprintln!("runtime: arriving again: {back}");
+                tracing::info!("arriving again: {back}");
             }
             self.silent = silent;
         }
@@ -448,10 +452,7 @@ impl ControlLoop {
             return Ok(false);
         };
         if let Some(cancel) = self.executor.reset(wake) {
-            eprintln!(
-                "runtime: cancelling the running action (request {})",
-                cancel.request_id
-            );
+            tracing::info!("cancelling the running action (request {})", cancel.request_id);
             outputs.hri_request(cancel)?;
         }
         self.planning.stop();
@@ -460,7 +461,7 @@ impl ControlLoop {
         self.ended_status_sent = false;
         match decision {
             Decision::Cancel => {
-                eprintln!("runtime: task {:?} cancelled", self.tasks.current_id());
+                tracing::info!("task {:?} cancelled", self.tasks.current_id());
                 self.tasks.cancel(wake, request.id);
             }
             Decision::Start(world) => {
@@ -470,8 +471,8 @@ impl ControlLoop {
                         && request.has_yaw == 1)
                         .then_some((request.goal[2], request.yaw_tolerance));
                     self.executor.set_final_heading(heading);
-                    eprintln!(
-                        "runtime: task {} ({}) started",
+                    tracing::info!(
+                        "task {} ({}) started",
                         request.id,
                         perception_bridge::wire::task_kind::name(request.kind)
                     );
@@ -535,6 +536,7 @@ impl ControlLoop {
             wake,
             viewpoint,
             &mut self.inputs.rejected[InputTopic::Persons as usize],
+            &mut self.inputs.future_stamped[InputTopic::Persons as usize],
         )?;
         let hri_result = self
             .inputs
@@ -563,16 +565,16 @@ impl ControlLoop {
 
     fn on_base_driver(&mut self, change: BaseDriverChange) {
         match change {
-            BaseDriverChange::Present => eprintln!("runtime: base driver present"),
+            BaseDriverChange::Present => tracing::info!("base driver present"),
             BaseDriverChange::Missing => {
-                eprintln!(
-                    "runtime: base driver missing: no odometry for {} s",
+                tracing::warn!(
+                    "base driver missing: no odometry for {} s",
                     self.config.timeouts.odom
                 );
                 self.report.base_driver_losses += 1;
             }
             BaseDriverChange::Restarted => {
-                eprintln!("runtime: base driver restarted (odometry sequence reset)");
+                tracing::warn!("base driver restarted (odometry sequence reset)");
                 self.report.base_driver_losses += 1;
             }
         }
@@ -600,22 +602,24 @@ impl ControlLoop {
                 (Ok(_), Some(cost)) => format!("best cost {cost:.2}"),
                 (Ok(_), None) => "best cost none".to_string(),
             };
-            eprintln!(
-                "runtime: plan {} ({:?}) in {:.1} ms, {best}",
-                response.id, response.reason, response.planning_ms,
+            tracing::info!(
+                "plan {} ({:?}) in {:.1} ms, {best}",
+                response.id,
+                response.reason,
+                response.planning_ms,
             );
             let why = match &response.result {
                 Err(failure) => failure.to_string(),
                 Ok(_) => "no strategy reaches the goal".to_string(),
             };
             if self.tasks.on_plan(wake, response.id, cost.is_some(), &why) {
-                eprintln!("runtime: task rejected: {why}");
+                tracing::warn!("task rejected: {why}");
                 self.reject_running(wake, outputs)?;
             } else if cost.is_none() && self.maps.asked_for(response.id) {
                 // The new map leaves no way to the goal (a wall across it, the goal or the
                 // robot inside an obstacle beyond the goal tolerance): the task ends, saying so.
                 let reason = format!("after the map update: {why}");
-                eprintln!("runtime: task failed {reason}");
+                tracing::warn!("task failed {reason}");
                 self.failed = true;
                 self.tasks.failed(wake, &reason);
                 self.reject_running(wake, outputs)?;
@@ -640,6 +644,10 @@ impl ControlLoop {
             scan_stamp_ns: scan_stamp,
             hri_result,
         });
+        if matches!(output.stop, Some(StopReason::Stale(_))) {
+            // The executor wanted to drive and could not: which inputs were too old.
+            self.inputs.count_stale(wake, &self.freshness);
+        }
         outputs.cmd_vel(CmdVel {
             header: Header {
                 stamp_ns: wake,
@@ -648,6 +656,14 @@ impl ControlLoop {
             vx: output.command.vx,
             wz: output.command.wz,
         })?;
+        // Every tick, at trace level only (`RUST_LOG=runtime=trace`): what was commanded and
+        // why a stop, if one. Off, it costs a relaxed load of the callsite's interest.
+        tracing::trace!(
+            vx = output.command.vx,
+            wz = output.command.wz,
+            stop = ?output.stop,
+            "command"
+        );
         if self.inputs.scan_valid {
             // The scan's age at the tick, in the clock's time base, plus the tick's work up to
             // this publish on the monotonic clock: right on the robot and in a replay alike.
@@ -707,7 +723,7 @@ impl ControlLoop {
             (wake - self.start) as f64 * 1e-9,
             wake,
             &self.stats,
-            &self.inputs.rejected,
+            &self.inputs,
             self.planning.approach(),
             tracker,
         );
@@ -738,9 +754,15 @@ impl ControlLoop {
             .into_iter()
             .zip(self.inputs.rejected)
             .collect();
+        self.report.stale_by_topic = Some(counts_by_name(&InputTopic::AGE_LIMITED, &self.inputs.stale));
+        self.report.future_stamped_by_topic = Some(counts_by_name(
+            &InputTopic::STAMP_CHECKED,
+            &self.inputs.future_stamped,
+        ));
+        self.report.log_lines_dropped = Some(crate::platform::logging::dropped_lines());
         self.report.tasks = self.tasks.counts;
         self.report.map = self.maps.counts.clone();
-        eprintln!("runtime: stopping; {}", self.report.loop_stats_line);
+        tracing::info!("stopping; {}", self.report.loop_stats_line);
         if let Some(path) = report_path {
             // A report of numbers and strings always serialises.
             let text = serde_json::to_string_pretty(&self.report).unwrap_or_default();

@@ -120,7 +120,7 @@ impl Planning {
                     });
                 }
                 Err(error) => {
-                    eprintln!("runtime: approach planner: {error}");
+                    tracing::warn!("approach planner: {error}");
                     return false;
                 }
             }

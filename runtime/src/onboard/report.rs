@@ -39,6 +39,17 @@ pub struct RunReport {
     pub rejected: [u64; 6],
     /// The same by topic name.
     pub rejected_by_topic: std::collections::BTreeMap<&'static str, u64>,
+    /// Ticks on which the executor stopped the base because the input was older than its
+    /// limit (`timeouts.scan`, `timeouts.pose`), by topic: scan, pose.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stale_by_topic: Option<std::collections::BTreeMap<&'static str, u64>>,
+    /// Frames refused for a stamp more than 50 ms ahead of the loop's clock, by topic (a part
+    /// of `rejected`): persons, scan, pose, objects, odom.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub future_stamped_by_topic: Option<std::collections::BTreeMap<&'static str, u64>>,
+    /// Log lines the non-blocking writer dropped because stderr did not take them in time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub log_lines_dropped: Option<u64>,
     /// Loop statistics at the end, as numbers.
     pub loop_stats: super::loop_stats::LoopStatsNumbers,
     /// The same as the log line shows them.
@@ -75,11 +86,11 @@ pub fn log_event(
     match event {
         ExecutorEvent::StepStarted { index } => {
             if let Some((_, label)) = executor.current_step() {
-                eprintln!("runtime: t={time:.1}s step {index}: {label}");
+                tracing::info!("t={time:.1}s step {index}: {label}");
             }
         }
         ExecutorEvent::Arrived { index } => {
-            eprintln!("runtime: t={time:.1}s step {index}: movement arrived");
+            tracing::info!("t={time:.1}s step {index}: movement arrived");
             report.steps.push(ExecutedStep {
                 time,
                 label: "movement".to_string(),
@@ -89,11 +100,7 @@ pub fn log_event(
             });
         }
         ExecutorEvent::ActionSucceeded { label, target } => {
-            eprintln!(
-                "runtime: t={time:.1}s {} on {} succeeded",
-                name(label),
-                name(target)
-            );
+            tracing::info!("t={time:.1}s {} on {} succeeded", name(label), name(target));
             report.steps.push(ExecutedStep {
                 time,
                 label: name(label),
@@ -108,8 +115,8 @@ pub fn log_event(
             fell_back,
             timed_out,
         } => {
-            eprintln!(
-                "runtime: t={time:.1}s {} on {} {}; {}",
+            tracing::warn!(
+                "t={time:.1}s {} on {} {}; {}",
                 name(label),
                 name(target),
                 if *timed_out { "timed out" } else { "failed" },
@@ -131,19 +138,22 @@ pub fn log_event(
             });
         }
         ExecutorEvent::Failed(failure) => {
-            eprintln!("runtime: t={time:.1}s task failed: {}", failure.reason());
+            tracing::warn!("t={time:.1}s task failed: {}", failure.reason());
             report.failure = Some(failure.reason().to_string());
         }
         ExecutorEvent::Stuck => {
             let end = executor.destination().unwrap_or([f64::NAN; 2]);
-            eprintln!(
-                "runtime: t={time:.1}s follower stuck short of ({:.2}, {:.2}); re-planning",
-                end[0], end[1]
+            tracing::warn!(
+                "t={time:.1}s follower stuck short of ({:.2}, {:.2}); re-planning",
+                end[0],
+                end[1]
             );
         }
-        ExecutorEvent::Done => eprintln!("runtime: t={time:.1}s task done"),
+        ExecutorEvent::Done => tracing::info!("t={time:.1}s task done"),
         ExecutorEvent::GoalNotShown => {
-            eprintln!("runtime: t={time:.1}s plan done but the semantic map does not show the goal scene; re-planning")
+            tracing::warn!(
+                "t={time:.1}s plan done but the semantic map does not show the goal scene; re-planning"
+            )
         }
     }
 }
