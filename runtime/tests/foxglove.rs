@@ -63,6 +63,12 @@ fn a_viewer_subscribed_to_a_running_demo_receives_decodable_scans_scenes_and_sta
         "{seen}"
     );
     assert!(topics["runtime/status"]["ticks"].as_u64().unwrap() > 0, "{seen}");
+    // The runtime's own log lines, its 1 Hz status line among them, as `foxglove.Log`.
+    let logs = topics["/log"]["messages"].as_array().unwrap();
+    assert!(
+        logs.iter().any(|m| m.as_str().unwrap().contains("| rejected ")),
+        "{seen}"
+    );
     // Wall-clock log times (after 2020), not monotonic ones.
     assert!(
         topics["/scan"]["log_time_min"].as_u64().unwrap() > 1_577_836_800_000_000_000,

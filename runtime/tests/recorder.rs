@@ -760,3 +760,34 @@ fn the_cafe_demo_for_foxglove_shows_the_world_as_it_ended_and_the_runs_events() 
     assert!(logs.iter().any(|m| m.contains("succeeded")), "{logs:?}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_restarted_recorder_never_truncates_its_foxglove_file_and_refuses_the_recording_as_one() {
+    let dir = temp_dir("foxrestart");
+    let robot = unique("foxrestart");
+    let out = dir.join("run.mcap");
+    let fox = dir.join("fox.mcap");
+    let fox_arg = fox.to_str().unwrap();
+    let (recorder, lines, _) = start_recorder(&out, &robot, &["--foxglove", fox_arg]);
+    stop_recorder(recorder, &lines);
+    let first = std::fs::read(&fox).unwrap();
+    // The same command again (a restart): the recording goes on in run.1.mcap, the Foxglove
+    // file in fox.1.mcap, and the first of each is left as it was.
+    let (recorder, lines, _) = start_recorder(&out, &robot, &["--foxglove", fox_arg]);
+    stop_recorder(recorder, &lines);
+    assert_eq!(std::fs::read(&fox).unwrap(), first, "fox.mcap was rewritten");
+    assert!(dir.join("fox.1.mcap").exists());
+    assert!(dir.join("run.1.mcap").exists());
+    // The recording's own file as the Foxglove file is bad input, before anything is written.
+    let refused = Command::new(env!("CARGO_BIN_EXE_astron"))
+        .arg("record")
+        .arg(&out)
+        .args(["--robot", &robot, "--foxglove"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("that is the recording's own file"), "{stderr}");
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -10,7 +10,7 @@
 //! | `/pose` | `foxglove.PoseInFrame` | `localization/pose` |
 //! | `/scene` | `foxglove.SceneUpdate` | the static outline (walls, the map's border, every strategy's path and the best one's action positions as planned from the scenario's start), `perception/objects` with each object's placement (removed, moved, held), the people, `runtime/plan`, the MPF destination and the points where steps ended |
 //! | `/map` | `foxglove.Grid` | `map` (occupancy, one `int8` cell per field) |
-//! | `/log` | `foxglove.Log` | the run's events: task states, HRI requests and results, executor steps |
+//! | `/log` | `foxglove.Log` | the run's events: task states, HRI requests and results, executor steps; live, also the process's own log lines ([`log_line`]) |
 //!
 //! Timestamps are wall-clock time (what Foxglove's timeline shows): the frame's monotonic stamp
 //! plus [`Converter::offset_ns`], the wall clock's lead over the monotonic clock when the run
@@ -141,6 +141,25 @@ pub fn schema(channel: FoxChannel) -> foxglove::Schema {
     schema.expect("foxglove well-known messages carry their schema")
 }
 
+/// A line of the process's own log ([`crate::platform::logging::tap_log_lines`]) as a
+/// `foxglove.Log` on `/log`.
+pub fn log_line(line: &crate::platform::logging::LogLine) -> FoxMessage {
+    let level = match line.level {
+        tracing::Level::ERROR => fg::log::Level::Error,
+        tracing::Level::WARN => fg::log::Level::Warning,
+        tracing::Level::INFO => fg::log::Level::Info,
+        _ => fg::log::Level::Debug,
+    };
+    FoxMessage::Log(fg::Log {
+        timestamp: Some(timestamp(line.wall_ns)),
+        level: level as i32,
+        message: line.message.clone(),
+        name: line.name.clone(),
+        file: line.file.to_string(),
+        line: line.line,
+    })
+}
+
 /// Wall-clock nanoseconds as a Foxglove timestamp.
 pub fn timestamp(wall_ns: u64) -> fg::Timestamp {
     fg::Timestamp::new(
@@ -244,6 +263,14 @@ struct Seen {
 /// The gap between scene updates that change nothing but the destination (10 Hz at most).
 const SCENE_PERIOD_NS: u64 = 100_000_000;
 
+/// The longest gap between scene updates, changed or not: a viewer that connects late sees
+/// the walls, strategies and objects within a second even when nothing moves.
+const SCENE_KEEPALIVE_NS: u64 = 1_000_000_000;
+
+/// The most step points, HRI requests and task states the converter keeps (a runtime in
+/// service for days runs thousands of tasks; the oldest are forgotten first).
+const MAX_KEPT: usize = 64;
+
 /// Turns astron frames into Foxglove messages; see the module documentation.
 #[derive(Debug)]
 pub struct Converter {
@@ -299,6 +326,11 @@ impl Converter {
         self.offset_ns
     }
 
+    /// A new reading of the wall clock's lead (a live view follows an NTP step this way).
+    pub fn set_offset_ns(&mut self, offset_ns: i128) {
+        self.offset_ns = offset_ns;
+    }
+
     /// Frames that failed validation and gave no message.
     pub fn refused(&self) -> u64 {
         self.refused
@@ -329,10 +361,10 @@ impl Converter {
         if !ok {
             self.refused += 1;
         }
-        let due = self
-            .last_scene_ns
-            .is_none_or(|last| log_ns.saturating_sub(last) >= SCENE_PERIOD_NS);
-        if self.scene_dirty && due {
+        let since = self.last_scene_ns.map(|last| log_ns.saturating_sub(last));
+        let due = since.is_none_or(|gap| gap >= SCENE_PERIOD_NS);
+        let keepalive = since.is_some_and(|gap| gap >= SCENE_KEEPALIVE_NS);
+        if (self.scene_dirty && due) || keepalive {
             out.push(FoxMessage::Scene(self.scene(log_ns)));
             self.scene_dirty = false;
             self.last_scene_ns = Some(log_ns);
@@ -365,7 +397,19 @@ impl Converter {
             pose: Some(pose([0.0; 3])),
             start_angle: f64::from(frame.angle_min),
             end_angle: f64::from(frame.angle_min) + last * f64::from(frame.angle_increment),
-            ranges: ranges.iter().map(|&r| f64::from(r)).collect(),
+            // A beam with no return reads `range_max` or more (or +inf) on the wire; Foxglove's
+            // LaserScan has no range limits and would draw it as a point at that range, so it
+            // goes out as NaN, which Foxglove does not draw. So does one below `range_min`.
+            ranges: ranges
+                .iter()
+                .map(|&r| {
+                    if r.is_finite() && r >= frame.range_min && r < frame.range_max {
+                        f64::from(r)
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect(),
             intensities: Vec::new(),
         }));
         true
@@ -503,6 +547,9 @@ impl Converter {
             // A step with no label is the executor between plans: no step ended there.
             if let (Some((index, label)), Some([x, y, _])) = (self.current_step.take(), self.robot) {
                 if !label.is_empty() {
+                    if self.steps.len() == MAX_KEPT {
+                        self.steps.remove(0);
+                    }
                     self.steps.push((index, label, [x, y]));
                     self.scene_dirty = true;
                 }
@@ -558,8 +605,17 @@ impl Converter {
     }
 
     fn task_status(&mut self, frame: &wire::TaskStatus, out: &mut Vec<FoxMessage>) -> bool {
+        let known = self.task_states.contains_key(&frame.task_id);
         if self.task_states.insert(frame.task_id, frame.state) == Some(frame.state) {
             return true;
+        }
+        if !known && frame.state != task_state::IDLE {
+            // A new task: the points where the last one's steps ended are history.
+            self.steps.clear();
+            self.scene_dirty = true;
+        }
+        while self.task_states.len() > MAX_KEPT {
+            self.task_states.pop_first();
         }
         let reason = frame.reason.validated("task_status.reason").unwrap_or("");
         let level = match frame.state {
@@ -585,12 +641,15 @@ impl Converter {
         let text = format!("hri request {}: {action} {target}", frame.request_id);
         self.requests
             .insert(frame.request_id, format!("{action} {target}"));
+        while self.requests.len() > MAX_KEPT {
+            self.requests.pop_first();
+        }
         out.push(self.log(&frame.header, fg::log::Level::Info, text));
         true
     }
 
     fn hri_result(&mut self, frame: &wire::HriResult, out: &mut Vec<FoxMessage>) -> bool {
-        let what = self.requests.get(&frame.request_id).cloned().unwrap_or_default();
+        let what = self.requests.remove(&frame.request_id).unwrap_or_default();
         let (level, name) = match frame.outcome {
             outcome::SUCCEEDED => (fg::log::Level::Info, "succeeded"),
             outcome::FAILED => (fg::log::Level::Warning, "failed"),
@@ -664,7 +723,8 @@ impl Converter {
             }
             for &(centre, [length, thickness]) in &self.outline.walls {
                 outline.cubes.push(fg::CubePrimitive {
-                    pose: Some(pose(centre)),
+                    // Standing on the floor: the cube's pose is its centre.
+                    pose: Some(pose(centre).with_z(0.5)),
                     size: Some(fg::Vector3 {
                         x: length,
                         y: thickness,
@@ -1096,8 +1156,18 @@ mod tests {
         let stamp = laser.timestamp.unwrap();
         assert_eq!(stamp.sec(), 1_700_000_005);
         assert_eq!(laser.frame_id, "laser");
-        assert_eq!(laser.ranges.len(), 5);
+        assert_eq!(laser.ranges, [1.0, 2.0, 3.0, 4.0, 5.0]);
         assert!((laser.end_angle - 1.0).abs() < 1e-9);
+
+        // No return (at range_max, beyond it, +inf) and below range_min: not drawn (NaN).
+        scan.ranges[..5].copy_from_slice(&[10.0, 12.0, f32::INFINITY, 0.05, 4.0]);
+        out.clear();
+        converter.convert(&Payload::Scan(scan.clone()), 5_050_000_000, &mut out);
+        let FoxMessage::Scan(laser) = &out[0] else {
+            panic!("no scan: {out:?}");
+        };
+        assert_eq!(laser.ranges.iter().filter(|r| r.is_nan()).count(), 4);
+        assert_eq!(laser.ranges[4], 4.0);
 
         scan.ranges[2] = f32::NAN;
         out.clear();
@@ -1142,5 +1212,14 @@ mod tests {
         assert!(!out.iter().any(|m| matches!(m, FoxMessage::Scene(_))));
         converter.convert(&Payload::Pose(pose), 100_000_000, &mut out);
         assert!(entity(last_scene(&out), "object/chair1").is_some());
+        // Nothing changes for a second: the scene goes out again anyway (a late viewer).
+        out.clear();
+        for k in 1..=10 {
+            converter.convert(&Payload::Pose(pose), 100_000_000 + k * 100_000_000, &mut out);
+        }
+        assert_eq!(
+            out.iter().filter(|m| matches!(m, FoxMessage::Scene(_))).count(),
+            1
+        );
     }
 }

@@ -353,6 +353,8 @@ fn serve(
         }
     }
 
+    // The process's own log lines for `/log` (one tap a process: a second view gets none).
+    let log_lines = crate::platform::logging::tap_log_lines(256);
     let mut converter = Converter::new(
         options.frames.clone(),
         wall_minus_monotonic_ns(),
@@ -365,7 +367,22 @@ fn serve(
         while !stop.load(Ordering::Relaxed) {
             tokio::time::sleep(POLL).await;
             let now_ns = crate::platform::os::monotonic_ns();
+            // Two clock reads: an NTP step while the view runs moves its timestamps with it.
+            converter.set_offset_ns(wall_minus_monotonic_ns());
             let wall_ns = converter.wall_ns(now_ns);
+            if let Some(lines) = &log_lines {
+                for line in lines.try_iter() {
+                    let served = &mut fox[FoxChannel::Log.index()];
+                    if served.due(now_ns, &mut stats) {
+                        buf.clear();
+                        super::convert::log_line(&line).encode(&mut buf);
+                        served
+                            .channel
+                            .log_with_meta(&buf, PartialMetadata::with_log_time(line.wall_ns));
+                        stats.sent += 1;
+                    }
+                }
+            }
             if let Some(feed) = &options.field {
                 if let Some(snapshot) = feed.take() {
                     stats.received += 1;

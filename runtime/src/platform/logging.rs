@@ -18,6 +18,10 @@
 //!   usual `tracing_subscriber::fmt` line: UTC timestamp, level, spans, message, fields;
 //!   coloured on a terminal only.
 //!
+//! - **A tap for a viewer**: [`tap_log_lines`] tees every line the filter lets through into a
+//!   bounded queue (the Foxglove live view's `/log`); a full queue drops the line and counts it
+//!   ([`tapped_lines_dropped`]), so a stalled viewer never holds the caller either.
+//!
 //! User-facing command output (results on stdout, the final `astron: …` error) is not a log
 //! and does not go through here.
 
@@ -25,11 +29,16 @@ use std::io::IsTerminal as _;
 use std::os::unix::fs::MetadataExt as _;
 use std::sync::OnceLock;
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use tracing::field::{Field, Visit};
 use tracing::{Event, Subscriber};
 use tracing_appender::non_blocking::{ErrorCounter, NonBlockingBuilder, WorkerGuard};
 use tracing_subscriber::fmt::format::Writer;
 use tracing_subscriber::fmt::{FmtContext, FormatEvent, FormatFields};
+use tracing_subscriber::layer::{Context, Layer, SubscriberExt as _};
 use tracing_subscriber::registry::LookupSpan;
+use tracing_subscriber::util::SubscriberInitExt as _;
 use tracing_subscriber::EnvFilter;
 
 /// The filter without `RUST_LOG`: info and above, from every crate.
@@ -152,11 +161,20 @@ pub fn init() -> Result<LogGuard, LoggingError> {
             .event_format(JournalPriority(
                 format.without_time().with_level(false).with_ansi(false),
             ))
+            .finish()
+            .with(TapLayer)
             .try_init(),
-        Output::Terminal => builder.with_ansi(true).event_format(format).try_init(),
+        Output::Terminal => builder
+            .with_ansi(true)
+            .event_format(format)
+            .finish()
+            .with(TapLayer)
+            .try_init(),
         Output::Plain => builder
             .with_ansi(false)
             .event_format(format.with_ansi(false))
+            .finish()
+            .with(TapLayer)
             .try_init(),
     };
     installed.map_err(|_| LoggingError::AlreadySet)?;
@@ -274,5 +292,107 @@ mod tests {
             error.to_string().starts_with("RUST_LOG=\"runtime=loud\": "),
             "{error}"
         );
+    }
+}
+
+/// One log line as a viewer gets it ([`tap_log_lines`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LogLine {
+    /// Wall-clock time it was logged, ns since the epoch.
+    pub wall_ns: u64,
+    /// Its level.
+    pub level: tracing::Level,
+    /// The process's span (`runtime`, `record`, …), or the event's target outside any span.
+    pub name: String,
+    /// The message, then its fields as `name=value`.
+    pub message: String,
+    /// Source file of the call.
+    pub file: &'static str,
+    /// Source line of the call.
+    pub line: u32,
+}
+
+/// The viewer's queue, once one asked for it.
+static TAP: OnceLock<crossbeam_channel::Sender<LogLine>> = OnceLock::new();
+/// Lines the viewer's queue had no room for.
+static TAP_DROPPED: AtomicU64 = AtomicU64::new(0);
+
+/// From now on, every log line of this process the filter lets through also goes into a
+/// queue of `capacity` lines, for one viewer; `None` if the process has a tap already. A full
+/// queue drops the line (counted in [`tapped_lines_dropped`]).
+pub fn tap_log_lines(capacity: usize) -> Option<crossbeam_channel::Receiver<LogLine>> {
+    let (sender, receiver) = crossbeam_channel::bounded(capacity);
+    TAP.set(sender).ok()?;
+    Some(receiver)
+}
+
+/// Lines the tap dropped because its queue was full.
+pub fn tapped_lines_dropped() -> u64 {
+    TAP_DROPPED.load(Ordering::Relaxed)
+}
+
+/// The layer behind [`tap_log_lines`]: nothing until a tap exists.
+struct TapLayer;
+
+impl<S> Layer<S> for TapLayer
+where
+    S: Subscriber + for<'a> LookupSpan<'a>,
+{
+    fn on_event(&self, event: &Event<'_>, ctx: Context<'_, S>) {
+        let Some(tap) = TAP.get() else {
+            return;
+        };
+        let metadata = event.metadata();
+        let mut text = LineText::default();
+        event.record(&mut text);
+        let name = ctx
+            .event_scope(event)
+            .and_then(|scope| scope.from_root().next())
+            .map_or_else(|| metadata.target().to_string(), |span| span.name().to_string());
+        let line = LogLine {
+            wall_ns: super::os::wall_ns(),
+            level: *metadata.level(),
+            name,
+            message: text.finish(),
+            file: metadata.file().unwrap_or(""),
+            line: metadata.line().unwrap_or(0),
+        };
+        if tap.try_send(line).is_err() {
+            TAP_DROPPED.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// An event's message and fields as one line of text.
+#[derive(Default)]
+struct LineText {
+    message: String,
+    fields: String,
+}
+
+impl LineText {
+    fn finish(mut self) -> String {
+        self.message.push_str(&self.fields);
+        self.message
+    }
+}
+
+impl Visit for LineText {
+    fn record_debug(&mut self, field: &Field, value: &dyn std::fmt::Debug) {
+        use std::fmt::Write as _;
+        if field.name() == "message" {
+            let _ = write!(self.message, "{value:?}");
+        } else {
+            let _ = write!(self.fields, " {}={value:?}", field.name());
+        }
+    }
+
+    fn record_str(&mut self, field: &Field, value: &str) {
+        if field.name() == "message" {
+            self.message.push_str(value);
+        } else {
+            use std::fmt::Write as _;
+            let _ = write!(self.fields, " {}={value}", field.name());
+        }
     }
 }

@@ -43,9 +43,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use perception_bridge::recording::{
-    export_json_with, ExportError, Payload, ReadError, ReadMode, RecordedMessage, RecordingReader,
-    RecordingWriter, SequenceGaps, SequenceStep, Topic as RecordedTopic, WireMessage, WriteError,
-    WriterOptions,
+    continuation_path, export_json_with, ExportError, Payload, ReadError, ReadMode, RecordedMessage,
+    RecordingReader, RecordingWriter, SequenceGaps, SequenceStep, Topic as RecordedTopic, WireMessage,
+    WriteError, WriterOptions, MAX_CONTINUATIONS,
 };
 
 use crate::foxglove::{FoxgloveFile, Outline};
@@ -173,6 +173,9 @@ pub enum RecorderError {
     /// The recording duration is not a positive number of seconds.
     #[error("--duration must be a positive number of seconds, not {0}")]
     BadDuration(f64),
+    /// `--foxglove` names the recording itself.
+    #[error("--foxglove {}: that is the recording's own file", .0.display())]
+    FoxgloveIsTheRecording(PathBuf),
     /// The Foxglove file beside the recording could not be created.
     #[error(transparent)]
     Foxglove(#[from] Box<crate::foxglove::FoxgloveExportError>),
@@ -453,7 +456,23 @@ pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> 
     recording.insert("robot".to_string(), args.robot.clone());
     let offset_ns = wall_minus_monotonic_ns();
     recording.insert(WALL_MINUS_MONOTONIC.to_string(), offset_ns.to_string());
-    let mut foxglove = match &args.foxglove {
+    // Like the recording, never truncated unless told: a restarted recorder goes on in FOX.1…
+    let fox_path = match &args.foxglove {
+        Some(path) if path == &args.output || path == &output => {
+            return Err(RecorderError::FoxgloveIsTheRecording(path.clone()))
+        }
+        Some(path) if !args.overwrite => Some(
+            (0..=MAX_CONTINUATIONS)
+                .map(|n| continuation_path(path, n))
+                .find(|candidate| !candidate.exists() && candidate != &output)
+                .ok_or_else(|| RecorderError::Create {
+                    path: path.clone(),
+                    source: WriteError::NoFreeName(path.clone()),
+                })?,
+        ),
+        other => other.clone(),
+    };
+    let mut foxglove = match &fox_path {
         Some(path) => Some(
             FoxgloveFile::create(
                 path,
@@ -497,7 +516,7 @@ pub fn record(args: &RecordOptions, ipc: &IpcRoot) -> Result<(), RecorderError> 
     let stats = writer.stats();
     writer.write_metadata("astron.recorder", tally.metadata(stats.messages, stats.chunks))?;
     writer.finish()?;
-    if let (Some(file), Some(path)) = (foxglove, &args.foxglove) {
+    if let (Some(file), Some(path)) = (foxglove, &fox_path) {
         match file.finish() {
             Ok(written) => tracing::info!(
                 "Foxglove: {} message(s) → {}",
