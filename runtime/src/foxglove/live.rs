@@ -28,10 +28,7 @@ use super::convert::{schema, Converter, FoxChannel, FoxMessage, Outline};
 use crate::config::FramesConfig;
 use crate::onboard::field_tap::FieldFeed;
 use crate::processes::recorder::wall_minus_monotonic_ns;
-use crate::transport::{
-    CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, IpcRoot, MapTopic, Objects, Odom, Persons,
-    PlanTopic, Ports, Pose, Scan, Status, Subscriber, TaskRequests, TaskStatusTopic, Topic,
-};
+use crate::transport::{EveryTopic, IpcError, IpcRoot, Ports, Subscriber, Topic, TopicVisitor};
 
 /// Where the live view listens unless told: Foxglove's default port, on this machine only.
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
@@ -212,72 +209,20 @@ impl Served {
     }
 }
 
-/// Every topic's subscriber.
-struct LiveTopics {
-    persons: Subscriber<Persons>,
-    scan: Subscriber<Scan>,
-    pose: Subscriber<Pose>,
-    objects: Subscriber<Objects>,
-    commands: Subscriber<CmdVelTopic>,
-    odom: Subscriber<Odom>,
-    requests: Subscriber<HriRequests>,
-    results: Subscriber<HriResults>,
-    gaze: Subscriber<GazeTopic>,
-    status: Subscriber<Status>,
-    task_requests: Subscriber<TaskRequests>,
-    task_status: Subscriber<TaskStatusTopic>,
-    map: Subscriber<MapTopic>,
-    plan: Subscriber<PlanTopic>,
-}
+/// Calls `visit` with every frame waiting on a topic, as a [`Payload`].
+struct Take<'a, F: FnMut(RecordedTopic, u64, Payload)>(&'a mut F);
 
-impl LiveTopics {
-    fn new(ports: &Ports) -> Result<Self, IpcError> {
-        Ok(Self {
-            persons: ports.subscriber()?,
-            scan: ports.subscriber()?,
-            pose: ports.subscriber()?,
-            objects: ports.subscriber()?,
-            commands: ports.subscriber()?,
-            odom: ports.subscriber()?,
-            requests: ports.subscriber()?,
-            results: ports.subscriber()?,
-            gaze: ports.subscriber()?,
-            status: ports.subscriber()?,
-            task_requests: ports.subscriber()?,
-            task_status: ports.subscriber()?,
-            map: ports.subscriber()?,
-            plan: ports.subscriber()?,
-        })
+impl<F: FnMut(RecordedTopic, u64, Payload)> TopicVisitor for Take<'_, F> {
+    fn visit<T: Topic>(&mut self, subscriber: &Subscriber<T>)
+    where
+        T::Payload: WireMessage + Copy,
+    {
+        // A receive error (a publisher gone mid-read) loses that frame only; the view goes on.
+        let _ = subscriber.drain(|sample| {
+            let stamp = WireMessage::header(sample).stamp_ns;
+            (self.0)(T::RECORDED, stamp, (*sample).into_payload());
+        });
     }
-
-    /// Calls `visit` with every frame waiting, topic by topic.
-    fn drain(&self, visit: &mut impl FnMut(RecordedTopic, u64, Payload)) {
-        take(&self.persons, visit);
-        take(&self.scan, visit);
-        take(&self.pose, visit);
-        take(&self.objects, visit);
-        take(&self.commands, visit);
-        take(&self.odom, visit);
-        take(&self.requests, visit);
-        take(&self.results, visit);
-        take(&self.gaze, visit);
-        take(&self.status, visit);
-        take(&self.task_requests, visit);
-        take(&self.task_status, visit);
-        take(&self.map, visit);
-        take(&self.plan, visit);
-    }
-}
-
-fn take<T: Topic>(subscriber: &Subscriber<T>, visit: &mut impl FnMut(RecordedTopic, u64, Payload))
-where
-    T::Payload: WireMessage + Copy,
-{
-    // A receive error (a publisher gone mid-read) loses that frame only; the view goes on.
-    let _ = subscriber.drain(|sample| {
-        let stamp = WireMessage::header(sample).stamp_ns;
-        visit(T::RECORDED, stamp, (*sample).into_payload());
-    });
 }
 
 fn serve(
@@ -299,7 +244,7 @@ fn serve(
             &options.robot,
             &format!("foxglove-live-{}", std::process::id()),
         )?;
-        let topics = LiveTopics::new(&ports)?;
+        let topics = EveryTopic::new(&ports, false)?;
         let context = Context::new();
         let server = runtime
             .block_on(
@@ -398,7 +343,7 @@ fn serve(
                     feed.give_back(snapshot);
                 }
             }
-            topics.drain(&mut |topic, _stamp, payload| {
+            topics.visit(&mut Take(&mut |topic, _stamp, payload| {
                 stats.received += 1;
                 let served = &mut raw[topic.index()];
                 if served.due(now_ns, &mut stats) {
@@ -422,7 +367,7 @@ fn serve(
                         stats.sent += 1;
                     }
                 }
-            });
+            }));
         }
     });
     stats.refused = converter.refused();

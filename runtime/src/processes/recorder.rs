@@ -52,9 +52,9 @@ use crate::foxglove::{FoxgloveFile, Outline};
 use crate::onboard::inputs::is_runtime_input;
 use crate::platform::os;
 use crate::transport::{
-    recorded_rate_hz, recorder_buffer_of, CmdVelTopic, GazeTopic, HriRequests, HriResults, IpcError, IpcRoot,
-    MapTopic, Objects, Odom, Persons, PlanTopic, Ports, Pose, Publisher, Role, Scan, Status, Subscriber,
-    TaskRequests, TaskStatusTopic, Topic, TopicInUse, RECORDER_STALL_MS,
+    recorded_rate_hz, recorder_buffer_of, CmdVelTopic, EveryTopic, GazeTopic, HriRequests, HriResults,
+    IpcError, IpcRoot, MapTopic, Objects, Odom, Persons, PlanTopic, Ports, Pose, Publisher, Role, Scan,
+    Status, Subscriber, TaskRequests, TaskStatusTopic, Topic, TopicInUse, TopicVisitor, RECORDER_STALL_MS,
 };
 
 /// What `astron record` records.
@@ -367,65 +367,46 @@ where
     }
 }
 
-/// The recorder's subscriber of every topic.
-struct RecordPorts {
-    persons: Subscriber<Persons>,
-    scan: Subscriber<Scan>,
-    pose: Subscriber<Pose>,
-    objects: Subscriber<Objects>,
-    commands: Subscriber<CmdVelTopic>,
-    odom: Subscriber<Odom>,
-    requests: Subscriber<HriRequests>,
-    results: Subscriber<HriResults>,
-    gaze: Subscriber<GazeTopic>,
-    status: Subscriber<Status>,
-    task_requests: Subscriber<TaskRequests>,
-    task_status: Subscriber<TaskStatusTopic>,
-    map: Subscriber<MapTopic>,
-    plan: Subscriber<PlanTopic>,
-}
+/// The recorder's subscriber of every topic ([`EveryTopic`] with the recorder's buffers).
+struct RecordPorts(EveryTopic);
 
 impl RecordPorts {
     fn new(ports: &Ports) -> Result<Self, IpcError> {
-        Ok(Self {
-            persons: ports.recorder_subscriber()?,
-            scan: ports.recorder_subscriber()?,
-            pose: ports.recorder_subscriber()?,
-            objects: ports.recorder_subscriber()?,
-            commands: ports.recorder_subscriber()?,
-            odom: ports.recorder_subscriber()?,
-            requests: ports.recorder_subscriber()?,
-            results: ports.recorder_subscriber()?,
-            gaze: ports.recorder_subscriber()?,
-            status: ports.recorder_subscriber()?,
-            task_requests: ports.recorder_subscriber()?,
-            task_status: ports.recorder_subscriber()?,
-            map: ports.recorder_subscriber()?,
-            plan: ports.recorder_subscriber()?,
-        })
+        Ok(Self(EveryTopic::new(ports, true)?))
     }
 
-    /// Writes everything waiting on every topic (also into `foxglove`, if there is one).
+    /// Writes everything waiting on every topic (also into `foxglove`, if there is one); stops
+    /// at the first error.
     fn drain<W: std::io::Write + std::io::Seek>(
         &self,
         writer: &mut RecordingWriter<W>,
         tally: &mut Tally,
         fox: &mut Option<FoxgloveFile>,
     ) -> Result<(), RecorderError> {
-        record_from(&self.persons, writer, tally, fox)?;
-        record_from(&self.scan, writer, tally, fox)?;
-        record_from(&self.pose, writer, tally, fox)?;
-        record_from(&self.objects, writer, tally, fox)?;
-        record_from(&self.commands, writer, tally, fox)?;
-        record_from(&self.odom, writer, tally, fox)?;
-        record_from(&self.requests, writer, tally, fox)?;
-        record_from(&self.results, writer, tally, fox)?;
-        record_from(&self.gaze, writer, tally, fox)?;
-        record_from(&self.status, writer, tally, fox)?;
-        record_from(&self.task_requests, writer, tally, fox)?;
-        record_from(&self.task_status, writer, tally, fox)?;
-        record_from(&self.map, writer, tally, fox)?;
-        record_from(&self.plan, writer, tally, fox)
+        struct Record<'a, W: std::io::Write + std::io::Seek> {
+            writer: &'a mut RecordingWriter<W>,
+            tally: &'a mut Tally,
+            fox: &'a mut Option<FoxgloveFile>,
+            result: Result<(), RecorderError>,
+        }
+        impl<W: std::io::Write + std::io::Seek> TopicVisitor for Record<'_, W> {
+            fn visit<T: Topic>(&mut self, subscriber: &Subscriber<T>)
+            where
+                T::Payload: WireMessage + Copy,
+            {
+                if self.result.is_ok() {
+                    self.result = record_from(subscriber, self.writer, self.tally, self.fox);
+                }
+            }
+        }
+        let mut record = Record {
+            writer,
+            tally,
+            fox,
+            result: Ok(()),
+        };
+        self.0.visit(&mut record);
+        record.result
     }
 }
 

@@ -872,6 +872,82 @@ impl<T: Topic> Subscriber<T> {
     }
 }
 
+/// Something done with each topic's subscriber in turn ([`EveryTopic::visit`]): a generic
+/// method, because the fourteen subscribers have fourteen payload types.
+pub trait TopicVisitor {
+    /// Called once per topic, in [`RecordedTopic::ALL`] order.
+    fn visit<T: Topic>(&mut self, subscriber: &Subscriber<T>)
+    where
+        T::Payload: perception_bridge::recording::WireMessage + Copy;
+}
+
+/// A subscriber on every topic of DESIGN.md §3: what the recorder records and the Foxglove
+/// live view shows.
+pub struct EveryTopic {
+    persons: Subscriber<Persons>,
+    scan: Subscriber<Scan>,
+    pose: Subscriber<Pose>,
+    objects: Subscriber<Objects>,
+    commands: Subscriber<CmdVelTopic>,
+    odom: Subscriber<Odom>,
+    requests: Subscriber<HriRequests>,
+    results: Subscriber<HriResults>,
+    gaze: Subscriber<GazeTopic>,
+    status: Subscriber<Status>,
+    task_requests: Subscriber<TaskRequests>,
+    task_status: Subscriber<TaskStatusTopic>,
+    map: Subscriber<MapTopic>,
+    plan: Subscriber<PlanTopic>,
+}
+
+impl EveryTopic {
+    /// Subscribers with the recorder's buffers ([`Ports::recorder_subscriber`]: a stall of
+    /// [`RECORDER_STALL_MS`] loses nothing) when `recorder`, else the usual ones.
+    pub fn new(ports: &Ports, recorder: bool) -> Result<Self, IpcError> {
+        fn one<T: Topic>(ports: &Ports, recorder: bool) -> Result<Subscriber<T>, IpcError> {
+            if recorder {
+                ports.recorder_subscriber()
+            } else {
+                ports.subscriber()
+            }
+        }
+        Ok(Self {
+            persons: one(ports, recorder)?,
+            scan: one(ports, recorder)?,
+            pose: one(ports, recorder)?,
+            objects: one(ports, recorder)?,
+            commands: one(ports, recorder)?,
+            odom: one(ports, recorder)?,
+            requests: one(ports, recorder)?,
+            results: one(ports, recorder)?,
+            gaze: one(ports, recorder)?,
+            status: one(ports, recorder)?,
+            task_requests: one(ports, recorder)?,
+            task_status: one(ports, recorder)?,
+            map: one(ports, recorder)?,
+            plan: one(ports, recorder)?,
+        })
+    }
+
+    /// Calls `visitor` with each topic's subscriber, topic by topic.
+    pub fn visit(&self, visitor: &mut impl TopicVisitor) {
+        visitor.visit(&self.persons);
+        visitor.visit(&self.scan);
+        visitor.visit(&self.pose);
+        visitor.visit(&self.objects);
+        visitor.visit(&self.commands);
+        visitor.visit(&self.odom);
+        visitor.visit(&self.requests);
+        visitor.visit(&self.results);
+        visitor.visit(&self.gaze);
+        visitor.visit(&self.status);
+        visitor.visit(&self.task_requests);
+        visitor.visit(&self.task_status);
+        visitor.visit(&self.map);
+        visitor.visit(&self.plan);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
