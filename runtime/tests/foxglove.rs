@@ -16,27 +16,30 @@ use std::time::Duration;
 
 use stack::{astron, spawn_logged, temp_dir, wait_for_line};
 
-#[test]
-fn a_viewer_subscribed_to_a_running_demo_receives_decodable_scans_scenes_and_status() {
-    let python = stack::venv_python(
+/// The workspace's Python with `websockets` and Foxglove's schemas ([`stack::venv_python`]).
+fn python() -> std::path::PathBuf {
+    stack::venv_python(
         "websockets, foxglove_schemas_protobuf",
         &["websockets==15.0.1", "foxglove-schemas-protobuf==0.4.0"],
-    );
-    let dir = temp_dir("foxlive");
-    let mut demo = astron();
-    demo.args(["demo", "--no-record", "--foxglove", "127.0.0.1:0"])
-        .arg("--out")
-        .arg(dir.join("out"));
-    let (mut demo, lines) = spawn_logged(demo);
-    let line = wait_for_line(&lines, "Foxglove live view on ws://", Duration::from_secs(120));
-    let url = line[line.find("ws://").unwrap()..]
+    )
+}
+
+/// The `ws://` address a process's "Foxglove live view … on ws://HOST:PORT" line names.
+fn live_url(lines: &std::sync::mpsc::Receiver<String>, needle: &str) -> String {
+    let line = wait_for_line(lines, needle, Duration::from_secs(120));
+    line[line.find("ws://").unwrap()..]
         .split_whitespace()
         .next()
         .unwrap()
-        .to_string();
-    let output = Command::new(&python)
+        .to_string()
+}
+
+/// What `live_client.py` decoded at `url` in `seconds`, subscribed to `topics`.
+fn watch(python: &Path, url: &str, seconds: &str, topics: &[&str]) -> serde_json::Value {
+    let output = Command::new(python)
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/foxglove/live_client.py"))
-        .args([&url, "6", "/scan", "/tf", "/scene", "/log", "runtime/status"])
+        .args([url, seconds])
+        .args(topics)
         .output()
         .unwrap();
     assert!(
@@ -44,7 +47,25 @@ fn a_viewer_subscribed_to_a_running_demo_receives_decodable_scans_scenes_and_sta
         "the viewer failed: {}",
         String::from_utf8_lossy(&output.stderr)
     );
-    let seen: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    serde_json::from_slice(&output.stdout).unwrap()
+}
+
+#[test]
+fn a_viewer_subscribed_to_a_running_demo_receives_decodable_scans_scenes_and_status() {
+    let python = python();
+    let dir = temp_dir("foxlive");
+    let mut demo = astron();
+    demo.args(["demo", "--no-record", "--foxglove", "127.0.0.1:0"])
+        .arg("--out")
+        .arg(dir.join("out"));
+    let (mut demo, lines) = spawn_logged(demo);
+    let url = live_url(&lines, "Foxglove live view on ws://");
+    let seen = watch(
+        &python,
+        &url,
+        "6",
+        &["/scan", "/tf", "/scene", "/log", "runtime/status"],
+    );
     assert_eq!(seen["server"], "astron", "{seen}");
     let topics = &seen["topics"];
     assert_eq!(topics["/scan"]["schema"], "foxglove.LaserScan", "{seen}");
@@ -82,10 +103,7 @@ fn a_viewer_subscribed_to_a_running_demo_receives_decodable_scans_scenes_and_sta
 
 #[test]
 fn an_approach_task_shows_its_potential_field_live() {
-    let python = stack::venv_python(
-        "websockets, foxglove_schemas_protobuf",
-        &["websockets==15.0.1", "foxglove-schemas-protobuf==0.4.0"],
-    );
+    let python = python();
     let dir = temp_dir("foxfield");
     let mut demo = astron();
     demo.args(["demo", "--no-record", "--foxglove", "127.0.0.1:0"])
@@ -93,23 +111,8 @@ fn an_approach_task_shows_its_potential_field_live() {
         .arg(dir.join("out"))
         .arg(stack::fixture("mpf-3.1.json"));
     let (mut demo, lines) = spawn_logged(demo);
-    let line = wait_for_line(&lines, "Foxglove live view on ws://", Duration::from_secs(120));
-    let url = line[line.find("ws://").unwrap()..]
-        .split_whitespace()
-        .next()
-        .unwrap()
-        .to_string();
-    let output = Command::new(&python)
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/foxglove/live_client.py"))
-        .args([&url, "10", "/field"])
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "the viewer failed: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let seen: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let url = live_url(&lines, "Foxglove live view on ws://");
+    let seen = watch(&python, &url, "10", &["/field"]);
     let field = &seen["topics"]["/field"];
     assert_eq!(field["schema"], "foxglove.Grid", "{seen}");
     assert_eq!(field["fields"], serde_json::json!(["potential"]), "{seen}");
@@ -148,10 +151,7 @@ fn foxglove_cost_at_robot_rates() {
     use std::sync::Arc;
 
     let seconds = 30.0;
-    let python = stack::venv_python(
-        "websockets, foxglove_schemas_protobuf",
-        &["websockets==15.0.1", "foxglove-schemas-protobuf==0.4.0"],
-    );
+    let python = python();
     let robot = stack::unique("foxcost");
     let dir = temp_dir("foxcost");
     let stop = Arc::new(AtomicBool::new(false));
@@ -302,18 +302,13 @@ fn foxglove_cost_at_robot_rates() {
             &duration,
         ]);
         let (process, lines) = spawn_logged(command);
-        let line = wait_for_line(&lines, "live view of", Duration::from_secs(30));
-        let url = line[line.find("ws://").unwrap()..]
-            .split_whitespace()
-            .next()
-            .unwrap()
-            .to_string();
+        let url = live_url(&lines, "live view of");
         if viewer {
-            let output = Command::new(&python)
-                .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/foxglove/live_client.py"))
-                .args([
-                    &url,
-                    &(seconds - 3.0).to_string(),
+            let seen = watch(
+                &python,
+                &url,
+                &(seconds - 3.0).to_string(),
+                &[
                     "/scan",
                     "/tf",
                     "/pose",
@@ -324,15 +319,8 @@ fn foxglove_cost_at_robot_rates() {
                     "perception/persons",
                     "perception/objects",
                     "localization/pose",
-                ])
-                .output()
-                .unwrap();
-            assert!(
-                output.status.success(),
-                "{}",
-                String::from_utf8_lossy(&output.stderr)
+                ],
             );
-            let seen: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
             let counts: Vec<String> = seen["topics"]
                 .as_object()
                 .unwrap()
